@@ -1,0 +1,32 @@
+<mujoco model="usv arena">
+  <!-- The path-planning arena: the vessel scene plus the goal region and three moving
+       obstacles. Obstacles and goal are mocap bodies placed by the task; obstacle geoms collide
+       with the hull (conaffinity 1 meets the hull's contype 1) but not with each other. -->
+  <include file="scene.xml"/>
+
+  <default>
+    <default class="obstacle">
+      <geom type="cylinder" size="0.5 0.15" contype="2" conaffinity="1" material="obstacle"/>
+    </default>
+  </default>
+
+  <asset>
+    <material name="obstacle" rgba="0.8 0.15 0.15 1"/>
+    <material name="goal" rgba="0.2 0.8 0.3 0.6"/>
+  </asset>
+
+  <worldbody>
+    <body name="goal" mocap="true" pos="0 8 0">
+      <geom name="goal" type="box" size="2.5 0.5 0.01" material="goal" contype="0" conaffinity="0"/>
+    </body>
+    <body name="obstacle_0" mocap="true" pos="0 6 0">
+      <geom name="obstacle_0" class="obstacle"/>
+    </body>
+    <body name="obstacle_1" mocap="true" pos="5 5 0">
+      <geom name="obstacle_1" class="obstacle"/>
+    </body>
+    <body name="obstacle_2" mocap="true" pos="-5 5 0">
+      <geom name="obstacle_2" class="obstacle"/>
+    </body>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,61 @@
+<mujoco model="usv">
+  <!-- Unmanned surface vessel: a planar hull (surge/sway/yaw) driven by two stern thrusters.
+       Frames: world x east, y north, z up; body x forward, y to port. The rigid-body mass and
+       yaw inertia below are the "paper" preset's (the Otter Froude-scaled to a 1 m hull);
+       usv_mujoco.vessel rewrites them, the thruster layout and limits from VesselParams. -->
+  <default>
+    <default class="usv">
+      <joint damping="0" armature="0" limited="false"/>
+      <site group="3" size="0.03"/>
+      <default class="usv_visual">
+        <geom type="mesh" contype="0" conaffinity="0" group="2" density="0" material="usv_hull"/>
+      </default>
+      <default class="usv_collision">
+        <geom type="cylinder" group="3" contype="1" conaffinity="2" density="0" rgba="1 0.5 0 0.25"/>
+      </default>
+      <default class="usv_thruster">
+        <general dyntype="filterexact" gaintype="fixed" biastype="none" gear="1 0 0 0 0 0"
+          ctrllimited="true"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="usv_hull" rgba="0.95 0.45 0.1 1"/>
+    <material name="usv_deck" rgba="0.9 0.9 0.9 1"/>
+    <mesh name="usv_hull" vertex="-0.5 0.25 -0.05  -0.5 -0.25 -0.05  0.2 0.25 -0.05  0.2 -0.25 -0.05
+      0.5 0 -0.05  -0.5 0.25 0.12  -0.5 -0.25 0.12  0.2 0.25 0.12  0.2 -0.25 0.12  0.5 0 0.12"/>
+  </asset>
+
+  <worldbody>
+    <body name="usv" childclass="usv">
+      <inertial pos="0 0 0" mass="10" diaginertia="0.2208863 0.2208863 0.4417725"/>
+      <joint name="usv_x" type="slide" axis="1 0 0"/>
+      <joint name="usv_y" type="slide" axis="0 1 0"/>
+      <joint name="usv_yaw" type="hinge" axis="0 0 1"/>
+      <geom name="usv_hull" class="usv_visual" mesh="usv_hull"/>
+      <geom name="usv_deck" class="usv_visual" type="box" size="0.12 0.1 0.04" pos="-0.15 0 0.16"
+        material="usv_deck"/>
+      <geom name="usv_collision" class="usv_collision" size="0.5 0.1"/>
+      <site name="thruster_port" pos="-0.45 0.1975 0"/>
+      <site name="thruster_starboard" pos="-0.45 -0.1975 0"/>
+      <site name="usv_imu" pos="0 0 0"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <general name="thruster_port" class="usv_thruster" site="thruster_port" dynprm="0.0707107"
+      ctrlrange="-8.3385 14.96025"/>
+    <general name="thruster_starboard" class="usv_thruster" site="thruster_starboard"
+      dynprm="0.0707107" ctrlrange="-8.3385 14.96025"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="usv_position" objtype="site" objname="usv_imu"/>
+    <framequat name="usv_orientation" objtype="site" objname="usv_imu"/>
+    <velocimeter name="usv_body_velocity" site="usv_imu"/>
+    <gyro name="usv_yaw_rate" site="usv_imu"/>
+    <actuatorfrc name="thrust_port" actuator="thruster_port"/>
+    <actuatorfrc name="thrust_starboard" actuator="thruster_starboard"/>
+  </sensor>
+</mujoco>

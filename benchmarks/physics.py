@@ -1,0 +1,81 @@
+"""Cost of the hydrodynamic step: `simulate` against a bare `mujoco.mj_step` loop.
+
+Prints simulated seconds per wall second for both on the same compiled model, and their ratio
+(target: the full step costs at most 4x the bare one). Run: ``python benchmarks/physics.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+
+from usv_mujoco import VesselParams, simulate
+from usv_mujoco.hydrodynamics import step_body_velocity
+from usv_mujoco.physics import VesselDynamics
+from usv_mujoco.vessel import build_model
+
+
+def bare_rate(params: VesselParams, sim_seconds: float) -> float:
+    """Simulated s per wall s of mj_step alone (thrusters on, no hydrodynamics)."""
+    model = build_model(params)
+    data = mujoco.MjData(model)
+    data.ctrl[:] = (0.5 * params.max_thrust_forward, 0.7 * params.max_thrust_forward)
+    n = round(sim_seconds / model.opt.timestep)
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    return sim_seconds / (time.perf_counter() - start)
+
+
+def simulate_rate(params: VesselParams, sim_seconds: float) -> float:
+    """Simulated s per wall s of `simulate` (model build included)."""
+    thrust = (0.5 * params.max_thrust_forward, 0.7 * params.max_thrust_forward)
+    start = time.perf_counter()
+    simulate(params, thrust, sim_seconds)
+    return sim_seconds / (time.perf_counter() - start)
+
+
+def profile(params: VesselParams, n: int = 20000) -> dict[str, float]:
+    """Microseconds per substep spent in each part of the hydrodynamic step."""
+    model = build_model(params)
+    data = mujoco.MjData(model)
+    dynamics = VesselDynamics(model, data, params)
+    coeffs = dynamics.coefficients
+    parts = {}
+    start = time.perf_counter()
+    for _ in range(n):
+        step_body_velocity(coeffs, 1.0, 0.1, 0.2, 0.3, (5.0, 0.0, 0.5), (0.0, 0.0), 0.01)
+    parts["step_body_velocity"] = (time.perf_counter() - start) / n * 1e6
+    start = time.perf_counter()
+    for _ in range(n):
+        dynamics.apply()
+    parts["apply (state reads, velocity update, force write)"] = (
+        (time.perf_counter() - start) / n * 1e6
+    )
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    parts["mujoco.mj_step"] = (time.perf_counter() - start) / n * 1e6
+    return parts
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=300.0, help="simulated seconds per run")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each, best kept")
+    args = parser.parse_args()
+    params = VesselParams.preset("paper")
+    bare = max(bare_rate(params, args.seconds) for _ in range(args.repeats))
+    full = max(simulate_rate(params, args.seconds) for _ in range(args.repeats))
+    print(f"bare mujoco.mj_step loop : {bare:10.0f} simulated s / wall s")
+    print(f"simulate (hydrodynamics) : {full:10.0f} simulated s / wall s")
+    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 4x)")
+    print("profile, microseconds per 0.01 s substep:")
+    for name, us in profile(params).items():
+        print(f"  {name:52s} {us:6.2f}")
+
+
+if __name__ == "__main__":
+    main()

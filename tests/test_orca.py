@@ -1,0 +1,220 @@
+"""Tests for usv_mujoco.orca: replay of the RVO2 reference vectors plus a few properties."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from usv_mujoco import orca
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+REFERENCE_NAME = "rvo2_reference_vectors.json"
+ONE_STEP_TOL = 1e-4
+MULTI_STEP_TOL = 1e-3
+
+
+def _candidate_paths() -> list[Path]:
+    """$USV_SHARED_DIR/orca/ (or $USV_SHARED_DIR/) if set, else <repo root>/../shared/orca/."""
+    shared_env = os.environ.get("USV_SHARED_DIR")
+    if shared_env:
+        return [Path(shared_env) / "orca" / REFERENCE_NAME, Path(shared_env) / REFERENCE_NAME]
+    return [REPO_ROOT.parent / "shared" / "orca" / REFERENCE_NAME]
+
+
+@lru_cache(maxsize=1)
+def _load_reference() -> tuple[list[dict[str, Any]] | None, str]:
+    """(scenarios, "") if the reference file is found, else (None, where we looked)."""
+    candidates = _candidate_paths()
+    for path in candidates:
+        if path.is_file():
+            with path.open() as f:
+                return json.load(f)["scenarios"], ""
+    looked = ", ".join(str(p) for p in candidates)
+    return None, f"ORCA reference vectors not found; looked in: {looked} (set USV_SHARED_DIR)"
+
+
+def _kind(name: str) -> str:
+    return re.sub(r"_\d+$", "", name)
+
+
+def _scenario_params() -> list[Any]:
+    scenarios, _ = _load_reference()
+    if scenarios is None:
+        return [pytest.param(None, id="reference-file-missing")]
+    return [pytest.param(sc, id=sc["name"]) for sc in scenarios]
+
+
+def _require_reference() -> list[dict[str, Any]]:
+    scenarios, message = _load_reference()
+    if scenarios is None:
+        pytest.fail(message)
+    return scenarios
+
+
+def _agent_arrays(scenario: dict[str, Any]) -> dict[str, np.ndarray]:
+    agents = scenario["agents"]
+    return {
+        key: np.array([a[key] for a in agents], dtype=float)
+        for key in ("position", "velocity", "radius", "max_speed", "pref_velocity")
+    }
+
+
+def test_reference_file_covers_all_kinds() -> None:
+    scenarios = _require_reference()
+    kinds = {_kind(sc["name"]) for sc in scenarios}
+    assert len(scenarios) == 426
+    assert {
+        "random",
+        "head_on_swap",
+        "head_on_offset",
+        "crossing",
+        "circle8_swap",
+        "dense_crowd_infeasible",
+        "overlap_pair",
+        "paper_traffic",
+    } <= kinds
+
+
+@pytest.mark.parametrize("scenario", _scenario_params())
+def test_matches_rvo2_reference(scenario: dict[str, Any] | None) -> None:
+    if scenario is None:
+        _require_reference()  # fails with the paths it looked in
+        return
+    a = _agent_arrays(scenario)
+    pos, vel = a["position"], a["velocity"]
+    tol = ONE_STEP_TOL if scenario["steps"] == 1 else MULTI_STEP_TOL
+    for k, expected in enumerate(scenario["expected"]):
+        vel, pos = orca.step(
+            pos,
+            vel,
+            a["radius"],
+            a["max_speed"],
+            a["pref_velocity"],
+            scenario["time_step"],
+            scenario["time_horizon"],
+            scenario["neighbor_dist"],
+            scenario["max_neighbors"],
+        )
+        exp_vel = np.array([e["velocity"] for e in expected])
+        exp_pos = np.array([e["position"] for e in expected])
+        err_v = np.abs(vel - exp_vel).max()
+        err_p = np.abs(pos - exp_pos).max()
+        assert err_v <= tol and err_p <= tol, (
+            f"{scenario['name']} step {k + 1}/{scenario['steps']}: |dv|={err_v:.3g}, "
+            f"|dp|={err_p:.3g} > {tol}\nvelocities {vel.tolist()}\nexpected   {exp_vel.tolist()}"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Properties
+# --------------------------------------------------------------------------------------------
+
+
+def test_head_on_swap_stays_symmetric_and_collision_free() -> None:
+    pos = np.array([[-5.0, 0.0], [5.0, 0.0]])
+    vel = np.zeros((2, 2))
+    radii = np.array([0.5, 0.5])
+    vmax = np.array([1.0, 1.0])
+    pref = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    for _ in range(80):
+        vel, pos = orca.step(pos, vel, radii, vmax, pref, 0.1, 2.0, 15.0, 10)
+        np.testing.assert_allclose(vel[0], -vel[1], atol=1e-12)
+        np.testing.assert_allclose(pos[0], -pos[1], atol=1e-12)
+        assert np.linalg.norm(pos[0] - pos[1]) >= 1.0 - 1e-9
+
+
+@pytest.mark.parametrize("pref", [(0.3, -0.4), (3.0, 4.0), (0.0, 0.0)])
+def test_lone_agent_moves_at_clipped_pref_velocity(pref: tuple[float, float]) -> None:
+    pref_v = np.array([pref])
+    vel, pos = orca.step([[1.0, 2.0]], [[0.0, -1.0]], [0.5], [1.0], pref_v, 0.25, 2.0, 15.0, 10)
+    speed = np.linalg.norm(pref_v)
+    expected = pref_v if speed <= 1.0 else pref_v / speed
+    np.testing.assert_allclose(vel, expected, atol=1e-15)
+    np.testing.assert_allclose(pos, np.array([[1.0, 2.0]]) + expected * 0.25, atol=1e-15)
+
+
+@pytest.mark.parametrize(("ndist", "k"), [(1.0, 10), (15.0, 0)])
+def test_agents_out_of_range_or_without_neighbours_ignore_each_other(ndist: float, k: int) -> None:
+    pos = np.array([[0.0, 0.0], [3.0, 0.0]])
+    pref = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    vel, _ = orca.step(pos, pref, [0.5, 0.5], [1.0, 1.0], pref, 0.1, 5.0, ndist, k)
+    np.testing.assert_array_equal(vel, pref)
+
+
+def test_per_agent_time_horizon_equals_scalar_and_inputs_untouched() -> None:
+    rng = np.random.default_rng(0)
+    pos, vel, pref = rng.normal(size=(3, 4, 2)) * 2.0
+    radii, vmax = np.full(4, 0.4), np.full(4, 1.5)
+    before = [x.copy() for x in (pos, vel, pref)]
+    out_scalar = orca.step(pos, vel, radii, vmax, pref, 0.1, 3.0, 10.0, 3)
+    out_array = orca.step(pos, vel, radii, vmax, pref, 0.1, np.full(4, 3.0), 10.0, 3)
+    for x, y in zip(out_scalar, out_array, strict=True):
+        np.testing.assert_array_equal(x, y)
+    for x, y in zip(before, (pos, vel, pref), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_coincident_identical_agents_separate_without_nan() -> None:
+    pos = np.zeros((2, 2))
+    vel = np.zeros((2, 2))
+    new_vel, new_pos = orca.step(pos, vel, [0.5, 0.5], [1.0, 1.0], vel, 0.1, 2.0, 15.0, 10)
+    assert np.isfinite(new_vel).all()
+    assert np.linalg.norm(new_pos[0] - new_pos[1]) > 0.0
+
+
+def _good_args() -> dict[str, Any]:
+    return {
+        "positions": np.array([[0.0, 0.0], [3.0, 0.0]]),
+        "velocities": np.zeros((2, 2)),
+        "radii": np.array([0.5, 0.5]),
+        "max_speeds": np.array([1.0, 1.0]),
+        "pref_velocities": np.array([[1.0, 0.0], [-1.0, 0.0]]),
+        "time_step": 0.1,
+        "time_horizon": 2.0,
+        "neighbor_dist": 15.0,
+        "max_neighbors": 10,
+    }
+
+
+@pytest.mark.parametrize(
+    ("arg", "bad"),
+    [
+        ("positions", np.zeros((2, 3))),
+        ("positions", np.zeros(2)),
+        ("positions", np.array([[0.0, np.nan], [3.0, 0.0]])),
+        ("velocities", np.zeros((3, 2))),
+        ("velocities", np.array([[np.inf, 0.0], [0.0, 0.0]])),
+        ("pref_velocities", np.zeros((2,))),
+        ("radii", np.array([0.5, -0.1])),
+        ("radii", np.array([0.5])),
+        ("max_speeds", np.array([1.0, -1.0])),
+        ("max_speeds", np.array([1.0, np.nan])),
+        ("time_step", 0.0),
+        ("time_step", float("inf")),
+        ("time_horizon", -1.0),
+        ("time_horizon", np.array([1.0, 0.0])),
+        ("time_horizon", np.array([1.0, 1.0, 1.0])),
+        ("neighbor_dist", -1.0),
+        ("neighbor_dist", float("nan")),
+        ("max_neighbors", -1),
+        ("max_neighbors", 2.5),
+        ("max_neighbors", "3"),
+    ],
+)
+def test_invalid_inputs_raise_value_error_naming_argument(arg: str, bad: Any) -> None:
+    kwargs = _good_args()
+    kwargs[arg] = bad
+    with pytest.raises(ValueError, match=arg):
+        orca.step(**kwargs)
+
+
+def test_valid_arguments_pass_validation() -> None:
+    vel, pos = orca.step(**_good_args())
+    assert vel.shape == pos.shape == (2, 2)
