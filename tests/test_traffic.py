@@ -1,0 +1,42 @@
+"""Obstacle traffic: A* paths and ORCA-mediated motion."""
+
+import numpy as np
+
+from usv_mujoco.traffic import ObstacleTraffic, TrafficConfig, astar_path
+
+CONFIG = TrafficConfig(
+    radius_m=0.5, cruise_speed_m_s=1.0, arena_half_size_m=10.0, grid_resolution_m=1.0,
+    lookahead_m=1.5, orca_time_horizon_s=2.0, orca_neighbor_dist_m=6.0,
+    orca_safety_margin_m=0.05,
+)
+
+
+def test_astar_path_runs_from_start_to_end_in_grid_steps():
+    start, end = np.array([0.3, 6.2]), np.array([-0.4, -5.9])
+    path = astar_path(start, end, 10.0, 1.0)
+    np.testing.assert_array_equal(path[0], start)
+    np.testing.assert_array_equal(path[-1], end)
+    steps = np.linalg.norm(np.diff(path[1:-1], axis=0), axis=1)
+    assert np.all(steps <= np.sqrt(2) + 1e-9)
+    length = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+    assert length < 1.1 * np.linalg.norm(end - start), "near-shortest on an empty grid"
+
+
+def test_lone_obstacle_cruises_to_its_end_and_stops():
+    traffic = ObstacleTraffic(CONFIG, [[0.0, 6.0]], [[0.0, -6.0]])
+    speeds = []
+    for _ in range(100):
+        speeds.append(np.linalg.norm(traffic.step(0.2)))
+    assert max(speeds) <= 1.0 + 1e-9 and np.median(speeds[:40]) > 0.95
+    np.testing.assert_allclose(traffic.positions[0], [0.0, -6.0], atol=0.05)
+    assert speeds[-1] < 1e-3
+
+
+def test_head_on_obstacles_give_way():
+    traffic = ObstacleTraffic(CONFIG, [[0.0, 5.0], [0.05, -5.0]], [[0.0, -5.0], [0.05, 5.0]])
+    closest = np.inf
+    for _ in range(120):
+        traffic.step(0.2)
+        closest = min(closest, np.linalg.norm(traffic.positions[0] - traffic.positions[1]))
+    assert closest > 1.0
+    np.testing.assert_allclose(traffic.positions, [[0.0, -5.0], [0.05, 5.0]], atol=0.3)

@@ -1,0 +1,78 @@
+"""Scene constants of the paper's three scenes: the one place they are written down (metres, s).
+
+Goal region at the top of the arena, obstacles crossing it from top to bottom, the vessel
+starting at the bottom. Values from the paper's Section 4.2.1 unless marked as our reading.
+"""
+
+from __future__ import annotations
+
+import math
+
+ARENA_HALF_SIZE_M = 10.0
+"""The arena is the square [-10, 10] m x [-10, 10] m; leaving it ends the episode as a failure
+(our addition: the paper does not say what happens at its edges)."""
+
+OBSTACLE_RADIUS_M = 0.5
+"""Radius of each dynamic obstacle (m)."""
+OBSTACLE_MAX_SPEED_M_S = 1.0
+"""Largest speed of an obstacle (m/s); obstacles cruise at it."""
+OBSTACLE_START_CENTRES_M = ((0.0, 6.0), (5.0, 5.0), (-5.0, 5.0))
+"""Centres of the squares the three obstacles start in."""
+OBSTACLE_END_CENTRES_M = ((0.0, -6.0), (-5.0, -5.0), (5.0, -5.0))
+"""Centres of the squares the obstacles head for. The paper prints (5, 5) for the last, the
+second start point; we read it as the mirror of the second end point so the paths cross."""
+OBSTACLE_SQUARE_SIDE_M = 2.0
+"""Side of the start and end squares (area 4 m^2)."""
+OBSTACLE_PARKING_M = ((100.0, 100.0), (105.0, 100.0), (110.0, 100.0))
+"""Where the obstacle bodies wait, far outside the arena, in the goal approaching scene."""
+
+CRUISE_SPEED_M_S = 1.0
+"""Speed the autopilot is asked to hold (m/s)."""
+ACTION_COURSES_RAD = tuple(math.radians(d) for d in (0.0, 45.0, 90.0, 135.0, 180.0))
+"""The five course commands (rad from +x, counter-clockwise), over the forward half plane."""
+
+USV_START_X_M = (-2.0, 2.0)
+"""Start x range of the vessel in the obstacle avoidance and main scenes."""
+USV_START_Y_M = -8.0
+"""Start y of the vessel in the obstacle avoidance and main scenes."""
+GOAL_SCENE_START_X_M = (-6.0, 6.0)
+"""Start x range of the vessel in the goal approaching scene."""
+GOAL_SCENE_START_Y_M = (-8.0, 4.0)
+"""Start y range of the vessel in the goal approaching scene."""
+USV_START_HEADING_RAD = math.pi / 2
+"""The vessel starts at rest, bow towards the goal region (north)."""
+
+GOAL_SIZE_M = (5.0, 1.0)
+"""Goal rectangle (width along x, height along y)."""
+GOAL_CENTRE_Y_M = 8.0
+"""y of the goal rectangle's centre."""
+GOAL_CENTRE_X_M = (-5.0, 5.0)
+"""Range of the goal centre's x."""
+
+NEAR_MISS_MARGIN_M = 0.05
+"""Near miss: centre distance within this margin beyond the sum of radii (1.0 < d < 1.05)."""
+
+CONTROL_TIMESTEP_S = 0.2
+"""Time between two decisions of the agent (s)."""
+PHYSICS_TIMESTEP_S = 0.04
+"""Physics substep in the scenes (s), 5 per control step; `simulate` defaults to the MJCF's
+0.01 s. On a 30 s full-rudder turn the two differ by 0.13% of the path length (0.01 s and a
+0.0025 s reference: 0.03%), a price worth the 2x faster environment step."""
+TIME_LIMIT_S = 60.0
+"""Episode time limit (s): a 17 m crossing takes 17 s at cruise speed, so a 20 m detour fits
+with room to spare."""
+MAX_CURRENT_M_S = 0.3
+"""Largest current speed drawn per episode in the current variant (m/s)."""
+NOISY_SENSOR_STD_M = 0.2
+"""Standard deviation of obstacle position noise in the noisy variant (m)."""
+
+OBSTACLE_ORCA_TIME_HORIZON_S = 2.0
+"""ORCA time horizon among obstacles (s)."""
+OBSTACLE_ORCA_NEIGHBOR_DIST_M = 6.0
+"""ORCA neighbour distance among obstacles (m)."""
+OBSTACLE_ORCA_SAFETY_MARGIN_M = 0.05
+"""Extra radius ORCA keeps between obstacles so that discrete steps never let them touch (m)."""
+ASTAR_GRID_RESOLUTION_M = 1.0
+"""Cell size of the A* grid over the arena (m)."""
+PATH_LOOKAHEAD_M = 1.5
+"""Pure-pursuit look-ahead along an obstacle's A* path (m)."""
