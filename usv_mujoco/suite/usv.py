@@ -41,7 +41,7 @@ case that applies counts:
 | scene (eq.) | collision d <= 1 | success | near miss 1 < d < 1.05 | otherwise               |
 |-------------|------------------|---------|------------------------|-------------------------|
 | OA (6)      | -2               | +1.5    | -0.5                   | 0.3 (y - y_prev) - 0.015  |
-| GA (7)      | n/a              | +1.5    | n/a                    | 0.2 (d_prev - d) - 0.005  |
+| GA (7)      | n/a (edge: -1.5) | +1.5    | n/a                    | 0.2 (d_prev - d) - 0.005  |
 | main (8)    | -1.5             | +1.5    | -0.5                   | 0.5 (d_prev - d) - 0.005  |
 
 A collision is penalised on the step it begins. Leaving the arena counts as a collision with
@@ -328,8 +328,10 @@ class EpisodeFlags:
     """The vessel got above every obstacle's y before any collision (avoidance success)."""
     path_length_m: float = 0.0
     """Distance the vessel travelled over ground."""
+    steps: int = 0
+    """Control steps taken."""
     time_s: float = 0.0
-    """Episode time elapsed."""
+    """Episode time elapsed (s)."""
     time_to_goal_s: float = math.nan
     """Time at which the goal was reached (NaN if not reached)."""
     min_clearance_m: float = math.inf
@@ -390,6 +392,8 @@ class USVTask(base.Task):
         self.flags = EpisodeFlags(scene_name)
         self.reward_terms: dict[str, float] = {}
         self.last_course_rad = scene.USV_START_HEADING_RAD
+        """Course (rad) commanded at the last step."""
+        self._course_override: float | None = None
         super().__init__(random=random)
 
     # -- episode set-up ------------------------------------------------------------------------
@@ -441,20 +445,30 @@ class USVTask(base.Task):
         self._reward = 0.0
         self._terminal = False
         self.last_course_rad = scene.USV_START_HEADING_RAD
+        self._course_override = None
 
     # -- stepping ------------------------------------------------------------------------------
+    def override_next_course(self, course_rad: float) -> None:
+        """Use this course (rad) instead of the next discrete action's, for one step.
+
+        For planners that command continuous courses (A* + ORCA): set it, then call
+        ``env.step`` with any valid action, which is then validated but not used.
+        """
+        course = float(course_rad)
+        if not math.isfinite(course):
+            raise ValueError(f"course must be a finite angle in radians, got {course_rad!r}")
+        self._course_override = course
+
     def before_step(self, action, physics: Physics) -> None:
         index = validate_action(action)
         course = scene.ACTION_COURSES_RAD[index]
+        if self._course_override is not None:
+            course, self._course_override = self._course_override, None
         self.last_course_rad = course
         self.set_course(course, physics)
 
     def set_course(self, course_rad: float, physics: Physics) -> None:
-        """Command a course (rad) at cruise speed and move the obstacles for one control step.
-
-        `before_step` calls it for the discrete actions; planners with continuous courses
-        (A* + ORCA) call it directly.
-        """
+        """Command a course (rad) at cruise speed and move the obstacles for one control step."""
         dynamics = physics.dynamics
         _, _, psi = dynamics.pose()
         thrust = self.autopilot.command(
@@ -470,7 +484,8 @@ class USVTask(base.Task):
         flags = self.flags
         last = self._own_history[-1]
         flags.path_length_m += math.hypot(own[0] - last[0], own[1] - last[1])
-        flags.time_s += scene.CONTROL_TIMESTEP_S
+        flags.steps += 1
+        flags.time_s = flags.steps * scene.CONTROL_TIMESTEP_S
         self._own_history.append(own)
         contact_distance = self.vessel.hull_radius + scene.OBSTACLE_RADIUS_M
         nearest = math.inf

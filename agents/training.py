@@ -1,0 +1,274 @@
+"""A generic, resumable episode loop for a learner on a ``dm_env.Environment``.
+
+Outputs in ``out_dir``: ``metrics.csv`` (one row per episode), ``checkpoint.pt`` (everything
+needed to continue) and, at the end, ``learning_curve.png``. Every file is written atomically,
+and ``metrics.csv`` is rewritten together with each checkpoint, so after a crash the two always
+describe the same episodes.
+
+Exact resumption: a run of n episodes and a run of k episodes resumed to n write the same
+``metrics.csv`` apart from the ``wall_time_s`` column. This needs every random source to be
+restored: the learner's state (including its RNGs and replay buffer), the torch RNG, and the
+environment's randomness, which ``dm_env`` has no API for. Pass ``seed_env`` to reseed the
+environment before every episode from ``(seed, episode)``; without it resumption is exact only
+for environments whose episodes do not depend on earlier ones.
+
+``tqdm`` and ``matplotlib`` are imported inside the functions that use them, so the rest of the
+library imports with torch, numpy and dm_env alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+import dm_env
+import numpy as np
+import torch
+
+from agents.checkpoint import (
+    CheckpointError,
+    atomic_write_bytes,
+    atomic_write_text,
+    load_checkpoint,
+    save_checkpoint,
+)
+
+CHECKPOINT = "checkpoint.pt"
+METRICS = "metrics.csv"
+LEARNING_CURVE = "learning_curve.png"
+WALL_TIME_COLUMNS = ("wall_time_s",)
+"""Columns of metrics.csv that legitimately differ between otherwise identical runs."""
+_FORMAT = "agents.training/1"
+_CHECKPOINT_KEYS = ("format", "seed", "learner", "metrics", "elapsed_s", "torch_rng")
+
+
+class Learner(Protocol):
+    """What ``train`` needs from a learner (``DQNAgent`` implements it)."""
+
+    @property
+    def epsilon(self) -> float: ...
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> int: ...
+
+    def observe(
+        self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, discount: float
+    ) -> float | None: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+def flatten_observation(observation: Any) -> np.ndarray:
+    """An array, or a mapping of arrays concatenated in iteration order, as flat float32."""
+    if isinstance(observation, Mapping):
+        parts = [np.asarray(v, dtype=np.float32).ravel() for v in observation.values()]
+        return np.concatenate(parts)
+    return np.asarray(observation, dtype=np.float32).ravel()
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """Seed for episode ``episode`` of a run seeded ``seed`` (independent of all other episodes)."""
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over the last ``window`` values (fewer at the start)."""
+    values = np.asarray(values, dtype=np.float64)
+    sums = np.concatenate([[0.0], np.cumsum(values)])
+    ends = np.arange(1, len(values) + 1)
+    counts = np.minimum(ends, window)
+    return (sums[ends] - sums[ends - counts]) / counts
+
+
+def train(
+    env: dm_env.Environment,
+    learner: Learner,
+    episodes: int,
+    *,
+    out_dir: str | Path,
+    flatten: Callable[[Any], np.ndarray] = flatten_observation,
+    act: Callable[[Any], tuple[int, int]] | None = None,
+    episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None,
+    seed_env: Callable[[dm_env.Environment, int], None] | None = None,
+    on_episode_start: Callable[[], None] | None = None,
+    seed: int = 0,
+    checkpoint_every: int = 10,
+    resume: bool = False,
+    progress: bool = True,
+    rolling_window: int = 100,
+) -> list[dict[str, Any]]:
+    """Train ``learner`` until ``episodes`` episodes are done; returns all metrics rows.
+
+    Args:
+      env: the environment; its observations go through ``flatten`` before the learner.
+      learner: acts on and learns from flat observations.
+      episodes: total number of episodes, counting those of a resumed checkpoint.
+      out_dir: where metrics.csv, checkpoint.pt and learning_curve.png are written.
+      flatten: raw observation -> flat float32 learner observation.
+      act: optional ``raw observation -> (env_action, learner_action)`` replacing
+        ``learner.act(flatten(obs), explore=True)``; e.g. ``EnsembleAgent.explore_act``, which
+        executes a sub-agent's action while the learner learns the sub-agent index.
+      episode_info: ``env -> {name: scalar}`` called after each episode; the values become
+        extra metric columns. A ``success`` entry drives the rolling success shown and plotted.
+      seed_env: ``(env, episode_seed)`` called before each reset, for exact resumption.
+      on_episode_start: called before each episode (e.g. ``EnsembleAgent.reset``).
+      seed: run seed, for ``seed_env``; a checkpoint only resumes a run with the same seed.
+      checkpoint_every: also checkpoint every this many episodes (0: only at the end and on
+        KeyboardInterrupt).
+      resume: continue from ``out_dir/checkpoint.pt`` if it exists (a fresh start if not).
+        Without ``resume`` an existing checkpoint is an error rather than silently overwritten.
+      progress: show a tqdm bar with the episode, its return and the rolling success.
+      rolling_window: episodes in the rolling success / return means.
+
+    On KeyboardInterrupt the current state is checkpointed and the interrupt re-raised, so the
+    caller still stops. That checkpoint keeps what the learner learned during the unfinished
+    episode, which is rerun on resume: unlike resuming from a periodic or final checkpoint,
+    the continued run is then not bit-identical to an uninterrupted one.
+
+    Raises:
+      CheckpointError: the checkpoint is unreadable or belongs to another learner or seed.
+      FileExistsError: ``out_dir`` holds a checkpoint and ``resume`` is False.
+    """
+    out_dir = Path(out_dir)
+    checkpoint_path = out_dir / CHECKPOINT
+    rows: list[dict[str, Any]] = []
+    elapsed = 0.0
+    if checkpoint_path.exists() and not resume:
+        raise FileExistsError(f"{checkpoint_path} exists: pass resume=True or use another out_dir")
+    if resume and checkpoint_path.exists():
+        rows, elapsed = _restore(checkpoint_path, learner, seed)
+    clock_zero = time.perf_counter() - elapsed
+
+    def save() -> None:
+        save_checkpoint(
+            checkpoint_path,
+            {
+                "format": _FORMAT,
+                "seed": seed,
+                "learner": learner.state_dict(),
+                "metrics": rows,
+                "elapsed_s": time.perf_counter() - clock_zero,
+                "torch_rng": torch.get_rng_state(),
+            },
+        )
+        _write_metrics(out_dir / METRICS, rows)
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=episodes, initial=len(rows), disable=not progress, unit="episode")
+    try:
+        while len(rows) < episodes:
+            episode = len(rows)
+            if on_episode_start is not None:
+                on_episode_start()
+            if seed_env is not None:
+                seed_env(env, episode_seed(seed, episode))
+            row = _run_episode(env, learner, flatten, act)
+            row = {"episode": episode, **row}
+            if episode_info is not None:
+                row.update({k: _python_scalar(v) for k, v in episode_info(env).items()})
+            row["wall_time_s"] = time.perf_counter() - clock_zero
+            rows.append(row)
+            bar.update(1)
+            bar.set_postfix(_postfix(rows, rolling_window), refresh=False)
+            if checkpoint_every and len(rows) % checkpoint_every == 0 and len(rows) < episodes:
+                save()
+    except KeyboardInterrupt:
+        save()
+        raise
+    finally:
+        bar.close()
+    save()
+    _write_learning_curve(out_dir / LEARNING_CURVE, rows, rolling_window)
+    return rows
+
+
+def _run_episode(
+    env: dm_env.Environment,
+    learner: Learner,
+    flatten: Callable[[Any], np.ndarray],
+    act: Callable[[Any], tuple[int, int]] | None,
+) -> dict[str, Any]:
+    timestep = env.reset()
+    obs = flatten(timestep.observation)
+    episode_return, steps = 0.0, 0
+    while not timestep.last():
+        if act is None:
+            env_action = learner_action = learner.act(obs, explore=True)
+        else:
+            env_action, learner_action = act(timestep.observation)
+        timestep = env.step(env_action)
+        next_obs = flatten(timestep.observation)
+        reward = float(timestep.reward)
+        learner.observe(obs, learner_action, reward, next_obs, float(timestep.discount))
+        obs = next_obs
+        episode_return += reward
+        steps += 1
+    return {"return": episode_return, "steps": steps, "epsilon": learner.epsilon}
+
+
+def _restore(path: Path, learner: Learner, seed: int) -> tuple[list[dict[str, Any]], float]:
+    state = load_checkpoint(path, required_keys=_CHECKPOINT_KEYS)
+    if state["format"] != _FORMAT:
+        raise CheckpointError(path, f"format {state['format']!r} is not {_FORMAT!r}")
+    if state["seed"] != seed:
+        raise CheckpointError(path, f"was written by a run with seed {state['seed']}, not {seed}")
+    try:
+        learner.load_state_dict(state["learner"])
+    except (KeyError, ValueError, RuntimeError, TypeError) as exc:
+        raise CheckpointError(
+            path, f"does not match this learner ({type(exc).__name__}: {exc})"
+        ) from exc
+    torch.set_rng_state(state["torch_rng"])
+    return list(state["metrics"]), float(state["elapsed_s"])
+
+
+def _python_scalar(value: Any) -> Any:
+    """numpy scalars -> Python scalars, so rows stay loadable with ``weights_only=True``."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _postfix(rows: list[dict[str, Any]], window: int) -> dict[str, str]:
+    postfix = {"return": f"{rows[-1]['return']:.2f}"}
+    if "success" in rows[-1]:
+        recent = [float(r["success"]) for r in rows[-window:]]
+        postfix["success"] = f"{np.mean(recent):.2f}"
+    return postfix
+
+
+def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
+    columns = list(dict.fromkeys(key for row in rows for key in row))
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, text.getvalue())
+
+
+def _write_learning_curve(path: Path, rows: list[dict[str, Any]], window: int) -> None:
+    """Return per episode (and its rolling mean) above rolling success, if recorded."""
+    from matplotlib.figure import Figure  # no pyplot: no global backend state, Agg canvas
+
+    episodes = [r["episode"] for r in rows]
+    returns = [r["return"] for r in rows]
+    has_success = bool(rows) and "success" in rows[-1]
+    fig = Figure(figsize=(7, 5 if has_success else 3), layout="constrained")
+    axes = fig.subplots(2 if has_success else 1, 1, sharex=True, squeeze=False)[:, 0]
+    axes[0].plot(episodes, returns, lw=0.6, alpha=0.4, label="return")
+    axes[0].plot(episodes, rolling_mean(returns, window), label=f"rolling mean ({window})")
+    axes[0].set_ylabel("episode return")
+    axes[0].legend(loc="lower right")
+    if has_success:
+        success = [float(r.get("success", np.nan)) for r in rows]
+        axes[1].plot(episodes, rolling_mean(success, window))
+        axes[1].set_ylim(-0.05, 1.05)
+        axes[1].set_ylabel(f"rolling success ({window})")
+    axes[-1].set_xlabel("episode")
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=100)
+    atomic_write_bytes(path, png.getvalue())

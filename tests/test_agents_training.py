@@ -1,0 +1,204 @@
+"""The generic training loop on a toy corridor: learning, exact resumption, damaged checkpoints."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+
+import dm_env
+import numpy as np
+import pytest
+import torch
+from dm_env import specs
+
+from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from agents.dqn import DQNAgent, DQNConfig
+from agents.ensemble import EnsembleAgent
+from agents.training import WALL_TIME_COLUMNS, flatten_observation, rolling_mean, train
+
+
+class Corridor(dm_env.Environment):
+    """Cells 0..length-1, start uniformly in {0, 1, 2}; action 1 steps right, 0 left.
+
+    Reaching the last cell ends the episode with reward +1 (discount 0); every other step
+    costs 0.01; after ``time_limit`` steps the episode is truncated (discount 1).
+    """
+
+    def __init__(self, length: int = 6, time_limit: int = 20, interrupt_at: int | None = None):
+        self.length, self.time_limit, self.interrupt_at = length, time_limit, interrupt_at
+        self.rng = np.random.default_rng(12345)
+        self.total_steps = 0
+        self.reached = False
+
+    def reset(self) -> dm_env.TimeStep:
+        self.position, self.t, self.reached = int(self.rng.integers(0, 3)), 0, False
+        return dm_env.restart(self._observation())
+
+    def step(self, action: int) -> dm_env.TimeStep:
+        self.total_steps += 1
+        if self.total_steps == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.position = min(max(self.position + (1 if action == 1 else -1), 0), self.length - 1)
+        self.t += 1
+        if self.position == self.length - 1:
+            self.reached = True
+            return dm_env.termination(1.0, self._observation())
+        if self.t >= self.time_limit:
+            return dm_env.truncation(-0.01, self._observation())
+        return dm_env.transition(-0.01, self._observation())
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return {"position": np.eye(self.length, dtype=np.float32)[self.position]}
+
+    def observation_spec(self) -> dict[str, specs.Array]:
+        return {"position": specs.Array((self.length,), np.float32, "position")}
+
+    def action_spec(self) -> specs.DiscreteArray:
+        return specs.DiscreteArray(2)
+
+
+def seed_corridor(env: Corridor, seed: int) -> None:
+    env.rng = np.random.default_rng(seed)
+
+
+def success(env: Corridor) -> dict[str, bool]:
+    return {"success": env.reached}
+
+
+CONFIG = DQNConfig(
+    learning_rate=2e-3, hidden_sizes=(32,), batch_size=32, gamma=0.95, buffer_capacity=2000,
+    learning_starts=64, epsilon_decay_steps=300, epsilon_end=0.02, target_update_interval=25,
+    beta_anneal_steps=600, seed=1,
+)  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def _single_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _run(out_dir, episodes, *, resume=False, env=None, config=CONFIG, **kwargs):
+    return train(
+        env or Corridor(), DQNAgent(6, 2, config), episodes, out_dir=out_dir,
+        episode_info=success, seed_env=seed_corridor, seed=5, checkpoint_every=2,
+        resume=resume, progress=False, **kwargs,
+    )  # fmt: skip
+
+
+def _metrics_without_wall_time(path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return [
+            {k: v for k, v in r.items() if k not in WALL_TIME_COLUMNS} for r in csv.DictReader(f)
+        ]
+
+
+def test_dqn_learns_the_corridor(tmp_path):
+    env, agent = Corridor(), DQNAgent(6, 2, CONFIG)
+    rows = train(
+        env, agent, 45, out_dir=tmp_path, episode_info=success, seed_env=seed_corridor,
+        progress=False,
+    )  # fmt: skip
+    assert agent.counters.env_steps < 800  # "a few hundred steps"
+    greedy = [agent.act(np.eye(6, dtype=np.float32)[p]) for p in range(5)]
+    assert greedy == [1, 1, 1, 1, 1]
+    assert all(r["success"] for r in rows[-10:])
+    assert (tmp_path / "metrics.csv").is_file() and (tmp_path / "learning_curve.png").is_file()
+    header = (tmp_path / "metrics.csv").read_text().splitlines()[0]
+    assert header == "episode,return,steps,epsilon,success,wall_time_s"
+
+
+def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
+    class Constant:
+        def __init__(self, action: int) -> None:
+            self.q = np.eye(2)[action]
+
+        def q_values(self, obs: np.ndarray) -> np.ndarray:
+            return self.q
+
+    main = DQNAgent(6, 2, CONFIG)
+    ensemble = EnsembleAgent(
+        main, [Constant(0), Constant(1)], [flatten_observation] * 2, flatten_observation,
+        names=("LEFT", "RIGHT"),
+    )  # fmt: skip
+    train(
+        Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_view,
+        act=ensemble.explore_act, on_episode_start=ensemble.reset, episode_info=success,
+        seed_env=seed_corridor, progress=False,
+    )  # fmt: skip
+    ensemble.reset()
+    obs = {"position": np.eye(6, dtype=np.float32)[2]}
+    assert ensemble.act(obs) == 1 and ensemble.choice_names() == ["RIGHT"]
+
+
+def test_resumed_run_equals_uninterrupted(tmp_path):
+    config = dataclasses.replace(CONFIG, learning_starts=16)
+    full = _run(tmp_path / "full", 8, config=config)
+    _run(tmp_path / "split", 3, config=config)
+    resumed = _run(tmp_path / "split", 8, resume=True, config=config)
+    assert [r["return"] for r in full] == [r["return"] for r in resumed]
+    expected = _metrics_without_wall_time(tmp_path / "full" / "metrics.csv")
+    assert _metrics_without_wall_time(tmp_path / "split" / "metrics.csv") == expected
+    assert len(expected) == 8 and sum(r["steps"] for r in full) > 16  # updates did happen
+    for name in ("full", "split"):  # identical learner state at the end, too
+        state = load_checkpoint(tmp_path / name / "checkpoint.pt")
+        assert (
+            state["learner"]["counters"]
+            == load_checkpoint(tmp_path / "full" / "checkpoint.pt")["learner"]["counters"]
+        )
+
+
+def test_keyboard_interrupt_checkpoints_and_reraises(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, 50, env=Corridor(interrupt_at=70))
+    state = load_checkpoint(tmp_path / "checkpoint.pt")
+    done = len(state["metrics"])
+    assert done >= 1 and state["learner"]["counters"]["env_steps"] == 69
+    assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == done
+    rows = _run(tmp_path, done + 2, resume=True)
+    assert [r["episode"] for r in rows] == list(range(done + 2))
+
+
+def test_existing_checkpoint_needs_resume(tmp_path):
+    _run(tmp_path, 1)
+    with pytest.raises(FileExistsError, match="resume=True"):
+        _run(tmp_path, 2)
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]), "truncated or"),
+        (lambda p: p.write_bytes(b"\x00garbage" * 100), "truncated or corrupted"),
+        (lambda p: p.write_bytes(b""), "truncated or corrupted"),
+        (lambda p: save_checkpoint(p, {"format": "x"}), "missing entries"),
+        (lambda p: p.unlink(), "does not exist"),
+    ],
+)
+def test_damaged_checkpoint_raises_checkpoint_error_naming_file(tmp_path, damage, message):
+    _run(tmp_path, 2)
+    path = tmp_path / "checkpoint.pt"
+    damage(path)
+    with pytest.raises(CheckpointError, match=message) as info:
+        if path.exists():
+            _run(tmp_path, 4, resume=True)
+        else:
+            load_checkpoint(path)
+    assert str(path) in str(info.value)
+
+
+def test_checkpoint_of_another_learner_or_seed(tmp_path):
+    _run(tmp_path, 2)
+    other = dataclasses.replace(CONFIG, hidden_sizes=(8, 8))
+    with pytest.raises(CheckpointError, match="does not match this learner") as info:
+        _run(tmp_path, 4, resume=True, config=other)
+    assert str(tmp_path / "checkpoint.pt") in str(info.value)
+    with pytest.raises(CheckpointError, match="seed 5, not 6"):
+        train(Corridor(), DQNAgent(6, 2, CONFIG), 4, out_dir=tmp_path, seed=6, resume=True,
+              progress=False)  # fmt: skip
+
+
+def test_rolling_mean():
+    np.testing.assert_allclose(rolling_mean(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
