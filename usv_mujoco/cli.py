@@ -65,11 +65,45 @@ def _evaluate(args: argparse.Namespace) -> int:
         from usv_mujoco.render import replay_to_html
 
         out = Path(args.replay_dir)
+        out.mkdir(parents=True, exist_ok=True)
         for method in args.methods:
             for i in range(args.replays):
                 path = out / f"{args.task}_{method}_episode{i}.html"
                 replay_to_html(method, args.task, episode_seed(args.seed, i), path, args.policies)
                 print(f"replay: {path}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from usv_mujoco.reproduce import ReproduceConfig, command_line, run
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    report = run(ReproduceConfig(
+        out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
+        seed=args.seed, train=args.train, train_episodes=args.train_episodes,
+        workers=args.workers, replays=args.replays, progress=not args.quiet,
+        command=command_line(args.argv),
+    ))
+    print(f"report: {report}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from usv_mujoco.render import html_from_npz, replay_to_html
+
+    if args.from_npz:
+        path = html_from_npz(args.from_npz, args.out)
+        print(f"replay: {path}")
+        return 0
+    if not args.method:
+        raise ValueError("give --method (or --from a saved .npz recording)")
+    recording = replay_to_html(args.method, args.task, episode_seed(args.seed, args.episode),
+                               args.out, args.policies)
+    if args.save_npz:
+        recording.save_npz(args.save_npz)
+    outcome = "success" if recording.flags.get("success") else "no success"
+    print(f"replay: {args.out} ({recording.steps} steps, {outcome})")
     return 0
 
 
@@ -99,7 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="run methods on the same seeded episodes")
     evaluate.add_argument(
         "--methods", type=_methods_list,
-        default=[m for m in EVALUATION_METHODS if m != "random"],
+        default=["ensemble", "linear_voting", "rank_voting", "per_ddqn", "dueling_dqn",
+                 "astar_orca"],
         help=f"comma-separated, from {','.join(EVALUATION_METHODS)}",
     )
     evaluate.add_argument("--episodes", type=int, default=1000)
@@ -114,6 +149,37 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--replay-dir", default="replays", help="where replays go")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(run=_evaluate)
+
+    reproduce = commands.add_parser("reproduce", help="the main job: tables, plots, replays")
+    reproduce.add_argument("--out", required=True, help="report directory (reused on rerun)")
+    reproduce.add_argument("--train", action="store_true",
+                           help="train every method from scratch first")
+    reproduce.add_argument("--episodes", type=int, default=1000,
+                           help="evaluation episodes on path_planning")
+    reproduce.add_argument("--variant-episodes", type=int, default=200,
+                           help="evaluation episodes on each beyond-the-paper variant")
+    reproduce.add_argument("--train-episodes", type=int, default=None,
+                           help="with --train: episodes per method (default: the paper's)")
+    reproduce.add_argument("--seed", type=int, default=0)
+    reproduce.add_argument("--workers", type=int, default=default_workers())
+    reproduce.add_argument("--replays", type=int, default=1,
+                           help="HTML replays of the first K episodes per method")
+    reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
+    reproduce.set_defaults(run=_reproduce)
+
+    replay = commands.add_parser("replay", help="write a self-contained HTML replay (meshcat)")
+    replay.add_argument("--method", choices=EVALUATION_METHODS,
+                        help="who drives; 'random' needs no policies")
+    replay.add_argument("--task", default="path_planning")
+    replay.add_argument("--seed", type=int, default=0,
+                        help="evaluation seed; with --episode the same scene evaluate used")
+    replay.add_argument("--episode", type=int, default=0)
+    replay.add_argument("--out", required=True, help="HTML file to write")
+    replay.add_argument("--policies", default=None)
+    replay.add_argument("--save-npz", default=None, help="also save the recording here")
+    replay.add_argument("--from", dest="from_npz", default=None,
+                        help="render a saved .npz recording instead of playing an episode")
+    replay.set_defaults(run=_replay)
     return parser
 
 

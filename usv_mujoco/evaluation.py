@@ -50,6 +50,8 @@ class EpisodeResult:
 
     episode: int
     success: bool
+    """The task's own success: path planning (goal, no collision) in the main scenes,
+    avoidance or goal reaching in the sub-target scenes."""
     goal_reached: bool
     collided: bool
     path_length_m: float
@@ -106,19 +108,25 @@ def run_episode(
 
 
 def _evaluate_chunk(
-    method: str, task: str, seed: int, episodes: Sequence[int], policies_dir: str | None
+    method: str,
+    task: str,
+    seed: int,
+    episodes: Sequence[int],
+    policies_dir: str | None,
+    task_kwargs: dict[str, Any],
 ) -> list[EpisodeResult]:
     import torch
 
     torch.set_num_threads(1)
-    env = suite.load("usv", task, task_kwargs={"random": 0, "terminate_on_collision": False})
+    kwargs = {**task_kwargs, "random": 0, "terminate_on_collision": False}
+    env = suite.load("usv", task, task_kwargs=kwargs)
     policy = methods_module.load_method(method, policies_dir, seed=seed)
     results = []
     for i in episodes:
         flags, timesteps = run_episode(env, policy, episode_seed(seed, i))
         results.append(EpisodeResult(
             episode=i,
-            success=flags.path_planning_success,
+            success=flags.success,
             goal_reached=flags.goal_reached,
             collided=flags.collided,
             path_length_m=flags.path_length_m,
@@ -168,9 +176,11 @@ def evaluate(
     workers: int | None = None,
     policies_dir: str | Path | None = None,
     progress: bool = False,
+    task_kwargs: dict[str, Any] | None = None,
 ) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
+    ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies.
     Returns the report ``{"task", "seed", "episodes", "methods": {name: metrics}}`` and the
     per-episode results of each method.
     """
@@ -189,6 +199,7 @@ def evaluate(
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     policies = None if policies_dir is None else str(policies_dir)
+    task_kwargs = dict(task_kwargs or {})
     for method in methods:  # fail early, in this process, on missing or mismatched policies
         methods_module.load_method(method, policies, seed=seed)
 
@@ -205,13 +216,15 @@ def evaluate(
                desc=f"evaluate {task}")
     if workers == 1:
         for method, eps in jobs:
-            per_method[method].extend(_evaluate_chunk(method, task, seed, eps, policies))
+            per_method[method].extend(
+                _evaluate_chunk(method, task, seed, eps, policies, task_kwargs)
+            )
             bar.update(len(eps))
     else:
         context = multiprocessing.get_context("spawn")
         with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
             futures = {
-                pool.submit(_evaluate_chunk, method, task, seed, eps, policies): method
+                pool.submit(_evaluate_chunk, method, task, seed, eps, policies, task_kwargs): method
                 for method, eps in jobs
             }
             for future in concurrent.futures.as_completed(futures):

@@ -130,9 +130,10 @@ TRAINING = {
 epsilon decay to explore it; the dueling DQN is the paper's plain dueling baseline (no PER)."""
 
 EVALUATION_METHODS = (
-    "ensemble", "linear_voting", "rank_voting", "per_ddqn", "dueling_dqn", "astar_orca", "random"
+    "ensemble", "linear_voting", "rank_voting", "per_ddqn", "dueling_dqn", "astar_orca",
+    "random", *SUB_AGENTS,
 )
-"""Methods `load_method` builds for evaluation."""
+"""Methods `load_method` builds for evaluation (the sub-agents for their own scenes)."""
 
 
 def _check_method(method: str, valid: Sequence[str]) -> None:
@@ -185,11 +186,11 @@ class _BestPolicyKeeper:
     """
 
     def __init__(self, act, task: str, seed: int, every: int, out: Path, learner, manifest,
-                 start_episode: int, total: int) -> None:
+                 start_episode: int, total: int, task_kwargs: dict[str, Any]) -> None:
         self.act, self.seed, self.every, self.out = act, seed, every, out
         self.learner, self.manifest = learner, manifest
         self.episode, self.total = start_episode, total
-        self.env = make_env(task, 0, terminate_on_collision=False)
+        self.env = make_env(task, 0, **{**task_kwargs, "terminate_on_collision": False})
         saved = out / "manifest.json"
         self.best = json.loads(saved.read_text())["validation_success"] if saved.exists() else -1
 
@@ -236,10 +237,12 @@ def train_method(
     checkpoint_every: int = 25,
     validate_every: int | None = None,
     command: str | None = None,
+    task_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train ``method`` into ``out_dir``; the best-validated policy lands in ``out_dir/policy``.
 
-    The ensemble needs trained sub-agents from ``policies_dir`` (default: the shipped ones).
+    ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). The ensemble needs
+    trained sub-agents from ``policies_dir`` (default: the shipped ones).
     Returns the manifest written with the policy.
     """
     _check_method(method, list(TRAINING))
@@ -252,7 +255,8 @@ def train_method(
     torch.manual_seed(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    env = make_env(spec.task, seed)
+    task_kwargs = dict(task_kwargs or {})
+    env = make_env(spec.task, seed, **task_kwargs)
     view = scene_view(spec.scene)
     obs_dim = view.size(env.observation_spec())
     config = dataclasses.replace(spec.config, seed=seed)
@@ -282,14 +286,14 @@ def train_method(
         ensemble = EnsembleAgent(learner, subs, sub_views, view, SUB_AGENT_NAMES)
         keeper = _BestPolicyKeeper(lambda obs: ensemble.act(obs), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes)
+                                   done, episodes, task_kwargs)
         rows = train(env, learner, episodes, act=ensemble.explore_act,
                      on_episode_start=ensemble.reset, episode_info=keeper, **common)
     else:
         learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
         keeper = _BestPolicyKeeper(lambda obs: learner.act(view(obs)), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes)
+                                   done, episodes, task_kwargs)
         rows = train(env, learner, episodes, episode_info=keeper, **common)
     recent = rows[-100:]
     final = json.loads((out_dir / "policy" / "manifest.json").read_text())
@@ -379,7 +383,7 @@ def load_method(method: str, policies_dir: str | Path | None = None, seed: int =
         from usv_mujoco.planners import AStarOrcaPlanner
 
         return AStarOrcaPlanner()
-    if method in ("per_ddqn", "dueling_dqn"):
+    if method in ("per_ddqn", "dueling_dqn", *SUB_AGENTS):
         q, view = _load_checked(policies_dir, method)
         return QPolicy(q, view)
     subs, sub_views = load_sub_agents(policies_dir)

@@ -1,0 +1,444 @@
+"""A recorded episode as one self-contained HTML file: a meshcat scene that plays on open.
+
+The scene is built in a short-lived meshcat server on loopback and exported with
+`meshcat.Visualizer.static_html`, which inlines the viewer (three.js) and every drawing
+command as ``data:`` URLs: the file loads nothing from the network and opens from disk.
+
+What it shows, seen from above (north up, orthographic-looking camera over the 20 m arena):
+the arena water and its border, the goal rectangle (green), the obstacles (red) moving along
+their full paths (drawn faint), the vessel (orange hull outline from the model) and the trail
+of its path so far, coloured by the ensemble's sub-agent choice (CA, TA) when the recording
+has choices. An overlay names the task, method, seed and outcome and shows the episode time.
+
+The meshcat server (``python -m meshcat.servers.zmqserver``) picks its ports by trying 6000
+(zmq, on 127.0.0.1) and 7000 (web) upwards until a bind succeeds, so concurrent writers get
+different ports. ``Visualizer.close`` is broken in meshcat 0.3.2, so the server process is
+started here and killed in a ``finally``, whatever happens; nothing is left running.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import math
+import os
+import select
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as g
+import meshcat.transformations as tf
+import numpy as np
+import zmq
+from meshcat.animation import Animation
+from meshcat.visualizer import ViewerWindow
+
+from usv_mujoco.render._files import atomic_write, check_target
+from usv_mujoco.render.recording import Recording
+from usv_mujoco.suite import scene
+
+SEA = 0x0D2B45
+"""Background: the water outside the arena."""
+WATER = 0x2A6F97
+"""The arena's water."""
+GRID = 0x4A8DB7
+"""Grid lines every `GRID_SPACING_M`."""
+BORDER = 0xE8F1F8
+"""The arena's edge."""
+GOAL = 0x33CC4D
+"""The goal rectangle."""
+OBSTACLE = 0xCC2626
+"""Obstacles (the MJCF's obstacle material)."""
+OBSTACLE_PATH = 0xD98C99
+"""Obstacles' full paths: a faint, thin red."""
+HULL = 0xF27319
+"""The vessel's hull (the MJCF's hull material)."""
+TRAIL = 0xFFE14D
+"""The vessel's trail when the recording has no sub-agent choices."""
+CHOICE_COLOURS = (0x00E5FF, 0xFF3DD6)
+"""Trail colour per sub-agent choice: CA cyan, TA magenta."""
+COLLISION = 0xFFFFFF
+"""Ring marking where a collision began."""
+
+GRID_SPACING_M = 5.0
+BORDER_WIDTH_M = 0.08
+TRAIL_WIDTH_M = 0.12
+OBSTACLE_PATH_WIDTH_M = 0.05
+COLLISION_RING_RADIUS_M = 0.8
+COLLISION_RING_WIDTH_M = 0.1
+HULL_BASE_M = 0.04
+"""Height of the hull's bottom face: above the trail (z 0.02), so the trail passes under it."""
+HULL_HEIGHT_M = 0.15
+OBSTACLE_HEIGHT_M = 0.3
+CAMERA_FOV_DEG = 30.0
+"""Narrow field of view from far above: nearly orthographic."""
+VIEW_HALF_SIZE_M = scene.ARENA_HALF_SIZE_M + 2.0
+"""Half the height of the view at the water (m): the arena and a 2 m margin for the captions."""
+SERVER_TIMEOUT_S = 60.0
+"""Longest wait for one answer of the meshcat server."""
+
+
+def write_html(
+    recording: Recording, path: str | os.PathLike[str], fps: float | None = None
+) -> Path:
+    """Write ``recording`` as a self-contained HTML replay at ``path``, atomically.
+
+    ``fps``: animation frames per second (default: real time, 1 / control timestep). The
+    target is checked before rendering, so a bad path fails fast with a clear error.
+    """
+    check_target(path)
+    text = render_html(recording, fps)
+    return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+
+
+def render_html(recording: Recording, fps: float | None = None) -> str:
+    """The HTML replay of ``recording`` as a string."""
+    fps = 1.0 / recording.control_timestep_s if fps is None else float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a positive number, got {fps}")
+    with _visualizer() as vis:
+        _draw_scene(vis, recording)
+        vis.set_animation(_animation(vis, recording, fps), play=True, repetitions=1)
+        page = vis.static_html()
+    return _add_overlay(page, recording, fps)
+
+
+class _QuietWindow(ViewerWindow):
+    """A meshcat window on a server started elsewhere: no URL printed, answers time out."""
+
+    def __init__(self, zmq_url: str) -> None:
+        self.zmq_url = zmq_url
+        self.connect_zmq()
+
+    def connect_zmq(self) -> None:
+        self.zmq_socket = self.context.socket(zmq.REQ)
+        timeout_ms = int(SERVER_TIMEOUT_S * 1000)
+        self.zmq_socket.setsockopt(zmq.RCVTIMEO, timeout_ms)
+        self.zmq_socket.setsockopt(zmq.SNDTIMEO, timeout_ms)
+        self.zmq_socket.setsockopt(zmq.LINGER, 0)
+        self.zmq_socket.connect(self.zmq_url)
+
+
+def _start_server() -> tuple[subprocess.Popen, str]:
+    """Start a meshcat server; returns the process and its zmq URL once it listens.
+
+    Unlike meshcat's ``start_zmq_server_as_subprocess``, this owns the process from its first
+    instant (a failed start kills it too), times out instead of hanging, discards the server's
+    log rather than letting an unread pipe fill, and registers no atexit hook per server.
+    """
+    paths = [str(Path(meshcat.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
+    server = subprocess.Popen(
+        [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+        start_new_session=True,
+    )
+    try:
+        ready, _, _ = select.select([server.stdout], [], [], SERVER_TIMEOUT_S)
+        line = server.stdout.readline().decode("utf-8").strip() if ready else ""
+        if not line.startswith("zmq_url="):
+            raise RuntimeError(
+                f"the meshcat server did not start within {SERVER_TIMEOUT_S:.0f} s (exit "
+                f"status {server.poll()}, first line {line!r}); run `{sys.executable} -m "
+                "meshcat.servers.zmqserver` to see why"
+            )
+        return server, line.removeprefix("zmq_url=")
+    except BaseException:
+        _stop(server)
+        raise
+
+
+def _stop(server: subprocess.Popen) -> None:
+    server.kill()
+    server.communicate(timeout=SERVER_TIMEOUT_S)
+
+
+@contextlib.contextmanager
+def _visualizer() -> Iterator[meshcat.Visualizer]:
+    """A visualizer on a fresh meshcat server, which is killed on exit, even on error."""
+    server, zmq_url = _start_server()
+    window = None
+    try:
+        window = _QuietWindow(zmq_url)
+        yield meshcat.Visualizer(window=window)
+    except zmq.Again as err:
+        raise RuntimeError(
+            f"the meshcat server did not answer within {SERVER_TIMEOUT_S:.0f} s"
+        ) from err
+    finally:
+        if window is not None:
+            window.zmq_socket.close()
+        _stop(server)
+
+
+# -- scene -------------------------------------------------------------------------------------
+def _basic(colour: int) -> g.MeshBasicMaterial:
+    """Unlit, opaque material: the colour on screen is the colour given, from any angle."""
+    return g.MeshBasicMaterial(color=colour)
+
+
+def _place(x: float, y: float, z: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+    return tf.translation_matrix([x, y, z]) @ tf.rotation_matrix(yaw, [0.0, 0.0, 1.0])
+
+
+def _draw_scene(vis: meshcat.Visualizer, recording: Recording) -> None:
+    _set_view(vis)
+    _draw_arena(vis)
+    if recording.goal_centre is not None:
+        _draw_goal(vis, recording)
+    _draw_obstacles(vis, recording)
+    _draw_trail(vis, recording)
+    _draw_collisions(vis, recording)
+    _draw_usv(vis, recording)
+
+
+def _set_view(vis: meshcat.Visualizer) -> None:
+    """Camera far above the arena centre, north up; meshcat's grid and axes hidden."""
+    camera = vis["/Cameras/default/rotated/<object>"]
+    height = VIEW_HALF_SIZE_M / math.tan(math.radians(CAMERA_FOV_DEG / 2))
+    # The camera's parent "rotated" turns y up into z up: (x, y, z) there is (x, -z, y) here.
+    # A hair south of straight above fixes the orbit controls' heading: north up.
+    camera.set_property("position", [0.0, height, 1e-3])
+    camera.set_property("fov", CAMERA_FOV_DEG)
+    camera.set_property("near", 0.5 * height)
+    camera.set_property("far", 2.0 * height)
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    sea = [((SEA >> shift) & 0xFF) / 255.0 for shift in (16, 8, 0)]
+    vis["/Background"].set_property("top_color", sea)
+    vis["/Background"].set_property("bottom_color", sea)
+
+
+def _draw_arena(vis: meshcat.Visualizer) -> None:
+    half = scene.ARENA_HALF_SIZE_M
+    vis["arena/water"].set_object(g.Box([2 * half, 2 * half, 0.02]), _basic(WATER))
+    vis["arena/water"].set_transform(_place(0.0, 0.0, -0.03))
+    ticks = np.arange(-half + GRID_SPACING_M, half, GRID_SPACING_M)
+    ends = [((t, -half), (t, half)) for t in ticks] + [((-half, t), (half, t)) for t in ticks]
+    points = np.array([[x, y, -0.01] for end in ends for x, y in end], dtype=np.float32)
+    grid = g.LineSegments(g.PointsGeometry(points.T), g.LineBasicMaterial(color=GRID))
+    vis["arena/grid"].set_object(grid)
+    for i, (x, y, length, yaw) in enumerate(
+        [(0, half, 2 * half, 0), (0, -half, 2 * half, 0),
+         (half, 0, 2 * half, math.pi / 2), (-half, 0, 2 * half, math.pi / 2)]
+    ):
+        edge = vis[f"arena/border/{i}"]
+        edge.set_object(g.Box([length + BORDER_WIDTH_M, BORDER_WIDTH_M, 0.01]), _basic(BORDER))
+        edge.set_transform(_place(x, y, 0.0, yaw))
+
+
+def _draw_goal(vis: meshcat.Visualizer, recording: Recording) -> None:
+    width, height = recording.goal_size
+    x, y = recording.goal_centre
+    vis["goal"].set_object(g.Box([width, height, 0.01]), _basic(GOAL))
+    vis["goal"].set_transform(_place(x, y, 0.005))
+
+
+def _draw_obstacles(vis: meshcat.Visualizer, recording: Recording) -> None:
+    body = g.Cylinder(OBSTACLE_HEIGHT_M, recording.obstacle_radius)
+    upright = _place(0.0, 0.0, OBSTACLE_HEIGHT_M / 2) @ tf.rotation_matrix(math.pi / 2, [1, 0, 0])
+    for j in range(recording.obstacles_xy.shape[1]):
+        vis[f"obstacles/{j}/body"].set_object(body, _basic(OBSTACLE))
+        vis[f"obstacles/{j}/body"].set_transform(upright)
+        path = _ribbon(recording.obstacles_xy[:, j], OBSTACLE_PATH_WIDTH_M, z=0.01)
+        if path is not None:
+            vis[f"obstacle_paths/{j}"].set_object(path, _basic(OBSTACLE_PATH))
+
+
+def _ribbon(points: np.ndarray, width: float, z: float) -> g.TriangularMeshGeometry | None:
+    """A flat band of ``width`` along the polyline ``points`` (None if it does not move)."""
+    keep = np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-6]
+    points = points[keep]
+    if len(points) < 2:
+        return None
+    tangent = np.gradient(points, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    side = 0.5 * width * np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    return _band(points + side, points - side, z, closed=False)
+
+
+def _band(left: np.ndarray, right: np.ndarray, z: float, closed: bool) -> g.TriangularMeshGeometry:
+    """Flat triangle strip between the polylines ``left`` and ``right`` (p, 2) at height z."""
+    p = len(left)
+    vertices = np.empty((2 * p, 3))
+    vertices[0::2, :2], vertices[1::2, :2], vertices[:, 2] = left, right, z
+    i = 2 * np.arange(p if closed else p - 1)[:, None]
+    faces = np.concatenate([i + [0, 1, 2], i + [1, 3, 2]]) % (2 * p)
+    return g.TriangularMeshGeometry(vertices, faces)
+
+
+def _hull_mesh(outline: np.ndarray, base: float, height: float) -> g.TriangularMeshGeometry:
+    """The hull outline extruded from ``base`` up by ``height`` (m)."""
+    m = len(outline)
+    vertices = np.concatenate([np.c_[outline, np.full(m, base)],
+                               np.c_[outline, np.full(m, base + height)]])
+    fan = [[0, k, k + 1] for k in range(1, m - 1)]
+    sides = [[k, (k + 1) % m, m + k] for k in range(m)]
+    sides += [[(k + 1) % m, m + (k + 1) % m, m + k] for k in range(m)]
+    faces = np.array(fan + [[m + a, m + c, m + b] for a, b, c in fan] + sides)
+    return g.TriangularMeshGeometry(vertices, faces)
+
+
+def _draw_usv(vis: meshcat.Visualizer, recording: Recording) -> None:
+    hull = _hull_mesh(recording.hull_outline, HULL_BASE_M, HULL_HEIGHT_M)
+    vis["usv"].set_object(hull, _basic(HULL))
+
+
+def _trail_colour(recording: Recording, step: int) -> int:
+    if recording.choices is None:
+        return TRAIL
+    return CHOICE_COLOURS[int(recording.choices[step]) % len(CHOICE_COLOURS)]
+
+
+def _trail_segments(recording: Recording) -> list[int]:
+    """Steps whose trail segment (frame k to k + 1) has a length worth drawing."""
+    lengths = np.linalg.norm(np.diff(recording.usv_xy, axis=0), axis=1)
+    return [k for k in range(recording.steps) if lengths[k] > 1e-6]
+
+
+def _draw_trail(vis: meshcat.Visualizer, recording: Recording) -> None:
+    xy = recording.usv_xy
+    for k in _trail_segments(recording):
+        (x0, y0), (x1, y1) = xy[k], xy[k + 1]
+        length = math.hypot(x1 - x0, y1 - y0)
+        segment = vis[f"trail/{k:05d}"]
+        segment.set_object(
+            g.Box([length + TRAIL_WIDTH_M / 2, TRAIL_WIDTH_M, 0.01]),
+            _basic(_trail_colour(recording, k)),
+        )
+        segment.set_transform(
+            _place(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.02, math.atan2(y1 - y0, x1 - x0))
+        )
+
+
+def collision_frames(recording: Recording) -> list[int]:
+    """Frames where a collision begins: the recorded centre distance to an obstacle falls to
+    the sum of the radii (the task's distance test)."""
+    if recording.obstacles_xy.shape[1] == 0:
+        return []
+    offsets = recording.obstacles_xy - recording.usv_xy[:, None, :]
+    touching = np.linalg.norm(offsets, axis=2).min(axis=1) <= (
+        recording.hull_radius + recording.obstacle_radius
+    )
+    return [i for i in range(len(touching)) if touching[i] and (i == 0 or not touching[i - 1])]
+
+
+def _ring(radius: float, width: float, z: float, segments: int = 48) -> g.TriangularMeshGeometry:
+    angles = np.linspace(0.0, 2 * math.pi, segments, endpoint=False)
+    circle = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    outer, inner = (radius + width / 2) * circle, (radius - width / 2) * circle
+    return _band(outer, inner, z, closed=True)
+
+
+def _draw_collisions(vis: meshcat.Visualizer, recording: Recording) -> None:
+    ring = _ring(COLLISION_RING_RADIUS_M, COLLISION_RING_WIDTH_M, z=0.03)
+    for i in collision_frames(recording):
+        x, y = recording.usv_xy[i]
+        vis[f"collisions/{i:05d}"].set_object(ring, _basic(COLLISION))
+        vis[f"collisions/{i:05d}"].set_transform(_place(x, y))
+
+
+def _appear(animation: Animation, vis: meshcat.Visualizer, name: str, frame: int) -> None:
+    """Hide ``name`` from the start of the animation until ``frame``."""
+    animation.at_frame(vis, 0)[name].set_property("visible", "boolean", False)
+    animation.at_frame(vis, frame)[name].set_property("visible", "boolean", True)
+
+
+def _animation(vis: meshcat.Visualizer, recording: Recording, fps: float) -> Animation:
+    """One keyframe per recorded frame: vessel pose, obstacle positions; trail and collision
+    markers appear when they happen."""
+    animation = Animation(default_framerate=fps)
+    for i in range(len(recording.t)):
+        with animation.at_frame(vis, i) as frame:
+            x, y = recording.usv_xy[i]
+            frame["usv"].set_transform(_place(x, y, 0.0, recording.usv_yaw[i]))
+            for j, (ox, oy) in enumerate(recording.obstacles_xy[i]):
+                frame[f"obstacles/{j}"].set_property("position", "vector3", [ox, oy, 0.0])
+    for k in _trail_segments(recording):
+        _appear(animation, vis, f"trail/{k:05d}", k + 1)
+    for i in collision_frames(recording):
+        _appear(animation, vis, f"collisions/{i:05d}", i)
+    return animation
+
+
+# -- overlay -----------------------------------------------------------------------------------
+def _hex(colour: int) -> str:
+    return f"#{colour:06x}"
+
+
+def _outcome(recording: Recording) -> tuple[str, str]:
+    """Headline (SUCCESS / FAILURE) and details of the episode's flags."""
+    flags = recording.flags
+    if recording.goal_centre is not None:
+        reached = flags.get("goal_reached")
+        details = [f"goal reached at {flags.get('time_to_goal_s', math.nan):.1f} s"
+                   if reached else "goal not reached"]
+    else:
+        details = ["passed the obstacles" if flags.get("obstacles_passed")
+                   else "obstacles not passed"]
+    if collision_frames(recording) or (flags.get("collided") and not flags.get("left_arena")):
+        details.append("collided")
+    if flags.get("left_arena"):
+        details.append("left the arena")
+    return ("SUCCESS" if flags.get("success") else "FAILURE"), ", ".join(details)
+
+
+def _legend(recording: Recording) -> list[tuple[int, str]]:
+    """(colour, name) of what the replay shows."""
+    entries = [(HULL, "USV")]
+    if recording.obstacles_xy.shape[1]:
+        entries += [(OBSTACLE, "obstacle"), (OBSTACLE_PATH, "obstacle path")]
+    if recording.goal_centre is not None:
+        entries.append((GOAL, "goal"))
+    if collision_frames(recording):
+        entries.append((COLLISION, "collision"))
+    if recording.choices is None:
+        return [*entries, (TRAIL, "USV path")]
+    return entries + [
+        (CHOICE_COLOURS[k % len(CHOICE_COLOURS)], f"path: {name} chosen")
+        for k, name in enumerate(recording.choice_names)
+    ]
+
+
+def _add_overlay(page: str, recording: Recording, fps: float) -> str:
+    """Insert a title bar (task, method, seed, outcome, clock) and a legend bar."""
+    headline, details = _outcome(recording)
+    colour = "#7ee787" if headline == "SUCCESS" else "#ff7b72"
+    swatches = "".join(
+        f'<span style="margin-right:14px"><span style="display:inline-block;width:11px;'
+        f'height:11px;margin-right:5px;vertical-align:-1px;background:{_hex(c)}"></span>'
+        f"{html.escape(name)}</span>"
+        for c, name in _legend(recording)
+    )
+    method = html.escape(recording.method or "unknown method")
+    duration = float(recording.t[-1] - recording.t[0])
+    bar = "position:absolute;left:12px;z-index:10;color:#fff;font:13px/1.4 sans-serif;"
+    bar += "pointer-events:none;text-shadow:0 0 3px #000"
+    overlay = f"""
+<div id="usv-replay-title" style="{bar};top:6px">
+  <b style="font-size:15px">{html.escape(recording.task)}</b> &middot; {method} &middot;
+  seed {int(recording.seed)}<br>
+  <b style="color:{colour}">{headline}</b> &middot; {html.escape(details)} &middot;
+  <span id="usv-replay-clock">t = 0.0 s of {duration:.1f} s</span>
+</div>
+<div id="usv-replay-legend" style="{bar};bottom:8px">{swatches}</div>
+<script>
+(function () {{
+  var clock = document.getElementById("usv-replay-clock");
+  var scale = {fps * recording.control_timestep_s!r}, total = {duration!r};
+  function tick() {{  // once per frame, after the viewer has advanced the animation
+    var t = Math.min(viewer.animator.time * scale, total);
+    clock.textContent = "t = " + t.toFixed(1) + " s of " + total.toFixed(1) + " s";
+    requestAnimationFrame(tick);
+  }}
+  requestAnimationFrame(tick);
+}})();
+</script>
+"""
+    head, body_end, tail = page.rpartition("</body>")
+    if not body_end:
+        raise RuntimeError("meshcat's static HTML has no </body>; cannot add the overlay")
+    return head + overlay + body_end + tail
