@@ -1,13 +1,11 @@
 """Learner throughput: PER-DDQN updates/s, prioritised vs uniform replay, sum tree vs cumsum.
 
-Run from the repository root::
-
-    python -m benchmarks.learner                 # learner figures only
-    python -m benchmarks.learner --env usv/path_planning   # plus env steps/s of that task
+Run: ``python benchmarks/learner.py`` (all figures, the usv/path_planning environment
+included; ``--env none`` leaves the environment out).
 
 Every figure is a rate measured over about ``--seconds`` of wall time after a short warm-up,
 single-threaded torch (as the training runs are). Unlike ``agents``, benchmarks may import
-``usv_mujoco``; it is imported lazily, only for ``--env DOMAIN/TASK``, which times
+``usv_mujoco``; it is imported lazily, for ``--env DOMAIN/TASK``, which times
 ``usv_mujoco.suite.load(DOMAIN, TASK)`` with uniformly random actions.
 """
 
@@ -130,13 +128,15 @@ def run_benchmarks(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", metavar="DOMAIN/TASK", help="also time this suite task's steps")
+    parser.add_argument("--env", metavar="DOMAIN/TASK", default="usv/path_planning",
+                        help="also time this suite task's steps ('none': skip)")
     parser.add_argument("--seconds", type=float, default=1.0, help="measuring time per figure")
-    parser.add_argument("--obs-dim", type=int, default=16, help="flat observation size")
+    parser.add_argument("--obs-dim", type=int, default=31,
+                        help="flat observation size (31: the main scene's view)")
     args = parser.parse_args()
     env_factory = None
-    if args.env is None:
-        print("env timing skipped: no --env given")
+    if args.env == "none":
+        print("env timing skipped: --env none")
     else:
         try:
             from usv_mujoco import suite

@@ -180,6 +180,11 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--from", dest="from_npz", default=None,
                         help="render a saved .npz recording instead of playing an episode")
     replay.set_defaults(run=_replay)
+
+    from usv_mujoco.study import add_sweep_arguments
+
+    add_sweep_arguments(commands.add_parser(
+        "sweep", help="inertia/drag/current sensitivity: robustness or maneuvering studies"))
     return parser
 
 

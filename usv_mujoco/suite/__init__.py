@@ -6,7 +6,13 @@ Mirrors `dm_control.suite`: domains are modules with a ``SUITE`` of tagged task 
 
 from __future__ import annotations
 
-from dm_control.rl import control
+import warnings
+
+# dm_control probes GLFW on import and warns when there is no display; the suite renders
+# through EGL/OSMesa when it renders at all, so the warning is noise on a headless machine.
+warnings.filterwarnings("ignore", message=".*DISPLAY environment variable is missing")
+
+from dm_control.rl import control  # noqa: E402
 
 from usv_mujoco.suite import usv
 
