@@ -14,7 +14,7 @@ warnings.filterwarnings("ignore", message=".*DISPLAY environment variable is mis
 
 from dm_control.rl import control  # noqa: E402
 
-from usv_mujoco.suite import usv
+from usv_mujoco.suite import usv  # noqa: E402
 
 _DOMAINS = {"usv": usv}
 
