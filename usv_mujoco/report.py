@@ -10,15 +10,20 @@ from typing import Any
 from agents.checkpoint import atomic_write_text
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe: NaN and inf become null."""
+def json_safe(value: Any) -> Any:
+    """JSON data: tuples become lists, NaN and inf become null."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
+
+
+def dumps(data: Any) -> str:
+    """Indented, key-sorted JSON text of ``data`` (NaN and inf as null)."""
+    return json.dumps(json_safe(data), indent=2, sort_keys=True) + "\n"
 
 
 def write_json(path: str | Path, data: dict[str, Any]) -> None:
@@ -26,4 +31,4 @@ def write_json(path: str | Path, data: dict[str, Any]) -> None:
     path = Path(path)
     if not path.parent.is_dir():
         raise FileNotFoundError(f"directory {path.parent} does not exist (for {path})")
-    atomic_write_text(path, json.dumps(_clean(data), indent=2, sort_keys=True) + "\n")
+    atomic_write_text(path, dumps(data))

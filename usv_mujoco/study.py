@@ -66,6 +66,7 @@ from usv_mujoco import methods as methods_module
 from usv_mujoco import suite
 from usv_mujoco.evaluation import RATE_METRICS, default_workers, evaluate, wilson_interval
 from usv_mujoco.params import VesselParams
+from usv_mujoco.report import dumps
 from usv_mujoco.simulate import Trajectory, simulate
 
 STUDIES = ("robustness", "maneuvering")
@@ -690,8 +691,8 @@ def run_sweep(
         name = job.point.name
         record = {"name": name, "values": dict(job.point.values), "spec": expected[name],
                   **outcome}
-        atomic_write_text(points_dir / f"{name}.json", _dumps(record))
-        records[name] = json.loads(_dumps(record))  # as a rerun reads it back
+        atomic_write_text(points_dir / f"{name}.json", dumps(record))
+        records[name] = json.loads(dumps(record))  # as a rerun reads it back
         bar.update(1)
 
     try:
@@ -704,7 +705,7 @@ def run_sweep(
     ordered = tuple(records[p.name] for p in spec.points())
     csv_path, json_path = out_dir / "results.csv", out_dir / "results.json"
     atomic_write_text(csv_path, _csv_text(spec, ordered))
-    atomic_write_text(json_path, _dumps({
+    atomic_write_text(json_path, dumps({
         "spec": {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.init},
         "axes": [dataclasses.asdict(a) for a in spec.resolved_axes],
         "points": list(ordered),
@@ -737,21 +738,6 @@ def _stored_record(path: Path, expected: dict[str, Any]) -> dict[str, Any] | Non
         raise ValueError(f"{path} belongs to a different sweep ({differences}); use another "
                          "output directory or remove the file")
     return record
-
-
-def _dumps(data: Any) -> str:
-    return json.dumps(_json_safe(data), indent=2, sort_keys=True) + "\n"
-
-
-def _json_safe(value: Any) -> Any:
-    """JSON data: tuples become lists, NaN and inf become null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 # -- tables ----------------------------------------------------------------------------------------
