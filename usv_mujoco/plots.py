@@ -62,8 +62,12 @@ def draw_episode(ax, recording, title: str) -> None:
     ax.add_patch(Circle(xy[-1], recording.hull_radius, fill=False, color="black"))
     ax.plot(*xy[0], marker="o", color="black", ms=4)
     flags = recording.flags
-    outcome = "success" if flags.get("path_planning_success", flags.get("success")) else (
-        "collision" if flags.get("collided") else "no goal")
+    if flags.get("path_planning_success", flags.get("success")):
+        outcome = "success"
+    elif flags.get("left_arena"):
+        outcome = "left the arena"
+    else:
+        outcome = "collision" if flags.get("collided") else "goal not reached"
     ax.set_title(f"{title}\n{outcome}, {flags.get('path_length_m', float('nan')):.1f} m",
                  fontsize=9)
     ax.tick_params(labelsize=7)

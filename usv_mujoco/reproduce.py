@@ -249,6 +249,28 @@ def _variant_table(reports: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _findings(report: dict[str, Any]) -> list[str]:
+    """How the ensemble compares with each other method, by their 95% intervals."""
+    methods_metrics = report["methods"]
+    ours = methods_metrics["ensemble"]
+    lo, hi = ours["success_rate_ci"]
+    lines = []
+    for method in ALL_METHODS[1:]:
+        other = methods_metrics[method]
+        olo, ohi = other["success_rate_ci"]
+        if olo > hi:
+            verdict = "beats the ensemble (intervals disjoint)"
+        elif ohi < lo:
+            verdict = "is beaten by the ensemble (intervals disjoint)"
+        else:
+            verdict = "is not distinguishable from the ensemble (intervals overlap)"
+        lines.append(
+            f"- {method}: {100 * other['success_rate']:.1f}% vs "
+            f"{100 * ours['success_rate']:.1f}% path-planning success; it {verdict}."
+        )
+    return lines
+
+
 def _report_markdown(config, reports, walls, figures, replay_paths, policies, out) -> str:
     main = reports["path_planning"]
     manifests = {
@@ -272,6 +294,10 @@ def _report_markdown(config, reports, walls, figures, replay_paths, policies, ou
         "## Table 4: path-planning methods",
         "",
         _table(main, TABLE4),
+        "",
+        "## Ensemble against each method (path_planning)",
+        "",
+        *_findings(main),
         "",
         "## Beyond the paper: ocean current and noisy sensing",
         "",
