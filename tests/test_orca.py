@@ -218,3 +218,15 @@ def test_invalid_inputs_raise_value_error_naming_argument(arg: str, bad: Any) ->
 def test_valid_arguments_pass_validation() -> None:
     vel, pos = orca.step(**_good_args())
     assert vel.shape == pos.shape == (2, 2)
+
+
+def test_unchecked_fast_path_matches_the_checked_one():
+    rng = np.random.default_rng(3)
+    args = (
+        rng.uniform(-5, 5, (4, 2)), rng.uniform(-1, 1, (4, 2)), np.full(4, 0.5),
+        np.full(4, 1.0), rng.uniform(-1, 1, (4, 2)), 0.2, 2.0, 6.0, 3,
+    )
+    checked = orca.step(*args)
+    unchecked = orca.step(*args, check=False)
+    for a, b in zip(checked, unchecked, strict=True):
+        np.testing.assert_array_equal(a, b)

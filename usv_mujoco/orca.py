@@ -368,6 +368,8 @@ def step(
     time_horizon: float | ArrayLike,
     neighbor_dist: float,
     max_neighbors: int,
+    *,
+    check: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Advance n agents by one ORCA step, exactly as RVO2's ``RVOSimulator::doStep``.
 
@@ -378,6 +380,8 @@ def step(
         time_horizon: ORCA time horizon [s], > 0; a scalar or one value per agent, shape (n,).
         neighbor_dist: only agents closer than this (strictly) are considered, >= 0.
         max_neighbors: at most this many (nearest) neighbours per agent, integer >= 0.
+        check: validate every argument (the default). Callers that build the arguments
+            themselves every control step (obstacle traffic) pass False to skip the checks.
 
     Returns:
         ``(new_velocities, new_positions)``, both new (n, 2) float arrays, with
@@ -386,19 +390,29 @@ def step(
     Raises:
         ValueError: an argument has the wrong shape or type, is NaN/inf, or is out of range.
     """
-    pos_arr = _to_float("positions", positions, "(n, 2)")
-    if pos_arr.ndim != 2 or pos_arr.shape[1] != 2:
-        raise ValueError(f"positions must have shape (n, 2), got shape {pos_arr.shape}")
-    n = pos_arr.shape[0]
-    pos = _float_list("positions", pos_arr, (n, 2), "(n, 2)")
-    vel = _float_list("velocities", velocities, (n, 2), f"(n, 2) = ({n}, 2)")
-    pref = _float_list("pref_velocities", pref_velocities, (n, 2), f"(n, 2) = ({n}, 2)")
-    rad = _float_list("radii", radii, (n,), f"(n,) = ({n},)", minimum=0.0)
-    vmax = _float_list("max_speeds", max_speeds, (n,), f"(n,) = ({n},)", minimum=0.0)
-    dt = _real_scalar("time_step", time_step, 0.0, strict=True)
-    horizons = _time_horizons(time_horizon, n)
-    ndist = _real_scalar("neighbor_dist", neighbor_dist, 0.0, strict=False)
-    k_max = _max_neighbors(max_neighbors)
+    if check:
+        pos_arr = _to_float("positions", positions, "(n, 2)")
+        if pos_arr.ndim != 2 or pos_arr.shape[1] != 2:
+            raise ValueError(f"positions must have shape (n, 2), got shape {pos_arr.shape}")
+        n = pos_arr.shape[0]
+        pos = _float_list("positions", pos_arr, (n, 2), "(n, 2)")
+        vel = _float_list("velocities", velocities, (n, 2), f"(n, 2) = ({n}, 2)")
+        pref = _float_list("pref_velocities", pref_velocities, (n, 2), f"(n, 2) = ({n}, 2)")
+        rad = _float_list("radii", radii, (n,), f"(n,) = ({n},)", minimum=0.0)
+        vmax = _float_list("max_speeds", max_speeds, (n,), f"(n,) = ({n},)", minimum=0.0)
+        dt = _real_scalar("time_step", time_step, 0.0, strict=True)
+        horizons = _time_horizons(time_horizon, n)
+        ndist = _real_scalar("neighbor_dist", neighbor_dist, 0.0, strict=False)
+        k_max = _max_neighbors(max_neighbors)
+    else:
+        pos = np.asarray(positions, dtype=np.float64).ravel().tolist()
+        n = len(pos) // 2
+        vel = np.asarray(velocities, dtype=np.float64).ravel().tolist()
+        pref = np.asarray(pref_velocities, dtype=np.float64).ravel().tolist()
+        rad = np.asarray(radii, dtype=np.float64).tolist()
+        vmax = np.asarray(max_speeds, dtype=np.float64).tolist()
+        dt, ndist, k_max = float(time_step), float(neighbor_dist), int(max_neighbors)
+        horizons = np.broadcast_to(np.asarray(time_horizon, dtype=np.float64), (n,)).tolist()
 
     xs, ys, vxs, vys = pos[0::2], pos[1::2], vel[0::2], vel[1::2]
     range_sq = ndist * ndist

@@ -154,5 +154,6 @@ class ObstacleTraffic:
             cfg.orca_time_horizon_s,
             cfg.orca_neighbor_dist_m,
             max(self.count - 1, 0),
+            check=False,
         )
         return self.velocities

@@ -229,6 +229,9 @@ class Physics(mujoco.Physics):
         """A view of the obstacles' mocap (x, y): writes move the bodies."""
         self.obstacle_velocities = np.zeros((len(ids), 2))
         """Velocity (n, 2) the obstacles move at during the present control step (m/s)."""
+        self._glide_velocity = np.zeros_like(data.mocap_pos)
+        self._substep_times: dict[int, np.ndarray] = {}
+        """Times (s) of the substeps of a step of n substeps, by n, shaped for broadcasting."""
         self.contact_in_last_step = False
         """Whether MuJoCo reported a hull-obstacle contact during the last `step`."""
 
@@ -254,10 +257,13 @@ class Physics(mujoco.Physics):
         model, data = self.model.ptr, self.data.ptr
         mocap = self._mocap_pos
         # Obstacle bodies glide at constant velocity through the substeps: precompute them all.
-        velocity = np.zeros_like(mocap)
+        velocity = self._glide_velocity
         velocity[self._obstacle_rows, :2] = self.obstacle_velocities
-        times = model.opt.timestep * np.arange(1, nstep + 1)
-        glide = mocap + times[:, None, None] * velocity
+        times = self._substep_times.get(nstep)
+        if times is None:
+            times = model.opt.timestep * np.arange(1, nstep + 1)[:, None, None]
+            self._substep_times[nstep] = times
+        glide = mocap + times * velocity
         contact = False
         with self.check_invalid_state():
             for k in range(nstep):
