@@ -2,7 +2,7 @@
 
 Runs the shipped ensemble (or ``--method``) on the same seeded path_planning episodes with each
 worker count in one run and prints both rates and the speed-up (results are identical).
-Run: ``python benchmarks/evaluate.py [--episodes 40] [--method ensemble]``.
+Run: ``python benchmarks/evaluate.py [--episodes 200] [--method ensemble]``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from usv_mujoco.evaluation import evaluate
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--episodes", type=int, default=40)
+    parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--method", default="ensemble")
     args = parser.parse_args()
     rates, reports = {}, {}
