@@ -54,3 +54,17 @@ def test_shipped_policies_load_and_match_the_suite():
             assert key in data, (manifest, key)
     for method in EVALUATION_METHODS:
         assert load_method(method) is not None  # checks keys and sizes against the suite
+
+
+@pytest.mark.slow
+def test_reproduce_with_training_trains_every_method_first(tmp_path):
+    out = tmp_path / "trained"
+    assert cli.main(["reproduce", "--out", str(out), "--train", "--train-episodes", "2",
+                     "--episodes", "2", "--variant-episodes", "2", "--replays", "0",
+                     "--workers", "1", "--quiet"]) == 0
+    for method in ("obstacle_avoidance", "goal_approaching", "ensemble", "per_ddqn",
+                   "dueling_dqn"):
+        manifest = json.loads((out / "policies" / method / "manifest.json").read_text())
+        assert manifest["episodes"] == 2 and manifest["method"] == method
+    report = (out / "report.md").read_text()
+    assert "this run" in report and (out / "learning_curves.png").read_bytes()[:8] == PNG
