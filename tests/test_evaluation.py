@@ -2,10 +2,21 @@
 
 import json
 
+import numpy as np
 import pytest
 
-from usv_mujoco import cli
-from usv_mujoco.evaluation import evaluate, format_table, summarise, wilson_interval
+from agents.training import episode_seed
+from usv_mujoco import cli, suite
+from usv_mujoco.evaluation import (
+    evaluate,
+    evaluation_seed,
+    format_table,
+    mcnemar_exact,
+    run_episode,
+    summarise,
+    wilson_interval,
+)
+from usv_mujoco.methods import load_method, validation_seed
 
 
 @pytest.mark.parametrize(
@@ -49,7 +60,35 @@ def test_same_seed_same_json_and_different_seed_differs(tmp_path):
 def test_every_episode_meets_the_same_scene_for_every_method():
     _, results = evaluate(["random", "astar_orca"], episodes=3, seed=1, workers=1)
     assert [r.episode for r in results["random"]] == [0, 1, 2]
-    assert [r.episode for r in results["astar_orca"]] == [0, 1, 2]
+    env = suite.load("usv", "path_planning", task_kwargs={"terminate_on_collision": False})
+    for i in range(3):
+        starts = []
+        for method in ("random", "astar_orca"):
+            _, timesteps = run_episode(env, load_method(method), evaluation_seed(1, i))
+            starts.append(timesteps[0].observation)
+        for key in starts[0]:
+            np.testing.assert_array_equal(starts[0][key], starts[1][key])
+        assert env.task.traffic is not None
+
+
+def test_evaluation_scenes_are_held_out_from_training_scenes():
+    seeds = {evaluation_seed(0, i) for i in range(1000)}
+    assert not seeds & {episode_seed(0, i) for i in range(2400)}
+    assert not seeds & {validation_seed(0, i) for i in range(50)}
+
+
+def test_mcnemar_exact_known_values():
+    assert mcnemar_exact([1, 1, 1, 1, 1, 0], [0, 0, 0, 0, 0, 0]) == (5, 0, 0.0625)
+    assert mcnemar_exact([1, 0, 1], [0, 1, 1]) == (1, 1, 1.0)
+    b, c, p = mcnemar_exact([1] * 20 + [0] * 2, [0] * 20 + [1] * 2)
+    assert (b, c) == (20, 2) and p == pytest.approx(0.000121, abs=2e-6)
+
+
+def test_method_that_does_not_fit_the_task_is_refused():
+    with pytest.raises(ValueError, match="tasks it runs on.*path_planning"):
+        evaluate(["ensemble"], episodes=1, seed=0, task="goal_approaching", workers=1)
+    with pytest.raises(ValueError, match="distinct"):
+        evaluate(["random", "random"], episodes=1, seed=0, workers=1)
 
 
 @pytest.mark.parametrize(

@@ -31,16 +31,16 @@ def test_view_scales_positions_and_makes_obstacles_relative():
     np.testing.assert_allclose(flat[start : start + rel.size], rel, rtol=1e-5, atol=1e-6)
 
 
-def test_sub_scene_view_of_a_main_observation_matches_the_sub_scene():
-    """The CA view of a main-scene observation is what the CA agent saw in its own scene."""
-    main = suite.load("usv", "path_planning", task_kwargs={"random": 4}).reset().observation
-    ca_env = suite.load("usv", "obstacle_avoidance", task_kwargs={"random": 4})
-    ca = ca_env.reset().observation
-    view = scene_view("obstacle_avoidance")
-    assert view.keys == SCENE_OBSERVATIONS["obstacle_avoidance"] == tuple(ca)
-    assert view(main).shape == view(ca).shape
-    subset = {key: main[key] for key in ca}  # what the CA scene would show in this state
-    np.testing.assert_array_equal(view(main), view(subset))
+def test_sub_scene_keys_have_the_same_layout_in_the_main_scene():
+    """A sub-agent trained in its scene reads the main scene's entries of the same layout."""
+    main_spec = suite.load("usv", "path_planning").observation_spec()
+    for sub in ("obstacle_avoidance", "goal_approaching"):
+        sub_spec = suite.load("usv", sub).observation_spec()
+        assert scene_view(sub).keys == SCENE_OBSERVATIONS[sub] == tuple(sub_spec)
+        for key in sub_spec:
+            assert sub_spec[key].shape == main_spec[key].shape, key
+            np.testing.assert_array_equal(sub_spec[key].minimum, main_spec[key].minimum)
+            np.testing.assert_array_equal(sub_spec[key].maximum, main_spec[key].maximum)
 
 
 def test_unknown_method_lists_valid_ones():

@@ -12,9 +12,10 @@ from usv_mujoco.params import PAPER_SCALE, froude_scale
 def test_otter_matches_published_coefficients():
     otter = VesselParams.preset("otter")
     assert otter.mass == 80.0
-    assert otter.added_mass[0] == pytest.approx(0.1 * 80.0)
-    assert otter.added_mass[1] == pytest.approx(1.5 * 80.0)
-    assert otter.added_mass[2] == pytest.approx(1.7 * otter.yaw_inertia)
+    # Added mass from the 55 kg hull, as Fossen's otter.py computes it.
+    assert otter.added_mass[0] == pytest.approx(0.1 * 55.0)
+    assert otter.added_mass[1] == pytest.approx(1.5 * 55.0)
+    assert otter.added_mass[2] == pytest.approx(1.7 * 55.0 * (0.25 * 2.0) ** 2)
     assert otter.linear_damping[0] == pytest.approx(24.4 * 9.81 / (6 * 0.5144))
     # Sway and yaw time constants of 1 s.
     m = otter.inertia_matrix_diagonal

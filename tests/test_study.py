@@ -61,11 +61,13 @@ def test_grid_expansion_is_the_full_product_in_axis_order():
 
 
 def test_one_at_a_time_varies_each_axis_alone_with_the_base_point_once():
-    axes = [Axis.parse("mass=0.5x,1x,2x", PAPER), Axis.parse("added_mass.sway=0,15,30", PAPER)]
+    base_sway = PAPER.added_mass[1]
+    axes = [Axis.parse("mass=0.5x,1x,2x", PAPER),
+            Axis.parse(f"added_mass.sway=0,{base_sway},30", PAPER)]
     assert _values(expand(axes, one_at_a_time=True)) == [
-        {"mass": 5.0, "added_mass.sway": 15.0},
-        {"mass": 10.0, "added_mass.sway": 15.0},
-        {"mass": 20.0, "added_mass.sway": 15.0},
+        {"mass": 5.0, "added_mass.sway": base_sway},
+        {"mass": 10.0, "added_mass.sway": base_sway},
+        {"mass": 20.0, "added_mass.sway": base_sway},
         {"mass": 10.0, "added_mass.sway": 0.0},
         {"mass": 10.0, "added_mass.sway": 30.0},
     ]

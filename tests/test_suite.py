@@ -263,3 +263,52 @@ def test_vessel_kwarg_changes_the_hull():
     env = load("path_planning", vessel=heavy)
     assert env.physics.model.body_mass[env.physics.model.name2id("usv", "body")] == 20.0
     assert isinstance(env, control.Environment)
+
+
+def test_progress_rewards_follow_equations_6_and_8():
+    oa = load("obstacle_avoidance", seed=4)
+    oa.reset()
+    y0 = oa.physics.usv_position()[1]
+    ts = oa.step(2)
+    assert ts.reward == pytest.approx(0.3 * (oa.physics.usv_position()[1] - y0) - 0.015)
+    pp = load("path_planning", seed=4)
+    pp.reset()
+    d0 = pp.physics.usv_to_goal()
+    ts = pp.step(2)
+    assert ts.reward == pytest.approx(0.5 * (d0 - pp.physics.usv_to_goal()) - 0.005)
+
+
+def _place(env, gap):
+    """Put the vessel ``gap`` metres (centre distance) south of obstacle 0, far from others."""
+    env.reset()
+    physics = env.physics
+    obstacles = np.array([[0.0, 0.0], [8.0, 8.0], [-8.0, 8.0]])
+    physics.set_obstacle_positions(obstacles)
+    physics.set_usv_pose(0.0, -gap, math.pi / 2)
+
+
+@pytest.mark.parametrize(("task", "penalty"), [("path_planning", -1.5),
+                                                ("obstacle_avoidance", -2.0)])
+def test_collision_and_near_miss_penalties(task, penalty):
+    env = load(task, seed=0, terminate_on_collision=False)
+    _place(env, 1.02)
+    env.task.after_step(env.physics)
+    assert env.task.reward_terms == {"near_miss": -0.5}
+    _place(env, 0.98)
+    env.task.after_step(env.physics)
+    assert env.task.reward_terms == {"collision": penalty}
+    assert env.task.flags.collided
+    env.task.after_step(env.physics)  # still touching: penalised once, when contact begins
+    assert "collision" not in env.task.reward_terms
+
+
+def test_leaving_the_arena_ends_the_episode_as_a_collision():
+    env = load("goal_approaching", seed=0)
+    env.reset()
+    env.physics.set_usv_pose(9.95, 0.0, 0.0)
+    for _ in range(5):
+        ts = env.step(0)
+        if ts.last():
+            break
+    assert ts.last() and ts.discount == 0.0
+    assert env.task.flags.left_arena and env.task.reward_terms == {"collision": -1.5}

@@ -14,7 +14,6 @@ from pathlib import Path
 
 from agents.checkpoint import CheckpointError
 from agents.policy import PolicyLoadError
-from agents.training import episode_seed
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -46,8 +45,12 @@ def _methods_list(text: str) -> list[str]:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from usv_mujoco.evaluation import evaluate, format_table
+    from usv_mujoco.evaluation import evaluate, evaluation_seed, format_table
+    from usv_mujoco.render._files import check_target
     from usv_mujoco.report import write_json
+
+    if args.json:
+        check_target(args.json)  # fail before the evaluation, not after it
 
     report, results = evaluate(
         args.methods,
@@ -69,7 +72,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         for method in args.methods:
             for i in range(args.replays):
                 path = out / f"{args.task}_{method}_episode{i}.html"
-                replay_to_html(method, args.task, episode_seed(args.seed, i), path, args.policies)
+                seed = evaluation_seed(args.seed, i)
+                replay_to_html(method, args.task, seed, path, args.policies)
                 print(f"replay: {path}")
     return 0
 
@@ -90,6 +94,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from usv_mujoco.evaluation import evaluation_seed
     from usv_mujoco.render import html_from_npz, replay_to_html
 
     if args.from_npz:
@@ -98,8 +103,8 @@ def _replay(args: argparse.Namespace) -> int:
         return 0
     if not args.method:
         raise ValueError("give --method (or --from a saved .npz recording)")
-    recording = replay_to_html(args.method, args.task, episode_seed(args.seed, args.episode),
-                               args.out, args.policies)
+    scene_seed = evaluation_seed(args.seed, args.episode)
+    recording = replay_to_html(args.method, args.task, scene_seed, args.out, args.policies)
     if args.save_npz:
         recording.save_npz(args.save_npz)
     outcome = "success" if recording.flags.get("success") else "no success"

@@ -1,7 +1,9 @@
 """Run methods on the same seeded episodes and summarise them like the paper's Tables 3 and 4.
 
-Episode i of an evaluation seeded S reseeds the task with ``episode_seed(S, i)`` before its
+Episode i of an evaluation seeded S reseeds the task with ``evaluation_seed(S, i)`` before its
 reset, so every method meets the same scene (vessel start, goal, obstacle routes, current).
+That stream is apart from the training episodes' (``agents.training.episode_seed``) and the
+validation episodes' (``methods.validation_seed``): evaluation scenes are held out.
 Evaluation runs with ``terminate_on_collision=False``: collisions are counted and the episode
 goes on, so goal reaching and collision avoidance are measured separately, as in the paper.
 Episodes are split over worker processes by (method, episode) and put back in order, so the
@@ -21,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from agents.training import episode_seed
 from usv_mujoco import methods as methods_module
 from usv_mujoco import suite
 
@@ -42,6 +43,11 @@ PAPER_RESULTS = {
 """The paper's Tables 3 and 4 (100 random episodes each)."""
 
 RATE_METRICS = ("success_rate", "goal_rate", "avoidance_rate")
+
+
+def evaluation_seed(seed: int, episode: int) -> int:
+    """Scene seed of evaluation episode ``episode`` of an evaluation seeded ``seed``."""
+    return int(np.random.SeedSequence([seed, 0xE7A1, episode]).generate_state(1)[0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +79,23 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == n else min(1.0, centre + half)
     return low, high
+
+
+def mcnemar_exact(first: Sequence[bool], second: Sequence[bool]) -> tuple[int, int, float]:
+    """Exact two-sided McNemar test of paired outcomes on the same episodes.
+
+    Returns (b, c, p): b episodes only ``first`` succeeded in, c only ``second``, and the
+    probability of a split at least as uneven if both methods were equally good.
+    """
+    if len(first) != len(second):
+        raise ValueError(f"paired outcomes differ in length: {len(first)} vs {len(second)}")
+    b = sum(1 for x, y in zip(first, second, strict=True) if x and not y)
+    c = sum(1 for x, y in zip(first, second, strict=True) if y and not x)
+    n = b + c
+    if n == 0:
+        return b, c, 1.0
+    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1)) / 2.0**n
+    return b, c, min(1.0, 2.0 * tail)
 
 
 def act_and_step(env, policy, timestep):
@@ -120,10 +143,11 @@ def _evaluate_chunk(
     torch.set_num_threads(1)
     kwargs = {**task_kwargs, "random": 0, "terminate_on_collision": False}
     env = suite.load("usv", task, task_kwargs=kwargs)
-    policy = methods_module.load_method(method, policies_dir, seed=seed)
+    policy = methods_module.load_method(method, policies_dir, seed=seed,
+                                        vessel=task_kwargs.get("vessel"))
     results = []
     for i in episodes:
-        flags, timesteps = run_episode(env, policy, episode_seed(seed, i))
+        flags, timesteps = run_episode(env, policy, evaluation_seed(seed, i))
         results.append(EpisodeResult(
             episode=i,
             success=flags.success,
@@ -190,9 +214,21 @@ def evaluate(
                 f"unknown method {method!r}; valid methods: "
                 f"{list(methods_module.EVALUATION_METHODS)}"
             )
+    if len(set(methods)) != len(methods):
+        raise ValueError(f"methods must be distinct, got {list(methods)}")
     valid_tasks = [t for _, t in suite.ALL_TASKS]
     if task not in valid_tasks:
         raise ValueError(f"unknown task {task!r}; valid tasks: {valid_tasks}")
+    observed = set(suite.load("usv", task).observation_spec())
+    for method in methods:
+        needs = set(methods_module.required_keys(method))
+        if not needs <= observed:
+            fitting = [t for t in valid_tasks
+                       if needs <= set(suite.load("usv", t).observation_spec())]
+            raise ValueError(
+                f"method {method!r} needs observations {sorted(needs - observed)} that task "
+                f"{task!r} lacks; tasks it runs on: {fitting}"
+            )
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     workers = default_workers() if workers is None else int(workers)

@@ -36,10 +36,11 @@ from agents import dqn
 from agents.checkpoint import atomic_write_text
 from agents.dqn import DQNAgent, DQNConfig
 from agents.ensemble import EnsembleAgent
-from agents.policy import PolicyLoadError, load_q_function, save_policy
+from agents.policy import GreedyQPolicy, PolicyLoadError, load_q_function, save_policy
 from agents.training import episode_seed, train
 from agents.voting import VotingPolicy
 from usv_mujoco import __version__, suite
+from usv_mujoco.params import VesselParams
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.usv import SCENE_OBSERVATIONS
 
@@ -113,27 +114,48 @@ def _config(base: DQNConfig, **changes: Any) -> DQNConfig:
 
 
 TRAINING = {
-    "obstacle_avoidance": TrainingSpec("obstacle_avoidance", "obstacle_avoidance",
-                                       _config(dqn.OBSTACLE_SCENE), 800),
-    "goal_approaching": TrainingSpec("goal_approaching", "goal_approaching",
-                                     _config(dqn.GOAL_SCENE), 800),
-    "ensemble": TrainingSpec("path_planning", "path_planning", _config(dqn.MAIN_SCENE), 800),
-    "per_ddqn": TrainingSpec("path_planning", "path_planning",
-                             _config(dqn.MAIN_SCENE, epsilon_decay_steps=20_000), 2400),
+    "obstacle_avoidance": TrainingSpec(
+        "obstacle_avoidance", "obstacle_avoidance",
+        _config(dqn.OBSTACLE_SCENE, beta_anneal_steps=40_000), 800,
+    ),
+    "goal_approaching": TrainingSpec(
+        "goal_approaching", "goal_approaching",
+        _config(dqn.GOAL_SCENE, beta_anneal_steps=45_000), 800,
+    ),
+    "ensemble": TrainingSpec(
+        "path_planning", "path_planning", _config(dqn.MAIN_SCENE, beta_anneal_steps=75_000), 800,
+    ),
+    "per_ddqn": TrainingSpec(
+        "path_planning", "path_planning",
+        _config(dqn.MAIN_SCENE, epsilon_decay_steps=20_000, beta_anneal_steps=200_000), 2400,
+    ),
     "dueling_dqn": TrainingSpec(
         "path_planning", "path_planning",
-        _config(dqn.MAIN_SCENE, epsilon_decay_steps=20_000, dueling=True, prioritized=False),
+        _config(dqn.MAIN_SCENE, epsilon_decay_steps=20_000, beta_anneal_steps=200_000,
+                dueling=True, prioritized=False),
         2400,
     ),
 }
 """Trainable methods. The single-objective baselines get the paper's 3x budget and a slower
-epsilon decay to explore it; the dueling DQN is the paper's plain dueling baseline (no PER)."""
+epsilon decay to explore it; the dueling DQN is the paper's plain dueling baseline (no PER).
+The importance-sampling exponent reaches 1 at about the environment steps a method's budget
+takes (measured: some 50 steps per obstacle-scene episode, 90 per main-scene episode)."""
 
 EVALUATION_METHODS = (
     "ensemble", "linear_voting", "rank_voting", "per_ddqn", "dueling_dqn", "astar_orca",
     "random", *SUB_AGENTS,
 )
 """Methods `load_method` builds for evaluation (the sub-agents for their own scenes)."""
+
+
+def required_keys(method: str) -> tuple[str, ...]:
+    """Observation keys a method reads; a task must provide them all."""
+    _check_method(method, EVALUATION_METHODS)
+    if method in TRAINING and method not in ("ensemble",):
+        return SCENE_OBSERVATIONS[TRAINING[method].scene]
+    if method == "random":
+        return ()
+    return SCENE_OBSERVATIONS["path_planning"]
 
 
 def _check_method(method: str, valid: Sequence[str]) -> None:
@@ -186,13 +208,15 @@ class _BestPolicyKeeper:
     """
 
     def __init__(self, act, task: str, seed: int, every: int, out: Path, learner, manifest,
-                 start_episode: int, total: int, task_kwargs: dict[str, Any]) -> None:
+                 start_episode: int, total: int, task_kwargs: dict[str, Any],
+                 resume: bool) -> None:
         self.act, self.seed, self.every, self.out = act, seed, every, out
         self.learner, self.manifest = learner, manifest
         self.episode, self.total = start_episode, total
         self.env = make_env(task, 0, **{**task_kwargs, "terminate_on_collision": False})
         saved = out / "manifest.json"
-        self.best = json.loads(saved.read_text())["validation_success"] if saved.exists() else -1
+        resumed = resume and start_episode > 0 and saved.exists()
+        self.best = json.loads(saved.read_text())["validation_success"] if resumed else -1.0
 
     def validate(self) -> float:
         from usv_mujoco.evaluation import run_episode
@@ -286,19 +310,19 @@ def train_method(
         ensemble = EnsembleAgent(learner, subs, sub_views, view, SUB_AGENT_NAMES)
         keeper = _BestPolicyKeeper(lambda obs: ensemble.act(obs), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes, task_kwargs)
+                                   done, episodes, task_kwargs, resume)
         rows = train(env, learner, episodes, act=ensemble.explore_act,
                      on_episode_start=ensemble.reset, episode_info=keeper, **common)
     else:
         learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
         keeper = _BestPolicyKeeper(lambda obs: learner.act(view(obs)), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes, task_kwargs)
+                                   done, episodes, task_kwargs, resume)
         rows = train(env, learner, episodes, episode_info=keeper, **common)
     recent = rows[-100:]
     final = json.loads((out_dir / "policy" / "manifest.json").read_text())
     final.update({
-        "episodes": episodes,
+        "episodes": len(rows),
         "training_command": manifest["training_command"],
         "wall_time_s": round(float(rows[-1]["wall_time_s"]), 1),
         "session_wall_time_s": round(time.perf_counter() - start, 1),
@@ -340,20 +364,6 @@ def load_sub_agents(policies_dir: str | Path | None = None):
     return [q for q, _ in loaded], [view for _, view in loaded]
 
 
-class QPolicy:
-    """Greedy policy of a saved Q-network on its scene's view."""
-
-    def __init__(self, q_function, view: ObservationView) -> None:
-        self.q_function, self.view = q_function, view
-        self.choices: list[int] = []
-
-    def act(self, observation: Any) -> int:
-        return int(np.argmax(self.q_function.q_values(self.view(observation))))
-
-    def reset(self) -> None:
-        """Stateless: nothing to reset."""
-
-
 class RandomPolicy:
     """Uniformly random course, seeded per episode; a floor for every other method."""
 
@@ -373,8 +383,16 @@ class RandomPolicy:
         """Nothing else to reset."""
 
 
-def load_method(method: str, policies_dir: str | Path | None = None, seed: int = 0):
-    """A policy for ``method`` with ``act(observation)``, ``reset()`` and ``choices``."""
+def load_method(
+    method: str,
+    policies_dir: str | Path | None = None,
+    seed: int = 0,
+    vessel: VesselParams | None = None,
+):
+    """A policy for ``method`` with ``act(observation)``, ``reset()`` and ``choices``.
+
+    ``vessel`` (default: the paper preset) sizes the A* + ORCA planner's hull.
+    """
     _check_method(method, EVALUATION_METHODS)
     policies_dir = Path(policies_dir) if policies_dir else default_policies_dir()
     if method == "random":
@@ -382,10 +400,10 @@ def load_method(method: str, policies_dir: str | Path | None = None, seed: int =
     if method == "astar_orca":
         from usv_mujoco.planners import AStarOrcaPlanner
 
-        return AStarOrcaPlanner()
+        return AStarOrcaPlanner((vessel or VesselParams.preset()).hull_radius)
     if method in ("per_ddqn", "dueling_dqn", *SUB_AGENTS):
         q, view = _load_checked(policies_dir, method)
-        return QPolicy(q, view)
+        return GreedyQPolicy(q, view)
     subs, sub_views = load_sub_agents(policies_dir)
     if method == "ensemble":
         main, view = _load_checked(policies_dir, "ensemble")

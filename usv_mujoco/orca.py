@@ -72,10 +72,13 @@ def orca_line(
     vx: float,
     vy: float,
     tie_sign: float = 1.0,
+    responsibility: float = 0.5,
 ) -> Line:
     """ORCA line of agent A induced by neighbour B, as in RVO2's ``computeNewVelocity``.
 
-    ``rel_p = p_B - p_A``, ``rel_v = v_A - v_B``, ``(vx, vy) = v_A``. ``tie_sign`` (+1 or -1,
+    ``rel_p = p_B - p_A``, ``rel_v = v_A - v_B``, ``(vx, vy) = v_A``. ``responsibility`` is
+    the share of the avoidance A takes: 0.5 is reciprocal ORCA (RVO2), 1.0 treats B as a
+    non-reacting moving obstacle. ``tie_sign`` (+1 or -1,
     opposite for A and B) only matters in the degenerate collision case ``rel_v == rel_p /
     time_step`` (e.g. coincident agents moving identically), where RVO2 divides by zero and
     returns NaN; it then picks opposite push directions along x so the agents separate.
@@ -126,7 +129,7 @@ def orca_line(
         scale = combined_radius * inv_time_step - w_length
         ux, uy = scale * ux_unit, scale * uy_unit
 
-    return (vx + 0.5 * ux, vy + 0.5 * uy, dx, dy)
+    return (vx + responsibility * ux, vy + responsibility * uy, dx, dy)
 
 
 # --------------------------------------------------------------------------------------------
@@ -369,6 +372,7 @@ def step(
     neighbor_dist: float,
     max_neighbors: int,
     *,
+    responsibilities: ArrayLike | None = None,
     check: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Advance n agents by one ORCA step, exactly as RVO2's ``RVOSimulator::doStep``.
@@ -380,6 +384,8 @@ def step(
         time_horizon: ORCA time horizon [s], > 0; a scalar or one value per agent, shape (n,).
         neighbor_dist: only agents closer than this (strictly) are considered, >= 0.
         max_neighbors: at most this many (nearest) neighbours per agent, integer >= 0.
+        responsibilities: optional (n,) share of each avoidance an agent takes, in (0, 1];
+            the default 0.5 for every agent is reciprocal ORCA, exactly as RVO2.
         check: validate every argument (the default). Callers that build the arguments
             themselves every control step (obstacle traffic) pass False to skip the checks.
 
@@ -413,6 +419,15 @@ def step(
         vmax = np.asarray(max_speeds, dtype=np.float64).tolist()
         dt, ndist, k_max = float(time_step), float(neighbor_dist), int(max_neighbors)
         horizons = np.broadcast_to(np.asarray(time_horizon, dtype=np.float64), (n,)).tolist()
+    if responsibilities is None:
+        shares = [0.5] * n
+    elif check:
+        shares = _float_list("responsibilities", responsibilities, (n,), f"(n,) = ({n},)",
+                             minimum=0.0, strict=True)
+        if max(shares, default=0.0) > 1.0:
+            raise ValueError(f"responsibilities must be in (0, 1], got {max(shares)}")
+    else:
+        shares = np.asarray(responsibilities, dtype=np.float64).tolist()
 
     xs, ys, vxs, vys = pos[0::2], pos[1::2], vel[0::2], vel[1::2]
     range_sq = ndist * ndist
@@ -435,6 +450,7 @@ def step(
                 vxi,
                 vyi,
                 1.0 if i < j else -1.0,
+                shares[i],
             )
             for j in _neighbors(i, xs, ys, range_sq, k_max)
         ]

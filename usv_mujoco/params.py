@@ -187,15 +187,19 @@ def otter() -> VesselParams:
     - yaw inertia: hull radius of gyration R66 = 0.25 L about the hull's CG, plus the parallel
       axis terms of hull (CG at x = 0.2 m) and payload (x = 0.05 m) about the combined CG:
       I_z = 55 (0.5)^2 + 55 (0.2 - x_g)^2 + 25 (0.05 - x_g)^2 = 14.14 kg m^2.
-    - added mass: X_udot = -0.1 m, Y_vdot = -1.5 m, N_rdot = -1.7 I_z.
+    - added mass, as in ``otter.py``, from the 55 kg hull (the payload entrains no water):
+      X_udot = -0.1 m_hull = -5.5 kg, Y_vdot = -1.5 m_hull = -82.5 kg,
+      N_rdot = -1.7 I_hull = -23.4 kg m^2 with I_hull = m_hull (0.25 L)^2.
     - linear damping: X_u from the bollard-pull relation 24.4 g N of thrust at U_max = 6 kn
       (3.0864 m/s): X_u = -24.4 g / U_max = -77.55 N s/m. Sway and yaw from time constants
       T_v = T_r = 1 s: Y_v = -(m - Y_vdot) / T_v, N_r = -(I_z - N_rdot) / T_r.
     - quadratic damping: yaw N_|r|r = 10 N_r (Fossen's nonlinear yaw damping in ``otter.py``);
-      sway Y_|v|v = 1/2 rho C_d T L from cross-flow drag with draft T = 0.134 m and C_d = 1.0;
-      surge X_|u|u = 1/2 rho S C_f, ITTC-57 skin friction C_f = 0.00328 (Re = 6e6) over the
-      pontoons' flat bottoms S = 1.0 m^2. The surge term lowers the top speed to 2.91 m/s, 6%
-      below the published 3.09 m/s that X_u alone gives.
+      sway Y_|v|v = 1/2 rho C_d T L from cross-flow drag with C_d = 1.0 and the draft of the
+      two pontoons (beam 0.25 m, block coefficient 0.4) displacing the full 80 kg,
+      T = (m / rho) / (2 * 0.4 * 0.25 * L) = 0.195 m; surge X_|u|u = 1/2 rho S C_f, ITTC-57
+      skin friction C_f = 0.00328 (Re = 6e6) over the pontoons' flat bottoms S = 1.0 m^2. The
+      issue asks for quadratic damping on every axis; this small surge term lowers the top
+      speed to 2.90 m/s, 6% below the 3.09 m/s that X_u alone gives.
     - thrusters: propeller lever arm 0.395 m; thrust per propeller at most 24.4 g / 2 forward
       and 13.6 g / 2 reverse; propeller time constant 0.1 s. Hull radius L / 2 = 1.0 m.
     """
@@ -206,14 +210,17 @@ def otter() -> VesselParams:
     yaw_inertia = (
         m_hull * (0.25 * length) ** 2 + m_hull * (0.2 - x_g) ** 2 + m_payload * (0.05 - x_g) ** 2
     )
-    added = (0.1 * mass, 1.5 * mass, 1.7 * yaw_inertia)
+    hull_yaw_inertia = m_hull * (0.25 * length) ** 2
+    added = (0.1 * m_hull, 1.5 * m_hull, 1.7 * hull_yaw_inertia)
     u_max = 6.0 * 0.5144
     linear = (
         24.4 * g / u_max,
         (mass + added[1]) / 1.0,
         (yaw_inertia + added[2]) / 1.0,
     )
-    draft, drag_coefficient, friction_coefficient, bottom_area = 0.134, 1.0, 0.00328, 1.0
+    pontoon_beam, block_coefficient = 0.25, 0.4
+    draft = (mass / rho) / (2.0 * block_coefficient * pontoon_beam * length)
+    drag_coefficient, friction_coefficient, bottom_area = 1.0, 0.00328, 1.0
     quadratic = (
         0.5 * rho * bottom_area * friction_coefficient,
         0.5 * rho * drag_coefficient * draft * length,

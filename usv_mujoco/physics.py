@@ -40,9 +40,18 @@ class VesselDynamics:
         params: VesselParams,
         current: tuple[float, float] = (0.0, 0.0),
     ) -> None:
+        if model.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+            raise ValueError(
+                f"VesselDynamics needs MuJoCo's Euler integrator (the force it writes is "
+                f"exact for that update), got integrator {model.opt.integrator}"
+            )
         self.model = model
         self.data = data
         self.index = VesselIndices.of(model)
+        dof = self.index.dof
+        if np.any(model.dof_damping[dof] != 0) or np.any(model.dof_armature[dof] != 0):
+            raise ValueError("the vessel's joints must have no damping or armature: "
+                             "VesselParams holds all damping and added mass")
         body = self.index.body
         self.coefficients = HydroCoefficients.from_params(
             params,

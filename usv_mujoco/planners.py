@@ -9,10 +9,11 @@ as a continuous course (any direction, not only the five discrete ones the learn
 the speed stays the cruise speed, since the autopilot holds it.
 
 Care taken so the baseline is not handicapped: the vessel's ORCA radius carries a safety
-margin for its inertia and the autopilot's lag, and its time horizon is longer than the
-obstacles'. What remains is ORCA's reciprocity assumption: it expects the obstacles to take
-half of every avoidance manoeuvre, while they ignore the vessel - the weakness the paper
-points out.
+margin for its inertia and the autopilot's lag, its time horizon is longer than the
+obstacles', and since the obstacles ignore the vessel it takes the whole of each avoidance
+manoeuvre (ORCA responsibility 1 instead of the reciprocal 1/2). What ORCA still assumes is
+that obstacles keep their velocity over the horizon, while they turn along their A* paths and
+give way to each other.
 """
 
 from __future__ import annotations
@@ -32,8 +33,6 @@ from usv_mujoco.traffic import astar_path
 class AStarOrcaConfig:
     """Tuning of the A* + ORCA baseline."""
 
-    hull_radius_m: float = 0.5
-    """The vessel's radius (m)."""
     safety_margin_m: float = 0.3
     """Added to the vessel's radius in ORCA (m)."""
     time_horizon_s: float = 4.0
@@ -50,7 +49,9 @@ class AStarOrcaPlanner:
     continuous_course = True
     """Marks a policy whose `act` returns a course in radians, not a discrete action."""
 
-    def __init__(self, config: AStarOrcaConfig | None = None) -> None:
+    def __init__(self, hull_radius_m: float, config: AStarOrcaConfig | None = None) -> None:
+        self.hull_radius_m = float(hull_radius_m)
+        """The vessel's collision radius (m), from its `VesselParams`."""
         self.config = config or AStarOrcaConfig()
         self.choices: list[int] = []
 
@@ -82,14 +83,17 @@ class AStarOrcaPlanner:
         velocities = np.vstack([own_vel, obstacle_vel])
         n = len(positions)
         radii = np.full(n, scene.OBSTACLE_RADIUS_M)
-        radii[0] = cfg.hull_radius_m + cfg.safety_margin_m
+        radii[0] = self.hull_radius_m + cfg.safety_margin_m
         speeds = np.full(n, scene.OBSTACLE_MAX_SPEED_M_S)
         speeds[0] = scene.CRUISE_SPEED_M_S
         horizons = np.full(n, scene.OBSTACLE_ORCA_TIME_HORIZON_S)
         horizons[0] = cfg.time_horizon_s
+        shares = np.full(n, 0.5)
+        shares[0] = 1.0
         new_vel, _ = orca.step(
             positions, velocities, radii, speeds, np.vstack([pref, obstacle_vel]),
             scene.CONTROL_TIMESTEP_S, horizons, cfg.neighbor_dist_m, n - 1,
+            responsibilities=shares,
         )
         vx, vy = new_vel[0]
         if math.hypot(vx, vy) < 1e-6:

@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from agents.checkpoint import atomic_write_text
-from agents.training import episode_seed
 from usv_mujoco import evaluation, methods
+from usv_mujoco.evaluation import evaluation_seed
 from usv_mujoco.report import write_json
 
 TABLE3 = ("rank_voting", "linear_voting", "ensemble")
@@ -149,16 +149,20 @@ def run(config: ReproduceConfig) -> Path:
                            *((v, min(config.variant_episodes, config.episodes))
                              for v in VARIANTS)):
         path = out / f"evaluation_{task}.json"
+        per_episode = out / f"episodes_{task}.json"
 
-        def make(task=task, episodes=episodes, path=path) -> None:
-            report, _ = evaluation.evaluate(
+        def make(task=task, episodes=episodes, path=path, per_episode=per_episode) -> None:
+            report, results = evaluation.evaluate(
                 ALL_METHODS, episodes=episodes, seed=config.seed, task=task,
                 workers=config.workers, policies_dir=policies, progress=config.progress,
             )
             write_json(path, report)
+            write_json(per_episode, {
+                method: [dataclasses.asdict(r) for r in rows] for method, rows in results.items()
+            })
 
         settings = {"episodes": episodes, "seed": config.seed, "policies": fingerprint}
-        _, wall, reused = pieces.run(f"evaluate/{task}", settings, [path], make)
+        _, wall, reused = pieces.run(f"evaluate/{task}", settings, [path, per_episode], make)
         walls[f"evaluate {task} ({episodes} episodes x {len(ALL_METHODS)} methods)"] = (
             wall, reused)
         reports[task] = json.loads(path.read_text())
@@ -175,7 +179,7 @@ def run(config: ReproduceConfig) -> Path:
             env = methods.make_env("path_planning", 0, terminate_on_collision=False)
             policy = methods.load_method(method, policies, seed=config.seed)
             recordings[method] = [
-                record_episode(env, policy, episode_seed(config.seed, i), method=method)
+                record_episode(env, policy, evaluation_seed(config.seed, i), method=method)
                 for i in range(TRAJECTORY_SCENES)
             ]
         trajectory_figure({m: recordings[m] for m in TABLE3}, figures["table3"],
@@ -196,7 +200,7 @@ def run(config: ReproduceConfig) -> Path:
         (out / "replays").mkdir(exist_ok=True)
         for method in ALL_METHODS:
             for i in range(config.replays):
-                replay_to_html(method, "path_planning", episode_seed(config.seed, i),
+                replay_to_html(method, "path_planning", evaluation_seed(config.seed, i),
                                out / "replays" / f"{method}_episode{i}.html", policies)
 
     settings = {"seed": config.seed, "policies": fingerprint, "replays": config.replays}
@@ -249,24 +253,24 @@ def _variant_table(reports: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _findings(report: dict[str, Any]) -> list[str]:
-    """How the ensemble compares with each other method, by their 95% intervals."""
-    methods_metrics = report["methods"]
-    ours = methods_metrics["ensemble"]
-    lo, hi = ours["success_rate_ci"]
+def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The ensemble against each method on the same episodes: exact McNemar tests."""
+    ours = [r["success"] for r in episodes["ensemble"]]
     lines = []
     for method in ALL_METHODS[1:]:
-        other = methods_metrics[method]
-        olo, ohi = other["success_rate_ci"]
-        if olo > hi:
-            verdict = "beats the ensemble (intervals disjoint)"
-        elif ohi < lo:
-            verdict = "is beaten by the ensemble (intervals disjoint)"
+        theirs = [r["success"] for r in episodes[method]]
+        only_ours, only_theirs, p = evaluation.mcnemar_exact(ours, theirs)
+        if p >= 0.05:
+            verdict = "no significant difference"
+        elif only_ours > only_theirs:
+            verdict = "the ensemble is significantly better"
         else:
-            verdict = "is not distinguishable from the ensemble (intervals overlap)"
+            verdict = f"{method} is significantly better"
         lines.append(
-            f"- {method}: {100 * other['success_rate']:.1f}% vs "
-            f"{100 * ours['success_rate']:.1f}% path-planning success; it {verdict}."
+            f"- {method}: {100 * report['methods'][method]['success_rate']:.1f}% vs the "
+            f"ensemble's {100 * report['methods']['ensemble']['success_rate']:.1f}%; of the "
+            f"episodes only one of them solved, the ensemble alone solved {only_ours} and "
+            f"{method} alone {only_theirs} (exact McNemar p = {p:.2g}): {verdict}."
         )
     return lines
 
@@ -297,7 +301,7 @@ def _report_markdown(config, reports, walls, figures, replay_paths, policies, ou
         "",
         "## Ensemble against each method (path_planning)",
         "",
-        *_findings(main),
+        *_findings(main, json.loads((out / "episodes_path_planning.json").read_text())),
         "",
         "## Beyond the paper: ocean current and noisy sensing",
         "",

@@ -271,6 +271,7 @@ class Physics(mujoco.Physics):
                 mj.mj_step(model, data)
                 np.copyto(mocap, glide[k])
                 contact = contact or data.ncon > 0
+            mj.mj_kinematics(model, data)  # body poses at the new state, for rendering
         self.contact_in_last_step = contact
 
     def usv_position(self) -> np.ndarray:
@@ -533,7 +534,7 @@ class USVTask(base.Task):
             flags.obstacles_passed if self.scene == "obstacle_avoidance" else flags.goal_reached
         )
         if "collision" not in terms:
-            if scene_success and not self._terminal:
+            if scene_success:
                 terms["success"] = 1.5
                 terminal = True
             elif self.has_obstacles and contact_distance < nearest < (
