@@ -62,7 +62,8 @@ def test_every_method_trains_through_the_cli_and_resumes(tmp_path):
     for method in [*SUB_AGENTS, "ensemble", "per_ddqn", "dueling_dqn"]:
         out = tmp_path / method
         base = ["train", "--method", method, "--seed", "1", "--out", str(out), "--quiet",
-                "--policies", str(policies), "--checkpoint-every", "1"]
+                "--policies", str(policies), "--checkpoint-every", "1",
+                "--validation-episodes", "2"]
         assert cli.main([*base, "--episodes", "2"]) == 0
         assert cli.main([*base, "--episodes", "3", "--resume"]) == 0
         rows = (out / "metrics.csv").read_text().strip().splitlines()
@@ -87,7 +88,8 @@ def test_every_method_trains_through_the_cli_and_resumes(tmp_path):
 def test_training_is_deterministic(tmp_path):
     for run in ("a", "b"):
         assert cli.main(["train", "--method", "goal_approaching", "--episodes", "3",
-                         "--seed", "2", "--out", str(tmp_path / run), "--quiet"]) == 0
+                         "--seed", "2", "--out", str(tmp_path / run), "--quiet",
+                         "--validation-episodes", "3"]) == 0
     strip = [
         [",".join(row.split(",")[:-1]) for row in (tmp_path / r / "metrics.csv").read_text()
          .splitlines()]

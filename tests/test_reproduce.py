@@ -61,6 +61,7 @@ def test_reproduce_with_training_trains_every_method_first(tmp_path):
     out = tmp_path / "trained"
     assert cli.main(["reproduce", "--out", str(out), "--train", "--train-episodes", "2",
                      "--episodes", "2", "--variant-episodes", "2", "--replays", "0",
+                     "--validation-episodes", "2",
                      "--workers", "1", "--quiet"]) == 0
     for method in ("obstacle_avoidance", "goal_approaching", "ensemble", "per_ddqn",
                    "dueling_dqn"):

@@ -28,6 +28,7 @@ def _train(args: argparse.Namespace) -> int:
         policies_dir=args.policies,
         progress=not args.quiet,
         checkpoint_every=args.checkpoint_every,
+        validation_episodes=args.validation_episodes,
         command=shlex.join(["usv-mujoco", *args.argv]),
     )
     print(
@@ -87,7 +88,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
         seed=args.seed, train=args.train, train_episodes=args.train_episodes,
         workers=args.workers, replays=args.replays, progress=not args.quiet,
-        command=command_line(args.argv),
+        validation_episodes=args.validation_episodes, command=command_line(args.argv),
     ))
     print(f"report: {report}")
     return 0
@@ -129,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="directory of trained sub-agents for the ensemble "
                             "(default: the shipped policies)")
     train.add_argument("--checkpoint-every", type=int, default=25, help="episodes")
+    train.add_argument("--validation-episodes", type=int, default=None,
+                       help="greedy episodes per validation check (default: 100)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(run=_train)
 
@@ -165,6 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
                            help="evaluation episodes on each beyond-the-paper variant")
     reproduce.add_argument("--train-episodes", type=int, default=None,
                            help="with --train: episodes per method (default: the paper's)")
+    reproduce.add_argument("--validation-episodes", type=int, default=None,
+                           help="with --train: greedy episodes per validation check")
     reproduce.add_argument("--seed", type=int, default=0)
     reproduce.add_argument("--workers", type=int, default=default_workers())
     reproduce.add_argument("--replays", type=int, default=1,

@@ -191,8 +191,10 @@ def reseed_env(env, seed: int) -> None:
     env.task.random.seed(seed % 2**32)
 
 
-VALIDATION_EPISODES = 50
-"""Greedy validation episodes per check; the best-validated network becomes the policy."""
+VALIDATION_EPISODES = 100
+"""Greedy validation episodes per check; the best-validated network becomes the policy. With
+50, picking the best of 16 checks was optimistic by several points (an obstacle sub-agent
+validated at 1.0 scored 97.5% on 200 held-out scenes)."""
 
 
 def validation_seed(seed: int, episode: int) -> int:
@@ -209,8 +211,9 @@ class _BestPolicyKeeper:
 
     def __init__(self, act, task: str, seed: int, every: int, out: Path, learner, manifest,
                  start_episode: int, total: int, task_kwargs: dict[str, Any],
-                 resume: bool) -> None:
+                 resume: bool, episodes: int) -> None:
         self.act, self.seed, self.every, self.out = act, seed, every, out
+        self.validation_episodes = episodes
         self.learner, self.manifest = learner, manifest
         self.episode, self.total = start_episode, total
         self.env = make_env(task, 0, **{**task_kwargs, "terminate_on_collision": False})
@@ -228,10 +231,10 @@ class _BestPolicyKeeper:
                 """Stateless."""
 
         wins = 0
-        for i in range(VALIDATION_EPISODES):
+        for i in range(self.validation_episodes):
             flags, _ = run_episode(self.env, Greedy(), validation_seed(self.seed, i))
             wins += flags.success
-        return wins / VALIDATION_EPISODES
+        return wins / self.validation_episodes
 
     def __call__(self, env) -> dict[str, Any]:
         info = episode_info(env)
@@ -244,7 +247,7 @@ class _BestPolicyKeeper:
                 save_policy(self.out, self.learner, {
                     **self.manifest, "validation_success": score,
                     "validation_episode": self.episode,
-                    "validation_episodes": VALIDATION_EPISODES,
+                    "validation_episodes": self.validation_episodes,
                 })
         return info
 
@@ -262,8 +265,11 @@ def train_method(
     validate_every: int | None = None,
     command: str | None = None,
     task_kwargs: dict[str, Any] | None = None,
+    validation_episodes: int | None = None,
 ) -> dict[str, Any]:
     """Train ``method`` into ``out_dir``; the best-validated policy lands in ``out_dir/policy``.
+
+    ``validation_episodes`` (default `VALIDATION_EPISODES`) greedy episodes score each check.
 
     ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). The ensemble needs
     trained sub-agents from ``policies_dir`` (default: the shipped ones).
@@ -275,6 +281,9 @@ def train_method(
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     validate_every = validate_every or max(1, episodes // 16)
+    n_validation = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
+    if n_validation < 1:
+        raise ValueError(f"validation_episodes must be >= 1, got {n_validation}")
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     out_dir = Path(out_dir)
@@ -310,14 +319,14 @@ def train_method(
         ensemble = EnsembleAgent(learner, subs, sub_views, view, SUB_AGENT_NAMES)
         keeper = _BestPolicyKeeper(lambda obs: ensemble.act(obs), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes, task_kwargs, resume)
+                                   done, episodes, task_kwargs, resume, n_validation)
         rows = train(env, learner, episodes, act=ensemble.explore_act,
                      on_episode_start=ensemble.reset, episode_info=keeper, **common)
     else:
         learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
         keeper = _BestPolicyKeeper(lambda obs: learner.act(view(obs)), spec.task, seed,
                                    validate_every, out_dir / "policy", learner, manifest,
-                                   done, episodes, task_kwargs, resume)
+                                   done, episodes, task_kwargs, resume, n_validation)
         rows = train(env, learner, episodes, episode_info=keeper, **common)
     recent = rows[-100:]
     final = json.loads((out_dir / "policy" / "manifest.json").read_text())

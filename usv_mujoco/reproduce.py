@@ -54,6 +54,8 @@ class ReproduceConfig:
     """Train every method from scratch first instead of using the shipped policies."""
     train_episodes: int | None = None
     """Override every method's training budget (default: the paper's)."""
+    validation_episodes: int | None = None
+    """Greedy episodes per validation check while training (default: the methods' own)."""
     workers: int | None = None
     """Evaluation worker processes (default: all cores)."""
     replays: int = 1
@@ -122,7 +124,7 @@ def run(config: ReproduceConfig) -> Path:
                 manifest = methods.train_method(
                     method, run_dir, episodes=config.train_episodes, seed=config.seed,
                     resume=True, policies_dir=policies, progress=config.progress,
-                    command=config.command,
+                    command=config.command, validation_episodes=config.validation_episodes,
                 )
                 shutil.rmtree(policies / method, ignore_errors=True)
                 shutil.copytree(run_dir / "policy", policies / method)
@@ -324,7 +326,7 @@ def _report_markdown(config, reports, walls, figures, replay_paths, policies, ou
     if (out / "learning_curves.png").exists():
         source = "this run" if config.train else "the shipped policies' training runs"
         lines += ["## Learning curves", "",
-                  f"Rolling training success (exploring) and greedy validation success on 50 "
+                  f"Rolling training success (exploring) and greedy validation success on "
                   f"held-out scenes, from {source}; each policy is its best-validated network.",
                   "", "![learning curves](learning_curves.png)", ""]
     lines += ["## HTML replays", ""]
