@@ -16,8 +16,6 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import IO, Any
 
-import torch
-
 
 class CheckpointError(RuntimeError):
     """A checkpoint is missing, unreadable, or does not fit what it is loaded into."""
@@ -28,7 +26,12 @@ class CheckpointError(RuntimeError):
         self.problem = problem
 
 
-def _atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> None:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> None:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``.
+
+    torch is imported only by the checkpoint functions, so plain file writers can use this
+    without loading it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp_path = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
@@ -53,7 +56,7 @@ def _atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Non
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Replace ``path`` with ``data`` atomically."""
-    _atomic_write(path, lambda f: f.write(data))
+    atomic_write(path, lambda f: f.write(data))
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
@@ -63,13 +66,17 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
 
 def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> None:
     """``torch.save`` ``state`` to ``path`` atomically."""
-    _atomic_write(path, lambda f: torch.save(state, f))
+    import torch
+
+    atomic_write(path, lambda f: torch.save(state, f))
 
 
 def load_checkpoint(
     path: str | os.PathLike[str], required_keys: Iterable[str] = ()
 ) -> dict[str, Any]:
     """Load a checkpoint dict, raising ``CheckpointError`` for any missing or damaged file."""
+    import torch
+
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(path, "file does not exist")

@@ -130,13 +130,6 @@ def test_sweep_command_raises_value_error_on_bad_input(tmp_path):
                                             "--methods", "random", "--out", str(tmp_path)))
 
 
-def _cli_has_sweep():
-    parser = cli.build_parser()
-    commands = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    return any("sweep" in a.choices for a in commands)
-
-
-@pytest.mark.skipif(not _cli_has_sweep(), reason="sweep is not wired into usv_mujoco.cli yet")
 def test_cli_maps_bad_axes_to_one_line_and_exit_2(tmp_path, capsys):
     assert cli.main(["sweep", "--axis", "mass=abc", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()

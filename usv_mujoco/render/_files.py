@@ -9,10 +9,11 @@ parent that is not a directory, a target that is a directory, or a place that ca
 from __future__ import annotations
 
 import os
-import secrets
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO
+
+from agents import checkpoint
 
 
 def check_target(path: str | os.PathLike[str]) -> Path:
@@ -33,19 +34,10 @@ def check_target(path: str | os.PathLike[str]) -> Path:
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
     """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
     path = check_target(path)
-    tmp_path = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
     try:
-        # os.open (unlike mkstemp, which forces 0600) lets the umask set the permissions.
-        fd = os.open(tmp_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        checkpoint.atomic_write(path, write)
     except OSError as err:
+        if err.filename is None:  # raised while writing the content, not by the file system
+            raise
         raise ValueError(f"cannot write {path}: {err.strerror}") from err
-    try:
-        with os.fdopen(fd, "wb") as tmp:
-            write(tmp)
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        os.replace(tmp_path, path)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
     return path
