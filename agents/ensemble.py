@@ -1,8 +1,9 @@
-"""The paper's main agent: a DQN whose actions are "follow sub-agent k".
+"""A hierarchical agent: a main DQN whose actions are "follow sub-agent k".
 
-At every step the main agent looks at its own view of the observation and picks a sub-agent
-(e.g. collision avoidance "CA" or target approach "TA"); the executed action is that
-sub-agent's greedy action on *its* view. The main agent learns from transitions
+At every step the main agent looks at its own view of the observation and picks one of several
+frozen sub-agents (each trained for one objective); the executed action is that sub-agent's
+greedy action on *its* view. `EnsembleAgent.choose` returns the pair, so callers can see
+which sub-agent acted. The main agent learns from transitions
 ``(main_obs, k, reward, next_main_obs)``; the sub-agents stay frozen.
 
 Training with ``agents.training.train``::
@@ -31,40 +32,31 @@ class EnsembleAgent:
         sub_agents: Sequence[QFunction],
         sub_views: Sequence[Callable[[Any], np.ndarray]],
         main_view: Callable[[Any], np.ndarray],
-        names: Sequence[str] = ("CA", "TA"),
     ) -> None:
-        if not len(sub_agents) == len(sub_views) == len(names) == main.n_actions:
+        if not len(sub_agents) == len(sub_views) == main.n_actions:
             raise ValueError(
-                f"need one view and one name per sub-agent and main.n_actions == number of "
-                f"sub-agents; got {len(sub_agents)} sub-agents, {len(sub_views)} views, "
-                f"{len(names)} names, main.n_actions={main.n_actions}"
+                f"need one view per sub-agent and main.n_actions == number of sub-agents; got "
+                f"{len(sub_agents)} sub-agents, {len(sub_views)} views, "
+                f"main.n_actions={main.n_actions}"
             )
         self.main = main
         self.sub_agents = list(sub_agents)
         self.sub_views = list(sub_views)
         self.main_view = main_view
-        self.names = tuple(names)
-        self.choices: list[int] = []
-        self.last_choice: int | None = None
 
-    def act(self, observation: Any, explore: bool = False) -> int:
-        """Choose sub-agent k with the main agent, record k, return k's greedy action."""
+    def choose(self, observation: Any, explore: bool = False) -> tuple[int, int]:
+        """``(action, k)``: sub-agent k chosen by the main agent and k's greedy action."""
         k = self.main.act(self.main_view(observation), explore=explore)
-        self.choices.append(k)
-        self.last_choice = k
         q = self.sub_agents[k].q_values(self.sub_views[k](observation))
-        return int(np.argmax(q))
+        return int(np.argmax(q)), k
+
+    def act(self, observation: Any) -> int:
+        """The greedy main agent's choice, executed: the chosen sub-agent's greedy action."""
+        return self.choose(observation)[0]
 
     def explore_act(self, observation: Any) -> tuple[int, int]:
         """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""
-        env_action = self.act(observation, explore=True)
-        return env_action, self.choices[-1]
+        return self.choose(observation, explore=True)
 
     def reset(self) -> None:
-        """Forget the recorded choices (call at the start of each episode)."""
-        self.choices.clear()
-        self.last_choice = None
-
-    def choice_names(self) -> list[str]:
-        """The recorded choices as sub-agent names, e.g. ``["CA", "TA", "TA"]``."""
-        return [self.names[k] for k in self.choices]
+        """Stateless between episodes."""

@@ -36,13 +36,7 @@ class QFunction(Protocol):
 
 @runtime_checkable
 class Policy(Protocol):
-    """What every evaluated method implements.
-
-    ``choices`` lists, per ``act`` call since ``reset``, which sub-agent was followed; only the
-    ensemble records choices, every other policy keeps it empty.
-    """
-
-    choices: list[int]
+    """What every policy implements: act on one observation; reset between episodes."""
 
     def act(self, observation: Any) -> int: ...
 
@@ -59,7 +53,6 @@ class GreedyQPolicy:
     def __init__(self, q_function: QFunction, view: Callable[[Any], np.ndarray] = _flat) -> None:
         self.q_function = q_function
         self.view = view
-        self.choices: list[int] = []
 
     def act(self, observation: Any) -> int:
         return int(np.argmax(self.q_function.q_values(self.view(observation))))

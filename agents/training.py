@@ -12,8 +12,9 @@ environment's randomness, which ``dm_env`` has no API for. Pass ``seed_env`` to 
 environment before every episode from ``(seed, episode)``; without it resumption is exact only
 for environments whose episodes do not depend on earlier ones.
 
-``tqdm`` and ``matplotlib`` are imported inside the functions that use them, so the rest of the
-library imports with torch, numpy and dm_env alone.
+``tqdm`` is imported inside the function that uses it, and ``matplotlib`` only by
+`agents.curves` when a curve is drawn, so the rest of the library imports with torch, numpy and
+dm_env alone.
 """
 
 from __future__ import annotations
@@ -31,11 +32,11 @@ import torch
 
 from agents.checkpoint import (
     CheckpointError,
-    atomic_write_bytes,
     atomic_write_text,
     load_checkpoint,
     save_checkpoint,
 )
+from agents.curves import write_learning_curve
 
 CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
@@ -74,15 +75,6 @@ def flatten_observation(observation: Any) -> np.ndarray:
 def episode_seed(seed: int, episode: int) -> int:
     """Seed for episode ``episode`` of a run seeded ``seed`` (independent of all other episodes)."""
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
-
-
-def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
-    """Trailing mean over the last ``window`` values (fewer at the start)."""
-    values = np.asarray(values, dtype=np.float64)
-    sums = np.concatenate([[0.0], np.cumsum(values)])
-    ends = np.arange(1, len(values) + 1)
-    counts = np.minimum(ends, window)
-    return (sums[ends] - sums[ends - counts]) / counts
 
 
 def train(
@@ -184,7 +176,7 @@ def train(
     finally:
         bar.close()
     save()
-    _write_learning_curve(out_dir / LEARNING_CURVE, rows, rolling_window)
+    write_learning_curve(out_dir / LEARNING_CURVE, rows, rolling_window)
     return rows
 
 
@@ -248,27 +240,3 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, text.getvalue())
-
-
-def _write_learning_curve(path: Path, rows: list[dict[str, Any]], window: int) -> None:
-    """Return per episode (and its rolling mean) above rolling success, if recorded."""
-    from matplotlib.figure import Figure  # no pyplot: no global backend state, Agg canvas
-
-    episodes = [r["episode"] for r in rows]
-    returns = [r["return"] for r in rows]
-    has_success = bool(rows) and "success" in rows[-1]
-    fig = Figure(figsize=(7, 5 if has_success else 3), layout="constrained")
-    axes = fig.subplots(2 if has_success else 1, 1, sharex=True, squeeze=False)[:, 0]
-    axes[0].plot(episodes, returns, lw=0.6, alpha=0.4, label="return")
-    axes[0].plot(episodes, rolling_mean(returns, window), label=f"rolling mean ({window})")
-    axes[0].set_ylabel("episode return")
-    axes[0].legend(loc="lower right")
-    if has_success:
-        success = [float(r.get("success", np.nan)) for r in rows]
-        axes[1].plot(episodes, rolling_mean(success, window))
-        axes[1].set_ylim(-0.05, 1.05)
-        axes[1].set_ylabel(f"rolling success ({window})")
-    axes[-1].set_xlabel("episode")
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=100)
-    atomic_write_bytes(path, png.getvalue())

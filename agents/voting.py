@@ -61,7 +61,6 @@ class VotingPolicy:
         self.sub_agents = list(sub_agents)
         self.sub_views = list(sub_views)
         self.rule = RULES[rule] if isinstance(rule, str) else rule
-        self.choices: list[int] = []
 
     def act(self, observation: Any) -> int:
         pairs = zip(self.sub_agents, self.sub_views, strict=True)

@@ -21,8 +21,9 @@ import numpy as np
 import torch
 from dm_env import specs
 
-from agents.dqn import MAIN_SCENE, DQNAgent
+from agents.dqn import DQNAgent
 from agents.replay import PrioritizedReplayBuffer, UniformReplayBuffer
+from usv_mujoco.experiments.registry import METHODS
 
 BATCH = 256
 
@@ -82,7 +83,8 @@ def run_benchmarks(
         results[name] = value
         print(f"{name:<42} {value:>12,.2f} {unit}", flush=True)
 
-    config = dataclasses.replace(MAIN_SCENE, buffer_capacity=100_000, batch_size=BATCH)
+    main_scene = METHODS["ensemble"].training.config
+    config = dataclasses.replace(main_scene, buffer_capacity=100_000, batch_size=BATCH)
     agent = DQNAgent(obs_dim, n_actions, config)
     fill(agent.buffer, config.buffer_capacity, rng)
     report("per_ddqn_updates_per_s (1e5 buffer)", rate(agent.update, seconds), "updates/s")

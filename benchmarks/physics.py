@@ -12,9 +12,9 @@ import time
 import mujoco
 
 from usv_mujoco import VesselParams, simulate
-from usv_mujoco.hydrodynamics import step_body_velocity
-from usv_mujoco.physics import VesselDynamics
-from usv_mujoco.vessel import build_model
+from usv_mujoco.vessel.coupling import VesselDynamics
+from usv_mujoco.vessel.hydrodynamics import step_body_velocity
+from usv_mujoco.vessel.model import build_model
 
 
 def bare_rate(params: VesselParams, sim_seconds: float) -> float:

@@ -16,9 +16,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from usv_mujoco import suite
-from usv_mujoco.evaluation import run_episode
-from usv_mujoco.methods import load_method
-from usv_mujoco.render import record_episode, write_html
+from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.experiments.replays import record_episode
+from usv_mujoco.experiments.rollout import run_episode
+from usv_mujoco.render import write_html
 from usv_mujoco.suite import scene
 
 TASK = "path_planning"
@@ -28,8 +29,8 @@ FULL_STEPS = round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
 def full_length_seed(env, tries: int = 200) -> int:
     """First seed whose random episode (policy seeded alike) lasts the whole time limit."""
     for seed in range(tries):
-        _, timesteps = run_episode(env, load_method("random", seed=seed), seed)
-        if len(timesteps) - 1 == FULL_STEPS:
+        _, steps, _ = run_episode(env, load_policy("random", seed=seed), seed)
+        if steps == FULL_STEPS:
             return seed
     raise RuntimeError(f"no random episode of {FULL_STEPS} steps in seeds 0..{tries - 1}")
 
@@ -52,15 +53,15 @@ def main() -> None:
     out = Path(tempfile.mkdtemp(prefix="usv-replay-bench-")) / "replay.html"
 
     def simulate() -> None:
-        run_episode(env, load_method("random", seed=seed), seed)
+        run_episode(env, load_policy("random", seed=seed), seed)
 
     def replay() -> None:
-        recording = record_episode(env, load_method("random", seed=seed), seed, method="random")
+        recording = record_episode(env, load_policy("random", seed=seed), seed, method="random")
         write_html(recording, out)
 
     simulate_s = median_seconds(simulate, args.repeats)
     replay_s = median_seconds(replay, args.repeats)
-    recording = record_episode(env, load_method("random", seed=seed), seed, method="random")
+    recording = record_episode(env, load_policy("random", seed=seed), seed, method="random")
     html_s = median_seconds(lambda: write_html(recording, out), args.repeats)
     print(f"episode      : {TASK}, random method, seed {seed}, {FULL_STEPS} steps (60 s)")
     print(f"simulate     : {simulate_s:7.3f} s   (run_episode, same run)")

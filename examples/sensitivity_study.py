@@ -18,9 +18,11 @@ import io
 import tempfile
 from pathlib import Path
 
-from agents.checkpoint import atomic_write_bytes
-from usv_mujoco import study
-from usv_mujoco.methods import default_policies_dir
+from usv_mujoco.experiments import sweeps
+from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.sweeps.plots import axis_slice
+from usv_mujoco.experiments.sweeps.tables import MANEUVERING_METRICS
+from usv_mujoco.io import atomic_write_bytes
 
 EXAMPLES = Path(__file__).resolve().parent
 MULTIPLIERS = "0.5x,1x,2x"
@@ -44,26 +46,26 @@ LABELS = {
 }
 
 
-def relative_table(result: study.SweepResult) -> tuple[str, dict[str, dict[float, dict]]]:
+def relative_table(result: sweeps.SweepResult) -> tuple[str, dict[str, dict[float, dict]]]:
     """Figures at every multiplier of every path, and a table of % changes from the base."""
-    rows = study.result_rows(result.spec, result.records)
+    rows = sweeps.result_rows(result.spec, result.records)
     axes = result.spec.resolved_axes
     base_row = next(r for r in rows if all(r[a.path] == a.base for a in axes))
     by_path: dict[str, dict[float, dict]] = {}
     for axis in axes:
-        kept, _ = study.axis_slice(rows, axes, axis)
+        kept, _ = axis_slice(rows, axes, axis)
         by_path[axis.path] = {r[axis.path] / axis.base: r for r in kept}
     header = f"{'parameter':24s}" + "".join(f"{SHORT[m] + ' 0.5x / 2x':>26s}"
-                                           for m in study.MANEUVERING_METRICS)
+                                           for m in MANEUVERING_METRICS)
     lines = [header]
     for path, curve in by_path.items():
         cells = []
-        for metric in study.MANEUVERING_METRICS:
+        for metric in MANEUVERING_METRICS:
             base = base_row[metric]
             low, high = (curve[k][metric] for k in (0.5, 2.0))
             cells.append(f"{100 * (low / base - 1):+10.1f}% / {100 * (high / base - 1):+8.1f}%")
         lines.append(f"{path:24s}" + "".join(f"{c:>26s}" for c in cells))
-    base = ", ".join(f"{m} {base_row[m]:.3f}" for m in study.MANEUVERING_METRICS)
+    base = ", ".join(f"{m} {base_row[m]:.3f}" for m in MANEUVERING_METRICS)
     lines.append(f"base vessel: {base}")
     return "\n".join(lines), by_path
 
@@ -73,8 +75,8 @@ def plot_relative(by_path: dict[str, dict[float, dict]], path: Path) -> None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(13, 3.6), layout="constrained")
-    panels = fig.subplots(1, len(study.MANEUVERING_METRICS))
-    for ax, metric in zip(panels, study.MANEUVERING_METRICS, strict=True):
+    panels = fig.subplots(1, len(MANEUVERING_METRICS))
+    for ax, metric in zip(panels, MANEUVERING_METRICS, strict=True):
         for name, curve in by_path.items():
             ks = sorted(curve)
             ax.plot(ks, [curve[k][metric] for k in ks], marker="o", label=name)
@@ -99,9 +101,9 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="usv-sensitivity-"))
 
-    spec = study.SweepSpec(tuple(f"{p}={MULTIPLIERS}" for p in MANEUVERING_PATHS),
+    spec = sweeps.SweepSpec(tuple(f"{p}={MULTIPLIERS}" for p in MANEUVERING_PATHS),
                            study="maneuvering", one_at_a_time=True)
-    result = study.run_sweep(spec, out / "maneuvering", workers=args.workers)
+    result = sweeps.run_sweep(spec, out / "maneuvering", workers=args.workers)
     table, by_path = relative_table(result)
     print(table)
     plot_relative(by_path, EXAMPLES / "maneuvering_sensitivity.png")
@@ -110,10 +112,10 @@ def main() -> None:
     if not (default_policies_dir() / "ensemble" / "manifest.json").exists():
         print("no shipped ensemble policy: skipping the robustness sweep")
         return
-    spec = study.SweepSpec(tuple(f"{p}={ROBUSTNESS_MULTIPLIERS}" for p in ROBUSTNESS_PATHS),
+    spec = sweeps.SweepSpec(tuple(f"{p}={ROBUSTNESS_MULTIPLIERS}" for p in ROBUSTNESS_PATHS),
                            methods=("ensemble",), episodes=args.episodes, one_at_a_time=True)
-    result = study.run_sweep(spec, out / "robustness", workers=args.workers)
-    print(study.format_table(result))
+    result = sweeps.run_sweep(spec, out / "robustness", workers=args.workers)
+    print(sweeps.format_table(result.spec, result.records))
     if result.plot_path is not None:
         atomic_write_bytes(EXAMPLES / "robustness_sensitivity.png", result.plot_path.read_bytes())
         print(f"plot: {EXAMPLES / 'robustness_sensitivity.png'}")

@@ -10,9 +10,6 @@ import pytest
 import torch
 
 from agents.dqn import (
-    GOAL_SCENE,
-    MAIN_SCENE,
-    OBSTACLE_SCENE,
     DQNAgent,
     DQNConfig,
     double_dqn_targets,
@@ -87,14 +84,6 @@ def test_mlp_shapes():
     net = mlp_q_network(5, 3, [7, 4])
     assert [m.out_features for m in net if isinstance(m, torch.nn.Linear)] == [7, 4, 3]
     assert net(torch.zeros(2, 5)).shape == (2, 3)
-
-
-def test_paper_presets():
-    assert (OBSTACLE_SCENE.learning_rate, OBSTACLE_SCENE.hidden_sizes) == (5e-4, (64, 64, 32))
-    assert (GOAL_SCENE.learning_rate, GOAL_SCENE.hidden_sizes) == (1e-3, (32, 32, 16))
-    assert (MAIN_SCENE.learning_rate, MAIN_SCENE.hidden_sizes) == (5e-4, (32, 32, 16))
-    assert {c.batch_size for c in (OBSTACLE_SCENE, GOAL_SCENE, MAIN_SCENE)} == {256}
-    assert {c.gamma for c in (OBSTACLE_SCENE, GOAL_SCENE, MAIN_SCENE)} == {0.99}
 
 
 def test_schedules_are_linear_in_env_steps():

@@ -52,17 +52,12 @@ def _obs(x: float) -> dict[str, np.ndarray]:
 
 def test_main_choice_selects_sub_agent_and_its_greedy_action():
     ensemble, ca, ta = _ensemble()
-    assert ensemble.act(_obs(+1.0)) == 2  # main picks CA; CA's greedy action
-    assert ensemble.last_choice == 0
+    assert ensemble.choose(_obs(+1.0)) == (2, 0)  # main picks CA; CA's greedy action
     np.testing.assert_array_equal(ca.seen[-1], [1.0, 1.0])  # CA saw its own view
     assert ta.seen == []  # the unchosen sub-agent is not consulted
-    assert ensemble.act(_obs(-1.0)) == 0  # main picks TA; TA's greedy action
-    assert ensemble.last_choice == 1
+    assert ensemble.choose(_obs(-1.0)) == (0, 1)  # main picks TA; TA's greedy action
     np.testing.assert_array_equal(ta.seen[-1], [2.0, 2.0, 2.0])
-    assert ensemble.choices == [0, 1]
-    assert ensemble.choice_names() == ["CA", "TA"]
-    ensemble.reset()
-    assert ensemble.choices == [] and ensemble.last_choice is None
+    assert ensemble.act(_obs(+1.0)) == 2 and ensemble.act(_obs(-1.0)) == 0
 
 
 def test_explore_act_returns_env_action_and_learner_action():
@@ -73,11 +68,10 @@ def test_explore_act_returns_env_action_and_learner_action():
         assert env_action == (2, 0)[k]
         seen.add(k)
     assert seen == {0, 1}
-    assert len(ensemble.choices) == 100
 
 
 def test_is_a_policy_and_checks_sizes():
     ensemble, ca, ta = _ensemble()
     assert isinstance(ensemble, Policy)
     with pytest.raises(ValueError, match="n_actions"):
-        EnsembleAgent(_main_agent(), [ca, ta, ta], [lambda o: o] * 3, lambda o: o, ("a", "b", "c"))
+        EnsembleAgent(_main_agent(), [ca, ta, ta], [lambda o: o] * 3, lambda o: o)

@@ -33,7 +33,7 @@ def test_round_trip_gives_same_q_values_and_manifest(tmp_path):
     obs = np.random.default_rng(0).normal(size=(10, 5)).astype(np.float32)
     np.testing.assert_array_equal(policy.q_function.q_values(obs), agent.q_values(obs))
     assert policy.act(obs[0]) == agent.act(obs[0])
-    assert isinstance(policy, Policy) and policy.choices == []
+    assert isinstance(policy, Policy)
     manifest = json.loads((directory / "manifest.json").read_text())
     assert manifest["method"] == "per-ddqn" and manifest["episodes"] == 12
     assert manifest["observation_keys"] == ["a", "b"]

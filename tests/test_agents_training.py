@@ -12,9 +12,10 @@ import torch
 from dm_env import specs
 
 from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from agents.curves import rolling_mean
 from agents.dqn import DQNAgent, DQNConfig
 from agents.ensemble import EnsembleAgent
-from agents.training import WALL_TIME_COLUMNS, flatten_observation, rolling_mean, train
+from agents.training import WALL_TIME_COLUMNS, flatten_observation, train
 
 
 class Corridor(dm_env.Environment):
@@ -120,9 +121,8 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
 
     main = DQNAgent(6, 2, CONFIG)
     ensemble = EnsembleAgent(
-        main, [Constant(0), Constant(1)], [flatten_observation] * 2, flatten_observation,
-        names=("LEFT", "RIGHT"),
-    )  # fmt: skip
+        main, [Constant(0), Constant(1)], [flatten_observation] * 2, flatten_observation
+    )
     train(
         Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_view,
         act=ensemble.explore_act, on_episode_start=ensemble.reset, episode_info=success,
@@ -130,7 +130,7 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
     )  # fmt: skip
     ensemble.reset()
     obs = {"position": np.eye(6, dtype=np.float32)[2]}
-    assert ensemble.act(obs) == 1 and ensemble.choice_names() == ["RIGHT"]
+    assert ensemble.choose(obs) == (1, 1)  # follows the sub-agent that goes right
 
 
 def test_resumed_run_equals_uninterrupted(tmp_path):

@@ -47,7 +47,7 @@ def test_voting_policy_uses_views_and_breaks_ties_low():
     for rule in ("linear", "rank"):
         policy = VotingPolicy(tie, views, rule)
         assert policy.act(obs) == 0
-        assert isinstance(policy, Policy) and policy.choices == []
+        assert isinstance(policy, Policy)
     # The view matters: scaling sub-agent a's Q by -1 flips its preference.
     flipped = {"a": np.array([-1.0]), "b": np.array([1.0])}
     assert VotingPolicy(tie, views, "linear").act(flipped) == 0  # [1, 0] + [1, 0]

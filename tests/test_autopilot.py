@@ -6,9 +6,9 @@ import mujoco
 import pytest
 
 from usv_mujoco import VesselParams
-from usv_mujoco.autopilot import Autopilot, AutopilotGains, wrap_angle
-from usv_mujoco.physics import VesselDynamics, set_planar_state
-from usv_mujoco.vessel import build_model
+from usv_mujoco.vessel.autopilot import Autopilot, AutopilotGains, wrap_angle
+from usv_mujoco.vessel.coupling import VesselDynamics, set_planar_state
+from usv_mujoco.vessel.model import build_model
 
 
 def run(preset, course, speed, seconds, current=(0.0, 0.0), heading=math.pi / 2):

@@ -6,17 +6,16 @@ import numpy as np
 import pytest
 
 from agents.training import episode_seed
-from usv_mujoco import cli, suite
-from usv_mujoco.evaluation import (
-    evaluate,
+from usv_mujoco import cli
+from usv_mujoco.experiments.evaluation import evaluate, format_table, summarise
+from usv_mujoco.experiments.registry import load_policy, method
+from usv_mujoco.experiments.rollout import (
     evaluation_seed,
-    format_table,
-    mcnemar_exact,
+    make_env,
     run_episode,
-    summarise,
-    wilson_interval,
+    validation_seed,
 )
-from usv_mujoco.methods import load_method, validation_seed
+from usv_mujoco.experiments.statistics import mcnemar_exact, wilson_interval
 
 
 @pytest.mark.parametrize(
@@ -60,15 +59,18 @@ def test_same_seed_same_json_and_different_seed_differs(tmp_path):
 def test_every_episode_meets_the_same_scene_for_every_method():
     _, results = evaluate(["random", "astar_orca"], episodes=3, seed=1, workers=1)
     assert [r.episode for r in results["random"]] == [0, 1, 2]
-    env = suite.load("usv", "path_planning", task_kwargs={"terminate_on_collision": False})
     for i in range(3):
         starts = []
-        for method in ("random", "astar_orca"):
-            _, timesteps = run_episode(env, load_method(method), evaluation_seed(1, i))
-            starts.append(timesteps[0].observation)
+        for name in ("random", "astar_orca"):
+            env = make_env("path_planning", 0, method(name).action_mode,
+                           terminate_on_collision=False)
+            first = []
+            run_episode(env, load_policy(name), evaluation_seed(1, i),
+                        on_step=lambda env, ts, first=first: first.append(ts.observation))
+            starts.append(first[0])
+            assert env.task.traffic is not None
         for key in starts[0]:
             np.testing.assert_array_equal(starts[0][key], starts[1][key])
-        assert env.task.traffic is not None
 
 
 def test_evaluation_scenes_are_held_out_from_training_scenes():

@@ -15,8 +15,9 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.error import ResetNeeded  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from usv_mujoco import gym as usv_gym  # noqa: E402
 from usv_mujoco import suite  # noqa: E402
+from usv_mujoco.envs import gym as usv_gym  # noqa: E402
+from usv_mujoco.envs import rendering  # noqa: E402
 from usv_mujoco.suite import scene  # noqa: E402
 
 IDS = {
@@ -78,9 +79,9 @@ def test_one_id_per_suite_task_and_registration_is_idempotent():
 
 def test_import_without_gymnasium_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
-    monkeypatch.delitem(sys.modules, "usv_mujoco.gym")
+    monkeypatch.delitem(sys.modules, "usv_mujoco.envs.gym")
     with pytest.raises(ImportError, match=r"pip install usv-mujoco\[gymnasium\]"):
-        importlib.import_module("usv_mujoco.gym")
+        importlib.import_module("usv_mujoco.envs.gym")
 
 
 @pytest.mark.parametrize("env_id", list(IDS))
@@ -255,7 +256,7 @@ def test_render(render_failure):
 
 
 def test_render_without_backend_explains(monkeypatch):
-    monkeypatch.setattr(usv_gym, "_backends", lambda: [])
+    monkeypatch.setattr(rendering, "_backends", lambda: [])
     env = make(render_mode="rgb_array")
     env.reset(seed=0)
     with pytest.raises(RuntimeError, match="OpenGL backend.*libegl1.*libosmesa6.*MUJOCO_GL=egl"):
@@ -264,16 +265,16 @@ def test_render_without_backend_explains(monkeypatch):
 
 def test_backend_order(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
-    assert usv_gym._backends() == ["osmesa"]
+    assert rendering._backends() == ["osmesa"]
     monkeypatch.setenv("MUJOCO_GL", "off")
     with pytest.raises(RuntimeError, match="disabled by MUJOCO_GL"):
-        usv_gym._backends()
+        rendering._backends()
     if sys.platform.startswith("linux"):
         for name in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY"):
             monkeypatch.delenv(name, raising=False)
-        assert usv_gym._backends() == ["egl", "osmesa"]
+        assert rendering._backends() == ["egl", "osmesa"]
         monkeypatch.setenv("DISPLAY", ":0")
-        assert usv_gym._backends() == ["glfw", "egl", "osmesa"]
+        assert rendering._backends() == ["glfw", "egl", "osmesa"]
 
 
 def test_render_mode_checks():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import VesselParams
-from usv_mujoco.hydrodynamics import HydroCoefficients, kinetic_energy, step_body_velocity
+from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, kinetic_energy, step_body_velocity
 
 PAPER = VesselParams.preset("paper")
 

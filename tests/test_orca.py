@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from usv_mujoco import orca
+from usv_mujoco.world import orca
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 REFERENCE_NAME = "rvo2_reference_vectors.json"

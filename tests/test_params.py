@@ -6,7 +6,7 @@ import math
 import pytest
 
 from usv_mujoco import VesselParams, replace
-from usv_mujoco.params import PAPER_SCALE, froude_scale
+from usv_mujoco.vessel.params import PAPER_SCALE, froude_scale
 
 
 def test_otter_matches_published_coefficients():

@@ -15,15 +15,9 @@ import pytest
 import umsgpack
 
 from usv_mujoco import suite
-from usv_mujoco.methods import load_method
-from usv_mujoco.render import (
-    Recording,
-    html_from_npz,
-    meshcat_html,
-    record_episode,
-    replay_to_html,
-    write_html,
-)
+from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.experiments.replays import record_episode, replay_to_html
+from usv_mujoco.render import EpisodeRecorder, Recording, html_from_npz, meshcat_html, write_html
 from usv_mujoco.suite import scene
 
 
@@ -32,19 +26,20 @@ def _env(task: str = "path_planning"):
 
 
 class StubEnsemble:
-    """Records a sub-agent choice per step like the ensemble: blocks of 10 CA, then 10 TA."""
-
-    names = ("CA", "TA")
+    """Chooses a sub-agent per step like the ensemble: blocks of 10 CA, then 10 TA."""
 
     def __init__(self) -> None:
-        self.choices: list[int] = []
+        self.steps = 0
 
     def reset(self) -> None:
-        self.choices.clear()
+        self.steps = 0
+
+    def choose(self, observation) -> tuple[int, int]:
+        self.steps += 1
+        return 2, ((self.steps - 1) // 10) % 2  # north, and the sub-agent
 
     def act(self, observation) -> int:
-        self.choices.append((len(self.choices) // 10) % 2)
-        return 2  # north
+        return self.choose(observation)[0]
 
 
 def synthetic(steps: int = 300, choices: bool = True) -> Recording:
@@ -69,7 +64,7 @@ def synthetic(steps: int = 300, choices: bool = True) -> Recording:
 
 @pytest.fixture(scope="module")
 def random_recording() -> Recording:
-    return record_episode(_env(), load_method("random", seed=1), seed=3, method="random")
+    return record_episode(_env(), load_policy("random", seed=1), seed=3, method="random")
 
 
 @pytest.fixture(scope="module")
@@ -128,34 +123,35 @@ def test_record_episode_reads_poses_and_model_geometry(random_recording):
 
 
 def test_record_episode_replays_the_same_scene(random_recording):
-    again = record_episode(_env(), load_method("random", seed=1), seed=3, method="random")
+    again = record_episode(_env(), load_policy("random", seed=1), seed=3, method="random")
     np.testing.assert_array_equal(again.usv_xy, random_recording.usv_xy)
     np.testing.assert_array_equal(again.obstacles_xy, random_recording.obstacles_xy)
 
 
 def test_scenes_without_obstacles_or_goal():
-    no_obstacles = record_episode(_env("goal_approaching"), StubEnsemble(), seed=2)
+    no_obstacles = record_episode(_env("goal_approaching"), StubEnsemble(), seed=2,
+                                  method="ensemble")
     assert no_obstacles.obstacles_xy.shape == (no_obstacles.steps + 1, 0, 2)
     assert no_obstacles.goal_centre.shape == (2,)
-    no_goal = record_episode(_env("obstacle_avoidance"), StubEnsemble(), seed=2)
+    no_goal = record_episode(_env("obstacle_avoidance"), StubEnsemble(), seed=2,
+                             method="ensemble")
     assert no_goal.goal_centre is None and no_goal.obstacles_xy.shape[1] == 3
 
 
 def test_choices_are_recorded_per_step():
-    rec = record_episode(_env(), StubEnsemble(), seed=4, method="stub")
+    rec = record_episode(_env(), StubEnsemble(), seed=4, method="ensemble")
     assert rec.choice_names == ("CA", "TA")
     assert rec.choices.shape == (rec.steps,)
     np.testing.assert_array_equal(rec.choices, (np.arange(rec.steps) // 10) % 2)
 
 
 def test_choices_that_do_not_match_the_steps_are_refused():
-    class Double(StubEnsemble):
-        def act(self, observation) -> int:
-            self.choices.append(0)
-            return super().act(observation)
-
-    with pytest.raises(ValueError, match="choices for"):
-        record_episode(_env(), Double(), seed=4)
+    env = _env()
+    recorder = EpisodeRecorder(env)
+    recorder(env, env.reset())
+    recorder(env, env.step(2))
+    with pytest.raises(ValueError, match="2 choices for 1 steps"):
+        recorder.recording(env, seed=0, flags={}, choices=[0, 1], choice_names=("CA", "TA"))
 
 
 def test_recording_validates_shapes():

@@ -16,8 +16,9 @@ import pytest
 from PIL import Image
 
 from usv_mujoco import suite
-from usv_mujoco.methods import load_method
-from usv_mujoco.render import meshcat_html, record_episode, write_html
+from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.experiments.replays import record_episode
+from usv_mujoco.render import meshcat_html, write_html
 from usv_mujoco.suite import scene
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -62,7 +63,7 @@ def test_replay_plays_in_headless_chromium(tmp_path):
         pytest.fail(f"{CHROMIUM} not found: install Chromium (CI does) to run the browser test")
     env = suite.load("usv", "path_planning",
                      task_kwargs={"random": 0, "terminate_on_collision": False})
-    recording = record_episode(env, load_method("random", seed=1), seed=3, method="random")
+    recording = record_episode(env, load_policy("random", seed=1), seed=3, method="random")
     page = write_html(recording, tmp_path / "replay.html")
     early, late = (
         screenshot(page, tmp_path / f"{ms}.png", ms, tmp_path / f"profile{ms}")

@@ -6,8 +6,8 @@ import re
 import pytest
 
 from usv_mujoco import cli
-from usv_mujoco.methods import default_policies_dir
-from usv_mujoco.reproduce import ALL_METHODS
+from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.registry import PAPER_METHODS
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -20,18 +20,18 @@ def test_reproduce_writes_a_complete_report_and_reuses_pieces(tmp_path):
     assert cli.main(argv) == 0
     report = (out / "report.md").read_text()
     assert "## Table 3" in report and "## Table 4" in report
-    for method in ALL_METHODS:
+    for method in PAPER_METHODS:
         assert f"| {method} |" in report
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
     assert len(images) >= 2
     for image in images:
         assert (out / image).read_bytes()[:8] == PNG, image
     links = re.findall(r"\]\((replays/[^)]+\.html)\)", report)
-    assert len(links) == len(ALL_METHODS)
+    assert len(links) == len(PAPER_METHODS)
     for link in links:
         assert (out / link).stat().st_size > 10_000
     evaluation = json.loads((out / "evaluation_path_planning.json").read_text())
-    assert evaluation["episodes"] == 3 and set(evaluation["methods"]) == set(ALL_METHODS)
+    assert evaluation["episodes"] == 3 and set(evaluation["methods"]) == set(PAPER_METHODS)
     assert "Versions:" in report and "reproduce --out" in report
 
     assert cli.main(argv) == 0  # everything reused this time
@@ -41,7 +41,7 @@ def test_reproduce_writes_a_complete_report_and_reuses_pieces(tmp_path):
 
 
 def test_shipped_policies_load_and_match_the_suite():
-    from usv_mujoco.methods import EVALUATION_METHODS, load_method
+    from usv_mujoco.experiments.registry import METHODS, load_policy
 
     manifests = sorted(default_policies_dir().glob("*/manifest.json"))
     assert {m.parent.name for m in manifests} >= {
@@ -52,8 +52,8 @@ def test_shipped_policies_load_and_match_the_suite():
         for key in ("training_command", "seed", "episodes", "wall_time_s", "package_version",
                     "final_training_success", "validation_success"):
             assert key in data, (manifest, key)
-    for method in EVALUATION_METHODS:
-        assert load_method(method) is not None  # checks keys and sizes against the suite
+    for method in METHODS:
+        assert load_policy(method) is not None  # checks keys and sizes against the suite
 
 
 @pytest.mark.slow

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from usv_mujoco.sensing import ObstacleSensor
 from usv_mujoco.suite import scene
+from usv_mujoco.world.sensing import ObstacleSensor
 
 
 def test_kalman_tracker_beats_raw_measurements_by_30_percent():

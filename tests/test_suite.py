@@ -10,7 +10,7 @@ from dm_env import test_utils
 
 from usv_mujoco import VesselParams, suite
 from usv_mujoco.suite import scene
-from usv_mujoco.suite.usv import SCENE_OBSERVATIONS
+from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 

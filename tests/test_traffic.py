@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from usv_mujoco.traffic import ObstacleTraffic, TrafficConfig, astar_path
+from usv_mujoco.world.routes import astar_path
+from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig
 
 CONFIG = TrafficConfig(
     radius_m=0.5, cruise_speed_m_s=1.0, arena_half_size_m=10.0, grid_resolution_m=1.0,

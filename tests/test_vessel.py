@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import VesselParams, simulate
-from usv_mujoco.vessel import assets_dir, build_model
+from usv_mujoco.vessel.model import assets_dir, build_model
 
 MJCF_FILES = sorted(p.name for p in assets_dir().glob("*.xml"))
 

@@ -36,7 +36,7 @@ import zmq
 from meshcat.animation import Animation
 from meshcat.visualizer import ViewerWindow
 
-from usv_mujoco.render._files import atomic_write, check_target
+from usv_mujoco.io import atomic_write, check_target
 from usv_mujoco.render.recording import Recording
 from usv_mujoco.suite import scene
 

@@ -2,9 +2,11 @@
 
 A `Recording` holds the vessel's pose, the obstacles' positions and the time at the reset and
 after every control step, the static scene (goal rectangle, hull outline, radii, read from the
-compiled MuJoCo model rather than repeated here), the ensemble's sub-agent choices when the
-policy made any, and the episode's success flags. It only reads the physics, never writes it,
-and saves to / loads from ``.npz`` so replays can be re-rendered later.
+compiled MuJoCo model rather than repeated here), the sub-agent choices when the caller gives
+them (the ensemble's), and the episode's success flags. `EpisodeRecorder` collects the frames
+from a suite environment's physics as the caller steps it: rendering only reads the physics,
+never writes it, and never runs a policy. Recordings save to and load from ``.npz`` so replays
+can be re-rendered later.
 """
 
 from __future__ import annotations
@@ -20,9 +22,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from usv_mujoco.render._files import atomic_write
-from usv_mujoco.suite.usv import GOAL_BODY, OBSTACLE_BODIES
-from usv_mujoco.vessel import COLLISION_GEOM, HULL_MESH
+from usv_mujoco.io import atomic_write
+from usv_mujoco.suite.physics import GOAL_BODY, OBSTACLE_BODIES
+from usv_mujoco.vessel.model import COLLISION_GEOM, HULL_MESH
 
 FORMAT = "usv-mujoco-recording"
 """Tag stored in every recording file, so other ``.npz`` files are refused."""
@@ -243,51 +245,55 @@ def scene_geometry(model: mujoco.MjModel) -> dict[str, Any]:
     }
 
 
-def _flags_summary(flags: Any) -> dict[str, Any]:
-    summary = dataclasses.asdict(flags)
-    summary["success"] = bool(flags.success)
-    return summary
+class EpisodeRecorder:
+    """Collects one episode's frames from a suite environment; call it after every timestep.
 
-
-def record_episode(
-    env: Any, policy: Any, seed: int, method: str = "", task: str | None = None
-) -> Recording:
-    """Play one episode of ``policy`` in ``env`` from scene ``seed`` and record it.
-
-    ``task`` names the suite task for titles (default: the task's scene). The choice for
-    step k is ``policy.choices[k]`` when the policy records choices (the ensemble does).
+    Usage: ``recorder = EpisodeRecorder(env)``, then ``recorder(env)`` after the reset and after
+    every step, and finally ``recorder.recording(...)``.
     """
-    from usv_mujoco.evaluation import run_episode  # here: loading a recording needs no torch
 
-    frames: list[tuple[float, np.ndarray, float, np.ndarray]] = []
-    has_obstacles = bool(env.task.has_obstacles)
+    def __init__(self, env: Any) -> None:
+        self._has_obstacles = bool(env.task.has_obstacles)
+        self._frames: list[tuple[float, np.ndarray, float, np.ndarray]] = []
 
-    def on_step(env: Any, timestep: Any) -> None:
+    def __call__(self, env: Any, timestep: Any = None) -> None:
         physics = env.physics
-        obstacles = physics.obstacle_positions() if has_obstacles else np.zeros((0, 2))
-        frames.append((physics.time(), physics.usv_position(), physics.usv_heading(), obstacles))
-
-    flags, _ = run_episode(env, policy, seed, on_step=on_step)
-    choices = list(getattr(policy, "choices", []))
-    if choices and len(choices) != len(frames) - 1:
-        raise ValueError(
-            f"policy recorded {len(choices)} choices for {len(frames) - 1} steps; "
-            "expected one per step"
+        obstacles = physics.obstacle_positions() if self._has_obstacles else np.zeros((0, 2))
+        self._frames.append(
+            (physics.time(), physics.usv_position(), physics.usv_heading(), obstacles)
         )
-    t, usv_xy, usv_yaw, obstacles_xy = (np.array(column) for column in zip(*frames, strict=True))
-    physics = env.physics
-    return Recording(
-        task=task or env.task.scene,
-        method=method,
-        seed=int(seed),
-        control_timestep_s=float(env.control_timestep()),
-        t=t,
-        usv_xy=usv_xy,
-        usv_yaw=usv_yaw,
-        obstacles_xy=obstacles_xy.reshape(len(frames), -1, 2),
-        goal_centre=physics.goal_position() if env.task.has_goal else None,
-        choices=np.array(choices) if choices else None,
-        choice_names=tuple(getattr(policy, "names", ())) if choices else (),
-        flags=_flags_summary(flags),
-        **scene_geometry(physics.model.ptr),
-    )
+
+    def recording(
+        self,
+        env: Any,
+        *,
+        seed: int,
+        flags: dict[str, Any],
+        method: str = "",
+        task: str | None = None,
+        choices: Any = None,
+        choice_names: tuple[str, ...] = (),
+    ) -> Recording:
+        """The recorded episode; ``choices`` (one per step) index ``choice_names``."""
+        frames = self._frames
+        if choices is not None and len(choices) != len(frames) - 1:
+            raise ValueError(
+                f"{len(choices)} choices for {len(frames) - 1} steps; expected one per step"
+            )
+        t, usv_xy, usv_yaw, obstacles_xy = (np.array(c) for c in zip(*frames, strict=True))
+        physics = env.physics
+        return Recording(
+            task=task or env.task.scene,
+            method=method,
+            seed=int(seed),
+            control_timestep_s=float(env.control_timestep()),
+            t=t,
+            usv_xy=usv_xy,
+            usv_yaw=usv_yaw,
+            obstacles_xy=obstacles_xy.reshape(len(frames), -1, 2),
+            goal_centre=physics.goal_position() if env.task.has_goal else None,
+            choices=None if choices is None else np.asarray(choices),
+            choice_names=tuple(choice_names) if choices is not None else (),
+            flags=flags,
+            **scene_geometry(physics.model.ptr),
+        )

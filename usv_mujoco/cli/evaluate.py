@@ -1,0 +1,60 @@
+"""``usv-mujoco evaluate``: run methods on the same seeded episodes."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from usv_mujoco.cli.common import comma_list, default_workers
+from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS
+
+
+def add_parser(commands) -> None:
+    evaluate = commands.add_parser("evaluate", help="run methods on the same seeded episodes")
+    evaluate.add_argument("--methods", type=comma_list, default=list(PAPER_METHODS),
+                          help=f"comma-separated, from {','.join(METHODS)}")
+    evaluate.add_argument("--episodes", type=int, default=1000)
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--task", default="path_planning", help="any usv suite task")
+    evaluate.add_argument("--json", default=None, help="write the report to this JSON file")
+    evaluate.add_argument("--policies", default=None, help="policy directory (default: shipped)")
+    evaluate.add_argument("--workers", type=int, default=default_workers(),
+                          help="worker processes (default: all cores)")
+    evaluate.add_argument("--replays", type=int, default=0,
+                          help="also write HTML replays of the first K episodes per method")
+    evaluate.add_argument("--replay-dir", default="replays", help="where replays go")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from usv_mujoco.experiments.evaluation import evaluate, format_table
+    from usv_mujoco.experiments.rollout import evaluation_seed
+    from usv_mujoco.io import check_target, write_json
+
+    if args.json:
+        check_target(args.json)  # fail before the evaluation, not after it
+    report, _ = evaluate(
+        args.methods,
+        episodes=args.episodes,
+        seed=args.seed,
+        task=args.task,
+        workers=args.workers,
+        policies_dir=args.policies,
+        progress=not args.quiet,
+    )
+    print(format_table(report))
+    if args.json:
+        write_json(args.json, report)
+    if args.replays:
+        from usv_mujoco.experiments.replays import replay_to_html
+
+        out = Path(args.replay_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        for method in args.methods:
+            for i in range(args.replays):
+                path = out / f"{args.task}_{method}_episode{i}.html"
+                replay_to_html(method, args.task, evaluation_seed(args.seed, i), path,
+                               args.policies)
+                print(f"replay: {path}")
+    return 0

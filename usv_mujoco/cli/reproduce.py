@@ -1,0 +1,45 @@
+"""``usv-mujoco reproduce``: the main job (tables, plots, replays)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from usv_mujoco.cli.common import default_workers
+
+
+def add_parser(commands) -> None:
+    reproduce = commands.add_parser("reproduce", help="the main job: tables, plots, replays")
+    reproduce.add_argument("--out", required=True, help="report directory (reused on rerun)")
+    reproduce.add_argument("--train", action="store_true",
+                           help="train every method from scratch first")
+    reproduce.add_argument("--episodes", type=int, default=1000,
+                           help="evaluation episodes on path_planning")
+    reproduce.add_argument("--variant-episodes", type=int, default=200,
+                           help="evaluation episodes on each beyond-the-paper variant")
+    reproduce.add_argument("--train-episodes", type=int, default=None,
+                           help="with --train: episodes per method (default: the paper's)")
+    reproduce.add_argument("--validation-episodes", type=int, default=None,
+                           help="with --train: greedy episodes per validation check")
+    reproduce.add_argument("--seed", type=int, default=0)
+    reproduce.add_argument("--workers", type=int, default=default_workers())
+    reproduce.add_argument("--replays", type=int, default=1,
+                           help="HTML replays of the first K episodes per method")
+    reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
+    reproduce.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from usv_mujoco.experiments.reproduce import ReproduceConfig, command_line
+    from usv_mujoco.experiments.reproduce import run as reproduce
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    report = reproduce(ReproduceConfig(
+        out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
+        seed=args.seed, train=args.train, train_episodes=args.train_episodes,
+        workers=args.workers, replays=args.replays, progress=not args.quiet,
+        validation_episodes=args.validation_episodes, command=command_line(args.argv),
+    ))
+    print(f"report: {report}")
+    return 0

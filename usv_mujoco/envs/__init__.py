@@ -1,0 +1,1 @@
+"""Adapters of the suite to other APIs: Gymnasium (``usv_mujoco.envs.gym``)."""

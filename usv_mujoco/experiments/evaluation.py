@@ -1,0 +1,207 @@
+"""Run methods on the same seeded episodes and summarise them like the paper's Tables 3 and 4.
+
+Episode i of an evaluation seeded S reseeds the task with ``evaluation_seed(S, i)`` before its
+reset, so every method meets the same scene (vessel start, goal, obstacle routes, current).
+That stream is apart from the training and validation episodes' (`rollout`): evaluation scenes
+are held out. Evaluation runs with ``terminate_on_collision=False``: collisions are counted
+and the episode goes on, so goal reaching and collision avoidance are measured separately, as
+in the paper. Episodes are split over worker processes by (method, episode) and put back in
+order, so the results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usv_mujoco import suite
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.backends import check_workers, run_jobs
+from usv_mujoco.experiments.rollout import evaluation_seed, make_env, run_episode
+from usv_mujoco.experiments.statistics import wilson_interval
+
+RATE_METRICS = ("success_rate", "goal_rate", "avoidance_rate")
+"""Rates every summary reports, each with a Wilson 95% interval."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeResult:
+    """Outcome of one episode of one method."""
+
+    episode: int
+    success: bool
+    """The task's own success: path planning (goal, no collision) in the main scenes,
+    avoidance or goal reaching in the sub-target scenes."""
+    goal_reached: bool
+    collided: bool
+    path_length_m: float
+    time_to_goal_s: float
+    min_clearance_m: float
+    steps: int
+
+
+def task_names() -> list[str]:
+    """Every task of the usv domain."""
+    return [t for _, t in suite.ALL_TASKS]
+
+
+def check_task(task: str) -> str:
+    """``task`` if the usv domain has it; else ValueError listing the valid ones."""
+    if task not in task_names():
+        raise ValueError(f"unknown task {task!r}; valid tasks: {task_names()}")
+    return task
+
+
+def check_fits(methods: Sequence[str], task: str) -> None:
+    """Raise unless ``task`` observes every key each of ``methods`` reads."""
+    observed = set(suite.load("usv", task).observation_spec())
+    for name in methods:
+        needs = set(registry.method(name).observation_keys)
+        if not needs <= observed:
+            fitting = [t for t in task_names()
+                       if needs <= set(suite.load("usv", t).observation_spec())]
+            raise ValueError(
+                f"method {name!r} needs observations {sorted(needs - observed)} that task "
+                f"{task!r} lacks; tasks it runs on: {fitting}"
+            )
+
+
+def _evaluate_chunk(
+    method: str,
+    task: str,
+    seed: int,
+    episodes: Sequence[int],
+    policies_dir: str | None,
+    task_kwargs: dict[str, Any],
+) -> list[EpisodeResult]:
+    import torch
+
+    torch.set_num_threads(1)
+    entry = registry.method(method)
+    env = make_env(task, 0, entry.action_mode, **{**task_kwargs, "terminate_on_collision": False})
+    policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"))
+    results = []
+    for i in episodes:
+        flags, steps, _ = run_episode(env, policy, evaluation_seed(seed, i))
+        results.append(EpisodeResult(
+            episode=i,
+            success=flags.success,
+            goal_reached=flags.goal_reached,
+            collided=flags.collided,
+            path_length_m=flags.path_length_m,
+            time_to_goal_s=flags.time_to_goal_s,
+            min_clearance_m=flags.min_clearance_m,
+            steps=steps,
+        ))
+    return results
+
+
+def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
+    """The metrics of one method over its episodes, with Wilson 95% intervals for rates."""
+    n = len(results)
+    counts = {
+        "success_rate": sum(r.success for r in results),
+        "goal_rate": sum(r.goal_reached for r in results),
+        "avoidance_rate": sum(not r.collided for r in results),
+    }
+    summary: dict[str, Any] = {"episodes": n}
+    for name, count in counts.items():
+        summary[name] = count / n
+        summary[f"{name}_ci"] = list(wilson_interval(count, n))
+    reached = [r for r in results if r.goal_reached]
+    lengths = np.array([r.path_length_m for r in reached])
+    times = np.array([r.time_to_goal_s for r in reached])
+    clearances = np.array([r.min_clearance_m for r in results])
+    summary["path_length_m"] = float(lengths.mean()) if len(lengths) else None
+    summary["path_length_m_std"] = float(lengths.std(ddof=1)) if len(lengths) > 1 else None
+    summary["time_to_goal_s"] = float(times.mean()) if len(times) else None
+    finite = clearances[np.isfinite(clearances)]
+    summary["min_clearance_m"] = float(finite.mean()) if len(finite) else None
+    summary["min_clearance_m_min"] = float(finite.min()) if len(finite) else None
+    return summary
+
+
+def evaluate(
+    methods: Sequence[str],
+    *,
+    episodes: int,
+    seed: int,
+    task: str = "path_planning",
+    workers: int | None = None,
+    policies_dir: str | Path | None = None,
+    progress: bool = False,
+    task_kwargs: dict[str, Any] | None = None,
+) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
+    """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
+
+    ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies.
+    Returns the report ``{"task", "seed", "episodes", "methods": {name: metrics}}`` and the
+    per-episode results of each method.
+    """
+    methods = registry.check_methods(methods)
+    check_fits(methods, check_task(task))
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    workers = check_workers(workers)
+    policies = None if policies_dir is None else str(policies_dir)
+    task_kwargs = dict(task_kwargs or {})
+    for method in methods:  # fail early, in this process, on missing or mismatched policies
+        registry.load_policy(method, policies, seed=seed)
+
+    chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
+    jobs = [
+        (method, task, seed, list(range(start, min(start + chunk, episodes))), policies,
+         task_kwargs)
+        for method in methods
+        for start in range(0, episodes, chunk)
+    ]
+    per_method: dict[str, list[EpisodeResult]] = {m: [] for m in methods}
+    from tqdm.auto import tqdm
+
+    with tqdm(total=len(methods) * episodes, disable=not progress, unit="episode",
+              desc=f"evaluate {task}") as bar:
+        for job, results in run_jobs(_evaluate_chunk, jobs, workers):
+            if isinstance(results, BaseException):
+                raise results
+            per_method[job[0]].extend(results)
+            bar.update(len(results))
+    for method in methods:
+        per_method[method].sort(key=lambda r: r.episode)
+    report = {
+        "task": task,
+        "seed": seed,
+        "episodes": episodes,
+        "methods": {method: summarise(per_method[method]) for method in methods},
+    }
+    return report, per_method
+
+
+def format_table(report: dict[str, Any]) -> str:
+    """A plain-text table of the report with the paper's figures beside ours."""
+    header = (
+        f"{'method':14s} {'success':>16s} {'goal':>16s} {'no collision':>16s} "
+        f"{'path m':>14s} {'clearance m':>11s}"
+    )
+    lines = [f"task {report['task']}, {report['episodes']} episodes, seed {report['seed']}",
+             "ours (paper) — rates in %, path length over goal-reaching episodes", header]
+    for name, m in report["methods"].items():
+        paper = registry.METHODS[name].paper if name in registry.METHODS else None
+
+        def rate(metric: str, paper=paper, m=m) -> str:
+            theirs = f"({100 * getattr(paper, metric):3.0f})" if paper else "     "
+            return f"{100 * m[metric]:5.1f} {theirs}"
+
+        length = "-" if m["path_length_m"] is None else f"{m['path_length_m']:5.2f}"
+        if paper:
+            length += f" ({paper.path_length_m:5.2f})"
+        clearance = "-" if m["min_clearance_m"] is None else f"{m['min_clearance_m']:.2f}"
+        lines.append(
+            f"{name:14s} {rate('success_rate'):>16s} {rate('goal_rate'):>16s} "
+            f"{rate('avoidance_rate'):>16s} {length:>14s} {clearance:>11s}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,132 @@
+"""Building each method's policy from saved policies: the loaders the registry's entries name.
+
+A loader takes the method's registry entry and a `LoadContext` and returns an object with
+``reset()`` and ``act(observation)``. Saved Q-networks are checked against what the suite
+gives today (method, observation keys and view, sizes) before they are used; torch is imported
+only here, when a learned policy is loaded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usv_mujoco.experiments.rollout import make_env
+from usv_mujoco.experiments.views import VIEW_NAME, ObservationView, scene_view
+from usv_mujoco.suite import scene
+from usv_mujoco.vessel.model import assets_dir
+from usv_mujoco.vessel.params import VesselParams
+
+
+def default_policies_dir() -> Path:
+    """The shipped policies, under ``assets/policies``."""
+    return assets_dir() / "policies"
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadContext:
+    """What a loader may use besides the method's own entry."""
+
+    policies_dir: Path
+    """Directory holding one saved policy per trained method."""
+    seed: int
+    """Seed for stochastic policies."""
+    vessel: VesselParams
+    """The vessel the policy will drive (sizes the planner's hull)."""
+    methods: Mapping[str, Any]
+    """The registry, to resolve the methods an entry uses."""
+
+
+def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
+    """The saved Q-function of a trained method with its view, checked against the suite."""
+    from agents.policy import PolicyLoadError, load_q_function
+
+    directory = context.policies_dir / method.name
+    view = scene_view(method.scene)
+    q = load_q_function(directory)
+    manifest = q.manifest
+    if manifest.get("method") != method.name:
+        raise PolicyLoadError(directory, f"manifest method {manifest.get('method')!r}, "
+                                         f"expected {method.name!r}")
+    if manifest.get("observation_view") != VIEW_NAME:
+        raise PolicyLoadError(directory, f"observation view {manifest.get('observation_view')!r}"
+                                         f" is not this package's {VIEW_NAME!r}")
+    if manifest.get("observation_keys") != list(view.keys):
+        raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
+                                         f"do not match the suite's {list(view.keys)}")
+    env = make_env(method.training.task)
+    expected = view.size(env.observation_spec())
+    n_actions = len(method.uses) or int(env.action_spec().num_values)
+    if manifest["obs_dim"] != expected or manifest["n_actions"] != n_actions:
+        raise PolicyLoadError(
+            directory,
+            f"sizes obs_dim={manifest['obs_dim']}, n_actions={manifest['n_actions']} do not "
+            f"match the suite's {expected}, {n_actions}",
+        )
+    return q, view
+
+
+def sub_agents(method: Any, context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
+    """The Q-functions of the methods ``method`` uses, with their views."""
+    loaded = [load_q(context.methods[name], context) for name in method.uses]
+    return [q for q, _ in loaded], [view for _, view in loaded]
+
+
+def greedy_q(method: Any, context: LoadContext):
+    """A greedy policy over the method's own saved Q-network."""
+    from agents.policy import GreedyQPolicy
+
+    return GreedyQPolicy(*load_q(method, context))
+
+
+def ensemble(method: Any, context: LoadContext):
+    """The main agent over its sub-agents."""
+    from agents.ensemble import EnsembleAgent
+
+    main, view = load_q(method, context)
+    return EnsembleAgent(main, *sub_agents(method, context), view)
+
+
+def voting(rule: str) -> Callable[[Any, LoadContext], Any]:
+    """A loader of the voting rule ``rule`` over the method's sub-agents."""
+
+    def load(method: Any, context: LoadContext):
+        from agents.voting import VotingPolicy
+
+        return VotingPolicy(*sub_agents(method, context), rule=rule)
+
+    return load
+
+
+def astar_orca(method: Any, context: LoadContext):
+    """The A* + ORCA planner sized for the context's vessel."""
+    from usv_mujoco.planners.astar_orca import AStarOrcaPlanner
+
+    return AStarOrcaPlanner(context.vessel.hull_radius)
+
+
+class RandomPolicy:
+    """Uniformly random course, seeded per episode; a floor for every other method."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self._seed = seed
+        self._rng = np.random.default_rng(seed)
+
+    def act(self, observation: Any) -> int:
+        return int(self._rng.integers(len(scene.ACTION_COURSES_RAD)))
+
+    def seed_episode(self, episode_seed: int) -> None:
+        """Restart the action stream for an episode, so results do not depend on order."""
+        self._rng = np.random.default_rng([self._seed, episode_seed])
+
+    def reset(self) -> None:
+        """Nothing else to reset."""
+
+
+def random_course(method: Any, context: LoadContext) -> RandomPolicy:
+    """Uniformly random course indices."""
+    return RandomPolicy(context.seed)

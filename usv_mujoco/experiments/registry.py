@@ -1,0 +1,234 @@
+"""The method registry: the one list of the paper's methods and the package's baselines.
+
+Every entry point reads it: the CLI's choices, `evaluate`, `reproduce` (and its tables), sweeps
+and the paper-figures columns. Adding a method is one `Method` entry here plus its agent code;
+`usv_mujoco.experiments.loaders` holds the loaders the entries name.
+
+| method             | trains in            | learner                          | paper budget |
+|--------------------|----------------------|----------------------------------|--------------|
+| obstacle_avoidance | obstacle_avoidance   | PER-DDQN sub-agent "CA"          | 800          |
+| goal_approaching   | goal_approaching     | PER-DDQN sub-agent "TA"          | 800          |
+| ensemble           | path_planning        | PER-DDQN main agent over CA, TA  | 800          |
+| per_ddqn           | path_planning        | single-objective PER-DDQN        | 2400         |
+| dueling_dqn        | path_planning        | dueling DQN (uniform replay)     | 2400         |
+| linear_voting      | (uses CA and TA)     | min-max normalised Q sum         | -            |
+| rank_voting        | (uses CA and TA)     | Borda rank sum                   | -            |
+| astar_orca         | (no learning)        | A* + ORCA planner                | -            |
+| random             | (no learning)        | uniform random course            | -            |
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from agents.config import DQNConfig
+from usv_mujoco.experiments import loaders
+from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
+from usv_mujoco.vessel.params import VesselParams
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingSpec:
+    """How one trainable method is trained."""
+
+    task: str
+    """Suite task it trains in."""
+    config: DQNConfig
+    """Hyper-parameters (the paper's Table 2 where it gives them)."""
+    episodes: int
+    """The paper's training budget (episodes)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperFigures:
+    """A method's row in the paper's Tables 3 and 4 (100 random episodes each)."""
+
+    success_rate: float
+    goal_rate: float
+    avoidance_rate: float
+    path_length_m: float
+    rows: tuple[tuple[int, int], ...]
+    """(table, row) of each of its rows: Table 3 (ensemble methods), Table 4 (path-planning
+    methods); rows counted from 0 in the paper's order."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """One method: what it reads, how it is built and trained, and what the paper reports."""
+
+    name: str
+    """Registry key and CLI name."""
+    summary: str
+    """One line for help texts and reports."""
+    load: Callable[[Method, loaders.LoadContext], Any]
+    """Builds the policy (``reset()``, ``act(observation)``) from saved policies."""
+    scene: str | None
+    """The scene whose observation keys it reads (None: it reads none)."""
+    training: TrainingSpec | None = None
+    """How it is trained; None for methods that are not."""
+    uses: tuple[str, ...] = ()
+    """Other trained methods whose policies it loads (the ensemble's sub-agents)."""
+    action_mode: str = "discrete"
+    """The suite task's action mode it acts in: course indices, or a course in radians."""
+    choice_names: tuple[str, ...] = ()
+    """Names of the sub-agents it chooses between; its policy then has ``choose(obs)``."""
+    paper: PaperFigures | None = None
+    """Its row in the paper's tables, if the paper evaluates it."""
+
+    @property
+    def observation_keys(self) -> tuple[str, ...]:
+        """Observation keys it reads; a task must provide them all."""
+        return () if self.scene is None else SCENE_OBSERVATIONS[self.scene]
+
+    @property
+    def trained_policies(self) -> tuple[str, ...]:
+        """The trained policies it needs: those it uses, then its own."""
+        return (*self.uses, *((self.name,) if self.training else ()))
+
+
+_TUNED = {"train_frequency": 4, "target_update_interval": 250}
+"""Beyond Table 2, tuned here on the obstacle scene: one gradient update per 4 environment
+steps and a target copy every 250 updates. With an update every step the greedy validation
+success peaked at 0.8 and then collapsed to 0.14-0.34; with these it climbs to 0.94-1.0."""
+
+# The paper's Table 2, per scene; everything not listed there keeps the DQNConfig default.
+_OBSTACLE_SCENE = DQNConfig(learning_rate=5e-4, hidden_sizes=(64, 64, 32), batch_size=256)
+_GOAL_SCENE = DQNConfig(learning_rate=1e-3, hidden_sizes=(32, 32, 16), batch_size=256)
+_MAIN_SCENE = DQNConfig(learning_rate=5e-4, hidden_sizes=(32, 32, 16), batch_size=256)
+
+
+def _config(base: DQNConfig, **changes: Any) -> DQNConfig:
+    return dataclasses.replace(base, **_TUNED, **changes)
+
+
+SUB_AGENTS = ("obstacle_avoidance", "goal_approaching")
+"""The ensemble's sub-agents, in its action order."""
+SUB_AGENT_NAMES = ("CA", "TA")
+"""The paper's names of the sub-agents: collision avoidance, target approach."""
+
+_METHODS = (
+    Method(
+        "obstacle_avoidance", "PER-DDQN collision-avoidance sub-agent (CA)",
+        loaders.greedy_q, "obstacle_avoidance",
+        TrainingSpec("obstacle_avoidance", _config(_OBSTACLE_SCENE, beta_anneal_steps=40_000),
+                     800),
+    ),
+    Method(
+        "goal_approaching", "PER-DDQN target-approach sub-agent (TA)",
+        loaders.greedy_q, "goal_approaching",
+        TrainingSpec("goal_approaching", _config(_GOAL_SCENE, beta_anneal_steps=45_000), 800),
+    ),
+    Method(
+        "ensemble", "the paper's method: a PER-DDQN main agent choosing CA or TA",
+        loaders.ensemble, "path_planning",
+        TrainingSpec("path_planning", _config(_MAIN_SCENE, beta_anneal_steps=75_000), 800),
+        uses=SUB_AGENTS, choice_names=SUB_AGENT_NAMES,
+        paper=PaperFigures(0.93, 0.96, 0.97, 17.96, rows=((3, 2), (4, 3))),
+    ),
+    Method(
+        "linear_voting", "min-max normalised sum of CA's and TA's Q values",
+        loaders.voting("linear"), "path_planning", uses=SUB_AGENTS,
+        paper=PaperFigures(0.57, 0.63, 0.94, 16.98, rows=((3, 1),)),
+    ),
+    Method(
+        "rank_voting", "Borda count of CA's and TA's Q values",
+        loaders.voting("rank"), "path_planning", uses=SUB_AGENTS,
+        paper=PaperFigures(0.52, 0.55, 0.91, 17.68, rows=((3, 0),)),
+    ),
+    Method(
+        "per_ddqn", "single-objective PER-DDQN on the main scene",
+        loaders.greedy_q, "path_planning",
+        TrainingSpec("path_planning", _config(_MAIN_SCENE, epsilon_decay_steps=20_000,
+                                              beta_anneal_steps=200_000), 2400),
+        paper=PaperFigures(0.80, 0.98, 0.81, 18.57, rows=((4, 2),)),
+    ),
+    Method(
+        "dueling_dqn", "single-objective dueling DQN (uniform replay) on the main scene",
+        loaders.greedy_q, "path_planning",
+        TrainingSpec("path_planning", _config(_MAIN_SCENE, epsilon_decay_steps=20_000,
+                                              beta_anneal_steps=200_000, dueling=True,
+                                              prioritized=False), 2400),
+        paper=PaperFigures(0.82, 0.97, 0.85, 18.32, rows=((4, 1),)),
+    ),
+    Method(
+        "astar_orca", "A* path to the goal, ORCA against the observed obstacles",
+        loaders.astar_orca, "path_planning", action_mode="course",
+        paper=PaperFigures(0.42, 1.00, 0.42, 16.43, rows=((4, 0),)),
+    ),
+    Method("random", "uniformly random course, a floor for every other method",
+           loaders.random_course, None),
+)
+"""The single-objective baselines get the paper's 3x budget and a slower epsilon decay to
+explore it; the dueling DQN is the paper's plain dueling baseline (no PER). The
+importance-sampling exponent reaches 1 at about the environment steps a method's budget takes
+(measured: some 50 steps per obstacle-scene episode, 90 per main-scene episode)."""
+
+METHODS: dict[str, Method] = {m.name: m for m in _METHODS}
+"""Every method, by name, in training order (a method's `uses` come before it)."""
+TRAINABLE = tuple(name for name, m in METHODS.items() if m.training is not None)
+"""Methods that are trained, in training order."""
+PAPER_METHODS = tuple(name for name, m in METHODS.items() if m.paper is not None)
+"""The methods of the paper's Tables 3 and 4: what `evaluate` and `reproduce` run by default."""
+
+
+def paper_table(number: int) -> tuple[str, ...]:
+    """The methods of the paper's Table 3 or 4, in the paper's row order."""
+    rows = sorted((row, name) for name in PAPER_METHODS
+                  for table, row in METHODS[name].paper.rows if table == number)
+    if not rows:
+        raise ValueError(f"the paper has no Table {number} of methods; valid tables: 3, 4")
+    return tuple(name for _, name in rows)
+
+
+def method(name: str) -> Method:
+    """The method called ``name``; unknown names list the valid ones."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; valid methods: {list(METHODS)}") from None
+
+
+def check_methods(names: Sequence[str], valid: Iterable[str] | None = None) -> tuple[str, ...]:
+    """``names`` as a tuple, if each is a known (or ``valid``) method and none repeats."""
+    allowed = list(METHODS if valid is None else valid)
+    names = tuple(names)
+    if not names:
+        raise ValueError(f"give at least one method; valid methods: {allowed}")
+    for name in names:
+        if name not in allowed:
+            raise ValueError(f"unknown method {name!r}; valid methods: {allowed}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"methods must be distinct, got {list(names)} (repeated: {repeated})")
+    return names
+
+
+def trained_policies(names: Iterable[str]) -> tuple[str, ...]:
+    """The trained policies the methods ``names`` need, in training order."""
+    needed = {p for name in names for p in method(name).trained_policies}
+    return tuple(name for name in TRAINABLE if name in needed)
+
+
+def load_policy(
+    name: str,
+    policies_dir: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    vessel: VesselParams | None = None,
+) -> Any:
+    """The policy of method ``name`` (``reset()``, ``act(observation)``), built by its loader.
+
+    ``policies_dir`` holds the saved policies (default: the shipped ones); ``vessel`` (default:
+    the paper preset) sizes the A* + ORCA planner's hull.
+    """
+    entry = method(name)
+    context = loaders.LoadContext(
+        policies_dir=Path(policies_dir) if policies_dir else loaders.default_policies_dir(),
+        seed=seed,
+        vessel=vessel or VesselParams.preset(),
+        methods=METHODS,
+    )
+    return entry.load(entry, context)

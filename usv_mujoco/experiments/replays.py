@@ -1,0 +1,52 @@
+"""Playing a method's episode and recording it, for trajectory figures and HTML replays."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.rollout import make_env, run_episode
+from usv_mujoco.io import check_target
+from usv_mujoco.render import EpisodeRecorder, Recording, write_html
+
+
+def record_episode(env: Any, policy: Any, seed: int, method: str = "",
+                   task: str | None = None) -> Recording:
+    """Play one episode of ``policy`` (of registry method ``method``) from scene ``seed``.
+
+    The recording carries the sub-agent chosen at each step when the method chooses between
+    sub-agents (the ensemble).
+    """
+    names = registry.METHODS[method].choice_names if method in registry.METHODS else ()
+    recorder = EpisodeRecorder(env)
+    flags, _, choices = run_episode(env, policy, seed, on_step=recorder,
+                                    decide=policy.choose if names else None)
+    return recorder.recording(env, seed=seed, flags=flags.as_dict(), method=method, task=task,
+                              choices=choices if names else None, choice_names=names)
+
+
+def play_and_record(method: str, task: str, seed: int,
+                    policies_dir: str | os.PathLike[str] | None = None) -> Recording:
+    """Play one episode of ``method`` in ``task`` from scene ``seed``; collisions do not end
+    it (as in evaluation)."""
+    policy = registry.load_policy(method, policies_dir, seed=seed)
+    env = make_env(task, seed, registry.method(method).action_mode, terminate_on_collision=False)
+    return record_episode(env, policy, seed, method=method, task=task)
+
+
+def replay_to_html(
+    method: str,
+    task: str,
+    seed: int,
+    out_path: str | os.PathLike[str],
+    policies_dir: str | os.PathLike[str] | None = None,
+) -> Recording:
+    """Play one episode of ``method`` in ``task`` from scene ``seed`` and write its HTML replay.
+
+    Returns the recording.
+    """
+    check_target(out_path)  # fail before simulating
+    recording = play_and_record(method, task, seed, policies_dir)
+    write_html(recording, out_path)
+    return recording

@@ -1,0 +1,177 @@
+"""The reproduction report: Markdown tables beside the paper's, paired tests, figures, runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import json
+import platform
+from typing import Any
+
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.statistics import mcnemar_exact
+
+MAIN_TASK = "path_planning"
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("usv-mujoco", "mujoco", "dm-control", "torch", "numpy", "meshcat", "filterpy"):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _fmt_rate(metrics: dict[str, Any], name: str) -> str:
+    lo, hi = metrics[f"{name}_ci"]
+    return f"{100 * metrics[name]:.1f} [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def _fmt_len(metrics: dict[str, Any]) -> str:
+    if metrics["path_length_m"] is None:
+        return "-"
+    std = metrics["path_length_m_std"]
+    return f"{metrics['path_length_m']:.2f}" + ("" if std is None else f" ± {std:.2f}")
+
+
+def _table(report: dict[str, Any], rows: tuple[str, ...]) -> str:
+    lines = [
+        "| method | path planning % (paper) | goal % (paper) | no collision % (paper) "
+        "| path m (paper) | min clearance m |",
+        "|---|---|---|---|---|---|",
+    ]
+    for method in rows:
+        m, p = report["methods"][method], dataclasses.asdict(registry.method(method).paper)
+        clearance = "-" if m["min_clearance_m"] is None else f"{m['min_clearance_m']:.2f}"
+        lines.append(
+            f"| {method} | {_fmt_rate(m, 'success_rate')} ({100 * p['success_rate']:.0f}) "
+            f"| {_fmt_rate(m, 'goal_rate')} ({100 * p['goal_rate']:.0f}) "
+            f"| {_fmt_rate(m, 'avoidance_rate')} ({100 * p['avoidance_rate']:.0f}) "
+            f"| {_fmt_len(m)} ({p['path_length_m']:.2f}) | {clearance} |"
+        )
+    return "\n".join(lines)
+
+
+def _variant_table(reports: dict[str, dict[str, Any]]) -> str:
+    lines = ["| method | " + " | ".join(f"{t} success %" for t in reports) + " |",
+             "|---|" + "---|" * len(reports)]
+    for method in registry.PAPER_METHODS:
+        cells = [_fmt_rate(r["methods"][method], "success_rate") for r in reports.values()]
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The ensemble against each method on the same episodes: exact McNemar tests."""
+    ours = [r["success"] for r in episodes["ensemble"]]
+    lines = []
+    for method in registry.PAPER_METHODS:
+        if method == "ensemble":
+            continue
+        theirs = [r["success"] for r in episodes[method]]
+        only_ours, only_theirs, p = mcnemar_exact(ours, theirs)
+        if p >= 0.05:
+            verdict = "no significant difference"
+        elif only_ours > only_theirs:
+            verdict = "the ensemble is significantly better"
+        else:
+            verdict = f"{method} is significantly better"
+        lines.append(
+            f"- {method}: {100 * report['methods'][method]['success_rate']:.1f}% vs the "
+            f"ensemble's {100 * report['methods']['ensemble']['success_rate']:.1f}%; of the "
+            f"episodes only one of them solved, the ensemble alone solved {only_ours} and "
+            f"{method} alone {only_theirs} (exact McNemar p = {p:.2g}): {verdict}."
+        )
+    return lines
+
+
+def report_markdown(config, reports, episodes, walls, figures, replay_paths, policies,
+                    out) -> str:
+    """The reproduction report as Markdown, from the finished pieces."""
+    lines = [
+        *_results(config, reports, episodes),
+        *_trajectories(figures),
+        *_provenance(config, walls, replay_paths, policies, out),
+    ]
+    return "\n".join(lines)
+
+
+def _results(config, reports, episodes) -> list[str]:
+    main = reports[MAIN_TASK]
+    variants = [task for task in reports if task != MAIN_TASK]
+    return [
+        "# Reproduction report: multi-objective RL path planning for a USV, with physics",
+        "",
+        f"Command: `{config.command or 'usv-mujoco reproduce'}`  ",
+        f"Evaluation seed {config.seed}; episode i of every method uses the same scene. "
+        f"{main['episodes']} episodes on path_planning, "
+        f"{reports[variants[0]]['episodes']} on each variant; collisions do not end episodes.",
+        "",
+        "Rates with Wilson 95% intervals in brackets; the paper's figures (100 episodes, a "
+        "kinematic boat) in parentheses. Path length: mean ± std over goal-reaching episodes.",
+        "",
+        "## Table 3: ensemble methods",
+        "",
+        _table(main, registry.paper_table(3)),
+        "",
+        "## Table 4: path-planning methods",
+        "",
+        _table(main, registry.paper_table(4)),
+        "",
+        "## Ensemble against each method (path_planning)",
+        "",
+        *_findings(main, episodes),
+        "",
+        "## Beyond the paper: ocean current and noisy sensing",
+        "",
+        _variant_table({t: reports[t] for t in variants}),
+        "",
+        "`path_planning_current`: a uniform current of up to 0.3 m/s drawn per episode; "
+        "`path_planning_noisy`: obstacle positions observed with 0.2 m noise through a "
+        "Kalman tracker. The policies were trained without either.",
+        "",
+    ]
+
+
+def _trajectories(figures) -> list[str]:
+    return [
+        "## Trajectories",
+        "",
+        f"![Table 3 methods]({figures['table3'].name})",
+        "",
+        f"![Table 4 methods]({figures['table4'].name})",
+        "",
+        "The ensemble's path is coloured by the sub-agent it follows: CA (obstacle avoidance, "
+        "blue) or TA (goal approaching, purple). Red: obstacle tracks, final positions solid.",
+        "",
+    ]
+
+
+def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
+    """Learning curves, replays, the policies' manifests, wall times and versions."""
+    lines = []
+    if (out / "learning_curves.png").exists():
+        source = "this run" if config.train else "the shipped policies' training runs"
+        lines += ["## Learning curves", "",
+                  f"Rolling training success (exploring) and greedy validation success on "
+                  f"held-out scenes, from {source}; each policy is its best-validated network.",
+                  "", "![learning curves](learning_curves.png)", ""]
+    lines += ["## HTML replays", ""]
+    lines += [f"- [{p.stem}]({p.relative_to(out)})" for p in replay_paths]
+    lines += ["", "## Policies", "",
+              "| policy | training episodes | seed | greedy validation success | "
+              "training wall time s | command |", "|---|---|---|---|---|---|"]
+    for manifest_path in sorted(policies.glob("*/manifest.json")):
+        m = json.loads(manifest_path.read_text())
+        lines.append(
+            f"| {manifest_path.parent.name} | {m.get('episodes')} | {m.get('seed')} | "
+            f"{m.get('validation_success')} | {m.get('wall_time_s')} | "
+            f"`{m.get('training_command')}` |"
+        )
+    lines += ["", "## Run", "", "| piece | wall time s | reused |", "|---|---|---|"]
+    lines += [f"| {name} | {wall:.1f} | {'yes' if reused else 'no'} |"
+              for name, (wall, reused) in walls.items()]
+    lines += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in _versions().items()), ""]
+    return lines

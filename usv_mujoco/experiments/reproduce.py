@@ -1,0 +1,208 @@
+"""The main job: reproduce the paper's Tables 3 and 4 with physics and write a report.
+
+``usv-mujoco reproduce --out DIR`` evaluates every method with the shipped policies (or, with
+``--train``, trains everything from scratch first) on ``path_planning`` and the
+beyond-the-paper variants, draws trajectories of the same scenes for every method, writes HTML
+replays, and puts it all in ``DIR/report.md``. Each piece is recorded in ``DIR/pieces.json``
+with the settings that produced it; rerunning with the same ``--out`` reuses finished pieces.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import shlex
+from pathlib import Path
+from typing import Any
+
+from usv_mujoco import suite
+from usv_mujoco.experiments import evaluation, registry
+from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.report import report_markdown
+from usv_mujoco.experiments.rollout import evaluation_seed
+from usv_mujoco.experiments.training import train_into
+from usv_mujoco.io import atomic_write_text, write_json
+
+VARIANTS = tuple(task for _, task in suite.BEYOND_PAPER)
+"""The beyond-the-paper variants of the main scene: ocean current, noisy sensing."""
+TRAJECTORY_SCENES = 3
+"""Episodes drawn per method in the trajectory figures (the paper shows 3 and 4)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ReproduceConfig:
+    """Settings of one reproduction run."""
+
+    out: Path
+    """Output directory."""
+    episodes: int = 1000
+    """Evaluation episodes on path_planning."""
+    variant_episodes: int = 200
+    """Evaluation episodes on each beyond-the-paper variant."""
+    seed: int = 0
+    """Evaluation seed (episode i of every method uses the scene seeded by (seed, i))."""
+    train: bool = False
+    """Train every method from scratch first instead of using the shipped policies."""
+    train_episodes: int | None = None
+    """Override every method's training budget (default: the paper's)."""
+    validation_episodes: int | None = None
+    """Greedy episodes per validation check while training (default: the methods' own)."""
+    workers: int | None = None
+    """Evaluation worker processes (default: all cores)."""
+    replays: int = 1
+    """HTML replays of the first K episodes per method."""
+    progress: bool = True
+    """Show progress bars."""
+    command: str = ""
+    """The command line, for the report."""
+
+
+def _policy_fingerprint(policies: Path) -> dict[str, Any]:
+    """What identifies the policies a piece used: their manifests' seeds and episodes."""
+    out = {}
+    for manifest in sorted(policies.glob("*/manifest.json")):
+        data = json.loads(manifest.read_text())
+        out[manifest.parent.name] = [data.get("seed"), data.get("episodes"),
+                                     data.get("validation_success")]
+    return out
+
+
+def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
+    """Train every trainable method into ``out/policies``; returns that directory."""
+    out = Path(config.out)
+    policies = out / "policies"
+    for method in registry.TRAINABLE:
+        run_dir = out / "training" / method
+
+        def make(method=method, run_dir=run_dir) -> dict[str, Any]:
+            manifest = train_into(
+                method, run_dir, policies, episodes=config.train_episodes, seed=config.seed,
+                resume=True, progress=config.progress, command=config.command,
+                validation_episodes=config.validation_episodes,
+            )
+            return {k: manifest[k] for k in ("episodes", "validation_success",
+                                              "final_training_success", "wall_time_s")}
+
+        settings = {"episodes": config.train_episodes, "seed": config.seed}
+        pieces.run(f"train/{method}", settings, [policies / method / "manifest.json"], make,
+                   label=f"train {method}")
+    return policies
+
+
+def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
+    """The training records' curves (this run's, or the shipped policies' own)."""
+    out = Path(config.out)
+    curves = {}
+    for method in registry.TRAINABLE:
+        metrics = (out / "training" / method if config.train else policies / method)
+        if (metrics / "metrics.csv").exists():
+            with (metrics / "metrics.csv").open() as f:
+                curves[method] = list(csv.DictReader(f))
+    if curves:
+        from usv_mujoco.experiments.plots import learning_curves_figure
+
+        learning_curves_figure(curves, out / "learning_curves.png")
+
+
+def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
+                  fingerprint: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Evaluate every paper method on the main scene and its variants; returns the reports."""
+    out = Path(config.out)
+    reports: dict[str, dict[str, Any]] = {}
+    methods = registry.PAPER_METHODS
+    for task, episodes in (("path_planning", config.episodes),
+                           *((v, min(config.variant_episodes, config.episodes))
+                             for v in VARIANTS)):
+        path = out / f"evaluation_{task}.json"
+        per_episode = out / f"episodes_{task}.json"
+
+        def make(task=task, episodes=episodes, path=path, per_episode=per_episode) -> None:
+            report, results = evaluation.evaluate(
+                methods, episodes=episodes, seed=config.seed, task=task,
+                workers=config.workers, policies_dir=policies, progress=config.progress,
+            )
+            write_json(path, report)
+            write_json(per_episode, {
+                method: [dataclasses.asdict(r) for r in rows] for method, rows in results.items()
+            })
+
+        settings = {"episodes": episodes, "seed": config.seed, "policies": fingerprint}
+        pieces.run(f"evaluate/{task}", settings, [path, per_episode], make,
+                   label=f"evaluate {task} ({episodes} episodes x {len(methods)} methods)")
+        reports[task] = json.loads(path.read_text())
+    return reports
+
+
+def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
+             fingerprint: dict[str, Any]) -> dict[str, Path]:
+    """Trajectories of the same scenes for the methods of each of the paper's tables."""
+    out = Path(config.out)
+    figures = {"table3": out / "trajectories_table3.png",
+               "table4": out / "trajectories_table4.png"}
+
+    def make() -> None:
+        from usv_mujoco.experiments.plots import trajectory_figure
+        from usv_mujoco.experiments.replays import play_and_record
+
+        recordings = {
+            method: [play_and_record(method, "path_planning", evaluation_seed(config.seed, i),
+                                     policies) for i in range(TRAJECTORY_SCENES)]
+            for method in registry.PAPER_METHODS
+        }
+        for number, title in ((3, "Ensemble methods on the same three scenes (cf. the "
+                                  "paper's Fig. 12)"),
+                              (4, "Path-planning methods on the same scenes (cf. the paper's "
+                                  "Fig. 13)")):
+            rows = registry.paper_table(number)
+            trajectory_figure({m: recordings[m] for m in rows}, figures[f"table{number}"], title)
+
+    settings = {"seed": config.seed, "policies": fingerprint, "scenes": TRAJECTORY_SCENES}
+    pieces.run("figures", settings, list(figures.values()), make, label="trajectory figures")
+    return figures
+
+
+def _replays(config: ReproduceConfig, pieces: Pieces, policies: Path,
+             fingerprint: dict[str, Any]) -> list[Path]:
+    """HTML replays of the first ``config.replays`` episodes of every paper method."""
+    out = Path(config.out)
+    paths = [out / "replays" / f"{m}_episode{i}.html"
+             for m in registry.PAPER_METHODS for i in range(config.replays)]
+
+    def make() -> None:
+        from usv_mujoco.experiments.replays import replay_to_html
+
+        (out / "replays").mkdir(exist_ok=True)
+        for method in registry.PAPER_METHODS:
+            for i in range(config.replays):
+                replay_to_html(method, "path_planning", evaluation_seed(config.seed, i),
+                               out / "replays" / f"{method}_episode{i}.html", policies)
+
+    settings = {"seed": config.seed, "policies": fingerprint, "replays": config.replays}
+    pieces.run("replays", settings, paths, make, label="HTML replays")
+    return paths
+
+
+def run(config: ReproduceConfig) -> Path:
+    """Run every piece (reusing finished ones) and write ``report.md``; returns its path."""
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pieces = Pieces(out / "pieces.json")
+    policies = _train_all(config, pieces) if config.train else default_policies_dir()
+    fingerprint = _policy_fingerprint(policies)
+    _learning_curves(config, policies)
+    reports = _evaluate_all(config, pieces, policies, fingerprint)
+    figures = _figures(config, pieces, policies, fingerprint)
+    replay_paths = _replays(config, pieces, policies, fingerprint)
+    episodes = json.loads((out / "episodes_path_planning.json").read_text())
+    report_path = out / "report.md"
+    atomic_write_text(report_path, report_markdown(
+        config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
+    ))
+    return report_path
+
+
+def command_line(argv: list[str]) -> str:
+    """The command as typed, for the report."""
+    return shlex.join(["usv-mujoco", *argv])

@@ -1,0 +1,52 @@
+"""Statistics of the reports: binomial intervals, paired tests, intervals of means."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+Z95 = 1.959963984540054
+"""The two-sided 95% quantile of the standard normal."""
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (95% by default)."""
+    if n <= 0:
+        raise ValueError(f"need at least one trial, got n={n}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must be in [0, {n}], got {successes}")
+    p = successes / n
+    denominator = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
+
+
+def mcnemar_exact(first: Sequence[bool], second: Sequence[bool]) -> tuple[int, int, float]:
+    """Exact two-sided McNemar test of paired outcomes on the same episodes.
+
+    Returns (b, c, p): b episodes only ``first`` succeeded in, c only ``second``, and the
+    probability of a split at least as uneven if both methods were equally good.
+    """
+    if len(first) != len(second):
+        raise ValueError(f"paired outcomes differ in length: {len(first)} vs {len(second)}")
+    b = sum(1 for x, y in zip(first, second, strict=True) if x and not y)
+    c = sum(1 for x, y in zip(first, second, strict=True) if y and not x)
+    n = b + c
+    if n == 0:
+        return b, c, 1.0
+    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1)) / 2.0**n
+    return b, c, min(1.0, 2.0 * tail)
+
+
+def mean_interval(values: Sequence[float]) -> list[float] | None:
+    """Normal 95% interval of a mean (None below two values)."""
+    if len(values) < 2:
+        return None
+    x = np.asarray(values, dtype=float)
+    half = Z95 * float(x.std(ddof=1)) / math.sqrt(len(x))
+    return [float(x.mean()) - half, float(x.mean()) + half]

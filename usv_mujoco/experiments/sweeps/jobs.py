@@ -1,0 +1,126 @@
+"""One sweep point as a job: its maneuvering figures, or (retraining first) its evaluation.
+
+Every point is a deterministic function of its `PointJob`, so results do not depend on the
+backend that runs it or on how many run at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import shutil
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.evaluation import evaluate
+from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.statistics import mean_interval
+from usv_mujoco.experiments.sweeps.axes import Point
+from usv_mujoco.experiments.sweeps.spec import SweepSpec
+from usv_mujoco.experiments.training import train_into
+from usv_mujoco.vessel.maneuvering import maneuvering_figures
+
+
+@dataclasses.dataclass(frozen=True)
+class PointJob:
+    """Everything a worker needs to compute one point (picklable, paths absolute)."""
+
+    spec: SweepSpec
+    """The sweep."""
+    point: Point
+    """The point."""
+    point_dir: str
+    """Where the point's retrained policies go."""
+
+
+def run_point(job: PointJob) -> dict[str, Any]:
+    """Compute one point: its status, result or error, and wall time.
+
+    Never raises for a failing point: the error is returned, so the other points go on.
+    """
+    start = time.perf_counter()
+    record: dict[str, Any] = {}
+    try:
+        if job.spec.study == "maneuvering":
+            figures = maneuvering_figures(job.point.vessel(job.spec.base))
+            result: dict[str, Any] = dataclasses.asdict(figures)
+        else:
+            result = _robustness(job)
+    except Exception as exc:  # a failing point is reported with its error; the others go on
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}",
+                      traceback=traceback.format_exc())
+    else:
+        record.update(status="ok", result=result)
+    record["wall_time_s"] = time.perf_counter() - start
+    return record
+
+
+def _task_kwargs(spec: SweepSpec, point: Point) -> dict[str, Any]:
+    kwargs: dict[str, Any] = {"vessel": point.vessel(spec.base)}
+    current = point.current()
+    if current is not None:
+        kwargs["current"] = current
+    return kwargs
+
+
+def _robustness(job: PointJob) -> dict[str, Any]:
+    spec, point = job.spec, job.point
+    kwargs = _task_kwargs(spec, point)
+    result: dict[str, Any] = {"methods": {}}
+    policies = spec.policies_dir
+    if spec.retrain:
+        start = time.perf_counter()
+        policies = str(_retrain(spec, kwargs, Path(job.point_dir)))
+        result["retrain_wall_time_s"] = time.perf_counter() - start
+        result["policies_dir"] = policies
+    for method in spec.methods:  # one evaluation per method, to time each
+        start = time.perf_counter()
+        report, episodes = evaluate([method], episodes=spec.episodes, seed=spec.seed,
+                                    task=spec.task, workers=1, policies_dir=policies,
+                                    task_kwargs=kwargs)
+        summary = report["methods"][method]
+        runs = episodes[method]
+        reached = [r for r in runs if r.goal_reached]
+        summary["path_length_m_ci"] = mean_interval([r.path_length_m for r in reached])
+        summary["time_to_goal_s_ci"] = mean_interval([r.time_to_goal_s for r in reached])
+        summary["min_clearance_m_ci"] = mean_interval(
+            [r.min_clearance_m for r in runs if math.isfinite(r.min_clearance_m)]
+        )
+        summary["wall_time_s"] = time.perf_counter() - start
+        result["methods"][method] = summary
+    return result
+
+
+def _retrain(spec: SweepSpec, task_kwargs: dict[str, Any], point_dir: Path) -> Path:
+    """Train the needed methods at the point from scratch; returns its policies directory."""
+    shutil.rmtree(point_dir, ignore_errors=True)  # no best policy left over from a failed try
+    policies = point_dir / "policies"
+    policies.mkdir(parents=True)
+    for method in registry.trained_policies(spec.methods):
+        train_into(
+            method, point_dir / "training" / method, policies, episodes=spec.retrain_episodes,
+            seed=spec.seed, task_kwargs=task_kwargs, progress=False,
+            command=f"usv-mujoco sweep --retrain (point {point_dir.name})",
+        )
+    return policies
+
+
+def policy_digests(spec: SweepSpec) -> dict[str, str]:
+    """SHA-256 of every policy the sweep evaluates without retraining, by method.
+
+    Part of every point's spec, so that points evaluated with other policies are not reused.
+    """
+    if spec.study != "robustness" or spec.retrain:
+        return {}
+    root = Path(spec.policies_dir) if spec.policies_dir else default_policies_dir()
+    digests = {}
+    for method in registry.trained_policies(spec.methods):
+        digest = hashlib.sha256()
+        for path in sorted(p for p in (root / method).iterdir() if p.is_file()):
+            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+        digests[method] = digest.hexdigest()
+    return digests

@@ -1,0 +1,149 @@
+"""Running a sweep: the points not yet stored, on a backend, then the CSV, JSON and plot.
+
+Finished points are stored one JSON per point in ``DIR/points/`` as they complete; a rerun skips
+stored points whose spec matches and refuses to mix in points of a different sweep. A failing
+point is stored with its error and reported at the end; the other points go on.
+``DIR/results.csv`` (tidy), ``results.json`` and ``results.png`` cover the sweep's points.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.backends import BACKENDS, check_workers, run_on
+from usv_mujoco.experiments.sweeps.jobs import PointJob, policy_digests, run_point
+from usv_mujoco.experiments.sweeps.plots import plot_png
+from usv_mujoco.experiments.sweeps.spec import SweepSpec
+from usv_mujoco.experiments.sweeps.tables import csv_text, result_rows
+from usv_mujoco.io import atomic_write_bytes, atomic_write_text, dumps
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """What a sweep produced."""
+
+    spec: SweepSpec
+    """The sweep."""
+    records: tuple[dict[str, Any], ...]
+    """Point records in point order (stored ones and new ones)."""
+    computed: tuple[str, ...]
+    """Names of the points computed by this run (the others were stored)."""
+    csv_path: Path
+    """The tidy CSV."""
+    json_path: Path
+    """The JSON of the spec and every point."""
+    plot_path: Path | None
+    """The plot (None when no point succeeded)."""
+
+    @property
+    def failed(self) -> tuple[dict[str, Any], ...]:
+        """Records of the failing points."""
+        return tuple(r for r in self.records if r["status"] != "ok")
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: str | Path,
+    *,
+    backend: str = "local",
+    workers: int | None = None,
+    ray_address: str | None = None,
+    progress: bool = False,
+) -> SweepResult:
+    """Run the points of ``spec`` not yet stored in ``out_dir``; write CSV, JSON and plot.
+
+    Output: ``points/<point>.json`` (one per point, as it completes), ``results.csv``,
+    ``results.json`` and ``results.png``. Raises ValueError when ``out_dir`` holds a point of
+    a different sweep under the same name.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
+    workers = check_workers(workers)
+    if spec.policies_dir is not None:
+        spec = dataclasses.replace(spec, policies_dir=str(Path(spec.policies_dir).resolve()))
+    if spec.study == "robustness" and not spec.retrain:
+        for method in spec.methods:  # fail once, here, on missing or mismatched policies
+            registry.load_policy(method, spec.policies_dir, seed=spec.seed)
+    out_dir = Path(out_dir).resolve()
+    points_dir = out_dir / "points"
+    points_dir.mkdir(parents=True, exist_ok=True)
+
+    digests = policy_digests(spec)
+    expected = {}
+    for point in spec.points():
+        expected[point.name] = spec.point_spec(point)
+        if digests:
+            expected[point.name]["policy_sha256"] = digests
+    records: dict[str, dict[str, Any]] = {}
+    jobs = []
+    for point in spec.points():
+        stored = _stored_record(points_dir / f"{point.name}.json", expected[point.name])
+        if stored is not None and stored["status"] == "ok":
+            records[point.name] = stored
+        else:
+            jobs.append(PointJob(spec, point, str(points_dir / point.name)))
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(jobs), disable=not progress, unit="point", desc=f"sweep {spec.study}")
+
+    def on_done(job: PointJob, outcome: dict[str, Any]) -> None:
+        name = job.point.name
+        record = {"name": name, "values": dict(job.point.values), "spec": expected[name],
+                  **outcome}
+        atomic_write_text(points_dir / f"{name}.json", dumps(record))
+        records[name] = json.loads(dumps(record))  # as a rerun reads it back
+        bar.update(1)
+
+    try:
+        for (job,), outcome in run_on(backend, run_point, [(job,) for job in jobs], workers,
+                                      ray_address):
+            if isinstance(outcome, BaseException):  # the worker died: report, keep the others
+                outcome = {"status": "failed", "error": f"{type(outcome).__name__}: {outcome}",
+                           "wall_time_s": None}
+            on_done(job, outcome)
+    finally:
+        bar.close()
+    ordered = tuple(records[p.name] for p in spec.points())
+    csv_path, json_path = out_dir / "results.csv", out_dir / "results.json"
+    atomic_write_text(csv_path, csv_text(spec, ordered))
+    atomic_write_text(json_path, dumps({
+        "spec": {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.init},
+        "axes": [dataclasses.asdict(a) for a in spec.resolved_axes],
+        "points": list(ordered),
+    }))
+    rows = result_rows(spec, ordered)
+    plot_path: Path | None = out_dir / "results.png"
+    if rows:
+        atomic_write_bytes(plot_path, plot_png(spec, rows))
+    else:  # no point succeeded: no plot, and none left from an earlier run
+        plot_path.unlink(missing_ok=True)
+        plot_path = None
+    return SweepResult(spec, ordered, tuple(j.point.name for j in jobs), csv_path, json_path,
+                       plot_path)
+
+
+def _stored_record(path: Path, expected: dict[str, Any]) -> dict[str, Any] | None:
+    """The stored record of a point, None when absent; ValueError if another sweep wrote it."""
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+        stored = record["spec"]
+    except (ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path} is not a point record ({err}); remove it to recompute") from None
+    if stored != expected:
+        keys = sorted(k for k in set(stored) | set(expected) if stored.get(k) != expected.get(k))
+        differences = "; ".join(
+            f"{k}: stored {stored.get(k)!r}, asked {expected.get(k)!r}" for k in keys
+        )
+        raise ValueError(f"{path} belongs to a different sweep ({differences}); use another "
+                         "output directory or remove the file")
+    return record
+
+
+# -- tables ----------------------------------------------------------------------------------------

@@ -1,0 +1,106 @@
+"""The sweep's tables: tidy rows, the CSV, and the plain-text table the CLI prints."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from usv_mujoco.experiments.evaluation import RATE_METRICS
+from usv_mujoco.experiments.sweeps.spec import SweepSpec
+
+MEAN_METRICS = ("path_length_m", "time_to_goal_s", "min_clearance_m")
+"""Evaluation metrics that are means over episodes; they get a normal 95% interval."""
+MANEUVERING_METRICS = (
+    "top_speed_m_s", "turning_diameter_m", "stopping_distance_m", "zigzag_overshoot_deg"
+)
+"""Columns of the maneuvering study, in CSV order."""
+
+
+def result_rows(spec: SweepSpec, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Tidy rows of the successful points: one per point (maneuvering) or point x method.
+
+    Swept paths hold absolute values; every rate and mean has ``_ci_low`` and ``_ci_high``.
+    """
+    rows = []
+    for record in records:
+        if record["status"] != "ok":
+            continue
+        values = dict(record["values"])
+        result = record["result"]
+        if spec.study == "maneuvering":
+            rows.append({**values, **{m: result[m] for m in MANEUVERING_METRICS},
+                         "wall_time_s": record["wall_time_s"]})
+            continue
+        for method in spec.methods:
+            m = result["methods"][method]
+            row: dict[str, Any] = {**values, "method": method, "episodes": m["episodes"]}
+            for name in RATE_METRICS + MEAN_METRICS:
+                row[name] = m[name]
+                low_high = m[f"{name}_ci"] or (None, None)
+                row[f"{name}_ci_low"], row[f"{name}_ci_high"] = low_high
+                if name == "path_length_m":
+                    row["path_length_m_std"] = m["path_length_m_std"]
+            row["min_clearance_m_min"] = m["min_clearance_m_min"]
+            row["wall_time_s"] = m["wall_time_s"]
+            if spec.retrain:
+                row["retrain_wall_time_s"] = result["retrain_wall_time_s"]
+            rows.append(row)
+    return rows
+
+
+def csv_text(spec: SweepSpec, records: Sequence[dict[str, Any]]) -> str:
+    rows = result_rows(spec, records)
+    paths = [a.path for a in spec.resolved_axes]
+    if spec.study == "maneuvering":
+        columns = [*paths, *MANEUVERING_METRICS, "wall_time_s"]
+    else:
+        columns = [*paths, "method", "episodes"]
+        for name in RATE_METRICS + MEAN_METRICS:
+            columns += [name, f"{name}_ci_low", f"{name}_ci_high"]
+            if name == "path_length_m":
+                columns.append("path_length_m_std")
+        columns += ["min_clearance_m_min", "wall_time_s"]
+        if spec.retrain:
+            columns.append("retrain_wall_time_s")
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow(["" if row[c] is None else repr(row[c]) if isinstance(row[c], float)
+                         else row[c] for c in columns])
+    return buffer.getvalue()
+
+
+def format_table(spec: SweepSpec, records: Sequence[dict[str, Any]]) -> str:
+    """A plain-text table of a sweep's records, one line per point (and method)."""
+    paths = [a.path for a in spec.resolved_axes]
+    width = max(12, *(len(p) for p in paths))
+    head = "".join(f"{p:>{width}s} " for p in paths)
+    rows = result_rows(spec, records)
+    if spec.study == "maneuvering":
+        lines = [head + "top speed m/s  turning diam m  stop dist m  zig-zag overshoot deg"]
+        for row in rows:
+            cells = [_cell(row[m], 14) for m in MANEUVERING_METRICS]
+            lines.append("".join(f"{row[p]:>{width}.4g} " for p in paths) + " ".join(cells))
+        return "\n".join(lines)
+    lines = [head + f"{'method':14s} {'success % [95% CI]':>20s} {'goal %':>7s} "
+             f"{'no coll. %':>10s} {'path m':>7s} {'wall s':>7s}"]
+    for row in rows:
+        success = (f"{100 * row['success_rate']:5.1f} [{100 * row['success_rate_ci_low']:4.1f},"
+                   f"{100 * row['success_rate_ci_high']:5.1f}]")
+        lines.append(
+            "".join(f"{row[p]:>{width}.4g} " for p in paths)
+            + f"{row['method']:14s} {success:>20s} {100 * row['goal_rate']:7.1f} "
+            f"{100 * row['avoidance_rate']:10.1f} {_cell(row['path_length_m'], 7)} "
+            f"{row['wall_time_s']:7.1f}"
+        )
+    return "\n".join(lines)
+
+
+def _cell(value: float | None, width: int) -> str:
+    return f"{'-':>{width}s}" if value is None else f"{value:{width}.3f}"
+
+
+# -- plots -----------------------------------------------------------------------------------------

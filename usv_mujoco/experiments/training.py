@@ -1,0 +1,216 @@
+"""Training a method of the registry with `agents.training.train`, keeping the best policy.
+
+DQN's greedy performance wanders during training, so every budget/16 episodes the greedy
+policy is validated on `VALIDATION_EPISODES` held-out scenes (`rollout.validation_seed`,
+never the evaluation scenes); the best-validated network is the method's policy, written to
+``out_dir/policy`` with a manifest of its provenance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usv_mujoco import __version__
+from usv_mujoco.experiments import loaders, registry
+from usv_mujoco.experiments.rollout import make_env, reseed_env, run_episode, validation_seed
+from usv_mujoco.experiments.views import VIEW_NAME, scene_view
+from usv_mujoco.io import atomic_write_text
+from usv_mujoco.vessel.params import VesselParams
+
+VALIDATION_EPISODES = 100
+"""Greedy validation episodes per check; the best-validated network becomes the policy. With
+50, picking the best of 16 checks was optimistic by several points (an obstacle sub-agent
+validated at 1.0 scored 97.5% on 200 held-out scenes)."""
+
+
+def episode_info(env) -> dict[str, Any]:
+    """Per-episode metrics from the task's flags (``success`` drives the training curve)."""
+    flags = env.task.flags
+    return {
+        "success": int(flags.success),
+        "goal_reached": int(flags.goal_reached),
+        "collided": int(flags.collided),
+        "path_length_m": round(flags.path_length_m, 4),
+    }
+
+
+class _Greedy:
+    """A stateless greedy policy from an ``act(observation)`` function."""
+
+    def __init__(self, act: Callable[[Any], int]) -> None:
+        self.act = act
+
+    def reset(self) -> None:
+        """Stateless."""
+
+
+class _BestPolicyKeeper:
+    """Per-episode metrics; every ``every`` episodes a greedy validation, keeping the best."""
+
+    def __init__(self, act, env, seed: int, every: int, out: Path, learner, manifest,
+                 start_episode: int, total: int, resume: bool, episodes: int) -> None:
+        self.policy, self.env, self.seed, self.every, self.out = _Greedy(act), env, seed, every, out
+        self.validation_episodes = episodes
+        self.learner, self.manifest = learner, manifest
+        self.episode, self.total = start_episode, total
+        saved = out / "manifest.json"
+        resumed = resume and start_episode > 0 and saved.exists()
+        self.best = json.loads(saved.read_text())["validation_success"] if resumed else -1.0
+
+    def validate(self) -> float:
+        wins = 0
+        for i in range(self.validation_episodes):
+            flags, _, _ = run_episode(self.env, self.policy, validation_seed(self.seed, i))
+            wins += flags.success
+        return wins / self.validation_episodes
+
+    def __call__(self, env) -> dict[str, Any]:
+        from agents.policy import save_policy
+
+        info = episode_info(env)
+        self.episode += 1
+        if self.episode % self.every == 0 or self.episode == self.total:
+            score = self.validate()
+            info["validation_success"] = score
+            if score > self.best:
+                self.best = score
+                save_policy(self.out, self.learner, {
+                    **self.manifest, "validation_success": score,
+                    "validation_episode": self.episode,
+                    "validation_episodes": self.validation_episodes,
+                })
+        return info
+
+
+def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | None):
+    manifest = {
+        "method": entry.name,
+        "task": entry.training.task,
+        "observation_keys": list(scene_view(entry.scene).keys),
+        "observation_view": VIEW_NAME,
+        "training_command": command or shlex.join(sys.argv),
+        "seed": seed,
+        "episodes": episodes,
+        "package_version": __version__,
+    }
+    if entry.uses:
+        manifest["sub_agents"] = dict(zip(entry.choice_names, entry.uses, strict=True))
+    return manifest
+
+
+def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir):
+    """(learner, act for validation, train() kwargs) for the method's learner."""
+    from agents.dqn import DQNAgent
+    from agents.ensemble import EnsembleAgent
+
+    config = dataclasses.replace(entry.training.config, seed=seed)
+    view = scene_view(entry.scene)
+    if not entry.uses:
+        learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
+        return learner, (lambda obs: learner.act(view(obs))), {}
+    context = loaders.LoadContext(
+        Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
+        VesselParams.preset(), registry.METHODS,
+    )
+    subs, sub_views = loaders.sub_agents(entry, context)
+    learner = DQNAgent(obs_dim, len(subs), config)
+    ensemble = EnsembleAgent(learner, subs, sub_views, view)
+    return learner, ensemble.act, {"act": ensemble.explore_act}
+
+
+def train_method(
+    method: str,
+    out_dir: str | Path,
+    *,
+    episodes: int | None = None,
+    seed: int = 0,
+    resume: bool = False,
+    policies_dir: str | Path | None = None,
+    progress: bool = True,
+    checkpoint_every: int = 25,
+    validate_every: int | None = None,
+    command: str | None = None,
+    task_kwargs: dict[str, Any] | None = None,
+    validation_episodes: int | None = None,
+) -> dict[str, Any]:
+    """Train ``method`` into ``out_dir``; the best-validated policy lands in ``out_dir/policy``.
+
+    ``validation_episodes`` (default `VALIDATION_EPISODES`) greedy episodes score each check.
+    ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). A method that uses
+    sub-agents loads them from ``policies_dir`` (default: the shipped ones).
+    Returns the manifest written with the policy.
+    """
+    import torch
+
+    from agents.training import train
+
+    entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0])
+    episodes = entry.training.episodes if episodes is None else int(episodes)
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    validate_every = validate_every or max(1, episodes // 16)
+    n_validation = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
+    if n_validation < 1:
+        raise ValueError(f"validation_episodes must be >= 1, got {n_validation}")
+    torch.set_num_threads(1)
+    torch.manual_seed(seed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    task_kwargs = dict(task_kwargs or {})
+    env = make_env(entry.training.task, seed, **task_kwargs)
+    view = scene_view(entry.scene)
+    learner, act, train_kwargs = _learner(entry, env, view.size(env.observation_spec()), seed,
+                                          policies_dir)
+    manifest = _manifest(entry, episodes, seed, command)
+    done = 0
+    if resume and (out_dir / "metrics.csv").exists() and (out_dir / "checkpoint.pt").exists():
+        done = len((out_dir / "metrics.csv").read_text().strip().splitlines()) - 1
+    validation_env = make_env(entry.training.task, 0,
+                              **{**task_kwargs, "terminate_on_collision": False})
+    keeper = _BestPolicyKeeper(act, validation_env, seed, validate_every, out_dir / "policy",
+                               learner, manifest, done, episodes, resume, n_validation)
+    start = time.perf_counter()
+    rows = train(env, learner, episodes, out_dir=out_dir, flatten=view, seed_env=reseed_env,
+                 seed=seed, resume=resume, progress=progress, checkpoint_every=checkpoint_every,
+                 episode_info=keeper, **train_kwargs)
+    return _finish_manifest(out_dir, rows, manifest["training_command"], start)
+
+
+def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:
+    """Add the run's totals to the best policy's manifest; returns the manifest."""
+    recent = rows[-100:]
+    final = json.loads((out_dir / "policy" / "manifest.json").read_text())
+    final.update({
+        "episodes": len(rows),
+        "training_command": command,
+        "wall_time_s": round(float(rows[-1]["wall_time_s"]), 1),
+        "session_wall_time_s": round(time.perf_counter() - start, 1),
+        "final_training_success": round(float(np.mean([r["success"] for r in recent])), 4),
+        "final_training_success_window": len(recent),
+    })
+    atomic_write_text(out_dir / "policy" / "manifest.json",
+                      json.dumps(final, indent=2, sort_keys=True) + "\n")
+    return final
+
+
+def train_into(method: str, run_dir: Path, policies_dir: Path, **kwargs: Any) -> dict[str, Any]:
+    """Train ``method`` in ``run_dir`` and install its policy as ``policies_dir/method``.
+
+    The policies it uses are read from ``policies_dir`` too, so training a method's
+    dependencies first into the same directory trains a whole stack.
+    """
+    manifest = train_method(method, run_dir, policies_dir=policies_dir, **kwargs)
+    target = policies_dir / method
+    shutil.rmtree(target, ignore_errors=True)
+    shutil.copytree(run_dir / "policy", target)
+    return manifest

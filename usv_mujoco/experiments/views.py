@@ -1,0 +1,54 @@
+"""What the learners see: a scene's observation entries as one flat, scaled float32 vector."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from usv_mujoco.suite import scene
+from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
+
+_POSITION_KEYS = frozenset({"usv_positions", "obstacle_positions", "goal_offset"})
+
+
+class ObservationView:
+    """A scene's observation entries as one flat float32 vector for a learner.
+
+    Positions are scaled by the arena's half size, and obstacle positions are taken relative
+    to the vessel's own position at t (the suite observes them in the world frame, as the
+    paper does): a collision risk then looks the same wherever in the arena it happens,
+    which is what lets a small network learn avoidance in a few hundred episodes. Applied to
+    a main-scene observation it extracts a sub-scene's view (its keys are a subset), which is
+    how the ensemble and the voting rules query the sub-agents.
+    """
+
+    def __init__(self, keys: Sequence[str]) -> None:
+        self.keys = tuple(keys)
+        self._scale = 1.0 / scene.ARENA_HALF_SIZE_M
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        parts = []
+        own = np.asarray(observation["usv_positions"], dtype=np.float32)[-1]
+        for key in self.keys:
+            value = np.asarray(observation[key], dtype=np.float32)
+            if key == "obstacle_positions":
+                value = value - own
+            if key in _POSITION_KEYS:
+                value = value * self._scale
+            parts.append(value.ravel())
+        return np.concatenate(parts)
+
+    def size(self, observation_spec: Any) -> int:
+        """Length of the flat vector for an observation spec."""
+        return int(sum(np.prod(observation_spec[key].shape) for key in self.keys))
+
+
+VIEW_NAME = "usv_mujoco.experiments.views.ObservationView"
+"""How saved manifests name the view their network was trained on."""
+
+
+def scene_view(scene_name: str) -> ObservationView:
+    """The view of a scene (``obstacle_avoidance``, ``goal_approaching``, ``path_planning``)."""
+    return ObservationView(SCENE_OBSERVATIONS[scene_name])

@@ -1,0 +1,13 @@
+"""The vessel: Fossen's 3-DOF maneuvering model in MuJoCo.
+
+Modules, bottom up: ``params`` (`VesselParams`, the presets), ``hydrodynamics`` (the
+energy-consistent velocity update), ``model`` (the MJCF and compiling it for given
+parameters), ``coupling`` (hydrodynamic forcing before every ``mj_step``), ``autopilot``
+(course and speed to thrust), ``simulate`` (open-loop thrust runs) and ``maneuvering``
+(standard trials: top speed, turning circle, crash stop, zig-zag).
+"""
+
+from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.simulate import Trajectory, simulate
+
+__all__ = ["Trajectory", "VesselParams", "simulate"]

@@ -1,0 +1,127 @@
+"""Course and speed autopilot: turns a commanded course over ground and speed into two thrusts.
+
+Heading: a cascade. The outer loop asks for a yaw rate ``r_ref = w / (2 zeta) e_psi``, limited
+to what the thrusters can sustain; the inner loop ``N = m_33 2 zeta w (r_ref - r) + D(r_ref)
+r_ref`` feeds the yaw damping forward. Unsaturated, the closed-loop heading dynamics have natural
+frequency w and damping ratio zeta; saturated, the rate limit keeps turns from overshooting much.
+The Munk moment is not fed forward: it needs the velocity through the water, which the
+autopilot does not know in a current, and fed from the velocity over ground it biases the heading.
+Course over ground differs from heading by the crab angle (sway, current); the heading
+reference is the commanded course less a low-pass filtered measured crab angle, so that the
+vessel tracks its commanded course in a steady current.
+Speed: feed-forward of the steady-state drag at the commanded speed through the water plus a
+proportional-integral term on the surge speed error. The commanded speed is scaled by
+``max(cos e_psi, 0)`` so that the vessel turns before it accelerates.
+Allocation: ``T_port = T / 2 - N / (2 l)``, ``T_stbd = T / 2 + N / (2 l)``; when a thruster would
+saturate, the yaw moment is kept and the surge force is reduced first.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from usv_mujoco.vessel.params import VesselParams, steady_rate
+
+
+@dataclasses.dataclass(frozen=True)
+class AutopilotGains:
+    """Tuning of the heading and speed loops."""
+
+    heading_bandwidth_rad_s: float = 2.0
+    """Natural frequency w of the closed-loop heading dynamics (rad/s)."""
+    heading_damping_ratio: float = 1.0
+    """Damping ratio zeta of the closed-loop heading dynamics."""
+    speed_time_constant_s: float = 0.5
+    """Time constant of the proportional speed loop (s)."""
+    speed_integral_time_s: float = 4.0
+    """Integral time of the speed loop (s); compensates drag-model error."""
+    max_yaw_rate_fraction: float = 0.8
+    """Yaw-rate limit as a fraction of the steady rate under full differential thrust."""
+    crab_filter_time_s: float = 1.0
+    """Time constant of the crab-angle low-pass filter (s)."""
+    crab_min_speed_m_s: float = 0.2
+    """Below this speed over ground the crab angle is not updated (m/s)."""
+    max_crab_rad: float = math.radians(40.0)
+    """Largest crab-angle correction applied to the heading reference (rad)."""
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"AutopilotGains.{field.name} must be > 0, got {value!r}")
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle wrapped to [-pi, pi) (rad)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Autopilot:
+    """Stateful course + speed controller for one vessel; call `command` every control step."""
+
+    def __init__(self, params: VesselParams, gains: AutopilotGains | None = None) -> None:
+        self.params = params
+        self.gains = gains or AutopilotGains()
+        full_moment = params.thruster_lever_arm * (
+            params.max_thrust_forward + params.max_thrust_reverse
+        )
+        full_rate = steady_rate(params.linear_damping[2], params.quadratic_damping[2], full_moment)
+        self.max_yaw_rate = self.gains.max_yaw_rate_fraction * full_rate
+        """Yaw-rate limit of the heading loop (rad/s)."""
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the speed integrator and the crab-angle estimate."""
+        self._speed_integral_n = 0.0
+        self._crab_rad = 0.0
+
+    def command(
+        self,
+        course: float,
+        speed: float,
+        psi: float,
+        body_velocity: tuple[float, float, float],
+        dt: float,
+    ) -> tuple[float, float]:
+        """Thrust commands (T_port, T_stbd) in N for a course (rad, world) and speed (m/s).
+
+        ``psi`` is the present heading (rad), ``body_velocity`` (u, v, r) over ground, ``dt``
+        the time until the next call (s).
+        """
+        p, g = self.params, self.gains
+        u, v, r = body_velocity
+        ground_speed = math.hypot(u, v)
+        if ground_speed > g.crab_min_speed_m_s:
+            alpha = min(dt / g.crab_filter_time_s, 1.0)
+            self._crab_rad += alpha * (math.atan2(v, u) - self._crab_rad)
+        crab = min(max(self._crab_rad, -g.max_crab_rad), g.max_crab_rad)
+        heading_error = wrap_angle(course - crab - psi)
+
+        m11, _, m33 = p.inertia_matrix_diagonal
+        w, zeta = g.heading_bandwidth_rad_s, g.heading_damping_ratio
+        rate_ref = w / (2.0 * zeta) * heading_error
+        rate_ref = min(max(rate_ref, -self.max_yaw_rate), self.max_yaw_rate)
+        yaw_damping = p.linear_damping[2] + p.quadratic_damping[2] * abs(rate_ref)
+        moment = m33 * 2.0 * zeta * w * (rate_ref - r) + yaw_damping * rate_ref
+
+        speed_ref = speed * max(math.cos(heading_error), 0.0)
+        speed_error = speed_ref - u
+        drag = p.linear_damping[0] * speed_ref + p.quadratic_damping[0] * speed_ref * speed_ref
+        force = drag + m11 / g.speed_time_constant_s * speed_error + self._speed_integral_n
+        t_port, t_stbd, saturated = self._allocate(force, moment)
+        if not saturated:
+            gain = m11 / (g.speed_time_constant_s * g.speed_integral_time_s)
+            self._speed_integral_n += gain * speed_error * dt
+        return t_port, t_stbd
+
+    def _allocate(self, force: float, moment: float) -> tuple[float, float, bool]:
+        """Split surge force and yaw moment over the thrusters, keeping the moment first."""
+        p = self.params
+        hi, lo = p.max_thrust_forward, -p.max_thrust_reverse
+        half_diff = moment / (2.0 * p.thruster_lever_arm)
+        half_diff = min(max(half_diff, 0.5 * (lo - hi)), 0.5 * (hi - lo))
+        mean = 0.5 * force
+        mean_clipped = min(max(mean, lo + abs(half_diff)), hi - abs(half_diff))
+        saturated = mean_clipped != mean or half_diff != moment / (2.0 * p.thruster_lever_arm)
+        return mean_clipped - half_diff, mean_clipped + half_diff, saturated

@@ -1,0 +1,136 @@
+"""Standard maneuvering trials on calm water: top speed, turning circle, crash stop, zig-zag.
+
+Each figure is simulated with `simulate` from the vessel's own top speed, so a changed
+coefficient moves the figures a naval architect would look at first. Used by the maneuvering
+sensitivity study (``usv-mujoco sweep --study maneuvering``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.simulate import Trajectory, simulate
+
+RUDDER_THRUST_FRACTION = 0.0
+"""The thrust-differential "rudder" hard over: one thruster at full forward thrust, the other
+at this fraction of it (stopped). Used by the turning circle and the zig-zag. At 0.5 the paper
+vessel's 10/10 overshoot is about 37 deg and at 0.25 the turn cannot be checked at all: the hull
+is directionally unstable (Munk moment, sway added mass 15x surge's), so only a hard rudder
+gives a zig-zag."""
+ZIGZAG_SWITCH_DEG = 10.0
+"""Heading deviation at which the zig-zag rudder is reversed (deg)."""
+STOP_SPEED_M_S = 0.05
+"""Crash stop: the vessel counts as stopped below this speed over ground (m/s)."""
+MANEUVER_TIMESTEP_S = 0.01
+"""Command and sampling step of the maneuvers (s): the MJCF physics step, so the zig-zag
+switches within 0.01 s of reaching its heading."""
+_FIRST_DURATION_S = 10.0
+_MAX_DURATION_S = 640.0
+
+
+@dataclasses.dataclass(frozen=True)
+class ManeuveringFigures:
+    """Standard maneuvering figures of one vessel on calm water; None where undefined."""
+
+    top_speed_m_s: float | None
+    """Steady surge speed, both thrusters full forward, from rest (m/s); None if never steady."""
+    turning_diameter_m: float | None
+    """Steady turning circle of the centre, from top speed with the rudder hard over: mean of
+    the x and y extents over the last full turn of two (m)."""
+    stopping_distance_m: float | None
+    """Crash stop: distance over ground from top speed, both thrusters full reverse (thrusters
+    start from zero, one lag time constant from full ahead), until speed < 0.05 m/s (m)."""
+    zigzag_overshoot_deg: float | None
+    """First overshoot of a 10/10 zig-zag from top speed: rudder hard to port, reversed when the
+    heading has turned 10 deg, peak heading beyond 10 deg (deg); None if not checked."""
+
+
+def maneuvering_figures(params: VesselParams) -> ManeuveringFigures:
+    """The four maneuvering figures of ``params``, all simulated with `simulate`."""
+    full, reverse = params.max_thrust_forward, params.max_thrust_reverse
+    rudder = RUDDER_THRUST_FRACTION * full
+    top = _simulate_until(params, (full, full), (0.0, 0.0, 0.0), _steady_surge)
+    if top is None:
+        return ManeuveringFigures(None, None, None, None)
+    speed = float(top.u[-1])
+    approach = (speed, 0.0, 0.0)
+
+    turn = _simulate_until(params, (rudder, full), approach,
+                           lambda tr: tr.psi[-1] - tr.psi[0] >= 4 * math.pi)
+    diameter = None
+    if turn is not None:
+        last = turn.psi >= turn.psi[-1] - 2 * math.pi
+        diameter = 0.5 * float(np.ptp(turn.x[last]) + np.ptp(turn.y[last]))
+
+    stop = _simulate_until(params, (-reverse, -reverse), approach,
+                           lambda tr: bool(np.any(tr.speed < STOP_SPEED_M_S)))
+    distance = None if stop is None else _stopping_distance(stop)
+    return ManeuveringFigures(speed, diameter, distance,
+                              _zigzag_overshoot(params, approach, (rudder, full), (full, rudder)))
+
+
+def _simulate_until(
+    params: VesselParams,
+    thrust: tuple[float, float],
+    initial_velocity: tuple[float, float, float],
+    done: Callable[[Trajectory], bool],
+) -> Trajectory | None:
+    """Simulate from 10 s on, doubling the duration until ``done`` (None after 640 s)."""
+    duration = _FIRST_DURATION_S
+    while duration <= _MAX_DURATION_S:
+        trajectory = simulate(params, thrust, duration, control_timestep=MANEUVER_TIMESTEP_S,
+                              initial_velocity=initial_velocity)
+        if done(trajectory):
+            return trajectory
+        duration *= 2
+    return None
+
+
+def _stopping_distance(stop: Trajectory) -> float:
+    """Distance over ground until the speed first drops below `STOP_SPEED_M_S` (m)."""
+    k = int(np.argmax(stop.speed < STOP_SPEED_M_S))
+    if k == 0:
+        return 0.0
+    steps = np.hypot(np.diff(stop.x[: k + 1]), np.diff(stop.y[: k + 1]))
+    s0, s1 = stop.speed[k - 1], stop.speed[k]
+    fraction = (s0 - STOP_SPEED_M_S) / (s0 - s1)  # the crossing, inside the last step
+    return float(steps[:-1].sum() + fraction * steps[-1])
+
+
+def _steady_surge(trajectory: Trajectory) -> bool:
+    """The surge speed changed by less than 1e-4 of itself over the last 10% of the run."""
+    tail = trajectory.u[-max(2, len(trajectory.u) // 10):]
+    return float(np.ptp(tail)) <= 1e-4 * abs(float(tail[-1]))
+
+
+def _zigzag_overshoot(
+    params: VesselParams,
+    approach: tuple[float, float, float],
+    to_port: tuple[float, float],
+    to_starboard: tuple[float, float],
+) -> float | None:
+    """First 10/10 zig-zag overshoot (deg): re-simulates with the rudder reversed at the switch."""
+    switch = math.radians(ZIGZAG_SWITCH_DEG)
+    duration = 4 * _FIRST_DURATION_S
+    n = round(duration / MANEUVER_TIMESTEP_S)
+    first = simulate(params, to_port, duration, control_timestep=MANEUVER_TIMESTEP_S,
+                     initial_velocity=approach)
+    reached = np.nonzero(first.psi - first.psi[0] >= switch)[0]
+    if len(reached) == 0:
+        return None
+    k = int(reached[0])  # the rudder is reversed for the command that follows sample k
+    commands = np.array([to_port] * k + [to_starboard] * (n - k), dtype=float)
+    second = simulate(params, commands, duration, control_timestep=MANEUVER_TIMESTEP_S,
+                      initial_velocity=approach)
+    deviation = second.psi[k:] - second.psi[0]
+    peak = int(np.argmax(deviation))
+    if peak == len(deviation) - 1:  # still turning to port at the end: the turn was not checked
+        return None
+    return math.degrees(float(deviation[peak])) - ZIGZAG_SWITCH_DEG
+
+

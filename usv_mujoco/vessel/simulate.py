@@ -1,0 +1,150 @@
+"""`simulate`: open-loop thrust runs of one vessel on open water, the public physics entry point.
+
+Used by tests, sensitivity studies and anyone checking the model from outside: it builds the
+vessel scene for the given parameters, holds (or follows) thrust commands per control step and
+returns the sampled trajectory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from usv_mujoco.vessel.coupling import VesselDynamics, as_current, set_planar_state, warning_counts
+from usv_mujoco.vessel.model import build_model
+from usv_mujoco.vessel.params import VesselParams
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """Vessel state sampled at every control step, t = 0 included (SI units, world frame)."""
+
+    t: np.ndarray
+    """Time (s)."""
+    x: np.ndarray
+    """East position (m)."""
+    y: np.ndarray
+    """North position (m)."""
+    psi: np.ndarray
+    """Heading (rad, counter-clockwise from east, unwrapped)."""
+    u: np.ndarray
+    """Surge velocity over ground (m/s)."""
+    v: np.ndarray
+    """Sway velocity over ground, positive to port (m/s)."""
+    r: np.ndarray
+    """Yaw rate (rad/s)."""
+    thrust: np.ndarray
+    """Lagged thrust of (port, starboard) thrusters, shape (n, 2) (N)."""
+    warnings: dict[str, int]
+    """MuJoCo warnings raised during the run (empty when none)."""
+
+    @property
+    def path_length(self) -> float:
+        """Distance travelled over ground (m)."""
+        return float(np.sum(np.hypot(np.diff(self.x), np.diff(self.y))))
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Speed over ground (m/s)."""
+        return np.hypot(self.u, self.v)
+
+
+def simulate(
+    params: VesselParams,
+    thrust: tuple[float, float] | np.ndarray,
+    duration: float,
+    control_timestep: float = 0.1,
+    initial_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    current: tuple[float, float] = (0.0, 0.0),
+    physics_timestep: float | None = None,
+) -> Trajectory:
+    """Simulate ``duration`` seconds from the origin, heading east, thrusters at rest.
+
+    ``thrust`` is a constant (T_port, T_stbd) command in N or an array of shape (n_steps, 2)
+    with one command per control step; commands are saturated and lagged by the thrusters.
+    ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s); ``current`` the uniform
+    world-frame current (m/s). ``physics_timestep`` defaults to the MJCF's (0.01 s) and must
+    divide the control timestep.
+    """
+    if not isinstance(params, VesselParams):
+        raise ValueError(f"params must be a VesselParams, got {type(params).__name__}")
+    duration = _positive_finite("duration", duration, allow_zero=True)
+    control_timestep = _positive_finite("control_timestep", control_timestep)
+    n_steps = _whole_ratio("duration", duration, "control_timestep", control_timestep)
+    model = build_model(params, physics_timestep=_optional_timestep(physics_timestep))
+    n_sub = _whole_ratio("control_timestep", control_timestep, "physics_timestep",
+                         float(model.opt.timestep))
+    commands = _thrust_commands(thrust, n_steps)
+    nu0 = np.asarray(initial_velocity, dtype=float)
+    if nu0.shape != (3,) or not np.all(np.isfinite(nu0)):
+        raise ValueError(
+            f"initial_velocity must be three finite numbers (u, v, r), got {initial_velocity!r}"
+        )
+    data = mujoco.MjData(model)
+    dynamics = VesselDynamics(model, data, params, as_current(current))
+    index = dynamics.index
+    set_planar_state(data, index, (0.0, 0.0, 0.0), tuple(nu0))
+    mujoco.mj_forward(model, data)
+
+    samples = np.empty((n_steps + 1, 8))
+    samples[0] = _sample(dynamics)
+    ctrl = data.ctrl
+    port, stbd = (int(i) for i in index.actuators)
+    for k in range(n_steps):
+        ctrl[port], ctrl[stbd] = commands[k]
+        dynamics.step(n_sub)
+        samples[k + 1] = _sample(dynamics)
+    return Trajectory(
+        t=np.arange(n_steps + 1) * control_timestep,
+        x=samples[:, 0],
+        y=samples[:, 1],
+        psi=samples[:, 2],
+        u=samples[:, 3],
+        v=samples[:, 4],
+        r=samples[:, 5],
+        thrust=samples[:, 6:8],
+        warnings=warning_counts(data),
+    )
+
+
+def _sample(dynamics: VesselDynamics) -> tuple[float, ...]:
+    return (*dynamics.pose(), *dynamics.body_velocity(), *dynamics.thrust())
+
+
+def _positive_finite(name: str, value: float, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number of seconds, got {value!r}") from None
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {bound} (s), got {value!r}")
+    return x
+
+
+def _optional_timestep(value: float | None) -> float | None:
+    return None if value is None else _positive_finite("physics_timestep", value)
+
+
+def _whole_ratio(num_name: str, num: float, den_name: str, den: float) -> int:
+    n = round(num / den)
+    if abs(n * den - num) > 1e-9 * max(1.0, num):
+        raise ValueError(f"{num_name} ({num} s) must be a whole multiple of {den_name} ({den} s)")
+    return int(n)
+
+
+def _thrust_commands(thrust: object, n_steps: int) -> np.ndarray:
+    arr = np.asarray(thrust, dtype=float)
+    if arr.shape == (2,):
+        arr = np.broadcast_to(arr, (n_steps, 2))
+    elif arr.shape != (n_steps, 2):
+        raise ValueError(
+            f"thrust must be a pair (T_port, T_stbd) in N or an array of shape ({n_steps}, 2) "
+            f"(one command per control step), got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("thrust commands must be finite numbers (N)")
+    return arr

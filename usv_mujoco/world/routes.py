@@ -1,0 +1,55 @@
+"""A* routes over the arena: an 8-connected grid with Euclidean edge costs and heuristic.
+
+Used by the obstacle traffic (each obstacle's path to its destination) and by the A* + ORCA
+planner (the vessel's path to the goal). Paths between grid cells are cached: scenes draw their
+routes from a few thousand cell pairs.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import networkx as nx
+import numpy as np
+
+
+@functools.lru_cache(maxsize=4)
+def _grid_graph(half_size: float, resolution: float) -> nx.Graph:
+    n = int(round(2 * half_size / resolution)) + 1
+    graph = nx.grid_2d_graph(n, n)
+    diagonal = math.sqrt(2.0)
+    nx.set_edge_attributes(graph, 1.0, "weight")
+    for i in range(n - 1):
+        for j in range(n - 1):
+            graph.add_edge((i, j), (i + 1, j + 1), weight=diagonal)
+            graph.add_edge((i + 1, j), (i, j + 1), weight=diagonal)
+    return graph
+
+
+@functools.lru_cache(maxsize=4096)
+def _astar_cells(
+    start: tuple[int, int], goal: tuple[int, int], half_size: float, resolution: float
+) -> tuple[tuple[int, int], ...]:
+    """Grid cells of the A* path (cached: scenes draw from a few thousand cell pairs)."""
+
+    def heuristic(a: tuple[int, int], b: tuple[int, int]) -> float:
+        return math.hypot(a[0] - b[0], a[1] - b[1])
+
+    graph = _grid_graph(half_size, resolution)
+    return tuple(nx.astar_path(graph, start, goal, heuristic=heuristic, weight="weight"))
+
+
+def astar_path(
+    start: np.ndarray, goal: np.ndarray, half_size: float, resolution: float
+) -> np.ndarray:
+    """Waypoints (k, 2) in metres from ``start`` to ``goal`` over the arena grid, both included."""
+    n = int(round(2 * half_size / resolution)) + 1
+
+    def cell(point: np.ndarray) -> tuple[int, int]:
+        i, j = np.clip(np.round((np.asarray(point) + half_size) / resolution), 0, n - 1)
+        return int(i), int(j)
+
+    cells = _astar_cells(cell(start), cell(goal), half_size, resolution)
+    points = np.array(cells, dtype=float) * resolution - half_size
+    return np.vstack([start, points[1:-1], goal]) if len(points) > 2 else np.vstack([start, goal])
