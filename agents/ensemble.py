@@ -9,7 +9,7 @@ which sub-agent acted. The main agent learns from transitions
 Training with ``agents.training.train``::
 
     train(env, ensemble.main, episodes, flatten=ensemble.main_view, act=ensemble.explore_act,
-          on_episode_start=ensemble.reset, ...)
+          ...)
 """
 
 from __future__ import annotations

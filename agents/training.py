@@ -87,7 +87,6 @@ def train(
     act: Callable[[Any], tuple[int, int]] | None = None,
     episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None,
     seed_env: Callable[[dm_env.Environment, int], None] | None = None,
-    on_episode_start: Callable[[], None] | None = None,
     seed: int = 0,
     checkpoint_every: int = 10,
     resume: bool = False,
@@ -108,7 +107,6 @@ def train(
       episode_info: ``env -> {name: scalar}`` called after each episode; the values become
         extra metric columns. A ``success`` entry drives the rolling success shown and plotted.
       seed_env: ``(env, episode_seed)`` called before each reset, for exact resumption.
-      on_episode_start: called before each episode (e.g. ``EnsembleAgent.reset``).
       seed: run seed, for ``seed_env``; a checkpoint only resumes a run with the same seed.
       checkpoint_every: also checkpoint every this many episodes (0: only at the end and on
         KeyboardInterrupt).
@@ -127,28 +125,11 @@ def train(
       FileExistsError: ``out_dir`` holds a checkpoint and ``resume`` is False.
     """
     out_dir = Path(out_dir)
-    checkpoint_path = out_dir / CHECKPOINT
-    rows: list[dict[str, Any]] = []
-    elapsed = 0.0
-    if checkpoint_path.exists() and not resume:
-        raise FileExistsError(f"{checkpoint_path} exists: pass resume=True or use another out_dir")
-    if resume and checkpoint_path.exists():
-        rows, elapsed = _restore(checkpoint_path, learner, seed)
+    rows, elapsed = _start(out_dir / CHECKPOINT, learner, seed, resume)
     clock_zero = time.perf_counter() - elapsed
 
     def save() -> None:
-        save_checkpoint(
-            checkpoint_path,
-            {
-                "format": _FORMAT,
-                "seed": seed,
-                "learner": learner.state_dict(),
-                "metrics": rows,
-                "elapsed_s": time.perf_counter() - clock_zero,
-                "torch_rng": torch.get_rng_state(),
-            },
-        )
-        _write_metrics(out_dir / METRICS, rows)
+        _save(out_dir, seed, learner, rows, time.perf_counter() - clock_zero)
 
     from tqdm.auto import tqdm
 
@@ -156,12 +137,9 @@ def train(
     try:
         while len(rows) < episodes:
             episode = len(rows)
-            if on_episode_start is not None:
-                on_episode_start()
             if seed_env is not None:
                 seed_env(env, episode_seed(seed, episode))
-            row = _run_episode(env, learner, flatten, act)
-            row = {"episode": episode, **row}
+            row = {"episode": episode, **_run_episode(env, learner, flatten, act)}
             if episode_info is not None:
                 row.update({k: _python_scalar(v) for k, v in episode_info(env).items()})
             row["wall_time_s"] = time.perf_counter() - clock_zero
@@ -178,6 +156,23 @@ def train(
     save()
     write_learning_curve(out_dir / LEARNING_CURVE, rows, rolling_window)
     return rows
+
+
+def _save(out_dir: Path, seed: int, learner: Learner, rows: list[dict[str, Any]],
+          elapsed_s: float) -> None:
+    """Checkpoint everything needed to continue, then the metrics of the same episodes."""
+    save_checkpoint(
+        out_dir / CHECKPOINT,
+        {
+            "format": _FORMAT,
+            "seed": seed,
+            "learner": learner.state_dict(),
+            "metrics": rows,
+            "elapsed_s": elapsed_s,
+            "torch_rng": torch.get_rng_state(),
+        },
+    )
+    _write_metrics(out_dir / METRICS, rows)
 
 
 def _run_episode(
@@ -202,6 +197,16 @@ def _run_episode(
         episode_return += reward
         steps += 1
     return {"return": episode_return, "steps": steps, "epsilon": learner.epsilon}
+
+
+def _start(path: Path, learner: Learner, seed: int,
+           resume: bool) -> tuple[list[dict[str, Any]], float]:
+    """(rows, elapsed seconds) to continue from: the checkpoint's, or a fresh start."""
+    if path.exists() and not resume:
+        raise FileExistsError(f"{path} exists: pass resume=True or use another out_dir")
+    if resume and path.exists():
+        return _restore(path, learner, seed)
+    return [], 0.0
 
 
 def _restore(path: Path, learner: Learner, seed: int) -> tuple[list[dict[str, Any]], float]:

@@ -1,9 +1,8 @@
 <mujoco model="usv scene">
-  <!-- The vessel on calm water. Gravity is off: the hull moves in the horizontal plane only
-       and hydrostatics are not modelled (3-DOF maneuvering). -->
+  <!-- The vessel on calm water, with light and a camera looking down. Physics options (time
+       step, integrator, no gravity) come with the vessel, in usv.xml. -->
   <include file="usv.xml"/>
 
-  <option timestep="0.01" gravity="0 0 0" integrator="Euler"/>
   <statistic center="0 0 0" extent="10"/>
 
   <visual>

@@ -3,6 +3,12 @@
        Frames: world x east, y north, z up; body x forward, y to port. The rigid-body mass and
        yaw inertia below are the "paper" preset's (the Otter Froude-scaled to a 1 m hull);
        usv_mujoco.vessel rewrites them, the thruster layout and limits from VesselParams. -->
+  <!-- The hydrodynamic coupling (usv_mujoco.vessel.coupling) writes the force that makes
+       MuJoCo's semi-implicit Euler update land on its own midpoint step, so the vessel needs the
+       Euler integrator; gravity is off because the hull moves in the horizontal plane only
+       (3-DOF maneuvering, no hydrostatics). -->
+  <option timestep="0.01" gravity="0 0 0" integrator="Euler"/>
+
   <default>
     <default class="usv">
       <joint damping="0" armature="0" limited="false"/>
@@ -39,7 +45,6 @@
       <geom name="usv_collision" class="usv_collision" size="0.5 0.1"/>
       <site name="thruster_port" pos="-0.45 0.1975 0"/>
       <site name="thruster_starboard" pos="-0.45 -0.1975 0"/>
-      <site name="usv_imu" pos="0 0 0"/>
     </body>
   </worldbody>
 
@@ -49,13 +54,4 @@
     <general name="thruster_starboard" class="usv_thruster" site="thruster_starboard"
       dynprm="0.0707107" ctrlrange="-8.3385 14.96025"/>
   </actuator>
-
-  <sensor>
-    <framepos name="usv_position" objtype="site" objname="usv_imu"/>
-    <framequat name="usv_orientation" objtype="site" objname="usv_imu"/>
-    <velocimeter name="usv_body_velocity" site="usv_imu"/>
-    <gyro name="usv_yaw_rate" site="usv_imu"/>
-    <actuatorfrc name="thrust_port" actuator="thruster_port"/>
-    <actuatorfrc name="thrust_starboard" actuator="thruster_starboard"/>
-  </sensor>
 </mujoco>

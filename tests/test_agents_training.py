@@ -125,10 +125,9 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
     )
     train(
         Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_view,
-        act=ensemble.explore_act, on_episode_start=ensemble.reset, episode_info=success,
+        act=ensemble.explore_act, episode_info=success,
         seed_env=seed_corridor, progress=False,
     )  # fmt: skip
-    ensemble.reset()
     obs = {"position": np.eye(6, dtype=np.float32)[2]}
     assert ensemble.choose(obs) == (1, 1)  # follows the sub-agent that goes right
 

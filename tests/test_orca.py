@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -14,30 +13,16 @@ import pytest
 
 from usv_mujoco.world import orca
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-REFERENCE_NAME = "rvo2_reference_vectors.json"
+REFERENCE = Path(__file__).resolve().parent / "data" / "rvo2_reference_vectors.json"
+"""RVO2's own vectors, kept in the repository (provenance: tests/data/README.md)."""
 ONE_STEP_TOL = 1e-4
 MULTI_STEP_TOL = 1e-3
 
 
-def _candidate_paths() -> list[Path]:
-    """$USV_SHARED_DIR/orca/ (or $USV_SHARED_DIR/) if set, else <repo root>/../shared/orca/."""
-    shared_env = os.environ.get("USV_SHARED_DIR")
-    if shared_env:
-        return [Path(shared_env) / "orca" / REFERENCE_NAME, Path(shared_env) / REFERENCE_NAME]
-    return [REPO_ROOT.parent / "shared" / "orca" / REFERENCE_NAME]
-
-
 @lru_cache(maxsize=1)
-def _load_reference() -> tuple[list[dict[str, Any]] | None, str]:
-    """(scenarios, "") if the reference file is found, else (None, where we looked)."""
-    candidates = _candidate_paths()
-    for path in candidates:
-        if path.is_file():
-            with path.open() as f:
-                return json.load(f)["scenarios"], ""
-    looked = ", ".join(str(p) for p in candidates)
-    return None, f"ORCA reference vectors not found; looked in: {looked} (set USV_SHARED_DIR)"
+def _load_reference() -> list[dict[str, Any]]:
+    with REFERENCE.open() as f:
+        return json.load(f)["scenarios"]
 
 
 def _kind(name: str) -> str:
@@ -45,17 +30,7 @@ def _kind(name: str) -> str:
 
 
 def _scenario_params() -> list[Any]:
-    scenarios, _ = _load_reference()
-    if scenarios is None:
-        return [pytest.param(None, id="reference-file-missing")]
-    return [pytest.param(sc, id=sc["name"]) for sc in scenarios]
-
-
-def _require_reference() -> list[dict[str, Any]]:
-    scenarios, message = _load_reference()
-    if scenarios is None:
-        pytest.fail(message)
-    return scenarios
+    return [pytest.param(sc, id=sc["name"]) for sc in _load_reference()]
 
 
 def _agent_arrays(scenario: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -67,7 +42,7 @@ def _agent_arrays(scenario: dict[str, Any]) -> dict[str, np.ndarray]:
 
 
 def test_reference_file_covers_all_kinds() -> None:
-    scenarios = _require_reference()
+    scenarios = _load_reference()
     kinds = {_kind(sc["name"]) for sc in scenarios}
     assert len(scenarios) == 426
     assert {
@@ -83,10 +58,7 @@ def test_reference_file_covers_all_kinds() -> None:
 
 
 @pytest.mark.parametrize("scenario", _scenario_params())
-def test_matches_rvo2_reference(scenario: dict[str, Any] | None) -> None:
-    if scenario is None:
-        _require_reference()  # fails with the paths it looked in
-        return
+def test_matches_rvo2_reference(scenario: dict[str, Any]) -> None:
     a = _agent_arrays(scenario)
     pos, vel = a["position"], a["velocity"]
     tol = ONE_STEP_TOL if scenario["steps"] == 1 else MULTI_STEP_TOL

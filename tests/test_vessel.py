@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from usv_mujoco import VesselParams, simulate
-from usv_mujoco.vessel.model import assets_dir, build_model
+from usv_mujoco.suite import scene
+from usv_mujoco.vessel.model import asset_path, assets_dir, build_model
 
 MJCF_FILES = sorted(p.name for p in assets_dir().glob("*.xml"))
 
@@ -71,3 +72,20 @@ def test_random_thrust_runs_clean(preset):
         assert np.all(np.isfinite(getattr(traj, name))), name
     assert np.all(traj.thrust <= params.max_thrust_forward + 1e-9)
     assert np.all(traj.thrust >= -params.max_thrust_reverse - 1e-9)
+
+
+def test_physics_options_come_with_the_vessel():
+    spec = mujoco.MjSpec.from_file(str(asset_path("usv.xml")))
+    model = spec.compile()
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    np.testing.assert_array_equal(model.opt.gravity, 0.0)
+
+
+def test_arena_sizes_agree_with_the_scene_constants():
+    """The arena's MJCF repeats two sizes of `suite.scene`, its one source: they must agree."""
+    model = mujoco.MjModel.from_xml_path(str(asset_path("arena.xml")))
+    for body in ("obstacle_0", "obstacle_1", "obstacle_2"):
+        geom = model.body_geomadr[model.body(body).id]
+        assert model.geom_size[geom, 0] == pytest.approx(scene.OBSTACLE_RADIUS_M)
+    goal = model.body_geomadr[model.body("goal").id]
+    np.testing.assert_allclose(2 * model.geom_size[goal, :2], scene.GOAL_SIZE_M)

@@ -35,12 +35,12 @@ validated at 1.0 scored 97.5% on 200 held-out scenes)."""
 
 def episode_info(env) -> dict[str, Any]:
     """Per-episode metrics from the task's flags (``success`` drives the training curve)."""
-    flags = env.task.flags
+    flags = env.task.flags.as_dict()
     return {
-        "success": int(flags.success),
-        "goal_reached": int(flags.goal_reached),
-        "collided": int(flags.collided),
-        "path_length_m": round(flags.path_length_m, 4),
+        "success": int(flags["success"]),
+        "goal_reached": int(flags["goal_reached"]),
+        "collided": int(flags["collided"]),
+        "path_length_m": round(flags["path_length_m"], 4),
     }
 
 

@@ -361,6 +361,45 @@ def _neighbors(
     return [j for _, j in found[:max_neighbors]]
 
 
+def _arguments(positions, velocities, radii, max_speeds, pref_velocities, time_step,
+               time_horizon, neighbor_dist, max_neighbors, responsibilities, check):
+    """`step`'s arguments as flat float lists (validated when ``check``)."""
+    if check:
+        pos_arr = _to_float("positions", positions, "(n, 2)")
+        if pos_arr.ndim != 2 or pos_arr.shape[1] != 2:
+            raise ValueError(f"positions must have shape (n, 2), got shape {pos_arr.shape}")
+        n = pos_arr.shape[0]
+        pos = _float_list("positions", pos_arr, (n, 2), "(n, 2)")
+        vel = _float_list("velocities", velocities, (n, 2), f"(n, 2) = ({n}, 2)")
+        pref = _float_list("pref_velocities", pref_velocities, (n, 2), f"(n, 2) = ({n}, 2)")
+        rad = _float_list("radii", radii, (n,), f"(n,) = ({n},)", minimum=0.0)
+        vmax = _float_list("max_speeds", max_speeds, (n,), f"(n,) = ({n},)", minimum=0.0)
+        dt = _real_scalar("time_step", time_step, 0.0, strict=True)
+        horizons = _time_horizons(time_horizon, n)
+        ndist = _real_scalar("neighbor_dist", neighbor_dist, 0.0, strict=False)
+        k_max = _max_neighbors(max_neighbors)
+    else:
+        pos = np.asarray(positions, dtype=np.float64).ravel().tolist()
+        n = len(pos) // 2
+        vel = np.asarray(velocities, dtype=np.float64).ravel().tolist()
+        pref = np.asarray(pref_velocities, dtype=np.float64).ravel().tolist()
+        rad = np.asarray(radii, dtype=np.float64).tolist()
+        vmax = np.asarray(max_speeds, dtype=np.float64).tolist()
+        dt, ndist, k_max = float(time_step), float(neighbor_dist), int(max_neighbors)
+        horizons = np.broadcast_to(np.asarray(time_horizon, dtype=np.float64), (n,)).tolist()
+    if responsibilities is None:
+        shares = [0.5] * n
+    elif check:
+        shares = _float_list("responsibilities", responsibilities, (n,), f"(n,) = ({n},)",
+                             minimum=0.0, strict=True)
+        if max(shares, default=0.0) > 1.0:
+            raise ValueError(f"responsibilities must be in (0, 1], got {max(shares)}")
+    else:
+        shares = np.asarray(responsibilities, dtype=np.float64).tolist()
+
+    return pos, vel, pref, rad, vmax, dt, horizons, ndist, k_max, shares
+
+
 def step(
     positions: ArrayLike,
     velocities: ArrayLike,
@@ -396,39 +435,11 @@ def step(
     Raises:
         ValueError: an argument has the wrong shape or type, is NaN/inf, or is out of range.
     """
-    if check:
-        pos_arr = _to_float("positions", positions, "(n, 2)")
-        if pos_arr.ndim != 2 or pos_arr.shape[1] != 2:
-            raise ValueError(f"positions must have shape (n, 2), got shape {pos_arr.shape}")
-        n = pos_arr.shape[0]
-        pos = _float_list("positions", pos_arr, (n, 2), "(n, 2)")
-        vel = _float_list("velocities", velocities, (n, 2), f"(n, 2) = ({n}, 2)")
-        pref = _float_list("pref_velocities", pref_velocities, (n, 2), f"(n, 2) = ({n}, 2)")
-        rad = _float_list("radii", radii, (n,), f"(n,) = ({n},)", minimum=0.0)
-        vmax = _float_list("max_speeds", max_speeds, (n,), f"(n,) = ({n},)", minimum=0.0)
-        dt = _real_scalar("time_step", time_step, 0.0, strict=True)
-        horizons = _time_horizons(time_horizon, n)
-        ndist = _real_scalar("neighbor_dist", neighbor_dist, 0.0, strict=False)
-        k_max = _max_neighbors(max_neighbors)
-    else:
-        pos = np.asarray(positions, dtype=np.float64).ravel().tolist()
-        n = len(pos) // 2
-        vel = np.asarray(velocities, dtype=np.float64).ravel().tolist()
-        pref = np.asarray(pref_velocities, dtype=np.float64).ravel().tolist()
-        rad = np.asarray(radii, dtype=np.float64).tolist()
-        vmax = np.asarray(max_speeds, dtype=np.float64).tolist()
-        dt, ndist, k_max = float(time_step), float(neighbor_dist), int(max_neighbors)
-        horizons = np.broadcast_to(np.asarray(time_horizon, dtype=np.float64), (n,)).tolist()
-    if responsibilities is None:
-        shares = [0.5] * n
-    elif check:
-        shares = _float_list("responsibilities", responsibilities, (n,), f"(n,) = ({n},)",
-                             minimum=0.0, strict=True)
-        if max(shares, default=0.0) > 1.0:
-            raise ValueError(f"responsibilities must be in (0, 1], got {max(shares)}")
-    else:
-        shares = np.asarray(responsibilities, dtype=np.float64).tolist()
-
+    pos, vel, pref, rad, vmax, dt, horizons, ndist, k_max, shares = _arguments(
+        positions, velocities, radii, max_speeds, pref_velocities, time_step, time_horizon,
+        neighbor_dist, max_neighbors, responsibilities, check,
+    )
+    n = len(rad)
     xs, ys, vxs, vys = pos[0::2], pos[1::2], vel[0::2], vel[1::2]
     range_sq = ndist * ndist
     inv_dt = 1.0 / dt
