@@ -1,13 +1,19 @@
 <mujoco model="usv">
   <!-- Unmanned surface vessel: a planar hull (surge/sway/yaw) driven by two stern thrusters.
-       Frames: world x east, y north, z up; body x forward, y to port. The rigid-body mass and
-       yaw inertia below are the "paper" preset's (the Otter Froude-scaled to a 1 m hull);
-       usv_mujoco.vessel rewrites them, the thruster layout and limits from VesselParams. -->
+       Frames: world x east, y north, z up; body x forward, y to port; the joints' origin is the
+       hull's midship point (body origin). The rigid-body mass, CG offset and yaw inertia below
+       are the "paper" preset's (the Otter Froude-scaled to a 1 m hull), as are the thrusters'
+       propeller-speed range (rad/s) and lag; usv_mujoco.vessel.model rewrites them from
+       VesselParams. The thruster actuators hold each propeller's lagged speed as activation and
+       apply no force (gain 0): usv_mujoco.vessel.coupling applies the thrust k n|n|. -->
   <!-- The hydrodynamic coupling (usv_mujoco.vessel.coupling) writes the force that makes
        MuJoCo's semi-implicit Euler update land on its own midpoint step, so the vessel needs the
        Euler integrator; gravity is off because the hull moves in the horizontal plane only
        (3-DOF maneuvering, no hydrostatics). -->
   <option timestep="0.01" gravity="0 0 0" integrator="Euler"/>
+  <!-- userdata holds the coupling's history (valid flag, u, v, r of the last substep), so that
+       it is part of MjData: copied with it, zeroed by mj_resetData. -->
+  <size nuserdata="4"/>
 
   <default>
     <default class="usv">
@@ -20,8 +26,8 @@
         <geom type="cylinder" group="3" contype="1" conaffinity="2" density="0" rgba="1 0.5 0 0.25"/>
       </default>
       <default class="usv_thruster">
-        <general dyntype="filterexact" gaintype="fixed" biastype="none" gear="1 0 0 0 0 0"
-          ctrllimited="true"/>
+        <general dyntype="filterexact" gaintype="fixed" gainprm="0" biastype="none"
+          gear="1 0 0 0 0 0" ctrllimited="true"/>
       </default>
     </default>
   </default>
@@ -35,7 +41,7 @@
 
   <worldbody>
     <body name="usv" childclass="usv">
-      <inertial pos="0 0 0" mass="10" diaginertia="0.2208863 0.2208863 0.4417725"/>
+      <inertial pos="0.0765625 0 0" mass="10" diaginertia="0.2359703 0.2359703 0.4719406"/>
       <joint name="usv_x" type="slide" axis="1 0 0"/>
       <joint name="usv_y" type="slide" axis="0 1 0"/>
       <joint name="usv_yaw" type="hinge" axis="0 0 1"/>
@@ -50,8 +56,8 @@
 
   <actuator>
     <general name="thruster_port" class="usv_thruster" site="thruster_port" dynprm="0.0707107"
-      ctrlrange="-8.3385 14.96025"/>
+      ctrlrange="-143.8774 146.9804"/>
     <general name="thruster_starboard" class="usv_thruster" site="thruster_starboard"
-      dynprm="0.0707107" ctrlrange="-8.3385 14.96025"/>
+      dynprm="0.0707107" ctrlrange="-143.8774 146.9804"/>
   </actuator>
 </mujoco>

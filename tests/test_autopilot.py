@@ -21,7 +21,7 @@ def run(preset, course, speed, seconds, current=(0.0, 0.0), heading=math.pi / 2)
     track = []
     for _ in range(round(seconds / 0.1)):
         x, y, psi = dynamics.pose()
-        data.ctrl[:] = pilot.command(course, speed, psi, dynamics.body_velocity(), 0.1)
+        dynamics.command_thrust(*pilot.command(course, speed, psi, dynamics.body_velocity(), 0.1))
         dynamics.step(10)
         x1, y1, psi1 = dynamics.pose()
         track.append((math.atan2(y1 - y, x1 - x), math.hypot(x1 - x, y1 - y) / 0.1, psi1))

@@ -7,6 +7,7 @@ import pytest
 from usv_mujoco import VesselParams, simulate
 from usv_mujoco.suite import scene
 from usv_mujoco.vessel.model import asset_path, assets_dir, build_model
+from usv_mujoco.vessel.thrusters import ThrusterLaw
 
 MJCF_FILES = sorted(p.name for p in assets_dir().glob("*.xml"))
 
@@ -43,8 +44,11 @@ def test_mjcf_inertia_is_the_paper_preset():
     hull = model.body("usv").id
     assert model.body_mass[hull] == pytest.approx(paper.mass, rel=1e-6)
     assert model.body_inertia[hull][2] == pytest.approx(paper.yaw_inertia, rel=1e-6)
+    assert model.body_ipos[hull] == pytest.approx((paper.cg_x, 0.0, 0.0), rel=1e-6)
     lo, hi = model.actuator_ctrlrange[0]
-    assert (lo, hi) == pytest.approx((-paper.max_thrust_reverse, paper.max_thrust_forward))
+    assert (lo, hi) == pytest.approx(ThrusterLaw.of(paper).state_range, rel=1e-6)
+    assert model.actuator_dynprm[0][0] == pytest.approx(paper.thruster_time_constant, rel=1e-6)
+    assert model.actuator_gainprm[0][0] == 0.0, "the coupling applies the thrust"
 
 
 def test_build_model_applies_parameters():

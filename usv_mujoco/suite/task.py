@@ -155,7 +155,7 @@ class USVTask(base.Task):
             course_rad, scene.CRUISE_SPEED_M_S, psi, dynamics.body_velocity(),
             scene.CONTROL_TIMESTEP_S,
         )
-        physics.data.ctrl[dynamics.index.actuators] = thrust
+        dynamics.command_thrust(*thrust)
         if self.traffic is not None:
             physics.obstacle_velocities = self.traffic.step(scene.CONTROL_TIMESTEP_S).copy()
 

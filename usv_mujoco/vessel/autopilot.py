@@ -1,9 +1,10 @@
 """Course and speed autopilot: turns a commanded course over ground and speed into two thrusts.
 
 Heading: a cascade. The outer loop asks for a yaw rate ``r_ref = w / (2 zeta) e_psi``, limited
-to what the thrusters can sustain; the inner loop ``N = m_33 2 zeta w (r_ref - r) + D(r_ref)
-r_ref`` feeds the yaw damping forward. Unsaturated, the closed-loop heading dynamics have natural
-frequency w and damping ratio zeta; saturated, the rate limit keeps turns from overshooting much.
+to what the thrusters can sustain; the inner loop ``N = M_33 2 zeta w (r_ref - r) + D(r_ref)
+r_ref`` feeds the yaw damping of a pure turn forward (linear, quadratic and cross-flow).
+Unsaturated, the closed-loop heading dynamics have natural frequency w and damping ratio zeta;
+saturated, the rate limit keeps turns from overshooting much.
 The Munk moment is not fed forward: it needs the velocity through the water, which the
 autopilot does not know in a current, and fed from the velocity over ground it biases the heading.
 Course over ground differs from heading by the crab angle (sway, current); the heading
@@ -21,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from usv_mujoco.vessel.params import VesselParams, steady_rate
+from usv_mujoco.vessel.params import VesselParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,9 +67,10 @@ class Autopilot:
         full_moment = params.thruster_lever_arm * (
             params.max_thrust_forward + params.max_thrust_reverse
         )
-        full_rate = steady_rate(params.linear_damping[2], params.quadratic_damping[2], full_moment)
-        self.max_yaw_rate = self.gains.max_yaw_rate_fraction * full_rate
+        self.max_yaw_rate = self.gains.max_yaw_rate_fraction * params.steady_yaw_rate(full_moment)
         """Yaw-rate limit of the heading loop (rad/s)."""
+        self._m11, self._m33 = params.mass_matrix[0][0], params.mass_matrix[2][2]
+        self._yaw_quadratic = params.yaw_quadratic_damping
         self.reset()
 
     def reset(self) -> None:
@@ -98,11 +100,11 @@ class Autopilot:
         crab = min(max(self._crab_rad, -g.max_crab_rad), g.max_crab_rad)
         heading_error = wrap_angle(course - crab - psi)
 
-        m11, _, m33 = p.inertia_matrix_diagonal
+        m11, m33 = self._m11, self._m33
         w, zeta = g.heading_bandwidth_rad_s, g.heading_damping_ratio
         rate_ref = w / (2.0 * zeta) * heading_error
         rate_ref = min(max(rate_ref, -self.max_yaw_rate), self.max_yaw_rate)
-        yaw_damping = p.linear_damping[2] + p.quadratic_damping[2] * abs(rate_ref)
+        yaw_damping = p.linear_damping[2] + self._yaw_quadratic * abs(rate_ref)
         moment = m33 * 2.0 * zeta * w * (rate_ref - r) + yaw_damping * rate_ref
 
         speed_ref = speed * max(math.cos(heading_error), 0.0)

@@ -1,17 +1,31 @@
-"""Coupling Fossen's hydrodynamics to MuJoCo, one physics substep at a time.
+"""Coupling the 3-DOF hydrodynamics to MuJoCo, one physics substep at a time.
 
-MuJoCo integrates the rigid body (mass and yaw inertia from the compiled MJCF), the thrusters
-(actuators with a first-order lag and saturation) and contacts. Before every `mujoco.mj_step`,
-`VesselDynamics.apply` writes the hydrodynamic generalized force into ``qfrc_applied``: the
-force that makes MuJoCo's semi-implicit Euler update land exactly on the body velocity given by
-`hydrodynamics.step_body_velocity` (added mass, Coriolis and Munk terms, damping, current),
-less the thrust MuJoCo applies itself. Contact impulses come on top, as they should.
+MuJoCo integrates the rigid body (mass, CG offset and yaw inertia of the compiled MJCF), the
+thrusters' lag (actuator activations with ``filterexact`` dynamics, holding the propeller speed
+or the thrust, `usv_mujoco.vessel.thrusters`) and contacts. Before every `mujoco.mj_step`,
+`substep_force` gives the generalized force to write into ``qfrc_applied``: the force that makes
+MuJoCo's semi-implicit Euler update land exactly on the body velocity of one step of
+`hydrodynamics.step_body_velocity` (added mass, Coriolis and Munk terms, damping, cross-flow
+drag, current), driven by the thrusters' midpoint thrust. The actuators themselves apply no
+force (gain 0): the thrust law k n|n| is not a MuJoCo gain. Contact impulses come on top.
 
-Why not add M_A to MuJoCo's mass matrix: the matrix of a slide-slide-hinge body is stored
+The coupling keeps the body velocity of the previous substep in MuJoCo's ``userdata`` (so it is
+part of MjData: copied with it, zeroed by ``mj_resetData``, and started anew by
+`set_planar_state`); the step's midpoint estimate is extrapolated from it.
+
+MuJoCo's update is qvel' = qvel + dt M_q^-1 (qfrc_applied - qfrc_bias + contact), so the force
+is M_q (qvel' - qvel) / dt + qfrc_bias, with the joint-space inertia and bias of the planar
+rigid body whose CG sits x_g forward of the joints' origin (checked against MuJoCo's own
+``qM`` and ``qfrc_bias`` in the tests):
+
+    M_q = [[m, 0, -m x_g sin psi], [0, m, m x_g cos psi], [., ., I_CO]],
+    qfrc_bias = (-m x_g r^2 cos psi, -m x_g r^2 sin psi, 0).
+
+Why not put M_A into MuJoCo's mass matrix: the matrix of a slide-slide-hinge body is stored
 pruned (no x-y entry for a rotated, anisotropic added-mass block) and joint armature cannot make
 surge and sway differ. Why not a force from the continuous equations: an explicit first-order
 update of the velocity-dependent Coriolis terms lets undamped energy drift by percent over tens
-of seconds; the midpoint update in `hydrodynamics` conserves it exactly.
+of seconds; the midpoint update conserves it exactly.
 """
 
 from __future__ import annotations
@@ -21,9 +35,47 @@ import math
 import mujoco
 import numpy as np
 
-from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, step_body_velocity
+from usv_mujoco.vessel.hydrodynamics import FLOATS, HydroCoefficients, step_body_velocity
 from usv_mujoco.vessel.model import VesselIndices
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.thrusters import ThrusterLaw
+
+
+def substep_force(coeffs: HydroCoefficients, law: ThrusterLaw, half_decay: float, psi, xd, yd,
+                  r, state_port, state_stbd, command_port, command_stbd, current, dt: float,
+                  history, xp=FLOATS):
+    """Generalized force (x N, y N, yaw N m) for the next ``mj_step`` of ``dt`` seconds, and the
+    body velocity (u, v, r) now, which is the next substep's ``history``.
+
+    ``psi``, ``(xd, yd, r)``: heading and joint velocities now; ``state_*``, ``command_*``: the
+    thrusters' lagged states and commands; ``current``: world-frame current or None;
+    ``history``: (valid, u, v, r) of the previous substep, valid 1 if it led here, else 0.
+    Floats, or arrays of shape (N,) with ``xp=numpy``.
+
+    The midpoint velocity is extrapolated from the previous substep's, nu* = nu + (nu -
+    nu_previous) / 2 (second order, free); right after the state was set it is nu itself.
+    """
+    c, s = xp.cos(psi), xp.sin(psi)
+    u, v = c * xd + s * yd, c * yd - s * xd
+    valid, u0, v0, r0 = history
+    half = 0.5 * valid
+    midpoint = (u + half * (u - u0), v + half * (v - v0), r + half * (r - r0))
+    surge, moment = law.forces(law.midpoint_thrust(state_port, command_port, half_decay, xp),
+                               law.midpoint_thrust(state_stbd, command_stbd, half_decay, xp))
+    u1, v1, r1 = step_body_velocity(coeffs, u, v, r, psi, (surge, 0.0, moment), current, dt,
+                                    midpoint, xp)
+    psi1 = psi + dt * r1
+    c1, s1 = xp.cos(psi1), xp.sin(psi1)
+    inv_dt = 1.0 / dt
+    ax = (c1 * u1 - s1 * v1 - xd) * inv_dt
+    ay = (s1 * u1 + c1 * v1 - yd) * inv_dt
+    ar = (r1 - r) * inv_dt
+    m, mxg = coeffs.mass, coeffs.mass * coeffs.cg_x
+    mxg_c, mxg_s = mxg * c, mxg * s
+    centripetal = r * r
+    return (m * ax - mxg_s * ar - mxg_c * centripetal,
+            m * ay + mxg_c * ar - mxg_s * centripetal,
+            mxg_c * ay - mxg_s * ax + coeffs.yaw_inertia_origin * ar), (u, v, r)
 
 
 class VesselDynamics:
@@ -57,18 +109,20 @@ class VesselDynamics:
             params,
             mass=float(model.body_mass[body]),
             yaw_inertia=float(model.body_inertia[body][2]),
+            cg_x=float(model.body_ipos[body][0]),
         )
-        port_site = model.actuator_trnid[self.index.actuators[0], 0]
-        self.lever_arm_m = float(model.site_pos[port_site][1])
-        """Half the thruster spacing (m), read from the compiled thruster sites."""
+        self.thrusters = ThrusterLaw.of(params)
+        """The thrusters' command, lag and thrust law."""
         self.current = current
         self._qx, self._qy, self._qpsi = (int(i) for i in self.index.qpos)
         self._vx, self._vy, self._vr = (int(i) for i in self.index.dof)
         self._port, self._stbd = (int(i) for i in self.index.actuators)
         # MjData hands out the same array objects every time: keep them for the hot loop.
-        self._qpos, self._qvel, self._act = data.qpos, data.qvel, data.act
+        self._qpos, self._qvel, self._act, self._ctrl = data.qpos, data.qvel, data.act, data.ctrl
         self._qfrc = data.qfrc_applied
+        self._history = data.userdata[self.index.history]
         self._dt = float(model.opt.timestep)
+        self._half_decay = self.thrusters.half_decay(self._dt)
 
     @property
     def current(self) -> tuple[float, float]:
@@ -78,14 +132,15 @@ class VesselDynamics:
     @current.setter
     def current(self, value: tuple[float, float]) -> None:
         self._current = as_current(value)
+        self._still = self._current == (0.0, 0.0)
 
     def pose(self) -> tuple[float, float, float]:
-        """Position (x m, y m) and heading psi (rad)."""
+        """Position of the body origin (x m, y m) and heading psi (rad)."""
         q = self._qpos.tolist()
         return q[self._qx], q[self._qy], q[self._qpsi]
 
     def body_velocity(self) -> tuple[float, float, float]:
-        """Body-frame velocity over ground (u m/s, v m/s, r rad/s)."""
+        """Body-frame velocity over ground of the body origin (u m/s, v m/s, r rad/s)."""
         psi = self._qpos.tolist()[self._qpsi]
         c, s = math.cos(psi), math.sin(psi)
         qv = self._qvel.tolist()
@@ -95,31 +150,32 @@ class VesselDynamics:
     def thrust(self) -> tuple[float, float]:
         """Present (lagged) thrust of the port and starboard thrusters (N)."""
         act = self._act.tolist()
-        return act[self._port], act[self._stbd]
+        return self.thrusters.thrust(act[self._port]), self.thrusters.thrust(act[self._stbd])
+
+    def command_thrust(self, port: float, starboard: float) -> None:
+        """Command the thrusts (N) the thrusters lag towards (saturated to their limits)."""
+        self._ctrl[self._port] = self.thrusters.command(port)
+        self._ctrl[self._stbd] = self.thrusters.command(starboard)
+
+    def set_thrust_state(self, port: float, starboard: float) -> None:
+        """Set the thrusters' lagged states to the steady states of these thrusts (N)."""
+        self._act[self._port] = self.thrusters.command(port)
+        self._act[self._stbd] = self.thrusters.command(starboard)
 
     def apply(self) -> None:
-        """Write the hydrodynamic generalized force for the next `mj_step` into qfrc_applied."""
-        qv = self._qvel.tolist()
-        act = self._act.tolist()
-        psi = self._qpos.tolist()[self._qpsi]
-        xd, yd, r = qv[self._vx], qv[self._vy], qv[self._vr]
-        c, s = math.cos(psi), math.sin(psi)
-        u, v = c * xd + s * yd, -s * xd + c * yd
-        t_port, t_stbd = act[self._port], act[self._stbd]
-        surge_thrust = t_port + t_stbd
-        yaw_moment = self.lever_arm_m * (t_stbd - t_port)
-        dt = self._dt
-        coeffs = self.coefficients
-        u1, v1, r1 = step_body_velocity(
-            coeffs, u, v, r, psi, (surge_thrust, 0.0, yaw_moment), self._current, dt
+        """Write the hydrodynamic generalized force for the next `mj_step` into qfrc_applied,
+        and the velocity now into the history."""
+        qv, act, ctrl = self._qvel.tolist(), self._act.tolist(), self._ctrl.tolist()
+        port, stbd = self._port, self._stbd
+        (fx, fy, fr), (u, v, r) = substep_force(
+            self.coefficients, self.thrusters, self._half_decay, self._qpos.tolist()[self._qpsi],
+            qv[self._vx], qv[self._vy], qv[self._vr], act[port], act[stbd], ctrl[port],
+            ctrl[stbd], None if self._still else self._current, self._dt,
+            self._history.tolist(),
         )
-        psi1 = psi + dt * r1
-        c1, s1 = math.cos(psi1), math.sin(psi1)
-        m = coeffs.mass
         qfrc = self._qfrc
-        qfrc[self._vx] = m * ((c1 * u1 - s1 * v1) - xd) / dt - c * surge_thrust
-        qfrc[self._vy] = m * ((s1 * u1 + c1 * v1) - yd) / dt - s * surge_thrust
-        qfrc[self._vr] = coeffs.yaw_inertia * (r1 - r) / dt - yaw_moment
+        qfrc[self._vx], qfrc[self._vy], qfrc[self._vr] = fx, fy, fr
+        self._history[:] = (1.0, u, v, r)
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics substeps with hydrodynamic forcing at every one."""
@@ -144,12 +200,14 @@ def set_planar_state(
     pose: tuple[float, float, float],
     body_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> None:
-    """Place the vessel at (x m, y m, psi rad) moving at body velocity (u, v, r)."""
+    """Place the body origin at (x m, y m, psi rad) moving at body velocity (u, v, r); the
+    coupling's history starts anew."""
     x, y, psi = pose
     u, v, r = body_velocity
     c, s = math.cos(psi), math.sin(psi)
     data.qpos[index.qpos] = (x, y, psi)
     data.qvel[index.dof] = (c * u - s * v, s * u + c * v, r)
+    data.userdata[index.history] = 0.0
 
 
 def as_current(value: object) -> tuple[float, float]:

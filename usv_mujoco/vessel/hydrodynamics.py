@@ -1,142 +1,205 @@
-"""Fossen's 3-DOF maneuvering model and its energy-consistent time step.
+"""The 3-DOF maneuvering equations (`usv_mujoco.vessel.params`) and their energy-consistent step.
 
-The body-frame equations of motion (Fossen 2021, centre of gravity at the body origin) are
+With the current moved to the right-hand side the velocity equation reads
 
-    M_RB nu_dot + M_A nu_r_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D(nu_r) nu_r = tau
+    M nu_dot + K(nu, nu_r) nu = f,      K = C_RB(nu) + C_A(nu_r) + D(nu_r),
+    f = tau + M_A nu_c_dot + (C_A(nu_r) + D(nu_r)) nu_c,   nu_c_dot = r (v_c, -u_c, 0),
 
-with nu = (u, v, r) the velocity over ground, nu_r = nu - nu_c the velocity through the water,
-nu_c = R(psi)^T V_c the world-fixed current seen in the body frame (so that
-nu_c_dot = r (v_c, -u_c, 0)), diagonal M_RB = diag(m, m, I_z), diagonal added mass
-M_A = diag(a_u, a_v, a_r), skew-symmetric Coriolis-centripetal matrices
+with nu = (u, v, r) over ground at the body origin, nu_c = R(psi)^T V_c the world-fixed current
+seen in the body frame and nu_r = nu - nu_c. M = M_RB + M_A is symmetric positive definite (its
+sway-yaw entry m x_g + a_vr couples the two axes). The Coriolis-centripetal matrices are those
+of the momenta, C(p) = [[0, 0, -p_y], [0, 0, p_x], [p_y, -p_x, 0]] with p = M_RB nu for C_RB
+and p = M_A nu_r for C_A (whose yaw row is the Munk moment): skew-symmetric for any argument.
 
-    C_RB(nu)  = [[0, 0, -m v], [0, 0, m u], [m v, -m u, 0]]
-    C_A(nu_r) = [[0, 0, -a_v v_r], [0, 0, a_u u_r], [a_v v_r, -a_u u_r, 0]]
+Cross-flow drag by strip theory, as Fossen's ``gnc.crossFlowDrag``: over the points
+x_i = -L/2 + i h (i = 0..n, h = L / n, each weighted h),
 
-(the last row of C_A nu_r is the Munk moment (a_v - a_u) u_r v_r), and damping
-D(nu_r) = diag(d_u + q_u |u_r|, d_v + q_v |v_r|, d_r + q_r |r|).
+    Y_cf = -c h sum_i w_i |w_i|,   N_cf = -c h sum_i x_i w_i |w_i|,   w_i = v_r + x_i r,
+    c = 1/2 rho T C_D,
 
-Time step. Moving nu_c terms to the right gives M nu_dot + K(nu, nu_r) nu = f with
-M = M_RB + M_A and K = C_RB + C_A + D. `step_body_velocity` freezes K and f at a midpoint
-estimate and applies the midpoint (Crank-Nicolson) rule to the linear part:
+which couples sway and yaw. Written as a damping matrix on (v_r, r),
+D_cf = c h sum_i |w_i| [[1, x_i], [x_i, x_i^2]] is symmetric positive semi-definite, and
+D = diag(d_u + q_u|u_r|, d_v + q_v|v_r|, d_r + q_r|r|) + D_cf >= 0.
 
-    M (nu' - nu) / dt + K* (nu' + nu) / 2 = f*
+Time step (`step_body_velocity`): K and f are frozen at a midpoint estimate nu* and the linear
+part is stepped by the midpoint (Crank-Nicolson) rule,
 
-Because C_RB + C_A is skew-symmetric for any argument, this conserves the kinetic energy
-1/2 nu^T M nu exactly when D = 0 and tau = 0, and makes it decrease monotonically when D > 0,
-whatever the time step. A predictor pass (K at nu) followed by a corrector pass (K at the mean of
-nu and the predicted nu') makes the step second-order accurate. The 3x3 system is an arrowhead
-matrix and is solved in closed form with plain floats: this runs at every physics substep.
+    M (nu' - nu) / dt + K* (nu' + nu) / 2 = f*.
+
+The estimate needs to be second-order accurate for the step to be second order: the caller
+passes one (the MuJoCo coupling extrapolates it from the previous substep's velocity,
+nu* = nu + (nu - nu_previous) / 2, which costs nothing), or a predictor pass makes one
+(nu* = (nu + nu'_predicted) / 2 with nu'_predicted the step frozen at nu). Multiplying by
+(nu' + nu)^T / 2 gives E' - E = dt [-nubar^T D* nubar + nubar^T f*] exactly for
+E = 1/2 nu^T M nu (M symmetric, the C part of K* skew) whatever nu* is: the undamped kinetic
+energy is conserved to round-off for any dt, and with damping it can only decrease. The 3x3
+system has zeros at [0, 1] and [1, 0] (surge meets sway and yaw only through the Coriolis
+column): surge is eliminated and the sway-yaw 2x2 is solved by Cramer's rule, with plain
+arithmetic, at every physics substep.
+
+One implementation for one vessel and for a batch: the functions use only arithmetic, ``abs``
+and the functions of the namespace ``xp`` (`FLOATS` for Python floats, ``numpy`` for arrays of
+shape (N,)), and test no value, so a batch of N vessels gives exactly the N single results.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
+import types
 
-from usv_mujoco.vessel.params import VesselParams, inertia_diagonal
+from usv_mujoco.vessel.params import VesselParams
+
+FLOATS = types.SimpleNamespace(
+    cos=math.cos, sin=math.sin, ceil=math.ceil, minimum=min, maximum=max,
+    copysign=math.copysign,
+)
+"""The ``xp`` namespace of the step for plain Python floats; ``numpy`` is the one for arrays."""
+
+_TINY = 1e-300
+"""Keeps the cross-flow sign-change index finite at r = 0 (it is clipped right after)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class HydroCoefficients:
-    """Plain-float coefficients of the 3-DOF model, ready for the per-substep update."""
+    """Plain-float coefficients of the 3-DOF model, packed for the per-substep update."""
 
     mass: float
     """Rigid-body mass m (kg)."""
-    yaw_inertia: float
-    """Rigid-body yaw inertia I_z (kg m^2)."""
-    added_surge: float
-    """Added mass a_u = -X_udot (kg)."""
-    added_sway: float
-    """Added mass a_v = -Y_vdot (kg)."""
-    added_yaw: float
-    """Added inertia a_r = -N_rdot (kg m^2)."""
-    linear: tuple[float, float, float]
-    """Linear damping (N s/m, N s/m, N m s/rad)."""
-    quadratic: tuple[float, float, float]
-    """Quadratic damping (N s^2/m^2, N s^2/m^2, N m s^2/rad^2)."""
+    cg_x: float
+    """CG forward of the body origin x_g (m)."""
+    yaw_inertia_origin: float
+    """Rigid-body yaw inertia about the body origin I_CO (kg m^2)."""
+    packed: tuple[float, ...]
+    """The hot loop's numbers, in `step_body_velocity`'s order."""
+    crossflow: tuple[float, ...]
+    """The strips' numbers, in `crossflow_damping`'s order."""
 
     @classmethod
     def from_params(
-        cls, params: VesselParams, mass: float | None = None, yaw_inertia: float | None = None
+        cls, params: VesselParams, mass: float | None = None, yaw_inertia: float | None = None,
+        cg_x: float | None = None,
     ) -> HydroCoefficients:
-        """Coefficients from `params`; rigid-body terms may come from a compiled MJCF model."""
-        return cls(
-            mass=params.mass if mass is None else float(mass),
-            yaw_inertia=params.yaw_inertia if yaw_inertia is None else float(yaw_inertia),
-            added_surge=params.added_mass[0],
-            added_sway=params.added_mass[1],
-            added_yaw=params.added_mass[2],
-            linear=params.linear_damping,
-            quadratic=params.quadratic_damping,
+        """Coefficients of ``params``; the rigid-body terms may come from a compiled model
+        (``yaw_inertia`` about the CG)."""
+        m = params.mass if mass is None else float(mass)
+        x_g = params.cg_x if cg_x is None else float(cg_x)
+        i_cg = params.yaw_inertia if yaw_inertia is None else float(yaw_inertia)
+        i_co = i_cg + m * x_g * x_g
+        a_u, a_v, a_r = params.added_mass
+        a_vr = params.added_mass_sway_yaw
+        n, length = params.crossflow_strips, params.hull_length
+        h, a = length / n, -0.5 * length
+        totals = _power_sums(a, h, float(n + 1))
+        packed = (
+            m, m * x_g, a_u, a_v, a_vr,
+            m + a_u, m + a_v, m * x_g + a_vr, i_co + a_r,
+            *params.linear_damping, *params.quadratic_damping,
         )
-
-    @functools.cached_property
-    def packed(self) -> tuple[float, ...]:
-        """(m, a_u, a_v, m_11, m_22, m_33, d_u, d_v, d_r, q_u, q_v, q_r) for the hot loop."""
-        return (self.mass, self.added_surge, self.added_sway, *self.total_inertia,
-                *self.linear, *self.quadratic)
+        crossflow = (params.crossflow_gain, a, h, float(n + 1), *totals,
+                     a * a, a * a * a, h * h, h * h * h)
+        return cls(m, x_g, i_co, packed, crossflow)
 
     @property
-    def total_inertia(self) -> tuple[float, float, float]:
-        """Diagonal of M = M_RB + M_A."""
-        return inertia_diagonal(
-            self.mass, self.yaw_inertia, (self.added_surge, self.added_sway, self.added_yaw)
-        )
+    def mass_matrix(self) -> tuple[float, float, float, float]:
+        """(M11, M22, M23, M33) of M = M_RB + M_A (M12 = M13 = 0)."""
+        return self.packed[5:9]
 
 
-def kinetic_energy(coeffs: HydroCoefficients, u: float, v: float, r: float) -> float:
+def _power_sums(a: float, h: float, count: float) -> tuple[float, float, float, float]:
+    """sum_{i < count} (a + i h)^k for k = 0..3."""
+    t1 = 0.5 * count * (count - 1.0)
+    t2 = t1 * (2.0 * count - 1.0) / 3.0
+    t3 = t1 * t1
+    return (count, a * count + h * t1, a * a * count + 2.0 * a * h * t1 + h * h * t2,
+            a * a * a * count + 3.0 * a * a * h * t1 + 3.0 * a * h * h * t2 + h * h * h * t3)
+
+
+def crossflow_damping(k: tuple[float, ...], v_r, r, xp=FLOATS):
+    """(D22, D23, D33) of the cross-flow damping matrix at (v_r, r) (``k``:
+    `HydroCoefficients.crossflow`), so that
+    D_cf (v_r, r) = -(Y_cf, N_cf) of the strip sum, without a loop over the strips.
+
+    With s_i = sign(w_i) the sums needed are Q_k = sum_i s_i x_i^k. For r >= 0 the sign of
+    w_i = v_r + x_i r changes once along the hull, at the point count m = ceil((-v_r - a r) /
+    (h r)) clipped to [0, n + 1], so Q_k = sum_all x^k - 2 sum_{i < m} x_i^k, a polynomial in m.
+    r < 0 follows from the grid's symmetry (x -> -x), which only flips D23.
+    """
+    gain, a, h, count, t0, t1, t2, t3, a2, a3, h2, h3 = k
+    ra = abs(r)
+    m = xp.ceil(xp.minimum(xp.maximum((-v_r - a * ra) / (h * ra + _TINY), 0.0), count))
+    s1 = 0.5 * m * (m - 1.0)
+    s2 = s1 * (2.0 * m - 1.0) / 3.0
+    q0 = t0 - 2.0 * m
+    q1 = t1 - 2.0 * (a * m + h * s1)
+    q2 = t2 - 2.0 * (a2 * m + 2.0 * a * h * s1 + h2 * s2)
+    q3 = t3 - 2.0 * (a3 * m + 3.0 * a2 * h * s1 + 3.0 * a * h2 * s2 + h3 * s1 * s1)
+    return (gain * (v_r * q0 + ra * q1),
+            gain * xp.copysign(1.0, r) * (v_r * q1 + ra * q2),
+            gain * (v_r * q2 + ra * q3))
+
+
+def kinetic_energy(coeffs: HydroCoefficients, u, v, r):
     """Kinetic energy 1/2 nu^T (M_RB + M_A) nu of vessel and entrained water (J)."""
-    m1, m2, m3 = coeffs.total_inertia
-    return 0.5 * (m1 * u * u + m2 * v * v + m3 * r * r)
+    m11, m22, m23, m33 = coeffs.mass_matrix
+    return 0.5 * (m11 * u * u + m22 * v * v + 2.0 * m23 * v * r + m33 * r * r)
 
 
-def step_body_velocity(
-    coeffs: HydroCoefficients,
-    u: float,
-    v: float,
-    r: float,
-    psi: float,
-    tau: tuple[float, float, float],
-    current: tuple[float, float],
-    dt: float,
-) -> tuple[float, float, float]:
-    """Body velocity over ground (u, v, r) after one step of `dt` seconds.
+def step_body_velocity(coeffs: HydroCoefficients, u, v, r, psi, tau, current, dt: float,
+                       midpoint=None, xp=FLOATS):
+    """Body velocity over ground (u', v', r') after one step of ``dt`` seconds.
 
     ``psi`` is the heading (rad) at the start of the step, ``tau`` the body-frame force and
-    moment from the thrusters (N, N, N m), ``current`` the world-frame current (m/s).
+    moment (N, N, N m) over the step, ``current`` the world-frame current (east, north) in m/s,
+    or None for still water, and ``midpoint`` a second-order estimate (u*, v*, r*) of the
+    velocity in the middle of the step, or None to make one with a predictor pass. Any argument
+    but ``dt`` may be an array of shape (N,) with ``xp=numpy``.
     """
-    m, a_u, a_v, m1, m2, m3, d_u, d_v, d_r, q_u, q_v, q_r = coeffs.packed
-    vcx, vcy = current
-    has_current = vcx != 0.0 or vcy != 0.0
-    m1_dt, m2_dt, m3_dt = m1 / dt, m2 / dt, m3 / dt
+    if midpoint is None:
+        predicted = _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, (u, v, r), xp)
+        midpoint = tuple(0.5 * (a + b) for a, b in zip((u, v, r), predicted, strict=True))
+    return _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, midpoint, xp)
+
+
+def _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, midpoint, xp):
+    """The midpoint rule with K and f frozen at ``midpoint``: solves for (u', v', r')."""
+    m, mxg, a_u, a_v, a_vr, m11, m22, m23, m33, d_u, d_v, d_r, q_u, q_v, q_r = coeffs.packed
     tau_u, tau_v, tau_r = tau
-    uc = vc = 0.0
-    us, vs, rs = u, v, r  # midpoint estimate: the start state for the predictor pass
-    for _ in range(2):
-        if has_current:
-            heading = psi + 0.5 * dt * rs
-            c, s = math.cos(heading), math.sin(heading)
-            uc, vc = c * vcx + s * vcy, -s * vcx + c * vcy
+    inv_dt = 1.0 / dt
+    m11, m22, m23, m33 = m11 * inv_dt, m22 * inv_dt, m23 * inv_dt, m33 * inv_dt
+    us, vs, rs = midpoint
+    if current is None:
+        ur, vr = us, vs
+    else:
+        heading = psi + 0.5 * dt * rs
+        c, s = xp.cos(heading), xp.sin(heading)
+        uc, vc = c * current[0] + s * current[1], c * current[1] - s * current[0]
         ur, vr = us - uc, vs - vc
-        half_d1 = 0.5 * (d_u + q_u * abs(ur))
-        half_d2 = 0.5 * (d_v + q_v * abs(vr))
-        half_d3 = 0.5 * (d_r + q_r * abs(rs))
-        # Half the skew Coriolis entries: K[0, 2] = -K[2, 0] = 2 h13, K[1, 2] = -K[2, 1] = 2 h23.
-        h13 = -0.5 * (m * vs + a_v * vr)
-        h23 = 0.5 * (m * us + a_u * ur)
-        b1 = (m1_dt - half_d1) * u - h13 * r + tau_u
-        b2 = (m2_dt - half_d2) * v - h23 * r + tau_v
-        b3 = h13 * u + h23 * v + (m3_dt - half_d3) * r + tau_r
-        if has_current:
-            b1 += a_u * rs * vc + 2.0 * half_d1 * uc
-            b2 += -a_v * rs * uc + 2.0 * half_d2 * vc
-            b3 += a_v * vr * uc - a_u * ur * vc
-        a1 = m1_dt + half_d1
-        a2 = m2_dt + half_d2
-        g13, g23 = h13 / a1, h23 / a2
-        r_new = (b3 + g13 * b1 + g23 * b2) / (m3_dt + half_d3 + g13 * h13 + g23 * h23)
-        u_new = (b1 - h13 * r_new) / a1
-        v_new = (b2 - h23 * r_new) / a2
-        us, vs, rs = 0.5 * (u + u_new), 0.5 * (v + v_new), 0.5 * (r + r_new)
-    return u_new, v_new, r_new
+    e22, e23, e33 = crossflow_damping(coeffs.crossflow, vr, rs, xp)
+    h1 = 0.5 * (d_u + q_u * abs(ur))
+    h2 = 0.5 * (d_v + q_v * abs(vr) + e22)
+    h3 = 0.5 * (d_r + q_r * abs(rs) + e33)
+    h23 = 0.5 * e23
+    pxa = a_u * ur  # added-mass momentum (body x, y)
+    pya = a_v * vr + a_vr * rs
+    hpx = 0.5 * (m * us + pxa)  # half the total momentum
+    hpy = 0.5 * (m * vs + mxg * rs + pya)
+    a00 = m11 + h1
+    a11 = m22 + h2
+    a12 = m23 + hpx + h23
+    a21 = m23 - hpx + h23
+    a22 = m33 + h3
+    b0 = (m11 - h1) * u + hpy * r + tau_u
+    b1 = (m22 - h2) * v + (m23 - hpx - h23) * r + tau_v
+    b2 = (m23 + hpx - h23) * v + (m33 - h3) * r - hpy * u + tau_r
+    if current is not None:
+        b0 = b0 + a_u * rs * vc + 2.0 * h1 * uc
+        b1 = b1 - a_v * rs * uc + 2.0 * h2 * vc
+        b2 = b2 - a_vr * rs * uc + pya * uc - pxa * vc + 2.0 * h23 * vc
+    g = hpy / a00  # eliminate u' (row 0: a00 u' - hpy r' = b0), then Cramer on (v', r')
+    a22 = a22 + g * hpy
+    b2 = b2 - g * b0
+    det = a11 * a22 - a12 * a21
+    v1 = (b1 * a22 - a12 * b2) / det
+    r1 = (a11 * b2 - a21 * b1) / det
+    return (b0 + hpy * r1) / a00, v1, r1

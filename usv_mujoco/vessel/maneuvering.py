@@ -13,15 +13,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from usv_mujoco.vessel.measures import kasa_diameter
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import Trajectory, simulate
 
 RUDDER_THRUST_FRACTION = 0.0
 """The thrust-differential "rudder" hard over: one thruster at full forward thrust, the other
-at this fraction of it (stopped). Used by the turning circle and the zig-zag. At 0.5 the paper
-vessel's 10/10 overshoot is about 37 deg and at 0.25 the turn cannot be checked at all: the hull
-is directionally unstable (Munk moment, sway added mass 15x surge's), so only a hard rudder
-gives a zig-zag."""
+at this fraction of it (stopped). Used by the turning circle and the zig-zag."""
 ZIGZAG_SWITCH_DEG = 10.0
 """Heading deviation at which the zig-zag rudder is reversed (deg)."""
 STOP_SPEED_M_S = 0.05
@@ -40,11 +38,11 @@ class ManeuveringFigures:
     top_speed_m_s: float | None
     """Steady surge speed, both thrusters full forward, from rest (m/s); None if never steady."""
     turning_diameter_m: float | None
-    """Steady turning circle of the centre, from top speed with the rudder hard over: mean of
-    the x and y extents over the last full turn of two (m)."""
+    """Steady turning circle of the body origin, from top speed with the rudder hard over: the
+    least-squares circle through its path over the last full turn of two (m)."""
     stopping_distance_m: float | None
-    """Crash stop: distance over ground from top speed, both thrusters full reverse (thrusters
-    start from zero, one lag time constant from full ahead), until speed < 0.05 m/s (m)."""
+    """Crash stop: distance over ground from top speed, both thrusters full reverse, until
+    speed < 0.05 m/s (m)."""
     zigzag_overshoot_deg: float | None
     """First overshoot of a 10/10 zig-zag from top speed: rudder hard to port, reversed when the
     heading has turned 10 deg, peak heading beyond 10 deg (deg); None if not checked."""
@@ -65,7 +63,7 @@ def maneuvering_figures(params: VesselParams) -> ManeuveringFigures:
     diameter = None
     if turn is not None:
         last = turn.psi >= turn.psi[-1] - 2 * math.pi
-        diameter = 0.5 * float(np.ptp(turn.x[last]) + np.ptp(turn.y[last]))
+        diameter = kasa_diameter(turn.x[last], turn.y[last])
 
     stop = _simulate_until(params, (-reverse, -reverse), approach,
                            lambda tr: bool(np.any(tr.speed < STOP_SPEED_M_S)))
@@ -80,15 +78,23 @@ def _simulate_until(
     initial_velocity: tuple[float, float, float],
     done: Callable[[Trajectory], bool],
 ) -> Trajectory | None:
-    """Simulate from 10 s on, doubling the duration until ``done`` (None after 640 s)."""
+    """Simulate from 10 s on, doubling the duration until ``done`` (None after 640 s); a run
+    that starts moving starts with both thrusters at full forward thrust."""
     duration = _FIRST_DURATION_S
     while duration <= _MAX_DURATION_S:
         trajectory = simulate(params, thrust, duration, control_timestep=MANEUVER_TIMESTEP_S,
-                              initial_velocity=initial_velocity)
+                              initial_velocity=initial_velocity,
+                              initial_thrust=_approach_thrust(params, initial_velocity))
         if done(trajectory):
             return trajectory
         duration *= 2
     return None
+
+
+def _approach_thrust(params: VesselParams,
+                     initial_velocity: tuple[float, float, float]) -> tuple[float, float]:
+    full = params.max_thrust_forward
+    return (full, full) if any(initial_velocity) else (0.0, 0.0)
 
 
 def _stopping_distance(stop: Trajectory) -> float:
@@ -118,15 +124,16 @@ def _zigzag_overshoot(
     switch = math.radians(ZIGZAG_SWITCH_DEG)
     duration = 4 * _FIRST_DURATION_S
     n = round(duration / MANEUVER_TIMESTEP_S)
+    full = _approach_thrust(params, approach)
     first = simulate(params, to_port, duration, control_timestep=MANEUVER_TIMESTEP_S,
-                     initial_velocity=approach)
+                     initial_velocity=approach, initial_thrust=full)
     reached = np.nonzero(first.psi - first.psi[0] >= switch)[0]
     if len(reached) == 0:
         return None
     k = int(reached[0])  # the rudder is reversed for the command that follows sample k
     commands = np.array([to_port] * k + [to_starboard] * (n - k), dtype=float)
     second = simulate(params, commands, duration, control_timestep=MANEUVER_TIMESTEP_S,
-                      initial_velocity=approach)
+                      initial_velocity=approach, initial_thrust=full)
     deviation = second.psi[k:] - second.psi[0]
     peak = int(np.argmax(deviation))
     if peak == len(deviation) - 1:  # still turning to port at the end: the turn was not checked

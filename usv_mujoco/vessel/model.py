@@ -1,9 +1,12 @@
 """The vessel's MJCF: locating the assets and compiling a model for given `VesselParams`.
 
 The MJCF holds geometry and the rigid-body inertia of the default ("paper") hull. Building a
-model for other parameters edits the spec before compiling (hull mass and yaw inertia, collision
-radius, hull scale, thruster positions, thrust limits and lag), so the compiled model is always
-consistent with the parameters and the rest of the code reads rigid-body facts from it.
+model for other parameters edits the spec before compiling (hull mass, CG offset and yaw
+inertia, collision radius, hull scale, thruster positions, their lagged-state range and lag),
+so the compiled model is always consistent with the parameters and the rest of the code reads
+rigid-body facts from it. The thruster actuators hold each thruster's lagged state (propeller
+speed or thrust) as their activation and apply no force themselves: the coupling applies the
+thrust (`usv_mujoco.vessel.thrusters`).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import mujoco
 import numpy as np
 
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.thrusters import ThrusterLaw
 
 HULL_BODY = "usv"
 """Name of the hull body."""
@@ -27,6 +31,10 @@ COLLISION_GEOM = "usv_collision"
 """The hull's collision cylinder; its radius is `VesselParams.hull_radius`."""
 HULL_MESH = "usv_hull"
 """Visual hull mesh, drawn for a 0.5 m hull radius and scaled for others."""
+
+HISTORY_SIZE = 4
+"""``userdata`` entries per vessel: whether the last substep was the coupling's (1) or the state
+was set since (0), and the body velocity (u, v, r) at its start."""
 
 _DESIGN_HULL_RADIUS_M = 0.5
 _THRUSTER_SETBACK = 0.9
@@ -58,6 +66,8 @@ def build_spec(params: VesselParams, scene: str = "scene.xml") -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(asset_path(scene)))
     body = spec.body(HULL_BODY)
     body.mass = params.mass
+    body.ipos = [params.cg_x, 0.0, 0.0]
+    body.iquat = [1.0, 0.0, 0.0, 0.0]
     body.inertia = [params.yaw_inertia / 2.0, params.yaw_inertia / 2.0, params.yaw_inertia]
     body.explicitinertial = True
     radius = params.hull_radius
@@ -65,11 +75,12 @@ def build_spec(params: VesselParams, scene: str = "scene.xml") -> mujoco.MjSpec:
     collision.size = [radius, collision.size[1], 0.0]
     scale = radius / _DESIGN_HULL_RADIUS_M
     spec.mesh(HULL_MESH).scale = [scale, scale, 1.0]
+    law = ThrusterLaw.of(params)
     for name, side in zip(THRUSTERS, (1.0, -1.0), strict=True):
         spec.site(name).pos = [-_THRUSTER_SETBACK * radius, side * params.thruster_lever_arm, 0.0]
         actuator = spec.actuator(name)
-        actuator.ctrlrange = [-params.max_thrust_reverse, params.max_thrust_forward]
-        actuator.dynprm[0] = params.thruster_time_constant
+        actuator.ctrlrange = list(law.state_range)
+        actuator.dynprm[0] = law.time_constant_s
     return spec
 
 
@@ -94,13 +105,19 @@ class VesselIndices:
     """dof (qvel) addresses of (x, y, yaw)."""
     actuators: np.ndarray
     """Actuator ids of (port, starboard)."""
+    history: slice
+    """``userdata`` entries of the coupling's history: (valid, u, v, r) of the last substep."""
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> VesselIndices:
         joints = [model.joint(name) for name in JOINTS]
+        if model.nuserdata < HISTORY_SIZE:
+            raise ValueError(f"the vessel's model needs nuserdata >= {HISTORY_SIZE} for the "
+                             f"coupling's history, got {model.nuserdata}")
         return cls(
             body=model.body(HULL_BODY).id,
             qpos=np.array([int(j.qposadr[0]) for j in joints]),
             dof=np.array([int(j.dofadr[0]) for j in joints]),
             actuators=np.array([model.actuator(name).id for name in THRUSTERS]),
+            history=slice(0, HISTORY_SIZE),
         )

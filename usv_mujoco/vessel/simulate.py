@@ -13,21 +13,31 @@ import math
 import mujoco
 import numpy as np
 
-from usv_mujoco.vessel.coupling import VesselDynamics, as_current, set_planar_state, warning_counts
+from usv_mujoco.vessel.coupling import (
+    VesselDynamics,
+    as_current,
+    set_planar_state,
+    warning_counts,
+)
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 
 
 @dataclasses.dataclass(frozen=True)
 class Trajectory:
-    """Vessel state sampled at every control step, t = 0 included (SI units, world frame)."""
+    """Vessel state sampled at every control step, t = 0 included (SI units, world frame).
+
+    Positions and velocities are those of the body origin (the hull's midship point, where the
+    joints, thrusters and cross-flow strips are measured); the ``*_cg`` properties give the
+    centre of gravity's, which lies `cg_x` forward of it.
+    """
 
     t: np.ndarray
     """Time (s)."""
     x: np.ndarray
-    """East position (m)."""
+    """East position of the body origin (m)."""
     y: np.ndarray
-    """North position (m)."""
+    """North position of the body origin (m)."""
     psi: np.ndarray
     """Heading (rad, counter-clockwise from east, unwrapped)."""
     u: np.ndarray
@@ -40,6 +50,28 @@ class Trajectory:
     """Lagged thrust of (port, starboard) thrusters, shape (n, 2) (N)."""
     warnings: dict[str, int]
     """MuJoCo warnings raised during the run (empty when none)."""
+    cg_x: float = 0.0
+    """Distance of the centre of gravity forward of the body origin (m)."""
+
+    @property
+    def x_cg(self) -> np.ndarray:
+        """East position of the centre of gravity (m)."""
+        return self.x + self.cg_x * np.cos(self.psi)
+
+    @property
+    def y_cg(self) -> np.ndarray:
+        """North position of the centre of gravity (m)."""
+        return self.y + self.cg_x * np.sin(self.psi)
+
+    @property
+    def v_cg(self) -> np.ndarray:
+        """Sway velocity over ground of the centre of gravity, v + x_g r (m/s)."""
+        return self.v + self.cg_x * self.r
+
+    @property
+    def speed_cg(self) -> np.ndarray:
+        """Speed over ground of the centre of gravity (m/s)."""
+        return np.hypot(self.u, self.v_cg)
 
     @property
     def path_length(self) -> float:
@@ -60,12 +92,14 @@ def simulate(
     initial_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
     current: tuple[float, float] = (0.0, 0.0),
     physics_timestep: float | None = None,
+    initial_thrust: tuple[float, float] = (0.0, 0.0),
 ) -> Trajectory:
-    """Simulate ``duration`` seconds from the origin, heading east, thrusters at rest.
+    """Simulate ``duration`` seconds with the body origin starting at the origin, heading east.
 
     ``thrust`` is a constant (T_port, T_stbd) command in N or an array of shape (n_steps, 2)
     with one command per control step; commands are saturated and lagged by the thrusters.
-    ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s); ``current`` the uniform
+    ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s) and ``initial_thrust``
+    the thrusters' steady thrust (N) at t = 0 (default: at rest); ``current`` the uniform
     world-frame current (m/s). ``physics_timestep`` defaults to the MJCF's (0.01 s) and must
     divide the control timestep.
     """
@@ -78,23 +112,18 @@ def simulate(
     n_sub = _whole_ratio("control_timestep", control_timestep, "physics_timestep",
                          float(model.opt.timestep))
     commands = _thrust_commands(thrust, n_steps)
-    nu0 = np.asarray(initial_velocity, dtype=float)
-    if nu0.shape != (3,) or not np.all(np.isfinite(nu0)):
-        raise ValueError(
-            f"initial_velocity must be three finite numbers (u, v, r), got {initial_velocity!r}"
-        )
+    nu0 = _finite_vector("initial_velocity", initial_velocity, 3, "(u, v, r)")
+    thrust0 = _finite_vector("initial_thrust", initial_thrust, 2, "(T_port, T_stbd) in N")
     data = mujoco.MjData(model)
     dynamics = VesselDynamics(model, data, params, as_current(current))
-    index = dynamics.index
-    set_planar_state(data, index, (0.0, 0.0, 0.0), tuple(nu0))
+    set_planar_state(data, dynamics.index, (0.0, 0.0, 0.0), tuple(nu0))
+    dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)
 
     samples = np.empty((n_steps + 1, 8))
     samples[0] = _sample(dynamics)
-    ctrl = data.ctrl
-    port, stbd = (int(i) for i in index.actuators)
     for k in range(n_steps):
-        ctrl[port], ctrl[stbd] = commands[k]
+        dynamics.command_thrust(*commands[k])
         dynamics.step(n_sub)
         samples[k + 1] = _sample(dynamics)
     return Trajectory(
@@ -107,11 +136,19 @@ def simulate(
         r=samples[:, 5],
         thrust=samples[:, 6:8],
         warnings=warning_counts(data),
+        cg_x=dynamics.coefficients.cg_x,
     )
 
 
 def _sample(dynamics: VesselDynamics) -> tuple[float, ...]:
     return (*dynamics.pose(), *dynamics.body_velocity(), *dynamics.thrust())
+
+
+def _finite_vector(name: str, value: object, size: int, meaning: str) -> tuple[float, ...]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be {size} finite numbers {meaning}, got {value!r}")
+    return tuple(arr.tolist())
 
 
 def _positive_finite(name: str, value: float, allow_zero: bool = False) -> float:
