@@ -27,8 +27,9 @@ from usv_mujoco.io import atomic_write_bytes
 EXAMPLES = Path(__file__).resolve().parent
 MULTIPLIERS = "0.5x,1x,2x"
 MANEUVERING_PATHS = (
-    "mass", "yaw_inertia", "added_mass.sway", "added_mass.yaw", "linear_damping.surge",
-    "linear_damping.yaw", "quadratic_damping.yaw", "thruster_time_constant",
+    "mass", "yaw_inertia", "cg_x", "added_mass.sway", "added_mass.yaw", "linear_damping.surge",
+    "linear_damping.yaw", "quadratic_damping.yaw", "crossflow_drag_coefficient",
+    "thruster_time_constant",
 )
 ROBUSTNESS_PATHS = ("mass", "added_mass.sway")
 ROBUSTNESS_MULTIPLIERS = "0.25x,0.5x,1x,2x,4x"
