@@ -1,7 +1,7 @@
 """Cost of the hydrodynamic step: `simulate` against a bare `mujoco.mj_step` loop.
 
 Prints simulated seconds per wall second for both on the same compiled model, and their ratio
-(target: the full step costs at most 4x the bare one). Run: ``python benchmarks/physics.py``.
+(target: the full step costs at most 3.5x the bare one). Run: ``python benchmarks/physics.py``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import mujoco
 
 from usv_mujoco import VesselParams, simulate
 from usv_mujoco.vessel.coupling import VesselDynamics
-from usv_mujoco.vessel.hydrodynamics import step_body_velocity
+from usv_mujoco.vessel.hydrodynamics import midpoint_step
 from usv_mujoco.vessel.model import build_model
 
 
@@ -21,7 +21,8 @@ def bare_rate(params: VesselParams, sim_seconds: float) -> float:
     """Simulated s per wall s of mj_step alone (thrusters on, no hydrodynamics)."""
     model = build_model(params)
     data = mujoco.MjData(model)
-    data.ctrl[:] = (0.5 * params.max_thrust_forward, 0.7 * params.max_thrust_forward)
+    VesselDynamics(model, data, params).command_thrust(0.5 * params.max_thrust_forward,
+                                                       0.7 * params.max_thrust_forward)
     n = round(sim_seconds / model.opt.timestep)
     start = time.perf_counter()
     for _ in range(n):
@@ -46,8 +47,8 @@ def profile(params: VesselParams, n: int = 20000) -> dict[str, float]:
     parts = {}
     start = time.perf_counter()
     for _ in range(n):
-        step_body_velocity(coeffs, 1.0, 0.1, 0.2, 0.3, (5.0, 0.0, 0.5), (0.0, 0.0), 0.01)
-    parts["step_body_velocity"] = (time.perf_counter() - start) / n * 1e6
+        midpoint_step(coeffs, 1.0, 0.1, 0.2, 0.3, (5.0, 0.0, 0.5), None, 0.01, (1.0, 0.1, 0.2))
+    parts["midpoint_step (the velocity update)"] = (time.perf_counter() - start) / n * 1e6
     start = time.perf_counter()
     for _ in range(n):
         dynamics.apply()
@@ -71,7 +72,7 @@ def main() -> None:
     full = max(simulate_rate(params, args.seconds) for _ in range(args.repeats))
     print(f"bare mujoco.mj_step loop : {bare:10.0f} simulated s / wall s")
     print(f"simulate (hydrodynamics) : {full:10.0f} simulated s / wall s")
-    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 4x)")
+    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 3.5x)")
     print("profile, microseconds per 0.01 s substep:")
     for name, us in profile(params).items():
         print(f"  {name:52s} {us:6.2f}")

@@ -51,8 +51,7 @@ def test_one_mj_step_lands_on_the_hydrodynamic_step():
     law, dt = dynamics.thrusters, float(model.opt.timestep)
     half = law.half_decay(dt)
     act, ctrl = data.act.tolist(), data.ctrl.tolist()
-    surge, moment = law.forces(law.midpoint_thrust(act[0], ctrl[0], half),
-                               law.midpoint_thrust(act[1], ctrl[1], half))
+    surge, moment = law.midpoint_forces(act[0], act[1], ctrl[0], ctrl[1], half)
     # Right after the state was set, the midpoint estimate is the velocity itself.
     expected = step_body_velocity(dynamics.coefficients, u, v, r, 0.7, (surge, 0.0, moment),
                                   (0.2, -0.1), dt, midpoint=(u, v, r))

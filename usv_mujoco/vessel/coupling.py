@@ -35,7 +35,7 @@ import math
 import mujoco
 import numpy as np
 
-from usv_mujoco.vessel.hydrodynamics import FLOATS, HydroCoefficients, step_body_velocity
+from usv_mujoco.vessel.hydrodynamics import FLOATS, HydroCoefficients, midpoint_step
 from usv_mujoco.vessel.model import VesselIndices
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import ThrusterLaw
@@ -60,10 +60,10 @@ def substep_force(coeffs: HydroCoefficients, law: ThrusterLaw, half_decay: float
     valid, u0, v0, r0 = history
     half = 0.5 * valid
     midpoint = (u + half * (u - u0), v + half * (v - v0), r + half * (r - r0))
-    surge, moment = law.forces(law.midpoint_thrust(state_port, command_port, half_decay, xp),
-                               law.midpoint_thrust(state_stbd, command_stbd, half_decay, xp))
-    u1, v1, r1 = step_body_velocity(coeffs, u, v, r, psi, (surge, 0.0, moment), current, dt,
-                                    midpoint, xp)
+    surge, moment = law.midpoint_forces(state_port, state_stbd, command_port, command_stbd,
+                                        half_decay, xp)
+    u1, v1, r1 = midpoint_step(coeffs, u, v, r, psi, (surge, 0.0, moment), current, dt,
+                               midpoint, xp)
     psi1 = psi + dt * r1
     c1, s1 = xp.cos(psi1), xp.sin(psi1)
     inv_dt = 1.0 / dt
@@ -147,6 +147,16 @@ class VesselDynamics:
         xd, yd = qv[self._vx], qv[self._vy]
         return c * xd + s * yd, -s * xd + c * yd, qv[self._vr]
 
+    def state(self) -> tuple[float, ...]:
+        """(x, y, psi, u, v, r, T_port, T_stbd): `pose`, `body_velocity` and `thrust` at once."""
+        q, qv, act = self._qpos.tolist(), self._qvel.tolist(), self._act.tolist()
+        psi = q[self._qpsi]
+        c, s = math.cos(psi), math.sin(psi)
+        xd, yd = qv[self._vx], qv[self._vy]
+        thrust = self.thrusters.thrust
+        return (q[self._qx], q[self._qy], psi, c * xd + s * yd, -s * xd + c * yd, qv[self._vr],
+                thrust(act[self._port]), thrust(act[self._stbd]))
+
     def thrust(self) -> tuple[float, float]:
         """Present (lagged) thrust of the port and starboard thrusters (N)."""
         act = self._act.tolist()
@@ -173,9 +183,9 @@ class VesselDynamics:
             ctrl[stbd], None if self._still else self._current, self._dt,
             self._history.tolist(),
         )
-        qfrc = self._qfrc
+        qfrc, history = self._qfrc, self._history
         qfrc[self._vx], qfrc[self._vy], qfrc[self._vr] = fx, fy, fr
-        self._history[:] = (1.0, u, v, r)
+        history[0], history[1], history[2], history[3] = 1.0, u, v, r
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics substeps with hydrodynamic forcing at every one."""

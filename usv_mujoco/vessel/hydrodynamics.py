@@ -90,15 +90,12 @@ class HydroCoefficients:
         a_vr = params.added_mass_sway_yaw
         n, length = params.crossflow_strips, params.hull_length
         h, a = length / n, -0.5 * length
-        totals = _power_sums(a, h, float(n + 1))
         packed = (
             m, m * x_g, a_u, a_v, a_vr,
             m + a_u, m + a_v, m * x_g + a_vr, i_co + a_r,
             *params.linear_damping, *params.quadratic_damping,
         )
-        crossflow = (params.crossflow_gain, a, h, float(n + 1), *totals,
-                     a * a, a * a * a, h * h, h * h * h)
-        return cls(m, x_g, i_co, packed, crossflow)
+        return cls(m, x_g, i_co, packed, _crossflow_coefficients(params.crossflow_gain, a, h, n))
 
     @property
     def mass_matrix(self) -> tuple[float, float, float, float]:
@@ -106,34 +103,36 @@ class HydroCoefficients:
         return self.packed[5:9]
 
 
-def _power_sums(a: float, h: float, count: float) -> tuple[float, float, float, float]:
-    """sum_{i < count} (a + i h)^k for k = 0..3."""
-    t1 = 0.5 * count * (count - 1.0)
-    t2 = t1 * (2.0 * count - 1.0) / 3.0
-    t3 = t1 * t1
-    return (count, a * count + h * t1, a * a * count + 2.0 * a * h * t1 + h * h * t2,
-            a * a * a * count + 3.0 * a * a * h * t1 + 3.0 * a * h * h * t2 + h * h * h * t3)
+def _crossflow_coefficients(gain: float, a: float, h: float, n: int) -> tuple[float, ...]:
+    """(c h, a, h, n + 1, the power sums T_k = sum_i x_i^k for k = 0..3, and the coefficients
+    of 2 sum_{i < m} x_i^k as polynomials in m (Horner order), k = 1..3)."""
+    points = [a + i * h for i in range(n + 1)]
+    totals = tuple(math.fsum(x**k for x in points) for k in range(4))
+    a2, a3, h2, h3 = a * a, a * a * a, h * h, h * h * h
+    return (gain, a, h, float(n + 1), *totals,
+            2.0 * a - h, h,
+            2.0 * a2 - 2.0 * a * h + h2 / 3.0, 2.0 * a * h - h2, 2.0 * h2 / 3.0,
+            2.0 * a3 - 3.0 * a2 * h + a * h2, 3.0 * a2 * h - 3.0 * a * h2 + 0.5 * h3,
+            2.0 * a * h2 - h3, 0.5 * h3)
 
 
 def crossflow_damping(k: tuple[float, ...], v_r, r, xp=FLOATS):
     """(D22, D23, D33) of the cross-flow damping matrix at (v_r, r) (``k``:
-    `HydroCoefficients.crossflow`), so that
-    D_cf (v_r, r) = -(Y_cf, N_cf) of the strip sum, without a loop over the strips.
+    `HydroCoefficients.crossflow`), so that D_cf (v_r, r) = -(Y_cf, N_cf) of the strip sum,
+    without a loop over the strips.
 
     With s_i = sign(w_i) the sums needed are Q_k = sum_i s_i x_i^k. For r >= 0 the sign of
     w_i = v_r + x_i r changes once along the hull, at the point count m = ceil((-v_r - a r) /
     (h r)) clipped to [0, n + 1], so Q_k = sum_all x^k - 2 sum_{i < m} x_i^k, a polynomial in m.
     r < 0 follows from the grid's symmetry (x -> -x), which only flips D23.
     """
-    gain, a, h, count, t0, t1, t2, t3, a2, a3, h2, h3 = k
+    gain, a, h, count, t0, t1, t2, t3, c11, c12, c21, c22, c23, c31, c32, c33, c34 = k
     ra = abs(r)
     m = xp.ceil(xp.minimum(xp.maximum((-v_r - a * ra) / (h * ra + _TINY), 0.0), count))
-    s1 = 0.5 * m * (m - 1.0)
-    s2 = s1 * (2.0 * m - 1.0) / 3.0
     q0 = t0 - 2.0 * m
-    q1 = t1 - 2.0 * (a * m + h * s1)
-    q2 = t2 - 2.0 * (a2 * m + 2.0 * a * h * s1 + h2 * s2)
-    q3 = t3 - 2.0 * (a3 * m + 3.0 * a2 * h * s1 + 3.0 * a * h2 * s2 + h3 * s1 * s1)
+    q1 = t1 - m * (c11 + m * c12)
+    q2 = t2 - m * (c21 + m * (c22 + m * c23))
+    q3 = t3 - m * (c31 + m * (c32 + m * (c33 + m * c34)))
     return (gain * (v_r * q0 + ra * q1),
             gain * xp.copysign(1.0, r) * (v_r * q1 + ra * q2),
             gain * (v_r * q2 + ra * q3))
@@ -156,13 +155,15 @@ def step_body_velocity(coeffs: HydroCoefficients, u, v, r, psi, tau, current, dt
     but ``dt`` may be an array of shape (N,) with ``xp=numpy``.
     """
     if midpoint is None:
-        predicted = _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, (u, v, r), xp)
+        predicted = midpoint_step(coeffs, u, v, r, psi, tau, current, dt, (u, v, r), xp)
         midpoint = tuple(0.5 * (a + b) for a, b in zip((u, v, r), predicted, strict=True))
-    return _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, midpoint, xp)
+    return midpoint_step(coeffs, u, v, r, psi, tau, current, dt, midpoint, xp)
 
 
-def _midpoint_step(coeffs, u, v, r, psi, tau, current, dt, midpoint, xp):
-    """The midpoint rule with K and f frozen at ``midpoint``: solves for (u', v', r')."""
+def midpoint_step(coeffs: HydroCoefficients, u, v, r, psi, tau, current, dt: float, midpoint,
+                  xp=FLOATS):
+    """`step_body_velocity` with its midpoint estimate given: the midpoint rule with K and f
+    frozen at ``midpoint`` (u*, v*, r*), solved for (u', v', r')."""
     m, mxg, a_u, a_v, a_vr, m11, m22, m23, m33, d_u, d_v, d_r, q_u, q_v, q_r = coeffs.packed
     tau_u, tau_v, tau_r = tau
     inv_dt = 1.0 / dt

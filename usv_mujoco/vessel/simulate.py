@@ -111,7 +111,7 @@ def simulate(
     model = build_model(params, physics_timestep=_optional_timestep(physics_timestep))
     n_sub = _whole_ratio("control_timestep", control_timestep, "physics_timestep",
                          float(model.opt.timestep))
-    commands = _thrust_commands(thrust, n_steps)
+    commands = _thrust_commands(thrust, n_steps).tolist()
     nu0 = _finite_vector("initial_velocity", initial_velocity, 3, "(u, v, r)")
     thrust0 = _finite_vector("initial_thrust", initial_thrust, 2, "(T_port, T_stbd) in N")
     data = mujoco.MjData(model)
@@ -120,12 +120,12 @@ def simulate(
     dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)
 
-    samples = np.empty((n_steps + 1, 8))
-    samples[0] = _sample(dynamics)
+    rows = [dynamics.state()]
     for k in range(n_steps):
         dynamics.command_thrust(*commands[k])
         dynamics.step(n_sub)
-        samples[k + 1] = _sample(dynamics)
+        rows.append(dynamics.state())
+    samples = np.array(rows)
     return Trajectory(
         t=np.arange(n_steps + 1) * control_timestep,
         x=samples[:, 0],
@@ -138,10 +138,6 @@ def simulate(
         warnings=warning_counts(data),
         cg_x=dynamics.coefficients.cg_x,
     )
-
-
-def _sample(dynamics: VesselDynamics) -> tuple[float, ...]:
-    return (*dynamics.pose(), *dynamics.body_velocity(), *dynamics.thrust())
 
 
 def _finite_vector(name: str, value: object, size: int, meaning: str) -> tuple[float, ...]:

@@ -72,20 +72,24 @@ class ThrusterLaw:
         """Thrust (N) of one thruster at lagged state ``state``."""
         if self.coefficients is None:
             return state
-        return state * abs(state) * (self._k_mean + self._k_half * xp.copysign(1.0, state))
+        return state * (self._k_mean * abs(state) + self._k_half * state)
 
     def half_decay(self, dt: float) -> float:
         """e^(-dt / 2T): how much of the state's distance to its command is left after dt/2."""
         return math.exp(-0.5 * dt / self.time_constant_s)
 
-    def midpoint_thrust(self, state, command, half_decay: float, xp=FLOATS):
-        """Thrust (N) at the middle of a substep that starts at ``state`` under the state
-        command ``command`` (clipped to `state_range` first, as MuJoCo does);
-        ``half_decay`` is `half_decay` of the substep."""
-        lo, hi = self.state_range
-        command = xp.minimum(xp.maximum(command, lo), hi)
-        return self.thrust(command + (state - command) * half_decay, xp)
-
     def forces(self, t_port, t_stbd):
         """Surge force (N) and yaw moment (N m, counter-clockwise) of the two thrusts."""
+        return t_port + t_stbd, self.lever_arm_m * (t_stbd - t_port)
+
+    def midpoint_forces(self, state_port, state_stbd, command_port, command_stbd,
+                        half_decay: float, xp=FLOATS):
+        """Surge force (N) and yaw moment (N m) of the thrusters at the middle of a substep that
+        starts at their states under their state commands (clipped to `state_range` first, as
+        MuJoCo does); ``half_decay`` is `half_decay` of the substep."""
+        lo, hi = self.state_range
+        port = xp.minimum(xp.maximum(command_port, lo), hi)
+        stbd = xp.minimum(xp.maximum(command_stbd, lo), hi)
+        t_port = self.thrust(port + (state_port - port) * half_decay, xp)
+        t_stbd = self.thrust(stbd + (state_stbd - stbd) * half_decay, xp)
         return t_port + t_stbd, self.lever_arm_m * (t_stbd - t_port)
