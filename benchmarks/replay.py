@@ -66,7 +66,7 @@ def main() -> None:
     print(f"episode      : {TASK}, random method, seed {seed}, {FULL_STEPS} steps (60 s)")
     print(f"simulate     : {simulate_s:7.3f} s   (run_episode, same run)")
     print(f"write replay : {replay_s:7.3f} s   (record_episode + write_html)")
-    print(f"  of which   : {html_s:7.3f} s   write_html (meshcat server start, scene, export)")
+    print(f"  of which   : {html_s:7.3f} s   write_html (draw the scene, export the page)")
     print(f"ratio        : {replay_s / simulate_s:7.1f}x")
     print(f"HTML size    : {out.stat().st_size / 1e6:7.2f} MB   ({out})")
 

@@ -1,18 +1,23 @@
-"""Replays: recording episodes, npz round trips, self-contained HTML, atomic and safe writes."""
+"""Replays: recording episodes, npz round trips, self-contained HTML, atomic and safe writes,
+and no socket or process while a replay is written."""
 
 from __future__ import annotations
 
 import base64
 import html.parser
+import multiprocessing
 import os
 import re
+import socket
+import subprocess
 import sys
 import threading
 
+import meshcat
 import numpy as np
-import psutil
 import pytest
 import umsgpack
+import zmq
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.registry import load_policy
@@ -87,18 +92,33 @@ def clips(page: str) -> dict[str, dict]:
     return {a["path"]: a["clip"] for a in animation["animations"]}
 
 
-def server_processes() -> list[psutil.Process]:
-    """Live meshcat servers among this process' children."""
-    found = []
-    for child in psutil.Process().children(recursive=True):
-        try:
-            if child.is_running() and child.status() != psutil.STATUS_ZOMBIE and any(
-                "meshcat.servers.zmqserver" in part for part in child.cmdline()
-            ):
-                found.append(child)
-        except psutil.NoSuchProcess:
-            pass
-    return found
+@pytest.fixture
+def no_sockets_or_processes(monkeypatch) -> list[str]:
+    """Every Python-level way to a socket or a new process raises and is recorded.
+
+    zmq makes its sockets in C, so its own entry points are guarded too.
+    """
+    calls: list[str] = []
+
+    def refuse(name: str):
+        def refused(*args, **kwargs):
+            calls.append(name)
+            raise AssertionError(f"{name} called")
+        return refused
+
+    for owner, names in [
+        (socket, ["socket", "socketpair", "create_connection", "create_server", "fromfd"]),
+        (socket.socket, ["bind", "connect", "connect_ex", "listen"]),
+        (subprocess, ["Popen", "run", "call", "check_call", "check_output"]),
+        (os, ["fork", "forkpty", "posix_spawn", "posix_spawnp", "system"]),
+        (multiprocessing.Process, ["start"]),
+        (zmq.Context, ["socket"]),
+        (zmq.Socket, ["__init__"]),
+    ]:
+        for name in names:
+            if hasattr(owner, name):
+                monkeypatch.setattr(owner, name, refuse(f"{owner.__name__}.{name}"))
+    return calls
 
 
 # -- recording ---------------------------------------------------------------------------------
@@ -374,23 +394,18 @@ def test_bad_output_places_raise_clear_errors(tmp_path):
     if sys.platform.startswith("linux"):  # sysfs refuses new files, even to root
         with pytest.raises(ValueError, match=re.escape("/sys/r.html")):
             write_html(rec, "/sys/r.html")
-    assert server_processes() == []
 
 
-def test_failed_write_keeps_the_existing_file_and_stops_the_server(tmp_path, monkeypatch):
+def test_failed_write_keeps_the_existing_file(tmp_path, monkeypatch):
     target = tmp_path / "replay.html"
     target.write_text("old replay")
-    seen_running = []
 
     def broken(vis, recording):
-        seen_running.append(len(server_processes()))
         raise RuntimeError("drawing failed")
 
     monkeypatch.setattr(meshcat_html, "_draw_scene", broken)
     with pytest.raises(RuntimeError, match="drawing failed"):
         write_html(synthetic(steps=3), target)
-    assert seen_running == [1]  # the server was up while drawing...
-    assert server_processes() == []  # ...and is gone after the error
     assert target.read_text() == "old replay"
     assert [p.name for p in tmp_path.iterdir()] == ["replay.html"]
 
@@ -409,9 +424,19 @@ def test_interrupted_rename_keeps_the_existing_file(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["replay.html"]
 
 
-def test_no_server_is_left_behind(tmp_path):
-    write_html(synthetic(steps=3), tmp_path / "a.html")
-    assert server_processes() == []
+def test_the_guard_catches_what_a_meshcat_server_needs(no_sockets_or_processes):
+    with pytest.raises(AssertionError):
+        meshcat.Visualizer()  # meshcat's own way: start a server process, then connect to it
+    with pytest.raises(AssertionError):
+        zmq.Context().socket(zmq.REQ)
+    assert no_sockets_or_processes == ["subprocess.Popen", "Context.socket"]
+
+
+def test_writing_a_replay_opens_no_socket_and_starts_no_process(no_sockets_or_processes,
+                                                                  tmp_path):
+    path = write_html(synthetic(steps=30), tmp_path / "a.html")
+    assert no_sockets_or_processes == []
+    assert len(clips(path.read_text(encoding="utf-8"))["/meshcat/usv"]["tracks"][0]["keys"]) == 31
 
 
 def test_concurrent_replays_both_succeed(tmp_path):
@@ -433,7 +458,6 @@ def test_concurrent_replays_both_succeed(tmp_path):
     for path in paths:
         assert len(clips(path.read_text(encoding="utf-8"))["/meshcat/usv"]["tracks"][0]["keys"]) \
             == 31
-    assert server_processes() == []
 
 
 # -- entry points ------------------------------------------------------------------------------

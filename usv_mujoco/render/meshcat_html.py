@@ -1,8 +1,9 @@
 """A recorded episode as one self-contained HTML file: a meshcat scene that plays on open.
 
-The scene is built in a short-lived meshcat server on loopback and exported with
-`meshcat.Visualizer.static_html`, which inlines the viewer (three.js) and every drawing
-command as ``data:`` URLs: the file loads nothing from the network and opens from disk.
+The scene is drawn with meshcat's own client and exported with its own page writer, the one its
+server uses to answer `meshcat.Visualizer.static_html`: the viewer (three.js) and every drawing
+command are inlined as ``data:`` URLs, so the file loads nothing from the network and opens
+from disk.
 
 What it shows, seen from above (north up, orthographic-looking camera over the 20 m arena):
 the arena water and its border, the goal rectangle (green), the obstacles (red) moving along
@@ -10,30 +11,30 @@ their full paths (drawn faint), the vessel (orange hull outline from the model) 
 of its path so far, coloured by the ensemble's sub-agent choice (CA, TA) when the recording
 has choices. An overlay names the task, method, seed and outcome and shows the episode time.
 
-The meshcat server (``python -m meshcat.servers.zmqserver``) picks its ports by trying 6000
-(zmq, on 127.0.0.1) and 7000 (web) upwards until a bind succeeds, so concurrent writers get
-different ports. ``Visualizer.close`` is broken in meshcat 0.3.2, so the server process is
-started here and killed in a ``finally``, whatever happens; nothing is left running.
+All of it happens in this process, with no server, port or socket (meshcat's server would
+listen for browsers on every interface while it runs). meshcat's client packs each command
+(msgpack) and sends it over zmq to ``meshcat.servers.zmqserver``, whose
+``ZMQWebSocketBridge.handle_zmq`` files it in a scene tree and writes the page from that tree
+on ``get_scene``. `_SceneWindow` keeps both halves and replaces only the wire between them, so
+the page is the one the server would write, byte for byte. It relies on meshcat 0.3.2's
+internals (`_SceneWindow` names them); ``tests/test_render.py`` fails if they change.
 """
 
 from __future__ import annotations
 
-import contextlib
 import html
 import math
 import os
-import select
-import subprocess
-import sys
-from collections.abc import Iterator
+from collections.abc import Sequence
 from pathlib import Path
 
 import meshcat
 import meshcat.geometry as g
 import meshcat.transformations as tf
 import numpy as np
-import zmq
 from meshcat.animation import Animation
+from meshcat.servers.tree import SceneTree
+from meshcat.servers.zmqserver import ZMQWebSocketBridge
 from meshcat.visualizer import ViewerWindow
 
 from usv_mujoco.io import atomic_write, check_target
@@ -77,8 +78,6 @@ CAMERA_FOV_DEG = 30.0
 """Narrow field of view from far above: nearly orthographic."""
 VIEW_HALF_SIZE_M = scene.ARENA_HALF_SIZE_M + 2.0
 """Half the height of the view at the water (m): the arena and a 2 m margin for the captions."""
-SERVER_TIMEOUT_S = 60.0
-"""Longest wait for one answer of the meshcat server."""
 
 
 def write_html(
@@ -99,79 +98,63 @@ def render_html(recording: Recording, fps: float | None = None) -> str:
     fps = 1.0 / recording.control_timestep_s if fps is None else float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps}")
-    with _visualizer() as vis:
-        _draw_scene(vis, recording)
-        vis.set_animation(_animation(vis, recording, fps), play=True, repetitions=1)
-        page = vis.static_html()
-    return _add_overlay(page, recording, fps)
+    vis = meshcat.Visualizer(window=_SceneWindow())
+    _draw_scene(vis, recording)
+    vis.set_animation(_animation(vis, recording, fps), play=True, repetitions=1)
+    return _add_overlay(vis.static_html(), recording, fps)
 
 
-class _QuietWindow(ViewerWindow):
-    """A meshcat window on a server started elsewhere: no URL printed, answers time out."""
+class _Replies:
+    """The server's side of the wire: keeps the answers ``handle_zmq`` sends."""
 
-    def __init__(self, zmq_url: str) -> None:
-        self.zmq_url = zmq_url
-        self.connect_zmq()
+    def __init__(self) -> None:
+        self.pending: list[bytes] = []
 
-    def connect_zmq(self) -> None:
-        self.zmq_socket = self.context.socket(zmq.REQ)
-        timeout_ms = int(SERVER_TIMEOUT_S * 1000)
-        self.zmq_socket.setsockopt(zmq.RCVTIMEO, timeout_ms)
-        self.zmq_socket.setsockopt(zmq.SNDTIMEO, timeout_ms)
-        self.zmq_socket.setsockopt(zmq.LINGER, 0)
-        self.zmq_socket.connect(self.zmq_url)
+    def send(self, data: bytes) -> None:
+        self.pending.append(bytes(data))
 
 
-def _start_server() -> tuple[subprocess.Popen, str]:
-    """Start a meshcat server; returns the process and its zmq URL once it listens.
+class _Wire:
+    """The client's side of the wire: each request is handled by the bridge at once.
 
-    Unlike meshcat's ``start_zmq_server_as_subprocess``, this owns the process from its first
-    instant (a failed start kills it too), times out instead of hanging, discards the server's
-    log rather than letting an unread pipe fill, and registers no atexit hook per server.
+    Like zmq's REQ socket it alternates: one request, then its one reply.
     """
-    paths = [str(Path(meshcat.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
-    server = subprocess.Popen(
-        [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
-        start_new_session=True,
-    )
-    try:
-        ready, _, _ = select.select([server.stdout], [], [], SERVER_TIMEOUT_S)
-        line = server.stdout.readline().decode("utf-8").strip() if ready else ""
-        if not line.startswith("zmq_url="):
-            raise RuntimeError(
-                f"the meshcat server did not start within {SERVER_TIMEOUT_S:.0f} s (exit "
-                f"status {server.poll()}, first line {line!r}); run `{sys.executable} -m "
-                "meshcat.servers.zmqserver` to see why"
-            )
-        return server, line.removeprefix("zmq_url=")
-    except BaseException:
-        _stop(server)
-        raise
+
+    def __init__(self, bridge: ZMQWebSocketBridge, replies: _Replies) -> None:
+        self._bridge, self._replies = bridge, replies
+
+    def send_multipart(self, frames: Sequence[bytes]) -> None:
+        self._bridge.handle_zmq([bytes(frame) for frame in frames])
+
+    def send(self, frame: bytes) -> None:
+        self.send_multipart([frame])
+
+    def recv(self) -> bytes:
+        if len(self._replies.pending) != 1:
+            raise RuntimeError(f"meshcat's scene tree gave {len(self._replies.pending)} replies "
+                               "to one command")
+        reply = self._replies.pending.pop()
+        if reply.startswith(b"error"):  # the real client ignores these; here they are bugs
+            raise RuntimeError(f"meshcat's scene tree refused a command: {reply.decode()}")
+        return reply
 
 
-def _stop(server: subprocess.Popen) -> None:
-    server.kill()
-    server.communicate(timeout=SERVER_TIMEOUT_S)
+class _SceneWindow(ViewerWindow):
+    """A meshcat window whose commands go straight into meshcat's own scene tree, in-process.
 
+    `ViewerWindow.send` and `ViewerWindow.get_scene` (meshcat's client: lowering, msgpack)
+    talk to ``self.zmq_socket`` only; here it is a `_Wire` to a ``ZMQWebSocketBridge`` made
+    without its ``__init__`` (which would bind the ports and start the server), given just
+    what ``handle_zmq`` uses: the scene tree, an empty pool of browsers and a reply socket.
+    `ViewerWindow.__init__`, which starts or connects to a server, is not called either.
+    """
 
-@contextlib.contextmanager
-def _visualizer() -> Iterator[meshcat.Visualizer]:
-    """A visualizer on a fresh meshcat server, which is killed on exit, even on error."""
-    server, zmq_url = _start_server()
-    window = None
-    try:
-        window = _QuietWindow(zmq_url)
-        yield meshcat.Visualizer(window=window)
-    except zmq.Again as err:
-        raise RuntimeError(
-            f"the meshcat server did not answer within {SERVER_TIMEOUT_S:.0f} s"
-        ) from err
-    finally:
-        if window is not None:
-            window.zmq_socket.close()
-        _stop(server)
+    def __init__(self) -> None:
+        bridge = ZMQWebSocketBridge.__new__(ZMQWebSocketBridge)
+        bridge.tree = SceneTree()
+        bridge.websocket_pool = set()  # no browsers: nothing is forwarded
+        bridge.zmq_socket = replies = _Replies()
+        self.zmq_socket = _Wire(bridge, replies)
 
 
 # -- scene -------------------------------------------------------------------------------------
