@@ -62,6 +62,24 @@ def test_unknown_task_kwarg_lists_valid_ones():
         load("path_planning", tracker="particle")
 
 
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"time_limit": math.nan}, "time_limit must be a positive number of seconds"),
+    ({"time_limit": -1}, "time_limit must be a positive number of seconds"),
+    ({"time_limit": 0.0}, "time_limit must be a positive number of seconds"),
+    ({"time_limit": "60"}, "time_limit must be a positive number of seconds"),
+    ({"terminate_on_collision": "no"}, "terminate_on_collision must be True or False, got 'no'"),
+    ({"terminate_on_collision": 0}, "terminate_on_collision must be True or False, got 0"),
+])
+def test_bad_episode_settings_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        load("path_planning", **kwargs)
+
+
+def test_an_infinite_time_limit_is_no_limit():
+    env = load("goal_approaching", time_limit=math.inf, terminate_on_collision=False)
+    assert env.reset().first()
+
+
 def rollout(env, steps=200, seed=0):
     rng = np.random.default_rng(seed)
     timesteps = [env.reset()]

@@ -56,6 +56,9 @@ step's reward broken down and ``task.flags`` the episode's success flags and pat
 
 from __future__ import annotations
 
+import numbers
+
+import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
 
@@ -98,6 +101,13 @@ def _environment(
     vessel = vessel or VesselParams.preset("paper")
     if not isinstance(vessel, VesselParams):
         raise ValueError(f"vessel must be a VesselParams, got {type(vessel).__name__}")
+    if not isinstance(terminate_on_collision, bool | np.bool_):
+        raise ValueError(f"terminate_on_collision must be True or False, got "
+                         f"{terminate_on_collision!r}")
+    if isinstance(time_limit, bool) or not isinstance(time_limit, numbers.Real) or not (
+            time_limit > 0):  # also refuses NaN, which would silently mean no limit
+        raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
+                         f"got {time_limit!r}")
     physics = make_physics(vessel)
     task = USVTask(
         scene_name,
