@@ -3,13 +3,21 @@
 A saved policy is a directory holding ``q_network.pt`` (the online network's ``state_dict``)
 and ``manifest.json`` (how to rebuild the network plus whatever provenance the caller adds:
 observation spec, training command, seed, episodes, wall time, package version, final success).
+
+Loading verifies before it builds anything: the manifest's fields have the right types and
+sizes, ``q_network.pt`` has the SHA-256 digest the manifest records (``weights_sha256``: a
+flipped bit or a swapped file is refused, not evaluated), the network those sizes describe fits
+in a file that large, and the weights load with ``weights_only=True`` into exactly that network.
+Every failure is a `PolicyLoadError` naming the directory and the problem.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import asdict
 from pathlib import Path
@@ -18,13 +26,15 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import torch
 
-from agents.checkpoint import atomic_write_bytes, atomic_write_text
+from agents.checkpoint import atomic_write_bytes, atomic_write_text, describe_load_error
 from agents.dqn import DQNAgent
 from agents.networks import build_q_network
 
 MANIFEST = "manifest.json"
 WEIGHTS = "q_network.pt"
 FORMAT = "agents.policy/1"
+DIGEST = "weights_sha256"
+"""Manifest field holding the SHA-256 of the weights file."""
 
 
 @runtime_checkable
@@ -92,13 +102,11 @@ class SavedQFunction:
         return int(np.argmax(self.q_values(obs)))
 
 
-def save_policy(
-    directory: str | os.PathLike[str], agent: DQNAgent, manifest: Mapping[str, Any]
-) -> None:
-    """Write the agent's online network and a manifest (caller's fields + the agent's own).
+def policy_manifest(agent: DQNAgent, manifest: Mapping[str, Any]) -> dict[str, Any]:
+    """The caller's manifest fields plus the agent's own (sizes, architecture, counters).
 
-    The agent's facts (sizes, architecture, hyper-parameters) are authoritative: a caller field
-    that contradicts one raises ``ValueError`` instead of writing a misleading manifest.
+    The agent's facts are authoritative: a caller field that contradicts one raises
+    ``ValueError`` instead of writing a misleading manifest.
     """
     own = {
         "format": FORMAT,
@@ -116,13 +124,38 @@ def save_policy(
     for key, value in manifest.items():
         if key in own and own[key] != value:
             raise ValueError(f"manifest {key!r}={value!r} contradicts the agent ({own[key]!r})")
+    return {**manifest, **own}
+
+
+def write_policy(
+    directory: str | os.PathLike[str], weights: Mapping[str, torch.Tensor],
+    manifest: Mapping[str, Any],
+) -> None:
+    """Write ``weights`` (a network's ``state_dict``) and ``manifest`` with the weights' digest.
+
+    ``manifest`` comes from `policy_manifest`. The two files are replaced one after the other;
+    a reader in between sees a digest mismatch and refuses the pair rather than mixing them.
+    """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
-    torch.save(agent.online.state_dict(), buffer)
-    atomic_write_bytes(directory / WEIGHTS, buffer.getvalue())
-    text = json.dumps({**manifest, **own}, indent=2, sort_keys=True) + "\n"
+    torch.save(weights, buffer)
+    data = buffer.getvalue()
+    atomic_write_bytes(directory / WEIGHTS, data)
+    text = json.dumps({**manifest, DIGEST: sha256(data)}, indent=2, sort_keys=True) + "\n"
     atomic_write_text(directory / MANIFEST, text)
+
+
+def save_policy(
+    directory: str | os.PathLike[str], agent: DQNAgent, manifest: Mapping[str, Any]
+) -> None:
+    """Write the agent's online network and a manifest (caller's fields + the agent's own)."""
+    write_policy(directory, agent.online.state_dict(), policy_manifest(agent, manifest))
+
+
+def sha256(data: bytes) -> str:
+    """Hex SHA-256 digest of ``data``."""
+    return hashlib.sha256(data).hexdigest()
 
 
 def load_q_function(
@@ -130,34 +163,115 @@ def load_q_function(
     expected_obs_dim: int | None = None,
     expected_n_actions: int | None = None,
 ) -> SavedQFunction:
-    """Rebuild a saved Q-network, checking its manifest against the expected sizes."""
+    """Rebuild a saved Q-network, checking its manifest, its digest and the expected sizes."""
     directory = Path(directory)
+    manifest = _read_manifest(directory)
+    for key, expected in (("obs_dim", expected_obs_dim), ("n_actions", expected_n_actions)):
+        if expected is not None and manifest[key] != expected:
+            raise PolicyLoadError(
+                directory, f"{key} mismatch: saved policy has {manifest[key]}, expected {expected}"
+            )
+    data = _verified_weights(directory, manifest)
+    network = build_q_network(
+        manifest["obs_dim"], manifest["n_actions"], manifest["hidden_sizes"], manifest["dueling"]
+    )
+    try:
+        weights = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for damaged files; report them all alike
+        raise PolicyLoadError(directory, f"{WEIGHTS} {describe_load_error(exc)}") from exc
+    try:
+        network.load_state_dict(weights)
+    except Exception as exc:  # weights that do not fit the network the manifest describes
+        problem = "; ".join(line.strip() for line in str(exc).splitlines()[1:] if line.strip())
+        raise PolicyLoadError(
+            directory, f"{WEIGHTS} does not fit the manifest's network ({problem})"
+        ) from exc
+    return SavedQFunction(network, manifest)
+
+
+def _read_manifest(directory: Path) -> dict[str, Any]:
+    """The parsed, type-checked manifest.json of ``directory``."""
     try:
         manifest = json.loads((directory / MANIFEST).read_text(encoding="utf-8"))
     except FileNotFoundError as exc:
         raise PolicyLoadError(directory, f"no {MANIFEST}") from exc
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PolicyLoadError(directory, f"{MANIFEST} is not valid JSON ({exc})") from exc
+    except OSError as exc:
+        raise PolicyLoadError(directory, f"cannot read {MANIFEST} ({exc.strerror})") from exc
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise PolicyLoadError(directory, f"{MANIFEST} is not an {FORMAT} manifest")
-    for key, expected in (("obs_dim", expected_obs_dim), ("n_actions", expected_n_actions)):
-        if expected is not None and manifest[key] != expected:
-            raise PolicyLoadError(
-                directory, f"{key} mismatch: saved policy has {manifest[key]}, expected {expected}"
-            )
-    network = build_q_network(
-        manifest["obs_dim"], manifest["n_actions"], manifest["hidden_sizes"], manifest["dueling"]
-    )
+    problems = [f"{key} {problem}" for key, check in _FIELDS.items()
+                if (problem := check(manifest.get(key, _MISSING)))]
+    if problems:
+        raise PolicyLoadError(directory, f"{MANIFEST} is invalid: {'; '.join(problems)}")
+    if manifest["dueling"] and not manifest["hidden_sizes"]:
+        raise PolicyLoadError(directory, f"{MANIFEST} is invalid: a dueling network needs "
+                                         "hidden_sizes")
+    return manifest
+
+
+def _verified_weights(directory: Path, manifest: dict[str, Any]) -> bytes:
+    """The bytes of q_network.pt, if they have the manifest's digest and fit its network."""
     try:
-        weights = torch.load(directory / WEIGHTS, map_location="cpu", weights_only=True)
-        network.load_state_dict(weights)
+        data = (directory / WEIGHTS).read_bytes()
     except FileNotFoundError as exc:
         raise PolicyLoadError(directory, f"no {WEIGHTS}") from exc
-    except Exception as exc:  # damaged file or weights that do not fit the manifest
+    except OSError as exc:
+        raise PolicyLoadError(directory, f"cannot read {WEIGHTS} ({exc.strerror})") from exc
+    if sha256(data) != manifest[DIGEST]:
         raise PolicyLoadError(
-            directory, f"{WEIGHTS} cannot be loaded ({type(exc).__name__}: {exc})"
-        ) from exc
-    return SavedQFunction(network, manifest)
+            directory, f"{WEIGHTS} is damaged or was replaced: its SHA-256 is {sha256(data)}, "
+                       f"the manifest records {manifest[DIGEST]}"
+        )
+    sizes = [manifest["obs_dim"], *manifest["hidden_sizes"], manifest["n_actions"]]
+    parameters = sum((n_in + 1) * n_out for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True))
+    if 4 * parameters > len(data):  # float32: the file holds at least every layer's parameters
+        raise PolicyLoadError(
+            directory, f"the manifest's sizes {sizes} make at least {parameters} parameters, "
+                       f"more than {WEIGHTS} ({len(data)} bytes) can hold"
+        )
+    return data
+
+
+_MISSING = object()
+
+
+def _size(value: Any) -> str | None:
+    """Why ``value`` is not a layer size (an integer >= 1), or None if it is one."""
+    if value is _MISSING:
+        return "is missing"
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        return f"must be an integer >= 1, got {value!r}"
+    return None
+
+
+def _sizes(value: Any) -> str | None:
+    if value is _MISSING:
+        return "is missing"
+    if not isinstance(value, list) or any(_size(v) for v in value):
+        return f"must be a list of integers >= 1, got {value!r}"
+    return None
+
+
+def _flag(value: Any) -> str | None:
+    if value is _MISSING:
+        return "is missing"
+    return None if isinstance(value, bool) else f"must be true or false, got {value!r}"
+
+
+def _digest(value: Any) -> str | None:
+    if value is _MISSING:
+        return (f"is missing: the manifest predates weight digests; retrain the policy, or add "
+                f"the SHA-256 of a {WEIGHTS} you trust")
+    if not (isinstance(value, str) and re.fullmatch(r"[0-9a-f]{64}", value)):
+        return f"must be 64 hexadecimal digits, got {value!r}"
+    return None
+
+
+_FIELDS = {"obs_dim": _size, "n_actions": _size, "hidden_sizes": _sizes, "dueling": _flag,
+           DIGEST: _digest}
+"""The manifest fields `load_q_function` needs, each with its check."""
 
 
 def load_policy(

@@ -48,6 +48,24 @@ def test_load_errors_name_the_file(tmp_path):
     save_checkpoint(path, {"a": 1})
     with pytest.raises(CheckpointError, match=r"state\.pt: missing entries \['b'\]"):
         load_checkpoint(path, required_keys=["a", "b"])
-    torch.save({"a": object()}, path)  # not loadable with weights_only=True
-    with pytest.raises(CheckpointError, match=r"state\.pt: cannot be read"):
+    path.write_bytes(b"\x00garbage" * 100)
+    with pytest.raises(CheckpointError, match=r"state\.pt: cannot be read, it is truncated"):
         load_checkpoint(path)
+
+
+class Payload:
+    """Runs a shell command when unpickled (if it ever were)."""
+
+    def __reduce__(self):
+        return (os.system, ("echo owned",))
+
+
+@pytest.mark.parametrize("content", [{"a": object()}, {"a": Payload()}])
+def test_a_refused_pickle_names_the_object_and_never_suggests_trusting_it(tmp_path, content):
+    path = tmp_path / "state.pt"
+    torch.save(content, path)
+    with pytest.raises(CheckpointError, match=r"state\.pt: holds a pickled [\w.]+, not just "
+                                              r"tensors.*refused.*arbitrary code") as info:
+        load_checkpoint(path)
+    message = str(info.value)
+    assert "weights_only" not in message and "truncated" not in message and "\n" not in message

@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import io
 import json
+import os
+import re
 
 import numpy as np
 import pytest
+import torch
 
+from agents import policy as policy_module
 from agents.dqn import DQNAgent, DQNConfig
 from agents.policy import (
+    DIGEST,
     GreedyQPolicy,
     Policy,
     PolicyLoadError,
@@ -52,24 +59,107 @@ def test_mismatch_errors_name_directory_and_field(tmp_path):
         load_policy(tmp_path / "nowhere")
 
 
+def _edit_manifest(directory, **changes):
+    manifest = json.loads((directory / "manifest.json").read_text())
+    manifest.update(changes)
+    for key in [k for k, v in changes.items() if v is MISSING]:
+        del manifest[key]
+    (directory / "manifest.json").write_text(json.dumps(manifest))
+
+
+MISSING = object()
+
+
+def test_manifest_records_the_digest_of_the_weights(tmp_path):
+    _, directory = _saved(tmp_path)
+    manifest = json.loads((directory / "manifest.json").read_text())
+    digest = hashlib.sha256((directory / "q_network.pt").read_bytes()).hexdigest()
+    assert manifest[DIGEST] == digest
+
+
+@pytest.mark.parametrize("where", [0.1, 0.5, 0.9, -1])
+def test_a_flipped_byte_in_the_weights_is_refused(tmp_path, where):
+    agent, directory = _saved(tmp_path)
+    weights = directory / "q_network.pt"
+    data = bytearray(weights.read_bytes())
+    data[int(where * len(data))] ^= 0x01
+    weights.write_bytes(bytes(data))
+    with pytest.raises(PolicyLoadError, match=r"pol: q_network.pt is damaged or was replaced"):
+        load_policy(directory)
+
+
 def test_damaged_weights_or_manifest(tmp_path):
     _, directory = _saved(tmp_path)
     weights = directory / "q_network.pt"
     weights.write_bytes(weights.read_bytes()[:100])
-    with pytest.raises(PolicyLoadError, match=r"pol.*q_network.pt cannot be loaded"):
+    with pytest.raises(PolicyLoadError, match=r"pol: q_network.pt is damaged"):
         load_policy(directory)
     (directory / "manifest.json").write_text("{not json")
     with pytest.raises(PolicyLoadError, match="not valid JSON"):
         load_policy(directory)
 
 
+def test_a_pickle_with_code_is_refused_without_suggesting_to_trust_it(tmp_path):
+    _, directory = _saved(tmp_path)
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, ("echo owned",))
+
+    buffer = io.BytesIO()
+    torch.save({"w": Payload()}, buffer)
+    (directory / "q_network.pt").write_bytes(buffer.getvalue())
+    _edit_manifest(directory, **{DIGEST: hashlib.sha256(buffer.getvalue()).hexdigest()})
+    refusal = r"holds a pickled \w+\.system.*arbitrary code"
+    with pytest.raises(PolicyLoadError, match=refusal) as info:
+        load_policy(directory)
+    assert "weights_only" not in str(info.value) and "\n" not in str(info.value)
+
+
 def test_weights_not_matching_manifest(tmp_path):
     _, directory = _saved(tmp_path)
-    manifest = json.loads((directory / "manifest.json").read_text())
-    manifest["hidden_sizes"] = [8, 8]
-    (directory / "manifest.json").write_text(json.dumps(manifest))
-    with pytest.raises(PolicyLoadError, match="size mismatch"):
+    _edit_manifest(directory, hidden_sizes=[8, 8])
+    with pytest.raises(PolicyLoadError, match="does not fit the manifest's network.*size mismatch"):
         load_policy(directory)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"obs_dim": MISSING}, "obs_dim is missing"),
+        ({"hidden_sizes": MISSING}, "hidden_sizes is missing"),
+        ({"dueling": MISSING}, "dueling is missing"),
+        ({DIGEST: MISSING}, f"{DIGEST} is missing"),
+        ({"obs_dim": "5"}, "obs_dim must be an integer >= 1, got '5'"),
+        ({"n_actions": -3}, "n_actions must be an integer >= 1, got -3"),
+        ({"n_actions": True}, "n_actions must be an integer >= 1, got True"),
+        ({"hidden_sizes": "8,4"}, "hidden_sizes must be a list of integers >= 1"),
+        ({"hidden_sizes": [8, 0]}, "hidden_sizes must be a list of integers >= 1"),
+        ({"hidden_sizes": []}, "a dueling network needs hidden_sizes"),
+        ({"dueling": "no"}, "dueling must be true or false, got 'no'"),
+        ({DIGEST: "abc"}, f"{DIGEST} must be 64 hexadecimal digits"),
+        ({"hidden_sizes": [100_000, 100_000, 4]}, "more than q_network.pt"),
+        ({"obs_dim": 10**12}, "more than q_network.pt"),
+    ],
+)
+def test_bad_manifest_fields_are_refused_before_anything_is_built(tmp_path, changes, message,
+                                                                   monkeypatch):
+    _, directory = _saved(tmp_path)
+    _edit_manifest(directory, **changes)
+
+    def no_network(*args):
+        raise AssertionError("a network was built from a bad manifest")
+
+    monkeypatch.setattr(policy_module, "build_q_network", no_network)
+    with pytest.raises(PolicyLoadError, match=re.escape(message)) as info:
+        load_policy(directory)
+    assert str(directory) in str(info.value)
+
+
+def test_a_policies_path_that_is_a_file_is_a_policy_load_error(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(PolicyLoadError, match="cannot read manifest.json"):
+        load_policy(tmp_path / "file" / "per_ddqn")
 
 
 def test_caller_cannot_contradict_the_agent(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import re
 
 import dm_env
 import numpy as np
@@ -11,11 +12,17 @@ import pytest
 import torch
 from dm_env import specs
 
+from agents import training as training_module
 from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from agents.curves import rolling_mean
 from agents.dqn import DQNAgent, DQNConfig
 from agents.ensemble import EnsembleAgent
-from agents.training import WALL_TIME_COLUMNS, flatten_observation, train
+from agents.training import (
+    WALL_TIME_COLUMNS,
+    TrainingInterrupted,
+    flatten_observation,
+    train,
+)
 
 
 class Corridor(dm_env.Environment):
@@ -150,10 +157,11 @@ def test_resumed_run_equals_uninterrupted(tmp_path):
 
 
 def test_keyboard_interrupt_checkpoints_and_reraises(tmp_path):
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(TrainingInterrupted) as info:
         _run(tmp_path, 50, env=Corridor(interrupt_at=70))
     state = load_checkpoint(tmp_path / "checkpoint.pt")
     done = len(state["metrics"])
+    assert (info.value.checkpoint, info.value.episodes) == (tmp_path / "checkpoint.pt", done)
     assert done >= 1 and state["learner"]["counters"]["env_steps"] == 69
     assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == done
     rows = _run(tmp_path, done + 2, resume=True)
@@ -172,7 +180,8 @@ def test_existing_checkpoint_needs_resume(tmp_path):
         (lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]), "truncated or"),
         (lambda p: p.write_bytes(b"\x00garbage" * 100), "truncated or corrupted"),
         (lambda p: p.write_bytes(b""), "truncated or corrupted"),
-        (lambda p: save_checkpoint(p, {"format": "x"}), "missing entries"),
+        (lambda p: save_checkpoint(p, {"format": "x"}), "format 'x' is not"),
+        (lambda p: save_checkpoint(p, {"format": load_checkpoint(p)["format"]}), "missing entries"),
         (lambda p: p.unlink(), "does not exist"),
     ],
 )
@@ -201,3 +210,71 @@ def test_checkpoint_of_another_learner_or_seed(tmp_path):
 
 def test_rolling_mean():
     np.testing.assert_allclose(rolling_mean(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
+
+
+class Counter:
+    """Extra state for `train`: counts the episodes it saw, like a validating callback."""
+
+    def __init__(self) -> None:
+        self.seen = 0
+
+    def __call__(self, env: Corridor) -> dict[str, bool]:
+        self.seen += 1
+        return success(env)
+
+    def state_dict(self) -> dict[str, int]:
+        return {"seen": self.seen}
+
+    def load_state_dict(self, state: dict[str, int]) -> None:
+        self.seen = state["seen"]
+
+
+class Killed(BaseException):
+    """Stands for SIGKILL: nothing catches it."""
+
+
+def test_extra_state_is_checkpointed_with_the_learner(tmp_path, monkeypatch):
+    write_metrics = training_module._write_metrics
+
+    def killed_after_the_checkpoint(path, rows):
+        if len(rows) == 4:
+            raise Killed
+        write_metrics(path, rows)
+
+    def run(episodes: int, counter: Counter, resume: bool = False) -> list[dict]:
+        return train(Corridor(), DQNAgent(6, 2, CONFIG), episodes, out_dir=tmp_path,
+                     episode_info=counter, extra_state=counter, seed_env=seed_corridor, seed=5,
+                     checkpoint_every=2, resume=resume, progress=False)
+
+    monkeypatch.setattr(training_module, "_write_metrics", killed_after_the_checkpoint)
+    with pytest.raises(Killed):
+        run(8, Counter())
+    monkeypatch.undo()
+    assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == 2  # behind the checkpoint
+    counter = Counter()
+    rows = run(4, counter, resume=True)
+    assert len(rows) == 4 and counter.seen == 4  # restored with the checkpoint's 4 episodes
+    assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == 4  # and rewritten
+    with pytest.raises(CheckpointError, match="holds extra state, unlike this run"):
+        _run(tmp_path, 6, resume=True)
+
+
+def test_fewer_episodes_than_the_checkpoint_holds_are_refused(tmp_path):
+    _run(tmp_path, 4)
+    with pytest.raises(ValueError, match=r"asked for 2 episodes, but the checkpoint .* already "
+                                         r"holds 4; ask for at least 4"):
+        _run(tmp_path, 2, resume=True)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"episodes": 0}, "episodes must be an integer >= 1, got 0"),
+    ({"checkpoint_every": -5}, "checkpoint_every must be an integer >= 0, got -5"),
+    ({"checkpoint_every": 2.5}, "checkpoint_every must be an integer >= 0, got 2.5"),
+])
+def test_counts_out_of_range_are_refused(tmp_path, kwargs, message):
+    arguments = {"episodes": 2, **kwargs}
+    episodes = arguments.pop("episodes")
+    with pytest.raises(ValueError, match=re.escape(message)):
+        train(Corridor(), DQNAgent(6, 2, CONFIG), episodes, out_dir=tmp_path, progress=False,
+              **arguments)
+    assert list(tmp_path.iterdir()) == []

@@ -1,9 +1,15 @@
 """The method registry: the one list of methods, their budgets, configs and paper figures."""
 
+import hashlib
+import json
+import shutil
+
 import pytest
 
+from agents.policy import PolicyLoadError
 from usv_mujoco import cli
 from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.registry import METHODS, load_policy, paper_table
 
 
@@ -76,3 +82,69 @@ def test_every_shipped_method_loads_and_acts():
                        entry.action_mode)
         action = policy.act(env.reset().observation)
         env.step(action)
+
+
+# -- policies are verified on load ------------------------------------------------------------
+@pytest.fixture
+def policies(tmp_path):
+    """A copy of the shipped policies to damage."""
+    copy = tmp_path / "policies"
+    shutil.copytree(default_policies_dir(), copy)
+    return copy
+
+
+def test_shipped_policies_record_their_digests_and_the_ensemble_pins_its_sub_agents():
+    root = default_policies_dir()
+    digests = {}
+    for name in registry.TRAINABLE:
+        manifest = json.loads((root / name / "manifest.json").read_text())
+        digests[name] = hashlib.sha256((root / name / "q_network.pt").read_bytes()).hexdigest()
+        assert manifest["weights_sha256"] == digests[name]
+    ensemble = json.loads((root / "ensemble" / "manifest.json").read_text())
+    assert ensemble["sub_agent_sha256"] == {name: digests[name] for name in registry.SUB_AGENTS}
+
+
+def test_a_flipped_byte_fails_the_evaluation_in_one_line(policies, capsys):
+    weights = policies / "dueling_dqn" / "q_network.pt"
+    data = bytearray(weights.read_bytes())
+    data[len(data) // 2] ^= 0x01  # inside the weights: torch alone would load it
+    weights.write_bytes(bytes(data))
+    assert cli.main(["evaluate", "--methods", "dueling_dqn", "--episodes", "1", "--workers", "1",
+                     "--quiet", "--policies", str(policies)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"policy {policies / 'dueling_dqn'}: q_network.pt is damaged or was replaced" in err
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("obs_dim", None, "obs_dim is missing"),
+    ("hidden_sizes", None, "hidden_sizes is missing"),
+    ("hidden_sizes", ["32", 32, 16], "hidden_sizes must be a list of integers >= 1"),
+    ("obs_dim", 10**9, "more than q_network.pt"),
+])
+def test_a_bad_manifest_fails_the_evaluation_in_one_line(policies, capsys, field, value, message):
+    path = policies / "per_ddqn" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    if value is None:
+        del manifest[field]
+    else:
+        manifest[field] = value
+    path.write_text(json.dumps(manifest))
+    assert cli.main(["evaluate", "--methods", "per_ddqn", "--episodes", "1", "--workers", "1",
+                     "--quiet", "--policies", str(policies)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_the_ensemble_refuses_sub_agents_it_was_not_trained_with(policies):
+    from agents.policy import load_q_function, write_policy
+
+    directory = policies / "goal_approaching"
+    saved = load_q_function(directory)
+    weights = {k: v + 1e-3 for k, v in saved.network.state_dict().items()}
+    write_policy(directory, weights, saved.manifest)  # another, self-consistent sub-agent
+    assert load_policy("goal_approaching", policies) is not None
+    assert load_policy("linear_voting", policies) is not None  # voting pins nothing
+    with pytest.raises(PolicyLoadError, match=r"ensemble: was trained with a sub-agent "
+                                              r"goal_approaching whose weights have SHA-256"):
+        load_policy("ensemble", policies)

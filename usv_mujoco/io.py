@@ -1,4 +1,4 @@
-"""Files: atomic writes, output-path checks and JSON, for every writer in the package.
+"""Files: atomic writes, output-path checks, locked output directories and JSON.
 
 A write goes to a temporary file in the target's directory, is flushed and fsynced, and is then
 ``os.replace``-d over the target, so readers (and a run killed mid-write) only ever see the old
@@ -6,24 +6,39 @@ or the new file. Bad targets fail before any work with one clear error naming th
 ``FileNotFoundError`` for a missing directory, ``ValueError`` for a parent that is not a
 directory, a target that is a directory, or a place that cannot be written.
 
+A run that writes a whole directory (train, sweep, reproduce) holds its lock (`locked_directory`)
+so that a second run into the same directory fails at once instead of silently mixing its files
+with the first one's.
+
 `agents` keeps its own atomic writer for checkpoints: it is a library that never imports this
-package.
+package. Both name their temporary files alike, so `locked_directory` cleans up after either.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import re
 import secrets
-from collections.abc import Callable
+import shlex
+import sys
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+LOCK_NAME = ".usv-mujoco.lock"
+"""The lock file `locked_directory` holds in a directory while a run writes it."""
+_TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{16}\.tmp$")
+"""Names of the atomic writers' temporary files: ``.<target>.<16 hex digits>.tmp``."""
 
-def check_target(path: str | os.PathLike[str]) -> Path:
-    """``path`` as a `Path` if a file can be written there; raises a clear error otherwise."""
-    path = Path(path)
+
+class DirectoryInUseError(RuntimeError):
+    """Another live process holds the lock of an output directory."""
+
+
+def _check_place(path: Path) -> Path:
     parent = path.parent
     if not parent.exists():
         raise FileNotFoundError(f"cannot write {path}: directory {parent} does not exist")
@@ -36,9 +51,39 @@ def check_target(path: str | os.PathLike[str]) -> Path:
     return path
 
 
+def check_target(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a `Path` if a file can be written there; raises a clear error otherwise.
+
+    Besides the permissions it creates (and removes) a probe file next to ``path``: that is the
+    only test a read-only file system, or a place even root cannot write, cannot pass.
+    """
+    path = _check_place(Path(path))
+    probe = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except OSError as err:
+        raise ValueError(f"cannot write {path}: {err.strerror}") from None
+    probe.unlink()
+    return path
+
+
+def make_dir(path: str | os.PathLike[str]) -> Path:
+    """Create directory ``path`` (and its parents) if needed; a clear ValueError otherwise."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"cannot use {path} as a directory: it is a file")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        blocker = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+        reason = f"{blocker} is not a directory" if blocker else err.strerror
+        raise ValueError(f"cannot create directory {path}: {reason}") from None
+    return path
+
+
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
     """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
-    path = check_target(path)
+    path = _check_place(Path(path))
     tmp_path = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
     try:
         # os.open (unlike mkstemp, which forces 0600) lets the umask set the permissions.
@@ -92,3 +137,67 @@ def dumps(data: Any) -> str:
 def write_json(path: str | os.PathLike[str], data: Any) -> Path:
     """Write ``data`` as indented JSON, atomically; the directory must exist."""
     return atomic_write_text(path, dumps(data))
+
+
+@contextlib.contextmanager
+def locked_directory(path: str | os.PathLike[str], subdirs: Sequence[str] = ()) -> Iterator[Path]:
+    """Create directory ``path`` and hold its lock while the block runs.
+
+    The lock is an exclusive ``flock`` on ``path/.usv-mujoco.lock``, which records the holder's
+    pid and command for the `DirectoryInUseError` a second writer gets at once. The kernel
+    drops an flock when its process dies, even by SIGKILL, so a lock file left by a dead run
+    never blocks: the next run takes it over. While the lock is held no other run writes here,
+    so temporary files of writes killed earlier (in ``path`` and its ``subdirs``) are removed.
+    POSIX only (``fcntl``); on network file systems the lock is as good as their ``flock``.
+    """
+    path = make_dir(path)
+    lock = path / LOCK_NAME
+    fd = _acquire(lock)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}: {shlex.join(sys.argv)}\n".encode())
+        for folder in (path, *(path / name for name in subdirs)):
+            _remove_temporaries(folder)
+        yield path
+    finally:
+        lock.unlink(missing_ok=True)  # still holding it: see _acquire for why this is safe
+        os.close(fd)
+
+
+def _acquire(lock: Path) -> int:
+    """A descriptor of the file at ``lock``, exclusively flocked; DirectoryInUseError if held."""
+    import fcntl
+
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as err:
+            raise ValueError(f"cannot write in {lock.parent}: {err.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+            os.close(fd)
+            raise DirectoryInUseError(
+                f"{lock.parent} is in use by another run ({holder or 'pid unknown: starting'});"
+                " wait for it to finish or use another output directory"
+            ) from None
+        # The previous holder unlinks the file before it unlocks; if that happened between our
+        # open and our flock, we hold a file nobody else can see: retry with the current one.
+        with contextlib.suppress(FileNotFoundError):
+            if os.stat(lock).st_ino == os.fstat(fd).st_ino:
+                return fd
+        os.close(fd)
+
+
+def _remove_temporaries(folder: Path) -> list[Path]:
+    """Delete the atomic writers' leftover temporary files in ``folder``; returns them.
+
+    Only safe while no writer is at work there (the caller holds `locked_directory`).
+    """
+    if not folder.is_dir():
+        return []
+    removed = [p for p in folder.iterdir() if _TEMPORARY.match(p.name) and p.is_file()]
+    for leftover in removed:
+        leftover.unlink(missing_ok=True)
+    return removed

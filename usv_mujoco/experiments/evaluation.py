@@ -22,7 +22,7 @@ import numpy as np
 from usv_mujoco import suite
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import check_workers, run_jobs
-from usv_mujoco.experiments.rollout import evaluation_seed, make_env, run_episode
+from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_env, run_episode
 from usv_mujoco.experiments.statistics import wilson_interval
 
 RATE_METRICS = ("success_rate", "goal_rate", "avoidance_rate")
@@ -147,6 +147,7 @@ def evaluate(
     check_fits(methods, check_task(task))
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    check_seed(seed)
     workers = check_workers(workers)
     policies = None if policies_dir is None else str(policies_dir)
     task_kwargs = dict(task_kwargs or {})

@@ -21,6 +21,10 @@ from usv_mujoco.suite import scene
 from usv_mujoco.vessel.model import assets_dir
 from usv_mujoco.vessel.params import VesselParams
 
+SUB_AGENT_DIGESTS = "sub_agent_sha256"
+"""Manifest field of a method with sub-agents: the weights digest of each one it was trained
+with, by method name; loading it with any other sub-agent is refused."""
+
 
 def default_policies_dir() -> Path:
     """The shipped policies, under ``assets/policies``."""
@@ -45,6 +49,10 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
     """The saved Q-function of a trained method with its view, checked against the suite."""
     from agents.policy import PolicyLoadError, load_q_function
 
+    if not context.policies_dir.is_dir():
+        if context.policies_dir.exists():
+            raise ValueError(f"policies directory {context.policies_dir} is not a directory")
+        raise FileNotFoundError(f"policies directory {context.policies_dir} does not exist")
     directory = context.policies_dir / method.name
     view = scene_view(method.scene)
     q = load_q_function(directory)
@@ -84,11 +92,32 @@ def greedy_q(method: Any, context: LoadContext):
 
 
 def ensemble(method: Any, context: LoadContext):
-    """The main agent over its sub-agents."""
+    """The main agent over the sub-agents it was trained with (their digests are pinned)."""
     from agents.ensemble import EnsembleAgent
 
     main, view = load_q(method, context)
-    return EnsembleAgent(main, *sub_agents(method, context), view)
+    subs, sub_views = sub_agents(method, context)
+    _check_pins(method, context, main.manifest, subs)
+    return EnsembleAgent(main, subs, sub_views, view)
+
+
+def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],
+                subs: list[Any]) -> None:
+    """Raise PolicyLoadError unless ``subs`` are the sub-agents the manifest pins."""
+    from agents.policy import DIGEST, PolicyLoadError
+
+    directory = context.policies_dir / method.name
+    pins = manifest.get(SUB_AGENT_DIGESTS)
+    if not isinstance(pins, dict):
+        raise PolicyLoadError(directory, f"manifest.json has no {SUB_AGENT_DIGESTS} pinning "
+                                         f"the sub-agents {list(method.uses)} it was trained with")
+    for name, sub in zip(method.uses, subs, strict=True):
+        if pins.get(name) != sub.manifest[DIGEST]:
+            raise PolicyLoadError(
+                directory, f"was trained with a sub-agent {name} whose weights have SHA-256 "
+                           f"{pins.get(name)}, but {context.policies_dir / name} has "
+                           f"{sub.manifest[DIGEST]}: retrain it or restore that sub-agent"
+            )
 
 
 def voting(rule: str) -> Callable[[Any, LoadContext], Any]:

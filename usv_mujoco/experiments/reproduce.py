@@ -21,9 +21,9 @@ from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.report import report_markdown
-from usv_mujoco.experiments.rollout import evaluation_seed
+from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
 from usv_mujoco.experiments.training import train_into
-from usv_mujoco.io import atomic_write_text, write_json
+from usv_mujoco.io import atomic_write_text, locked_directory, write_json
 
 VARIANTS = tuple(task for _, task in suite.BEYOND_PAPER)
 """The beyond-the-paper variants of the main scene: ocean current, noisy sensing."""
@@ -185,9 +185,20 @@ def _replays(config: ReproduceConfig, pieces: Pieces, policies: Path,
 
 
 def run(config: ReproduceConfig) -> Path:
-    """Run every piece (reusing finished ones) and write ``report.md``; returns its path."""
+    """Run every piece (reusing finished ones) and write ``report.md``; returns its path.
+
+    The run holds the lock of ``config.out`` (`locked_directory`): a second reproduction into
+    the same directory fails at once.
+    """
+    check_seed(config.seed)
+    if config.replays < 0:
+        raise ValueError(f"replays must be >= 0, got {config.replays}")
+    with locked_directory(config.out, subdirs=("replays",)):
+        return _run(config)
+
+
+def _run(config: ReproduceConfig) -> Path:
     out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
     pieces = Pieces(out / "pieces.json")
     policies = _train_all(config, pieces) if config.train else default_policies_dir()
     fingerprint = _policy_fingerprint(policies)

@@ -15,6 +15,17 @@ import numpy as np
 
 from usv_mujoco import suite
 
+SEED_MAX = 2**32 - 1
+"""Largest run seed: the suite seeds numpy's ``RandomState``, which takes 0 .. 2**32 - 1."""
+
+
+def check_seed(seed: int, name: str = "seed") -> int:
+    """``seed`` if it is an integer in 0 .. `SEED_MAX`; else ValueError naming ``name``."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"{name} must be an integer from 0 to {SEED_MAX} (2**32 - 1), "
+                         f"got {seed!r}")
+    return seed
+
 
 def evaluation_seed(seed: int, episode: int) -> int:
     """Scene seed of evaluation episode ``episode`` of an evaluation seeded ``seed``."""

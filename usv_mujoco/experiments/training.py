@@ -3,7 +3,9 @@
 DQN's greedy performance wanders during training, so every budget/16 episodes the greedy
 policy is validated on `VALIDATION_EPISODES` held-out scenes (`rollout.validation_seed`,
 never the evaluation scenes); the best-validated network is the method's policy, written to
-``out_dir/policy`` with a manifest of its provenance.
+``out_dir/policy`` with a manifest of its provenance (an ensemble's pins the digests of the
+sub-agents it was trained with). The checkpoint holds the record of the best policy, so a
+resumed run ships the policy of the checkpoint's own history (`_BestPolicyKeeper`).
 """
 
 from __future__ import annotations
@@ -22,9 +24,15 @@ import numpy as np
 
 from usv_mujoco import __version__
 from usv_mujoco.experiments import loaders, registry
-from usv_mujoco.experiments.rollout import make_env, reseed_env, run_episode, validation_seed
+from usv_mujoco.experiments.rollout import (
+    check_seed,
+    make_env,
+    reseed_env,
+    run_episode,
+    validation_seed,
+)
 from usv_mujoco.experiments.views import VIEW_NAME, scene_view
-from usv_mujoco.io import atomic_write_text
+from usv_mujoco.io import atomic_write_text, locked_directory
 from usv_mujoco.vessel.params import VesselParams
 
 VALIDATION_EPISODES = 100
@@ -55,17 +63,35 @@ class _Greedy:
 
 
 class _BestPolicyKeeper:
-    """Per-episode metrics; every ``every`` episodes a greedy validation, keeping the best."""
+    """Per-episode metrics; every ``every`` episodes a greedy validation, keeping the best.
 
-    def __init__(self, act, env, seed: int, every: int, out: Path, learner, manifest,
-                 start_episode: int, total: int, resume: bool, episodes: int) -> None:
+    Its record (episodes seen; the best network's weights and manifest) is the training run's
+    ``extra_state``: it is checkpointed with the learner and the metrics, so a resumed run
+    continues from the record of the checkpoint's episodes, whatever a kill left in ``out``;
+    restoring it rewrites ``out`` (the policy directory) from it.
+    """
+
+    def __init__(self, act, env, seed: int, every: int, total: int, out: Path, learner,
+                 manifest: dict[str, Any], validation_episodes: int) -> None:
         self.policy, self.env, self.seed, self.every, self.out = _Greedy(act), env, seed, every, out
-        self.validation_episodes = episodes
-        self.learner, self.manifest = learner, manifest
-        self.episode, self.total = start_episode, total
-        saved = out / "manifest.json"
-        resumed = resume and start_episode > 0 and saved.exists()
-        self.best = json.loads(saved.read_text())["validation_success"] if resumed else -1.0
+        self.total, self.learner, self.manifest = total, learner, manifest
+        self.validation_episodes = validation_episodes
+        self.record: dict[str, Any] = {"episode": 0, "best": None}
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.record
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.record = {"episode": int(state["episode"]), "best": state["best"]}
+        if self.record["best"] is None:  # no validation yet: any policy there is from a lost run
+            shutil.rmtree(self.out, ignore_errors=True)
+        else:
+            self._write(self.record["best"])
+
+    def _write(self, best: dict[str, Any]) -> None:
+        from agents.policy import write_policy
+
+        write_policy(self.out, best["weights"], best["manifest"])
 
     def validate(self) -> float:
         wins = 0
@@ -75,24 +101,26 @@ class _BestPolicyKeeper:
         return wins / self.validation_episodes
 
     def __call__(self, env) -> dict[str, Any]:
-        from agents.policy import save_policy
+        from agents.policy import policy_manifest
 
         info = episode_info(env)
-        self.episode += 1
-        if self.episode % self.every == 0 or self.episode == self.total:
+        episode, best = self.record["episode"] + 1, self.record["best"]
+        if episode % self.every == 0 or episode == self.total:
             score = self.validate()
             info["validation_success"] = score
-            if score > self.best:
-                self.best = score
-                save_policy(self.out, self.learner, {
-                    **self.manifest, "validation_success": score,
-                    "validation_episode": self.episode,
+            if best is None or score > best["manifest"]["validation_success"]:
+                weights = {k: v.clone() for k, v in self.learner.online.state_dict().items()}
+                best = {"weights": weights, "manifest": policy_manifest(self.learner, {
+                    **self.manifest, "validation_success": score, "validation_episode": episode,
                     "validation_episodes": self.validation_episodes,
-                })
+                })}
+                self._write(best)
+        self.record = {"episode": episode, "best": best}  # one assignment: old or new, never half
         return info
 
 
-def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | None):
+def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | None,
+              sub_digests: dict[str, str]) -> dict[str, Any]:
     manifest = {
         "method": entry.name,
         "task": entry.training.task,
@@ -105,19 +133,21 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | N
     }
     if entry.uses:
         manifest["sub_agents"] = dict(zip(entry.choice_names, entry.uses, strict=True))
+        manifest[loaders.SUB_AGENT_DIGESTS] = sub_digests
     return manifest
 
 
 def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir):
-    """(learner, act for validation, train() kwargs) for the method's learner."""
+    """(learner, act for validation, train() kwargs, sub-agents' weight digests) of a method."""
     from agents.dqn import DQNAgent
     from agents.ensemble import EnsembleAgent
+    from agents.policy import DIGEST
 
     config = dataclasses.replace(entry.training.config, seed=seed)
     view = scene_view(entry.scene)
     if not entry.uses:
         learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
-        return learner, (lambda obs: learner.act(view(obs))), {}
+        return learner, (lambda obs: learner.act(view(obs))), {}, {}
     context = loaders.LoadContext(
         Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
         VesselParams.preset(), registry.METHODS,
@@ -125,7 +155,8 @@ def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir)
     subs, sub_views = loaders.sub_agents(entry, context)
     learner = DQNAgent(obs_dim, len(subs), config)
     ensemble = EnsembleAgent(learner, subs, sub_views, view)
-    return learner, ensemble.act, {"act": ensemble.explore_act}
+    digests = {name: q.manifest[DIGEST] for name, q in zip(entry.uses, subs, strict=True)}
+    return learner, ensemble.act, {"act": ensemble.explore_act}, digests
 
 
 def train_method(
@@ -147,7 +178,8 @@ def train_method(
 
     ``validation_episodes`` (default `VALIDATION_EPISODES`) greedy episodes score each check.
     ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). A method that uses
-    sub-agents loads them from ``policies_dir`` (default: the shipped ones).
+    sub-agents loads them from ``policies_dir`` (default: the shipped ones). Every input is
+    checked before ``out_dir`` is created; the run holds its lock (`locked_directory`).
     Returns the manifest written with the policy.
     """
     import torch
@@ -155,35 +187,39 @@ def train_method(
     from agents.training import train
 
     entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0])
-    episodes = entry.training.episodes if episodes is None else int(episodes)
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    validate_every = validate_every or max(1, episodes // 16)
+    episodes = entry.training.episodes if episodes is None else episodes
     n_validation = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
-    if n_validation < 1:
-        raise ValueError(f"validation_episodes must be >= 1, got {n_validation}")
+    _check_counts(episodes=(episodes, 1), validation_episodes=(n_validation, 1),
+                  checkpoint_every=(checkpoint_every, 0))
+    check_seed(seed)
+    validate_every = validate_every or max(1, episodes // 16)
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     task_kwargs = dict(task_kwargs or {})
     env = make_env(entry.training.task, seed, **task_kwargs)
     view = scene_view(entry.scene)
-    learner, act, train_kwargs = _learner(entry, env, view.size(env.observation_spec()), seed,
-                                          policies_dir)
-    manifest = _manifest(entry, episodes, seed, command)
-    done = 0
-    if resume and (out_dir / "metrics.csv").exists() and (out_dir / "checkpoint.pt").exists():
-        done = len((out_dir / "metrics.csv").read_text().strip().splitlines()) - 1
+    learner, act, train_kwargs, digests = _learner(entry, env, view.size(env.observation_spec()),
+                                                   seed, policies_dir)
+    manifest = _manifest(entry, episodes, seed, command, digests)
     validation_env = make_env(entry.training.task, 0,
                               **{**task_kwargs, "terminate_on_collision": False})
-    keeper = _BestPolicyKeeper(act, validation_env, seed, validate_every, out_dir / "policy",
-                               learner, manifest, done, episodes, resume, n_validation)
+    keeper = _BestPolicyKeeper(act, validation_env, seed, validate_every, episodes,
+                               out_dir / "policy", learner, manifest, n_validation)
     start = time.perf_counter()
-    rows = train(env, learner, episodes, out_dir=out_dir, flatten=view, seed_env=reseed_env,
-                 seed=seed, resume=resume, progress=progress, checkpoint_every=checkpoint_every,
-                 episode_info=keeper, **train_kwargs)
-    return _finish_manifest(out_dir, rows, manifest["training_command"], start)
+    with locked_directory(out_dir, subdirs=("policy",)):
+        rows = train(env, learner, episodes, out_dir=out_dir, flatten=view, seed_env=reseed_env,
+                     seed=seed, resume=resume, progress=progress,
+                     checkpoint_every=checkpoint_every, episode_info=keeper, extra_state=keeper,
+                     **train_kwargs)
+        return _finish_manifest(out_dir, rows, manifest["training_command"], start)
+
+
+def _check_counts(**counts: tuple[Any, int]) -> None:
+    """Raise ValueError unless every ``name=(value, low)`` is an integer >= low."""
+    for name, (value, low) in counts.items():
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
 
 
 def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:

@@ -19,7 +19,7 @@ from usv_mujoco.experiments.sweeps.jobs import PointJob, policy_digests, run_poi
 from usv_mujoco.experiments.sweeps.plots import plot_png
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 from usv_mujoco.experiments.sweeps.tables import csv_text, result_rows
-from usv_mujoco.io import atomic_write_bytes, atomic_write_text, dumps
+from usv_mujoco.io import atomic_write_bytes, atomic_write_text, dumps, locked_directory, make_dir
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +58,8 @@ def run_sweep(
 
     Output: ``points/<point>.json`` (one per point, as it completes), ``results.csv``,
     ``results.json`` and ``results.png``. Raises ValueError when ``out_dir`` holds a point of
-    a different sweep under the same name.
+    a different sweep under the same name. The sweep holds the lock of ``out_dir``
+    (`locked_directory`): a second sweep into the same directory fails at once.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
@@ -68,10 +69,13 @@ def run_sweep(
     if spec.study == "robustness" and not spec.retrain:
         for method in spec.methods:  # fail once, here, on missing or mismatched policies
             registry.load_policy(method, spec.policies_dir, seed=spec.seed)
-    out_dir = Path(out_dir).resolve()
-    points_dir = out_dir / "points"
-    points_dir.mkdir(parents=True, exist_ok=True)
+    with locked_directory(Path(out_dir).resolve(), subdirs=("points",)) as locked:
+        return _run_points(spec, locked, backend, workers, ray_address, progress)
 
+
+def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
+                ray_address: str | None, progress: bool) -> SweepResult:
+    points_dir = make_dir(out_dir / "points")
     digests = policy_digests(spec)
     expected = {}
     for point in spec.points():

@@ -22,6 +22,7 @@ from typing import Any
 
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.evaluation import check_task
+from usv_mujoco.experiments.rollout import check_seed
 from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis, Point, axis_error, expand
 from usv_mujoco.vessel.params import VesselParams
 
@@ -63,6 +64,7 @@ class SweepSpec:
         object.__setattr__(self, "methods", tuple(self.methods))
         if self.study not in STUDIES:
             raise ValueError(f"unknown study {self.study!r}; valid studies: {list(STUDIES)}")
+        check_seed(self.seed)
         if not self.axes:
             raise axis_error("give at least one axis")
         base = self.base
