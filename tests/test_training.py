@@ -1,13 +1,23 @@
 """Training a method through the CLI, resuming it, and loading what it trained."""
 
 import json
+import os
+import shlex
 import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import pytest
+import torch
 
+from agents.checkpoint import load_checkpoint
 from usv_mujoco import cli, suite
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.io import locked_directory
 
 
 def test_missing_policies_give_a_clear_error(tmp_path, capsys):
@@ -54,3 +64,158 @@ def test_training_is_deterministic(tmp_path):
         for r in ("a", "b")
     ]
     assert strip[0] == strip[1]
+
+
+# -- kills, signals, concurrent runs ------------------------------------------------------------
+GA = ["train", "--method", "goal_approaching", "--episodes", "16", "--seed", "3", "--quiet",
+      "--checkpoint-every", "1", "--validation-episodes", "3"]
+"""A short run whose greedy validations vary (its best policy comes late, at episode 13)."""
+POLICY_FIELDS = ("validation_episode", "validation_success", "weights_sha256", "env_steps",
+                 "gradient_updates", "episodes", "final_training_success")
+
+
+class Killed(BaseException):
+    """Stands for SIGKILL: nothing in the program catches it, nothing is saved on the way out."""
+
+
+def _metrics(out) -> list[list[str]]:
+    """metrics.csv without its wall-time column (the one thing a resumed run may change)."""
+    rows = [row.split(",") for row in (out / "metrics.csv").read_text().splitlines()]
+    keep = [i for i, name in enumerate(rows[0]) if name != "wall_time_s"]
+    return [[row[i] for i in keep] for row in rows]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("uninterrupted") / "run"
+    assert cli.main([*GA, "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize("killed_after", [1, 8])
+def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
+        tmp_path, monkeypatch, uninterrupted, killed_after):
+    from agents import training as agents_training
+
+    write_metrics = agents_training._write_metrics
+    checkpoints = []
+
+    def killed_after_the_checkpoint(path, rows):
+        checkpoints.append(len(rows))
+        if len(checkpoints) == killed_after:
+            raise Killed  # checkpoint.pt holds this episode, metrics.csv does not
+        write_metrics(path, rows)
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(agents_training, "_write_metrics", killed_after_the_checkpoint)
+    with pytest.raises(Killed):
+        cli.main([*GA, "--out", str(out)])
+    monkeypatch.undo()
+    assert len(load_checkpoint(out / "checkpoint.pt")["metrics"]) == killed_after
+    assert cli.main([*GA, "--out", str(out), "--resume"]) == 0
+    assert _metrics(out) == _metrics(uninterrupted)
+    shipped, expected = (json.loads((o / "policy" / "manifest.json").read_text())
+                         for o in (out, uninterrupted))
+    assert {k: shipped[k] for k in POLICY_FIELDS} == {k: expected[k] for k in POLICY_FIELDS}
+    assert shipped["validation_episode"] == 13 and shipped["validation_success"] > 0.5
+    assert (out / "policy" / "q_network.pt").read_bytes() == \
+        (uninterrupted / "policy" / "q_network.pt").read_bytes()
+
+
+@pytest.mark.parametrize(("signum", "status"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_checkpoints_and_says_how_to_resume(tmp_path, signum, status):
+    out = tmp_path / "run"
+    script = textwrap.dedent(f"""
+        import os, sys
+        from usv_mujoco import cli
+        from usv_mujoco.experiments import training
+
+        episodes = []
+        metrics = training.episode_info
+
+        def metrics_then_signal(env):  # the signal arrives in the third episode
+            episodes.append(env)
+            if len(episodes) == 3:
+                os.kill(os.getpid(), {int(signum)})
+            return metrics(env)
+
+        training.episode_info = metrics_then_signal
+        sys.exit(cli.main(sys.argv[1:]))
+    """)
+    argv = [*GA, "--out", str(out)]
+    run = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True,
+                         timeout=300)
+    resume = shlex.join(["usv-mujoco", *argv, "--resume"])
+    assert run.stderr == (f"usv-mujoco train: interrupted by {signal.Signals(signum).name}; "
+                          f"checkpoint saved: {out / 'checkpoint.pt'} (2 episodes done); "
+                          f"resume with: {resume}\n")
+    assert run.returncode == status
+    assert len(load_checkpoint(out / "checkpoint.pt")["metrics"]) == 2
+    assert cli.main(shlex.split(resume)[1:]) == 0
+    assert len(_metrics(out)) == 1 + 16
+
+
+def test_a_second_run_into_the_same_out_is_refused(tmp_path, capsys):
+    with locked_directory(tmp_path / "run"):  # a first run, still going
+        assert cli.main([*GA, "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"run is in use by another run (pid {os.getpid()}: " in err
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()
+
+
+def test_leftovers_need_resume_and_fewer_episodes_than_done_are_refused(tmp_path, capsys):
+    out = tmp_path / "run"
+    base = ["train", "--method", "goal_approaching", "--seed", "1", "--quiet",
+            "--validation-episodes", "1", "--out", str(out)]
+    assert cli.main([*base, "--episodes", "4"]) == 0
+    capsys.readouterr()
+    assert cli.main([*base, "--episodes", "8"]) == 2
+    assert capsys.readouterr().err == (
+        f"usv-mujoco train: error: {out / 'checkpoint.pt'} exists: pass --resume to continue "
+        "that run, or use another --out\n")
+    assert cli.main([*base, "--episodes", "3", "--resume"]) == 2
+    assert capsys.readouterr().err == (
+        f"usv-mujoco train: error: asked for 3 episodes, but the checkpoint "
+        f"{out / 'checkpoint.pt'} already holds 4; ask for at least 4\n")
+
+
+def test_a_killed_write_leaves_nothing_behind_after_the_next_run(tmp_path):
+    out = tmp_path / "run"
+    base = ["train", "--method", "goal_approaching", "--seed", "1", "--quiet",
+            "--validation-episodes", "1", "--out", str(out)]
+    assert cli.main([*base, "--episodes", "2"]) == 0
+    leftovers = [out / ".checkpoint.pt.0123456789abcdef.tmp",
+                 out / "policy" / ".q_network.pt.0123456789abcdef.tmp"]
+    for leftover in leftovers:
+        leftover.write_bytes(b"half a checkpoint")
+    assert cli.main([*base, "--episodes", "3", "--resume"]) == 0
+    assert not any(p.exists() for p in leftovers)
+    assert sorted(p.name for p in out.iterdir()) == [
+        "checkpoint.pt", "learning_curve.png", "metrics.csv", "policy"]
+
+
+def test_a_malicious_checkpoint_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, ("echo owned",))
+
+    torch.save({"format": Payload()}, out / "checkpoint.pt")
+    assert cli.main([*GA, "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "weights_only" not in err and "truncated" not in err
+    assert f"checkpoint {out / 'checkpoint.pt'}: holds a pickled" in err and "refused" in err
+
+
+def test_bad_out_places_are_one_line(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    places = [(tmp_path / "file" / "sub", "file is not a directory")]
+    if sys.platform.startswith("linux"):  # sysfs refuses new folders, even to root
+        places.append((Path("/sys/usv-mujoco-test"), "cannot create directory"))
+    for place, message in places:
+        assert cli.main([*GA, "--out", str(place)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err and str(place) in err

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from usv_mujoco.cli.common import comma_list, default_workers
+from usv_mujoco.cli.common import SEED, check_args, comma_list, default_workers
 from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS
 
 
@@ -14,7 +13,7 @@ def add_parser(commands) -> None:
     evaluate.add_argument("--methods", type=comma_list, default=list(PAPER_METHODS),
                           help=f"comma-separated, from {','.join(METHODS)}")
     evaluate.add_argument("--episodes", type=int, default=1000)
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", type=int, default=0, help=f"0 to {SEED[1]}")
     evaluate.add_argument("--task", default="path_planning", help="any usv suite task")
     evaluate.add_argument("--json", default=None, help="write the report to this JSON file")
     evaluate.add_argument("--policies", default=None, help="policy directory (default: shipped)")
@@ -24,16 +23,18 @@ def add_parser(commands) -> None:
                           help="also write HTML replays of the first K episodes per method")
     evaluate.add_argument("--replay-dir", default="replays", help="where replays go")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
-    evaluate.set_defaults(run=run)
+    evaluate.set_defaults(run=run, interrupted=interrupted)
 
 
 def run(args: argparse.Namespace) -> int:
     from usv_mujoco.experiments.evaluation import evaluate, format_table
     from usv_mujoco.experiments.rollout import evaluation_seed
-    from usv_mujoco.io import check_target, write_json
+    from usv_mujoco.io import check_target, make_dir, write_json
 
+    check_args(args, seed=SEED, episodes=(1, None), workers=(1, None), replays=(0, None))
     if args.json:
         check_target(args.json)  # fail before the evaluation, not after it
+    replay_dir = make_dir(args.replay_dir) if args.replays else None
     report, _ = evaluate(
         args.methods,
         episodes=args.episodes,
@@ -46,15 +47,18 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(report))
     if args.json:
         write_json(args.json, report)
-    if args.replays:
+    if replay_dir is not None:
         from usv_mujoco.experiments.replays import replay_to_html
 
-        out = Path(args.replay_dir)
-        out.mkdir(parents=True, exist_ok=True)
         for method in args.methods:
             for i in range(args.replays):
-                path = out / f"{args.task}_{method}_episode{i}.html"
+                path = replay_dir / f"{args.task}_{method}_episode{i}.html"
                 replay_to_html(method, args.task, evaluation_seed(args.seed, i), path,
                                args.policies)
                 print(f"replay: {path}")
     return 0
+
+
+def interrupted(args: argparse.Namespace, interrupt: BaseException) -> str:
+    """Evaluations are short and deterministic: they are rerun, not resumed."""
+    return "evaluations are not resumed: rerun the command to evaluate again"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from usv_mujoco.cli.common import SEED, check_args
 from usv_mujoco.experiments.registry import METHODS
 
 
@@ -20,22 +21,28 @@ def add_parser(commands) -> None:
     replay.add_argument("--save-npz", default=None, help="also save the recording here")
     replay.add_argument("--from", dest="from_npz", default=None,
                         help="render a saved .npz recording instead of playing an episode")
-    replay.set_defaults(run=run)
+    replay.set_defaults(run=run, interrupted=lambda args, exc: "rerun it to write the replay")
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.replays import replay_to_html
+    from usv_mujoco.experiments.replays import play_and_record
     from usv_mujoco.experiments.rollout import evaluation_seed
-    from usv_mujoco.render import html_from_npz
+    from usv_mujoco.io import check_target
+    from usv_mujoco.render import html_from_npz, write_html
 
+    check_args(args, seed=SEED, episode=(0, None))
+    for target in (args.out, args.save_npz):  # both, before anything is written
+        if target:
+            check_target(target)
     if args.from_npz:
         path = html_from_npz(args.from_npz, args.out)
         print(f"replay: {path}")
         return 0
     if not args.method:
         raise ValueError("give --method (or --from a saved .npz recording)")
-    scene_seed = evaluation_seed(args.seed, args.episode)
-    recording = replay_to_html(args.method, args.task, scene_seed, args.out, args.policies)
+    recording = play_and_record(args.method, args.task, evaluation_seed(args.seed, args.episode),
+                                args.policies)
+    write_html(recording, args.out)
     if args.save_npz:
         recording.save_npz(args.save_npz)
     outcome = "success" if recording.flags.get("success") else "no success"

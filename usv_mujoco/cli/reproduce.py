@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 from pathlib import Path
 
-from usv_mujoco.cli.common import default_workers
+from usv_mujoco.cli.common import SEED, check_args, default_workers
 
 
 def add_parser(commands) -> None:
@@ -21,20 +22,21 @@ def add_parser(commands) -> None:
                            help="with --train: episodes per method (default: the paper's)")
     reproduce.add_argument("--validation-episodes", type=int, default=None,
                            help="with --train: greedy episodes per validation check")
-    reproduce.add_argument("--seed", type=int, default=0)
+    reproduce.add_argument("--seed", type=int, default=0, help=f"0 to {SEED[1]}")
     reproduce.add_argument("--workers", type=int, default=default_workers())
     reproduce.add_argument("--replays", type=int, default=1,
                            help="HTML replays of the first K episodes per method")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
-    reproduce.set_defaults(run=run)
+    reproduce.set_defaults(run=run, interrupted=interrupted)
 
 
 def run(args: argparse.Namespace) -> int:
     from usv_mujoco.experiments.reproduce import ReproduceConfig, command_line
     from usv_mujoco.experiments.reproduce import run as reproduce
 
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    check_args(args, seed=SEED, episodes=(1, None), variant_episodes=(1, None),
+               train_episodes=(1, None), validation_episodes=(1, None), workers=(1, None),
+               replays=(0, None))
     report = reproduce(ReproduceConfig(
         out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
         seed=args.seed, train=args.train, train_episodes=args.train_episodes,
@@ -43,3 +45,9 @@ def run(args: argparse.Namespace) -> int:
     ))
     print(f"report: {report}")
     return 0
+
+
+def interrupted(args: argparse.Namespace, interrupt: BaseException) -> str:
+    """Finished pieces (and training checkpoints) are reused by a rerun."""
+    return (f"finished pieces in {args.out} are kept (training resumes from its checkpoints); "
+            f"rerun the same command to continue: {shlex.join(['usv-mujoco', *args.argv])}")

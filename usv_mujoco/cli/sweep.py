@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 
-from usv_mujoco.cli.common import comma_list
+from usv_mujoco.cli.common import SEED, check_args, comma_list
 from usv_mujoco.experiments.backends import BACKENDS
 from usv_mujoco.experiments.sweeps.spec import STUDIES
 from usv_mujoco.vessel.params import VesselParams
@@ -25,7 +26,7 @@ def add_parser(commands) -> None:
     parser.add_argument("--methods", type=comma_list, default=None,
                         help="comma-separated methods (robustness; default: ensemble)")
     parser.add_argument("--episodes", type=int, default=200, help="episodes per method and point")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help=f"0 to {SEED[1]}")
     parser.add_argument("--task", default="path_planning", help="suite task (robustness)")
     parser.add_argument("--out", required=True, help="sweep directory (points/, results.*)")
     parser.add_argument("--backend", choices=BACKENDS, default="local")
@@ -42,7 +43,7 @@ def add_parser(commands) -> None:
     parser.add_argument("--policies", default=None,
                         help="policies trained on the base vessel (default: shipped)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, interrupted=interrupted)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     """
     from usv_mujoco.experiments.sweeps import SweepSpec, format_table, run_sweep
 
+    check_args(args, seed=SEED, episodes=(1, None), workers=(1, None),
+               retrain_episodes=(1, None))
     if args.study == "maneuvering" and args.methods is not None:
         raise ValueError("the maneuvering study evaluates no methods; drop --methods")
     spec = SweepSpec(
@@ -71,3 +74,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"usv-mujoco sweep: point {point.label} failed: {record['error']}",
                   file=sys.stderr)
     return 1 if result.failed else 0
+
+
+def interrupted(args: argparse.Namespace, interrupt: BaseException) -> str:
+    """Finished points are stored one file each; a rerun computes only the others."""
+    return (f"finished points are stored in {args.out}/points; rerun the same command to "
+            f"compute the rest: {shlex.join(['usv-mujoco', *args.argv])}")
