@@ -1,12 +1,17 @@
 <mujoco model="usv arena">
   <!-- The path-planning arena: the vessel scene plus the goal region and three moving
-       obstacles. Obstacles and goal are mocap bodies placed by the task; obstacle geoms collide
-       with the hull (conaffinity 1 meets the hull's contype 1) but not with each other. -->
+       obstacles. Obstacles and goal are mocap bodies placed by the task. Each obstacle is drawn
+       as a cylinder and collides as a sphere of the same radius at the waterline (a circle in
+       the plane, collided in closed form), with the hull (conaffinity 1 meets the hull's
+       contype 1) but not with other obstacles. -->
   <include file="scene.xml"/>
 
   <default>
     <default class="obstacle">
-      <geom type="cylinder" size="0.5 0.15" contype="2" conaffinity="1" material="obstacle"/>
+      <geom type="cylinder" size="0.5 0.15" contype="0" conaffinity="0" material="obstacle"/>
+      <default class="obstacle_collision">
+        <geom type="sphere" size="0.5" contype="2" conaffinity="1" group="3"/>
+      </default>
     </default>
   </default>
 
@@ -21,12 +26,15 @@
     </body>
     <body name="obstacle_0" mocap="true" pos="0 6 0">
       <geom name="obstacle_0" class="obstacle"/>
+      <geom name="obstacle_0_collision" class="obstacle_collision"/>
     </body>
     <body name="obstacle_1" mocap="true" pos="5 5 0">
       <geom name="obstacle_1" class="obstacle"/>
+      <geom name="obstacle_1_collision" class="obstacle_collision"/>
     </body>
     <body name="obstacle_2" mocap="true" pos="-5 5 0">
       <geom name="obstacle_2" class="obstacle"/>
+      <geom name="obstacle_2_collision" class="obstacle_collision"/>
     </body>
   </worldbody>
 </mujoco>

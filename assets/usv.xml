@@ -23,7 +23,9 @@
         <geom type="mesh" contype="0" conaffinity="0" group="2" density="0" material="usv_hull"/>
       </default>
       <default class="usv_collision">
-        <geom type="cylinder" group="3" contype="1" conaffinity="2" density="0" rgba="1 0.5 0 0.25"/>
+        <!-- A sphere at the waterline: in the plane it is the hull's collision circle, and
+             MuJoCo collides spheres in closed form (exact, the same wherever the arena sits). -->
+        <geom type="sphere" group="3" contype="1" conaffinity="2" density="0" rgba="1 0.5 0 0.25"/>
       </default>
       <default class="usv_thruster">
         <general dyntype="filterexact" gaintype="fixed" gainprm="0" biastype="none"
@@ -48,7 +50,7 @@
       <geom name="usv_hull" class="usv_visual" mesh="usv_hull"/>
       <geom name="usv_deck" class="usv_visual" type="box" size="0.12 0.1 0.04" pos="-0.15 0 0.16"
         material="usv_deck"/>
-      <geom name="usv_collision" class="usv_collision" size="0.5 0.1"/>
+      <geom name="usv_collision" class="usv_collision" size="0.5"/>
       <site name="thruster_port" pos="-0.45 0.1975 0"/>
       <site name="thruster_starboard" pos="-0.45 -0.1975 0"/>
     </body>

@@ -96,9 +96,9 @@ def test_check_env_passes_without_warnings(env_id, render_failure):
 
 def test_task_kwargs_reach_the_suite():
     env = make("USV/PathPlanningNoisy-v0", sensor_noise_std=0.5, terminate_on_collision=False)
-    assert env.dm_env.task.sensor.noise_std_m == 0.5
-    assert env.dm_env.task.sensor.tracker == "kalman"
-    assert not env.dm_env.task.terminate_on_collision
+    assert env.dm_env.task.core.sensor.noise_std_m == 0.5
+    assert env.dm_env.task.core.sensor.tracker == "kalman"
+    assert not env.dm_env.task.core.terminate_on_collision
     with pytest.raises(ValueError, match="valid task_kwargs"):
         make(noise=1.0)
 

@@ -188,7 +188,7 @@ def test_scene_statistics_over_1000_resets():
         usv.append(pp.physics.usv_position())
         goals.append(pp.physics.goal_position())
         obstacles.append(pp.physics.obstacle_positions())
-        ends.append(pp.task.traffic.ends.copy())
+        ends.append(pp.task.traffic.ends[0].copy())
         ga.reset()
         ga_start.append(ga.physics.usv_position())
     usv, goals, ga_start = np.array(usv), np.array(goals), np.array(ga_start)
@@ -222,10 +222,10 @@ def test_obstacles_never_collide_in_1000_episodes():
         traffic = env.task.traffic
         for _ in range(int(30.0 / scene.CONTROL_TIMESTEP_S)):
             traffic.step(scene.CONTROL_TIMESTEP_S)
-            p = traffic.positions
+            p = traffic.positions[0]
             gaps = [np.linalg.norm(p[i] - p[j]) for i in range(3) for j in range(i + 1, 3)]
             closest = min(closest, min(gaps))
-        np.testing.assert_allclose(traffic.positions, traffic.ends, atol=0.3)
+        np.testing.assert_allclose(traffic.positions[0], traffic.ends[0], atol=0.3)
     assert closest > 2 * scene.OBSTACLE_RADIUS_M, closest
 
 
@@ -301,7 +301,8 @@ def _place(env, gap):
     env.reset()
     physics = env.physics
     obstacles = np.array([[0.0, 0.0], [8.0, 8.0], [-8.0, 8.0]])
-    physics.set_obstacle_positions(obstacles)
+    env.task.traffic.positions[0] = obstacles  # the traffic holds where obstacles truly are
+    physics.place_obstacles([0], obstacles[None])
     physics.set_usv_pose(0.0, -gap, math.pi / 2)
 
 

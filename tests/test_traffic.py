@@ -23,21 +23,46 @@ def test_astar_path_runs_from_start_to_end_in_grid_steps():
     assert length < 1.1 * np.linalg.norm(end - start), "near-shortest on an empty grid"
 
 
+def crowd(starts, ends, envs=1):
+    traffic = ObstacleTraffic(CONFIG, envs, len(starts))
+    traffic.reset(list(range(envs)), np.array([starts] * envs, float),
+                  np.array([ends] * envs, float))
+    return traffic
+
+
 def test_lone_obstacle_cruises_to_its_end_and_stops():
-    traffic = ObstacleTraffic(CONFIG, [[0.0, 6.0]], [[0.0, -6.0]])
+    traffic = crowd([[0.0, 6.0]], [[0.0, -6.0]])
     speeds = []
     for _ in range(100):
         speeds.append(np.linalg.norm(traffic.step(0.2)))
     assert max(speeds) <= 1.0 + 1e-9 and np.median(speeds[:40]) > 0.95
-    np.testing.assert_allclose(traffic.positions[0], [0.0, -6.0], atol=0.05)
+    np.testing.assert_allclose(traffic.positions[0, 0], [0.0, -6.0], atol=0.05)
     assert speeds[-1] < 1e-3
 
 
 def test_head_on_obstacles_give_way():
-    traffic = ObstacleTraffic(CONFIG, [[0.0, 5.0], [0.05, -5.0]], [[0.0, -5.0], [0.05, 5.0]])
+    traffic = crowd([[0.0, 5.0], [0.05, -5.0]], [[0.0, -5.0], [0.05, 5.0]])
     closest = np.inf
     for _ in range(120):
         traffic.step(0.2)
-        closest = min(closest, np.linalg.norm(traffic.positions[0] - traffic.positions[1]))
+        gap = traffic.positions[0, 0] - traffic.positions[0, 1]
+        closest = min(closest, np.linalg.norm(gap))
     assert closest > 1.0
-    np.testing.assert_allclose(traffic.positions, [[0.0, -5.0], [0.05, 5.0]], atol=0.3)
+    np.testing.assert_allclose(traffic.positions[0], [[0.0, -5.0], [0.05, 5.0]], atol=0.3)
+
+
+def test_crowds_of_a_batch_move_independently_and_reset_alone():
+    rng = np.random.default_rng(0)
+    starts = np.array([[0.0, 6.0], [5.0, 5.0], [-5.0, 5.0]]) + rng.uniform(-1, 1, (4, 3, 2))
+    ends = np.array([[0.0, -6.0], [-5.0, -5.0], [5.0, -5.0]]) + rng.uniform(-1, 1, (4, 3, 2))
+    batch = ObstacleTraffic(CONFIG, 4, 3)
+    batch.reset([0, 1, 2, 3], starts, ends)
+    alone = ObstacleTraffic(CONFIG, 1, 3)
+    alone.reset([0], starts[2:3], ends[2:3])
+    for k in range(60):
+        if k == 30:  # a new crowd in env 1 leaves env 2 as it was
+            batch.reset([1], starts[:1], ends[:1])
+        batch.step(0.2)
+        alone.step(0.2)
+        np.testing.assert_array_equal(batch.positions[2], alone.positions[0])
+        np.testing.assert_array_equal(batch.velocities[2], alone.velocities[0])

@@ -117,7 +117,8 @@ def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
     shipped, expected = (json.loads((o / "policy" / "manifest.json").read_text())
                          for o in (out, uninterrupted))
     assert {k: shipped[k] for k in POLICY_FIELDS} == {k: expected[k] for k in POLICY_FIELDS}
-    assert shipped["validation_episode"] == 13 and shipped["validation_success"] > 0.5
+    assert shipped["validation_episode"] == expected["validation_episode"]
+    assert shipped["validation_success"] == expected["validation_success"]
     assert (out / "policy" / "q_network.pt").read_bytes() == \
         (uninterrupted / "policy" / "q_network.pt").read_bytes()
 

@@ -20,7 +20,6 @@ give way to each other.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
@@ -51,48 +50,61 @@ class AStarOrcaPlanner:
         self.hull_radius_m = float(hull_radius_m)
         """The vessel's collision radius (m), from its `VesselParams`."""
         self.config = config or AStarOrcaConfig()
+        cfg, n = self.config, 1 + len(scene.OBSTACLE_START_CENTRES_M)
+        # ORCA's per-agent settings: the vessel first, then the obstacles.
+        self._radii = np.full(n, scene.OBSTACLE_RADIUS_M)
+        self._radii[0] = self.hull_radius_m + cfg.safety_margin_m
+        self._speeds = np.full(n, scene.OBSTACLE_MAX_SPEED_M_S)
+        self._speeds[0] = scene.CRUISE_SPEED_M_S
+        self._horizons = np.full(n, scene.OBSTACLE_ORCA_TIME_HORIZON_S)
+        self._horizons[0] = cfg.time_horizon_s
+        self._shares = np.full(n, 0.5)
+        self._shares[0] = 1.0
 
     def reset(self) -> None:
         """Stateless between episodes."""
 
     def act(self, observation: Any) -> float:
-        cfg = self.config
-        own = np.asarray(observation["usv_positions"])[-1]
-        goal_centre = own + np.asarray(observation["goal_offset"])
+        """The course (rad) for one observation."""
+        batch = {key: np.asarray(value)[None] for key, value in observation.items()}
+        return float(self.act_batch(batch)[0])
+
+    def act_batch(self, observations: Any) -> np.ndarray:
+        """Courses (E,) (rad) for observations with a leading E axis: one A* path per vessel,
+        one batched ORCA step for all."""
+        own_history = np.asarray(observations["usv_positions"], dtype=float)  # (E, 3, 2)
+        own = own_history[:, -1]
+        goal_centres = own + np.asarray(observations["goal_offset"], dtype=float)
+        pref = np.stack([self._preferred_velocity(p, g) for p, g in zip(own, goal_centres,
+                                                                        strict=True)])
+        history = np.asarray(observations["obstacle_positions"], dtype=float)  # (E, n, 3, 2)
+        obstacle_vel = (history[:, :, -1] - history[:, :, -2]) / scene.CONTROL_TIMESTEP_S
+        own_vel = (own_history[:, -1] - own_history[:, -2]) / scene.CONTROL_TIMESTEP_S
+        positions = np.concatenate([own[:, None], history[:, :, -1]], axis=1)
+        velocities = np.concatenate([own_vel[:, None], obstacle_vel], axis=1)
+        new_vel, _ = orca.step(
+            positions, velocities, self._radii, self._speeds,
+            np.concatenate([pref[:, None], obstacle_vel], axis=1), scene.CONTROL_TIMESTEP_S,
+            self._horizons, self.config.neighbor_dist_m, len(self._radii) - 1,
+            responsibilities=self._shares, agents=(0,),
+        )
+        vx, vy = new_vel[:, 0].T
+        still = np.hypot(vx, vy) < 1e-6
+        vx, vy = np.where(still, pref[:, 0], vx), np.where(still, pref[:, 1], vy)
+        return np.arctan2(vy, vx)
+
+    def _preferred_velocity(self, own: np.ndarray, goal_centre: np.ndarray) -> np.ndarray:
+        """Cruise-speed velocity towards the pure-pursuit point of the A* path to the goal."""
         half = 0.5 * np.asarray(scene.GOAL_SIZE_M)
         target = np.clip(own, goal_centre - half, goal_centre + half)  # nearest goal point
         path = astar_path(own, target, scene.ARENA_HALF_SIZE_M, scene.ASTAR_GRID_RESOLUTION_M)
         aim = path[-1]
         for point in path[1:]:
-            if np.linalg.norm(point - own) >= cfg.lookahead_m:
+            if np.linalg.norm(point - own) >= self.config.lookahead_m:
                 aim = point
                 break
         to_aim = aim - own
         distance = float(np.linalg.norm(to_aim))
-        pref = to_aim / distance * scene.CRUISE_SPEED_M_S if distance > 1e-9 else np.zeros(2)
-
-        history = np.asarray(observation["obstacle_positions"])  # (n, 3, 2): t-2, t-1, t
-        obstacles = history[:, -1]
-        obstacle_vel = (history[:, -1] - history[:, -2]) / scene.CONTROL_TIMESTEP_S
-        own_vel = (np.asarray(observation["usv_positions"])[-1]
-                   - np.asarray(observation["usv_positions"])[-2]) / scene.CONTROL_TIMESTEP_S
-        positions = np.vstack([own, obstacles])
-        velocities = np.vstack([own_vel, obstacle_vel])
-        n = len(positions)
-        radii = np.full(n, scene.OBSTACLE_RADIUS_M)
-        radii[0] = self.hull_radius_m + cfg.safety_margin_m
-        speeds = np.full(n, scene.OBSTACLE_MAX_SPEED_M_S)
-        speeds[0] = scene.CRUISE_SPEED_M_S
-        horizons = np.full(n, scene.OBSTACLE_ORCA_TIME_HORIZON_S)
-        horizons[0] = cfg.time_horizon_s
-        shares = np.full(n, 0.5)
-        shares[0] = 1.0
-        new_vel, _ = orca.step(
-            positions, velocities, radii, speeds, np.vstack([pref, obstacle_vel]),
-            scene.CONTROL_TIMESTEP_S, horizons, cfg.neighbor_dist_m, n - 1,
-            responsibilities=shares,
-        )
-        vx, vy = new_vel[0]
-        if math.hypot(vx, vy) < 1e-6:
-            vx, vy = pref
-        return math.atan2(vy, vx)
+        if distance <= 1e-9:
+            return np.zeros(2)
+        return to_aim / distance * scene.CRUISE_SPEED_M_S

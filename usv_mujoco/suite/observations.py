@@ -7,7 +7,6 @@ bounds. A scene observes a subset of `ENTRIES`, in `SceneSpec.observations` orde
 from __future__ import annotations
 
 import collections
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -37,24 +36,25 @@ def observation_spec(keys: Sequence[str]) -> collections.OrderedDict:
     return spec
 
 
-def read_entries(
+def assemble(
     keys: Sequence[str],
-    own_history: Sequence[np.ndarray],
-    heading_rad: float,
+    own_history: np.ndarray,
+    heading_rad: np.ndarray,
     body_velocity: np.ndarray,
-    obstacle_history: Sequence[np.ndarray],
-    goal_centre: np.ndarray,
-) -> collections.OrderedDict:
-    """The entries ``keys`` from the task's state, clipped to their bounds.
+    obstacle_history: np.ndarray,
+    goal_centres: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """The entries ``keys`` of E environments, each with a leading E axis, clipped to bounds.
 
-    ``own_history`` and ``obstacle_history`` hold the positions at t-2, t-1, t.
+    ``own_history`` (E, 3, 2) and ``obstacle_history`` (E, 3, 3, 2) hold the positions at t-2,
+    t-1, t; ``heading_rad`` (E,), ``body_velocity`` (E, 3), ``goal_centres`` (E, 2).
     """
     values = {
-        "usv_positions": lambda: np.array(own_history),
-        "heading": lambda: np.array([math.cos(heading_rad), math.sin(heading_rad)]),
-        "body_velocity": lambda: np.array(body_velocity, dtype=np.float64),
-        "obstacle_positions": lambda: np.stack(obstacle_history, axis=1),
-        "goal_offset": lambda: goal_centre - own_history[-1],
+        "usv_positions": lambda: own_history.copy(),
+        "heading": lambda: np.stack([np.cos(heading_rad), np.sin(heading_rad)], axis=1),
+        "body_velocity": lambda: body_velocity.copy(),
+        "obstacle_positions": lambda: obstacle_history.copy(),
+        "goal_offset": lambda: goal_centres - own_history[:, -1],
     }
     obs = collections.OrderedDict()
     for key in keys:

@@ -1,66 +1,59 @@
-"""The arena's MuJoCo physics with named accessors for the task (dm_control `Physics`).
+"""The arenas' MuJoCo physics: one environment (dm_control `Physics`) or a batch (`BatchPhysics`).
 
-`Physics.step` applies the vessel's hydrodynamics before every substep
-(`usv_mujoco.vessel.coupling`), glides the obstacle bodies at the velocities the traffic chose
-for the control step, and notes hull-obstacle contacts.
+Both offer `SceneCore` the same accessors, on arrays with a leading environment axis, and both
+step the same way: before every substep the vessels' hydrodynamics
+(`usv_mujoco.vessel.coupling`), the obstacle bodies glided at the velocities the traffic chose
+for the control step, and hull-obstacle contacts noted per environment. The single
+environment's vessel runs the coupling in plain floats, a batch's in numpy arrays.
 """
 
 from __future__ import annotations
-
-import math
 
 import mujoco as mj
 import numpy as np
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
 
-from usv_mujoco.suite import scene
-from usv_mujoco.vessel.coupling import VesselDynamics, as_current, set_planar_state
-from usv_mujoco.vessel.model import build_model
+from usv_mujoco.suite.arena import GOAL_BODY, OBSTACLE_BODIES, ArenaIndices, build_arena
+from usv_mujoco.suite.core import goal_distance
+from usv_mujoco.vessel.coupling import BatchDynamics, VesselDynamics, set_planar_state
 from usv_mujoco.vessel.params import VesselParams
 
-OBSTACLE_BODIES = ("obstacle_0", "obstacle_1", "obstacle_2")
-"""Mocap bodies of the three obstacles, in order."""
-GOAL_BODY = "goal"
-"""Mocap body of the goal rectangle."""
+
+def _glide(start: np.ndarray, velocities: np.ndarray, timestep: float, nstep: int) -> np.ndarray:
+    """Obstacle positions (nstep, ..., 2) after each substep at constant velocity."""
+    times = timestep * np.arange(1, nstep + 1).reshape(-1, *([1] * start.ndim))
+    return start + times * velocities
 
 
-def make_physics(vessel: VesselParams) -> Physics:
-    """The arena compiled for ``vessel`` at the scenes' physics timestep."""
-    model = build_model(vessel, "arena.xml", physics_timestep=scene.PHYSICS_TIMESTEP_S)
-    physics = Physics.from_model(wrapper.MjModel(model))
+def make_physics(vessel: VesselParams, has_obstacles: bool = True) -> Physics:
+    """One arena compiled for ``vessel`` at the scenes' physics timestep."""
+    physics = Physics.from_model(wrapper.MjModel(build_arena(vessel, 1, has_obstacles)))
     physics.configure(vessel)
     return physics
 
 
 class Physics(mujoco.Physics):
-    """The arena's physics with named accessors; `step` applies hydrodynamics every substep."""
+    """One arena's physics with named accessors; `step` applies hydrodynamics every substep."""
 
-    def configure(self, vessel: VesselParams, current: tuple[float, float] = (0.0, 0.0)) -> None:
+    def configure(self, vessel: VesselParams) -> None:
         """Attach the vessel's hydrodynamics (call once after construction)."""
         self.vessel_params = vessel
-        self._current = as_current(current)
+        self._current = (0.0, 0.0)
         self._bind()
 
     def _bind(self) -> None:
         model, data = self.model.ptr, self.data.ptr
         self._dynamics = VesselDynamics(model, data, self.vessel_params, self._current)
         self._bound_data = data
-        ids = [int(model.body_mocapid[model.body(name).id]) for name in OBSTACLE_BODIES]
-        if ids != list(range(ids[0], ids[0] + len(ids))):
-            raise ValueError(f"obstacle bodies must be consecutive mocap bodies, got ids {ids}")
-        self._goal_mocap = int(model.body_mocapid[model.body(GOAL_BODY).id])
+        self.index = ArenaIndices.of(model, 1)
         self._mocap_pos = data.mocap_pos
-        self._obstacle_rows = slice(ids[0], ids[0] + len(ids))
-        self._obstacle_xy = data.mocap_pos[self._obstacle_rows, :2]
-        """A view of the obstacles' mocap (x, y): writes move the bodies."""
-        self.obstacle_velocities = np.zeros((len(ids), 2))
-        """Velocity (n, 2) the obstacles move at during the present control step (m/s)."""
-        self._glide_velocity = np.zeros_like(data.mocap_pos)
-        self._substep_times: dict[int, np.ndarray] = {}
-        """Times (s) of the substeps of a step of n substeps, by n, shaped for broadcasting."""
-        self.contact_in_last_step = False
-        """Whether MuJoCo reported a hull-obstacle contact during the last `step`."""
+        self._obstacle_rows = self.index.obstacle_mocap[0]
+        self._goal_row = int(self.index.goal_mocap[0])
+        self.obstacle_velocities = np.zeros((1, len(OBSTACLE_BODIES), 2))
+        """Velocity (1, n, 2) the obstacles move at during the present control step (m/s)."""
+        self.contact_in_last_step = np.zeros(1, dtype=bool)
+        """Whether MuJoCo reported a hull-obstacle contact during the last `step` (1,)."""
 
     @property
     def dynamics(self) -> VesselDynamics:
@@ -69,37 +62,55 @@ class Physics(mujoco.Physics):
             self._bind()
         return self._dynamics
 
-    def set_current(self, current: tuple[float, float]) -> None:
-        """Set the uniform world-frame current (m/s)."""
-        self._current = as_current(current)
-        self.dynamics.current = self._current
-
-    def current(self) -> tuple[float, float]:
-        """The uniform world-frame current (m/s)."""
-        return self._current
-
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` substeps: hydrodynamic forcing, obstacles moved, contacts noted."""
         dynamics = self.dynamics
         model, data = self.model.ptr, self.data.ptr
-        mocap = self._mocap_pos
-        # Obstacle bodies glide at constant velocity through the substeps: precompute them all.
-        velocity = self._glide_velocity
-        velocity[self._obstacle_rows, :2] = self.obstacle_velocities
-        times = self._substep_times.get(nstep)
-        if times is None:
-            times = model.opt.timestep * np.arange(1, nstep + 1)[:, None, None]
-            self._substep_times[nstep] = times
-        glide = mocap + times * velocity
+        rows = self._obstacle_rows
+        glide = _glide(self._mocap_pos[rows, :2], self.obstacle_velocities[0],
+                       model.opt.timestep, nstep)
         contact = False
         with self.check_invalid_state():
             for k in range(nstep):
                 dynamics.apply()
                 mj.mj_step(model, data)
-                np.copyto(mocap, glide[k])
+                self._mocap_pos[rows, :2] = glide[k]
                 contact = contact or data.ncon > 0
             mj.mj_kinematics(model, data)  # body poses at the new state, for rendering
-        self.contact_in_last_step = contact
+        self.contact_in_last_step[0] = contact
+
+    # -- what SceneCore reads and sets (arrays with a leading axis of one environment) --------
+    def vessel_state(self) -> tuple[np.ndarray, ...]:
+        """(x, y, psi, u, v, r), each (1,): the body origin's pose and body velocity."""
+        return tuple(np.array([value]) for value in self.dynamics.state()[:6])
+
+    def place_vessels(self, envs, x, y, psi) -> None:
+        """Place the vessel at rest at (x, y, psi), thrusters off."""
+        set_planar_state(self.data.ptr, self.dynamics.index, (x[0], y[0], psi[0]))
+        self.data.act[:] = 0.0
+        self.data.ctrl[:] = 0.0
+
+    def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
+        """Command the thrusts (N) the thrusters lag towards."""
+        self.dynamics.command_thrust(float(port[0]), float(starboard[0]))
+
+    def set_currents(self, envs, currents: np.ndarray) -> None:
+        """Set the uniform world-frame current (east, north) in m/s."""
+        self._current = (float(currents[0][0]), float(currents[0][1]))
+        self.dynamics.current = self._current
+
+    def place_goals(self, envs, centres: np.ndarray) -> None:
+        """Move the goal rectangle's centre to ``centres[0]`` (x, y)."""
+        self._mocap_pos[self._goal_row, :2] = centres[0]
+
+    def place_obstacles(self, envs, positions: np.ndarray) -> None:
+        """Place the obstacles at ``positions[0]`` (n, 2)."""
+        self._mocap_pos[self._obstacle_rows, :2] = positions[0]
+
+    # -- named accessors -----------------------------------------------------------------------
+    def current(self) -> tuple[float, float]:
+        """The uniform world-frame current (m/s)."""
+        return self._current
 
     def usv_position(self) -> np.ndarray:
         """Vessel position (x, y) in metres."""
@@ -118,30 +129,85 @@ class Physics(mujoco.Physics):
         """Place the vessel at rest at (x, y) with heading psi."""
         set_planar_state(self.data.ptr, self.dynamics.index, (x, y, psi))
 
-    def obstacle_positions(self) -> np.ndarray:
-        """True obstacle positions (n, 2) in metres."""
-        return self._obstacle_xy.copy()
+    def usv_to_goal(self) -> float:
+        """Distance from the vessel's centre to the goal rectangle (0 inside it), metres."""
+        own, goal = self.usv_position()[None], self.goal_position()[None]
+        return float(goal_distance(own, goal)[0])
 
-    def set_obstacle_positions(self, positions: np.ndarray) -> None:
-        """Place the obstacles at ``positions`` (n, 2)."""
-        self._obstacle_xy[:] = positions
+    def obstacle_positions(self) -> np.ndarray:
+        """Obstacle positions (n, 2) in metres (their bodies')."""
+        return self._mocap_pos[self._obstacle_rows, :2].copy()
 
     def goal_position(self) -> np.ndarray:
         """Centre (x, y) of the goal rectangle in metres."""
-        return self._mocap_pos[self._goal_mocap, :2].copy()
+        return self._mocap_pos[self._goal_row, :2].copy()
 
-    def set_goal_position(self, centre: np.ndarray) -> None:
-        """Move the goal rectangle's centre to ``centre`` (x, y)."""
-        self._mocap_pos[self._goal_mocap, :2] = centre
 
-    def usv_to_goal(self) -> float:
-        """Distance from the vessel's centre to the goal rectangle (0 inside it), metres."""
-        x, y, _ = self.dynamics.pose()
-        gx, gy = self._mocap_pos[self._goal_mocap, :2].tolist()
-        dx = abs(x - gx) - 0.5 * scene.GOAL_SIZE_M[0]
-        dy = abs(y - gy) - 0.5 * scene.GOAL_SIZE_M[1]
-        return math.hypot(max(dx, 0.0), max(dy, 0.0))
+class BatchPhysics:
+    """E arenas in one MuJoCo model and data (`usv_mujoco.suite.arena`), stepped together."""
 
-    def obstacle_distances(self) -> np.ndarray:
-        """Centre distances (n,) from the vessel to each obstacle, metres."""
-        return np.linalg.norm(self.obstacle_positions() - self.usv_position(), axis=1)
+    def __init__(self, vessel: VesselParams, envs: int, has_obstacles: bool = True) -> None:
+        self.model = build_arena(vessel, envs, has_obstacles)
+        self.data = mj.MjData(self.model)
+        self.index = ArenaIndices.of(self.model, envs)
+        index = self.index
+        self.dynamics = BatchDynamics(self.model, self.data, vessel, index.qpos, index.dof,
+                                      index.actuators, index.history, int(index.hull_body[0]))
+        self.obstacle_velocities = np.zeros((envs, len(OBSTACLE_BODIES), 2))
+        """Velocity (E, n, 2) the obstacles move at during the present control step (m/s)."""
+        self.contact_in_last_step = np.zeros(envs, dtype=bool)
+        """Whether MuJoCo reported a hull-obstacle contact in each environment (E,)."""
+        self._local_obstacles = np.zeros((envs, len(OBSTACLE_BODIES), 2))
+        self.active: np.ndarray | None = None
+        """Vessels that step (E,), None: all; the others stay at rest."""
+
+    @property
+    def envs(self) -> int:
+        """Number of environments."""
+        return self.index.envs
+
+    def step(self, nstep: int) -> None:
+        """Advance ``nstep`` substeps of every environment."""
+        model, data, index = self.model, self.data, self.index
+        glide = _glide(self._local_obstacles, self.obstacle_velocities, model.opt.timestep,
+                       nstep)
+        offsets = index.offsets[:, None]
+        contact = np.zeros(self.envs, dtype=bool)
+        for k in range(nstep):
+            self.dynamics.apply(self.active)
+            mj.mj_step(model, data)
+            data.mocap_pos[index.obstacle_mocap, :2] = offsets + glide[k]
+            if data.ncon:
+                geoms = data.contact.geom[: data.ncon, 0]
+                contact[index.geom_env[geoms]] = True
+        self._local_obstacles = glide[-1]
+        self.contact_in_last_step = contact
+
+    def vessel_state(self) -> tuple[np.ndarray, ...]:
+        """(x, y, psi, u, v, r), each (E,): the body origins' poses and body velocities."""
+        return self.dynamics.state()[:6]
+
+    def place_vessels(self, envs, x, y, psi) -> None:
+        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off."""
+        self.dynamics.set_rest(envs, x, y, psi)
+
+    def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
+        """Command the thrusts (E,) (N) the thrusters lag towards."""
+        self.dynamics.command_thrust(port, starboard)
+
+    def set_currents(self, envs, currents: np.ndarray) -> None:
+        """Set the world-frame currents (k, 2) of environments ``envs`` (m/s)."""
+        self.dynamics.current[envs] = currents
+
+    def place_goals(self, envs, centres: np.ndarray) -> None:
+        """Move the goals of environments ``envs`` to ``centres`` (k, 2)."""
+        self.data.mocap_pos[self.index.goal_mocap[envs], :2] = self.index.offsets[envs] + centres
+
+    def place_obstacles(self, envs, positions: np.ndarray) -> None:
+        """Place the obstacles of environments ``envs`` at ``positions`` (k, n, 2)."""
+        self._local_obstacles[envs] = positions
+        self.data.mocap_pos[self.index.obstacle_mocap[envs], :2] = (
+            self.index.offsets[envs][:, None] + positions)
+
+
+__all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "BatchPhysics", "Physics", "make_physics"]

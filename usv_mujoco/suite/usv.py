@@ -64,6 +64,7 @@ from dm_control.utils import containers
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.physics import make_physics
+from usv_mujoco.suite.scenes import scene_spec
 from usv_mujoco.suite.task import USVTask
 from usv_mujoco.vessel.params import VesselParams
 
@@ -108,7 +109,7 @@ def _environment(
             time_limit > 0):  # also refuses NaN, which would silently mean no limit
         raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
                          f"got {time_limit!r}")
-    physics = make_physics(vessel)
+    physics = make_physics(vessel, scene_spec(scene_name).has_obstacles)
     task = USVTask(
         scene_name,
         vessel=vessel,

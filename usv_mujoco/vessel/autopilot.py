@@ -21,7 +21,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
+import numpy as np
+
+from usv_mujoco.vessel.arrays import FLOATS
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -59,9 +63,14 @@ def wrap_angle(angle: float) -> float:
 
 
 class Autopilot:
-    """Stateful course + speed controller for one vessel; call `command` every control step."""
+    """Stateful course + speed controller; call `command` every control step.
 
-    def __init__(self, params: VesselParams, gains: AutopilotGains | None = None) -> None:
+    ``Autopilot(params)`` steers one vessel in plain floats; ``Autopilot(params, envs=N)``
+    steers N vessels at once with numpy arrays of shape (N,), with the same formulas.
+    """
+
+    def __init__(self, params: VesselParams, gains: AutopilotGains | None = None,
+                 envs: int | None = None) -> None:
         self.params = params
         self.gains = gains or AutopilotGains()
         full_moment = params.thruster_lever_arm * (
@@ -71,59 +80,58 @@ class Autopilot:
         """Yaw-rate limit of the heading loop (rad/s)."""
         self._m11, self._m33 = params.mass_matrix[0][0], params.mass_matrix[2][2]
         self._yaw_quadratic = params.yaw_quadratic_damping
-        self.reset()
+        self._envs = envs
+        self._xp = FLOATS if envs is None else np
+        self._speed_integral_n: Any = 0.0 if envs is None else np.zeros(envs)
+        self._crab_rad: Any = 0.0 if envs is None else np.zeros(envs)
 
-    def reset(self) -> None:
-        """Forget the speed integrator and the crab-angle estimate."""
-        self._speed_integral_n = 0.0
-        self._crab_rad = 0.0
+    def reset(self, envs: Any = None) -> None:
+        """Forget the speed integrator and the crab-angle estimate (of ``envs``, default all)."""
+        if self._envs is None:
+            self._speed_integral_n = self._crab_rad = 0.0
+        else:
+            self._speed_integral_n[slice(None) if envs is None else envs] = 0.0
+            self._crab_rad[slice(None) if envs is None else envs] = 0.0
 
-    def command(
-        self,
-        course: float,
-        speed: float,
-        psi: float,
-        body_velocity: tuple[float, float, float],
-        dt: float,
-    ) -> tuple[float, float]:
+    def command(self, course, speed, psi, body_velocity, dt: float):
         """Thrust commands (T_port, T_stbd) in N for a course (rad, world) and speed (m/s).
 
         ``psi`` is the present heading (rad), ``body_velocity`` (u, v, r) over ground, ``dt``
-        the time until the next call (s).
+        the time until the next call (s); floats, or arrays of shape (N,).
         """
-        p, g = self.params, self.gains
+        p, g, xp = self.params, self.gains, self._xp
         u, v, r = body_velocity
-        ground_speed = math.hypot(u, v)
-        if ground_speed > g.crab_min_speed_m_s:
-            alpha = min(dt / g.crab_filter_time_s, 1.0)
-            self._crab_rad += alpha * (math.atan2(v, u) - self._crab_rad)
-        crab = min(max(self._crab_rad, -g.max_crab_rad), g.max_crab_rad)
+        alpha = min(dt / g.crab_filter_time_s, 1.0)
+        crab_now = self._crab_rad + alpha * (xp.arctan2(v, u) - self._crab_rad)
+        self._crab_rad = xp.where(xp.hypot(u, v) > g.crab_min_speed_m_s, crab_now,
+                                  self._crab_rad)
+        crab = xp.minimum(xp.maximum(self._crab_rad, -g.max_crab_rad), g.max_crab_rad)
         heading_error = wrap_angle(course - crab - psi)
 
         m11, m33 = self._m11, self._m33
         w, zeta = g.heading_bandwidth_rad_s, g.heading_damping_ratio
         rate_ref = w / (2.0 * zeta) * heading_error
-        rate_ref = min(max(rate_ref, -self.max_yaw_rate), self.max_yaw_rate)
+        rate_ref = xp.minimum(xp.maximum(rate_ref, -self.max_yaw_rate), self.max_yaw_rate)
         yaw_damping = p.linear_damping[2] + self._yaw_quadratic * abs(rate_ref)
         moment = m33 * 2.0 * zeta * w * (rate_ref - r) + yaw_damping * rate_ref
 
-        speed_ref = speed * max(math.cos(heading_error), 0.0)
+        speed_ref = speed * xp.maximum(xp.cos(heading_error), 0.0)
         speed_error = speed_ref - u
         drag = p.linear_damping[0] * speed_ref + p.quadratic_damping[0] * speed_ref * speed_ref
         force = drag + m11 / g.speed_time_constant_s * speed_error + self._speed_integral_n
         t_port, t_stbd, saturated = self._allocate(force, moment)
-        if not saturated:
-            gain = m11 / (g.speed_time_constant_s * g.speed_integral_time_s)
-            self._speed_integral_n += gain * speed_error * dt
+        gain = m11 / (g.speed_time_constant_s * g.speed_integral_time_s)
+        self._speed_integral_n = xp.where(
+            saturated, self._speed_integral_n, self._speed_integral_n + gain * speed_error * dt)
         return t_port, t_stbd
 
-    def _allocate(self, force: float, moment: float) -> tuple[float, float, bool]:
+    def _allocate(self, force, moment):
         """Split surge force and yaw moment over the thrusters, keeping the moment first."""
-        p = self.params
+        p, xp = self.params, self._xp
         hi, lo = p.max_thrust_forward, -p.max_thrust_reverse
-        half_diff = moment / (2.0 * p.thruster_lever_arm)
-        half_diff = min(max(half_diff, 0.5 * (lo - hi)), 0.5 * (hi - lo))
+        wanted = moment / (2.0 * p.thruster_lever_arm)
+        half_diff = xp.minimum(xp.maximum(wanted, 0.5 * (lo - hi)), 0.5 * (hi - lo))
         mean = 0.5 * force
-        mean_clipped = min(max(mean, lo + abs(half_diff)), hi - abs(half_diff))
-        saturated = mean_clipped != mean or half_diff != moment / (2.0 * p.thruster_lever_arm)
+        mean_clipped = xp.minimum(xp.maximum(mean, lo + abs(half_diff)), hi - abs(half_diff))
+        saturated = xp.logical_or(mean_clipped != mean, half_diff != wanted)
         return mean_clipped - half_diff, mean_clipped + half_diff, saturated

@@ -35,7 +35,8 @@ import math
 import mujoco
 import numpy as np
 
-from usv_mujoco.vessel.hydrodynamics import FLOATS, HydroCoefficients, midpoint_step
+from usv_mujoco.vessel.arrays import FLOATS
+from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, midpoint_step
 from usv_mujoco.vessel.model import VesselIndices
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import ThrusterLaw
@@ -226,3 +227,82 @@ def as_current(value: object) -> tuple[float, float]:
     if arr.shape != (2,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"current must be two finite numbers (east, north) in m/s, got {value!r}")
     return float(arr[0]), float(arr[1])
+
+
+class BatchDynamics:
+    """Hydrodynamic forcing of E vessels of one model and data, in one vectorised update.
+
+    The vessels share one `VesselParams`; ``qpos``, ``dof`` (E, 3), ``actuators`` (E, 2) and
+    ``history`` (E, 4) are their addresses in the model. Each vessel gets exactly the force
+    `substep_force` gives it alone (numpy arrays instead of floats).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: VesselParams,
+                 qpos: np.ndarray, dof: np.ndarray, actuators: np.ndarray,
+                 history: np.ndarray, hull_body: int) -> None:
+        if model.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+            raise ValueError(f"BatchDynamics needs MuJoCo's Euler integrator, got integrator "
+                             f"{model.opt.integrator}")
+        self.model, self.data = model, data
+        self.coefficients = HydroCoefficients.from_params(
+            params, mass=float(model.body_mass[hull_body]),
+            yaw_inertia=float(model.body_inertia[hull_body][2]),
+            cg_x=float(model.body_ipos[hull_body][0]),
+        )
+        self.thrusters = ThrusterLaw.of(params)
+        self._qpos, self._dof, self._history = qpos, dof, history
+        self._act = model.actuator_actadr[actuators]
+        self._ctrl = actuators
+        envs = len(qpos)
+        self.current = np.zeros((envs, 2))
+        """World-frame current (E, 2) over each vessel (m/s); zero rows are still water."""
+        self._dt = float(model.opt.timestep)
+        self._half_decay = self.thrusters.half_decay(self._dt)
+
+    def state(self) -> tuple[np.ndarray, ...]:
+        """(x, y, psi, u, v, r, T_port, T_stbd), each (E,): pose of the body origin, body
+        velocity over ground and lagged thrust."""
+        data = self.data
+        x, y, psi = data.qpos[self._qpos].T
+        xd, yd, r = data.qvel[self._dof].T
+        c, s = np.cos(psi), np.sin(psi)
+        act = data.act[self._act]
+        thrust = self.thrusters.thrust(act, np)
+        return x, y, psi, c * xd + s * yd, c * yd - s * xd, r, thrust[:, 0], thrust[:, 1]
+
+    def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
+        """Command the thrusts (E,) (N) the thrusters lag towards (saturated to their limits)."""
+        law = self.thrusters
+        self.data.ctrl[self._ctrl] = np.stack([law.command(port, np), law.command(starboard, np)],
+                                              axis=1)
+
+    def set_rest(self, envs: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> None:
+        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off, history anew."""
+        data = self.data
+        data.qpos[self._qpos[envs]] = np.stack([x, y, psi], axis=1)
+        data.qvel[self._dof[envs]] = 0.0
+        data.qacc_warmstart[self._dof[envs]] = 0.0
+        data.act[self._act[envs]] = 0.0
+        data.ctrl[self._ctrl[envs]] = 0.0
+        data.userdata[self._history[envs]] = 0.0
+
+    def apply(self, active: np.ndarray | None = None) -> None:
+        """Write each vessel's hydrodynamic generalized force for the next `mj_step` into
+        qfrc_applied (zero for vessels not ``active``, which stay at rest)."""
+        data = self.data
+        psi = data.qpos[self._qpos[:, 2]]
+        xd, yd, r = data.qvel[self._dof].T
+        act, ctrl = data.act[self._act].T, data.ctrl[self._ctrl].T
+        history = data.userdata[self._history].T
+        current = None if not self.current.any() else (self.current[:, 0], self.current[:, 1])
+        forces, (u, v, r) = substep_force(
+            self.coefficients, self.thrusters, self._half_decay, psi, xd, yd, r, act[0], act[1],
+            ctrl[0], ctrl[1], current, self._dt, history, np,
+        )
+        forces = np.stack(forces, axis=1)
+        new_history = np.stack([np.ones_like(u), u, v, r], axis=1)
+        if active is not None:
+            forces[~active] = 0.0
+            new_history[~active] = history.T[~active]
+        data.qfrc_applied[self._dof] = forces
+        data.userdata[self._history] = new_history

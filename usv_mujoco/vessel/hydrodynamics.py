@@ -37,24 +37,17 @@ system has zeros at [0, 1] and [1, 0] (surge meets sway and yaw only through the
 column): surge is eliminated and the sway-yaw 2x2 is solved by Cramer's rule, with plain
 arithmetic, at every physics substep.
 
-One implementation for one vessel and for a batch: the functions use only arithmetic, ``abs``
-and the functions of the namespace ``xp`` (`FLOATS` for Python floats, ``numpy`` for arrays of
-shape (N,)), and test no value, so a batch of N vessels gives exactly the N single results.
+One implementation for one vessel and for a batch: the functions take the array namespace
+``xp`` of `usv_mujoco.vessel.arrays` (plain floats, or numpy arrays of shape (N,)).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import types
 
+from usv_mujoco.vessel.arrays import FLOATS
 from usv_mujoco.vessel.params import VesselParams
-
-FLOATS = types.SimpleNamespace(
-    cos=math.cos, sin=math.sin, ceil=math.ceil, minimum=min, maximum=max,
-    copysign=math.copysign,
-)
-"""The ``xp`` namespace of the step for plain Python floats; ``numpy`` is the one for arrays."""
 
 _TINY = 1e-300
 """Keeps the cross-flow sign-change index finite at r = 0 (it is clipped right after)."""

@@ -28,7 +28,7 @@ JOINTS = ("usv_x", "usv_y", "usv_yaw")
 THRUSTERS = ("thruster_port", "thruster_starboard")
 """Actuator (and site) names of the two stern thrusters, port first."""
 COLLISION_GEOM = "usv_collision"
-"""The hull's collision cylinder; its radius is `VesselParams.hull_radius`."""
+"""The hull's collision sphere at the waterline; its radius is `VesselParams.hull_radius`."""
 HULL_MESH = "usv_hull"
 """Visual hull mesh, drawn for a 0.5 m hull radius and scaled for others."""
 
@@ -71,8 +71,7 @@ def build_spec(params: VesselParams, scene: str = "scene.xml") -> mujoco.MjSpec:
     body.inertia = [params.yaw_inertia / 2.0, params.yaw_inertia / 2.0, params.yaw_inertia]
     body.explicitinertial = True
     radius = params.hull_radius
-    collision = spec.geom(COLLISION_GEOM)
-    collision.size = [radius, collision.size[1], 0.0]
+    spec.geom(COLLISION_GEOM).size = [radius, 0.0, 0.0]
     scale = radius / _DESIGN_HULL_RADIUS_M
     spec.mesh(HULL_MESH).scale = [scale, scale, 1.0]
     law = ThrusterLaw.of(params)

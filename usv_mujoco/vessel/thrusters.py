@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from usv_mujoco.vessel.hydrodynamics import FLOATS
+from usv_mujoco.vessel.arrays import FLOATS
 from usv_mujoco.vessel.params import VesselParams
 
 

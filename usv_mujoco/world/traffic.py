@@ -2,15 +2,19 @@
 
 Each obstacle plans an A* path over a grid spanning the arena (`usv_mujoco.world.routes`),
 follows it by pure pursuit at its cruise speed, and ORCA (`usv_mujoco.world.orca`) resolves
-conflicts between obstacles. Obstacles are non-cooperative with
-respect to the USV: they do not see it, which is what makes the scene hard. An obstacle that
-reached its destination holds position (its preferred velocity is zero) but still gives way.
+conflicts between obstacles. Obstacles are non-cooperative with respect to the USV: they do not
+see it, which is what makes the scene hard. An obstacle that reached its destination holds
+position (its preferred velocity is zero) but still gives way.
+
+`ObstacleTraffic` holds the traffic of a batch of environments (E crowds of n obstacles) and
+steps them all at once; a single environment is a batch of one, and a crowd's motion does not
+depend on the others in the batch.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -40,78 +44,98 @@ class TrafficConfig:
     """Radius added in ORCA so that discrete steps never let two obstacles touch (m)."""
 
 
-_ARRIVAL_TIME_S = 1.0
+ARRIVAL_TIME_S = 1.0
 """Obstacles slow down so as to reach their destination in this time once close to it (s)."""
+_AT_END_M = 1e-3
+"""An obstacle this close to its destination has arrived (m)."""
 
 
 class ObstacleTraffic:
-    """State of n obstacles: positions, velocities and their planned paths (world frame)."""
+    """Positions, velocities and planned paths of E crowds of n obstacles (world frame, m)."""
 
-    def __init__(self, config: TrafficConfig, starts: np.ndarray, ends: np.ndarray) -> None:
+    def __init__(self, config: TrafficConfig, envs: int, obstacles: int) -> None:
         self.config = config
-        starts = np.asarray(starts, dtype=float).reshape(-1, 2)
-        ends = np.asarray(ends, dtype=float).reshape(-1, 2)
-        if starts.shape != ends.shape:
-            raise ValueError(f"starts {starts.shape} and ends {ends.shape} must match")
-        self.paths = [
-            astar_path(s, e, config.arena_half_size_m, config.grid_resolution_m)
-            for s, e in zip(starts, ends, strict=True)
-        ]
-        self.ends = ends
-        self.positions = starts.copy()
-        self.velocities = np.zeros_like(starts)
-        self._progress = [0] * len(starts)  # index of the path waypoint reached
-        self._path_points = [p.tolist() for p in self.paths]
-        self._end_points = ends.tolist()
-        self._orca_radii = np.full(len(starts), config.radius_m + config.orca_safety_margin_m)
-        self._max_speeds = np.full(len(starts), config.cruise_speed_m_s)
+        self.positions = np.zeros((envs, obstacles, 2))
+        """Obstacle positions (E, n, 2) (m)."""
+        self.velocities = np.zeros((envs, obstacles, 2))
+        """Velocities (E, n, 2) the obstacles move at during the present step (m/s)."""
+        self.ends = np.zeros((envs, obstacles, 2))
+        """Destinations (E, n, 2) (m)."""
+        self._paths = np.zeros((envs, obstacles, 2, 2))  # padded with each path's last point
+        self._lengths = np.ones((envs, obstacles), dtype=np.int64)
+        self._progress = np.zeros((envs, obstacles), dtype=np.int64)
+        self._radii = np.full(obstacles, config.radius_m + config.orca_safety_margin_m)
+        self._max_speeds = np.full(obstacles, config.cruise_speed_m_s)
 
     @property
     def count(self) -> int:
-        """Number of obstacles."""
-        return len(self.positions)
+        """Obstacles per crowd."""
+        return self.positions.shape[1]
+
+    def reset(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray) -> None:
+        """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
+        each with an A* path to its end in ``ends`` (k, n, 2)."""
+        cfg = self.config
+        paths = [[astar_path(s, e, cfg.arena_half_size_m, cfg.grid_resolution_m)
+                  for s, e in zip(start, end, strict=True)]
+                 for start, end in zip(starts, ends, strict=True)]
+        longest = max(len(p) for crowd in paths for p in crowd)
+        if longest + 1 > self._paths.shape[2]:  # one padding slot always stops the pursuit
+            grown = np.zeros((*self._paths.shape[:2], longest + 1, 2))
+            grown[:, :, : self._paths.shape[2]] = self._paths
+            grown[:, :, self._paths.shape[2]:] = self._paths[:, :, -1:]
+            self._paths = grown
+        for env, crowd in zip(envs, paths, strict=True):
+            for k, path in enumerate(crowd):
+                self._paths[env, k, : len(path)] = path
+                self._paths[env, k, len(path):] = path[-1]
+                self._lengths[env, k] = len(path)
+        self._progress[envs] = 0
+        self.positions[envs] = starts
+        self.velocities[envs] = 0.0
+        self.ends[envs] = ends
 
     def preferred_velocities(self) -> np.ndarray:
-        """Velocity (n, 2) each obstacle would take alone: pure pursuit along its path."""
+        """Velocity (E, n, 2) each obstacle would take alone: pure pursuit along its path."""
         cfg = self.config
-        pref = [[0.0, 0.0] for _ in range(self.count)]
-        for i, (px, py) in enumerate(self.positions.tolist()):
-            ex, ey = self._end_points[i]
-            distance_to_end = math.hypot(ex - px, ey - py)
-            if distance_to_end < 1e-3:
-                continue
-            path = self._path_points[i]
-            k = self._progress[i]
-            while k + 1 < len(path) and (
-                math.hypot(path[k + 1][0] - px, path[k + 1][1] - py) < cfg.lookahead_m
-            ):
-                k += 1
-            self._progress[i] = k
-            tx, ty = path[min(k + 1, len(path) - 1)]
-            length = math.hypot(tx - px, ty - py)
-            speed = min(cfg.cruise_speed_m_s, distance_to_end / _ARRIVAL_TIME_S)
-            if length > 1e-9:
-                pref[i] = [(tx - px) / length * speed, (ty - py) / length * speed]
-        return np.array(pref).reshape(-1, 2)
+        to_end = self.ends - self.positions
+        distance_to_end = np.hypot(to_end[..., 0], to_end[..., 1])
+        moving = distance_to_end >= _AT_END_M
+        # Advance past the waypoints within the look-ahead, from the one reached.
+        offsets = self._paths - self.positions[:, :, None]
+        far = np.hypot(offsets[..., 0], offsets[..., 1]) >= cfg.lookahead_m
+        slots = np.arange(self._paths.shape[2])
+        far |= slots >= self._lengths[..., None]
+        far &= slots > self._progress[..., None]
+        reached = np.argmax(far, axis=-1) - 1
+        self._progress = np.where(moving, reached, self._progress)
+        target_slot = np.minimum(self._progress + 1, self._lengths - 1)
+        target = np.take_along_axis(self._paths, target_slot[..., None, None], axis=2)[:, :, 0]
+        to_target = target - self.positions
+        length = np.hypot(to_target[..., 0], to_target[..., 1])
+        speed = np.minimum(cfg.cruise_speed_m_s, distance_to_end / ARRIVAL_TIME_S)
+        steer = moving & (length > 1e-9)
+        scale = np.where(steer, speed / np.where(steer, length, 1.0), 0.0)
+        return to_target * scale[..., None]
 
-    def step(self, time_step: float) -> np.ndarray:
-        """Choose the velocities for the next ``time_step`` seconds; returns them (n, 2).
+    def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
+        """Choose the velocities for the next ``time_step`` seconds; returns them (E, n, 2).
 
         Positions are advanced too, as ORCA assumes: ``positions += velocities * time_step``.
+        Crowds not ``active`` (E,) stay as they are.
         """
-        if self.count == 0:
-            return self.velocities
         cfg = self.config
-        self.velocities, self.positions = orca.step(
-            self.positions,
-            self.velocities,
-            self._orca_radii,
-            self._max_speeds,
-            self.preferred_velocities(),
-            time_step,
-            cfg.orca_time_horizon_s,
-            cfg.orca_neighbor_dist_m,
-            max(self.count - 1, 0),
-            check=False,
+        progress = self._progress
+        velocities, positions = orca.step(
+            self.positions, self.velocities, self._radii, self._max_speeds,
+            self.preferred_velocities(), time_step, cfg.orca_time_horizon_s,
+            cfg.orca_neighbor_dist_m, self.count - 1, check=False,
         )
+        if active is None:
+            self.velocities, self.positions = velocities, positions
+        else:
+            keep = ~active
+            velocities[keep], positions[keep] = self.velocities[keep], self.positions[keep]
+            self._progress[keep] = progress[keep]
+            self.velocities, self.positions = velocities, positions
         return self.velocities
