@@ -1,7 +1,8 @@
 """The USV scenes as a dm_control-style suite: ``load("usv", "path_planning")``.
 
 Mirrors `dm_control.suite`: domains are modules with a ``SUITE`` of tagged task factories;
-`load` builds a `dm_control.rl.control.Environment`.
+`load` builds a `dm_control.rl.control.Environment`, `load_batch` a `BatchEnvironment` of N of
+them stepped together.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ warnings.filterwarnings("ignore", message=".*DISPLAY environment variable is mis
 from dm_control.rl import control  # noqa: E402
 
 from usv_mujoco.suite import usv  # noqa: E402
+from usv_mujoco.suite.batch import BatchEnvironment  # noqa: E402
 
 _DOMAINS = {"usv": usv}
 
@@ -41,6 +43,24 @@ MAIN = _tasks("main")
 TASKS_BY_DOMAIN = {d: tuple(t for dd, t in ALL_TASKS if dd == d) for d in _DOMAINS}
 
 
+def _domain(domain_name: str, task_name: str):
+    if domain_name not in _DOMAINS:
+        raise ValueError(f"unknown domain {domain_name!r}; valid domains: {sorted(_DOMAINS)}")
+    domain = _DOMAINS[domain_name]
+    if task_name not in domain.SUITE:
+        raise ValueError(
+            f"unknown task {task_name!r} in domain {domain_name!r}; valid tasks: "
+            f"{list(domain.SUITE)}"
+        )
+    return domain
+
+
+def _check_kwargs(kwargs: dict, valid: tuple[str, ...], name: str) -> None:
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown {name} {unknown}; valid {name}: {list(valid)}")
+
+
 def load(
     domain_name: str,
     task_name: str,
@@ -53,23 +73,34 @@ def load(
     ((east, north) m/s), ``max_random_current`` (m/s), ``sensor_noise_std`` (m), ``tracker``
     (``"none"`` or ``"kalman"``), ``terminate_on_collision``, ``time_limit`` (s).
     """
-    if domain_name not in _DOMAINS:
-        raise ValueError(f"unknown domain {domain_name!r}; valid domains: {sorted(_DOMAINS)}")
-    domain = _DOMAINS[domain_name]
-    if task_name not in domain.SUITE:
-        raise ValueError(
-            f"unknown task {task_name!r} in domain {domain_name!r}; valid tasks: "
-            f"{list(domain.SUITE)}"
-        )
+    domain = _domain(domain_name, task_name)
     kwargs = dict(task_kwargs or {})
-    unknown = sorted(set(kwargs) - set(domain.TASK_KWARGS))
-    if unknown:
-        raise ValueError(
-            f"unknown task_kwargs {unknown}; valid task_kwargs: {list(domain.TASK_KWARGS)}"
-        )
+    _check_kwargs(kwargs, domain.TASK_KWARGS, "task_kwargs")
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs
     return domain.SUITE[task_name](**kwargs)
 
 
-__all__ = ["ALL_TASKS", "BEYOND_PAPER", "MAIN", "PAPER", "SUB_TARGET", "TASKS_BY_DOMAIN", "load"]
+def load_batch(
+    domain_name: str,
+    task_name: str,
+    num_envs: int,
+    seeds=None,
+    task_kwargs: dict | None = None,
+) -> BatchEnvironment:
+    """``num_envs`` environments of ``domain_name``/``task_name`` stepped together.
+
+    Environment i behaves as ``load(domain_name, task_name, task_kwargs={"random": seeds[i],
+    ...})`` (see `usv_mujoco.suite.batch`). ``seeds``: N integers, one integer s (s, s + 1,
+    ...), or None; ``task_kwargs``: those of `load` but ``random``.
+    """
+    domain = _domain(domain_name, task_name)
+    kwargs = dict(task_kwargs or {})
+    _check_kwargs(kwargs, domain.BATCH_TASK_KWARGS, "task_kwargs for a batch")
+    return domain.load_batch(task_name, num_envs, seeds, **kwargs)
+
+
+__all__ = [
+    "ALL_TASKS", "BEYOND_PAPER", "MAIN", "PAPER", "SUB_TARGET", "TASKS_BY_DOMAIN",
+    "BatchEnvironment", "load", "load_batch",
+]

@@ -16,8 +16,8 @@ The physics is the caller's (`usv_mujoco.suite.physics`): an object with
 - ``obstacle_velocities`` (E, 3, 2), which it glides the obstacles at during the next step,
   and ``contact_in_last_step`` (E,), whether MuJoCo saw a hull-obstacle contact in it.
 
-Masks: ``active`` (E,) marks the environments that step; the others (just reset, in a batch
-that steps the rest) stay exactly as they are.
+Masks: ``active`` (E,) marks the environments that step; the others (just reset, or left out
+of the step) stay exactly as they are: no noise drawn, autopilot and tracks kept.
 """
 
 from __future__ import annotations
@@ -161,17 +161,16 @@ class SceneCore:
         """Command the courses (E,) (rad) at cruise speed and move the obstacle traffic."""
         _, _, psi, u, v, r = physics.vessel_state()
         port, starboard = self.autopilot.command(courses, scene.CRUISE_SPEED_M_S, psi, (u, v, r),
-                                                 scene.CONTROL_TIMESTEP_S)
+                                                 scene.CONTROL_TIMESTEP_S, active)
         if active is not None:
-            resting = np.flatnonzero(~active)
-            self.autopilot.reset(resting)  # the resting were just reset: their state stays so
-            port, starboard = np.where(active, port, 0.0), np.where(active, starboard, 0.0)
             courses = np.where(active, courses, self.courses)
         self.courses = np.asarray(courses, dtype=float)
         physics.command_thrust(port, starboard)
         if self.traffic is not None:
-            physics.obstacle_velocities = self.traffic.step(scene.CONTROL_TIMESTEP_S,
-                                                            active).copy()
+            velocities = self.traffic.step(scene.CONTROL_TIMESTEP_S, active)
+            if active is not None:
+                velocities = np.where(active[:, None, None], velocities, 0.0)
+            physics.obstacle_velocities = velocities.copy()
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""

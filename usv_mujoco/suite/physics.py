@@ -159,7 +159,8 @@ class BatchPhysics:
         """Whether MuJoCo reported a hull-obstacle contact in each environment (E,)."""
         self._local_obstacles = np.zeros((envs, len(OBSTACLE_BODIES), 2))
         self.active: np.ndarray | None = None
-        """Vessels that step (E,), None: all; the others stay at rest."""
+        """Environments that step (E,), None: all; the others' vessels stay exactly as they are
+        (their obstacles must be given zero velocity)."""
 
     @property
     def envs(self) -> int:
@@ -173,13 +174,19 @@ class BatchPhysics:
                        nstep)
         offsets = index.offsets[:, None]
         contact = np.zeros(self.envs, dtype=bool)
+        active = self.active
+        frozen = None if active is None or active.all() else np.flatnonzero(~active)
+        kept = None if frozen is None else self.dynamics.snapshot(frozen)
         for k in range(nstep):
-            self.dynamics.apply(self.active)
+            self.dynamics.apply(active)
             mj.mj_step(model, data)
             data.mocap_pos[index.obstacle_mocap, :2] = offsets + glide[k]
             if data.ncon:
                 geoms = data.contact.geom[: data.ncon, 0]
                 contact[index.geom_env[geoms]] = True
+        if frozen is not None:
+            self.dynamics.restore(frozen, kept)
+            contact[frozen] = False
         self._local_obstacles = glide[-1]
         self.contact_in_last_step = contact
 

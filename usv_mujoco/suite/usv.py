@@ -63,9 +63,10 @@ from dm_control.rl import control
 from dm_control.utils import containers
 
 from usv_mujoco.suite import scene
-from usv_mujoco.suite.physics import make_physics
+from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
+from usv_mujoco.suite.physics import BatchPhysics, make_physics
 from usv_mujoco.suite.scenes import scene_spec
-from usv_mujoco.suite.task import USVTask
+from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
 from usv_mujoco.vessel.params import VesselParams
 
 SUITE = containers.TaggedTasks()
@@ -83,12 +84,22 @@ TASK_KWARGS = (
     "environment_kwargs",
 )
 """Keyword arguments every task factory accepts."""
+BATCH_TASK_KWARGS = tuple(k for k in TASK_KWARGS if k not in ("random", "environment_kwargs"))
+"""Keyword arguments `load_batch` accepts (its environments are seeded by ``seeds``)."""
+
+_TASKS: dict[str, tuple[str, dict]] = {
+    "obstacle_avoidance": ("obstacle_avoidance", {}),
+    "goal_approaching": ("goal_approaching", {}),
+    "path_planning": ("path_planning", {}),
+    "path_planning_current": ("path_planning", {"max_random_current": scene.MAX_CURRENT_M_S}),
+    "path_planning_noisy": ("path_planning", {"sensor_noise_std": scene.NOISY_SENSOR_STD_M,
+                                              "tracker": "kalman"}),
+}
+"""Each task's scene and the keyword arguments it defaults differently."""
 
 
-def _environment(
-    scene_name: str,
+def _checked(
     *,
-    random=None,
     vessel: VesselParams | None = None,
     current=None,
     max_random_current: float = 0.0,
@@ -97,8 +108,8 @@ def _environment(
     terminate_on_collision: bool = True,
     time_limit: float = scene.TIME_LIMIT_S,
     action_mode: str = "discrete",
-    environment_kwargs: dict | None = None,
-) -> control.Environment:
+) -> dict:
+    """The task keyword arguments with their defaults, checked; ValueError naming a bad one."""
     vessel = vessel or VesselParams.preset("paper")
     if not isinstance(vessel, VesselParams):
         raise ValueError(f"vessel must be a VesselParams, got {type(vessel).__name__}")
@@ -109,26 +120,43 @@ def _environment(
             time_limit > 0):  # also refuses NaN, which would silently mean no limit
         raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
                          f"got {time_limit!r}")
-    physics = make_physics(vessel, scene_spec(scene_name).has_obstacles)
-    task = USVTask(
-        scene_name,
-        vessel=vessel,
-        current=current,
-        max_random_current=max_random_current,
-        sensor_noise_std=sensor_noise_std,
-        tracker=tracker,
-        terminate_on_collision=terminate_on_collision,
-        action_mode=action_mode,
-        random=random,
-    )
-    kwargs = dict(environment_kwargs or {})
+    return dict(vessel=vessel, current=current, max_random_current=max_random_current,
+                sensor_noise_std=sensor_noise_std, tracker=tracker,
+                terminate_on_collision=bool(terminate_on_collision),
+                time_limit=float(time_limit), action_mode=check_action_mode(action_mode))
+
+
+def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
+                 **kwargs) -> control.Environment:
+    scene_name, defaults = _TASKS[task_name]
+    settings = _checked(**{**defaults, **kwargs})
+    time_limit = settings.pop("time_limit")
+    physics = make_physics(settings["vessel"], scene_spec(scene_name).has_obstacles)
+    task = USVTask(scene_name, random=random, **settings)
     return control.Environment(
         physics,
         task,
         time_limit=time_limit,
         control_timestep=scene.CONTROL_TIMESTEP_S,
-        **kwargs,
+        **dict(environment_kwargs or {}),
     )
+
+
+def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvironment:
+    """``num_envs`` environments of ``task_name`` in one `BatchEnvironment`.
+
+    ``seeds``: one integer per environment (as a single environment's ``random``), an integer
+    s for s, s + 1, ..., or None for fresh entropy; ``kwargs``: `BATCH_TASK_KWARGS`.
+    """
+    seeds = check_seeds(seeds, num_envs)
+    scene_name, defaults = _TASKS[task_name]
+    settings = _checked(**{**defaults, **kwargs})
+    vessel, action_mode = settings.pop("vessel"), settings.pop("action_mode")
+    time_limit = settings.pop("time_limit")
+    core = make_core(scene_name, vessel, num_envs, **settings)
+    physics = BatchPhysics(vessel, num_envs, core.spec.has_obstacles)
+    return BatchEnvironment(core, physics, seeds, action_mode=action_mode,
+                            time_limit_s=time_limit, control_timestep_s=scene.CONTROL_TIMESTEP_S)
 
 
 @SUITE.add("paper", "sub_target")
@@ -152,13 +180,10 @@ def path_planning(**kwargs) -> control.Environment:
 @SUITE.add("beyond_paper", "main")
 def path_planning_current(**kwargs) -> control.Environment:
     """The main scene in a uniform current drawn per episode (speed up to 0.3 m/s)."""
-    kwargs.setdefault("max_random_current", scene.MAX_CURRENT_M_S)
-    return _environment("path_planning", **kwargs)
+    return _environment("path_planning_current", **kwargs)
 
 
 @SUITE.add("beyond_paper", "main")
 def path_planning_noisy(**kwargs) -> control.Environment:
     """The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker."""
-    kwargs.setdefault("sensor_noise_std", scene.NOISY_SENSOR_STD_M)
-    kwargs.setdefault("tracker", "kalman")
-    return _environment("path_planning", **kwargs)
+    return _environment("path_planning_noisy", **kwargs)

@@ -93,12 +93,19 @@ class Autopilot:
             self._speed_integral_n[slice(None) if envs is None else envs] = 0.0
             self._crab_rad[slice(None) if envs is None else envs] = 0.0
 
-    def command(self, course, speed, psi, body_velocity, dt: float):
+    def command(self, course, speed, psi, body_velocity, dt: float, active=None):
         """Thrust commands (T_port, T_stbd) in N for a course (rad, world) and speed (m/s).
 
         ``psi`` is the present heading (rad), ``body_velocity`` (u, v, r) over ground, ``dt``
-        the time until the next call (s); floats, or arrays of shape (N,).
+        the time until the next call (s); floats, or arrays of shape (N,). With N vessels,
+        ``active`` (N,) marks those that step: the others keep their state and get no thrust.
         """
+        if active is not None:
+            kept = self._speed_integral_n.copy(), self._crab_rad.copy()
+            t_port, t_stbd = self.command(course, speed, psi, body_velocity, dt)
+            self._speed_integral_n = np.where(active, self._speed_integral_n, kept[0])
+            self._crab_rad = np.where(active, self._crab_rad, kept[1])
+            return np.where(active, t_port, 0.0), np.where(active, t_stbd, 0.0)
         p, g, xp = self.params, self.gains, self._xp
         u, v, r = body_velocity
         alpha = min(dt / g.crab_filter_time_s, 1.0)

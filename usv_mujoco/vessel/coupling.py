@@ -286,6 +286,19 @@ class BatchDynamics:
         data.ctrl[self._ctrl[envs]] = 0.0
         data.userdata[self._history[envs]] = 0.0
 
+    def snapshot(self, envs: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The MuJoCo state of vessels ``envs``, for `restore`."""
+        data, dof = self.data, self._dof[envs]
+        return (data.qpos[self._qpos[envs]], data.qvel[dof], data.act[self._act[envs]],
+                data.qacc_warmstart[dof])
+
+    def restore(self, envs: np.ndarray, state: tuple[np.ndarray, ...]) -> None:
+        """Put vessels ``envs`` back into the `snapshot` ``state``."""
+        data, dof = self.data, self._dof[envs]
+        qpos, qvel, act, warmstart = state
+        data.qpos[self._qpos[envs]], data.qvel[dof] = qpos, qvel
+        data.act[self._act[envs]], data.qacc_warmstart[dof] = act, warmstart
+
     def apply(self, active: np.ndarray | None = None) -> None:
         """Write each vessel's hydrodynamic generalized force for the next `mj_step` into
         qfrc_applied (zero for vessels not ``active``, which stay at rest)."""

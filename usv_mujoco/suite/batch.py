@@ -1,0 +1,195 @@
+"""`BatchEnvironment`: N environments of one task stepped together, with dm_env's shapes.
+
+``reset()`` and ``step(actions)`` return one `dm_env.TimeStep` whose ``step_type``, ``reward``
+and ``discount`` are arrays (N,) and whose observation entries have a leading N axis;
+``action_spec()`` and ``observation_spec()`` are a single environment's.
+
+Autoreset: an environment whose last step ended its episode (``StepType.LAST``) starts a new
+one on the next `step`, as `dm_control.rl.control.Environment` does on its own: that entry
+reads ``FIRST`` with the new episode's first observation, and its action is ignored. Where a
+single environment's ``FIRST`` has ``reward=None`` and ``discount=None``, the batch's arrays
+hold 0.0 and 1.0.
+
+Equivalence: environment i of a batch seeded ``seeds[i] = s`` gives, action for action and
+across episode ends, the observations, rewards and discounts of ``suite.load("usv", task,
+task_kwargs={"random": s})`` (to 1e-9; what differs is floating-point rounding in the order
+of operations of MuJoCo's and numpy's batched arithmetic). Episode-ending rules, the 60 s
+limit (discount 1 at the limit, as dm_control) and all randomness are per environment: each
+draws from its own ``numpy.random.RandomState``, ``random[i]``, in a single environment's
+order, so reseeding ``random[i]`` before an episode starts chooses that episode's scene.
+
+``step(actions, env_ids)`` steps only the environments ``env_ids`` (EnvPool's convention):
+the others stay exactly as they are, and the returned arrays are those of ``env_ids``.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import numbers
+from collections.abc import Sequence
+
+import dm_env
+import numpy as np
+
+from usv_mujoco.suite import scene
+from usv_mujoco.suite.core import SceneCore
+from usv_mujoco.suite.observations import observation_spec
+from usv_mujoco.suite.outcomes import EpisodeFlags
+from usv_mujoco.suite.physics import BatchPhysics
+from usv_mujoco.suite.task import COURSES, action_spec
+
+_FIRST, _MID, _LAST = (int(t) for t in (dm_env.StepType.FIRST, dm_env.StepType.MID,
+                                        dm_env.StepType.LAST))
+
+
+def check_seeds(seeds, num_envs: int) -> list[int | None]:
+    """Per-environment seeds: ``seeds`` (N integers), an integer s (s, s + 1, ...) or None."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    if seeds is None:
+        return [None] * num_envs
+    if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
+        seeds = [int(seeds) + i for i in range(num_envs)]
+    seeds = list(seeds)
+    if len(seeds) != num_envs:
+        raise ValueError(f"seeds must hold num_envs={num_envs} integers, got {len(seeds)}")
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not (
+                0 <= seed < 2**32):
+            raise ValueError(f"every seed must be an integer in [0, 2**32), got {seed!r}")
+    return [int(seed) for seed in seeds]
+
+
+class BatchEnvironment:
+    """N environments of one task in one MuJoCo model, stepped with one call."""
+
+    def __init__(self, core: SceneCore, physics: BatchPhysics, seeds: Sequence[int | None], *,
+                 action_mode: str, time_limit_s: float, control_timestep_s: float) -> None:
+        self.core, self.physics = core, physics
+        self.num_envs = core.envs
+        self.random = tuple(np.random.RandomState(seed) for seed in seeds)
+        """Each environment's random state: the scenes it draws, its sensor noise."""
+        self.action_mode = action_mode
+        physics_timestep = float(physics.model.opt.timestep)
+        self.n_sub_steps = int(round(control_timestep_s / physics_timestep))
+        if abs(self.n_sub_steps * physics_timestep - control_timestep_s) > 1e-9:
+            raise ValueError(f"control timestep {control_timestep_s} s is not a multiple of the "
+                             f"physics timestep {physics_timestep} s")
+        self._step_limit = (math.inf if time_limit_s == math.inf
+                            else time_limit_s / (physics_timestep * self.n_sub_steps))
+        self._step_count = np.zeros(self.num_envs, dtype=np.int64)
+        self._reset_next = np.ones(self.num_envs, dtype=bool)
+        self._action_spec = action_spec(action_mode)
+        self._observation_spec = observation_spec(core.spec.observations)
+
+    # -- dm_env's interface --------------------------------------------------------------------
+    def reset(self) -> dm_env.TimeStep:
+        """Start a new episode in every environment."""
+        every = np.arange(self.num_envs)
+        self._reset(every)
+        n = self.num_envs
+        return dm_env.TimeStep(np.full(n, _FIRST, dtype=np.int64), np.zeros(n), np.ones(n),
+                               self._observation(every))
+
+    def step(self, actions, env_ids=None) -> dm_env.TimeStep:
+        """Step environments ``env_ids`` (default all) with ``actions`` (one per environment).
+
+        An action array that does not fit raises ValueError and changes nothing.
+        """
+        ids = self._check_ids(env_ids)
+        courses = self._courses(actions, len(ids))
+        restart = self._reset_next[ids]
+        resetting, stepping = ids[restart], ids[~restart]
+        if len(resetting):
+            self._reset(resetting)
+        reward = np.zeros(len(ids))
+        discount = np.ones(len(ids))
+        step_type = np.full(len(ids), _FIRST, dtype=np.int64)
+        if len(stepping):
+            self._advance(stepping, courses[~restart])
+            self._step_count[stepping] += 1
+            limit = self._step_count[stepping] >= self._step_limit
+            terminal = self.core.terminal[stepping]
+            last = limit | terminal
+            reward[~restart] = self.core.reward[stepping]
+            discount[~restart] = np.where(terminal & ~limit, 0.0, 1.0)
+            step_type[~restart] = np.where(last, _LAST, _MID)
+            self._reset_next[stepping] = last
+        return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
+
+    def action_spec(self):
+        """A single environment's action spec."""
+        return self._action_spec
+
+    def observation_spec(self) -> collections.OrderedDict:
+        """A single environment's observation spec (entries gain a leading N axis)."""
+        return self._observation_spec
+
+    def close(self) -> None:
+        """Nothing to release: the model lives in this process."""
+
+    # -- per-environment records ---------------------------------------------------------------
+    def flags(self, env: int) -> EpisodeFlags:
+        """Environment ``env``'s episode flags and path statistics so far (kept at LAST)."""
+        return self.core.episode_flags(env)
+
+    def reward_terms(self, env: int) -> dict[str, float]:
+        """Environment ``env``'s last reward by the case that applied."""
+        return self.core.reward_terms(env)
+
+    # -- internals -----------------------------------------------------------------------------
+    def _reset(self, envs: np.ndarray) -> None:
+        self.core.reset(envs, [self.random[i] for i in envs], self.physics)
+        self._step_count[envs] = 0
+        self._reset_next[envs] = False
+
+    def _advance(self, envs: np.ndarray, courses: np.ndarray) -> None:
+        active = np.zeros(self.num_envs, dtype=bool)
+        active[envs] = True
+        every = None if active.all() else active
+        all_courses = np.array(self.core.courses)
+        all_courses[envs] = courses
+        self.core.before_step(all_courses, self.physics, every)
+        self.physics.active = every
+        self.physics.step(self.n_sub_steps)
+        self.core.after_step(self.physics, self.random, every)
+
+    def _observation(self, ids: np.ndarray) -> collections.OrderedDict:
+        everything = self.core.observation()
+        if len(ids) == self.num_envs and (ids == np.arange(self.num_envs)).all():
+            return everything
+        return collections.OrderedDict((key, value[ids]) for key, value in everything.items())
+
+    def _check_ids(self, env_ids) -> np.ndarray:
+        if env_ids is None:
+            return np.arange(self.num_envs)
+        ids = np.asarray(env_ids)
+        if ids.ndim != 1 or not np.issubdtype(ids.dtype, np.integer) or len(ids) == 0:
+            raise ValueError(f"env_ids must be a non-empty 1-D integer array, got {env_ids!r}")
+        if ids.min() < 0 or ids.max() >= self.num_envs or len(np.unique(ids)) != len(ids):
+            raise ValueError(f"env_ids must be distinct integers in [0, {self.num_envs}), got "
+                             f"{ids.tolist()}")
+        return ids.astype(np.int64)
+
+    def _courses(self, actions, n: int) -> np.ndarray:
+        """The commanded courses (rad) of ``actions``; ValueError naming what is accepted."""
+        values = np.asarray(actions)
+        if values.shape != (n,):
+            raise ValueError(f"actions must be an array of shape ({n},), got shape "
+                             f"{values.shape}")
+        if self.action_mode == "course":
+            if not np.issubdtype(values.dtype, np.number) or np.iscomplexobj(values) or not (
+                    np.isfinite(values).all() and (np.abs(values) <= math.pi).all()):
+                raise ValueError(f"course actions must be finite angles in [-pi, pi] rad, got "
+                                 f"{values.tolist()}")
+            return values.astype(np.float64)
+        count = len(scene.ACTION_COURSES_RAD)
+        if not np.issubdtype(values.dtype, np.integer):
+            raise ValueError(f"actions must be integers in [0, {count}) (course indices), got "
+                             f"dtype {values.dtype}: {values.tolist()}")
+        bad = (values < 0) | (values >= count)
+        if bad.any():
+            raise ValueError(f"actions {values[bad].tolist()} out of range; valid actions: "
+                             f"0..{count - 1}")
+        return COURSES[values]
