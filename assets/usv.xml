@@ -5,7 +5,9 @@
        are the "paper" preset's (the Otter Froude-scaled to a 1 m hull), as are the thrusters'
        propeller-speed range (rad/s) and lag; usv_mujoco.vessel.model rewrites them from
        VesselParams. The thruster actuators hold each propeller's lagged speed as activation and
-       apply no force (gain 0): usv_mujoco.vessel.coupling applies the thrust k n|n|. -->
+       apply no force (gain 0): usv_mujoco.vessel.coupling applies the thrust k n|n| at the
+       thruster sites' lever arm. Having no force, they need no site transmission (whose
+       Jacobian costs O(nv) per actuator, quadratic in a batch model): joint usv_x stands in. -->
   <!-- The hydrodynamic coupling (usv_mujoco.vessel.coupling) writes the force that makes
        MuJoCo's semi-implicit Euler update land on its own midpoint step, so the vessel needs the
        Euler integrator; gravity is off because the hull moves in the horizontal plane only
@@ -57,9 +59,9 @@
   </worldbody>
 
   <actuator>
-    <general name="thruster_port" class="usv_thruster" site="thruster_port" dynprm="0.0707107"
+    <general name="thruster_port" class="usv_thruster" joint="usv_x" dynprm="0.0707107"
       ctrlrange="-143.8774 146.9804"/>
-    <general name="thruster_starboard" class="usv_thruster" site="thruster_starboard"
-      dynprm="0.0707107" ctrlrange="-143.8774 146.9804"/>
+    <general name="thruster_starboard" class="usv_thruster" joint="usv_x" dynprm="0.0707107"
+      ctrlrange="-143.8774 146.9804"/>
   </actuator>
 </mujoco>

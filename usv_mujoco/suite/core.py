@@ -62,6 +62,22 @@ def goal_distance(own: np.ndarray, goals: np.ndarray) -> np.ndarray:
     return np.hypot(np.maximum(gap[:, 0], 0.0), np.maximum(gap[:, 1], 0.0))
 
 
+def _put(target: np.ndarray, values, active: np.ndarray | None) -> None:
+    """``target[...] = values`` in the ``active`` (E,) environments (all: None)."""
+    if active is None:
+        target[...] = values
+    else:
+        np.copyto(target, values, where=active.reshape(-1, *([1] * (target.ndim - 1))))
+
+
+def _shift_in(history: np.ndarray, latest: np.ndarray, axis: int,
+              active: np.ndarray | None) -> None:
+    """Drop the oldest entry of ``history`` along ``axis`` and append ``latest`` there."""
+    shifted = np.concatenate([history.take(range(1, history.shape[axis]), axis=axis),
+                              np.expand_dims(latest, axis)], axis=axis)
+    _put(history, shifted, active)
+
+
 class SceneCore:
     """Draws, steps and scores one scene in E environments."""
 
@@ -97,6 +113,11 @@ class SceneCore:
         self._previous_y = np.zeros(envs)
         self._previous_goal_distance = np.zeros(envs)
         self._in_contact = np.zeros(envs, dtype=bool)
+        self._every = np.ones(envs, dtype=bool)
+        self._no_obstacle = np.full(envs, math.inf)
+        rewards = spec.rewards
+        self._constant_terms = np.tile([rewards.collision, rewards.success, rewards.near_miss,
+                                        0.0], (envs, 1))
 
     # -- episodes ------------------------------------------------------------------------------
     def reset(self, envs: Sequence[int], randoms: Sequence[np.random.RandomState],
@@ -182,70 +203,73 @@ class SceneCore:
         """Update the episodes' flags, rewards and observations after the physics step."""
         x, y, psi, u, v, r = physics.vessel_state()
         own = np.stack([x, y], axis=1)
-        mask = np.ones(self.envs, dtype=bool) if active is None else active
         flags = self.flags
         step = own - self.own_history[:, -1]
-        flags["path_length_m"] = np.where(mask, flags["path_length_m"] + np.hypot(*step.T),
-                                          flags["path_length_m"])
-        flags["steps"] = flags["steps"] + mask
-        flags["time_s"] = flags["steps"] * scene.CONTROL_TIMESTEP_S
-        self.own_history[mask] = np.concatenate([self.own_history[:, 1:], own[:, None]],
-                                                axis=1)[mask]
-        self.heading[mask] = psi[mask]
-        self.body_velocity[mask] = np.stack([u, v, r], axis=1)[mask]
-        nearest = np.full(self.envs, math.inf)
+        _put(flags["path_length_m"], flags["path_length_m"] + np.hypot(step[:, 0], step[:, 1]),
+             active)
+        flags["steps"] += 1 if active is None else active
+        np.multiply(flags["steps"], scene.CONTROL_TIMESTEP_S, out=flags["time_s"])
+        _shift_in(self.own_history, own, 1, active)
+        _put(self.heading, psi, active)
+        _put(self.body_velocity, np.stack([u, v, r], axis=1), active)
+        nearest = self._no_obstacle
         if self.spec.has_obstacles:
             obstacles = self.obstacle_positions()
-            seen = self.sensor.observe(obstacles, randoms, active)
-            self.obstacle_history[mask] = np.concatenate(
-                [self.obstacle_history[:, :, 1:], seen[:, :, None]], axis=2)[mask]
-            nearest = np.hypot(*np.moveaxis(obstacles - own[:, None], -1, 0)).min(axis=1)
-            flags["min_clearance_m"] = np.where(
-                mask, np.minimum(flags["min_clearance_m"], nearest - self._contact_distance),
-                flags["min_clearance_m"])
-        self._score(physics, own, nearest, mask)
+            _shift_in(self.obstacle_history, self.sensor.observe(obstacles, randoms, active), 2,
+                      active)
+            gap = obstacles - own[:, None]
+            nearest = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1)
+            _put(flags["min_clearance_m"],
+                 np.minimum(flags["min_clearance_m"], nearest - self._contact_distance), active)
+        self._score(physics, own, nearest, active)
 
-    def _score(self, physics, own: np.ndarray, nearest: np.ndarray, mask: np.ndarray) -> None:
+    def _score(self, physics, own: np.ndarray, nearest: np.ndarray,
+               active: np.ndarray | None) -> None:
         """The step's reward by case (the first case that applies) and whether it ends."""
         spec, rewards, flags = self.spec, self.spec.rewards, self.flags
-        touching = spec.has_obstacles & ((nearest <= self._contact_distance)
-                                         | physics.contact_in_last_step)
-        new_contact = touching & ~self._in_contact
-        self._in_contact = np.where(mask, touching, self._in_contact)
-        left = np.any(np.abs(own) > scene.ARENA_HALF_SIZE_M, axis=1)
+        mask = self._every if active is None else active
+        touching = (nearest <= self._contact_distance) | physics.contact_in_last_step
+        if not spec.has_obstacles:
+            touching[:] = False
+        new_contact = touching > self._in_contact
+        _put(self._in_contact, touching, active)
+        left = (np.abs(own) > scene.ARENA_HALF_SIZE_M).any(axis=1)
         collision = mask & (left | new_contact)
         terminal = left | (new_contact & self.terminate_on_collision)
-        flags["left_arena"] = flags["left_arena"] | (mask & left)
-        flags["collided"] = flags["collided"] | collision
+        flags["left_arena"] |= mask & left
+        flags["collided"] |= collision
         distance = goal_distance(own, self.goals)
-        reached = mask & spec.has_goal & ~flags["goal_reached"] & (
-            distance <= self.vessel.hull_radius)
-        flags["goal_reached"] = flags["goal_reached"] | reached
-        flags["time_to_goal_s"] = np.where(reached, flags["time_s"], flags["time_to_goal_s"])
+        reached = (mask > flags["goal_reached"]) & (distance <= self.vessel.hull_radius)
+        if not spec.has_goal:
+            reached[:] = False
+        flags["goal_reached"] |= reached
+        np.copyto(flags["time_to_goal_s"], flags["time_s"], where=reached)
         if spec.has_obstacles:
-            passing = mask & ~flags["obstacles_passed"] & ~flags["collided"]
+            passing = mask > (flags["obstacles_passed"] | flags["collided"])
             ahead = own[:, 1] > self.obstacle_positions()[:, :, 1].max(axis=1)
-            flags["obstacles_passed"] = flags["obstacles_passed"] | (passing & ahead)
+            flags["obstacles_passed"] |= passing & ahead
         objective = (flags["obstacles_passed"] if spec.objective == PASS_OBSTACLES
                      else flags["goal_reached"])
-        success = ~collision & objective
-        near_miss = ~collision & ~success & spec.has_obstacles & (
-            nearest > self._contact_distance) & (
+        success = objective > collision
+        near_miss = (nearest > self._contact_distance) & (
             nearest < self._contact_distance + scene.NEAR_MISS_MARGIN_M)
+        near_miss &= ~(collision | success)
         progress = ~(collision | success | near_miss)
         if spec.objective == PASS_OBSTACLES:
             gain = rewards.progress_gain * (own[:, 1] - self._previous_y) - rewards.step_cost
         else:
             gain = rewards.progress_gain * (self._previous_goal_distance - distance)
-            gain = gain - rewards.step_cost
+            gain -= rewards.step_cost
         applied = np.stack([collision, success, near_miss, progress], axis=1)
-        values = np.stack([np.full(self.envs, rewards.collision), np.full(self.envs,
-                           rewards.success), np.full(self.envs, rewards.near_miss), gain], axis=1)
-        self.applied[mask], self.terms[mask] = applied[mask], (values * applied)[mask]
-        self.reward[mask] = self.terms[mask].sum(axis=1)
-        self.terminal[mask] = (terminal | success)[mask]
-        self._previous_y[mask] = own[mask, 1]
-        self._previous_goal_distance[mask] = distance[mask]
+        terms = self._constant_terms.copy()
+        terms[:, 3] = gain
+        terms *= applied
+        _put(self.applied, applied, active)
+        _put(self.terms, terms, active)
+        _put(self.reward, terms.sum(axis=1), active)
+        _put(self.terminal, terminal | success, active)
+        _put(self._previous_y, own[:, 1], active)
+        _put(self._previous_goal_distance, distance, active)
 
     # -- reading -------------------------------------------------------------------------------
     def observation(self) -> dict[str, np.ndarray]:

@@ -147,17 +147,18 @@ class BatchPhysics:
     """E arenas in one MuJoCo model and data (`usv_mujoco.suite.arena`), stepped together."""
 
     def __init__(self, vessel: VesselParams, envs: int, has_obstacles: bool = True) -> None:
-        self.model = build_arena(vessel, envs, has_obstacles)
+        self.model = build_arena(vessel, envs, has_obstacles, visuals=False)
         self.data = mj.MjData(self.model)
         self.index = ArenaIndices.of(self.model, envs)
         index = self.index
-        self.dynamics = BatchDynamics(self.model, self.data, vessel, index.qpos, index.dof,
-                                      index.actuators, index.history, int(index.hull_body[0]))
+        self.dynamics = BatchDynamics(self.model, self.data, vessel, envs,
+                                      int(index.hull_body[0]))
         self.obstacle_velocities = np.zeros((envs, len(OBSTACLE_BODIES), 2))
         """Velocity (E, n, 2) the obstacles move at during the present control step (m/s)."""
         self.contact_in_last_step = np.zeros(envs, dtype=bool)
         """Whether MuJoCo reported a hull-obstacle contact in each environment (E,)."""
         self._local_obstacles = np.zeros((envs, len(OBSTACLE_BODIES), 2))
+        self._obstacle_view = index.mocap_view(self.data.mocap_pos)[:, 1:, :2]
         self.active: np.ndarray | None = None
         """Environments that step (E,), None: all; the others' vessels stay exactly as they are
         (their obstacles must be given zero velocity)."""
@@ -172,15 +173,16 @@ class BatchPhysics:
         model, data, index = self.model, self.data, self.index
         glide = _glide(self._local_obstacles, self.obstacle_velocities, model.opt.timestep,
                        nstep)
-        offsets = index.offsets[:, None]
+        world = glide + index.offsets[:, None]
         contact = np.zeros(self.envs, dtype=bool)
         active = self.active
         frozen = None if active is None or active.all() else np.flatnonzero(~active)
         kept = None if frozen is None else self.dynamics.snapshot(frozen)
+        obstacles = self._obstacle_view
         for k in range(nstep):
             self.dynamics.apply(active)
             mj.mj_step(model, data)
-            data.mocap_pos[index.obstacle_mocap, :2] = offsets + glide[k]
+            obstacles[...] = world[k]
             if data.ncon:
                 geoms = data.contact.geom[: data.ncon, 0]
                 contact[index.geom_env[geoms]] = True

@@ -37,7 +37,7 @@ import numpy as np
 
 from usv_mujoco.vessel.arrays import FLOATS
 from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, midpoint_step
-from usv_mujoco.vessel.model import VesselIndices
+from usv_mujoco.vessel.model import HISTORY_SIZE, VesselIndices
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import ThrusterLaw
 
@@ -67,16 +67,16 @@ def substep_force(coeffs: HydroCoefficients, law: ThrusterLaw, half_decay: float
                                midpoint, xp)
     psi1 = psi + dt * r1
     c1, s1 = xp.cos(psi1), xp.sin(psi1)
+    dxd = c1 * u1 - s1 * v1 - xd  # joint velocity changes over the step
+    dyd = s1 * u1 + c1 * v1 - yd
     inv_dt = 1.0 / dt
-    ax = (c1 * u1 - s1 * v1 - xd) * inv_dt
-    ay = (s1 * u1 + c1 * v1 - yd) * inv_dt
-    ar = (r1 - r) * inv_dt
-    m, mxg = coeffs.mass, coeffs.mass * coeffs.cg_x
-    mxg_c, mxg_s = mxg * c, mxg * s
-    centripetal = r * r
-    return (m * ax - mxg_s * ar - mxg_c * centripetal,
-            m * ay + mxg_c * ar - mxg_s * centripetal,
-            mxg_c * ay - mxg_s * ax + coeffs.yaw_inertia_origin * ar), (u, v, r)
+    m_dt, mxg_dt = coeffs.mass * inv_dt, coeffs.mass * coeffs.cg_x * inv_dt
+    dr = r1 - r
+    turn = mxg_dt * dr  # m x_g r_dot
+    centripetal = coeffs.mass * coeffs.cg_x * r * r  # m x_g r^2
+    return (m_dt * dxd - s * turn - c * centripetal,
+            m_dt * dyd + c * turn - s * centripetal,
+            mxg_dt * (c * dyd - s * dxd) + coeffs.yaw_inertia_origin * inv_dt * dr), (u, v, r)
 
 
 class VesselDynamics:
@@ -232,17 +232,25 @@ def as_current(value: object) -> tuple[float, float]:
 class BatchDynamics:
     """Hydrodynamic forcing of E vessels of one model and data, in one vectorised update.
 
-    The vessels share one `VesselParams`; ``qpos``, ``dof`` (E, 3), ``actuators`` (E, 2) and
-    ``history`` (E, 4) are their addresses in the model. Each vessel gets exactly the force
-    `substep_force` gives it alone (numpy arrays instead of floats).
+    The vessels share one `VesselParams`, and the model holds nothing else with joints,
+    actuators or userdata: vessel i owns qpos and dofs [3i, 3i + 3) (x, y, yaw), actuators
+    [2i, 2i + 2) (port, starboard) and userdata [4i, 4i + 4) (its history), so that every
+    quantity is a strided view of MjData. Each vessel gets exactly the force `substep_force`
+    gives it alone (numpy arrays instead of floats).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: VesselParams,
-                 qpos: np.ndarray, dof: np.ndarray, actuators: np.ndarray,
-                 history: np.ndarray, hull_body: int) -> None:
+                 envs: int, hull_body: int) -> None:
         if model.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
             raise ValueError(f"BatchDynamics needs MuJoCo's Euler integrator, got integrator "
                              f"{model.opt.integrator}")
+        sizes = {"nq": model.nq, "nv": model.nv, "nu": model.nu, "na": model.na,
+                 "nuserdata": model.nuserdata}
+        expected = {"nq": 3 * envs, "nv": 3 * envs, "nu": 2 * envs, "na": 2 * envs,
+                    "nuserdata": HISTORY_SIZE * envs}
+        if sizes != expected:
+            raise ValueError(f"BatchDynamics needs a model of {envs} vessels and nothing else "
+                             f"with state, sizes {expected}; got {sizes}")
         self.model, self.data = model, data
         self.coefficients = HydroCoefficients.from_params(
             params, mass=float(model.body_mass[hull_body]),
@@ -250,10 +258,13 @@ class BatchDynamics:
             cg_x=float(model.body_ipos[hull_body][0]),
         )
         self.thrusters = ThrusterLaw.of(params)
-        self._qpos, self._dof, self._history = qpos, dof, history
-        self._act = model.actuator_actadr[actuators]
-        self._ctrl = actuators
-        envs = len(qpos)
+        self._qpos = data.qpos.reshape(envs, 3)
+        self._qvel = data.qvel.reshape(envs, 3)
+        self._warmstart = data.qacc_warmstart.reshape(envs, 3)
+        self._act = data.act.reshape(envs, 2)
+        self._ctrl = data.ctrl.reshape(envs, 2)
+        self._qfrc = data.qfrc_applied.reshape(envs, 3)
+        self._history = data.userdata.reshape(envs, HISTORY_SIZE)
         self.current = np.zeros((envs, 2))
         """World-frame current (E, 2) over each vessel (m/s); zero rows are still water."""
         self._dt = float(model.opt.timestep)
@@ -262,60 +273,52 @@ class BatchDynamics:
     def state(self) -> tuple[np.ndarray, ...]:
         """(x, y, psi, u, v, r, T_port, T_stbd), each (E,): pose of the body origin, body
         velocity over ground and lagged thrust."""
-        data = self.data
-        x, y, psi = data.qpos[self._qpos].T
-        xd, yd, r = data.qvel[self._dof].T
+        x, y, psi = self._qpos.T
+        xd, yd, r = self._qvel.T
         c, s = np.cos(psi), np.sin(psi)
-        act = data.act[self._act]
-        thrust = self.thrusters.thrust(act, np)
-        return x, y, psi, c * xd + s * yd, c * yd - s * xd, r, thrust[:, 0], thrust[:, 1]
+        thrust = self.thrusters.thrust(self._act, np)
+        return (x.copy(), y.copy(), psi.copy(), c * xd + s * yd, c * yd - s * xd, r.copy(),
+                thrust[:, 0], thrust[:, 1])
 
     def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
         """Command the thrusts (E,) (N) the thrusters lag towards (saturated to their limits)."""
         law = self.thrusters
-        self.data.ctrl[self._ctrl] = np.stack([law.command(port, np), law.command(starboard, np)],
-                                              axis=1)
+        self._ctrl[:, 0] = law.command(port, np)
+        self._ctrl[:, 1] = law.command(starboard, np)
 
     def set_rest(self, envs: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> None:
         """Place vessels ``envs`` at rest at (x, y, psi), thrusters off, history anew."""
-        data = self.data
-        data.qpos[self._qpos[envs]] = np.stack([x, y, psi], axis=1)
-        data.qvel[self._dof[envs]] = 0.0
-        data.qacc_warmstart[self._dof[envs]] = 0.0
-        data.act[self._act[envs]] = 0.0
-        data.ctrl[self._ctrl[envs]] = 0.0
-        data.userdata[self._history[envs]] = 0.0
+        self._qpos[envs] = np.stack([x, y, psi], axis=1)
+        self._qvel[envs] = 0.0
+        self._warmstart[envs] = 0.0
+        self._act[envs] = 0.0
+        self._ctrl[envs] = 0.0
+        self._history[envs] = 0.0
 
     def snapshot(self, envs: np.ndarray) -> tuple[np.ndarray, ...]:
         """The MuJoCo state of vessels ``envs``, for `restore`."""
-        data, dof = self.data, self._dof[envs]
-        return (data.qpos[self._qpos[envs]], data.qvel[dof], data.act[self._act[envs]],
-                data.qacc_warmstart[dof])
+        return (self._qpos[envs], self._qvel[envs], self._act[envs], self._warmstart[envs])
 
     def restore(self, envs: np.ndarray, state: tuple[np.ndarray, ...]) -> None:
         """Put vessels ``envs`` back into the `snapshot` ``state``."""
-        data, dof = self.data, self._dof[envs]
-        qpos, qvel, act, warmstart = state
-        data.qpos[self._qpos[envs]], data.qvel[dof] = qpos, qvel
-        data.act[self._act[envs]], data.qacc_warmstart[dof] = act, warmstart
+        self._qpos[envs], self._qvel[envs], self._act[envs], self._warmstart[envs] = state
 
     def apply(self, active: np.ndarray | None = None) -> None:
         """Write each vessel's hydrodynamic generalized force for the next `mj_step` into
-        qfrc_applied (zero for vessels not ``active``, which stay at rest)."""
-        data = self.data
-        psi = data.qpos[self._qpos[:, 2]]
-        xd, yd, r = data.qvel[self._dof].T
-        act, ctrl = data.act[self._act].T, data.ctrl[self._ctrl].T
-        history = data.userdata[self._history].T
-        current = None if not self.current.any() else (self.current[:, 0], self.current[:, 1])
-        forces, (u, v, r) = substep_force(
-            self.coefficients, self.thrusters, self._half_decay, psi, xd, yd, r, act[0], act[1],
-            ctrl[0], ctrl[1], current, self._dt, history, np,
+        qfrc_applied (zero for vessels not ``active``, which keep their history)."""
+        xd, yd, r = self._qvel.T
+        act, ctrl, history = self._act, self._ctrl, self._history
+        current = self.current
+        current = None if not current.any() else (current[:, 0], current[:, 1])
+        (fx, fy, fr), (u, v, r) = substep_force(
+            self.coefficients, self.thrusters, self._half_decay, self._qpos[:, 2], xd, yd, r,
+            act[:, 0], act[:, 1], ctrl[:, 0], ctrl[:, 1], current, self._dt, history.T, np,
         )
-        forces = np.stack(forces, axis=1)
-        new_history = np.stack([np.ones_like(u), u, v, r], axis=1)
-        if active is not None:
-            forces[~active] = 0.0
-            new_history[~active] = history.T[~active]
-        data.qfrc_applied[self._dof] = forces
-        data.userdata[self._history] = new_history
+        qfrc = self._qfrc
+        if active is None:
+            qfrc[:, 0], qfrc[:, 1], qfrc[:, 2] = fx, fy, fr
+            history[:, 0] = 1.0
+            history[:, 1], history[:, 2], history[:, 3] = u, v, r
+            return
+        qfrc[:, 0], qfrc[:, 1], qfrc[:, 2] = fx * active, fy * active, fr * active
+        history[active] = np.stack([np.ones_like(u), u, v, r], axis=1)[active]

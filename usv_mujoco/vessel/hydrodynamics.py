@@ -64,9 +64,11 @@ class HydroCoefficients:
     yaw_inertia_origin: float
     """Rigid-body yaw inertia about the body origin I_CO (kg m^2)."""
     packed: tuple[float, ...]
-    """The hot loop's numbers, in `step_body_velocity`'s order."""
+    """The hot loop's numbers, in `midpoint_step`'s order (halves folded in)."""
     crossflow: tuple[float, ...]
     """The strips' numbers, in `crossflow_damping`'s order."""
+    half_crossflow: tuple[float, ...]
+    """The same for half the cross-flow damping (what the midpoint rule uses)."""
 
     @classmethod
     def from_params(
@@ -83,12 +85,18 @@ class HydroCoefficients:
         a_vr = params.added_mass_sway_yaw
         n, length = params.crossflow_strips, params.hull_length
         h, a = length / n, -0.5 * length
+        d_u, d_v, d_r = params.linear_damping
+        q_u, q_v, q_r = params.quadratic_damping
         packed = (
             m, m * x_g, a_u, a_v, a_vr,
             m + a_u, m + a_v, m * x_g + a_vr, i_co + a_r,
-            *params.linear_damping, *params.quadratic_damping,
+            0.5 * d_u, 0.5 * d_v, 0.5 * d_r, 0.5 * q_u, 0.5 * q_v, 0.5 * q_r,
+            0.5 * (m + a_u), 0.5 * (m + a_v), 0.5 * (m * x_g + a_vr), 0.5 * m, 0.5 * m * x_g,
+            0.5 * a_u, 0.5 * a_v, 0.5 * a_vr,
         )
-        return cls(m, x_g, i_co, packed, _crossflow_coefficients(params.crossflow_gain, a, h, n))
+        gain = params.crossflow_gain
+        return cls(m, x_g, i_co, packed, _crossflow_coefficients(gain, a, h, n),
+                   _crossflow_coefficients(0.5 * gain, a, h, n))
 
     @property
     def mass_matrix(self) -> tuple[float, float, float, float]:
@@ -97,16 +105,16 @@ class HydroCoefficients:
 
 
 def _crossflow_coefficients(gain: float, a: float, h: float, n: int) -> tuple[float, ...]:
-    """(c h, a, h, n + 1, the power sums T_k = sum_i x_i^k for k = 0..3, and the coefficients
-    of 2 sum_{i < m} x_i^k as polynomials in m (Horner order), k = 1..3)."""
+    """(a, h, n + 1, then ``gain`` times: the power sums T_k = sum_i x_i^k for k = 0..3, and
+    the coefficients of 2 sum_{i < m} x_i^k as polynomials in m (Horner order), k = 0..3)."""
     points = [a + i * h for i in range(n + 1)]
     totals = tuple(math.fsum(x**k for x in points) for k in range(4))
     a2, a3, h2, h3 = a * a, a * a * a, h * h, h * h * h
-    return (gain, a, h, float(n + 1), *totals,
-            2.0 * a - h, h,
-            2.0 * a2 - 2.0 * a * h + h2 / 3.0, 2.0 * a * h - h2, 2.0 * h2 / 3.0,
-            2.0 * a3 - 3.0 * a2 * h + a * h2, 3.0 * a2 * h - 3.0 * a * h2 + 0.5 * h3,
-            2.0 * a * h2 - h3, 0.5 * h3)
+    polynomials = (2.0, 2.0 * a - h, h,
+                   2.0 * a2 - 2.0 * a * h + h2 / 3.0, 2.0 * a * h - h2, 2.0 * h2 / 3.0,
+                   2.0 * a3 - 3.0 * a2 * h + a * h2, 3.0 * a2 * h - 3.0 * a * h2 + 0.5 * h3,
+                   2.0 * a * h2 - h3, 0.5 * h3)
+    return (a, h, float(n + 1), *(gain * t for t in totals), *(gain * c for c in polynomials))
 
 
 def crossflow_damping(k: tuple[float, ...], v_r, r, xp=FLOATS):
@@ -119,16 +127,14 @@ def crossflow_damping(k: tuple[float, ...], v_r, r, xp=FLOATS):
     (h r)) clipped to [0, n + 1], so Q_k = sum_all x^k - 2 sum_{i < m} x_i^k, a polynomial in m.
     r < 0 follows from the grid's symmetry (x -> -x), which only flips D23.
     """
-    gain, a, h, count, t0, t1, t2, t3, c11, c12, c21, c22, c23, c31, c32, c33, c34 = k
+    a, h, count, t0, t1, t2, t3, c0, c11, c12, c21, c22, c23, c31, c32, c33, c34 = k
     ra = abs(r)
     m = xp.ceil(xp.minimum(xp.maximum((-v_r - a * ra) / (h * ra + _TINY), 0.0), count))
-    q0 = t0 - 2.0 * m
+    q0 = t0 - c0 * m
     q1 = t1 - m * (c11 + m * c12)
     q2 = t2 - m * (c21 + m * (c22 + m * c23))
     q3 = t3 - m * (c31 + m * (c32 + m * (c33 + m * c34)))
-    return (gain * (v_r * q0 + ra * q1),
-            gain * xp.copysign(1.0, r) * (v_r * q1 + ra * q2),
-            gain * (v_r * q2 + ra * q3))
+    return (v_r * q0 + ra * q1, xp.copysign(1.0, r) * (v_r * q1 + ra * q2), v_r * q2 + ra * q3)
 
 
 def kinetic_energy(coeffs: HydroCoefficients, u, v, r):
@@ -157,27 +163,27 @@ def midpoint_step(coeffs: HydroCoefficients, u, v, r, psi, tau, current, dt: flo
                   xp=FLOATS):
     """`step_body_velocity` with its midpoint estimate given: the midpoint rule with K and f
     frozen at ``midpoint`` (u*, v*, r*), solved for (u', v', r')."""
-    m, mxg, a_u, a_v, a_vr, m11, m22, m23, m33, d_u, d_v, d_r, q_u, q_v, q_r = coeffs.packed
+    (m, mxg, a_u, a_v, a_vr, m11, m22, m23, m33, hd_u, hd_v, hd_r, hq_u, hq_v, hq_r,
+     hm11, hm22, hm23, hm, hmxg, ha_u, ha_v, ha_vr) = coeffs.packed
     tau_u, tau_v, tau_r = tau
     inv_dt = 1.0 / dt
     m11, m22, m23, m33 = m11 * inv_dt, m22 * inv_dt, m23 * inv_dt, m33 * inv_dt
     us, vs, rs = midpoint
     if current is None:
         ur, vr = us, vs
+        hpx = hm11 * us  # half the total momentum (body x, y)
+        hpy = hm22 * vs + hm23 * rs
     else:
         heading = psi + 0.5 * dt * rs
         c, s = xp.cos(heading), xp.sin(heading)
         uc, vc = c * current[0] + s * current[1], c * current[1] - s * current[0]
         ur, vr = us - uc, vs - vc
-    e22, e23, e33 = crossflow_damping(coeffs.crossflow, vr, rs, xp)
-    h1 = 0.5 * (d_u + q_u * abs(ur))
-    h2 = 0.5 * (d_v + q_v * abs(vr) + e22)
-    h3 = 0.5 * (d_r + q_r * abs(rs) + e33)
-    h23 = 0.5 * e23
-    pxa = a_u * ur  # added-mass momentum (body x, y)
-    pya = a_v * vr + a_vr * rs
-    hpx = 0.5 * (m * us + pxa)  # half the total momentum
-    hpy = 0.5 * (m * vs + mxg * rs + pya)
+        hpx = hm * us + ha_u * ur
+        hpy = hm * vs + hmxg * rs + ha_v * vr + ha_vr * rs
+    h22, h23, h33 = crossflow_damping(coeffs.half_crossflow, vr, rs, xp)
+    h1 = hd_u + hq_u * abs(ur)  # half the damping matrix
+    h2 = hd_v + hq_v * abs(vr) + h22
+    h3 = hd_r + hq_r * abs(rs) + h33
     a00 = m11 + h1
     a11 = m22 + h2
     a12 = m23 + hpx + h23
@@ -187,6 +193,7 @@ def midpoint_step(coeffs: HydroCoefficients, u, v, r, psi, tau, current, dt: flo
     b1 = (m22 - h2) * v + (m23 - hpx - h23) * r + tau_v
     b2 = (m23 + hpx - h23) * v + (m33 - h3) * r - hpy * u + tau_r
     if current is not None:
+        pxa, pya = a_u * ur, a_v * vr + a_vr * rs  # added-mass momentum (body x, y)
         b0 = b0 + a_u * rs * vc + 2.0 * h1 * uc
         b1 = b1 - a_v * rs * uc + 2.0 * h2 * vc
         b2 = b2 - a_vr * rs * uc + pya * uc - pxa * vc + 2.0 * h23 * vc

@@ -40,16 +40,32 @@ def _astar_cells(
     return tuple(nx.astar_path(graph, start, goal, heuristic=heuristic, weight="weight"))
 
 
+def _cell(x: float, y: float, half_size: float, resolution: float, n: int) -> tuple[int, int]:
+    """The grid cell nearest (x, y), clipped to the grid (ties round to even, as numpy)."""
+    i = min(max(round((x + half_size) / resolution), 0), n - 1)
+    j = min(max(round((y + half_size) / resolution), 0), n - 1)
+    return int(i), int(j)
+
+
+@functools.lru_cache(maxsize=4096)
+def _inner_points(start: tuple[int, int], goal: tuple[int, int], half_size: float,
+                  resolution: float) -> np.ndarray:
+    """The A* path's cells between its end cells, in metres (read-only, cached)."""
+    cells = _astar_cells(start, goal, half_size, resolution)
+    points = np.array(cells[1:-1], dtype=float).reshape(-1, 2) * resolution - half_size
+    points.flags.writeable = False
+    return points
+
+
 def astar_path(
     start: np.ndarray, goal: np.ndarray, half_size: float, resolution: float
 ) -> np.ndarray:
     """Waypoints (k, 2) in metres from ``start`` to ``goal`` over the arena grid, both included."""
     n = int(round(2 * half_size / resolution)) + 1
-
-    def cell(point: np.ndarray) -> tuple[int, int]:
-        i, j = np.clip(np.round((np.asarray(point) + half_size) / resolution), 0, n - 1)
-        return int(i), int(j)
-
-    cells = _astar_cells(cell(start), cell(goal), half_size, resolution)
-    points = np.array(cells, dtype=float) * resolution - half_size
-    return np.vstack([start, points[1:-1], goal]) if len(points) > 2 else np.vstack([start, goal])
+    (sx, sy), (gx, gy) = np.asarray(start, dtype=float).tolist(), np.asarray(
+        goal, dtype=float).tolist()
+    inner = _inner_points(_cell(sx, sy, half_size, resolution, n),
+                          _cell(gx, gy, half_size, resolution, n), half_size, resolution)
+    path = np.empty((len(inner) + 2, 2))
+    path[0], path[1:-1], path[-1] = (sx, sy), inner, (gx, gy)
+    return path

@@ -61,9 +61,12 @@ class ObstacleTraffic:
         """Velocities (E, n, 2) the obstacles move at during the present step (m/s)."""
         self.ends = np.zeros((envs, obstacles, 2))
         """Destinations (E, n, 2) (m)."""
-        self._paths = np.zeros((envs, obstacles, 2, 2))  # padded with each path's last point
+        # Waypoints component first (2, E, n, P), padded with each path's last point, so that
+        # the pursuit's distances run over contiguous slots.
+        self._paths = np.zeros((2, envs, obstacles, 2))
         self._lengths = np.ones((envs, obstacles), dtype=np.int64)
         self._progress = np.zeros((envs, obstacles), dtype=np.int64)
+        self._rows = np.arange(envs * obstacles).reshape(envs, obstacles)
         self._radii = np.full(obstacles, config.radius_m + config.orca_safety_margin_m)
         self._max_speeds = np.full(obstacles, config.cruise_speed_m_s)
 
@@ -80,15 +83,16 @@ class ObstacleTraffic:
                   for s, e in zip(start, end, strict=True)]
                  for start, end in zip(starts, ends, strict=True)]
         longest = max(len(p) for crowd in paths for p in crowd)
-        if longest + 1 > self._paths.shape[2]:  # one padding slot always stops the pursuit
-            grown = np.zeros((*self._paths.shape[:2], longest + 1, 2))
-            grown[:, :, : self._paths.shape[2]] = self._paths
-            grown[:, :, self._paths.shape[2]:] = self._paths[:, :, -1:]
+        slots = self._paths.shape[3]
+        if longest + 1 > slots:  # one padding slot always stops the pursuit
+            grown = np.empty((*self._paths.shape[:3], longest + 1))
+            grown[..., :slots] = self._paths
+            grown[..., slots:] = self._paths[..., -1:]
             self._paths = grown
         for env, crowd in zip(envs, paths, strict=True):
             for k, path in enumerate(crowd):
-                self._paths[env, k, : len(path)] = path
-                self._paths[env, k, len(path):] = path[-1]
+                self._paths[:, env, k, : len(path)] = path.T
+                self._paths[:, env, k, len(path):] = path[-1][:, None]
                 self._lengths[env, k] = len(path)
         self._progress[envs] = 0
         self.positions[envs] = starts
@@ -102,15 +106,21 @@ class ObstacleTraffic:
         distance_to_end = np.hypot(to_end[..., 0], to_end[..., 1])
         moving = distance_to_end >= _AT_END_M
         # Advance past the waypoints within the look-ahead, from the one reached.
-        offsets = self._paths - self.positions[:, :, None]
-        far = np.hypot(offsets[..., 0], offsets[..., 1]) >= cfg.lookahead_m
-        slots = np.arange(self._paths.shape[2])
+        px, py = self._paths
+        dx = px - self.positions[:, :, 0, None]
+        dy = py - self.positions[:, :, 1, None]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        far = dx >= cfg.lookahead_m * cfg.lookahead_m
+        slots = np.arange(px.shape[2])
         far |= slots >= self._lengths[..., None]
         far &= slots > self._progress[..., None]
         reached = np.argmax(far, axis=-1) - 1
         self._progress = np.where(moving, reached, self._progress)
         target_slot = np.minimum(self._progress + 1, self._lengths - 1)
-        target = np.take_along_axis(self._paths, target_slot[..., None, None], axis=2)[:, :, 0]
+        flat = self._rows * px.shape[2] + target_slot
+        target = np.stack([px.reshape(-1)[flat], py.reshape(-1)[flat]], axis=-1)
         to_target = target - self.positions
         length = np.hypot(to_target[..., 0], to_target[..., 1])
         speed = np.minimum(cfg.cruise_speed_m_s, distance_to_end / ARRIVAL_TIME_S)
