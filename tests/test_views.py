@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.views import ObservationView, scene_view
 from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
+from usv_mujoco.suite.views import ObservationView, scene_view
 
 
 def test_view_scales_positions_and_makes_obstacles_relative():
@@ -38,3 +38,14 @@ def test_view_of_given_keys():
     assert ObservationView(["heading"]).keys == ("heading",)
     with pytest.raises(KeyError):
         scene_view("swimming")
+
+
+def test_a_batch_of_views_is_the_views_of_its_rows_bit_for_bit():
+    batch = suite.load_batch("usv", "path_planning", 4, seeds=[3, 4, 5, 6])
+    observations = batch.step(np.array([2, 1, 3, 2])).observation
+    for name in ("path_planning", "obstacle_avoidance", "goal_approaching"):
+        view = scene_view(name)
+        rows = view.batch(observations)
+        for i in range(4):
+            single = view({key: value[i] for key, value in observations.items()})
+            np.testing.assert_array_equal(rows[i], single)

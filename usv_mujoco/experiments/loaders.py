@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco.experiments.rollout import make_env
-from usv_mujoco.experiments.views import VIEW_NAME, ObservationView, scene_view
 from usv_mujoco.suite import scene
+from usv_mujoco.suite.views import VIEW_NAME, ObservationView, scene_view
 from usv_mujoco.vessel.model import assets_dir
 from usv_mujoco.vessel.params import VesselParams
 

@@ -31,8 +31,8 @@ from usv_mujoco.experiments.rollout import (
     run_episode,
     validation_seed,
 )
-from usv_mujoco.experiments.views import VIEW_NAME, scene_view
 from usv_mujoco.io import atomic_write_text, locked_directory
+from usv_mujoco.suite.views import VIEW_NAME, scene_view
 from usv_mujoco.vessel.params import VesselParams
 
 VALIDATION_EPISODES = 100

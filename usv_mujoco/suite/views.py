@@ -1,4 +1,8 @@
-"""What the learners see: a scene's observation entries as one flat, scaled float32 vector."""
+"""What learners see: a scene's observation entries as one flat, scaled float32 vector.
+
+The package's own learners train on it, the Gymnasium environments offer it, and saved
+policies name it (`VIEW_NAME`); `ObservationView.batch` reads the rows of a batch at once.
+"""
 
 from __future__ import annotations
 
@@ -29,23 +33,29 @@ class ObservationView:
         self._scale = 1.0 / scene.ARENA_HALF_SIZE_M
 
     def __call__(self, observation: Any) -> np.ndarray:
+        """The flat vector (D,) of one observation."""
+        keys = {"usv_positions", *self.keys}
+        return self.batch({key: np.asarray(observation[key])[None] for key in keys})[0]
+
+    def batch(self, observations: Any) -> np.ndarray:
+        """The flat vectors (E, D) of observations whose entries have a leading E axis."""
+        own = np.asarray(observations["usv_positions"], dtype=np.float32)[:, -1]
         parts = []
-        own = np.asarray(observation["usv_positions"], dtype=np.float32)[-1]
         for key in self.keys:
-            value = np.asarray(observation[key], dtype=np.float32)
+            value = np.asarray(observations[key], dtype=np.float32)
             if key == "obstacle_positions":
-                value = value - own
+                value = value - own[:, None, None]
             if key in _POSITION_KEYS:
                 value = value * self._scale
-            parts.append(value.ravel())
-        return np.concatenate(parts)
+            parts.append(value.reshape(len(value), -1))
+        return np.concatenate(parts, axis=1)
 
     def size(self, observation_spec: Any) -> int:
         """Length of the flat vector for an observation spec."""
         return int(sum(np.prod(observation_spec[key].shape) for key in self.keys))
 
 
-VIEW_NAME = "usv_mujoco.experiments.views.ObservationView"
+VIEW_NAME = "usv_mujoco.suite.views.ObservationView"
 """How saved manifests name the view their network was trained on."""
 
 
