@@ -17,7 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from agents.config import DQNConfig
-from agents.networks import build_q_network
+from agents.networks import build_q_network, q_values
 from agents.replay import PrioritizedReplayBuffer, UniformReplayBuffer
 
 
@@ -87,10 +87,9 @@ class DQNAgent:
 
     # -- acting ----------------------------------------------------------------------------
     def q_values(self, obs: np.ndarray) -> np.ndarray:
-        """Online-network Q values for one observation ``(obs_dim,)`` or a batch."""
-        obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
-        with torch.no_grad():
-            return self.online(obs_t).numpy()
+        """Online-network Q values for one observation ``(obs_dim,)`` or a batch (see
+        `agents.networks.q_values`)."""
+        return q_values(self.online, obs)
 
     def act(self, obs: np.ndarray, explore: bool = False) -> int:
         """Greedy action, or with probability epsilon (when exploring) a uniform random one."""

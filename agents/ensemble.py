@@ -14,13 +14,13 @@ Training with ``agents.training.train``::
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from agents.dqn import DQNAgent
-from agents.policy import QFunction
+from agents.policy import QFunction, View
 
 
 class EnsembleAgent:
@@ -30,8 +30,8 @@ class EnsembleAgent:
         self,
         main: DQNAgent,
         sub_agents: Sequence[QFunction],
-        sub_views: Sequence[Callable[[Any], np.ndarray]],
-        main_view: Callable[[Any], np.ndarray],
+        sub_views: Sequence[View],
+        main_view: View,
     ) -> None:
         if not len(sub_agents) == len(sub_views) == main.n_actions:
             raise ValueError(
@@ -50,9 +50,24 @@ class EnsembleAgent:
         q = self.sub_agents[k].q_values(self.sub_views[k](observation))
         return int(np.argmax(q)), k
 
+    def choose_batch(self, observations: Any) -> tuple[np.ndarray, np.ndarray]:
+        """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,). Every
+        sub-agent scores every row; row i is `choose` of observation i."""
+        k = np.argmax(self.main.q_values(self.main_view.batch(observations)), axis=1)
+        actions = np.zeros(len(k), dtype=np.int64)
+        for j, (agent, view) in enumerate(zip(self.sub_agents, self.sub_views, strict=True)):
+            rows = k == j
+            if rows.any():
+                actions[rows] = np.argmax(agent.q_values(view.batch(observations)), axis=1)[rows]
+        return actions, k
+
     def act(self, observation: Any) -> int:
         """The greedy main agent's choice, executed: the chosen sub-agent's greedy action."""
         return self.choose(observation)[0]
+
+    def act_batch(self, observations: Any) -> np.ndarray:
+        """`act` of a batch of observations: actions (E,)."""
+        return self.choose_batch(observations)[0]
 
     def explore_act(self, observation: Any) -> tuple[int, int]:
         """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""

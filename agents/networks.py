@@ -1,11 +1,34 @@
-"""Q-networks: a plain ReLU MLP and a dueling MLP (Wang et al. 2016)."""
+"""Q-networks: a plain ReLU MLP and a dueling MLP (Wang et al. 2016), and acting with them."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import nn
+
+FORWARD_ROWS = 64
+"""Rows of every forward pass that acts (padded with zeros). A GEMM's rows come out the same
+bits whatever else is in a block of the same shape, but not across block shapes (a single row
+takes a different kernel); fixed blocks make an observation's Q values, and so its greedy
+action, independent of how many others are scored with it."""
+
+
+def q_values(network: nn.Module, obs: np.ndarray) -> np.ndarray:
+    """``network``'s Q values of one observation (D,) -> (A,), or of a batch (E, D) -> (E, A),
+    computed in blocks of `FORWARD_ROWS` rows without gradients."""
+    obs = np.asarray(obs, dtype=np.float32)
+    rows = obs.reshape(1, -1) if obs.ndim == 1 else obs
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(rows), FORWARD_ROWS):
+            block = np.zeros((FORWARD_ROWS, rows.shape[1]), dtype=np.float32)
+            part = rows[start:start + FORWARD_ROWS]
+            block[: len(part)] = part
+            out.append(network(torch.from_numpy(block)).numpy()[: len(part)])
+    values = np.concatenate(out) if out else np.zeros((0, 0), dtype=np.float32)
+    return values[0] if obs.ndim == 1 else values
 
 
 def _relu_mlp(sizes: Sequence[int]) -> list[nn.Module]:

@@ -18,7 +18,7 @@ import io
 import json
 import os
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -28,7 +28,7 @@ import torch
 
 from agents.checkpoint import atomic_write_bytes, atomic_write_text, describe_load_error
 from agents.dqn import DQNAgent
-from agents.networks import build_q_network
+from agents.networks import build_q_network, q_values
 
 MANIFEST = "manifest.json"
 WEIGHTS = "q_network.pt"
@@ -39,7 +39,8 @@ DIGEST = "weights_sha256"
 
 @runtime_checkable
 class QFunction(Protocol):
-    """Anything that scores the discrete actions of one flat observation."""
+    """Anything that scores the discrete actions of a flat observation (D,) or a batch (E, D),
+    a row's scores not depending on the other rows."""
 
     def q_values(self, obs: np.ndarray) -> np.ndarray: ...
 
@@ -53,19 +54,52 @@ class Policy(Protocol):
     def reset(self) -> None: ...
 
 
-def _flat(observation: Any) -> np.ndarray:
-    return np.asarray(observation, dtype=np.float32)
+@runtime_checkable
+class BatchPolicy(Protocol):
+    """A stateless policy that also acts on a batch of observations in one call: row i of
+    ``act_batch`` is ``act`` of observation i."""
+
+    def act(self, observation: Any) -> int: ...
+
+    def act_batch(self, observations: Any) -> np.ndarray: ...
+
+    def reset(self) -> None: ...
+
+
+@runtime_checkable
+class View(Protocol):
+    """What a learner sees of an observation: a flat float32 vector (D,), or (E, D) rows for a
+    batch of observations (the environment's batch layout, e.g. entries with a leading E axis)."""
+
+    def __call__(self, observation: Any) -> np.ndarray: ...
+
+    def batch(self, observations: Any) -> np.ndarray: ...
+
+
+class FlatView:
+    """Observations that already are flat vectors: (D,) or rows (E, D), as float32."""
+
+    def __call__(self, observation: Any) -> np.ndarray:
+        return np.asarray(observation, dtype=np.float32).reshape(-1)
+
+    def batch(self, observations: Any) -> np.ndarray:
+        values = np.asarray(observations, dtype=np.float32)
+        return values.reshape(len(values), -1)
 
 
 class GreedyQPolicy:
     """Act greedily (ties to the lowest action) on ``q_function(view(observation))``."""
 
-    def __init__(self, q_function: QFunction, view: Callable[[Any], np.ndarray] = _flat) -> None:
+    def __init__(self, q_function: QFunction, view: View | None = None) -> None:
         self.q_function = q_function
-        self.view = view
+        self.view = view or FlatView()
 
     def act(self, observation: Any) -> int:
         return int(np.argmax(self.q_function.q_values(self.view(observation))))
+
+    def act_batch(self, observations: Any) -> np.ndarray:
+        """Greedy actions (E,) of a batch of observations."""
+        return np.argmax(self.q_function.q_values(self.view.batch(observations)), axis=1)
 
     def reset(self) -> None:
         """Stateless: nothing to reset."""
@@ -87,8 +121,8 @@ class SavedQFunction:
         self.manifest = manifest
 
     def q_values(self, obs: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return self.network(torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
+        """Q values of one observation (D,) or a batch (E, D) (`agents.networks.q_values`)."""
+        return q_values(self.network, obs)
 
     @property
     def n_actions(self) -> int:
@@ -278,7 +312,7 @@ def load_policy(
     directory: str | os.PathLike[str],
     expected_obs_dim: int | None = None,
     expected_n_actions: int | None = None,
-    view: Callable[[Any], np.ndarray] = _flat,
+    view: View | None = None,
 ) -> GreedyQPolicy:
     """A greedy policy over a saved Q-network; its manifest is ``policy.q_function.manifest``."""
     return GreedyQPolicy(load_q_function(directory, expected_obs_dim, expected_n_actions), view)

@@ -2,7 +2,8 @@
 
 Each rule returns the summed scores; ``VotingPolicy`` executes their argmax, and ``np.argmax``
 breaks ties towards the lowest action index. Scores compare floats exactly: Q values that
-differ in the last bit are not ties.
+differ in the last bit are not ties. The rules take Q vectors (A,) or batches of them (E, A),
+row by row: a batch's scores are bit for bit the rows' own.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.policy import QFunction
+from agents.policy import QFunction, View
 
 VoteRule = Callable[[Sequence[np.ndarray]], np.ndarray]
 
@@ -26,17 +27,20 @@ def linear_vote(q_list: Sequence[np.ndarray]) -> np.ndarray:
     total = np.zeros_like(np.asarray(q_list[0], dtype=np.float64))
     for q in q_list:
         q = np.asarray(q, dtype=np.float64)
-        spread = q.max() - q.min()
-        if spread > 0:
-            total += (q - q.min()) / spread
+        low = q.min(axis=-1, keepdims=True)
+        spread = q.max(axis=-1, keepdims=True) - low
+        scaled = (q - low) / np.where(spread > 0, spread, 1.0)
+        total += np.where(spread > 0, scaled, 0.0)
     return total
 
 
 def average_ranks(q: np.ndarray) -> np.ndarray:
-    """Rank 0 for the smallest value ... n-1 for the largest; tied values share their mean rank."""
-    _, group, counts = np.unique(np.asarray(q), return_inverse=True, return_counts=True)
-    first_rank = np.cumsum(counts) - counts
-    return (first_rank + (counts - 1) / 2.0)[group.ravel()]
+    """Rank 0 for the smallest value ... n-1 for the largest; tied values share their mean rank
+    (along the last axis)."""
+    q = np.asarray(q)
+    below = (q[..., None, :] < q[..., :, None]).sum(axis=-1)
+    equal = (q[..., None, :] == q[..., :, None]).sum(axis=-1)
+    return below + (equal - 1) / 2.0
 
 
 def rank_vote(q_list: Sequence[np.ndarray]) -> np.ndarray:
@@ -53,7 +57,7 @@ class VotingPolicy:
     def __init__(
         self,
         sub_agents: Sequence[QFunction],
-        sub_views: Sequence[Callable[[Any], np.ndarray]],
+        sub_views: Sequence[View],
         rule: str | VoteRule = "linear",
     ) -> None:
         if len(sub_agents) != len(sub_views):
@@ -66,6 +70,12 @@ class VotingPolicy:
         pairs = zip(self.sub_agents, self.sub_views, strict=True)
         q_list = [agent.q_values(view(observation)) for agent, view in pairs]
         return int(np.argmax(self.rule(q_list)))
+
+    def act_batch(self, observations: Any) -> np.ndarray:
+        """`act` of a batch of observations: actions (E,)."""
+        pairs = zip(self.sub_agents, self.sub_views, strict=True)
+        q_list = [agent.q_values(view.batch(observations)) for agent, view in pairs]
+        return np.argmax(self.rule(q_list), axis=-1)
 
     def reset(self) -> None:
         """Stateless: nothing to reset."""

@@ -12,7 +12,13 @@
        MuJoCo's semi-implicit Euler update land on its own midpoint step, so the vessel needs the
        Euler integrator; gravity is off because the hull moves in the horizontal plane only
        (3-DOF maneuvering, no hydrostatics). -->
-  <option timestep="0.01" gravity="0 0 0" integrator="Euler"/>
+  <!-- Contacts are solved from scratch at every step (no warm start) with sparse Jacobians,
+       so that a vessel's contact response is the same bits alone and in a batch model of any
+       size (a warm start is accepted or not by comparing costs over the whole model, and
+       dense products round differently at other sizes). -->
+  <option timestep="0.01" gravity="0 0 0" integrator="Euler" jacobian="sparse">
+    <flag warmstart="disable"/>
+  </option>
   <!-- userdata holds the coupling's history (valid flag, u, v, r of the last substep), so that
        it is part of MjData: copied with it, zeroed by mj_resetData. -->
   <size nuserdata="4"/>

@@ -35,10 +35,27 @@ def test_wilson_interval_rejects_nonsense():
         wilson_interval(11, 10)
 
 
-def test_results_do_not_depend_on_worker_count():
+def test_results_do_not_depend_on_worker_count_or_batch_size():
     one, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=1)
-    two, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=2)
-    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)
+    reference = json.dumps(one, sort_keys=True)
+    for workers, num_envs in ((2, 64), (1, 1), (2, 3)):
+        other, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=workers,
+                            num_envs=num_envs)
+        assert json.dumps(other, sort_keys=True) == reference, (workers, num_envs)
+
+
+def test_a_batched_evaluation_plays_the_episodes_a_single_environment_plays():
+    _, results = evaluate(["random", "astar_orca"], episodes=3, seed=2, workers=1)
+    for name in ("random", "astar_orca"):
+        env = make_env("path_planning", 0, method(name).action_mode,
+                       terminate_on_collision=False)
+        for result in results[name]:
+            flags, steps, _ = run_episode(env, load_policy(name, seed=2),
+                                          evaluation_seed(2, result.episode))
+            assert (steps, flags.success, flags.collided, flags.goal_reached) == (
+                result.steps, result.success, result.collided, result.goal_reached)
+            assert flags.path_length_m == pytest.approx(result.path_length_m, abs=1e-9)
+            assert flags.min_clearance_m == pytest.approx(result.min_clearance_m, abs=1e-9)
 
 
 def test_same_seed_same_json_and_different_seed_differs(tmp_path):

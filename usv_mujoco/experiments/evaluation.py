@@ -22,9 +22,13 @@ import numpy as np
 from usv_mujoco import suite
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import check_workers, run_jobs
-from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_env, run_episode
+from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.statistics import wilson_interval
 
+NUM_ENVS = 64
+"""Environments of each job's batch (its model's size, whatever the job's episode count, so
+that results are the same bits for any number of workers): one policy call per step scores
+them all."""
 RATE_METRICS = ("success_rate", "goal_rate", "avoidance_rate")
 """Rates every summary reports, each with a Wilson 95% interval."""
 
@@ -78,16 +82,18 @@ def _evaluate_chunk(
     episodes: Sequence[int],
     policies_dir: str | None,
     task_kwargs: dict[str, Any],
+    num_envs: int,
 ) -> list[EpisodeResult]:
     import torch
 
     torch.set_num_threads(1)
     entry = registry.method(method)
-    env = make_env(task, 0, entry.action_mode, **{**task_kwargs, "terminate_on_collision": False})
+    batch = make_batch(task, num_envs, entry.action_mode,
+                       **{**task_kwargs, "terminate_on_collision": False})
     policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"))
+    played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
     results = []
-    for i in episodes:
-        flags, steps, _ = run_episode(env, policy, evaluation_seed(seed, i))
+    for i, (flags, steps) in zip(episodes, played, strict=True):
         results.append(EpisodeResult(
             episode=i,
             success=flags.success,
@@ -136,10 +142,13 @@ def evaluate(
     policies_dir: str | Path | None = None,
     progress: bool = False,
     task_kwargs: dict[str, Any] | None = None,
+    num_envs: int = NUM_ENVS,
 ) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
-    ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies.
+    ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies;
+    each job steps up to ``num_envs`` episodes together in a batch of ``num_envs``
+    environments (`rollout.run_episodes`).
     Returns the report ``{"task", "seed", "episodes", "methods": {name: metrics}}`` and the
     per-episode results of each method.
     """
@@ -149,6 +158,8 @@ def evaluate(
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     check_seed(seed)
     workers = check_workers(workers)
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
     policies = None if policies_dir is None else str(policies_dir)
     task_kwargs = dict(task_kwargs or {})
     for method in methods:  # fail early, in this process, on missing or mismatched policies
@@ -157,7 +168,7 @@ def evaluate(
     chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
     jobs = [
         (method, task, seed, list(range(start, min(start + chunk, episodes))), policies,
-         task_kwargs)
+         task_kwargs, num_envs)
         for method in methods
         for start in range(0, episodes, chunk)
     ]

@@ -8,9 +8,11 @@ held out from training, and from each other.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import copy
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import dm_env
 import numpy as np
 
 from usv_mujoco import suite
@@ -45,9 +47,17 @@ def make_env(task: str, seed: int = 0, action_mode: str = "discrete", **task_kwa
     return suite.load("usv", task, task_kwargs=kwargs)
 
 
+def make_batch(task: str, num_envs: int, action_mode: str = "discrete", **task_kwargs: Any):
+    """A batch of ``num_envs`` suite environments of the usv domain (seeded per episode)."""
+    kwargs = dict(task_kwargs)
+    if action_mode != "discrete":
+        kwargs["action_mode"] = action_mode
+    return suite.load_batch("usv", task, num_envs, task_kwargs=kwargs)
+
+
 def reseed_env(env, seed: int) -> None:
     """Reseed the task's random state (the scene of the next episode) from ``seed``."""
-    env.task.random.seed(seed % 2**32)
+    reseed_env_random(env.task.random, seed)
 
 
 @runtime_checkable
@@ -89,3 +99,78 @@ def run_episode(
         if on_step is not None:
             on_step(env, timestep)
     return env.task.flags, steps, choices
+
+
+def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
+    """Play one episode per scene seed on ``batch``'s environments, up to ``batch.num_envs`` at
+    once; returns (task flags, steps) per seed, in order.
+
+    The batch restarts every environment first. Each slot then plays a seed's episode to its
+    end, and the next pending seed's; spare slots stay as they are. Episode k is the episode
+    `run_episode` plays from ``seeds[k]``: in a batch of a given size the same bits whichever
+    slot plays it and whatever the other slots play; across batch sizes the same to
+    floating-point rounding (MuJoCo's contact solver rounds differently in models of other
+    sizes, by about 1e-15 m/s at a contact).
+    A policy with ``act_batch`` (stateless) acts for every slot in one call per step; any
+    other policy acts through one copy per slot, reset (and seeded, if `EpisodeSeeded`) at each
+    episode's start, as `run_episode` does.
+    """
+    slots = min(batch.num_envs, len(seeds))
+    per_slot = None if hasattr(policy, "act_batch") else [copy.deepcopy(policy)
+                                                          for _ in range(slots)]
+    episode_of = np.full(batch.num_envs, -1)
+    restarting = np.zeros(batch.num_envs, dtype=bool)  # their next step starts an episode
+    steps = np.zeros(batch.num_envs, dtype=np.int64)
+    results: list[tuple[Any, int] | None] = [None] * len(seeds)
+    pending = iter(range(len(seeds)))
+
+    def start(slot: int) -> bool:
+        episode = next(pending, None)
+        episode_of[slot] = -1 if episode is None else episode
+        if episode is None:
+            return False
+        reseed_env_random(batch.random[slot], seeds[episode])
+        if per_slot is not None:
+            per_slot[slot].reset()
+            if isinstance(per_slot[slot], EpisodeSeeded):
+                per_slot[slot].seed_episode(seeds[episode])
+        restarting[slot] = True
+        return True
+
+    for slot in range(slots):
+        start(slot)
+    for slot in range(slots, batch.num_envs):  # spare slots: reset once (deterministically)
+        reseed_env_random(batch.random[slot], 0)
+    if per_slot is None:
+        policy.reset()
+    store = {key: value.copy() for key, value in batch.reset().observation.items()}
+    restarting[:] = False
+    live = np.flatnonzero(episode_of >= 0)
+    dtype = np.float64 if batch.action_mode == "course" else np.int64
+    while len(live):
+        acting = ~restarting[live]
+        actions = np.zeros(len(live), dtype=dtype)
+        if acting.any():
+            rows = live[acting]
+            observations = {key: value[rows] for key, value in store.items()}
+            if per_slot is None:
+                actions[acting] = policy.act_batch(observations)
+            else:
+                actions[acting] = [per_slot[slot].act({k: v[i] for k, v in observations.items()})
+                                   for i, slot in enumerate(rows)]
+        timestep = batch.step(actions, env_ids=live)
+        for key, value in timestep.observation.items():
+            store[key][live] = value
+        steps[live] = np.where(timestep.step_type == int(dm_env.StepType.FIRST), 0,
+                               steps[live] + 1)
+        restarting[live] = False
+        for slot in live[timestep.step_type == int(dm_env.StepType.LAST)]:
+            results[episode_of[slot]] = (batch.flags(slot), int(steps[slot]))
+            start(slot)
+        live = np.flatnonzero(episode_of >= 0)
+    return results
+
+
+def reseed_env_random(random: np.random.RandomState, seed: int) -> None:
+    """Reseed one environment's random state from ``seed`` (its next episode's scene)."""
+    random.seed(seed % 2**32)

@@ -1,22 +1,22 @@
 """The MuJoCo model of E arenas at once, and where each environment's elements sit in it.
 
 A batch of environments is one model: E copies of ``arena.xml`` (vessel, goal, three
-obstacles), attached with the prefix ``env<i>/`` on a grid `ENV_SPACING_M` apart, so that one
-``mj_step`` advances every vessel. The vessel's joints measure its motion from its copy's
-origin, so positions and velocities (qpos, qvel) are the arena's own; only the mocap bodies
-(goal, obstacles) are placed in world coordinates, offset by `ArenaIndices.offsets`. Collision
-shapes are spheres at the waterline, collided in closed form, and MuJoCo solves the contacts of
-each environment as a separate constraint island. A single environment is the plain
-``arena.xml`` (E = 1, no prefix, no offset).
+obstacles), attached with the prefix ``env<i>/``, so that one ``mj_step`` advances every
+vessel. All copies sit at the world origin, where the single environment's arena sits, so that
+MuJoCo computes every environment in the same coordinates (the same bits whatever its slot or
+the batch size). They do not collide with each other: no geom collides by its contype and
+conaffinity; each environment's hull collides with its own obstacles through explicit contact
+pairs only. Collision shapes are spheres at the waterline, collided in closed form, and each
+environment's contacts are a constraint island of their own. A single environment is the plain
+``arena.xml`` (`build_arena`), colliding through contype and conaffinity as authored.
 
 In a scene without obstacles the obstacle bodies wait far outside the arena and collide with
-nothing, so that they cannot touch another environment's copy either.
+nothing.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import mujoco
 import numpy as np
@@ -36,9 +36,6 @@ OBSTACLE_BODIES = ("obstacle_0", "obstacle_1", "obstacle_2")
 """Mocap bodies of the three obstacles, in order."""
 GOAL_BODY = "goal"
 """Mocap body of the goal rectangle."""
-ENV_SPACING_M = 50.0
-"""Distance between two environments' copies in a batch model (m): more than an arena (20 m)
-and what a vessel can travel past its edge before the episode ends."""
 
 
 def _arena_spec(vessel: VesselParams, obstacles_collide: bool, visuals: bool) -> mujoco.MjSpec:
@@ -66,34 +63,41 @@ def _strip_visuals(spec: mujoco.MjSpec) -> None:
         spec.delete(element)
 
 
-def _prefix(env: int, envs: int) -> str:
-    return "" if envs == 1 else f"env{env}/"
+_OPTIONS = ("timestep", "integrator", "gravity", "jacobian", "disableflags", "enableflags",
+            "solver", "iterations", "tolerance", "cone")
+"""The physics options the batch model takes from the vessel's model."""
 
 
-def grid_offsets(envs: int) -> np.ndarray:
-    """World offsets (E, 2) of the environments' copies: a square grid, env 0 at the origin."""
-    columns = math.ceil(math.sqrt(envs))
-    index = np.arange(envs)
-    return ENV_SPACING_M * np.stack([index % columns, index // columns], axis=1).astype(float)
+def _prefix(env: int, envs: int | None) -> str:
+    return "" if envs is None else f"env{env}/"
 
 
-def build_arena(vessel: VesselParams, envs: int = 1, obstacles_collide: bool = True,
-                visuals: bool = True) -> mujoco.MjModel:
-    """The compiled model of ``envs`` arenas for ``vessel`` at the scenes' physics timestep;
-    ``visuals=False`` leaves out everything only rendering needs (a batch is not rendered),
-    which makes ``mj_step`` a quarter cheaper and changes no dynamics."""
-    if envs == 1:
-        return _arena_spec(vessel, obstacles_collide, visuals).compile()
+def build_arena(vessel: VesselParams, obstacles_collide: bool = True) -> mujoco.MjModel:
+    """The compiled model of one arena for ``vessel`` at the scenes' physics timestep."""
+    return _arena_spec(vessel, obstacles_collide, visuals=True).compile()
+
+
+def build_batch_arena(vessel: VesselParams, envs: int,
+                      obstacles_collide: bool = True) -> mujoco.MjModel:
+    """The compiled model of ``envs`` co-located arenas for ``vessel``, without what only
+    rendering needs (a batch is not rendered: ``mj_step`` is a quarter cheaper)."""
     parent = mujoco.MjSpec()
-    first = _arena_spec(vessel, obstacles_collide, visuals)
-    parent.option.timestep = first.option.timestep
-    parent.option.integrator = first.option.integrator
-    parent.option.gravity = first.option.gravity
-    for env, (x, y) in enumerate(grid_offsets(envs)):
-        child = first if env == 0 else _arena_spec(vessel, obstacles_collide, visuals)
+    first = _arena_spec(vessel, obstacles_collide, visuals=False)
+    for name in _OPTIONS:  # the vessel's physics options, which attaching does not carry
+        setattr(parent.option, name, getattr(first.option, name))
+    collision_geoms = (COLLISION_GEOM, *(f"{name}_collision" for name in OBSTACLE_BODIES))
+    for env in range(envs):
+        child = first if env == 0 else _arena_spec(vessel, obstacles_collide, visuals=False)
         child.nuserdata = 0  # the parent holds every vessel's history
-        frame = parent.worldbody.add_frame(pos=[x, y, 0.0])
-        parent.attach(child, frame=frame, prefix=_prefix(env, envs))
+        for name in collision_geoms:
+            geom = child.geom(name)  # None where an obstacle collides with nothing (stripped)
+            if geom is not None:
+                geom.contype = geom.conaffinity = 0
+        parent.attach(child, frame=parent.worldbody.add_frame(), prefix=_prefix(env, envs))
+        if obstacles_collide:
+            for name in OBSTACLE_BODIES:
+                parent.add_pair(geomname1=f"{_prefix(env, envs)}{COLLISION_GEOM}",
+                                geomname2=f"{_prefix(env, envs)}{name}_collision")
     parent.nuserdata = HISTORY_SIZE * envs
     return parent.compile()
 
@@ -114,20 +118,23 @@ class ArenaIndices:
     """Mocap ids (E, 3) of each environment's obstacles."""
     goal_mocap: np.ndarray
     """Mocap id (E,) of each environment's goal."""
-    offsets: np.ndarray
-    """World offset (E, 2) of each environment's copy (m)."""
     geom_env: np.ndarray
     """The environment (ngeom,) each geom belongs to (-1: none)."""
     hull_body: np.ndarray
     """Body id (E,) of each vessel's hull."""
 
     @classmethod
-    def of(cls, model: mujoco.MjModel, envs: int) -> ArenaIndices:
+    def of(cls, model: mujoco.MjModel, envs: int | None = None) -> ArenaIndices:
+        """The indices of `build_arena`'s model (``envs=None``) or `build_batch_arena`'s."""
+        prefixed = envs
+        envs = 1 if envs is None else envs
+
         def ids(kind, names) -> np.ndarray:
-            return np.array([[kind(f"{_prefix(e, envs)}{n}").id for n in names]
+            return np.array([[kind(f"{_prefix(e, prefixed)}{n}").id for n in names]
                              for e in range(envs)])
 
-        joints = [[model.joint(f"{_prefix(e, envs)}{n}") for n in JOINTS] for e in range(envs)]
+        joints = [[model.joint(f"{_prefix(e, prefixed)}{n}") for n in JOINTS]
+                  for e in range(envs)]
         geom_env = np.full(model.ngeom, -1)
         bodies = ids(model.body, (HULL_BODY, GOAL_BODY, *OBSTACLE_BODIES))
         for env in range(envs):
@@ -139,7 +146,6 @@ class ArenaIndices:
             history=HISTORY_SIZE * np.arange(envs)[:, None] + np.arange(HISTORY_SIZE),
             obstacle_mocap=model.body_mocapid[ids(model.body, OBSTACLE_BODIES)],
             goal_mocap=model.body_mocapid[ids(model.body, (GOAL_BODY,))[:, 0]],
-            offsets=grid_offsets(envs),
             geom_env=geom_env,
             hull_body=bodies[:, 0],
         )
@@ -156,7 +162,3 @@ class ArenaIndices:
             raise ValueError("the model's mocap bodies are not laid out goal, obstacles per "
                              "environment")
         return mocap_array.reshape(self.envs, 4, -1)
-
-    def collision_radius(self, model: mujoco.MjModel) -> float:
-        """The hull's collision radius (m), from the model."""
-        return float(model.geom(f"{_prefix(0, self.envs)}{COLLISION_GEOM}").size[0])

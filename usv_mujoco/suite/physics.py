@@ -14,7 +14,13 @@ import numpy as np
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
 
-from usv_mujoco.suite.arena import GOAL_BODY, OBSTACLE_BODIES, ArenaIndices, build_arena
+from usv_mujoco.suite.arena import (
+    GOAL_BODY,
+    OBSTACLE_BODIES,
+    ArenaIndices,
+    build_arena,
+    build_batch_arena,
+)
 from usv_mujoco.suite.core import goal_distance
 from usv_mujoco.vessel.coupling import BatchDynamics, VesselDynamics, set_planar_state
 from usv_mujoco.vessel.params import VesselParams
@@ -28,7 +34,7 @@ def _glide(start: np.ndarray, velocities: np.ndarray, timestep: float, nstep: in
 
 def make_physics(vessel: VesselParams, has_obstacles: bool = True) -> Physics:
     """One arena compiled for ``vessel`` at the scenes' physics timestep."""
-    physics = Physics.from_model(wrapper.MjModel(build_arena(vessel, 1, has_obstacles)))
+    physics = Physics.from_model(wrapper.MjModel(build_arena(vessel, has_obstacles)))
     physics.configure(vessel)
     return physics
 
@@ -46,7 +52,7 @@ class Physics(mujoco.Physics):
         model, data = self.model.ptr, self.data.ptr
         self._dynamics = VesselDynamics(model, data, self.vessel_params, self._current)
         self._bound_data = data
-        self.index = ArenaIndices.of(model, 1)
+        self.index = ArenaIndices.of(model)
         self._mocap_pos = data.mocap_pos
         self._obstacle_rows = self.index.obstacle_mocap[0]
         self._goal_row = int(self.index.goal_mocap[0])
@@ -147,7 +153,7 @@ class BatchPhysics:
     """E arenas in one MuJoCo model and data (`usv_mujoco.suite.arena`), stepped together."""
 
     def __init__(self, vessel: VesselParams, envs: int, has_obstacles: bool = True) -> None:
-        self.model = build_arena(vessel, envs, has_obstacles, visuals=False)
+        self.model = build_batch_arena(vessel, envs, has_obstacles)
         self.data = mj.MjData(self.model)
         self.index = ArenaIndices.of(self.model, envs)
         index = self.index
@@ -173,7 +179,6 @@ class BatchPhysics:
         model, data, index = self.model, self.data, self.index
         glide = _glide(self._local_obstacles, self.obstacle_velocities, model.opt.timestep,
                        nstep)
-        world = glide + index.offsets[:, None]
         contact = np.zeros(self.envs, dtype=bool)
         active = self.active
         frozen = None if active is None or active.all() else np.flatnonzero(~active)
@@ -182,7 +187,7 @@ class BatchPhysics:
         for k in range(nstep):
             self.dynamics.apply(active)
             mj.mj_step(model, data)
-            obstacles[...] = world[k]
+            obstacles[...] = glide[k]
             if data.ncon:
                 geoms = data.contact.geom[: data.ncon, 0]
                 contact[index.geom_env[geoms]] = True
@@ -210,13 +215,12 @@ class BatchPhysics:
 
     def place_goals(self, envs, centres: np.ndarray) -> None:
         """Move the goals of environments ``envs`` to ``centres`` (k, 2)."""
-        self.data.mocap_pos[self.index.goal_mocap[envs], :2] = self.index.offsets[envs] + centres
+        self.data.mocap_pos[self.index.goal_mocap[envs], :2] = centres
 
     def place_obstacles(self, envs, positions: np.ndarray) -> None:
         """Place the obstacles of environments ``envs`` at ``positions`` (k, n, 2)."""
         self._local_obstacles[envs] = positions
-        self.data.mocap_pos[self.index.obstacle_mocap[envs], :2] = (
-            self.index.offsets[envs][:, None] + positions)
+        self.data.mocap_pos[self.index.obstacle_mocap[envs], :2] = positions
 
 
 __all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "BatchPhysics", "Physics", "make_physics"]
