@@ -2,10 +2,11 @@
 
 DQN's greedy performance wanders during training, so every budget/16 episodes the greedy
 policy is validated on `VALIDATION_EPISODES` held-out scenes (`rollout.validation_seed`,
-never the evaluation scenes); the best-validated network is the method's policy, written to
-``out_dir/policy`` with a manifest of its provenance (an ensemble's pins the digests of the
-sub-agents it was trained with). The checkpoint holds the record of the best policy, so a
-resumed run ships the policy of the checkpoint's own history (`_BestPolicyKeeper`).
+never the evaluation scenes), played together in a batch of environments; the
+best-validated network is the method's policy, written to ``out_dir/policy`` with a manifest
+of its provenance (an ensemble's pins the digests of the sub-agents it was trained with). The
+checkpoint holds the record of the best policy, so a resumed run ships the policy of the
+checkpoint's own history (`_BestPolicyKeeper`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import shlex
 import shutil
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,9 +26,10 @@ from usv_mujoco import __version__
 from usv_mujoco.experiments import loaders, registry
 from usv_mujoco.experiments.rollout import (
     check_seed,
+    make_batch,
     make_env,
     reseed_env,
-    run_episode,
+    run_episodes,
     validation_seed,
 )
 from usv_mujoco.io import atomic_write_text, locked_directory
@@ -39,6 +40,9 @@ VALIDATION_EPISODES = 100
 """Greedy validation episodes per check; the best-validated network becomes the policy. With
 50, picking the best of 16 checks was optimistic by several points (an obstacle sub-agent
 validated at 1.0 scored 97.5% on 200 held-out scenes)."""
+VALIDATION_ENVS = 128
+"""At most this many validation episodes are stepped together (one batch, one forward pass
+of the greedy network per step for all of them)."""
 
 
 def episode_info(env) -> dict[str, Any]:
@@ -52,16 +56,6 @@ def episode_info(env) -> dict[str, Any]:
     }
 
 
-class _Greedy:
-    """A stateless greedy policy from an ``act(observation)`` function."""
-
-    def __init__(self, act: Callable[[Any], int]) -> None:
-        self.act = act
-
-    def reset(self) -> None:
-        """Stateless."""
-
-
 class _BestPolicyKeeper:
     """Per-episode metrics; every ``every`` episodes a greedy validation, keeping the best.
 
@@ -71,9 +65,9 @@ class _BestPolicyKeeper:
     restoring it rewrites ``out`` (the policy directory) from it.
     """
 
-    def __init__(self, act, env, seed: int, every: int, total: int, out: Path, learner,
+    def __init__(self, policy, batch, seed: int, every: int, total: int, out: Path, learner,
                  manifest: dict[str, Any], validation_episodes: int) -> None:
-        self.policy, self.env, self.seed, self.every, self.out = _Greedy(act), env, seed, every, out
+        self.policy, self.batch, self.seed, self.every, self.out = policy, batch, seed, every, out
         self.total, self.learner, self.manifest = total, learner, manifest
         self.validation_episodes = validation_episodes
         self.record: dict[str, Any] = {"episode": 0, "best": None}
@@ -94,11 +88,9 @@ class _BestPolicyKeeper:
         write_policy(self.out, best["weights"], best["manifest"])
 
     def validate(self) -> float:
-        wins = 0
-        for i in range(self.validation_episodes):
-            flags, _, _ = run_episode(self.env, self.policy, validation_seed(self.seed, i))
-            wins += flags.success
-        return wins / self.validation_episodes
+        seeds = [validation_seed(self.seed, i) for i in range(self.validation_episodes)]
+        played = run_episodes(self.batch, self.policy, seeds)
+        return sum(flags.success for flags, _ in played) / self.validation_episodes
 
     def __call__(self, env) -> dict[str, Any]:
         from agents.policy import policy_manifest
@@ -138,16 +130,17 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | N
 
 
 def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir):
-    """(learner, act for validation, train() kwargs, sub-agents' weight digests) of a method."""
+    """(learner, its greedy batch policy for validation, train() kwargs, sub-agents' weight
+    digests) of a method."""
     from agents.dqn import DQNAgent
     from agents.ensemble import EnsembleAgent
-    from agents.policy import DIGEST
+    from agents.policy import DIGEST, GreedyQPolicy
 
     config = dataclasses.replace(entry.training.config, seed=seed)
     view = scene_view(entry.scene)
     if not entry.uses:
         learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
-        return learner, (lambda obs: learner.act(view(obs))), {}, {}
+        return learner, GreedyQPolicy(learner, view), {}, {}
     context = loaders.LoadContext(
         Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
         VesselParams.preset(), registry.METHODS,
@@ -156,7 +149,7 @@ def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir)
     learner = DQNAgent(obs_dim, len(subs), config)
     ensemble = EnsembleAgent(learner, subs, sub_views, view)
     digests = {name: q.manifest[DIGEST] for name, q in zip(entry.uses, subs, strict=True)}
-    return learner, ensemble.act, {"act": ensemble.explore_act}, digests
+    return learner, ensemble, {"act": ensemble.explore_act}, digests
 
 
 def train_method(
@@ -199,12 +192,12 @@ def train_method(
     task_kwargs = dict(task_kwargs or {})
     env = make_env(entry.training.task, seed, **task_kwargs)
     view = scene_view(entry.scene)
-    learner, act, train_kwargs, digests = _learner(entry, env, view.size(env.observation_spec()),
-                                                   seed, policies_dir)
+    learner, greedy, train_kwargs, digests = _learner(
+        entry, env, view.size(env.observation_spec()), seed, policies_dir)
     manifest = _manifest(entry, episodes, seed, command, digests)
-    validation_env = make_env(entry.training.task, 0,
-                              **{**task_kwargs, "terminate_on_collision": False})
-    keeper = _BestPolicyKeeper(act, validation_env, seed, validate_every, episodes,
+    validation = make_batch(entry.training.task, min(n_validation, VALIDATION_ENVS),
+                            **{**task_kwargs, "terminate_on_collision": False})
+    keeper = _BestPolicyKeeper(greedy, validation, seed, validate_every, episodes,
                                out_dir / "policy", learner, manifest, n_validation)
     start = time.perf_counter()
     with locked_directory(out_dir, subdirs=("policy",)):
