@@ -11,6 +11,7 @@ from usv_mujoco import cli
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.registry import METHODS, load_policy, paper_table
+from usv_mujoco.vessel.params import VesselParams
 
 
 def test_training_budgets_follow_the_paper():
@@ -148,3 +149,39 @@ def test_the_ensemble_refuses_sub_agents_it_was_not_trained_with(policies):
     with pytest.raises(PolicyLoadError, match=r"ensemble: was trained with a sub-agent "
                                               r"goal_approaching whose weights have SHA-256"):
         load_policy("ensemble", policies)
+
+
+def test_shipped_manifests_name_seed_budget_validation_and_vessel():
+    for name in registry.TRAINABLE:
+        manifest = json.loads((default_policies_dir() / name / "manifest.json").read_text())
+        assert isinstance(manifest["seed"], int)
+        assert manifest["episodes"] == METHODS[name].training.episodes
+        assert 0.0 <= manifest["validation_success"] <= 1.0
+        assert manifest["vessel"] == VesselParams.preset("paper").identity()
+
+
+def test_a_policy_trained_on_another_vessel_is_refused(policies):
+    path = policies / "per_ddqn" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest["vessel"] = VesselParams.preset("otter").identity()
+    path.write_text(json.dumps(manifest))
+    with pytest.raises(PolicyLoadError, match=r"per_ddqn: was trained on the vessel preset "
+                                              r"'otter'.*not on the vessel it is asked to "
+                                              r"drive, preset 'paper'"):
+        load_policy("per_ddqn", policies)
+    otter = VesselParams.preset("otter")
+    assert load_policy("per_ddqn", policies, vessel=otter) is not None
+    heavy = VesselParams.preset("paper").replace(mass=20.0)
+    with pytest.raises(PolicyLoadError, match=r"\(no preset\)"):
+        load_policy("dueling_dqn", policies, vessel=heavy)
+    assert load_policy("dueling_dqn", policies, vessel=heavy,
+                       policy_vessel=VesselParams.preset("paper")) is not None
+
+
+def test_a_policy_without_a_vessel_record_is_refused(policies):
+    path = policies / "dueling_dqn" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    del manifest["vessel"]
+    path.write_text(json.dumps(manifest))
+    with pytest.raises(PolicyLoadError, match="does not say which vessel"):
+        load_policy("dueling_dqn", policies)

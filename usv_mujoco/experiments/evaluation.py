@@ -24,6 +24,7 @@ from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import check_workers, run_jobs
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.statistics import wilson_interval
+from usv_mujoco.vessel.params import VesselParams
 
 NUM_ENVS = 64
 """Environments of each job's batch (its model's size, whatever the job's episode count, so
@@ -83,6 +84,7 @@ def _evaluate_chunk(
     policies_dir: str | None,
     task_kwargs: dict[str, Any],
     num_envs: int,
+    policy_vessel: VesselParams | None,
 ) -> list[EpisodeResult]:
     import torch
 
@@ -90,7 +92,8 @@ def _evaluate_chunk(
     entry = registry.method(method)
     batch = make_batch(task, num_envs, entry.action_mode,
                        **{**task_kwargs, "terminate_on_collision": False})
-    policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"))
+    policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"),
+                                  policy_vessel=policy_vessel)
     played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
     results = []
     for i, (flags, steps) in zip(episodes, played, strict=True):
@@ -143,12 +146,14 @@ def evaluate(
     progress: bool = False,
     task_kwargs: dict[str, Any] | None = None,
     num_envs: int = NUM_ENVS,
+    policy_vessel: VesselParams | None = None,
 ) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
     ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies;
     each job steps up to ``num_envs`` episodes together in a batch of ``num_envs``
-    environments (`rollout.run_episodes`).
+    environments (`rollout.run_episodes`). The saved policies must have been trained on the
+    task's vessel, or on ``policy_vessel`` where a robustness study says so.
     Returns the report ``{"task", "seed", "episodes", "methods": {name: metrics}}`` and the
     per-episode results of each method.
     """
@@ -163,12 +168,13 @@ def evaluate(
     policies = None if policies_dir is None else str(policies_dir)
     task_kwargs = dict(task_kwargs or {})
     for method in methods:  # fail early, in this process, on missing or mismatched policies
-        registry.load_policy(method, policies, seed=seed)
+        registry.load_policy(method, policies, seed=seed, vessel=task_kwargs.get("vessel"),
+                             policy_vessel=policy_vessel)
 
     chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
     jobs = [
         (method, task, seed, list(range(start, min(start + chunk, episodes))), policies,
-         task_kwargs, num_envs)
+         task_kwargs, num_envs, policy_vessel)
         for method in methods
         for start in range(0, episodes, chunk)
     ]

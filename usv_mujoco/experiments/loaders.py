@@ -21,6 +21,8 @@ from usv_mujoco.suite.views import VIEW_NAME, ObservationView, scene_view
 from usv_mujoco.vessel.model import assets_dir
 from usv_mujoco.vessel.params import VesselParams
 
+VESSEL = "vessel"
+"""Manifest field: `VesselParams.identity` of the vessel the policy was trained on."""
 SUB_AGENT_DIGESTS = "sub_agent_sha256"
 """Manifest field of a method with sub-agents: the weights digest of each one it was trained
 with, by method name; loading it with any other sub-agent is refused."""
@@ -43,6 +45,8 @@ class LoadContext:
     """The vessel the policy will drive (sizes the planner's hull)."""
     methods: Mapping[str, Any]
     """The registry, to resolve the methods an entry uses."""
+    policy_vessel: VesselParams
+    """The vessel the saved networks must have been trained on (`VesselParams.identity`)."""
 
 
 def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
@@ -63,6 +67,7 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
     if manifest.get("observation_view") != VIEW_NAME:
         raise PolicyLoadError(directory, f"observation view {manifest.get('observation_view')!r}"
                                          f" is not this package's {VIEW_NAME!r}")
+    _check_vessel(directory, manifest, context.policy_vessel)
     if manifest.get("observation_keys") != list(view.keys):
         raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
                                          f"do not match the suite's {list(view.keys)}")
@@ -76,6 +81,28 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
             f"match the suite's {expected}, {n_actions}",
         )
     return q, view
+
+
+def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParams) -> None:
+    """Raise PolicyLoadError unless the manifest's vessel is ``vessel``."""
+    from agents.policy import PolicyLoadError
+
+    expected = vessel.identity()
+    trained = manifest.get(VESSEL)
+    if not isinstance(trained, dict) or "sha256" not in trained:
+        raise PolicyLoadError(directory, f"manifest.json does not say which vessel the policy "
+                                         f"was trained on (no {VESSEL!r} record): retrain it")
+    if trained["sha256"] != expected["sha256"]:
+        raise PolicyLoadError(
+            directory, f"was trained on the vessel {_vessel_name(trained)}, not on the vessel "
+                       f"it is asked to drive, {_vessel_name(expected)}: retrain it on that "
+                       f"vessel (a robustness study passes the vessel it was trained on)")
+
+
+def _vessel_name(identity: dict[str, Any]) -> str:
+    preset = identity.get("preset")
+    name = f"preset {preset!r}" if preset else "(no preset)"
+    return f"{name}, parameters SHA-256 {str(identity.get('sha256'))[:12]}..."
 
 
 def sub_agents(method: Any, context: LoadContext) -> tuple[list[Any], list[ObservationView]]:

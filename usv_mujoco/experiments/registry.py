@@ -218,17 +218,22 @@ def load_policy(
     policies_dir: str | os.PathLike[str] | None = None,
     seed: int = 0,
     vessel: VesselParams | None = None,
+    policy_vessel: VesselParams | None = None,
 ) -> Any:
     """The policy of method ``name`` (``reset()``, ``act(observation)``), built by its loader.
 
     ``policies_dir`` holds the saved policies (default: the shipped ones); ``vessel`` (default:
-    the paper preset) sizes the A* + ORCA planner's hull.
+    the paper preset) is the vessel the policy drives, and sizes the A* + ORCA planner's hull;
+    ``policy_vessel`` (default: ``vessel``) the one its networks must have been trained on: a
+    robustness study drives a policy trained on one vessel on another, and says so.
     """
     entry = method(name)
+    vessel = vessel or VesselParams.preset()
     context = loaders.LoadContext(
         policies_dir=Path(policies_dir) if policies_dir else loaders.default_policies_dir(),
         seed=seed,
-        vessel=vessel or VesselParams.preset(),
+        vessel=vessel,
         methods=METHODS,
+        policy_vessel=policy_vessel or vessel,
     )
     return entry.load(entry, context)

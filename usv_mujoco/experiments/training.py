@@ -112,10 +112,11 @@ class _BestPolicyKeeper:
 
 
 def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | None,
-              sub_digests: dict[str, str]) -> dict[str, Any]:
+              sub_digests: dict[str, str], vessel: VesselParams) -> dict[str, Any]:
     manifest = {
         "method": entry.name,
         "task": entry.training.task,
+        loaders.VESSEL: vessel.identity(),
         "observation_keys": list(scene_view(entry.scene).keys),
         "observation_view": VIEW_NAME,
         "training_command": command or shlex.join(sys.argv),
@@ -129,7 +130,8 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | N
     return manifest
 
 
-def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir):
+def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir,
+             vessel: VesselParams):
     """(learner, its greedy batch policy for validation, train() kwargs, sub-agents' weight
     digests) of a method."""
     from agents.dqn import DQNAgent
@@ -143,7 +145,7 @@ def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir)
         return learner, GreedyQPolicy(learner, view), {}, {}
     context = loaders.LoadContext(
         Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
-        VesselParams.preset(), registry.METHODS,
+        vessel, registry.METHODS, vessel,
     )
     subs, sub_views = loaders.sub_agents(entry, context)
     learner = DQNAgent(obs_dim, len(subs), config)
@@ -192,9 +194,10 @@ def train_method(
     task_kwargs = dict(task_kwargs or {})
     env = make_env(entry.training.task, seed, **task_kwargs)
     view = scene_view(entry.scene)
+    vessel = task_kwargs.get("vessel") or VesselParams.preset()
     learner, greedy, train_kwargs, digests = _learner(
-        entry, env, view.size(env.observation_spec()), seed, policies_dir)
-    manifest = _manifest(entry, episodes, seed, command, digests)
+        entry, env, view.size(env.observation_spec()), seed, policies_dir, vessel)
+    manifest = _manifest(entry, episodes, seed, command, digests, vessel)
     validation = make_batch(entry.training.task, min(n_validation, VALIDATION_ENVS),
                             **{**task_kwargs, "terminate_on_collision": False})
     keeper = _BestPolicyKeeper(greedy, validation, seed, validate_every, episodes,

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import hashlib
+import json
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -137,6 +139,13 @@ class VesselParams:
     def presets() -> tuple[str, ...]:
         """Names accepted by `preset`."""
         return tuple(sorted(_PRESETS))
+
+    def identity(self) -> dict[str, Any]:
+        """What names this vessel in a saved policy's manifest: the preset it equals (None if
+        it equals none) and the SHA-256 of all its parameters."""
+        text = json.dumps(dataclasses.asdict(self), sort_keys=True, allow_nan=False)
+        preset = next((name for name in sorted(_PRESETS) if _PRESETS[name]() == self), None)
+        return {"preset": preset, "sha256": hashlib.sha256(text.encode()).hexdigest()}
 
     @staticmethod
     def paths() -> tuple[str, ...]:

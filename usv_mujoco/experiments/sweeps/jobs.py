@@ -81,7 +81,8 @@ def _robustness(job: PointJob) -> dict[str, Any]:
         start = time.perf_counter()
         report, episodes = evaluate([method], episodes=spec.episodes, seed=spec.seed,
                                     task=spec.task, workers=1, policies_dir=policies,
-                                    task_kwargs=kwargs)
+                                    task_kwargs=kwargs,
+                                    policy_vessel=None if spec.retrain else spec.base)
         summary = report["methods"][method]
         runs = episodes[method]
         reached = [r for r in runs if r.goal_reached]

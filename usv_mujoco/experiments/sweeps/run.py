@@ -68,7 +68,7 @@ def run_sweep(
         spec = dataclasses.replace(spec, policies_dir=str(Path(spec.policies_dir).resolve()))
     if spec.study == "robustness" and not spec.retrain:
         for method in spec.methods:  # fail once, here, on missing or mismatched policies
-            registry.load_policy(method, spec.policies_dir, seed=spec.seed)
+            registry.load_policy(method, spec.policies_dir, seed=spec.seed, vessel=spec.base)
     with locked_directory(Path(out_dir).resolve(), subdirs=("points",)) as locked:
         return _run_points(spec, locked, backend, workers, ray_address, progress)
 
