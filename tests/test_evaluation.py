@@ -131,3 +131,23 @@ def test_summary_and_table():
     table = format_table({"task": "path_planning", "seed": 0, "episodes": 2,
                           "methods": {"random": summary}})
     assert "random" in table and "success" in table
+
+
+def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
+    from usv_mujoco.experiments.statistics import bootstrap_mean_interval
+
+    values = [0.90, 0.93, 0.95, 0.91, 0.97]
+    lo, hi = bootstrap_mean_interval(values)
+    assert lo < np.mean(values) < hi and hi - lo < 0.07
+    assert bootstrap_mean_interval(values) == [lo, hi]
+    assert bootstrap_mean_interval([0.9]) is None
+
+
+def test_paired_sign_flip_exact_p_values():
+    from usv_mujoco.experiments.statistics import paired_sign_flip
+
+    # all five differences positive: only the all-plus and all-minus patterns are as extreme
+    assert paired_sign_flip([1, 2, 3, 4, 5], [0, 0, 0, 0, 0]) == pytest.approx(2 / 32)
+    assert paired_sign_flip([1, 1], [1, 1]) == 1.0
+    with pytest.raises(ValueError, match="equal, non-zero length"):
+        paired_sign_flip([1, 2], [1])

@@ -6,8 +6,9 @@ import re
 import pytest
 
 from usv_mujoco import cli
+from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.loaders import default_policies_dir
-from usv_mujoco.experiments.registry import PAPER_METHODS
+from usv_mujoco.experiments.registry import PAPER_METHODS, load_policy
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -57,15 +58,43 @@ def test_shipped_policies_load_and_match_the_suite():
 
 
 @pytest.mark.slow
-def test_reproduce_with_training_trains_every_method_first(tmp_path):
+def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(tmp_path):
     out = tmp_path / "trained"
-    assert cli.main(["reproduce", "--out", str(out), "--train", "--train-episodes", "2",
-                     "--episodes", "2", "--variant-episodes", "2", "--replays", "0",
-                     "--validation-episodes", "2",
-                     "--workers", "1", "--quiet"]) == 0
-    for method in ("obstacle_avoidance", "goal_approaching", "ensemble", "per_ddqn",
-                   "dueling_dqn"):
-        manifest = json.loads((out / "policies" / method / "manifest.json").read_text())
-        assert manifest["episodes"] == 2 and manifest["method"] == method
+    argv = ["reproduce", "--out", str(out), "--train", "--training-seeds", "2",
+            "--train-episodes", "2", "--episodes", "2", "--variant-episodes", "2",
+            "--replays", "0", "--validation-episodes", "2", "--workers", "2", "--quiet"]
+    assert cli.main(argv) == 0
+    record = json.loads((out / "seeds.json").read_text())
+    assert record["training_seeds"] == [0, 1]
+    for method in registry.TRAINABLE:
+        shipped = json.loads((out / "policies" / method / "manifest.json").read_text())
+        assert shipped["episodes"] == 2 and shipped["method"] == method
+        scores = {seed: json.loads((out / "seeds" / str(seed) / "policies" / method
+                                    / "manifest.json").read_text())["validation_success"]
+                  for seed in (0, 1)}
+        best = max((0, 1), key=lambda seed: (scores[seed], -seed))
+        assert shipped["seed"] == best == record["selection"][method]["seed"]
+        assert shipped["selection"]["validation_success"] == {str(s): v
+                                                               for s, v in scores.items()}
+    ensemble = out / "policies" / "ensemble"
+    assert sorted(p.name for p in (ensemble / "sub_agents").iterdir()) == sorted(
+        registry.SUB_AGENTS)
+    assert load_policy("ensemble", out / "policies") is not None
+    across = record["across_seeds"]
+    assert set(across) == {"rank_voting", "linear_voting", "ensemble", "per_ddqn",
+                           "dueling_dqn"}
+    assert set(across["ensemble"]["by_seed"]) == {"0", "1"}
     report = (out / "report.md").read_text()
-    assert "this run" in report and (out / "learning_curves.png").read_bytes()[:8] == PNG
+    assert "## Across training seeds" in report and "this run" in report
+    assert (out / "learning_curves.png").read_bytes()[:8] == PNG
+    pieces = json.loads((out / "pieces.json").read_text())
+    assert {f"train/{s}/{m}" for s in (0, 1) for m in registry.TRAINABLE} <= set(pieces)
+    before = {name: pieces[name]["wall_s"] for name in pieces}
+    assert cli.main(argv) == 0  # a rerun reuses every finished job
+    again = json.loads((out / "pieces.json").read_text())
+    assert {name: again[name]["wall_s"] for name in before} == before
+
+
+def test_training_flags_need_train(tmp_path, capsys):
+    assert cli.main(["reproduce", "--out", str(tmp_path / "r"), "--training-seeds", "2"]) == 2
+    assert "--training-seeds needs --train" in capsys.readouterr().err

@@ -7,6 +7,8 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args, default_workers
+from usv_mujoco.experiments.backends import BACKENDS
+from usv_mujoco.experiments.seeds import DEFAULT_TRAINING_SEEDS
 
 
 def add_parser(commands) -> None:
@@ -18,6 +20,13 @@ def add_parser(commands) -> None:
                            help="evaluation episodes on path_planning")
     reproduce.add_argument("--variant-episodes", type=int, default=200,
                            help="evaluation episodes on each beyond-the-paper variant")
+    reproduce.add_argument("--training-seeds", type=int, default=None,
+                           help=f"with --train: train each method with K seeds (default "
+                                f"{DEFAULT_TRAINING_SEEDS}) and ship its best-validated one")
+    reproduce.add_argument("--backend", choices=BACKENDS, default="local",
+                           help="with --train: where the training jobs run")
+    reproduce.add_argument("--ray-address", default=None,
+                           help="with --backend ray: the cluster (default: a local Ray)")
     reproduce.add_argument("--train-episodes", type=int, default=None,
                            help="with --train: episodes per method (default: the paper's)")
     reproduce.add_argument("--validation-episodes", type=int, default=None,
@@ -36,12 +45,17 @@ def run(args: argparse.Namespace) -> int:
 
     check_args(args, seed=SEED, episodes=(1, None), variant_episodes=(1, None),
                train_episodes=(1, None), validation_episodes=(1, None), workers=(1, None),
-               replays=(0, None))
+               replays=(0, None), training_seeds=(1, None))
+    if not args.train:
+        for flag in ("training_seeds", "train_episodes", "validation_episodes"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} needs --train")
     report = reproduce(ReproduceConfig(
         out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
         seed=args.seed, train=args.train, train_episodes=args.train_episodes,
         workers=args.workers, replays=args.replays, progress=not args.quiet,
         validation_episodes=args.validation_episodes, command=command_line(args.argv),
+        training_seeds=args.training_seeds, backend=args.backend, ray_address=args.ray_address,
     ))
     print(f"report: {report}")
     return 0

@@ -23,6 +23,9 @@ from usv_mujoco.vessel.params import VesselParams
 
 VESSEL = "vessel"
 """Manifest field: `VesselParams.identity` of the vessel the policy was trained on."""
+SUB_AGENTS_DIR = "sub_agents"
+"""A shipped method with sub-agents keeps the ones it was trained with in this folder of its
+policy directory (each method's own policy may come from another training seed)."""
 SUB_AGENT_DIGESTS = "sub_agent_sha256"
 """Manifest field of a method with sub-agents: the weights digest of each one it was trained
 with, by method name; loading it with any other sub-agent is refused."""
@@ -106,7 +109,11 @@ def _vessel_name(identity: dict[str, Any]) -> str:
 
 
 def sub_agents(method: Any, context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
-    """The Q-functions of the methods ``method`` uses, with their views."""
+    """The Q-functions of the methods ``method`` uses, with their views: from its own
+    `SUB_AGENTS_DIR` if it has one, else the policies directory's."""
+    own = context.policies_dir / method.name / SUB_AGENTS_DIR
+    if own.is_dir():
+        context = dataclasses.replace(context, policies_dir=own)
     loaded = [load_q(context.methods[name], context) for name in method.uses]
     return [q for q, _ in loaded], [view for _, view in loaded]
 
@@ -142,7 +149,7 @@ def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],
         if pins.get(name) != sub.manifest[DIGEST]:
             raise PolicyLoadError(
                 directory, f"was trained with a sub-agent {name} whose weights have SHA-256 "
-                           f"{pins.get(name)}, but {context.policies_dir / name} has "
+                           f"{pins.get(name)}, but the {name} found has "
                            f"{sub.manifest[DIGEST]}: retrain it or restore that sub-agent"
             )
 

@@ -30,14 +30,26 @@ class Pieces:
 
         ``label`` names the piece in `walls` (default: ``name``).
         """
+        if self.finished(name, settings, outputs, label):
+            return self.done[name].get("result")
+        start = time.perf_counter()
+        result = make()
+        self.record(name, settings, result, time.perf_counter() - start, label)
+        return result
+
+    def finished(self, name: str, settings: dict[str, Any], outputs: list[Path],
+                 label: str | None = None) -> bool:
+        """Whether piece ``name`` is done with these settings and outputs (then it counts as
+        reused in `walls`)."""
         entry = self.done.get(name)
         if entry and entry["settings"] == settings and all(p.exists() for p in outputs):
             self.walls[label or name] = (entry["wall_s"], True)
-            return entry.get("result")
-        start = time.perf_counter()
-        result = make()
-        wall = time.perf_counter() - start
-        self.done[name] = {"settings": settings, "wall_s": wall, "result": result}
+            return True
+        return False
+
+    def record(self, name: str, settings: dict[str, Any], result: Any, wall_s: float,
+               label: str | None = None) -> None:
+        """Record piece ``name`` as finished (pieces made elsewhere, e.g. by worker jobs)."""
+        self.done[name] = {"settings": settings, "wall_s": wall_s, "result": result}
         atomic_write_text(self.path, json.dumps(self.done, indent=2, sort_keys=True))
-        self.walls[label or name] = (wall, False)
-        return result
+        self.walls[label or name] = (wall_s, False)

@@ -9,7 +9,7 @@ import platform
 from typing import Any
 
 from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.statistics import mcnemar_exact
+from usv_mujoco.experiments.statistics import mcnemar_exact, paired_sign_flip
 
 MAIN_TASK = "path_planning"
 
@@ -88,10 +88,12 @@ def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]])
 
 
 def report_markdown(config, reports, episodes, walls, figures, replay_paths, policies,
-                    out) -> str:
-    """The reproduction report as Markdown, from the finished pieces."""
+                    out, seeds_record=None) -> str:
+    """The reproduction report as Markdown, from the finished pieces; ``seeds_record`` is the
+    training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one."""
     lines = [
         *_results(config, reports, episodes),
+        *(_across_seeds(seeds_record, config.train) if seeds_record else []),
         *_trajectories(figures),
         *_provenance(config, walls, replay_paths, policies, out),
     ]
@@ -133,6 +135,62 @@ def _results(config, reports, episodes) -> list[str]:
         "Kalman tracker. The policies were trained without either.",
         "",
     ]
+
+
+def _across_seeds(record: dict[str, Any], this_run: bool) -> list[str]:
+    """Each trained method's success over the training seeds, and the seed it ships."""
+    summary, selection = record["across_seeds"], record["selection"]
+    evaluation = record["evaluation"]
+    source = "this run" if this_run else "the training run of the shipped policies"
+    seeds = record["training_seeds"]
+    lines = [
+        "## Across training seeds", "",
+        f"Each trained method was trained with {len(seeds)} seeds ({source}); success on the "
+        f"{evaluation['episodes']} evaluation scenes of {evaluation['task']} (evaluation seed "
+        f"{evaluation['seed']}) per training seed, their mean ± standard deviation and a 95% "
+        "bootstrap interval across seeds. The shipped policy of each method is its seed with "
+        "the best greedy validation success (validation scenes, never these).", "",
+        "| method | " + " | ".join(f"seed {s} %" for s in seeds)
+        + " | mean ± std % | 95% interval % | shipped seed |",
+        "|---|" + "---|" * (len(seeds) + 3),
+    ]
+    for method, row in summary.items():
+        cells = [f"{100 * row['by_seed'][str(s)]:.1f}" for s in seeds]
+        std = "" if row["std"] is None else f" ± {100 * row['std']:.1f}"
+        lo, hi = row["ci95"] or (None, None)
+        ci = "-" if lo is None else f"[{100 * lo:.1f}, {100 * hi:.1f}]"
+        shipped = _shipped_seed(method, selection)
+        lines.append(f"| {method} | " + " | ".join(cells)
+                     + f" | {100 * row['mean']:.1f}{std} | {ci} | {shipped} |")
+    comparisons = _seed_comparisons(summary)
+    if comparisons:
+        lines += ["", "Paired over training seeds (exact sign-flip test of the per-seed "
+                      "differences):", "", *comparisons]
+    return [*lines, ""]
+
+
+def _shipped_seed(method: str, selection: dict[str, Any]) -> str:
+    """The seed each method ships (its own, or for voting rules its sub-agents')."""
+    if method in selection:
+        return str(selection[method]["seed"])
+    used = registry.method(method).uses
+    return ", ".join(f"{name} {selection[name]['seed']}" for name in used) if used else "-"
+
+
+def _seed_comparisons(summary: dict[str, Any]) -> list[str]:
+    """The ensemble against each method, paired by training seed."""
+    if "ensemble" not in summary or len(summary["ensemble"]["by_seed"]) < 2:
+        return []
+    ours = summary["ensemble"]["by_seed"]
+    seeds = sorted(ours)
+    lines = []
+    for method in summary:
+        if method != "ensemble":
+            theirs = summary[method]["by_seed"]
+            p = paired_sign_flip([ours[s] for s in seeds], [theirs[s] for s in seeds])
+            lines.append(f"- ensemble {100 * summary['ensemble']['mean']:.1f}% vs {method} "
+                         f"{100 * summary[method]['mean']:.1f}% (means over seeds): p = {p:.2g}")
+    return lines
 
 
 def _trajectories(figures) -> list[str]:

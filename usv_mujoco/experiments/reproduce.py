@@ -17,14 +17,19 @@ from pathlib import Path
 from typing import Any
 
 from usv_mujoco import suite
-from usv_mujoco.experiments import evaluation, registry
+from usv_mujoco.experiments import evaluation, registry, seeds
+from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.report import report_markdown
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
-from usv_mujoco.experiments.training import train_into
 from usv_mujoco.io import atomic_write_text, locked_directory, write_json
 
+SEEDS_FILE = "seeds.json"
+"""Written by a training run (and shipped with the policies): per-seed figures and selection."""
+TRAINED_PAPER_METHODS = tuple(m for m in registry.PAPER_METHODS
+                              if registry.trained_policies([m]))
+"""The paper's methods that depend on training (all but the A* + ORCA planner)."""
 VARIANTS = tuple(task for _, task in suite.BEYOND_PAPER)
 """The beyond-the-paper variants of the main scene: ocean current, noisy sensing."""
 TRAJECTORY_SCENES = 3
@@ -45,6 +50,13 @@ class ReproduceConfig:
     """Evaluation seed (episode i of every method uses the scene seeded by (seed, i))."""
     train: bool = False
     """Train every method from scratch first instead of using the shipped policies."""
+    training_seeds: int | None = None
+    """With ``train``: training seeds per method (``seed``, ``seed + 1``, ...; default
+    `seeds.DEFAULT_TRAINING_SEEDS`); each method ships its best-validated seed."""
+    backend: str = "local"
+    """Where training jobs run: ``local`` (process pool) or ``ray``."""
+    ray_address: str | None = None
+    """With the ray backend: the cluster's address (None: a local Ray)."""
     train_episodes: int | None = None
     """Override every method's training budget (default: the paper's)."""
     validation_episodes: int | None = None
@@ -70,35 +82,60 @@ def _policy_fingerprint(policies: Path) -> dict[str, Any]:
 
 
 def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
-    """Train every trainable method into ``out/policies``; returns that directory."""
+    """Train every method over the training seeds, evaluate each seed's policies, and ship
+    each method's best-validated seed into ``out/policies``; returns that directory."""
     out = Path(config.out)
-    policies = out / "policies"
-    for method in registry.TRAINABLE:
-        run_dir = out / "training" / method
+    count = config.training_seeds or seeds.DEFAULT_TRAINING_SEEDS
+    chosen = seeds.training_seeds(config.seed, count)
+    training = seeds.train_seeds(
+        out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
+        ray_address=config.ray_address, episodes=config.train_episodes,
+        validation_episodes=config.validation_episodes, command=config.command,
+    )
+    per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
+    selection = seeds.select_by_validation(out, chosen)
+    write_json(out / SEEDS_FILE, {
+        "training_seeds": list(chosen),
+        "evaluation": {"task": "path_planning", "episodes": config.episodes,
+                       "seed": config.seed},
+        "across_seeds": seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
+        "selection": selection,
+        "training": training,
+    })
+    return out / "policies"
 
-        def make(method=method, run_dir=run_dir) -> dict[str, Any]:
-            manifest = train_into(
-                method, run_dir, policies, episodes=config.train_episodes, seed=config.seed,
-                resume=True, progress=config.progress, command=config.command,
-                validation_episodes=config.validation_episodes,
-            )
-            return {k: manifest[k] for k in ("episodes", "validation_success",
-                                              "final_training_success", "wall_time_s")}
 
-        settings = {"episodes": config.train_episodes, "seed": config.seed}
-        pieces.run(f"train/{method}", settings, [policies / method / "manifest.json"], make,
-                   label=f"train {method}")
-    return policies
+def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[str, Any]:
+    """The trained paper methods of one training seed on the main scene's evaluation scenes."""
+    out = Path(config.out)
+    policies = seeds.seed_policies(out, seed)
+    path = out / "seeds" / str(seed) / "evaluation_path_planning.json"
+
+    def make() -> None:
+        report, _ = evaluation.evaluate(
+            TRAINED_PAPER_METHODS, episodes=config.episodes, seed=config.seed,
+            workers=config.workers, policies_dir=policies, progress=config.progress,
+        )
+        write_json(path, report)
+
+    settings = {"episodes": config.episodes, "seed": config.seed,
+                "policies": _policy_fingerprint(policies)}
+    pieces.run(f"evaluate_seed/{seed}", settings, [path], make,
+               label=f"evaluate seed {seed}'s policies ({config.episodes} episodes)")
+    return json.loads(path.read_text())
 
 
 def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
-    """The training records' curves (this run's, or the shipped policies' own)."""
+    """The training records' curves: of each shipped policy's own training run."""
     out = Path(config.out)
     curves = {}
     for method in registry.TRAINABLE:
-        metrics = (out / "training" / method if config.train else policies / method)
-        if (metrics / "metrics.csv").exists():
-            with (metrics / "metrics.csv").open() as f:
+        metrics = policies / method / "metrics.csv"
+        if config.train:
+            seed = json.loads((policies / method / "manifest.json").read_text())["seed"]
+            metrics = out / "seeds" / str(seed) / "training" / method / "metrics.csv"
+        if metrics.exists():
+            with metrics.open() as f:
                 curves[method] = list(csv.DictReader(f))
     if curves:
         from usv_mujoco.experiments.plots import learning_curves_figure
@@ -207,9 +244,11 @@ def _run(config: ReproduceConfig) -> Path:
     figures = _figures(config, pieces, policies, fingerprint)
     replay_paths = _replays(config, pieces, policies, fingerprint)
     episodes = json.loads((out / "episodes_path_planning.json").read_text())
+    trained = out / SEEDS_FILE if config.train else policies / SEEDS_FILE
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(
         config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
+        json.loads(trained.read_text()) if trained.exists() else None,
     ))
     return report_path
 

@@ -50,3 +50,29 @@ def mean_interval(values: Sequence[float]) -> list[float] | None:
     x = np.asarray(values, dtype=float)
     half = Z95 * float(x.std(ddof=1)) / math.sqrt(len(x))
     return [float(x.mean()) - half, float(x.mean()) + half]
+
+
+def bootstrap_mean_interval(values: Sequence[float], resamples: int = 10_000,
+                            seed: int = 0) -> list[float] | None:
+    """Percentile bootstrap 95% interval of a mean (None below two values); resampling is
+    seeded, so the interval is reproducible."""
+    if len(values) < 2:
+        return None
+    x = np.asarray(values, dtype=float)
+    draws = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    means = x[draws].mean(axis=1)
+    return [float(np.quantile(means, 0.025)), float(np.quantile(means, 0.975))]
+
+
+def paired_sign_flip(first: Sequence[float], second: Sequence[float]) -> float:
+    """Exact two-sided sign-flip (permutation) test of paired differences, e.g. two methods'
+    success over the same training seeds: the share of the 2^n sign patterns whose mean
+    difference is at least as far from 0 as the observed one."""
+    if len(first) != len(second) or not len(first):
+        raise ValueError(f"need paired values of equal, non-zero length, got {len(first)} and "
+                         f"{len(second)}")
+    d = np.asarray(first, dtype=float) - np.asarray(second, dtype=float)
+    n = len(d)
+    signs = 1.0 - 2.0 * ((np.arange(2**n)[:, None] >> np.arange(n)) & 1)
+    observed = abs(d.sum())
+    return float(np.mean(np.abs(signs @ d) >= observed - 1e-12))

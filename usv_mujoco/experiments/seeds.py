@@ -1,0 +1,163 @@
+"""Training every method over several seeds, and choosing each method's policy by validation.
+
+`train_seeds` trains each trainable method once per training seed, as independent jobs on a
+local process pool or as Ray tasks (`backends.run_on`): seed s trains the whole stack into
+``out/seeds/<s>/`` (its ensemble on seed s's own sub-agents). Each job resumes from its own
+checkpoint and is recorded as a finished piece when it ends, so an interrupted run continues
+job by job; results are the same on either backend. `select_by_validation` then ships, per
+method, the seed with the highest greedy validation success (on the validation scenes, never
+the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a method with
+sub-agents carries the ones it was trained with in ``<method>/sub_agents/``.
+`across_seeds` summarises each method's evaluation success over the seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.backends import run_on
+from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
+from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.rollout import SEED_MAX
+from usv_mujoco.experiments.statistics import bootstrap_mean_interval
+from usv_mujoco.experiments.training import train_into
+from usv_mujoco.io import atomic_write_text
+
+DEFAULT_TRAINING_SEEDS = 5
+"""Training seeds per method when ``reproduce`` trains and no count is given."""
+SELECTION = "selection"
+"""Manifest field of a shipped policy: the validation success of every seed it was chosen
+from, and that it was chosen by validation."""
+
+
+def training_seeds(first: int, count: int) -> tuple[int, ...]:
+    """The training seeds ``first, first + 1, ...`` (``count`` of them)."""
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"training seeds must be an integer >= 1, got {count!r}")
+    if first + count - 1 > SEED_MAX:
+        raise ValueError(f"training seeds {first}..{first + count - 1} pass the largest seed "
+                         f"{SEED_MAX}")
+    return tuple(range(first, first + count))
+
+
+def seed_policies(out: Path, seed: int) -> Path:
+    """Where training seed ``seed`` installs its policies."""
+    return Path(out) / "seeds" / str(seed) / "policies"
+
+
+def _run_dir(out: Path, seed: int, method: str) -> Path:
+    return Path(out) / "seeds" / str(seed) / "training" / method
+
+
+def waves() -> tuple[tuple[str, ...], ...]:
+    """The trainable methods in dependency order: each wave only uses earlier waves' methods;
+    within a wave the largest budgets come first, so the pool ends its waves evenly."""
+    done: set[str] = set()
+    out = []
+    while len(done) < len(registry.TRAINABLE):
+        ready = [m for m in registry.TRAINABLE
+                 if m not in done and set(registry.METHODS[m].uses) <= done]
+        ready.sort(key=lambda m: -registry.METHODS[m].training.episodes)
+        out.append(tuple(ready))
+        done.update(ready)
+    return tuple(out)
+
+
+def train_job(method: str, seed: int, run_dir: str, policies_dir: str, episodes: int | None,
+              validation_episodes: int | None, command: str) -> dict[str, Any]:
+    """Train one method with one seed (resuming its checkpoint); a summary of its manifest."""
+    manifest = train_into(
+        method, Path(run_dir), Path(policies_dir), episodes=episodes, seed=seed, resume=True,
+        progress=False, command=command, validation_episodes=validation_episodes,
+    )
+    return {k: manifest[k] for k in ("seed", "episodes", "validation_success",
+                                      "validation_episode", "final_training_success",
+                                      "wall_time_s")}
+
+
+def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str, workers: int,
+                ray_address: str | None = None, episodes: int | None = None,
+                validation_episodes: int | None = None, command: str = "") -> dict[str, Any]:
+    """Train every trainable method once per seed (jobs not yet done); returns each job's
+    summary by ``"<seed>/<method>"``."""
+    summaries: dict[str, Any] = {}
+    settings = {"episodes": episodes, "validation_episodes": validation_episodes}
+    for wave in waves():
+        jobs = []
+        for method in wave:
+            for seed in seeds:
+                name = f"train/{seed}/{method}"
+                outputs = [seed_policies(out, seed) / method / "manifest.json"]
+                if pieces.finished(name, {**settings, "seed": seed}, outputs,
+                                   label=f"train {method} (seed {seed})"):
+                    summaries[f"{seed}/{method}"] = pieces.done[name]["result"]
+                    continue
+                jobs.append((method, seed, str(_run_dir(out, seed, method)),
+                             str(seed_policies(out, seed)), episodes, validation_episodes,
+                             command))
+        for job, result in run_on(backend, train_job, jobs, workers, ray_address):
+            if isinstance(result, BaseException):
+                raise result
+            method, seed = job[0], job[1]
+            pieces.record(f"train/{seed}/{method}", {**settings, "seed": seed}, result,
+                          float(result["wall_time_s"]), label=f"train {method} (seed {seed})")
+            summaries[f"{seed}/{method}"] = result
+    return summaries
+
+
+def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
+    """Ship each trainable method's best-validated seed into ``out/policies``; returns, per
+    method, the chosen seed and every seed's validation success."""
+    target = Path(out) / "policies"
+    selection: dict[str, Any] = {}
+    for method in registry.TRAINABLE:
+        scores = {seed: _manifest(seed_policies(out, seed) / method)["validation_success"]
+                  for seed in seeds}
+        best = max(seeds, key=lambda seed: (scores[seed], -seed))
+        record = {"by": "validation_success", "seed": best,
+                  "validation_success": {str(seed): scores[seed] for seed in seeds}}
+        _install(seed_policies(out, best), method, target, record)
+        selection[method] = record
+    atomic_write_text(target / "selection.json", json.dumps(selection, indent=2) + "\n")
+    return selection
+
+
+def _install(source: Path, method: str, target: Path, record: dict[str, Any]) -> None:
+    """Copy ``source/method`` (with the sub-agents it was trained with) to ``target/method``."""
+    staging = target / f".{method}.staging"
+    shutil.rmtree(staging, ignore_errors=True)
+    shutil.copytree(source / method, staging)
+    for used in registry.METHODS[method].uses:
+        shutil.copytree(source / used, staging / SUB_AGENTS_DIR / used)
+    manifest = _manifest(staging)
+    manifest[SELECTION] = record
+    atomic_write_text(staging / "manifest.json", json.dumps(manifest, indent=2, sort_keys=True)
+                      + "\n")
+    shutil.rmtree(target / method, ignore_errors=True)
+    staging.rename(target / method)
+
+
+def _manifest(directory: Path) -> dict[str, Any]:
+    return json.loads((Path(directory) / "manifest.json").read_text())
+
+
+def across_seeds(per_seed: dict[int, dict[str, Any]], methods: Sequence[str],
+                 metric: str = "success_rate") -> dict[str, Any]:
+    """Per method: ``metric`` on the evaluation scenes for every seed (``per_seed``: seed ->
+    evaluation report), its mean, standard deviation, range and 95% bootstrap interval."""
+    seeds = sorted(per_seed)
+    out: dict[str, Any] = {}
+    for method in methods:
+        values = [per_seed[seed]["methods"][method][metric] for seed in seeds]
+        mean = sum(values) / len(values)
+        spread = (sum((v - mean) ** 2 for v in values) / (len(values) - 1)) ** 0.5 if len(
+            values) > 1 else None
+        out[method] = {"by_seed": dict(zip((str(s) for s in seeds), values, strict=True)),
+                       "mean": mean, "std": spread, "min": min(values), "max": max(values),
+                       "ci95": bootstrap_mean_interval(values)}
+    return out
