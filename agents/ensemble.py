@@ -14,7 +14,7 @@ Training with ``agents.training.train``::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,12 @@ from agents.policy import QFunction, View
 
 
 class EnsembleAgent:
-    """Main DQN selecting which frozen sub-agent to follow at each step."""
+    """Main DQN selecting which frozen sub-agent to follow at each step.
+
+    With ``sees_proposals`` the main agent observes, beside its own view, each sub-agent's
+    greedy action on this observation (one-hot): what following it would do now. Every
+    sub-agent then scores every observation; the main agent's input is `main_input`.
+    """
 
     def __init__(
         self,
@@ -32,6 +37,7 @@ class EnsembleAgent:
         sub_agents: Sequence[QFunction],
         sub_views: Sequence[View],
         main_view: View,
+        sees_proposals: bool = False,
     ) -> None:
         if not len(sub_agents) == len(sub_views) == main.n_actions:
             raise ValueError(
@@ -43,23 +49,48 @@ class EnsembleAgent:
         self.sub_agents = list(sub_agents)
         self.sub_views = list(sub_views)
         self.main_view = main_view
+        self.sees_proposals = sees_proposals
+
+    def proposal_size(self, n_actions: int) -> int:
+        """Entries `main_input` adds to the main view for sub-agents of ``n_actions`` actions."""
+        return len(self.sub_agents) * n_actions if self.sees_proposals else 0
+
+    def _proposals(self, observations: Any) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Each sub-agent's greedy action on a batch (E, n_subs), and their Q values."""
+        q = [agent.q_values(view.batch(observations))
+             for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
+        return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q
+
+    def _main_inputs(self, observations: Any, proposals: np.ndarray, n_actions: int):
+        rows = self.main_view.batch(observations)
+        if not self.sees_proposals:
+            return rows
+        onehot = np.eye(n_actions, dtype=np.float32)[proposals].reshape(len(rows), -1)
+        return np.concatenate([rows, onehot], axis=1)
+
+    def main_input(self, observation: Any) -> np.ndarray:
+        """What the main agent observes of one observation (its learner's flat input)."""
+        return self.main_inputs(_one(observation))[0]
+
+    def main_inputs(self, observations: Any) -> np.ndarray:
+        """`main_input` of a batch of observations (E, D)."""
+        proposals, q = self._proposals(observations)
+        return self._main_inputs(observations, proposals, q[0].shape[1])
 
     def choose(self, observation: Any, explore: bool = False) -> tuple[int, int]:
         """``(action, k)``: sub-agent k chosen by the main agent and k's greedy action."""
-        k = self.main.act(self.main_view(observation), explore=explore)
-        q = self.sub_agents[k].q_values(self.sub_views[k](observation))
-        return int(np.argmax(q)), k
+        batch = _one(observation)
+        proposals, q = self._proposals(batch)
+        k = self.main.act(self._main_inputs(batch, proposals, q[0].shape[1])[0], explore=explore)
+        return int(proposals[0, k]), k
 
     def choose_batch(self, observations: Any) -> tuple[np.ndarray, np.ndarray]:
-        """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,). Every
-        sub-agent scores every row; row i is `choose` of observation i."""
-        k = np.argmax(self.main.q_values(self.main_view.batch(observations)), axis=1)
-        actions = np.zeros(len(k), dtype=np.int64)
-        for j, (agent, view) in enumerate(zip(self.sub_agents, self.sub_views, strict=True)):
-            rows = k == j
-            if rows.any():
-                actions[rows] = np.argmax(agent.q_values(view.batch(observations)), axis=1)[rows]
-        return actions, k
+        """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,); row i is
+        `choose` of observation i."""
+        proposals, q = self._proposals(observations)
+        inputs = self._main_inputs(observations, proposals, q[0].shape[1])
+        k = np.argmax(self.main.q_values(inputs), axis=1)
+        return proposals[np.arange(len(k)), k], k
 
     def act(self, observation: Any) -> int:
         """The greedy main agent's choice, executed: the chosen sub-agent's greedy action."""
@@ -75,3 +106,10 @@ class EnsembleAgent:
 
     def reset(self) -> None:
         """Stateless between episodes."""
+
+
+def _one(observation: Any) -> Any:
+    """One observation as a batch of one (entries of a mapping, or an array's rows)."""
+    if isinstance(observation, Mapping):
+        return {key: np.asarray(value)[None] for key, value in observation.items()}
+    return np.asarray(observation)[None]

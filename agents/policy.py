@@ -77,12 +77,17 @@ class View(Protocol):
 
 
 class FlatView:
-    """Observations that already are flat vectors: (D,) or rows (E, D), as float32."""
+    """An array, or a mapping of arrays concatenated in iteration order, as flat float32: (D,)
+    for one observation, (E, D) rows for a batch (entries with a leading E axis)."""
 
     def __call__(self, observation: Any) -> np.ndarray:
+        if isinstance(observation, Mapping):
+            return np.concatenate([self(value) for value in observation.values()])
         return np.asarray(observation, dtype=np.float32).reshape(-1)
 
     def batch(self, observations: Any) -> np.ndarray:
+        if isinstance(observations, Mapping):
+            return np.concatenate([self.batch(value) for value in observations.values()], axis=1)
         values = np.asarray(observations, dtype=np.float32)
         return values.reshape(len(values), -1)
 

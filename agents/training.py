@@ -38,12 +38,15 @@ from agents.checkpoint import (
     save_checkpoint,
 )
 from agents.curves import write_learning_curve
+from agents.policy import FlatView
 
 CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
 LEARNING_CURVE = "learning_curve.png"
 WALL_TIME_COLUMNS = ("wall_time_s",)
 """Columns of metrics.csv that legitimately differ between otherwise identical runs."""
+FLAT = FlatView()
+"""The default view: the observation (an array or a mapping of arrays) as one flat vector."""
 _FORMAT = "agents.training/2"
 _CHECKPOINT_KEYS = ("format", "seed", "learner", "metrics", "elapsed_s", "torch_rng", "extra")
 
@@ -78,14 +81,6 @@ class TrainingInterrupted(KeyboardInterrupt):
         self.episodes = episodes
 
 
-def flatten_observation(observation: Any) -> np.ndarray:
-    """An array, or a mapping of arrays concatenated in iteration order, as flat float32."""
-    if isinstance(observation, Mapping):
-        parts = [np.asarray(v, dtype=np.float32).ravel() for v in observation.values()]
-        return np.concatenate(parts)
-    return np.asarray(observation, dtype=np.float32).ravel()
-
-
 def episode_seed(seed: int, episode: int) -> int:
     """Seed for episode ``episode`` of a run seeded ``seed`` (independent of all other episodes)."""
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
@@ -97,7 +92,7 @@ def train(
     episodes: int,
     *,
     out_dir: str | Path,
-    flatten: Callable[[Any], np.ndarray] = flatten_observation,
+    flatten: Callable[[Any], np.ndarray] = FLAT,
     act: Callable[[Any], tuple[int, int]] | None = None,
     episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None,
     seed_env: Callable[[dm_env.Environment, int], None] | None = None,

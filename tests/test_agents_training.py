@@ -17,10 +17,10 @@ from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from agents.curves import rolling_mean
 from agents.dqn import DQNAgent, DQNConfig
 from agents.ensemble import EnsembleAgent
+from agents.policy import FlatView
 from agents.training import (
     WALL_TIME_COLUMNS,
     TrainingInterrupted,
-    flatten_observation,
     train,
 )
 
@@ -124,14 +124,12 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
             self.q = np.eye(2)[action]
 
         def q_values(self, obs: np.ndarray) -> np.ndarray:
-            return self.q
+            return np.tile(self.q, (len(obs), 1))
 
     main = DQNAgent(6, 2, CONFIG)
-    ensemble = EnsembleAgent(
-        main, [Constant(0), Constant(1)], [flatten_observation] * 2, flatten_observation
-    )
+    ensemble = EnsembleAgent(main, [Constant(0), Constant(1)], [FlatView()] * 2, FlatView())
     train(
-        Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_view,
+        Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_input,
         act=ensemble.explore_act, episode_info=success,
         seed_env=seed_corridor, progress=False,
     )  # fmt: skip

@@ -23,6 +23,9 @@ from usv_mujoco.vessel.params import VesselParams
 
 VESSEL = "vessel"
 """Manifest field: `VesselParams.identity` of the vessel the policy was trained on."""
+SEES_PROPOSALS = "sees_proposals"
+"""Manifest field of a method with sub-agents: whether its main agent also observes each
+sub-agent's greedy action (`agents.ensemble.EnsembleAgent`)."""
 SUB_AGENTS_DIR = "sub_agents"
 """A shipped method with sub-agents keeps the ones it was trained with in this folder of its
 policy directory (each method's own policy may come from another training seed)."""
@@ -53,7 +56,8 @@ class LoadContext:
 
 
 def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
-    """The saved Q-function of a trained method with its view, checked against the suite."""
+    """The saved Q-function of a trained method with its view, checked against the suite (a
+    main agent that sees its sub-agents' proposals reads them beyond the view)."""
     from agents.policy import PolicyLoadError, load_q_function
 
     if not context.policies_dir.is_dir():
@@ -75,8 +79,10 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
         raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
                                          f"do not match the suite's {list(view.keys)}")
     env = make_env(method.training.task)
-    expected = view.size(env.observation_spec())
-    n_actions = len(method.uses) or int(env.action_spec().num_values)
+    courses = int(env.action_spec().num_values)
+    expected = view.size(env.observation_spec()) + len(method.uses) * courses * _sees(
+        directory, manifest, method)
+    n_actions = len(method.uses) or courses
     if manifest["obs_dim"] != expected or manifest["n_actions"] != n_actions:
         raise PolicyLoadError(
             directory,
@@ -84,6 +90,20 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
             f"match the suite's {expected}, {n_actions}",
         )
     return q, view
+
+
+def _sees(directory: Path, manifest: dict[str, Any], method: Any) -> bool:
+    """Whether a method's main agent sees its sub-agents' proposals (False without them)."""
+    from agents.policy import PolicyLoadError
+
+    if not method.uses:
+        return False
+    sees = manifest.get(SEES_PROPOSALS)
+    if not isinstance(sees, bool):
+        raise PolicyLoadError(directory, f"manifest.json must say whether the main agent sees "
+                                         f"its sub-agents' proposals ({SEES_PROPOSALS!r}: true "
+                                         f"or false), got {sees!r}")
+    return sees
 
 
 def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParams) -> None:
@@ -132,7 +152,7 @@ def ensemble(method: Any, context: LoadContext):
     main, view = load_q(method, context)
     subs, sub_views = sub_agents(method, context)
     _check_pins(method, context, main.manifest, subs)
-    return EnsembleAgent(main, subs, sub_views, view)
+    return EnsembleAgent(main, subs, sub_views, view, main.manifest[SEES_PROPOSALS])
 
 
 def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],

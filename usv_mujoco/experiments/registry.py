@@ -76,6 +76,8 @@ class Method:
     """The suite task's action mode it acts in: course indices, or a course in radians."""
     choice_names: tuple[str, ...] = ()
     """Names of the sub-agents it chooses between; its policy then has ``choose(obs)``."""
+    sees_proposals: bool = False
+    """A method with sub-agents: its main agent also observes each sub-agent's greedy action."""
     paper: PaperFigures | None = None
     """Its row in the paper's tables, if the paper evaluates it."""
 

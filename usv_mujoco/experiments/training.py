@@ -127,11 +127,11 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | N
     if entry.uses:
         manifest["sub_agents"] = dict(zip(entry.choice_names, entry.uses, strict=True))
         manifest[loaders.SUB_AGENT_DIGESTS] = sub_digests
+        manifest[loaders.SEES_PROPOSALS] = entry.sees_proposals
     return manifest
 
 
-def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir,
-             vessel: VesselParams):
+def _learner(entry: registry.Method, env, seed: int, policies_dir, vessel: VesselParams):
     """(learner, its greedy batch policy for validation, train() kwargs, sub-agents' weight
     digests) of a method."""
     from agents.dqn import DQNAgent
@@ -140,18 +140,21 @@ def _learner(entry: registry.Method, env, obs_dim: int, seed: int, policies_dir,
 
     config = dataclasses.replace(entry.training.config, seed=seed)
     view = scene_view(entry.scene)
+    obs_dim, n_actions = view.size(env.observation_spec()), int(env.action_spec().num_values)
     if not entry.uses:
-        learner = DQNAgent(obs_dim, int(env.action_spec().num_values), config)
-        return learner, GreedyQPolicy(learner, view), {}, {}
+        learner = DQNAgent(obs_dim, n_actions, config)
+        return learner, GreedyQPolicy(learner, view), {"flatten": view}, {}
     context = loaders.LoadContext(
         Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
         vessel, registry.METHODS, vessel,
     )
     subs, sub_views = loaders.sub_agents(entry, context)
-    learner = DQNAgent(obs_dim, len(subs), config)
-    ensemble = EnsembleAgent(learner, subs, sub_views, view)
+    extra = len(subs) * n_actions if entry.sees_proposals else 0
+    learner = DQNAgent(obs_dim + extra, len(subs), config)
+    ensemble = EnsembleAgent(learner, subs, sub_views, view, entry.sees_proposals)
     digests = {name: q.manifest[DIGEST] for name, q in zip(entry.uses, subs, strict=True)}
-    return learner, ensemble, {"act": ensemble.explore_act}, digests
+    return learner, ensemble, {"act": ensemble.explore_act, "flatten": ensemble.main_input}, \
+        digests
 
 
 def train_method(
@@ -193,10 +196,8 @@ def train_method(
     out_dir = Path(out_dir)
     task_kwargs = dict(task_kwargs or {})
     env = make_env(entry.training.task, seed, **task_kwargs)
-    view = scene_view(entry.scene)
     vessel = task_kwargs.get("vessel") or VesselParams.preset()
-    learner, greedy, train_kwargs, digests = _learner(
-        entry, env, view.size(env.observation_spec()), seed, policies_dir, vessel)
+    learner, greedy, train_kwargs, digests = _learner(entry, env, seed, policies_dir, vessel)
     manifest = _manifest(entry, episodes, seed, command, digests, vessel)
     validation = make_batch(entry.training.task, min(n_validation, VALIDATION_ENVS),
                             **{**task_kwargs, "terminate_on_collision": False})
@@ -204,7 +205,7 @@ def train_method(
                                out_dir / "policy", learner, manifest, n_validation)
     start = time.perf_counter()
     with locked_directory(out_dir, subdirs=("policy",)):
-        rows = train(env, learner, episodes, out_dir=out_dir, flatten=view, seed_env=reseed_env,
+        rows = train(env, learner, episodes, out_dir=out_dir, seed_env=reseed_env,
                      seed=seed, resume=resume, progress=progress,
                      checkpoint_every=checkpoint_every, episode_info=keeper, extra_state=keeper,
                      **train_kwargs)
