@@ -40,6 +40,11 @@ SUB_TARGET = _tasks("sub_target")
 """The two sub-target scenes the sub-agents train in."""
 MAIN = _tasks("main")
 """Main-scene tasks: path planning and its variants."""
+BENCHMARKING = _tasks("benchmarking")
+"""The tasks to report an agent on, as dm_control's ``BENCHMARKING``: the main scene and its
+harder variants."""
+EXTRA = tuple(sorted(set(ALL_TASKS) - set(BENCHMARKING)))
+"""Every other task (the sub-target scenes), as dm_control's ``EXTRA``."""
 TASKS_BY_DOMAIN = {d: tuple(t for dd, t in ALL_TASKS if dd == d) for d in _DOMAINS}
 
 
@@ -66,19 +71,27 @@ def load(
     task_name: str,
     task_kwargs: dict | None = None,
     environment_kwargs: dict | None = None,
+    visualize_reward: bool = False,
 ) -> control.Environment:
     """An environment for ``domain_name``/``task_name``; unknown names list the valid ones.
 
-    ``task_kwargs``: ``random`` (seed or RandomState), ``vessel`` (VesselParams), ``current``
-    ((east, north) m/s), ``max_random_current`` (m/s), ``sensor_noise_std`` (m), ``tracker``
-    (``"none"`` or ``"kalman"``), ``terminate_on_collision``, ``time_limit`` (s).
+    The arguments are dm_control's ``suite.load``'s. ``task_kwargs``: ``random`` (seed or
+    RandomState), ``vessel`` (VesselParams), ``current`` ((east, north) m/s),
+    ``max_random_current`` (m/s), ``sensor_noise_std`` (m), ``tracker`` (``"none"`` or
+    ``"kalman"``), ``terminate_on_collision``, ``action_mode``, ``time_limit`` (s).
+    ``environment_kwargs``: ``time_limit`` (s), ``control_timestep`` (the scenes' 0.2 s only),
+    ``n_sub_steps`` (physics steps per control step), ``flat_observation`` (see
+    `usv_mujoco.suite.environment`). ``visualize_reward``: rendered frames colour the hull by
+    the step's reward case.
     """
     domain = _domain(domain_name, task_name)
     kwargs = dict(task_kwargs or {})
     _check_kwargs(kwargs, domain.TASK_KWARGS, "task_kwargs")
     if environment_kwargs is not None:
         kwargs["environment_kwargs"] = environment_kwargs
-    return domain.SUITE[task_name](**kwargs)
+    env = domain.SUITE[task_name](**kwargs)
+    env.task.visualize_reward = visualize_reward
+    return env
 
 
 def load_batch(
@@ -101,6 +114,6 @@ def load_batch(
 
 
 __all__ = [
-    "ALL_TASKS", "BEYOND_PAPER", "MAIN", "PAPER", "SUB_TARGET", "TASKS_BY_DOMAIN",
-    "BatchEnvironment", "load", "load_batch",
+    "ALL_TASKS", "BENCHMARKING", "BEYOND_PAPER", "EXTRA", "MAIN", "PAPER", "SUB_TARGET",
+    "TASKS_BY_DOMAIN", "BatchEnvironment", "load", "load_batch",
 ]

@@ -20,6 +20,8 @@ order, so reseeding ``random[i]`` before an episode starts chooses that episode'
 
 ``step(actions, env_ids)`` steps only the environments ``env_ids`` (EnvPool's convention):
 the others stay exactly as they are, and the returned arrays are those of ``env_ids``.
+
+A batch pickles and deep-copies into a twin that goes on exactly as the original would.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from collections.abc import Sequence
 import dm_env
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import copying, scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
@@ -128,6 +130,12 @@ class BatchEnvironment:
 
     def close(self) -> None:
         """Nothing to release: the model lives in this process."""
+
+    def __getstate__(self) -> bytes:
+        return copying.dumps(self.__dict__)
+
+    def __setstate__(self, state: bytes) -> None:
+        self.__dict__.update(copying.loads(state))
 
     # -- per-environment records ---------------------------------------------------------------
     def flags(self, env: int) -> EpisodeFlags:

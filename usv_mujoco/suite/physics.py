@@ -5,6 +5,11 @@ step the same way: before every substep the vessels' hydrodynamics
 (`usv_mujoco.vessel.coupling`), the obstacle bodies glided at the velocities the traffic chose
 for the control step, and hull-obstacle contacts noted per environment. The single
 environment's vessel runs the coupling in plain floats, a batch's in numpy arrays.
+
+Both pickle, deep-copy (and `Physics.copy`) into a twin that steps on exactly as the original:
+MuJoCo's data carries the model and the vessels' coupling history (in ``userdata``); the rest
+(the current, the obstacles' velocities for the step, the last contacts) travels beside it, and
+every view into the data is made anew for the twin's data.
 """
 
 from __future__ import annotations
@@ -26,9 +31,20 @@ def _glide(start: np.ndarray, velocities: np.ndarray, timestep: float, nstep: in
     return start + times * velocities
 
 
-def make_physics(vessel: VesselParams, has_obstacles: bool = True) -> Physics:
-    """One arena compiled for ``vessel`` at the scenes' physics timestep."""
-    physics = Physics.from_model(wrapper.MjModel(build_arena(vessel, 1, has_obstacles)))
+HULL_MATERIAL = "usv_hull"
+"""The hull's material, which ``visualize_reward`` colours."""
+_KEPT = ("vessel_params", "_current", "obstacle_velocities", "contact_in_last_step",
+         "legacy_step", "_hull_rgba")
+"""`Physics` attributes that are not derived from MuJoCo's data, kept by copies."""
+
+
+def make_physics(vessel: VesselParams, has_obstacles: bool = True,
+                 physics_timestep: float | None = None) -> Physics:
+    """One arena compiled for ``vessel`` at ``physics_timestep`` (s; default the scenes')."""
+    model = build_arena(vessel, 1, has_obstacles)
+    if physics_timestep is not None:
+        model.opt.timestep = physics_timestep
+    physics = Physics.from_model(wrapper.MjModel(model))
     physics.configure(vessel)
     return physics
 
@@ -40,7 +56,31 @@ class Physics(mujoco.Physics):
         """Attach the vessel's hydrodynamics (call once after construction)."""
         self.vessel_params = vessel
         self._current = (0.0, 0.0)
+        material = self.model.ptr.material(HULL_MATERIAL).id
+        self._hull_rgba = self.model.ptr.mat_rgba[material].copy()
         self._bind()
+
+    # -- copies --------------------------------------------------------------------------------
+    def __getstate__(self):
+        return self.data, {name: getattr(self, name) for name in _KEPT if hasattr(self, name)}
+
+    def __setstate__(self, state) -> None:
+        data, kept = state
+        super().__setstate__(data)
+        self._restore(kept)
+
+    def copy(self, share_model: bool = False) -> Physics:
+        """A twin with copied data (and model, unless ``share_model``), as dm_control's."""
+        twin = super().copy(share_model=share_model)
+        twin._restore(self.__getstate__()[1])
+        return twin
+
+    def _restore(self, kept: dict) -> None:
+        self.__dict__.update(kept)
+        self._bind()
+        for name in ("obstacle_velocities", "contact_in_last_step"):
+            setattr(self, name, np.array(kept[name]))
+        self._dynamics.current = self._current
 
     def _bind(self) -> None:
         model, data = self.model.ptr, self.data.ptr
@@ -54,6 +94,12 @@ class Physics(mujoco.Physics):
         """Velocity (1, n, 2) the obstacles move at during the present control step (m/s)."""
         self.contact_in_last_step = np.zeros(1, dtype=bool)
         """Whether MuJoCo reported a hull-obstacle contact during the last `step` (1,)."""
+
+    def set_hull_rgba(self, rgba) -> None:
+        """Colour the hull's material with ``rgba`` (4 numbers in [0, 1]), or back to its own
+        colour with None."""
+        material = self.model.ptr.material(HULL_MATERIAL).id
+        self.model.ptr.mat_rgba[material] = self._hull_rgba if rgba is None else rgba
 
     @property
     def dynamics(self) -> VesselDynamics:
@@ -147,21 +193,37 @@ class BatchPhysics:
     """E arenas in one MuJoCo model and data (`usv_mujoco.suite.arena`), stepped together."""
 
     def __init__(self, vessel: VesselParams, envs: int, has_obstacles: bool = True) -> None:
-        self.model = build_arena(vessel, envs, has_obstacles, visuals=False)
-        self.data = mj.MjData(self.model)
-        self.index = ArenaIndices.of(self.model, envs)
-        index = self.index
-        self.dynamics = BatchDynamics(self.model, self.data, vessel, envs,
-                                      int(index.hull_body[0]))
+        model = build_arena(vessel, envs, has_obstacles, visuals=False)
+        self._attach(mj.MjData(model), vessel, envs)
         self.obstacle_velocities = np.zeros((envs, len(OBSTACLE_BODIES), 2))
         """Velocity (E, n, 2) the obstacles move at during the present control step (m/s)."""
         self.contact_in_last_step = np.zeros(envs, dtype=bool)
         """Whether MuJoCo reported a hull-obstacle contact in each environment (E,)."""
         self._local_obstacles = np.zeros((envs, len(OBSTACLE_BODIES), 2))
-        self._obstacle_view = index.mocap_view(self.data.mocap_pos)[:, 1:, :2]
         self.active: np.ndarray | None = None
         """Environments that step (E,), None: all; the others' vessels stay exactly as they are
         (their obstacles must be given zero velocity)."""
+
+    def _attach(self, data: mj.MjData, vessel: VesselParams, envs: int) -> None:
+        """Bind the indices, the vessels' dynamics and the views to ``data`` and its model."""
+        self.model, self.data, self.vessel = data.model, data, vessel
+        self.index = ArenaIndices.of(self.model, envs)
+        self.dynamics = BatchDynamics(self.model, data, vessel, envs,
+                                      int(self.index.hull_body[0]))
+        self._obstacle_view = self.index.mocap_view(data.mocap_pos)[:, 1:, :2]
+
+    def __getstate__(self) -> dict:
+        state = {name: value for name, value in self.__dict__.items()
+                 if name not in ("model", "index", "dynamics", "_obstacle_view")}
+        state["current"] = self.dynamics.current
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        current = state.pop("current")
+        self.__dict__.update(state)
+        self._attach(self.data, self.vessel, len(current))
+        self.dynamics.current = current
 
     @property
     def envs(self) -> int:

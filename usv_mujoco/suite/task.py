@@ -1,10 +1,15 @@
 """`USVTask`: one scene (a `SceneSpec`) for a vessel with inertia, driven through the autopilot.
 
-The hooks follow dm_control's `base.Task`: `initialize_episode` draws the scene from
+The hooks follow dm_control's suite tasks: `initialize_episode` draws the scene from
 ``self.random`` (vessel start, goal, obstacle routes, current, sensor noise), `before_step`
 turns the action into an autopilot command and moves the obstacle traffic, `after_step` updates
 the episode's flags and reward, and `get_observation` reads the scene's entries. The logic is
 `SceneCore`'s for one environment, the same code a batch of environments runs.
+
+`USVTask` derives from `dm_control.rl.control.Task` and offers what `dm_control.suite.base.Task`
+adds (``random``, ``visualize_reward``) itself: importing ``dm_control.suite`` loads every
+dm_control domain, and with them scipy. A task pickles and deep-copies into a twin that goes on
+exactly as it would (scene state, autopilot, traffic, tracks and its RandomState).
 """
 
 from __future__ import annotations
@@ -14,10 +19,10 @@ import math
 import numbers
 
 import numpy as np
-from dm_control.suite import base
+from dm_control.rl import control
 from dm_env import specs
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import copying, scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
@@ -65,8 +70,16 @@ def action_spec(action_mode: str) -> specs.BoundedArray:
 COURSES = np.asarray(scene.ACTION_COURSES_RAD)
 """Course (rad) of each discrete action."""
 
+REWARD_COLOURS: dict[str, tuple[float, float, float, float]] = {
+    "success": (0.2, 0.8, 0.3, 1.0),
+    "collision": (0.9, 0.1, 0.1, 1.0),
+    "near_miss": (1.0, 0.75, 0.0, 1.0),
+}
+"""Hull colour (RGBA) under ``visualize_reward`` by the reward case of the step; the progress
+case keeps the hull's own colour."""
 
-class USVTask(base.Task):
+
+class USVTask(control.Task):
     """One of the paper's scenes for a vessel with inertia, driven through the autopilot."""
 
     def __init__(
@@ -92,7 +105,32 @@ class USVTask(base.Task):
         self.spec = self.core.spec
         self.has_obstacles = self.spec.has_obstacles
         self.has_goal = self.spec.has_goal
-        super().__init__(random=random)
+        self._random = (random if isinstance(random, np.random.RandomState)
+                        else np.random.RandomState(random))
+        self._visualize_reward = False
+
+    @property
+    def random(self) -> np.random.RandomState:
+        """The task's RandomState: every scene draw and all sensor noise."""
+        return self._random
+
+    @property
+    def visualize_reward(self) -> bool:
+        """Whether rendered frames colour the hull by the step's reward case (`REWARD_COLOURS`);
+        set it (True or False) before an episode, as `usv_mujoco.suite.load` does."""
+        return self._visualize_reward
+
+    @visualize_reward.setter
+    def visualize_reward(self, value: bool) -> None:
+        if not isinstance(value, bool):
+            raise ValueError(f"visualize_reward must be True or False, got {value!r}")
+        self._visualize_reward = value
+
+    def __getstate__(self) -> bytes:
+        return copying.dumps(self.__dict__)
+
+    def __setstate__(self, state: bytes) -> None:
+        self.__dict__.update(copying.loads(state))
 
     @property
     def flags(self) -> EpisodeFlags:
@@ -116,6 +154,8 @@ class USVTask(base.Task):
 
     def initialize_episode(self, physics: Physics) -> None:
         self.core.reset([0], [self.random], physics)
+        if self._visualize_reward:
+            physics.set_hull_rgba(None)
 
     def before_step(self, action, physics: Physics) -> None:
         if self.action_mode == "course":
@@ -126,6 +166,9 @@ class USVTask(base.Task):
 
     def after_step(self, physics: Physics) -> None:
         self.core.after_step(physics, [self.random])
+        if self._visualize_reward:
+            case = next(iter(self.reward_terms), None)  # the one case that applied
+            physics.set_hull_rgba(REWARD_COLOURS.get(case))
 
     def get_reward(self, physics: Physics) -> float:
         return float(self.core.reward[0])

@@ -4,7 +4,8 @@ A USV with Fossen 3-DOF dynamics starts at the bottom of a 20 m x 20 m arena; a 
 lies at the top and three obstacle vessels cross from top to bottom along A* paths, avoiding
 each other with ORCA but not the USV. All scene constants live in `usv_mujoco.suite.scene`.
 
-Tasks (``usv_mujoco.suite.load("usv", name)``):
+Tasks (``usv_mujoco.suite.load("usv", name)``; the three main-scene tasks carry dm_control's
+``benchmarking`` tag, the two sub-target scenes are training aids):
 
 | task                    | obstacles | goal | reward | success                              |
 |-------------------------|-----------|------|--------|--------------------------------------|
@@ -56,14 +57,13 @@ step's reward broken down and ``task.flags`` the episode's success flags and pat
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
+from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, environment_settings
 from usv_mujoco.suite.physics import BatchPhysics, make_physics
 from usv_mujoco.suite.scenes import scene_spec
 from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
@@ -116,30 +116,24 @@ def _checked(
     if not isinstance(terminate_on_collision, bool | np.bool_):
         raise ValueError(f"terminate_on_collision must be True or False, got "
                          f"{terminate_on_collision!r}")
-    if isinstance(time_limit, bool) or not isinstance(time_limit, numbers.Real) or not (
-            time_limit > 0):  # also refuses NaN, which would silently mean no limit
-        raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
-                         f"got {time_limit!r}")
     return dict(vessel=vessel, current=current, max_random_current=max_random_current,
                 sensor_noise_std=sensor_noise_std, tracker=tracker,
                 terminate_on_collision=bool(terminate_on_collision),
-                time_limit=float(time_limit), action_mode=check_action_mode(action_mode))
+                time_limit=check_time_limit(time_limit), action_mode=check_action_mode(action_mode))
 
 
 def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
-                 **kwargs) -> control.Environment:
+                 time_limit=None, **kwargs) -> control.Environment:
     scene_name, defaults = _TASKS[task_name]
     settings = _checked(**{**defaults, **kwargs})
-    time_limit = settings.pop("time_limit")
-    physics = make_physics(settings["vessel"], scene_spec(scene_name).has_obstacles)
+    settings.pop("time_limit")
+    free = environment_settings(time_limit, environment_kwargs)
+    physics = make_physics(settings["vessel"], scene_spec(scene_name).has_obstacles,
+                           free.physics_timestep)
     task = USVTask(scene_name, random=random, **settings)
-    return control.Environment(
-        physics,
-        task,
-        time_limit=time_limit,
-        control_timestep=scene.CONTROL_TIMESTEP_S,
-        **dict(environment_kwargs or {}),
-    )
+    return USVEnvironment(physics, task, time_limit=free.time_limit,
+                          control_timestep=scene.CONTROL_TIMESTEP_S,
+                          flat_observation=free.flat_observation)
 
 
 def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvironment:
@@ -171,19 +165,19 @@ def goal_approaching(**kwargs) -> control.Environment:
     return _environment("goal_approaching", **kwargs)
 
 
-@SUITE.add("paper", "main")
+@SUITE.add("paper", "main", "benchmarking")
 def path_planning(**kwargs) -> control.Environment:
     """The paper's path-planning main scene: random goal, three moving obstacles."""
     return _environment("path_planning", **kwargs)
 
 
-@SUITE.add("beyond_paper", "main")
+@SUITE.add("beyond_paper", "main", "benchmarking")
 def path_planning_current(**kwargs) -> control.Environment:
     """The main scene in a uniform current drawn per episode (speed up to 0.3 m/s)."""
     return _environment("path_planning_current", **kwargs)
 
 
-@SUITE.add("beyond_paper", "main")
+@SUITE.add("beyond_paper", "main", "benchmarking")
 def path_planning_noisy(**kwargs) -> control.Environment:
     """The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker."""
     return _environment("path_planning_noisy", **kwargs)

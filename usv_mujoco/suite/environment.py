@@ -1,0 +1,105 @@
+"""A task's dm_control `Environment`, and the ``environment_kwargs`` a scene leaves free.
+
+As in dm_control, ``usv_mujoco.suite.load(..., environment_kwargs={...})`` hands these to the
+environment rather than to the task:
+
+| key              | default | meaning                                                          |
+|------------------|---------|------------------------------------------------------------------|
+| time_limit       | 60 s    | episode length in seconds (discount 1 at the limit); also a task |
+|                  |         | argument, as in dm_control's own domains (not both at once)      |
+| control_timestep | 0.2 s   | only the scenes' 0.2 s: the autopilot, the obstacle traffic and  |
+|                  |         | the tracker run at it                                            |
+| n_sub_steps      | 5       | physics steps per 0.2 s control step: the physics timestep       |
+|                  |         | becomes 0.2 s / n_sub_steps (0.04 s by default)                  |
+| flat_observation | False   | one float64 vector under ``"observations"`` (dm_control's key),  |
+|                  |         | the entries in their table order; the spec is flat too           |
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import numbers
+
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+from usv_mujoco.suite import scene
+
+ENVIRONMENT_KWARGS = ("time_limit", "control_timestep", "n_sub_steps", "flat_observation")
+"""The keys ``environment_kwargs`` accepts."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvironmentSettings:
+    """Checked ``environment_kwargs``."""
+
+    time_limit: float
+    """Episode length (s); inf: none."""
+    flat_observation: bool
+    """Whether observations are one flat vector."""
+    physics_timestep: float | None
+    """Physics timestep (s) that ``n_sub_steps`` asks for; None: the scenes' own."""
+
+
+def check_time_limit(time_limit) -> float:
+    """``time_limit`` as a float of seconds > 0 (inf: no limit); else ValueError naming it."""
+    if isinstance(time_limit, bool) or not isinstance(time_limit, numbers.Real) or not (
+            time_limit > 0):  # also refuses NaN, which would silently mean no limit
+        raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
+                         f"got {time_limit!r}")
+    return float(time_limit)
+
+
+def _physics_timestep(control_timestep, n_sub_steps) -> float | None:
+    if control_timestep is not None and n_sub_steps is not None:
+        raise ValueError("give either n_sub_steps or control_timestep, not both (as dm_control)")
+    if control_timestep is not None and not (
+            isinstance(control_timestep, numbers.Real) and not isinstance(control_timestep, bool)
+            and abs(control_timestep - scene.CONTROL_TIMESTEP_S) <= 1e-9):
+        raise ValueError(f"control_timestep must be the scenes' {scene.CONTROL_TIMESTEP_S} s (the "
+                         f"autopilot, obstacle traffic and tracker run at it), got "
+                         f"{control_timestep!r}; n_sub_steps sets the physics steps within it")
+    if n_sub_steps is None:
+        return None
+    if isinstance(n_sub_steps, bool) or not isinstance(n_sub_steps, numbers.Integral) or (
+            n_sub_steps < 1):
+        raise ValueError(f"n_sub_steps must be an integer >= 1, got {n_sub_steps!r}")
+    return scene.CONTROL_TIMESTEP_S / int(n_sub_steps)
+
+
+def environment_settings(time_limit, environment_kwargs: dict | None) -> EnvironmentSettings:
+    """The checked settings of a task argument ``time_limit`` (None: not given) and
+    ``environment_kwargs``; ValueError naming a bad or unknown one."""
+    kwargs = dict(environment_kwargs or {})
+    unknown = sorted(set(kwargs) - set(ENVIRONMENT_KWARGS))
+    if unknown:
+        raise ValueError(f"unknown environment_kwargs {unknown}; valid environment_kwargs: "
+                         f"{list(ENVIRONMENT_KWARGS)}")
+    if "time_limit" in kwargs and time_limit is not None:
+        raise ValueError("time_limit given twice: as a task argument and in environment_kwargs")
+    time_limit = kwargs.get("time_limit", scene.TIME_LIMIT_S if time_limit is None else time_limit)
+    flat = kwargs.get("flat_observation", False)
+    if not isinstance(flat, bool | np.bool_):
+        raise ValueError(f"flat_observation must be True or False, got {flat!r}")
+    return EnvironmentSettings(
+        time_limit=check_time_limit(time_limit), flat_observation=bool(flat),
+        physics_timestep=_physics_timestep(kwargs.get("control_timestep"),
+                                           kwargs.get("n_sub_steps")))
+
+
+class USVEnvironment(control.Environment):
+    """dm_control's `Environment`, whose ``observation_spec`` also describes flat observations
+    (dm_control's own returns the task's per-key spec even when it flattens)."""
+
+    def observation_spec(self) -> collections.OrderedDict:
+        spec = super().observation_spec()
+        if not self._flat_observation:
+            return spec
+        entries = spec.values()
+        low = np.concatenate([np.broadcast_to(e.minimum, e.shape).ravel() for e in entries])
+        high = np.concatenate([np.broadcast_to(e.maximum, e.shape).ravel() for e in entries])
+        key = control.FLAT_OBSERVATION_KEY
+        return collections.OrderedDict(
+            {key: specs.BoundedArray(low.shape, np.float64, low, high, name=key)})
