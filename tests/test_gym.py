@@ -1,9 +1,13 @@
-"""The Gymnasium wrapper: API conformance, seeding, episode ends, observation layout, rendering."""
+"""The Gymnasium environment: registration, API conformance, seeding, episode ends, info,
+observation options, copies and rendering."""
 
 from __future__ import annotations
 
+import copy
 import importlib
 import math
+import pickle
+import subprocess
 import sys
 import warnings
 
@@ -15,10 +19,13 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.error import ResetNeeded  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
+import usv_mujoco.gym  # noqa: E402
 from usv_mujoco import suite  # noqa: E402
 from usv_mujoco.envs import gym as usv_gym  # noqa: E402
-from usv_mujoco.envs import rendering  # noqa: E402
+from usv_mujoco.envs import info as usv_info  # noqa: E402
+from usv_mujoco.envs import registration, rendering  # noqa: E402
 from usv_mujoco.suite import scene  # noqa: E402
+from usv_mujoco.suite.views import scene_view  # noqa: E402
 
 IDS = {
     "USV/ObstacleAvoidance-v0": "obstacle_avoidance",
@@ -31,6 +38,27 @@ IDS = {
 
 def make(env_id: str = "USV/PathPlanning-v0", **kwargs) -> usv_gym.USVGymEnv:
     return gymnasium.make(env_id, **kwargs).unwrapped
+
+
+def same(a, b) -> bool:
+    """Exactly equal, NaN equal to NaN, through tuples, lists and dicts."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, tuple | list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray):
+        return (isinstance(b, np.ndarray) and a.dtype == b.dtype
+                and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+    if isinstance(a, float) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    return type(a) is type(b) and a == b
+
+
+def fresh_python(code: str) -> str:
+    """Run ``code`` in a new interpreter (nothing imported) and return its stdout."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return out.stdout.strip()
 
 
 @pytest.fixture(scope="module")
@@ -55,38 +83,77 @@ def greedy_to_goal(env: usv_gym.USVGymEnv, obs: np.ndarray) -> int:
     return int(np.argmin(errors))
 
 
-def run_to_goal(env: usv_gym.USVGymEnv, seed: int):
+def run_to_goal(env, seed: int):
     obs, _ = env.reset(seed=seed)
     for n in range(1, 400):
-        obs, reward, terminated, truncated, info = env.step(greedy_to_goal(env, obs))
+        obs, reward, terminated, truncated, info = env.step(greedy_to_goal(env.unwrapped, obs))
         if terminated or truncated:
             return n, reward, terminated, truncated, info
     raise AssertionError("the episode did not end")
 
 
 # -- registration ----------------------------------------------------------------------------
-def test_one_id_per_suite_task_and_registration_is_idempotent():
-    assert usv_gym.ENV_IDS == IDS
-    assert set(IDS.values()) == {task for _, task in suite.ALL_TASKS}
+def test_one_id_per_suite_task_with_the_scenes_episode_length():
+    assert usv_mujoco.gym.ENV_IDS == usv_gym.ENV_IDS == IDS
+    assert registration.TASKS == suite.TASKS_BY_DOMAIN["usv"]
+    assert registration.MAX_EPISODE_STEPS == round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
+    for env_id, task in IDS.items():
+        spec = gymnasium.spec(env_id)
+        assert spec.kwargs == {"task_name": task}
+        assert spec.max_episode_steps == 300
+        assert spec.vector_entry_point == "usv_mujoco.envs.vector:USVVectorEnv"
+        assert gymnasium.make(env_id).spec.max_episode_steps == 300
+
+
+def test_registration_is_idempotent():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        usv_gym.register_envs()
-        importlib.reload(usv_gym)
+        registration.register_envs()
+        importlib.reload(usv_mujoco.gym)
     assert not caught, [str(w.message) for w in caught]
-    for env_id, task in IDS.items():
-        assert gymnasium.spec(env_id).kwargs == {"task_name": task}
 
 
-def test_import_without_gymnasium_names_the_extra(monkeypatch):
+@pytest.mark.parametrize("module", ["usv_mujoco.gym", "usv_mujoco.envs.gym"])
+def test_import_without_gymnasium_names_the_extra(module, monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
-    monkeypatch.delitem(sys.modules, "usv_mujoco.envs.gym")
+    for name in (module, "usv_mujoco.envs.registration", "usv_mujoco.envs.gym"):
+        monkeypatch.delitem(sys.modules, name, raising=False)
     with pytest.raises(ImportError, match=r"pip install usv-mujoco\[gymnasium\]"):
-        importlib.import_module("usv_mujoco.envs.gym")
+        importlib.import_module(module)
 
 
+def test_the_module_qualified_id_needs_nothing_imported_first():
+    code = ("import gymnasium, sys\n"
+            "assert 'usv_mujoco' not in sys.modules\n"
+            "env = gymnasium.make('usv_mujoco.gym:USV/PathPlanningNoisy-v0')\n"
+            "env.reset(seed=0)\n"
+            "print(env.spec.id, env.spec.max_episode_steps,"
+            " sorted(i for i in gymnasium.registry if i.startswith('USV/')))")
+    assert fresh_python(code) == ("USV/PathPlanningNoisy-v0 300 " + str(sorted(IDS)))
+
+
+def test_importing_registers_without_scipy_torch_or_the_simulator():
+    code = ("import sys, usv_mujoco.gym, gymnasium\n"
+            "print(sorted(m for m in ('scipy', 'torch', 'dm_control', 'usv_mujoco.suite')"
+            " if m in sys.modules), 'USV/PathPlanning-v0' in gymnasium.registry)")
+    assert fresh_python(code) == "[] True"
+
+
+def test_making_and_stepping_every_task_imports_no_scipy_or_torch():
+    code = ("import sys, gymnasium, usv_mujoco.gym\n"
+            "for env_id in usv_mujoco.gym.ENV_IDS:\n"
+            "    env = gymnasium.make(env_id)\n"
+            "    env.reset(seed=0)\n"
+            "    [env.step(2) for _ in range(5)]\n"
+            "print(sorted(m for m in ('scipy', 'torch', 'filterpy') if m in sys.modules))")
+    assert fresh_python(code) == "[]"
+
+
+# -- API conformance -------------------------------------------------------------------------
+@pytest.mark.parametrize("observation", ["raw", "scaled"])
 @pytest.mark.parametrize("env_id", list(IDS))
-def test_check_env_passes_without_warnings(env_id, render_failure):
-    env = make(env_id)
+def test_check_env_passes_without_warnings(env_id, observation, render_failure):
+    env = make(env_id, observation=observation)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env, skip_render_check=render_failure is not None)
@@ -94,31 +161,32 @@ def test_check_env_passes_without_warnings(env_id, render_failure):
     assert not caught, [str(w.message) for w in caught]
 
 
-def test_task_kwargs_reach_the_suite():
+def test_task_kwargs_reach_the_suite_and_bad_ones_are_named():
     env = make("USV/PathPlanningNoisy-v0", sensor_noise_std=0.5, terminate_on_collision=False)
     assert env.dm_env.task.core.sensor.noise_std_m == 0.5
     assert env.dm_env.task.core.sensor.tracker == "kalman"
     assert not env.dm_env.task.core.terminate_on_collision
-    with pytest.raises(ValueError, match="valid task_kwargs"):
+    with pytest.raises(ValueError, match=r"unknown task_kwargs \['noise'\]; valid.*vessel"):
         make(noise=1.0)
+    with pytest.raises(ValueError, match="time_limit=1.0 .*max_episode_steps"):
+        make(time_limit=1.0)
+    with pytest.raises(ValueError, match="unknown task_kwargs.*random.*reset\\(seed"):
+        make(random=3)
+    with pytest.raises(ValueError, match=r"unknown observation 'pixels'; valid: \['raw', 'scal"):
+        make(observation="pixels")
 
 
 # -- seeding ---------------------------------------------------------------------------------
-def trajectory(env: usv_gym.USVGymEnv, seed: int, steps: int = 40) -> list:
+def trajectory(env, seed: int, steps: int = 40) -> list:
     actions = np.random.default_rng(99).integers(0, 5, steps)
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
+    obs, info = env.reset(seed=seed)
+    out = [obs, info]
     for action in actions:
-        obs, reward, terminated, truncated, info = env.step(int(action))
-        out.append((obs, reward, terminated, truncated, info))
-        if terminated or truncated:
-            obs, _ = env.reset()
-            out.append(obs)
+        result = env.step(int(action))
+        out.append(result)
+        if result[2] or result[3]:
+            out.append(env.reset())
     return out
-
-
-def same(a, b) -> bool:
-    return gymnasium.utils.env_checker.data_equivalence(a, b, exact=True)
 
 
 @pytest.mark.parametrize("env_id", ["USV/PathPlanningCurrent-v0", "USV/PathPlanningNoisy-v0"])
@@ -138,50 +206,67 @@ def test_unseeded_resets_continue_the_seeded_stream():
 
 
 # -- episode ends ----------------------------------------------------------------------------
-def test_goal_reach_terminates():
-    env = make("USV/GoalApproaching-v0")
+def test_goal_reach_terminates_with_is_success():
+    env = gymnasium.make("USV/GoalApproaching-v0")
     n, reward, terminated, truncated, info = run_to_goal(env, seed=0)
     assert (terminated, truncated) == (True, False)
     assert reward == pytest.approx(1.5)
-    assert info["reward_terms"] == {"success": 1.5}
-    flags = info["flags"]
-    assert flags["goal_reached"] and flags["success"] and not flags["collided"]
-    assert flags["time_to_goal_s"] == pytest.approx(n * scene.CONTROL_TIMESTEP_S)
-    assert flags["path_length_m"] > 0
+    assert info["is_success"] is True and info["goal_reached"] and not info["collided"]
+    assert info["reward_success"] == 1.5 and info["reward_progress"] == 0.0
+    assert info["time_to_goal_s"] == pytest.approx(n * scene.CONTROL_TIMESTEP_S)
+    assert info["steps"] == n and info["path_length_m"] > 0
     with pytest.raises(ResetNeeded):
         env.step(0)
 
 
-def test_time_limit_truncates():
-    env = make("USV/ObstacleAvoidance-v0", time_limit=1.0)
+def test_collision_terminates_without_success():
+    env = gymnasium.make("USV/PathPlanning-v0")
+    env.reset(seed=0)
+    for _ in range(300):
+        _, reward, terminated, truncated, info = env.step(2)
+        if terminated or truncated:
+            break
+    assert (terminated, truncated) == (True, False)
+    assert info["collided"] and info["is_success"] is False
+    assert reward == info["reward_collision"] == -1.5
+
+
+def test_the_spec_time_limit_truncates():
+    env = gymnasium.make("USV/ObstacleAvoidance-v0", max_episode_steps=5)
     env.reset(seed=0)
     ends = [env.step(2)[2:4] for _ in range(5)]
     assert ends == [(False, False)] * 4 + [(False, True)]
-    assert env.dm_env.task.flags.time_s == pytest.approx(1.0)
-    with pytest.raises(ResetNeeded):
-        env.step(2)
+    assert env.unwrapped.dm_env.task.flags.time_s == pytest.approx(1.0)
     env.reset()
     assert env.step(2)[2:4] == (False, False)
+    unlimited = gymnasium.make("USV/ObstacleAvoidance-v0", max_episode_steps=None)
+    unlimited.reset(seed=0)
+    assert all(not any(unlimited.step(2)[2:4]) for _ in range(5))
 
 
-def test_goal_on_the_time_limit_step_counts_as_terminated():
-    n, *_ = run_to_goal(make("USV/GoalApproaching-v0"), seed=0)
-    env = make("USV/GoalApproaching-v0", time_limit=(n - 0.5) * scene.CONTROL_TIMESTEP_S)
+def test_a_goal_on_the_last_allowed_step_is_terminated_and_truncated():
+    n, *_ = run_to_goal(gymnasium.make("USV/GoalApproaching-v0"), seed=0)
+    env = gymnasium.make("USV/GoalApproaching-v0", max_episode_steps=n)
     m, _, terminated, truncated, info = run_to_goal(env, seed=0)
-    assert m == n and info["flags"]["goal_reached"]
-    assert (terminated, truncated) == (True, False)
+    assert m == n and info["is_success"]
+    assert (terminated, truncated) == (True, True)  # Gymnasium's TimeLimit reports both
 
 
-def test_info_holds_plain_values():
+def test_info_is_flat_numbers_with_the_same_keys_every_step():
     env = make()
     _, info = env.reset(seed=0)
-    assert info["reward_terms"] == {}
-    assert info["flags"]["time_to_goal_s"] is None  # NaN in the suite
-    _, _, _, _, info = env.step(2)
-    assert set(info["reward_terms"]) <= {"collision", "success", "near_miss", "progress"}
-    for value in [*info["flags"].values(), *info["reward_terms"].values()]:
-        assert type(value) in (bool, int, float, str, type(None)), value
-    assert {"success", "goal_reached", "collided", "path_length_m"} <= set(info["flags"])
+    keys = ["is_success", *suite.load("usv", "path_planning").task.core.flags,
+            *usv_info.REWARD_KEYS]
+    assert list(info) == keys
+    assert info["is_success"] is False and info["time_to_goal_s"] == math.inf
+    assert all(info[k] == 0.0 for k in usv_info.REWARD_KEYS)
+    for _ in range(20):
+        _, reward, _, _, info = env.step(2)
+        assert list(info) == keys
+        assert all(type(v) in (bool, int, float) for v in info.values()), info
+        assert sum(info[k] for k in usv_info.REWARD_KEYS) == pytest.approx(reward)
+        assert {k for k in usv_info.REWARD_KEYS if info[k]} == {
+            f"reward_{k}" for k in env.dm_env.task.reward_terms if env.dm_env.task.reward_terms[k]}
 
 
 def test_step_before_reset_raises():
@@ -189,9 +274,10 @@ def test_step_before_reset_raises():
         make().step(0)
 
 
-# -- spaces ----------------------------------------------------------------------------------
-def test_observation_layout_and_bounds():
+# -- observations ----------------------------------------------------------------------------
+def test_raw_observation_layout_and_bounds():
     env = make()
+    assert env.observation == "raw"
     assert env.observation_keys == (
         "usv_positions", "heading", "body_velocity", "obstacle_positions", "goal_offset"
     )
@@ -218,6 +304,41 @@ def test_observation_layout_and_bounds():
             obs, _ = env.reset()
 
 
+@pytest.mark.parametrize("env_id", list(IDS))
+def test_scaled_observation_is_the_learners_view_bit_for_bit(env_id):
+    env = make(env_id, observation="scaled")
+    view = scene_view(env.dm_env.task.scene)
+    assert env.observation == "scaled" and env.observation_space.dtype == np.float32
+    assert env.observation_keys == view.keys
+    obs, _ = env.reset(seed=2)
+    for action in np.random.default_rng(1).integers(0, 5, 40):
+        raw = env.dm_env.task.get_observation(env.dm_env.physics)
+        np.testing.assert_array_equal(obs, view(raw))
+        assert obs in env.observation_space
+        obs, _, terminated, truncated, _ = env.step(int(action))
+        if terminated or truncated:
+            obs, _ = env.reset()
+
+
+def test_scaled_bounds_are_the_views_of_the_raw_bounds():
+    env = make(observation="scaled")
+    space, sl = env.observation_space, env.observation_slices()
+    expected = {"usv_positions": 1.2, "heading": 1.0, "body_velocity": 5.0,
+                "obstacle_positions": 2.4, "goal_offset": 2.4}
+    for key, bound in expected.items():
+        np.testing.assert_array_equal(space.high[sl[key]], np.float32(bound))
+        np.testing.assert_array_equal(space.low[sl[key]], -np.float32(bound))
+    # The extremes: every entry at its raw bound, the vessel at the opposite one.
+    raw_space = make().observation_space
+    view = scene_view("path_planning")
+    for sign in (1.0, -1.0):
+        corner = make().unflatten_observation(sign * raw_space.high)
+        corner["usv_positions"] = -corner["usv_positions"]
+        assert view(corner) in space
+        np.testing.assert_array_equal(np.abs(view(corner)), space.high)  # reaches every bound
+
+
+# -- actions ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("action", [5, -1, 2.0, "1", True, None, np.array([1, 2]), np.float64(1)])
 def test_invalid_action_raises_and_changes_nothing(action):
     env, reference = make(), make()
@@ -236,6 +357,58 @@ def test_numpy_integer_actions_pass(action):
     assert same(env.step(action), reference.step(1))
 
 
+def test_course_action_mode_is_a_box_of_radians():
+    env = make(action_mode="course")
+    assert env.action_space == gymnasium.spaces.Box(-math.pi, math.pi, (1,), np.float64)
+    with pytest.warns(UserWarning, match="symmetric and normalized"):  # radians, on purpose
+        check_env(env, skip_render_check=True)
+    discrete = make()
+    env.reset(seed=5)
+    discrete.reset(seed=5)
+    north = np.array([math.pi / 2])
+    assert same(env.step(north)[:4], discrete.step(2)[:4])
+    with pytest.raises(ValueError, match=r"\[-pi, pi\]"):
+        env.step(np.array([4.0]))
+
+
+# -- copies ----------------------------------------------------------------------------------
+def play(env, actions) -> list:
+    out = []
+    for action in actions:
+        result = env.step(int(action))
+        out.append(result)
+        if result[2] or result[3]:
+            out.append(env.reset())
+    return out
+
+
+@pytest.mark.parametrize("observation", ["raw", "scaled"])
+@pytest.mark.parametrize("env_id", ["USV/PathPlanningNoisy-v0", "USV/PathPlanningCurrent-v0",
+                                    "USV/GoalApproaching-v0"])
+def test_copies_continue_exactly_as_the_original(env_id, observation):
+    env = gymnasium.make(env_id, observation=observation, max_episode_steps=60)
+    env.reset(seed=11)
+    actions = np.random.default_rng(5).integers(0, 5, 400)
+    play(env, actions[:25])
+    twins = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    expected = play(env, actions[25:])
+    assert sum(r[2] or r[3] for r in expected if len(r) == 5) >= 3  # across episode ends
+    for twin in twins:
+        assert same(play(twin, actions[25:]), expected)
+
+
+def test_a_copy_is_independent_of_its_original():
+    env = gymnasium.make("USV/PathPlanning-v0")
+    env.reset(seed=0)
+    play(env, [2, 2, 1])
+    twin, reference = copy.deepcopy(env), copy.deepcopy(env)
+    play(env, [0] * 30)  # the original goes its own way
+    env.reset(seed=99)
+    actions = np.random.default_rng(6).integers(0, 5, 80)
+    assert same(play(twin, actions), play(reference, actions))
+    assert twin.unwrapped.dm_env.physics.data.ptr is not env.unwrapped.dm_env.physics.data.ptr
+
+
 # -- rendering -------------------------------------------------------------------------------
 def test_render(render_failure):
     if render_failure is not None:
@@ -245,6 +418,8 @@ def test_render(render_failure):
     frame = env.render()
     assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8
     assert frame.std() > 0
+    twin = copy.deepcopy(env)
+    np.testing.assert_array_equal(twin.render(), frame)
     env.step(2)
     assert env.render() is not frame
     env.close()
@@ -286,3 +461,12 @@ def test_render_mode_checks():
         assert env.render() is None
     with pytest.raises(ValueError, match="offscreen buffer"):
         make(render_mode="rgb_array", width=4096)
+
+
+def test_usv_mujoco_gym_offers_the_classes_on_first_use():
+    from usv_mujoco.envs.vector import USVVectorEnv
+
+    assert usv_mujoco.gym.USVGymEnv is usv_gym.USVGymEnv
+    assert usv_mujoco.gym.USVVectorEnv is USVVectorEnv
+    with pytest.raises(AttributeError, match="has no attribute 'Nope'"):
+        usv_mujoco.gym.Nope  # noqa: B018

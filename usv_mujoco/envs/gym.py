@@ -1,85 +1,91 @@
-"""Gymnasium environments for the USV suite: ``gymnasium.make("USV/PathPlanning-v0")``.
+"""A suite task as a Gymnasium environment: ``gymnasium.make("USV/PathPlanning-v0")``.
 
-Importing this module registers one environment id per task of `usv_mujoco.suite.ALL_TASKS`:
-
-| id                             | suite task            |
-|--------------------------------|-----------------------|
-| ``USV/ObstacleAvoidance-v0``   | obstacle_avoidance    |
-| ``USV/GoalApproaching-v0``     | goal_approaching      |
-| ``USV/PathPlanning-v0``        | path_planning         |
-| ``USV/PathPlanningCurrent-v0`` | path_planning_current |
-| ``USV/PathPlanningNoisy-v0``   | path_planning_noisy   |
-
-Keyword arguments of `gymnasium.make` other than ``render_mode``, ``width`` and ``height`` are
-the suite's task kwargs (``time_limit``, ``terminate_on_collision``, ``sensor_noise_std``, ...).
-Needs the optional extra: ``pip install usv-mujoco[gymnasium]``.
+`usv_mujoco.gym` registers one id per task (`usv_mujoco.envs.registration`); importing this
+module registers them too. Keyword arguments of `gymnasium.make` other than ``render_mode``,
+``width``, ``height`` and ``observation`` are the suite's task kwargs (``vessel``, ``current``,
+``sensor_noise_std``, ``terminate_on_collision``, ...; `GYM_TASK_KWARGS`). Needs the optional
+extra: ``pip install usv-mujoco[gymnasium]``.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-try:
-    import gymnasium
-    from gymnasium import error as gym_error
-    from gymnasium import spaces
-except ImportError as _err:  # tests/test_gym.py hides gymnasium to check this message
-    raise ImportError(
-        "usv_mujoco.envs.gym needs gymnasium; install it with: pip install usv-mujoco[gymnasium]"
-    ) from _err
+# First: without gymnasium it raises the ImportError that names the extra to install.
+from usv_mujoco.envs.registration import ENV_IDS, env_id, register_envs
 
+# isort: split
+import gymnasium
 import numpy as np
 from dm_control.rl import control
+from gymnasium import error as gym_error
 
 from usv_mujoco import suite
+from usv_mujoco.envs.info import single_info
 from usv_mujoco.envs.rendering import OffscreenRenderer
-from usv_mujoco.suite import scene
+from usv_mujoco.envs.spaces import FlatObservation, action_space
+from usv_mujoco.suite import scene, usv
 
 DOMAIN = "usv"
 CAMERA = "top"
 """The model's camera that ``rgb_array`` frames are rendered from."""
+GYM_TASK_KWARGS = tuple(k for k in usv.TASK_KWARGS
+                        if k not in ("random", "time_limit", "environment_kwargs"))
+"""The task kwargs the Gymnasium environments accept: seeds come through ``reset(seed=...)``,
+the episode length through ``max_episode_steps``."""
 
 
-def env_id(task_name: str) -> str:
-    """The Gymnasium id of a suite task: ``"path_planning"`` -> ``"USV/PathPlanning-v0"``."""
-    return "USV/" + "".join(word.capitalize() for word in task_name.split("_")) + "-v0"
+def check_task_kwargs(task_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``task_kwargs`` if the Gymnasium environments accept them; else ValueError naming them."""
+    if "time_limit" in task_kwargs:
+        raise ValueError(f"time_limit={task_kwargs['time_limit']!r} is not a Gymnasium argument: "
+                         f"the episode length is gymnasium.make(..., max_episode_steps=N), N "
+                         f"steps of {scene.CONTROL_TIMESTEP_S} s")
+    unknown = sorted(set(task_kwargs) - set(GYM_TASK_KWARGS))
+    if unknown:
+        raise ValueError(f"unknown task_kwargs {unknown}; valid task_kwargs: "
+                         f"{list(GYM_TASK_KWARGS)} (seeds: reset(seed=...))")
+    return task_kwargs
 
 
-ENV_IDS: dict[str, str] = {
-    env_id(task): task for domain, task in suite.ALL_TASKS if domain == DOMAIN
-}
-"""Gymnasium id -> suite task name, one per task of the ``usv`` domain."""
+def task_seed(np_random: np.random.Generator) -> int:
+    """The task RandomState's seed drawn from a freshly seeded ``np_random``: how
+    ``reset(seed=s)`` seeds the scene, in the single and the vector environments alike."""
+    return int(np_random.integers(2**32))
 
 
-class USVGymEnv(gymnasium.Env[np.ndarray, int]):
-    """A `usv_mujoco.suite` task as a Gymnasium environment (flat float64 observations).
+class USVGymEnv(gymnasium.Env[np.ndarray, Any]):
+    """A `usv_mujoco.suite` task as a Gymnasium environment.
 
-    ``USVGymEnv(task_name, render_mode=None, width=480, height=480, **task_kwargs)`` wraps
-    ``usv_mujoco.suite.load("usv", task_name, task_kwargs=task_kwargs)``; see
-    `usv_mujoco.suite.usv` for the scenes.
+    ``USVGymEnv(task_name, render_mode=None, *, width=480, height=480, observation="raw",
+    **task_kwargs)`` wraps ``usv_mujoco.suite.load("usv", task_name, task_kwargs=...)``
+    without the suite's own time limit: `gymnasium.make` adds ``TimeLimit`` with the spec's
+    ``max_episode_steps`` (300 steps = 60 s).
 
     | item              | description                                                         |
     |-------------------|---------------------------------------------------------------------|
     | Action space      | ``Discrete(5)``: course 45 k degrees from east (0 east, 2 north,    |
-    |                   | 4 west) at 1 m/s for one 0.2 s step; others raise ValueError        |
-    | Observation space | ``Box(float64)``: the suite's observations, each key flattened (C   |
-    |                   | order) in the order below; the specs' bounds (+-12 m positions, +-1 |
-    |                   | heading, +-5 velocity, +-24 m goal offset); world frame, metres     |
+    |                   | 4 west) at 1 m/s for one 0.2 s step; others raise ValueError.       |
+    |                   | ``action_mode="course"``: ``Box(-pi, pi, (1,))``, a course in rad   |
+    | Observation space | ``observation="raw"`` (default): ``Box(float64)``, the suite's      |
+    |                   | entries flattened in the order below, world frame, metres, the      |
+    |                   | specs' bounds (+-12 m positions, +-1 heading, +-5 velocity, +-24 m  |
+    |                   | goal offset). ``observation="scaled"``: ``Box(float32)``, the same  |
+    |                   | layout as the package's learners see it: positions / 10 m, obstacle |
+    |                   | positions relative to the vessel (bounds +-1.2, +-2.4 relative)     |
     | Reward            | the suite's: collision -2 (OA) or -1.5, success +1.5, near miss     |
     |                   | -0.5, else progress (OA 0.3 dy - 0.015, GA 0.2 dd - 0.005, main     |
     |                   | 0.5 dd - 0.005)                                                     |
-    | Terminated        | the suite ended the episode (discount 0): success, collision (with  |
-    |                   | ``terminate_on_collision``, the default) or leaving the arena; also |
-    |                   | when that happens on the time limit's step                          |
-    | Truncated         | the time limit (``time_limit``, default 60 s = 300 steps) ended it  |
-    |                   | (discount 1); ``step`` then needs a ``reset``                       |
-    | Info              | ``reward_terms``: the last step's reward by case; ``flags``: the    |
-    |                   | episode's success, goal_reached, collided, path_length_m, ... as    |
-    |                   | plain Python values (NaN as None)                                   |
+    | Terminated        | the task ended the episode: success, collision (with                |
+    |                   | ``terminate_on_collision``, the default) or leaving the arena       |
+    | Truncated         | ``TimeLimit``: ``max_episode_steps`` steps (default 300 = 60 s)     |
+    |                   | were taken; also on that step when the task ended it too            |
+    | Info              | flat numbers, the same keys on every step (`usv_mujoco.envs.info`): |
+    |                   | ``is_success`` (bool), collided, goal_reached, steps, time_s,       |
+    |                   | path_length_m, min_clearance_m, ..., reward_collision, ...          |
     | Render modes      | ``"rgb_array"``: (height, width, 3) uint8 from the ``top`` camera   |
 
-    Observation layout (`observation_slices` gives it for any task):
+    Observation layout (`observation_slices` gives it for any task; raw and scaled alike):
 
     | key                | shape     | path_planning* | obstacle_avoidance | goal_approaching |
     |--------------------|-----------|----------------|--------------------|------------------|
@@ -90,10 +96,12 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
     | goal_offset        | (2,)      | 29:31          | -                  | 11:13            |
 
     ``usv_positions`` is (x, y) at t-2, t-1, t; ``obstacle_positions[i, j]`` is obstacle i's
-    (x, y) at t-2+j, i.e. flat index 11 + 6 i + 2 j + (0 for x, 1 for y).
+    (x, y) at t-2+j, i.e. flat index 11 + 6 i + 2 j + (0 for x, 1 for y). The observation is a
+    flat Box, so SB3's ``MlpPolicy`` fits it (``MultiInputPolicy`` wants a Dict space).
 
     ``reset(seed=s)`` reseeds the task's RandomState from ``s``: the same seed and actions give
-    the same episode; unseeded resets continue the stream.
+    the same episode; unseeded resets continue the stream. The environment pickles and
+    deep-copies into a twin that continues exactly as it would (the renderer is made anew).
     """
 
     metadata: dict[str, Any] = {
@@ -108,6 +116,7 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
         *,
         width: int = 480,
         height: int = 480,
+        observation: str = "raw",
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -116,23 +125,12 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
             )
         self.task_name = task_name
         self.render_mode = render_mode
-        self._env = suite.load(DOMAIN, task_name, task_kwargs=task_kwargs)
-        obs_spec = self._env.observation_spec()
-        self._shapes = {key: tuple(spec.shape) for key, spec in obs_spec.items()}
-        self._slices: dict[str, slice] = {}
-        start = 0
-        for key, shape in self._shapes.items():
-            size = math.prod(shape)
-            self._slices[key] = slice(start, start + size)
-            start += size
-        specs = obs_spec.values()
-        self.observation_space = spaces.Box(
-            low=np.concatenate([np.broadcast_to(s.minimum, s.shape).ravel() for s in specs]),
-            high=np.concatenate([np.broadcast_to(s.maximum, s.shape).ravel() for s in specs]),
-            dtype=np.float64,
-        )
-        act_spec = self._env.action_spec()
-        self.action_space = spaces.Discrete(int(act_spec.num_values), start=int(act_spec.minimum))
+        self._env = suite.load(DOMAIN, task_name, task_kwargs=check_task_kwargs(task_kwargs),
+                               environment_kwargs={"time_limit": float("inf")})
+        task = self._env.task
+        self._flat = FlatObservation(observation, self._env.observation_spec(), task.scene)
+        self.observation_space = self._flat.space
+        self.action_space = action_space(task.action_mode)
         self._width, self._height = int(width), int(height)
         visual = self._env.physics.model.vis.global_
         if not (0 < self._width <= visual.offwidth and 0 < self._height <= visual.offheight):
@@ -145,24 +143,26 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
 
     # -- layout --------------------------------------------------------------------------------
     @property
+    def observation(self) -> str:
+        """The observation option: ``"raw"`` or ``"scaled"``."""
+        return self._flat.kind
+
+    @property
     def observation_keys(self) -> tuple[str, ...]:
         """The suite's observation keys, in the order they are concatenated."""
-        return tuple(self._slices)
+        return tuple(self._flat.slices)
 
     def observation_slices(self) -> dict[str, slice]:
         """Key -> slice of the flat observation holding it."""
-        return dict(self._slices)
+        return dict(self._flat.slices)
 
     def observation_shapes(self) -> dict[str, tuple[int, ...]]:
         """Key -> shape of the suite's observation entry."""
-        return dict(self._shapes)
+        return dict(self._flat.shapes)
 
     def unflatten_observation(self, observation: np.ndarray) -> dict[str, np.ndarray]:
         """The flat observation split back into the suite's keys and shapes."""
-        observation = np.asarray(observation)
-        return {
-            key: observation[sl].reshape(self._shapes[key]) for key, sl in self._slices.items()
-        }
+        return self._flat.unflatten(observation)
 
     @property
     def dm_env(self) -> control.Environment:
@@ -176,28 +176,23 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
         """Start an episode; a ``seed`` reseeds the task's RandomState deterministically."""
         super().reset(seed=seed)
         if seed is not None:
-            self._env.task.random.seed(int(self.np_random.integers(2**32)))
+            self._env.task.random.seed(task_seed(self.np_random))
         timestep = self._env.reset()
         self._needs_reset = False
-        return self._flatten(timestep.observation), self._info()
+        return self._flat.single(timestep.observation), self._info()
 
-    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Advance one 0.2 s control step with course index ``action`` (0..4)."""
         if self._needs_reset:
             raise gym_error.ResetNeeded(
                 "call reset() before step(): the environment was never reset or its episode ended"
             )
         timestep = self._env.step(action)  # the suite validates the action (ValueError)
-        terminated = truncated = False
-        if timestep.last():
-            self._needs_reset = True
-            # dm_control reports the time limit (discount 1) even when the task ended on that
-            # same step; the task's own termination wins.
-            task_terminal = self._env.task.get_termination(self._env.physics) == 0.0
-            terminated = bool(timestep.discount == 0.0 or task_terminal)
-            truncated = not terminated
-        reward = float(timestep.reward)
-        return self._flatten(timestep.observation), reward, terminated, truncated, self._info()
+        # Without the suite's time limit only the task ends an episode (discount 0).
+        terminated = timestep.last()
+        self._needs_reset = terminated
+        observation = self._flat.single(timestep.observation)
+        return observation, float(timestep.reward), terminated, False, self._info()
 
     def render(self) -> np.ndarray | None:
         """An (height, width, 3) uint8 frame from the ``top`` camera (``render_mode="rgb_array"``).
@@ -225,40 +220,14 @@ class USVGymEnv(gymnasium.Env[np.ndarray, int]):
         self._env.close()
         super().close()
 
-    # -- helpers -------------------------------------------------------------------------------
-    def _flatten(self, observation) -> np.ndarray:
-        return np.concatenate(
-            [np.asarray(observation[key], dtype=np.float64).ravel() for key in self._slices]
-        )
+    def __getstate__(self) -> dict[str, Any]:
+        # A GL context cannot be copied; the twin makes its own on its first render().
+        return {**self.__dict__, "_renderer": None}
 
     def _info(self) -> dict[str, Any]:
-        task = self._env.task
-        flags = {name: _plain(value) for name, value in task.flags.as_dict().items()}
-        terms = {name: float(value) for name, value in task.reward_terms.items()}
-        return {"reward_terms": terms, "flags": flags}
-
-
-def _plain(value: Any) -> Any:
-    """A plain Python value: numpy scalars unwrapped, NaN as None."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return value
-
-
-def register_envs() -> None:
-    """Register every ``USV/...-v0`` id with Gymnasium (a no-op for ids already there)."""
-    for gym_id, task in ENV_IDS.items():
-        if gym_id not in gymnasium.registry:
-            gymnasium.register(
-                id=gym_id,
-                entry_point="usv_mujoco.envs.gym:USVGymEnv",
-                kwargs={"task_name": task},
-                max_episode_steps=None,
-            )
+        return single_info(self._env.task.core)
 
 
 register_envs()
 
-__all__ = ["CAMERA", "ENV_IDS", "USVGymEnv", "env_id", "register_envs"]
+__all__ = ["CAMERA", "ENV_IDS", "GYM_TASK_KWARGS", "USVGymEnv", "env_id", "register_envs"]

@@ -1,0 +1,52 @@
+"""The Gymnasium ids of the suite's tasks and their registration, without loading the suite.
+
+Registering only names the entry points (``module:Class`` strings), so it imports gymnasium and
+nothing of the simulator; the suite (MuJoCo, dm_control, the scenes) loads when an environment
+is made, as Gymnasium's own MuJoCo environments do.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ImportError as _err:  # tests/test_gym.py hides gymnasium to check this message
+    raise ImportError(
+        "usv_mujoco.gym needs gymnasium; install it with: pip install usv-mujoco[gymnasium]"
+    ) from _err
+
+TASKS = (
+    "obstacle_avoidance",
+    "goal_approaching",
+    "path_planning",
+    "path_planning_current",
+    "path_planning_noisy",
+)
+"""The ``usv`` domain's tasks (`usv_mujoco.suite.TASKS_BY_DOMAIN`; tests/test_gym.py keeps the
+two equal), written out so that registering needs no suite."""
+MAX_EPISODE_STEPS = 300
+"""Steps of 0.2 s in the scenes' 60 s episode (`usv_mujoco.suite.scene`; checked by a test):
+every spec's ``max_episode_steps``, so Gymnasium's ``TimeLimit`` ends the episodes."""
+ENTRY_POINT = "usv_mujoco.envs.gym:USVGymEnv"
+VECTOR_ENTRY_POINT = "usv_mujoco.envs.vector:USVVectorEnv"
+
+
+def env_id(task_name: str) -> str:
+    """The Gymnasium id of a suite task: ``"path_planning"`` -> ``"USV/PathPlanning-v0"``."""
+    return "USV/" + "".join(word.capitalize() for word in task_name.split("_")) + "-v0"
+
+
+ENV_IDS: dict[str, str] = {env_id(task): task for task in TASKS}
+"""Gymnasium id -> suite task name."""
+
+
+def register_envs() -> None:
+    """Register every ``USV/...-v0`` id with Gymnasium (a no-op for ids already there)."""
+    for gym_id, task in ENV_IDS.items():
+        if gym_id not in gymnasium.registry:
+            gymnasium.register(
+                id=gym_id,
+                entry_point=ENTRY_POINT,
+                vector_entry_point=VECTOR_ENTRY_POINT,
+                kwargs={"task_name": task},
+                max_episode_steps=MAX_EPISODE_STEPS,
+            )
