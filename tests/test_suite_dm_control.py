@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import pickle
+import re
 import subprocess
 import sys
 
@@ -216,3 +218,19 @@ def test_loading_and_stepping_imports_neither_scipy_nor_filterpy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_dm_controls_pixels_wrapper_renders_a_task():
+    code = ("from dm_control.suite.wrappers import pixels\nfrom usv_mujoco import suite\n"
+            "env = pixels.Wrapper(suite.load('usv', 'path_planning', task_kwargs={'random': 0},"
+            " visualize_reward=True), pixels_only=False,"
+            " render_kwargs={'camera_id': 'top', 'height': 48, 'width': 64})\n"
+            "first = env.reset().observation['pixels']\n"
+            "spec = env.observation_spec()['pixels']\n"
+            "print(first.shape, spec.shape, first.dtype, first.std() > 0, 'goal_offset' in"
+            " env.observation_spec())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")})
+    if out.returncode != 0 and re.search(r"EGL|OpenGL|GL context|gladLoadGL", out.stderr):
+        pytest.skip(f"dm_control cannot render here: {out.stderr.strip().splitlines()[-1]}")
+    assert out.stdout.strip() == "(48, 64, 3) (48, 64, 3) uint8 True True", out.stderr

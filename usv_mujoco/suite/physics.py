@@ -77,7 +77,7 @@ class Physics(mujoco.Physics):
 
     def _restore(self, kept: dict) -> None:
         self.__dict__.update(kept)
-        self._bind()
+        self._bind()  # views into the twin's data; it starts these two arrays anew, so:
         for name in ("obstacle_velocities", "contact_in_last_step"):
             setattr(self, name, np.array(kept[name]))
         self._dynamics.current = self._current
