@@ -9,6 +9,7 @@ and the paper-figures columns. Adding a method is one `Method` entry here plus i
 | obstacle_avoidance | obstacle_avoidance   | PER-DDQN sub-agent "CA"          | 800          |
 | goal_approaching   | goal_approaching     | PER-DDQN sub-agent "TA"          | 800          |
 | ensemble           | path_planning        | PER-DDQN main agent over CA, TA  | 800          |
+|                    |                      | (sees their proposals, our add.) |              |
 | per_ddqn           | path_planning        | single-objective PER-DDQN        | 2400         |
 | dueling_dqn        | path_planning        | dueling DQN (uniform replay)     | 2400         |
 | linear_voting      | (uses CA and TA)     | min-max normalised Q sum         | -            |
@@ -128,7 +129,7 @@ _METHODS = (
         "ensemble", "the paper's method: a PER-DDQN main agent choosing CA or TA",
         loaders.ensemble, "path_planning",
         TrainingSpec("path_planning", _config(_MAIN_SCENE, beta_anneal_steps=75_000), 800),
-        uses=SUB_AGENTS, choice_names=SUB_AGENT_NAMES,
+        uses=SUB_AGENTS, choice_names=SUB_AGENT_NAMES, sees_proposals=True,
         paper=PaperFigures(0.93, 0.96, 0.97, 17.96, rows=((3, 2), (4, 3))),
     ),
     Method(
