@@ -12,8 +12,10 @@ hold 0.0 and 1.0.
 
 Equivalence: environment i of a batch seeded ``seeds[i] = s`` gives, action for action and
 across episode ends, the observations, rewards and discounts of ``suite.load("usv", task,
-task_kwargs={"random": s})`` (to 1e-9; what differs is floating-point rounding in the order
-of operations of MuJoCo's and numpy's batched arithmetic). Episode-ending rules, the 60 s
+task_kwargs={"random": s})``: tested to 1e-9, and in fact the same bits, whatever the batch
+size or slot, except about 1e-15 in a current, where numpy's and libm's trigonometry can
+differ in the last bit (the single environment steps its vessel in plain floats; see
+`usv_mujoco.suite.arena` for what keeps MuJoCo's side exact). Episode-ending rules, the 60 s
 limit (discount 1 at the limit, as dm_control) and all randomness are per environment: each
 draws from its own ``numpy.random.RandomState``, ``random[i]``, in a single environment's
 order, so reseeding ``random[i]`` before an episode starts chooses that episode's scene.
