@@ -151,3 +151,18 @@ def test_paired_sign_flip_exact_p_values():
     assert paired_sign_flip([1, 1], [1, 1]) == 1.0
     with pytest.raises(ValueError, match="equal, non-zero length"):
         paired_sign_flip([1, 2], [1])
+
+
+def test_a_batch_records_the_ensembles_choices_as_a_single_environment_does():
+    from usv_mujoco.experiments.rollout import make_batch, run_episodes
+
+    policy = load_policy("ensemble")
+    seeds = [evaluation_seed(4, i) for i in range(3)]
+    played = run_episodes(make_batch("path_planning", 2, terminate_on_collision=False), policy,
+                          seeds, choices=True)
+    env = make_env("path_planning", 0, terminate_on_collision=False)
+    for (flags, steps, choices, collision_step), seed in zip(played, seeds, strict=True):
+        single_flags, single_steps, single_choices = run_episode(
+            env, policy, seed, decide=lambda obs: policy.choose(obs))
+        assert (steps, choices) == (single_steps, single_choices) and len(choices) == steps
+        assert (collision_step is not None) == single_flags.collided == flags.collided

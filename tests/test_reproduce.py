@@ -84,11 +84,22 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert set(across) == {"rank_voting", "linear_voting", "ensemble", "per_ddqn",
                            "dueling_dqn"}
     assert set(across["ensemble"]["by_seed"]) == {"0", "1"}
+    ablation = record["ablations"]["the paper's main agent (observes the state only)"]
+    assert set(ablation["success_rate"]["by_seed"]) == {"0", "1"}
+    manifest = json.loads((out / "ablations" / "the_paper_s_main_agent__observes_the_state_only"
+                           / "0" / "policies" / "ensemble" / "manifest.json").read_text())
+    assert manifest["sees_proposals"] is False and manifest["variant"] == {
+        "sees_proposals": False}
+    switching = record["switching"]
+    assert sum(switching["share_of_steps_by_agent"].values()) == pytest.approx(1.0)
     report = (out / "report.md").read_text()
     assert "## Across training seeds" in report and "this run" in report
+    assert "### What each change did to the ensemble" in report
     assert (out / "learning_curves.png").read_bytes()[:8] == PNG
     pieces = json.loads((out / "pieces.json").read_text())
     assert {f"train/{s}/{m}" for s in (0, 1) for m in registry.TRAINABLE} <= set(pieces)
+    assert {f"ablation/the_paper_s_main_agent__observes_the_state_only/{s}"
+            for s in (0, 1)} <= set(pieces)
     before = {name: pieces[name]["wall_s"] for name in pieces}
     assert cli.main(argv) == 0  # a rerun reuses every finished job
     again = json.loads((out / "pieces.json").read_text())

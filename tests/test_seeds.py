@@ -93,3 +93,16 @@ def test_ray_and_the_local_pool_train_the_same_policies(tmp_path):
             (seed, method): (seeds.seed_policies(out, seed) / method / "q_network.pt")
             .read_bytes() for seed in (0, 1) for method in registry.TRAINABLE}
     assert results["local"] == results["ray"]
+
+
+def test_ablation_summary_has_no_path_where_no_seed_succeeded():
+    from usv_mujoco.experiments.ablations import summarise_seeds
+
+    row = {"success_rate": 0.0, "goal_rate": 0.0, "avoidance_rate": 1.0, "path_length_m": None}
+    summary = summarise_seeds({"1": row, "0": {**row, "success_rate": 0.5,
+                                               "path_length_m": 16.0}})
+    assert summary["seeds"] == ["0", "1"]
+    assert summary["success_rate"]["mean"] == 0.25
+    assert summary["path_length_m"] == {"mean": 16.0, "std": None,
+                                        "by_seed": {"1": None, "0": 16.0}}
+    assert summarise_seeds({"0": row})["path_length_m"]["mean"] is None

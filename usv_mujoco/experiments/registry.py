@@ -195,6 +195,21 @@ def method(name: str) -> Method:
         raise ValueError(f"unknown method {name!r}; valid methods: {list(METHODS)}") from None
 
 
+VARIANT_FIELDS = ("sees_proposals",)
+"""The fields of a `Method` an ablation may change."""
+
+
+def variant(name: str, changes: dict[str, Any]) -> Method:
+    """Method ``name`` with ``changes`` to its `VARIANT_FIELDS` (an ablation's entry)."""
+    entry = method(name)
+    unknown = sorted(set(changes) - set(VARIANT_FIELDS))
+    if unknown:
+        raise ValueError(f"a variant may change {list(VARIANT_FIELDS)}, not {unknown}")
+    if "sees_proposals" in changes and not entry.uses:
+        raise ValueError(f"method {name!r} has no sub-agents whose proposals it could see")
+    return dataclasses.replace(entry, **changes)
+
+
 def check_methods(names: Sequence[str], valid: Iterable[str] | None = None) -> tuple[str, ...]:
     """``names`` as a tuple, if each is a known (or ``valid``) method and none repeats."""
     allowed = list(METHODS if valid is None else valid)

@@ -166,7 +166,40 @@ def _across_seeds(record: dict[str, Any], this_run: bool) -> list[str]:
     if comparisons:
         lines += ["", "Paired over training seeds (exact sign-flip test of the per-seed "
                       "differences):", "", *comparisons]
+    if "ablations" in record:
+        lines += ["", *_ablations(record["ablations"], record.get("switching"))]
     return [*lines, ""]
+
+
+def _ablations(rows: dict[str, Any], switching: dict[str, Any] | None) -> list[str]:
+    """What each change did to the ensemble, on the same evaluation scenes and seeds."""
+    lines = ["### What each change did to the ensemble", "",
+             "Each variant trained with every training seed on that seed's own sub-agents, the "
+             "same budget, evaluated on the same scenes; mean ± std over seeds.", "",
+             "| ensemble | success % | goal % | no collision % | path m |", "|---|---|---|---|---|"]
+    for name, row in rows.items():
+        cells = []
+        for metric, scale in (("success_rate", 100), ("goal_rate", 100),
+                              ("avoidance_rate", 100), ("path_length_m", 1)):
+            value = row[metric]
+            std = "" if value["std"] is None else f" ± {scale * value['std']:.1f}"
+            if value["mean"] is None:
+                cells.append("—")
+            else:
+                digits = 1 if scale == 100 else 2
+                cells.append(f"{scale * value['mean']:.{digits}f}{std}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if switching:
+        by_agent = switching["collisions_by_agent_in_control"]
+        share = switching["share_of_steps_by_agent"]
+        lines += ["", f"Switching (the shipped ensemble, {switching['episodes']} evaluation "
+                      f"scenes): collisions began with "
+                  + ", ".join(f"{name} in control in {n}" for name, n in by_agent.items())
+                  + f" episodes, {switching['collisions_within_2_steps_of_a_switch']} of them "
+                    f"within two steps of a switch; "
+                  + ", ".join(f"{name} controls {100 * v:.0f}% of the steps"
+                              for name, v in share.items()) + "."]
+    return lines
 
 
 def _shipped_seed(method: str, selection: dict[str, Any]) -> str:

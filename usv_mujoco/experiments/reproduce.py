@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from usv_mujoco import suite
-from usv_mujoco.experiments import evaluation, registry, seeds
+from usv_mujoco.experiments import ablations, evaluation, registry, seeds
 from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
@@ -94,6 +94,13 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     )
     per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
     selection = seeds.select_by_validation(out, chosen)
+    ablations.train_ablations(
+        out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
+        ray_address=config.ray_address, episodes=config.train_episodes,
+        validation_episodes=config.validation_episodes, command=config.command,
+    )
+    shipped = ablations.summarise_seeds(
+        {str(seed): per_seed[seed]["methods"]["ensemble"] for seed in chosen})
     write_json(out / SEEDS_FILE, {
         "training_seeds": list(chosen),
         "evaluation": {"task": "path_planning", "episodes": config.episodes,
@@ -101,6 +108,10 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         "across_seeds": seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
         "selection": selection,
         "training": training,
+        "ablations": {"ensemble (shipped: its main agent sees the sub-agents' proposals)":
+                      shipped, **ablations.evaluate_ablations(out, chosen, config.episodes,
+                                                              config.seed, config.workers)},
+        "switching": ablations.switching(out / "policies", config.episodes, config.seed),
     })
     return out / "policies"
 

@@ -101,9 +101,12 @@ def run_episode(
     return env.task.flags, steps, choices
 
 
-def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
+def run_episodes(batch, policy, seeds: Sequence[int],
+                 choices: bool = False) -> list[tuple[Any, ...]]:
     """Play one episode per scene seed on ``batch``'s environments, up to ``batch.num_envs`` at
-    once; returns (task flags, steps) per seed, in order.
+    once; returns (task flags, steps) per seed, in order. With ``choices`` the policy acts
+    through ``choose_batch`` (the ensemble's) and each result also holds the episode's choices
+    and the step at which its first collision began (None without one).
 
     The batch restarts every environment first. Each slot then plays a seed's episode to its
     end, and the next pending seed's; spare slots stay as they are. Episode k is the episode
@@ -121,7 +124,9 @@ def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
     episode_of = np.full(batch.num_envs, -1)
     restarting = np.zeros(batch.num_envs, dtype=bool)  # their next step starts an episode
     steps = np.zeros(batch.num_envs, dtype=np.int64)
-    results: list[tuple[Any, int] | None] = [None] * len(seeds)
+    results: list[tuple[Any, ...] | None] = [None] * len(seeds)
+    chosen: list[list[int]] = [[] for _ in range(batch.num_envs)]
+    collided_at: list[int | None] = [None] * batch.num_envs
     pending = iter(range(len(seeds)))
 
     def start(slot: int) -> bool:
@@ -130,6 +135,7 @@ def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
         if episode is None:
             return False
         reseed_env_random(batch.random[slot], seeds[episode])
+        chosen[slot], collided_at[slot] = [], None
         if per_slot is not None:
             per_slot[slot].reset()
             if isinstance(per_slot[slot], EpisodeSeeded):
@@ -153,7 +159,12 @@ def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
         if acting.any():
             rows = live[acting]
             observations = {key: value[rows] for key, value in store.items()}
-            if per_slot is None:
+            if choices:
+                acted, picks = policy.choose_batch(observations)
+                actions[acting] = acted
+                for slot, pick in zip(rows, picks.tolist(), strict=True):
+                    chosen[slot].append(pick)
+            elif per_slot is None:
                 actions[acting] = policy.act_batch(observations)
             else:
                 actions[acting] = [per_slot[slot].act({k: v[i] for k, v in observations.items()})
@@ -164,8 +175,15 @@ def run_episodes(batch, policy, seeds: Sequence[int]) -> list[tuple[Any, int]]:
         steps[live] = np.where(timestep.step_type == int(dm_env.StepType.FIRST), 0,
                                steps[live] + 1)
         restarting[live] = False
+        if choices:
+            for slot in live[batch.core.flags["collided"][live]]:
+                if collided_at[slot] is None:
+                    collided_at[slot] = int(steps[slot]) - 1
         for slot in live[timestep.step_type == int(dm_env.StepType.LAST)]:
-            results[episode_of[slot]] = (batch.flags(slot), int(steps[slot]))
+            record = (batch.flags(slot), int(steps[slot]))
+            if choices:
+                record += (chosen[slot], collided_at[slot])
+            results[episode_of[slot]] = record
             start(slot)
         live = np.flatnonzero(episode_of >= 0)
     return results

@@ -171,8 +171,12 @@ def train_method(
     command: str | None = None,
     task_kwargs: dict[str, Any] | None = None,
     validation_episodes: int | None = None,
+    variant: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train ``method`` into ``out_dir``; the best-validated policy lands in ``out_dir/policy``.
+
+    ``variant`` changes fields of the method's registry entry for this run (an ablation, e.g.
+    ``{"sees_proposals": False}``); the manifest records it.
 
     ``validation_episodes`` (default `VALIDATION_EPISODES`) greedy episodes score each check.
     ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). A method that uses
@@ -184,7 +188,8 @@ def train_method(
 
     from agents.training import train
 
-    entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0])
+    entry = registry.variant(registry.check_methods([method], registry.TRAINABLE)[0],
+                             variant or {})
     episodes = entry.training.episodes if episodes is None else episodes
     n_validation = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
     _check_counts(episodes=(episodes, 1), validation_episodes=(n_validation, 1),
@@ -199,6 +204,8 @@ def train_method(
     vessel = task_kwargs.get("vessel") or VesselParams.preset()
     learner, greedy, train_kwargs, digests = _learner(entry, env, seed, policies_dir, vessel)
     manifest = _manifest(entry, episodes, seed, command, digests, vessel)
+    if variant:
+        manifest["variant"] = dict(variant)
     validation = make_batch(entry.training.task, min(n_validation, VALIDATION_ENVS),
                             **{**task_kwargs, "terminate_on_collision": False})
     keeper = _BestPolicyKeeper(greedy, validation, seed, validate_every, episodes,
