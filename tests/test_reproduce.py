@@ -109,3 +109,21 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
 def test_training_flags_need_train(tmp_path, capsys):
     assert cli.main(["reproduce", "--out", str(tmp_path / "r"), "--training-seeds", "2"]) == 2
     assert "--training-seeds needs --train" in capsys.readouterr().err
+
+
+def test_the_reading_names_the_best_method_and_those_significantly_above_the_ensemble():
+    from usv_mujoco.experiments.report import _reading
+
+    solved = {"ensemble": 80, "dueling_dqn": 100, "per_ddqn": 80, "astar_orca": 40,
+              "linear_voting": 80, "rank_voting": 80}
+    episodes = {m: [{"success": i < n} for i in range(100)] for m, n in solved.items()}
+    methods = {m: {"success_rate": n / 100, "success_rate_ci": (0.0, 1.0),
+                   "path_length_m": 16.0} for m, n in solved.items()}
+    reading = _reading({"methods": methods}, episodes)[0]
+    assert "the most successful method is dueling_dqn (100.0%)" in reading
+    assert "mean path 16.00 m" in reading
+    assert "significantly below dueling_dqn, and significantly above astar_orca." in reading
+    episodes["dueling_dqn"] = episodes["ensemble"]
+    methods["dueling_dqn"] = methods["ensemble"]
+    assert "No method is significantly above the ensemble" in _reading(
+        {"methods": methods}, episodes)[0]

@@ -63,15 +63,42 @@ def _variant_table(reports: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _comparisons(episodes: dict[str, list[dict[str, Any]]]) -> dict[str, tuple[int, int, float]]:
+    """Per other method: (solved by the ensemble alone, by the method alone, exact McNemar p)."""
+    ours = [r["success"] for r in episodes["ensemble"]]
+    return {method: mcnemar_exact(ours, [r["success"] for r in episodes[method]])
+            for method in registry.PAPER_METHODS if method != "ensemble"}
+
+
+def _reading(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Where the paper's method stands: the best planner or not, and behind whom."""
+    methods = report["methods"]
+    best = max(registry.PAPER_METHODS, key=lambda m: methods[m]["success_rate"])
+    behind = [m for m, (ours, theirs, p) in _comparisons(episodes).items()
+              if p < 0.05 and theirs > ours]
+    ahead = [m for m, (ours, theirs, p) in _comparisons(episodes).items()
+             if p < 0.05 and ours > theirs]
+    ensemble = methods["ensemble"]
+    path = ("no goal reached" if ensemble["path_length_m"] is None
+            else f"mean path {ensemble['path_length_m']:.2f} m")
+    lo, hi = ensemble["success_rate_ci"]
+    line = (f"**Reading.** The ensemble (the paper's method) succeeds in "
+            f"{100 * ensemble['success_rate']:.1f}% of the episodes (95% interval "
+            f"{100 * lo:.1f}-{100 * hi:.1f}%), {path}; the most "
+            f"successful method is {best} ({100 * methods[best]['success_rate']:.1f}%). ")
+    if behind:
+        line += f"The ensemble is significantly below {', '.join(behind)}"
+    else:
+        line += "No method is significantly above the ensemble"
+    line += (f", and significantly above {', '.join(ahead)}." if ahead
+             else ", and significantly above none.")
+    return [line, ""]
+
+
 def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]]) -> list[str]:
     """The ensemble against each method on the same episodes: exact McNemar tests."""
-    ours = [r["success"] for r in episodes["ensemble"]]
     lines = []
-    for method in registry.PAPER_METHODS:
-        if method == "ensemble":
-            continue
-        theirs = [r["success"] for r in episodes[method]]
-        only_ours, only_theirs, p = mcnemar_exact(ours, theirs)
+    for method, (only_ours, only_theirs, p) in _comparisons(episodes).items():
         if p >= 0.05:
             verdict = "no significant difference"
         elif only_ours > only_theirs:
@@ -114,6 +141,7 @@ def _results(config, reports, episodes) -> list[str]:
         "Rates with Wilson 95% intervals in brackets; the paper's figures (100 episodes, a "
         "kinematic boat) in parentheses. Path length: mean ± std over goal-reaching episodes.",
         "",
+        *_reading(main, episodes),
         "## Table 3: ensemble methods",
         "",
         _table(main, registry.paper_table(3)),
