@@ -9,7 +9,7 @@ import pytest
 from agents.policy import PolicyLoadError
 from usv_mujoco import cli
 from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR, default_policies_dir
 from usv_mujoco.experiments.registry import METHODS, load_policy, paper_table
 from usv_mujoco.vessel.params import VesselParams
 
@@ -102,7 +102,12 @@ def test_shipped_policies_record_their_digests_and_the_ensemble_pins_its_sub_age
         digests[name] = hashlib.sha256((root / name / "q_network.pt").read_bytes()).hexdigest()
         assert manifest["weights_sha256"] == digests[name]
     ensemble = json.loads((root / "ensemble" / "manifest.json").read_text())
-    assert ensemble["sub_agent_sha256"] == {name: digests[name] for name in registry.SUB_AGENTS}
+    own = root / "ensemble" / SUB_AGENTS_DIR  # the sub-agents of the ensemble's training seed
+    for name in registry.SUB_AGENTS:
+        directory = own / name if own.is_dir() else root / name
+        digest = hashlib.sha256((directory / "q_network.pt").read_bytes()).hexdigest()
+        assert ensemble["sub_agent_sha256"][name] == digest
+        assert json.loads((directory / "manifest.json").read_text())["weights_sha256"] == digest
 
 
 def test_a_flipped_byte_fails_the_evaluation_in_one_line(policies, capsys):
@@ -140,10 +145,12 @@ def test_a_bad_manifest_fails_the_evaluation_in_one_line(policies, capsys, field
 def test_the_ensemble_refuses_sub_agents_it_was_not_trained_with(policies):
     from agents.policy import load_q_function, write_policy
 
-    directory = policies / "goal_approaching"
-    saved = load_q_function(directory)
-    weights = {k: v + 1e-3 for k, v in saved.network.state_dict().items()}
-    write_policy(directory, weights, saved.manifest)  # another, self-consistent sub-agent
+    own = policies / "ensemble" / SUB_AGENTS_DIR  # the sub-agents the ensemble loads
+    for directory in {policies / "goal_approaching", (own if own.is_dir() else policies)
+                      / "goal_approaching"}:
+        saved = load_q_function(directory)
+        weights = {k: v + 1e-3 for k, v in saved.network.state_dict().items()}
+        write_policy(directory, weights, saved.manifest)  # another, self-consistent sub-agent
     assert load_policy("goal_approaching", policies) is not None
     assert load_policy("linear_voting", policies) is not None  # voting pins nothing
     with pytest.raises(PolicyLoadError, match=r"ensemble: was trained with a sub-agent "
