@@ -60,7 +60,8 @@ def main() -> None:
                 times[module].append(seconds)
     print(f"import time, median of {args.repeats} fresh interpreters (s):")
     for module, values in times.items():
-        shown = f"{statistics.median(values):.3f}" if values else "not installed"
+        shown = (f"{statistics.median(values):.3f}" if values
+                 else 'not installed (pip install "gymnasium[mujoco]")')
         print(f"  {module:32s} {shown}")
     kinds = {"native": "vector_entry_point", "sync": "sync"}
     envs = {name: gymnasium.make_vec("USV/PathPlanning-v0", num_envs=args.num_envs,

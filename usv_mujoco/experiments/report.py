@@ -210,12 +210,10 @@ def _ablations(rows: dict[str, Any], switching: dict[str, Any] | None) -> list[s
         for metric, scale in (("success_rate", 100), ("goal_rate", 100),
                               ("avoidance_rate", 100), ("path_length_m", 1)):
             value = row[metric]
-            std = "" if value["std"] is None else f" ± {scale * value['std']:.1f}"
-            if value["mean"] is None:
-                cells.append("—")
-            else:
-                digits = 1 if scale == 100 else 2
-                cells.append(f"{scale * value['mean']:.{digits}f}{std}")
+            digits = 1 if scale == 100 else 2
+            std = "" if value["std"] is None else f" ± {scale * value['std']:.{digits}f}"
+            cells.append("—" if value["mean"] is None
+                         else f"{scale * value['mean']:.{digits}f}{std}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     if switching:
         by_agent = switching["collisions_by_agent_in_control"]
