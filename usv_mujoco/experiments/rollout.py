@@ -159,16 +159,8 @@ def run_episodes(batch, policy, seeds: Sequence[int],
         if acting.any():
             rows = live[acting]
             observations = {key: value[rows] for key, value in store.items()}
-            if choices:
-                acted, picks = policy.choose_batch(observations)
-                actions[acting] = acted
-                for slot, pick in zip(rows, picks.tolist(), strict=True):
-                    chosen[slot].append(pick)
-            elif per_slot is None:
-                actions[acting] = policy.act_batch(observations)
-            else:
-                actions[acting] = [per_slot[slot].act({k: v[i] for k, v in observations.items()})
-                                   for i, slot in enumerate(rows)]
+            actions[acting] = _act(policy, per_slot, observations, rows,
+                                   chosen if choices else None)
         timestep = batch.step(actions, env_ids=live)
         for key, value in timestep.observation.items():
             store[key][live] = value
@@ -187,6 +179,22 @@ def run_episodes(batch, policy, seeds: Sequence[int],
             start(slot)
         live = np.flatnonzero(episode_of >= 0)
     return results
+
+
+def _act(policy, per_slot, observations: dict[str, np.ndarray], rows: np.ndarray,
+         chosen: list[list[int]] | None):
+    """The actions for the observations of slots ``rows``: one batched call, or one call per
+    slot's own copy of the policy; with ``chosen`` (one list per slot) through the ensemble's
+    ``choose_batch``, appending each slot's choice to its list."""
+    if chosen is not None:
+        actions, picks = policy.choose_batch(observations)
+        for slot, pick in zip(rows, picks.tolist(), strict=True):
+            chosen[slot].append(pick)
+        return actions
+    if per_slot is None:
+        return policy.act_batch(observations)
+    return [per_slot[slot].act({k: v[i] for k, v in observations.items()})
+            for i, slot in enumerate(rows)]
 
 
 def reseed_env_random(random: np.random.RandomState, seed: int) -> None:
