@@ -128,10 +128,11 @@ def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
 
 
 def _install(source: Path, method: str, target: Path, record: dict[str, Any]) -> None:
-    """Copy ``source/method`` (with the sub-agents it was trained with) to ``target/method``."""
+    """Copy ``source/method`` (with the sub-agents it was trained with, those of ``source``, in
+    place of any it carries) to ``target/method``."""
     staging = target / f".{method}.staging"
     shutil.rmtree(staging, ignore_errors=True)
-    shutil.copytree(source / method, staging)
+    shutil.copytree(source / method, staging, ignore=shutil.ignore_patterns(SUB_AGENTS_DIR))
     for used in registry.METHODS[method].uses:
         shutil.copytree(source / used, staging / SUB_AGENTS_DIR / used)
     manifest = _manifest(staging)
