@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco.experiments import evaluation, registry
-from usv_mujoco.experiments.backends import run_on
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
-from usv_mujoco.experiments.seeds import seed_policies
+from usv_mujoco.experiments.seeds import run_pieces, seed_policies
 from usv_mujoco.experiments.training import train_into
 
 ABLATIONS: dict[str, dict[str, Any]] = {
@@ -60,17 +59,12 @@ def train_ablations(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend:
     jobs = []
     for name in ABLATIONS:
         for seed in seeds:
-            piece = f"ablation/{_slug(name)}/{seed}"
+            piece, label = f"ablation/{_slug(name)}/{seed}", f"ablation {_slug(name)} (seed {seed})"
             outputs = [_policies(out, name, seed) / "ensemble" / "manifest.json"]
-            if not pieces.finished(piece, {**settings, "seed": seed}, outputs,
-                                   label=f"ablation {_slug(name)} (seed {seed})"):
-                jobs.append((name, seed, str(out), episodes, validation_episodes, command))
-    for job, result in run_on(backend, ablation_job, jobs, workers, ray_address):
-        if isinstance(result, BaseException):
-            raise result
-        name, seed = job[0], job[1]
-        pieces.record(f"ablation/{_slug(name)}/{seed}", {**settings, "seed": seed}, result,
-                      float(result["wall_time_s"]), label=f"ablation {_slug(name)} (seed {seed})")
+            if not pieces.finished(piece, {**settings, "seed": seed}, outputs, label=label):
+                jobs.append((piece, {**settings, "seed": seed}, label,
+                             (name, seed, str(out), episodes, validation_episodes, command)))
+    run_pieces(pieces, backend, ablation_job, jobs, workers, ray_address)
 
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,

@@ -97,17 +97,30 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
                                    label=f"train {method} (seed {seed})"):
                     summaries[f"{seed}/{method}"] = pieces.done[name]["result"]
                     continue
-                jobs.append((method, seed, str(_run_dir(out, seed, method)),
-                             str(seed_policies(out, seed)), episodes, validation_episodes,
-                             command))
-        for job, result in run_on(backend, train_job, jobs, workers, ray_address):
-            if isinstance(result, BaseException):
-                raise result
-            method, seed = job[0], job[1]
-            pieces.record(f"train/{seed}/{method}", {**settings, "seed": seed}, result,
-                          float(result["wall_time_s"]), label=f"train {method} (seed {seed})")
-            summaries[f"{seed}/{method}"] = result
+                jobs.append((name, {**settings, "seed": seed}, f"train {method} (seed {seed})",
+                             (method, seed, str(_run_dir(out, seed, method)),
+                              str(seed_policies(out, seed)), episodes, validation_episodes,
+                              command)))
+        for name, result in run_pieces(pieces, backend, train_job, jobs, workers,
+                                       ray_address).items():
+            summaries[name.removeprefix("train/")] = result
     return summaries
+
+
+def run_pieces(pieces: Pieces, backend: str, function, jobs: list[tuple[str, dict[str, Any],
+               str, tuple]], workers: int, ray_address: str | None) -> dict[str, Any]:
+    """Run ``function(*args)`` for every job (piece name, settings, label, args) on
+    ``backend`` and record each finished one as a piece, its wall time the result's
+    ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
+    by_args = {args: (name, settings, label) for name, settings, label, args in jobs}
+    results = {}
+    for args, result in run_on(backend, function, list(by_args), workers, ray_address):
+        if isinstance(result, BaseException):
+            raise result
+        name, settings, label = by_args[args]
+        pieces.record(name, settings, result, float(result["wall_time_s"]), label=label)
+        results[name] = result
+    return results
 
 
 def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
