@@ -37,4 +37,10 @@
       <geom name="obstacle_2_collision" class="obstacle_collision"/>
     </body>
   </worldbody>
+
+  <!-- How many contacts the hull has (0: none), read after every step: a per-arena contact
+       flag that needs no scan of MuJoCo's contact list, the same alone and in a batch. -->
+  <sensor>
+    <contact name="hull_contact" geom1="usv_collision" data="found" num="1"/>
+  </sensor>
 </mujoco>

@@ -211,7 +211,12 @@ def test_flags_are_kept_until_the_restart():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"num_envs": 0}, "num_envs must be an integer >= 1"),
+        ({"num_envs": 0}, r"num_envs must be an integer in \[1, 65536\]"),
+        ({"num_envs": 10**7}, r"num_envs must be an integer in \[1, 65536\], got 10000000"),
+        ({"num_envs": 2, "seeds": True}, "seeds must be None, an integer, or a list"),
+        ({"num_envs": 2, "seeds": {1: 0, 2: 0}}, "got dict"),
+        ({"num_envs": 2, "seeds": {1, 2}}, "got set"),
+        ({"num_envs": 2, "seeds": [True, 1]}, r"\[0, 2\*\*32\), got True"),
         ({"num_envs": 2, "seeds": [1]}, "num_envs=2"),
         ({"num_envs": 2, "seeds": [1, -1]}, r"\[0, 2\*\*32\)"),
         ({"num_envs": 1, "task_kwargs": {"random": 1}}, "valid task_kwargs for a batch"),

@@ -7,9 +7,16 @@ import numpy as np
 import pytest
 
 from usv_mujoco import VesselParams
-from usv_mujoco.vessel.coupling import VesselDynamics, set_planar_state, substep_force
+from usv_mujoco.suite.physics import make_physics
+from usv_mujoco.vessel.coupling import (
+    VesselDynamics,
+    apply_forces,
+    set_planar_state,
+    substep_force,
+)
 from usv_mujoco.vessel.hydrodynamics import step_body_velocity
 from usv_mujoco.vessel.model import build_model
+from usv_mujoco.vessel.thrusters import midpoint_forces
 
 
 @pytest.mark.parametrize("preset", ["paper", "otter"])
@@ -51,7 +58,7 @@ def test_one_mj_step_lands_on_the_hydrodynamic_step():
     law, dt = dynamics.thrusters, float(model.opt.timestep)
     half = law.half_decay(dt)
     act, ctrl = data.act.tolist(), data.ctrl.tolist()
-    surge, moment = law.midpoint_forces(act[0], act[1], ctrl[0], ctrl[1], half)
+    surge, moment = midpoint_forces(law.record[0], act[0], act[1], ctrl[0], ctrl[1], half)
     # Right after the state was set, the midpoint estimate is the velocity itself.
     expected = step_body_velocity(dynamics.coefficients, u, v, r, 0.7, (surge, 0.0, moment),
                                   (0.2, -0.1), dt, midpoint=(u, v, r))
@@ -64,24 +71,36 @@ def test_one_mj_step_lands_on_the_hydrodynamic_step():
     np.testing.assert_allclose(data.act, lagged)
 
 
-def test_batched_force_equals_the_single_vessel_force():
+def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
     params = VesselParams.preset("otter")
-    model = build_model(params)
-    dynamics = VesselDynamics(model, mujoco.MjData(model), params)
+    physics = make_physics(params, envs=6)
+    data, index = physics.data.ptr, physics.index
     rng = np.random.default_rng(2)
-    n = 16
-    state = rng.normal(size=(4, n))
-    act = rng.uniform(-90, 90, size=(2, n))
-    ctrl = rng.uniform(-120, 120, size=(2, n))
-    current = (rng.normal(scale=0.2, size=n), rng.normal(scale=0.2, size=n))
-    history = (rng.integers(0, 2, size=n).astype(float), *rng.normal(size=(3, n)))
-    args = (dynamics.coefficients, dynamics.thrusters, dynamics.thrusters.half_decay(0.04))
-    batch, _ = substep_force(*args, *state, *act, *ctrl, current, 0.04, history, xp=np)
-    for i in range(n):
-        single, _ = substep_force(*args, *state[:, i], *act[:, i], *ctrl[:, i],
-                                  (current[0][i], current[1][i]), 0.04,
-                                  tuple(h[i] for h in history))
-        assert single == pytest.approx(tuple(b[i] for b in batch), rel=1e-12, abs=1e-12)
+    data.qpos[:] = rng.normal(size=data.qpos.shape)
+    data.qvel[:] = rng.normal(size=data.qvel.shape)
+    data.act[:] = rng.uniform(-90, 90, size=data.act.shape)
+    data.ctrl[:] = rng.uniform(-120, 120, size=data.ctrl.shape)
+    data.userdata[:] = rng.normal(size=data.userdata.shape)
+    data.userdata[index.history[:, 0]] = rng.integers(0, 2, size=6)
+    currents = rng.normal(scale=0.2, size=(6, 2))
+    active = np.array([True, True, False, True, True, True])
+    history = data.userdata.copy()
+    hull = physics.kernel_arguments()[2]
+    law = physics.kernel_arguments()[3]
+    dt = float(physics.model.ptr.opt.timestep)
+    apply_forces(hull, law, dt, index.slots()["vessel"], data.qpos, data.qvel, data.act,
+                 data.ctrl, data.qfrc_applied, data.userdata, currents, active)
+    half = math.exp(-0.5 * dt / law["time_constant"])
+    for i in range(6):
+        q, v, a, h = index.qpos[i], index.dof[i], index.actuators[i], index.history[i]
+        if not active[i]:
+            assert data.qfrc_applied[v].tolist() == [0.0] * 3
+            np.testing.assert_array_equal(data.userdata[h], history[h])
+            continue
+        *alone, u, v_, r = substep_force(hull, law, dt, half, data.qpos[q[2]], *data.qvel[v],
+                                         *data.act[a], *data.ctrl[a], *currents[i], *history[h])
+        assert data.qfrc_applied[v].tolist() == alone
+        assert data.userdata[h].tolist() == [1.0, u, v_, r]
 
 
 def test_history_is_part_of_mjdata_and_reset_with_it():

@@ -139,8 +139,14 @@ def test_importing_registers_without_scipy_torch_or_the_simulator():
     assert fresh_python(code) == "[] True"
 
 
-def test_making_and_stepping_every_task_imports_no_scipy_or_torch():
-    code = ("import sys, gymnasium, usv_mujoco.gym\n"
+def test_making_and_stepping_every_task_needs_no_scipy_or_torch():
+    code = ("import sys\n"
+            "class Refuse:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name.split('.')[0] in ('scipy', 'filterpy'):\n"
+            "            raise ImportError(f'no {name} here')\n"
+            "sys.meta_path.insert(0, Refuse())\n"
+            "import gymnasium, usv_mujoco.gym\n"
             "for env_id in usv_mujoco.gym.ENV_IDS:\n"
             "    env = gymnasium.make(env_id)\n"
             "    env.reset(seed=0)\n"

@@ -29,11 +29,11 @@ def direct_crossflow(params, v_r, r):
 
 def test_crossflow_closed_form_equals_the_strip_sum():
     rng = np.random.default_rng(0)
-    k = HydroCoefficients.from_params(OTTER).crossflow
+    hull = HydroCoefficients.from_params(OTTER).hull
     cases = [(0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.0, 0.4), (0.0, -0.4), (1.0, 1.0),
              (-1.0, -0.01), (0.2, -0.0), *rng.normal(scale=(0.8, 0.5), size=(500, 2))]
     for v, r in cases:
-        d22, d23, d33 = crossflow_damping(k, v, r)
+        d22, d23, d33 = crossflow_damping(hull, v, r)
         y, n = direct_crossflow(OTTER, v, r)
         assert d22 * v + d23 * r == pytest.approx(-y, rel=1e-12, abs=1e-12)
         assert d23 * v + d33 * r == pytest.approx(-n, rel=1e-12, abs=1e-12)
@@ -46,20 +46,20 @@ def test_undamped_step_conserves_energy_exactly_for_any_dt(preset):
     coeffs = HydroCoefficients.from_params(params)
     for dt in (0.001, 0.05, 0.5):
         u, v, r = 1.0, -0.4, 0.7
-        e0 = kinetic_energy(coeffs, u, v, r)
+        e0 = kinetic_energy(coeffs.hull, u, v, r)
         for _ in range(200):
             u, v, r = step_body_velocity(coeffs, u, v, r, 0.0, (0, 0, 0), None, dt)
-        assert kinetic_energy(coeffs, u, v, r) == pytest.approx(e0, rel=1e-12)
+        assert kinetic_energy(coeffs.hull, u, v, r) == pytest.approx(e0, rel=1e-12)
 
 
 def test_damped_step_dissipates_with_the_crossflow_drag():
     coeffs = HydroCoefficients.from_params(OTTER)
     u, v, r = 1.0, 0.5, -0.5
-    energy = kinetic_energy(coeffs, u, v, r)
+    energy = kinetic_energy(coeffs.hull, u, v, r)
     for dt in (0.01, 0.5):
         for _ in range(100):
             u, v, r = step_body_velocity(coeffs, u, v, r, 0.0, (0, 0, 0), None, dt)
-            new = kinetic_energy(coeffs, u, v, r)
+            new = kinetic_energy(coeffs.hull, u, v, r)
             assert new <= energy
             energy = new
 
@@ -100,20 +100,3 @@ def test_zero_current_is_still_water_bit_for_bit():
     still = step_body_velocity(coeffs, *state, (100.0, 0.0, 20.0), None, 0.01)
     zero = step_body_velocity(coeffs, *state, (100.0, 0.0, 20.0), (0.0, 0.0), 0.01)
     assert still == zero
-
-
-def test_a_batch_gives_the_single_results():
-    """One implementation: numpy arrays of N vessels and N float calls agree to round-off
-    (numpy's and libm's cos may differ in the last bit)."""
-    rng = np.random.default_rng(1)
-    coeffs = HydroCoefficients.from_params(OTTER)
-    n = 64
-    u, v, r, psi = rng.normal(size=(4, n))
-    tau = (rng.normal(scale=100, size=n), np.zeros(n), rng.normal(scale=30, size=n))
-    current = (rng.normal(scale=0.3, size=n), rng.normal(scale=0.3, size=n))
-    batch = step_body_velocity(coeffs, u, v, r, psi, tau, current, 0.04, xp=np)
-    for i in range(n):
-        single = step_body_velocity(coeffs, u[i], v[i], r[i], psi[i],
-                                    (tau[0][i], 0.0, tau[2][i]),
-                                    (current[0][i], current[1][i]), 0.04)
-        assert single == pytest.approx(tuple(b[i] for b in batch), rel=1e-13, abs=1e-15)

@@ -10,9 +10,20 @@ from dm_env import test_utils
 
 from usv_mujoco import VesselParams, suite
 from usv_mujoco.suite import scene
+from usv_mujoco.suite.core import goal_distance
 from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
 
 TASKS = [task for _, task in suite.ALL_TASKS]
+
+
+def place(physics, x: float, y: float, psi: float) -> None:
+    """Put the vessel at rest at (x, y, psi)."""
+    physics.place_vessels([0], np.array([x]), np.array([y]), np.array([psi]))
+
+
+def to_goal(physics) -> float:
+    """Distance from the vessel's centre to the goal rectangle (0 inside it), m."""
+    return float(goal_distance(physics.usv_position()[None], physics.goal_position()[None])[0])
 
 
 def load(task, seed=0, **kwargs):
@@ -165,7 +176,7 @@ def test_actions_steer_the_courses():
     for action, course in enumerate(scene.ACTION_COURSES_RAD):
         env = load("goal_approaching", seed=0)
         env.reset()
-        env.physics.set_usv_pose(0.0, -4.0, math.pi / 2)
+        place(env.physics, 0.0, -4.0, math.pi / 2)
         start = env.physics.usv_position()
         for _ in range(30):  # 6 s: turn, then run straight
             assert not env.step(action).last()
@@ -234,7 +245,7 @@ def test_collision_terminates_in_training_and_is_recorded_otherwise():
         env = load("obstacle_avoidance", seed=0, terminate_on_collision=terminate)
         env.reset()
         obstacle = env.physics.obstacle_positions()[0]
-        env.physics.set_usv_pose(obstacle[0], obstacle[1] - 1.2, math.pi / 2)
+        place(env.physics, obstacle[0], obstacle[1] - 1.2, math.pi / 2)
         ts = env.step(2)
         for _ in range(10):
             if ts.last() or env.task.flags.collided:
@@ -249,7 +260,7 @@ def test_reaching_the_goal_ends_with_the_bonus():
     env = load("goal_approaching", seed=0)
     env.reset()
     goal = env.physics.goal_position()
-    env.physics.set_usv_pose(goal[0], goal[1] - 2.0, math.pi / 2)
+    place(env.physics, goal[0], goal[1] - 2.0, math.pi / 2)
     for _ in range(30):
         ts = env.step(2)
         if ts.last():
@@ -261,9 +272,9 @@ def test_reaching_the_goal_ends_with_the_bonus():
 def test_progress_reward_follows_equation_7():
     env = load("goal_approaching", seed=4)
     env.reset()
-    before = env.physics.usv_to_goal()
+    before = to_goal(env.physics)
     ts = env.step(2)
-    after = env.physics.usv_to_goal()
+    after = to_goal(env.physics)
     assert ts.reward == pytest.approx(0.2 * (before - after) - 0.005)
 
 
@@ -291,9 +302,9 @@ def test_progress_rewards_follow_equations_6_and_8():
     assert ts.reward == pytest.approx(0.3 * (oa.physics.usv_position()[1] - y0) - 0.015)
     pp = load("path_planning", seed=4)
     pp.reset()
-    d0 = pp.physics.usv_to_goal()
+    d0 = to_goal(pp.physics)
     ts = pp.step(2)
-    assert ts.reward == pytest.approx(0.5 * (d0 - pp.physics.usv_to_goal()) - 0.005)
+    assert ts.reward == pytest.approx(0.5 * (d0 - to_goal(pp.physics)) - 0.005)
 
 
 def _place(env, gap):
@@ -301,30 +312,31 @@ def _place(env, gap):
     env.reset()
     physics = env.physics
     obstacles = np.array([[0.0, 0.0], [8.0, 8.0], [-8.0, 8.0]])
-    env.task.traffic.positions[0] = obstacles  # the traffic holds where obstacles truly are
+    traffic = env.task.traffic  # it holds where obstacles truly are; they hold position
+    traffic.positions[0] = traffic.ends[0] = obstacles
     physics.place_obstacles([0], obstacles[None])
-    physics.set_usv_pose(0.0, -gap, math.pi / 2)
+    place(physics, 0.0, -gap, math.pi / 2)
 
 
 @pytest.mark.parametrize(("task", "penalty"), [("path_planning", -1.5),
                                                 ("obstacle_avoidance", -2.0)])
 def test_collision_and_near_miss_penalties(task, penalty):
     env = load(task, seed=0, terminate_on_collision=False)
-    _place(env, 1.02)
-    env.task.after_step(env.physics)
+    _place(env, 1.03)
+    env.step(0)  # east, from rest heading north: the vessel turns nearly on the spot
     assert env.task.reward_terms == {"near_miss": -0.5}
     _place(env, 0.98)
-    env.task.after_step(env.physics)
+    env.step(0)
     assert env.task.reward_terms == {"collision": penalty}
     assert env.task.flags.collided
-    env.task.after_step(env.physics)  # still touching: penalised once, when contact begins
+    env.step(0)  # touching again or still: penalised once, when contact begins
     assert "collision" not in env.task.reward_terms
 
 
 def test_leaving_the_arena_ends_the_episode_as_a_collision():
     env = load("goal_approaching", seed=0)
     env.reset()
-    env.physics.set_usv_pose(9.95, 0.0, 0.0)
+    place(env.physics, 9.95, 0.0, 0.0)
     for _ in range(5):
         ts = env.step(0)
         if ts.last():

@@ -5,9 +5,21 @@ Layers, top down (imports only point down; `lint-imports` checks it): ``cli``, `
 "Where things are" section says which file to open for each kind of change.
 """
 
+from typing import Any
+
 from usv_mujoco.vessel.params import VesselParams, replace
-from usv_mujoco.vessel.simulate import Trajectory, simulate
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    """`simulate` and `Trajectory` on first use: importing the package (and the Gymnasium ids of
+    `usv_mujoco.gym`) then loads neither MuJoCo nor the compiled kernels."""
+    if name in ("simulate", "Trajectory"):
+        from usv_mujoco.vessel import simulate as module
+
+        return getattr(module, name)
+    raise AttributeError(f"module 'usv_mujoco' has no attribute {name!r}")
+
 
 __all__ = ["Trajectory", "VesselParams", "__version__", "replace", "simulate"]

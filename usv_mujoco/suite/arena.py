@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from usv_mujoco.suite import scene
+from usv_mujoco.vessel.coupling import SLOT
 from usv_mujoco.vessel.model import (
     COLLISION_GEOM,
     HISTORY_SIZE,
@@ -36,6 +37,13 @@ OBSTACLE_BODIES = ("obstacle_0", "obstacle_1", "obstacle_2")
 """Mocap bodies of the three obstacles, in order."""
 GOAL_BODY = "goal"
 """Mocap body of the goal rectangle."""
+CONTACT_SENSOR = "hull_contact"
+"""The sensor that counts the hull's contacts."""
+
+ARENA_SLOT = np.dtype([("vessel", SLOT), ("obstacle_mocap", "i8", len(OBSTACLE_BODIES)),
+                       ("goal_mocap", "i8"), ("contact_sensor", "i8")])
+"""Where one environment's numbers sit in MjData, for the kernels: its vessel's `SLOT`, the
+mocap ids of its obstacles and goal, and the sensordata address of its contact count."""
 
 
 def _arena_spec(vessel: VesselParams, obstacles_collide: bool, visuals: bool) -> mujoco.MjSpec:
@@ -122,6 +130,8 @@ class ArenaIndices:
     """The environment (ngeom,) each geom belongs to (-1: none)."""
     hull_body: np.ndarray
     """Body id (E,) of each vessel's hull."""
+    contact_sensor: np.ndarray
+    """sensordata address (E,) of each hull's contact count."""
 
     @classmethod
     def of(cls, model: mujoco.MjModel, envs: int | None = None) -> ArenaIndices:
@@ -148,17 +158,22 @@ class ArenaIndices:
             goal_mocap=model.body_mocapid[ids(model.body, (GOAL_BODY,))[:, 0]],
             geom_env=geom_env,
             hull_body=bodies[:, 0],
+            contact_sensor=np.array([model.sensor_adr[model.sensor(
+                f"{_prefix(e, prefixed)}{CONTACT_SENSOR}").id] for e in range(envs)]),
         )
+
+    def slots(self) -> np.ndarray:
+        """The `ARENA_SLOT` records (E,) of the environments."""
+        slots = np.zeros(self.envs, ARENA_SLOT)
+        vessel = slots["vessel"]
+        vessel["qpos"], vessel["dof"], vessel["actuator"] = self.qpos, self.dof, self.actuators
+        vessel["history"] = self.history[:, 0]
+        slots["vessel"] = vessel
+        slots["obstacle_mocap"], slots["goal_mocap"] = self.obstacle_mocap, self.goal_mocap
+        slots["contact_sensor"] = self.contact_sensor
+        return slots
 
     @property
     def envs(self) -> int:
         """Number of environments."""
         return len(self.qpos)
-
-    def mocap_view(self, mocap_array: np.ndarray) -> np.ndarray:
-        """``mocap_array`` (nmocap, k) of MjData as a view (E, 4, k): goal, then obstacles."""
-        order = np.concatenate([self.goal_mocap[:, None], self.obstacle_mocap], axis=1)
-        if not np.array_equal(order.ravel(), np.arange(order.size)):
-            raise ValueError("the model's mocap bodies are not laid out goal, obstacles per "
-                             "environment")
-        return mocap_array.reshape(self.envs, 4, -1)

@@ -10,15 +10,15 @@ reads ``FIRST`` with the new episode's first observation, and its action is igno
 single environment's ``FIRST`` has ``reward=None`` and ``discount=None``, the batch's arrays
 hold 0.0 and 1.0.
 
-Equivalence: environment i of a batch seeded ``seeds[i] = s`` gives, action for action and
-across episode ends, the observations, rewards and discounts of ``suite.load("usv", task,
-task_kwargs={"random": s})``: tested to 1e-9, and in fact the same bits, whatever the batch
-size or slot, except about 1e-15 in a current, where numpy's and libm's trigonometry can
-differ in the last bit (the single environment steps its vessel in plain floats; see
-`usv_mujoco.suite.arena` for what keeps MuJoCo's side exact). Episode-ending rules, the 60 s
-limit (discount 1 at the limit, as dm_control) and all randomness are per environment: each
-draws from its own ``numpy.random.RandomState``, ``random[i]``, in a single environment's
-order, so reseeding ``random[i]`` before an episode starts chooses that episode's scene.
+One implementation: the single environment (`usv_mujoco.suite.environment.USVEnvironment`) is
+a `BatchEnvironment` of one over its own arena, so environment i of a batch seeded ``seeds[i] =
+s`` gives, action for action and across episode ends, the observations, rewards and discounts of
+``suite.load("usv", task, task_kwargs={"random": s})``: the same compiled code on the same
+numbers, whatever the batch size or slot (see `usv_mujoco.suite.arena` for what keeps MuJoCo's
+side exact). Episode-ending rules, the 60 s limit (discount 1 at the limit, as dm_control) and
+all randomness are per environment: each draws from its own ``numpy.random.RandomState``,
+``random[i]``, in a single environment's order, so reseeding ``random[i]`` before an episode
+starts chooses that episode's scene.
 
 ``step(actions, env_ids)`` steps only the environments ``env_ids`` (EnvPool's convention):
 the others stay exactly as they are, and the returned arrays are those of ``env_ids``.
@@ -36,46 +36,55 @@ from collections.abc import Sequence
 import dm_env
 import numpy as np
 
-from usv_mujoco.suite import copying, scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.physics import BatchPhysics
-from usv_mujoco.suite.task import COURSES, action_spec
+from usv_mujoco.suite.physics import ArenaPhysics
+from usv_mujoco.suite.task import action_spec, check_courses
 
 _FIRST, _MID, _LAST = (int(t) for t in (dm_env.StepType.FIRST, dm_env.StepType.MID,
                                         dm_env.StepType.LAST))
 
 
 def check_seeds(seeds, num_envs: int) -> list[int | None]:
-    """Per-environment seeds: ``seeds`` (N integers), an integer s (s, s + 1, ...) or None."""
-    if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
-        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    """Per-environment seeds: ``seeds`` (a list, tuple or array of N integers), an integer s
+    (s, s + 1, ...) or None; ValueError naming what is accepted."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or not (
+            1 <= num_envs <= MAX_ENVS):
+        raise ValueError(f"num_envs must be an integer in [1, {MAX_ENVS}], got {num_envs!r}")
     if seeds is None:
         return [None] * num_envs
     if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
         seeds = [int(seeds) + i for i in range(num_envs)]
+    if not isinstance(seeds, list | tuple | np.ndarray):
+        raise ValueError(f"seeds must be None, an integer, or a list, tuple or array of "
+                         f"num_envs={num_envs} integers, got {type(seeds).__name__}")
     seeds = list(seeds)
     if len(seeds) != num_envs:
         raise ValueError(f"seeds must hold num_envs={num_envs} integers, got {len(seeds)}")
     for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not (
+        if isinstance(seed, bool | np.bool_) or not isinstance(seed, numbers.Integral) or not (
                 0 <= seed < 2**32):
             raise ValueError(f"every seed must be an integer in [0, 2**32), got {seed!r}")
     return [int(seed) for seed in seeds]
 
 
+MAX_ENVS = 65536
+"""The most environments one batch holds (one MuJoCo model of 65,536 arenas is about 1 GB)."""
+
+
 class BatchEnvironment:
     """N environments of one task in one MuJoCo model, stepped with one call."""
 
-    def __init__(self, core: SceneCore, physics: BatchPhysics, seeds: Sequence[int | None], *,
-                 action_mode: str, time_limit_s: float, control_timestep_s: float) -> None:
+    def __init__(self, core: SceneCore, physics: ArenaPhysics,
+                 random: Sequence[np.random.RandomState], *, action_mode: str,
+                 time_limit_s: float, control_timestep_s: float) -> None:
         self.core, self.physics = core, physics
         self.num_envs = core.envs
-        self.random = tuple(np.random.RandomState(seed) for seed in seeds)
+        self.random = tuple(random)
         """Each environment's random state: the scenes it draws, its sensor noise."""
         self.action_mode = action_mode
-        physics_timestep = float(physics.model.opt.timestep)
+        physics_timestep = float(physics.model.ptr.opt.timestep)
         self.n_sub_steps = int(round(control_timestep_s / physics_timestep))
         if abs(self.n_sub_steps * physics_timestep - control_timestep_s) > 1e-9:
             raise ValueError(f"control timestep {control_timestep_s} s is not a multiple of the "
@@ -133,11 +142,6 @@ class BatchEnvironment:
     def close(self) -> None:
         """Nothing to release: the model lives in this process."""
 
-    def __getstate__(self) -> bytes:
-        return copying.dumps(self.__dict__)
-
-    def __setstate__(self, state: bytes) -> None:
-        self.__dict__.update(copying.loads(state))
 
     # -- per-environment records ---------------------------------------------------------------
     def flags(self, env: int) -> EpisodeFlags:
@@ -157,13 +161,9 @@ class BatchEnvironment:
     def _advance(self, envs: np.ndarray, courses: np.ndarray) -> None:
         active = np.zeros(self.num_envs, dtype=bool)
         active[envs] = True
-        every = None if active.all() else active
         all_courses = np.array(self.core.courses)
         all_courses[envs] = courses
-        self.core.before_step(all_courses, self.physics, every)
-        self.physics.active = every
-        self.physics.step(self.n_sub_steps)
-        self.core.after_step(self.physics, self.random, every)
+        self.core.step(all_courses, self.physics, self.n_sub_steps, self.random, active)
 
     def _observation(self, ids: np.ndarray) -> collections.OrderedDict:
         everything = self.core.observation()
@@ -183,23 +183,4 @@ class BatchEnvironment:
         return ids.astype(np.int64)
 
     def _courses(self, actions, n: int) -> np.ndarray:
-        """The commanded courses (rad) of ``actions``; ValueError naming what is accepted."""
-        values = np.asarray(actions)
-        if values.shape != (n,):
-            raise ValueError(f"actions must be an array of shape ({n},), got shape "
-                             f"{values.shape}")
-        if self.action_mode == "course":
-            if not np.issubdtype(values.dtype, np.number) or np.iscomplexobj(values) or not (
-                    np.isfinite(values).all() and (np.abs(values) <= math.pi).all()):
-                raise ValueError(f"course actions must be finite angles in [-pi, pi] rad, got "
-                                 f"{values.tolist()}")
-            return values.astype(np.float64)
-        count = len(scene.ACTION_COURSES_RAD)
-        if not np.issubdtype(values.dtype, np.integer):
-            raise ValueError(f"actions must be integers in [0, {count}) (course indices), got "
-                             f"dtype {values.dtype}: {values.tolist()}")
-        bad = (values < 0) | (values >= count)
-        if bad.any():
-            raise ValueError(f"actions {values[bad].tolist()} out of range; valid actions: "
-                             f"0..{count - 1}")
-        return COURSES[values]
+        return check_courses(actions, self.action_mode, n)

@@ -1,20 +1,11 @@
-"""`SceneCore`: the task logic of one scene for E environments at once, in numpy arrays.
+"""`SceneCore`: the task logic of one scene for E environments, stepped by one compiled kernel.
 
-One implementation for the single environment (E = 1, the dm_control `USVTask`) and for a
-batch (`BatchEnvironment`): the scene draws, the autopilot, the obstacle traffic, sensing,
-the episode's flags, rewards and observations are computed for every environment together,
-and environment i's numbers do not depend on the others. Each environment draws from its own
-``numpy.random.RandomState``, in the same order as a single environment would.
-
-The physics is the caller's (`usv_mujoco.suite.physics`): an object with
-
-- ``vessel_state() -> (x, y, psi, u, v, r)``, arrays (E,), body origin, body frame;
-- ``place_vessels(envs, x, y, psi)``: at rest, thrusters off;
-- ``command_thrust(port, starboard)``: arrays (E,) (N);
-- ``set_currents(envs, currents)``, ``place_goals(envs, centres)``,
-  ``place_obstacles(envs, positions)``;
-- ``obstacle_velocities`` (E, 3, 2), which it glides the obstacles at during the next step,
-  and ``contact_in_last_step`` (E,), whether MuJoCo saw a hull-obstacle contact in it.
+One implementation for the single environment (E = 1) and a batch: the scene draws (Python,
+from each environment's ``numpy.random.RandomState`` in a single environment's order), and one
+call of the compiled `control_step` per control step, which for every active environment runs
+the autopilot, the obstacle traffic, the physics substeps (`usv_mujoco.suite.physics`),
+sensing, the episode's flags and the reward. Environment i's numbers do not depend on the
+others. Each environment's state is one record of `ENV` in `SceneCore.state`.
 
 Masks: ``active`` (E,) marks the environments that step; the others (just reset, or left out
 of the step) stay exactly as they are: no noise drawn, autopilot and tracks kept.
@@ -26,15 +17,18 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.observations import assemble
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.scenes import PASS_OBSTACLES, SceneSpec
-from usv_mujoco.vessel.autopilot import Autopilot
+from usv_mujoco.suite.physics import ArenaPhysics, raise_unstable, substeps
+from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.vessel.autopilot import command, pilot_record
 from usv_mujoco.vessel.params import VesselParams
-from usv_mujoco.world.sensing import ObstacleSensor
-from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig
+from usv_mujoco.vessel.thrusters import state_command
+from usv_mujoco.world.sensing import ObstacleSensor, sense
+from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig, move_crowd
 
 TRAFFIC = TrafficConfig(
     radius_m=scene.OBSTACLE_RADIUS_M,
@@ -51,9 +45,41 @@ TRAFFIC = TrafficConfig(
 TERMS = ("collision", "success", "near_miss", "progress")
 """The reward's cases, in the order they take precedence."""
 N_OBSTACLES = len(scene.OBSTACLE_START_CENTRES_M)
-_FLAG_ARRAYS = {"collided": bool, "left_arena": bool, "goal_reached": bool,
-                "obstacles_passed": bool, "path_length_m": float, "steps": np.int64,
-                "time_s": float, "time_to_goal_s": float, "min_clearance_m": float}
+FLAGS = ("collided", "left_arena", "goal_reached", "obstacles_passed", "path_length_m",
+         "steps", "time_s", "time_to_goal_s", "min_clearance_m")
+"""The `EpisodeFlags` fields an `ENV` record holds."""
+
+ENV = np.dtype([
+    ("course", "f8"), ("pilot", "f8", 2), ("heading", "f8"), ("body_velocity", "f8", 3),
+    ("own_history", "f8", (3, 2)), ("obstacle_history", "f8", (N_OBSTACLES, 3, 2)),
+    ("goal", "f8", 2),
+    ("collided", "b1"), ("left_arena", "b1"), ("goal_reached", "b1"),
+    ("obstacles_passed", "b1"), ("path_length_m", "f8"), ("steps", "i8"), ("time_s", "f8"),
+    ("time_to_goal_s", "f8"), ("min_clearance_m", "f8"),
+    ("terms", "f8", len(TERMS)), ("case", "i8"), ("reward", "f8"),
+    ("terminal", "b1"), ("previous_y", "f8"), ("previous_goal_distance", "f8"),
+    ("in_contact", "b1"),
+])
+"""One environment's scene state: the course commanded at the last step (rad), the autopilot's
+memory, heading (rad) and body velocity (u, v, r) after it, own (x, y) at t-2, t-1, t, sensed
+obstacle (x, y) at t-2, t-1, t, the goal centre (m), the episode's `EpisodeFlags` fields, the
+last step's reward by case (`TERMS`) and the case that applied (-1: none yet), the reward,
+whether the step ended the episode, and what the next step's progress and contact are measured
+from."""
+
+SCENE = np.dtype([
+    ("has_obstacles", "b1"), ("has_goal", "b1"), ("pass_obstacles", "b1"),
+    ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
+    ("step_cost", "f8"), ("contact_distance", "f8"), ("reach_distance", "f8"),
+    ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("goal_half_x", "f8"),
+    ("goal_half_y", "f8"), ("control_timestep", "f8"), ("cruise_speed", "f8"),
+    ("terminate_on_collision", "b1"),
+])
+"""A scene for the kernels: its `SceneSpec` (whether it has obstacles and a goal, whether its
+objective is passing the obstacles, its rewards), the centre distances of a contact (hull plus
+obstacle radius) and of reaching the goal (the hull radius), the near-miss margin, the arena's
+and the goal's half sizes (m), the control step (s), the cruise speed (m/s), and whether a
+collision ends the episode."""
 
 
 def goal_distance(own: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -62,20 +88,144 @@ def goal_distance(own: np.ndarray, goals: np.ndarray) -> np.ndarray:
     return np.hypot(np.maximum(gap[:, 0], 0.0), np.maximum(gap[:, 1], 0.0))
 
 
-def _put(target: np.ndarray, values, active: np.ndarray | None) -> None:
-    """``target[...] = values`` in the ``active`` (E,) environments (all: None)."""
-    if active is None:
-        target[...] = values
+@njit(cache=True)
+def _goal_distance(sc, x: float, y: float, goal) -> float:
+    gap_x = abs(x - goal[0]) - sc.goal_half_x
+    gap_y = abs(y - goal[1]) - sc.goal_half_y
+    return math.hypot(max(gap_x, 0.0), max(gap_y, 0.0))
+
+
+@njit(cache=True)
+def _vessel_state(slot, qpos, qvel) -> tuple[float, float, float, float, float, float]:
+    """(x, y, psi, u, v, r) of one vessel: its body origin's pose and body velocity."""
+    psi = qpos[slot.qpos[2]]
+    xd, yd, r = qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]
+    c, s = math.cos(psi), math.sin(psi)
+    return qpos[slot.qpos[0]], qpos[slot.qpos[1]], psi, c * xd + s * yd, c * yd - s * xd, r
+
+
+@njit(cache=True)
+def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
+           highest_obstacle: float) -> None:
+    """The step's reward by case (the first case that applies) and whether it ends."""
+    touching = sc.has_obstacles and (nearest <= sc.contact_distance or contact)
+    new_contact = touching and not env.in_contact
+    env.in_contact = touching
+    left = abs(x) > sc.arena_half_size or abs(y) > sc.arena_half_size
+    collision = left or new_contact
+    terminal = left or (new_contact and sc.terminate_on_collision)
+    env.left_arena = env.left_arena or left
+    env.collided = env.collided or collision
+    distance = _goal_distance(sc, x, y, env.goal)
+    if sc.has_goal and not env.goal_reached and distance <= sc.reach_distance:
+        env.goal_reached = True
+        env.time_to_goal_s = env.time_s
+    if sc.has_obstacles and not (env.obstacles_passed or env.collided):
+        if y > highest_obstacle:
+            env.obstacles_passed = True
+    objective = env.obstacles_passed if sc.pass_obstacles else env.goal_reached
+    success = objective and not collision
+    near_miss = (sc.contact_distance < nearest < sc.contact_distance + sc.near_miss_margin
+                 and not (collision or success))
+    if sc.pass_obstacles:
+        gain = sc.progress_gain * (y - env.previous_y) - sc.step_cost
     else:
-        np.copyto(target, values, where=active.reshape(-1, *([1] * (target.ndim - 1))))
+        gain = sc.progress_gain * (env.previous_goal_distance - distance) - sc.step_cost
+    if collision:
+        case, reward = 0, sc.collision
+    elif success:
+        case, reward = 1, sc.success
+    elif near_miss:
+        case, reward = 2, sc.near_miss
+    else:
+        case, reward = 3, gain
+    for k in range(len(env.terms)):
+        env.terms[k] = 0.0
+    env.terms[case] = reward
+    env.case = case
+    env.reward = reward
+    env.terminal = terminal or success
+    env.previous_y = y
+    env.previous_goal_distance = distance
 
 
-def _shift_in(history: np.ndarray, latest: np.ndarray, axis: int,
-              active: np.ndarray | None) -> None:
-    """Drop the oldest entry of ``history`` along ``axis`` and append ``latest`` there."""
-    shifted = np.concatenate([history.take(range(1, history.shape[axis]), axis=axis),
-                              np.expand_dims(latest, axis)], axis=axis)
-    _put(history, shifted, active)
+@njit(cache=True)
+def _after_physics(sc, tracker, env, slot, qpos, qvel, contact: bool, positions, tracks,
+                   noise) -> None:
+    """One environment's flags, observations and reward after the physics step."""
+    x, y, psi, u, v, r = _vessel_state(slot, qpos, qvel)
+    history = env.own_history
+    env.path_length_m += math.hypot(x - history[2, 0], y - history[2, 1])
+    env.steps += 1
+    env.time_s = env.steps * sc.control_timestep
+    for k in range(2):
+        history[k, 0], history[k, 1] = history[k + 1, 0], history[k + 1, 1]
+    history[2, 0], history[2, 1] = x, y
+    env.heading = psi
+    env.body_velocity[0], env.body_velocity[1], env.body_velocity[2] = u, v, r
+    nearest, highest = math.inf, -math.inf
+    if sc.has_obstacles:
+        observed = np.empty((len(positions), 2))
+        sense(tracker, tracks, positions, noise, observed)
+        seen = env.obstacle_history
+        for k in range(len(positions)):
+            for t in range(2):
+                seen[k, t, 0], seen[k, t, 1] = seen[k, t + 1, 0], seen[k, t + 1, 1]
+            seen[k, 2, 0], seen[k, 2, 1] = observed[k, 0], observed[k, 1]
+            nearest = min(nearest, math.hypot(positions[k, 0] - x, positions[k, 1] - y))
+            highest = max(highest, positions[k, 1])
+        env.min_clearance_m = min(env.min_clearance_m, nearest - sc.contact_distance)
+    _score(sc, env, x, y, nearest, contact, highest)
+
+
+@njit(cache=True)
+def control_step(sc, pilot, traffic, tracker, model_address, data_address, hull, thrusters,
+                 dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata, warmstart,
+                 mocap_pos, sensordata, warnings, bad, currents, obstacle_velocities, contacts,
+                 nstep, env, positions, velocities, ends, paths, lengths, progress, tracks,
+                 noise, courses, active) -> int:
+    """One control step of the ``active`` environments: each one's course (rad) to the
+    autopilot and its obstacles' traffic, ``nstep`` physics substeps, then sensing, flags and
+    rewards. Returns `substeps`' status (-2: the physics stayed valid)."""
+    for i in range(len(env)):
+        if not active[i]:
+            continue
+        vessel, record = vessels[i], env[i]
+        x, y, psi, u, v, r = _vessel_state(vessel, qpos, qvel)
+        port, stbd = command(pilot, record.pilot, courses[i], sc.cruise_speed, psi, u, v, r,
+                             sc.control_timestep)
+        record.course = courses[i]
+        ctrl[vessel.actuator[0]] = state_command(thrusters, port)
+        ctrl[vessel.actuator[1]] = state_command(thrusters, stbd)
+        if sc.has_obstacles:
+            move_crowd(traffic, positions[i], velocities[i], ends[i], paths[i], lengths[i],
+                       progress[i], sc.control_timestep)
+            obstacle_velocities[i] = velocities[i]
+    status = substeps(model_address, data_address, hull, thrusters, dt, slots, vessels, qpos,
+                      qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata,
+                      warnings, bad, currents, obstacle_velocities, contacts, nstep, active)
+    if status != -2:
+        return status
+    for i in range(len(env)):
+        if active[i]:
+            _after_physics(sc, tracker, env[i], vessels[i], qpos, qvel, contacts[i],
+                           positions[i], tracks[i], noise[i])
+    return status
+
+
+def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: bool
+                 ) -> np.ndarray:
+    """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
+    rewards = spec.rewards
+    record = np.zeros(1, SCENE)
+    record[0] = (spec.has_obstacles, spec.has_goal, spec.objective == "pass_obstacles",
+                 rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
+                 rewards.step_cost, vessel.hull_radius + scene.OBSTACLE_RADIUS_M,
+                 vessel.hull_radius, scene.NEAR_MISS_MARGIN_M, scene.ARENA_HALF_SIZE_M,
+                 0.5 * scene.GOAL_SIZE_M[0], 0.5 * scene.GOAL_SIZE_M[1],
+                 scene.CONTROL_TIMESTEP_S, scene.CRUISE_SPEED_M_S, terminate_on_collision)
+    record.flags.writeable = False
+    return record
 
 
 class SceneCore:
@@ -90,38 +240,53 @@ class SceneCore:
         self.terminate_on_collision = terminate_on_collision
         self.sensor = ObstacleSensor(sensor_noise_std, tracker, scene.CONTROL_TIMESTEP_S, envs,
                                      N_OBSTACLES)
-        self.autopilot = Autopilot(vessel, envs=envs)
-        self.traffic = ObstacleTraffic(TRAFFIC, envs, N_OBSTACLES) if spec.has_obstacles else None
-        self._contact_distance = vessel.hull_radius + scene.OBSTACLE_RADIUS_M
-        self.own_history = np.zeros((envs, 3, 2))
-        """Own (x, y) at t-2, t-1, t (E, 3, 2)."""
-        self.obstacle_history = np.zeros((envs, N_OBSTACLES, 3, 2))
-        """Sensed obstacle (x, y) at t-2, t-1, t (E, 3, 3, 2)."""
-        self.goals = np.zeros((envs, 2))
-        self.heading = np.zeros(envs)
-        self.body_velocity = np.zeros((envs, 3))
-        self.flags = {name: np.zeros(envs, dtype) for name, dtype in _FLAG_ARRAYS.items()}
+        self.traffic = ObstacleTraffic(TRAFFIC, envs, N_OBSTACLES)
+        self.state = np.zeros(envs, ENV)
+        """Each environment's `ENV` record."""
+        self.state["course"] = scene.USV_START_HEADING_RAD
+        self.state["case"] = -1
+        self._scene = scene_record(spec, vessel, terminate_on_collision)
+        self._pilot = pilot_record(vessel)
+
+    # -- what other layers read (views into `state`) --------------------------------------------
+    @property
+    def flags(self) -> dict[str, np.ndarray]:
         """The episodes' `EpisodeFlags` fields, arrays (E,)."""
-        self.terms = np.zeros((envs, len(TERMS)))
+        return {name: self.state[name] for name in FLAGS}
+
+    @property
+    def terms(self) -> np.ndarray:
         """Each reward case's value on the last step (E, 4), 0 where it did not apply."""
-        self.applied = np.zeros((envs, len(TERMS)), dtype=bool)
-        """Which cases applied on the last step (E, 4)."""
-        self.reward = np.zeros(envs)
-        self.terminal = np.zeros(envs, dtype=bool)
-        self.courses = np.full(envs, scene.USV_START_HEADING_RAD)
+        return self.state["terms"]
+
+    @property
+    def reward(self) -> np.ndarray:
+        """The last step's reward (E,)."""
+        return self.state["reward"]
+
+    @property
+    def terminal(self) -> np.ndarray:
+        """Whether the last step ended the episode (E,)."""
+        return self.state["terminal"]
+
+    @property
+    def courses(self) -> np.ndarray:
         """Course (rad) commanded at the last step (E,)."""
-        self._previous_y = np.zeros(envs)
-        self._previous_goal_distance = np.zeros(envs)
-        self._in_contact = np.zeros(envs, dtype=bool)
-        self._every = np.ones(envs, dtype=bool)
-        self._no_obstacle = np.full(envs, math.inf)
-        rewards = spec.rewards
-        self._constant_terms = np.tile([rewards.collision, rewards.success, rewards.near_miss,
-                                        0.0], (envs, 1))
+        return self.state["course"]
+
+    @property
+    def goals(self) -> np.ndarray:
+        """Goal centres (E, 2) (m)."""
+        return self.state["goal"]
+
+    @property
+    def own_history(self) -> np.ndarray:
+        """Own (x, y) at t-2, t-1, t (E, 3, 2)."""
+        return self.state["own_history"]
 
     # -- episodes ------------------------------------------------------------------------------
     def reset(self, envs: Sequence[int], randoms: Sequence[np.random.RandomState],
-              physics) -> None:
+              physics: ArenaPhysics) -> None:
         """Start new episodes in ``envs``, each drawn from its own random state."""
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
@@ -129,30 +294,27 @@ class SceneCore:
         physics.place_vessels(envs, x, y, np.full(len(envs), scene.USV_START_HEADING_RAD))
         physics.place_goals(envs, goals)
         physics.place_obstacles(envs, starts)
-        physics.set_currents(envs, currents)
-        if self.traffic is not None:
+        physics.currents[envs] = currents
+        physics.obstacle_velocities[envs] = 0.0
+        physics.contact_in_last_step[envs] = False
+        if self.spec.has_obstacles:
             self.traffic.reset(envs, starts, ends)
-        self.autopilot.reset(envs)
         own = np.stack([x, y], axis=1)
-        self.own_history[envs] = own[:, None]
-        seen = self.sensor.reset(envs, starts, randoms)
-        self.obstacle_history[envs] = seen[:, :, None]
-        self.goals[envs] = goals
-        self.heading[envs] = scene.USV_START_HEADING_RAD
-        self.body_velocity[envs] = 0.0
-        self._previous_y[envs] = y
-        self._previous_goal_distance[envs] = goal_distance(own, goals)
-        self._in_contact[envs] = False
-        for name, values in self.flags.items():
-            values[envs] = math.nan if name == "time_to_goal_s" else 0
+        fresh = np.zeros(len(envs), ENV)
+        fresh["course"] = fresh["heading"] = scene.USV_START_HEADING_RAD
+        fresh["own_history"] = own[:, None]
+        fresh["obstacle_history"] = self.sensor.reset(envs, starts, randoms)[:, :, None]
+        fresh["goal"] = goals
+        fresh["previous_y"] = y
+        fresh["previous_goal_distance"] = goal_distance(own, goals)
+        fresh["time_to_goal_s"] = math.nan
+        fresh["case"] = -1
         clearance = np.full(len(envs), math.inf)
         if self.spec.has_obstacles:
             nearest = np.hypot(*np.moveaxis(starts - own[:, None], -1, 0)).min(axis=1)
             clearance = nearest - self.vessel.hull_radius - scene.OBSTACLE_RADIUS_M
-        self.flags["min_clearance_m"][envs] = clearance
-        self.terms[envs], self.applied[envs] = 0.0, False
-        self.reward[envs], self.terminal[envs] = 0.0, False
-        self.courses[envs] = scene.USV_START_HEADING_RAD
+        fresh["min_clearance_m"] = clearance
+        self.state[envs] = fresh
 
     def _draw(self, random: np.random.RandomState):
         """One episode's scene, drawn in the single environment's order."""
@@ -178,111 +340,40 @@ class SceneCore:
         return x, y, goal, starts, ends, current
 
     # -- stepping ------------------------------------------------------------------------------
-    def before_step(self, courses: np.ndarray, physics, active: np.ndarray | None = None) -> None:
-        """Command the courses (E,) (rad) at cruise speed and move the obstacle traffic."""
-        _, _, psi, u, v, r = physics.vessel_state()
-        port, starboard = self.autopilot.command(courses, scene.CRUISE_SPEED_M_S, psi, (u, v, r),
-                                                 scene.CONTROL_TIMESTEP_S, active)
-        if active is not None:
-            courses = np.where(active, courses, self.courses)
-        self.courses = np.asarray(courses, dtype=float)
-        physics.command_thrust(port, starboard)
-        if self.traffic is not None:
-            velocities = self.traffic.step(scene.CONTROL_TIMESTEP_S, active)
-            if active is not None:
-                velocities = np.where(active[:, None, None], velocities, 0.0)
-            physics.obstacle_velocities = velocities.copy()
+    def step(self, courses: np.ndarray, physics: ArenaPhysics, nstep: int,
+             randoms: Sequence, active: np.ndarray) -> None:
+        """One control step of the ``active`` (E,) environments towards ``courses`` (E,) (rad):
+        autopilot, traffic, ``nstep`` physics substeps, sensing and scoring; raises
+        `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid."""
+        noise = self.sensor.draw_noise(randoms, active)
+        t = self.traffic
+        status = control_step(
+            self._scene[0], self._pilot[0], t.record[0], self.sensor.record[0],
+            *physics.kernel_arguments(), int(nstep), self.state, t.positions, t.velocities,
+            t.ends, t.paths, t.lengths, t.progress, self.sensor.tracks, noise, courses, active)
+        if status != -2:
+            raise_unstable(status)
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""
-        if self.traffic is None:
+        if not self.spec.has_obstacles:
             return np.broadcast_to(np.asarray(scene.OBSTACLE_PARKING_M), (self.envs, 3, 2))
         return self.traffic.positions
-
-    def after_step(self, physics, randoms: Sequence, active: np.ndarray | None = None) -> None:
-        """Update the episodes' flags, rewards and observations after the physics step."""
-        x, y, psi, u, v, r = physics.vessel_state()
-        own = np.stack([x, y], axis=1)
-        flags = self.flags
-        step = own - self.own_history[:, -1]
-        _put(flags["path_length_m"], flags["path_length_m"] + np.hypot(step[:, 0], step[:, 1]),
-             active)
-        flags["steps"] += 1 if active is None else active
-        np.multiply(flags["steps"], scene.CONTROL_TIMESTEP_S, out=flags["time_s"])
-        _shift_in(self.own_history, own, 1, active)
-        _put(self.heading, psi, active)
-        _put(self.body_velocity, np.stack([u, v, r], axis=1), active)
-        nearest = self._no_obstacle
-        if self.spec.has_obstacles:
-            obstacles = self.obstacle_positions()
-            _shift_in(self.obstacle_history, self.sensor.observe(obstacles, randoms, active), 2,
-                      active)
-            gap = obstacles - own[:, None]
-            nearest = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1)
-            _put(flags["min_clearance_m"],
-                 np.minimum(flags["min_clearance_m"], nearest - self._contact_distance), active)
-        self._score(physics, own, nearest, active)
-
-    def _score(self, physics, own: np.ndarray, nearest: np.ndarray,
-               active: np.ndarray | None) -> None:
-        """The step's reward by case (the first case that applies) and whether it ends."""
-        spec, rewards, flags = self.spec, self.spec.rewards, self.flags
-        mask = self._every if active is None else active
-        touching = (nearest <= self._contact_distance) | physics.contact_in_last_step
-        if not spec.has_obstacles:
-            touching[:] = False
-        new_contact = touching > self._in_contact
-        _put(self._in_contact, touching, active)
-        left = (np.abs(own) > scene.ARENA_HALF_SIZE_M).any(axis=1)
-        collision = mask & (left | new_contact)
-        terminal = left | (new_contact & self.terminate_on_collision)
-        flags["left_arena"] |= mask & left
-        flags["collided"] |= collision
-        distance = goal_distance(own, self.goals)
-        reached = (mask > flags["goal_reached"]) & (distance <= self.vessel.hull_radius)
-        if not spec.has_goal:
-            reached[:] = False
-        flags["goal_reached"] |= reached
-        np.copyto(flags["time_to_goal_s"], flags["time_s"], where=reached)
-        if spec.has_obstacles:
-            passing = mask > (flags["obstacles_passed"] | flags["collided"])
-            ahead = own[:, 1] > self.obstacle_positions()[:, :, 1].max(axis=1)
-            flags["obstacles_passed"] |= passing & ahead
-        objective = (flags["obstacles_passed"] if spec.objective == PASS_OBSTACLES
-                     else flags["goal_reached"])
-        success = objective > collision
-        near_miss = (nearest > self._contact_distance) & (
-            nearest < self._contact_distance + scene.NEAR_MISS_MARGIN_M)
-        near_miss &= ~(collision | success)
-        progress = ~(collision | success | near_miss)
-        if spec.objective == PASS_OBSTACLES:
-            gain = rewards.progress_gain * (own[:, 1] - self._previous_y) - rewards.step_cost
-        else:
-            gain = rewards.progress_gain * (self._previous_goal_distance - distance)
-            gain -= rewards.step_cost
-        applied = np.stack([collision, success, near_miss, progress], axis=1)
-        terms = self._constant_terms.copy()
-        terms[:, 3] = gain
-        terms *= applied
-        _put(self.applied, applied, active)
-        _put(self.terms, terms, active)
-        _put(self.reward, terms.sum(axis=1), active)
-        _put(self.terminal, terminal | success, active)
-        _put(self._previous_y, own[:, 1], active)
-        _put(self._previous_goal_distance, distance, active)
 
     # -- reading -------------------------------------------------------------------------------
     def observation(self) -> dict[str, np.ndarray]:
         """The scene's observation entries, each with a leading E axis, clipped to its spec."""
-        return assemble(self.spec.observations, self.own_history, self.heading,
-                        self.body_velocity, self.obstacle_history, self.goals)
+        state = self.state
+        return assemble(self.spec.observations, state["own_history"], state["heading"],
+                        state["body_velocity"], state["obstacle_history"], state["goal"])
 
     def episode_flags(self, env: int) -> EpisodeFlags:
         """Environment ``env``'s `EpisodeFlags`."""
-        values = {name: array[env].item() for name, array in self.flags.items()}
-        return EpisodeFlags(self.spec.name, **values)
+        record = self.state[env]
+        return EpisodeFlags(self.spec.name, **{name: record[name].item() for name in FLAGS})
 
     def reward_terms(self, env: int) -> dict[str, float]:
         """Environment ``env``'s last reward by the case that applied."""
-        return {name: float(self.terms[env, k]) for k, name in enumerate(TERMS)
-                if self.applied[env, k]}
+        record = self.state[env]
+        case = int(record["case"])
+        return {} if case < 0 else {TERMS[case]: float(record["terms"][case])}

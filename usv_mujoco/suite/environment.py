@@ -21,11 +21,16 @@ import collections
 import dataclasses
 import numbers
 
+import dm_env
+import mujoco
 import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
 from usv_mujoco.suite import scene
+from usv_mujoco.suite.batch import BatchEnvironment
+from usv_mujoco.suite.physics import Physics
+from usv_mujoco.suite.task import USVTask
 
 ENVIRONMENT_KWARGS = ("time_limit", "control_timestep", "n_sub_steps", "flat_observation")
 """The keys ``environment_kwargs`` accepts."""
@@ -90,11 +95,50 @@ def environment_settings(time_limit, environment_kwargs: dict | None) -> Environ
 
 
 class USVEnvironment(control.Environment):
-    """dm_control's `Environment`, whose ``observation_spec`` also describes flat observations
-    (dm_control's own returns the task's per-key spec even when it flattens)."""
+    """dm_control's `Environment` of one scene, stepped as a `BatchEnvironment` of one.
+
+    It has dm_control's interface and semantics (``physics``, ``task``, ``control_timestep``,
+    ``reset``/``step`` with ``reward=None`` and ``discount=None`` at ``FIRST``, the step after
+    ``LAST`` starting a new episode, flat observations under ``"observations"`` whose spec is
+    flat too), and the batch's step limit, discounts, action checks and compiled step.
+    """
+
+    def __init__(self, physics: Physics, task: USVTask, *, time_limit: float,
+                 flat_observation: bool) -> None:
+        super().__init__(physics, task, time_limit=time_limit,
+                         control_timestep=scene.CONTROL_TIMESTEP_S,
+                         flat_observation=flat_observation)
+        self._batch = BatchEnvironment(task.core, physics, (task.random,),
+                                       action_mode=task.action_mode, time_limit_s=time_limit,
+                                       control_timestep_s=scene.CONTROL_TIMESTEP_S)
+
+    def reset(self) -> dm_env.TimeStep:
+        self._reset_next_step = False
+        with self._physics.reset_context():  # MuJoCo's data anew, then mj_forward
+            timestep = self._batch.reset()
+        if self._task.visualize_reward:
+            self._physics.set_hull_rgba(None)
+        return dm_env.restart(self._observation(timestep))
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._reset_next_step:
+            return self.reset()
+        actions = np.asarray(action)
+        timestep = self._batch.step(actions.reshape(1) if actions.shape == () else actions)
+        mujoco.mj_kinematics(self._physics.model.ptr, self._physics.data.ptr)  # poses to render
+        if self._task.visualize_reward:
+            self._physics.set_hull_rgba(self._task.hull_colour())
+        last = timestep.step_type[0] == dm_env.StepType.LAST
+        self._reset_next_step = bool(last)
+        return dm_env.TimeStep(dm_env.StepType.LAST if last else dm_env.StepType.MID,
+                               float(timestep.reward[0]), float(timestep.discount[0]),
+                               self._observation(timestep))
+
+    def action_spec(self) -> specs.BoundedArray:
+        return self._batch.action_spec()
 
     def observation_spec(self) -> collections.OrderedDict:
-        spec = super().observation_spec()
+        spec = self._batch.observation_spec()
         if not self._flat_observation:
             return spec
         entries = spec.values()
@@ -103,3 +147,8 @@ class USVEnvironment(control.Environment):
         key = control.FLAT_OBSERVATION_KEY
         return collections.OrderedDict(
             {key: specs.BoundedArray(low.shape, np.float64, low, high, name=key)})
+
+    def _observation(self, timestep: dm_env.TimeStep) -> collections.OrderedDict:
+        observation = collections.OrderedDict(
+            (key, value[0]) for key, value in timestep.observation.items())
+        return control.flatten_observation(observation) if self._flat_observation else observation

@@ -1,23 +1,30 @@
-"""The arenas' MuJoCo physics: one environment (dm_control `Physics`) or a batch (`BatchPhysics`).
+"""The arenas' MuJoCo physics: E environments in one dm_control `Physics` (E = 1: one arena).
 
-Both offer `SceneCore` the same accessors, on arrays with a leading environment axis, and both
-step the same way: before every substep the vessels' hydrodynamics
-(`usv_mujoco.vessel.coupling`), the obstacle bodies glided at the velocities the traffic chose
-for the control step, and hull-obstacle contacts noted per environment. The single
-environment's vessel runs the coupling in plain floats, a batch's in numpy arrays.
+`make_physics` compiles one arena (``arena.xml`` with its visuals, for a single environment
+that renders) or E co-located arenas (`usv_mujoco.suite.arena`, for a batch). Either way the
+same compiled `substeps` kernel advances them: before every MuJoCo step the vessels'
+hydrodynamic forces (`usv_mujoco.vessel.coupling`), after it the obstacle bodies glided at the
+velocities their traffic chose for the control step and each hull's contact count read from
+its contact sensor. The kernel calls MuJoCo's C ``mj_step`` itself, so a control step makes one
+call from Python.
 
-Both pickle, deep-copy (and `Physics.copy`) into a twin that steps on exactly as the original:
-MuJoCo's data carries the model and the vessels' coupling history (in ``userdata``); the rest
-(the current, the obstacles' velocities for the step, the last contacts) travels beside it, and
-every view into the data is made anew for the twin's data.
+`ArenaPhysics` is the seam between the scene logic (`usv_mujoco.suite.core`) and the physics:
+what the scene logic reads and writes. A physics pickles, deep-copies (and `Physics.copy`) into
+a twin that steps on exactly as the original: MuJoCo's data carries the model and the vessels'
+coupling history (in ``userdata``); the currents, the obstacles' velocities for the step and
+the last contacts travel beside it.
 """
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import mujoco as mj
 import numpy as np
 from dm_control import mujoco
 from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from numba import njit
 
 from usv_mujoco.suite.arena import (
     GOAL_BODY,
@@ -26,49 +33,151 @@ from usv_mujoco.suite.arena import (
     build_arena,
     build_batch_arena,
 )
-from usv_mujoco.suite.core import goal_distance
-from usv_mujoco.vessel.coupling import BatchDynamics, VesselDynamics, set_planar_state
+from usv_mujoco.vessel.coupling import (
+    BAD_STATE_CODES,
+    apply_forces,
+    bad_state_count,
+    check_model,
+    rigid_body_coefficients,
+)
+from usv_mujoco.vessel.native import address, mj_step
 from usv_mujoco.vessel.params import VesselParams
-
-
-def _glide(start: np.ndarray, velocities: np.ndarray, timestep: float, nstep: int) -> np.ndarray:
-    """Obstacle positions (nstep, ..., 2) after each substep at constant velocity."""
-    times = timestep * np.arange(1, nstep + 1).reshape(-1, *([1] * start.ndim))
-    return start + times * velocities
-
+from usv_mujoco.vessel.thrusters import ThrusterLaw, state_command
 
 HULL_MATERIAL = "usv_hull"
 """The hull's material, which ``visualize_reward`` colours."""
-_KEPT = ("vessel_params", "_current", "obstacle_velocities", "contact_in_last_step",
+_KEPT = ("vessel_params", "currents", "obstacle_velocities", "contact_in_last_step",
          "legacy_step", "_hull_rgba")
 """`Physics` attributes that are not derived from MuJoCo's data, kept by copies."""
+_UNSTABLE = -1
+"""`substeps` status: MuJoCo had to reset a bad state, in no environment in particular."""
 
 
-def make_physics(vessel: VesselParams, has_obstacles: bool = True,
+class ArenaPhysics(Protocol):
+    """What the scene logic needs of the physics of its E environments."""
+
+    vessel_params: VesselParams
+    currents: np.ndarray
+    """World-frame current (E, 2) over each vessel (m/s)."""
+    obstacle_velocities: np.ndarray
+    """Velocities (E, n, 2) the obstacles glide at during the present control step (m/s)."""
+    contact_in_last_step: np.ndarray
+    """Whether a hull touched an obstacle during the last control step (E,)."""
+
+    def kernel_arguments(self) -> tuple:
+        """What `substeps` takes before ``nstep``, for compiled callers."""
+
+    def step(self, nstep: int = 1, active: np.ndarray | None = None) -> None:
+        """Advance ``nstep`` substeps of the ``active`` environments (default all)."""
+
+    def place_vessels(self, envs, x, y, psi) -> None:
+        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off."""
+
+    def place_goals(self, envs, centres: np.ndarray) -> None:
+        """Move the goals of ``envs`` to ``centres`` (k, 2)."""
+
+    def place_obstacles(self, envs, positions: np.ndarray) -> None:
+        """Place the obstacles of ``envs`` at ``positions`` (k, n, 2)."""
+
+
+def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: bool = True,
                  physics_timestep: float | None = None) -> Physics:
-    """One arena compiled for ``vessel`` at ``physics_timestep`` (s; default the scenes')."""
-    model = build_arena(vessel, has_obstacles)
+    """One arena (``envs=None``, with visuals) or ``envs`` arenas in one model, compiled for
+    ``vessel`` at ``physics_timestep`` (s; default the scenes')."""
+    model = (build_arena(vessel, has_obstacles) if envs is None
+             else build_batch_arena(vessel, envs, has_obstacles))
     if physics_timestep is not None:
         model.opt.timestep = physics_timestep
     physics = Physics.from_model(wrapper.MjModel(model))
-    physics.configure(vessel)
+    physics.configure(vessel, envs)
     return physics
 
 
-class Physics(mujoco.Physics):
-    """One arena's physics with named accessors; `step` applies hydrodynamics every substep."""
+@njit(cache=True)
+def substeps(model_address, data_address, hull, thrusters, dt, slots, vessels, qpos, qvel, act,
+             ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata, warnings, bad, currents,
+             obstacle_velocities, contacts, nstep, active) -> int:
+    """``nstep`` MuJoCo steps of the ``active`` environments: hydrodynamic forces before each,
+    obstacles glided and contacts counted after each. The others stay exactly as they were.
+    Returns -2, or the environment whose state MuJoCo had to reset (-1: none in particular)."""
+    envs = len(slots)
+    frozen = np.empty((envs, 11))
+    starts = np.empty(obstacle_velocities.shape)
+    for i in range(envs):
+        slot, vessel = slots[i], vessels[i]
+        contacts[i] = False
+        for k in range(len(slot.obstacle_mocap)):
+            for axis in range(2):
+                starts[i, k, axis] = mocap_pos[slot.obstacle_mocap[k], axis]
+        if not active[i]:
+            for k in range(3):
+                frozen[i, k] = qpos[vessel.qpos[k]]
+                frozen[i, 3 + k] = qvel[vessel.dof[k]]
+                frozen[i, 6 + k] = warmstart[vessel.dof[k]]
+            frozen[i, 9], frozen[i, 10] = act[vessel.actuator[0]], act[vessel.actuator[1]]
+    before = bad_state_count(warnings, bad)
+    for step in range(nstep):
+        apply_forces(hull, thrusters, dt, vessels, qpos, qvel, act, ctrl, qfrc,
+                     userdata, currents, active)
+        for i in range(envs):
+            for k in range(3):
+                if not np.isfinite(qfrc[vessels[i].dof[k]]):
+                    return i
+        mj_step(model_address, data_address)
+        if bad_state_count(warnings, bad) != before:
+            return _UNSTABLE
+        glide = dt * (step + 1)
+        for i in range(envs):
+            slot = slots[i]
+            if not active[i]:
+                continue
+            for k in range(len(slot.obstacle_mocap)):
+                for axis in range(2):
+                    mocap_pos[slot.obstacle_mocap[k], axis] = (
+                        starts[i, k, axis] + glide * obstacle_velocities[i, k, axis])
+            if sensordata[slot.contact_sensor] > 0.0:
+                contacts[i] = True
+    for i in range(envs):
+        if not active[i]:
+            vessel = vessels[i]
+            for k in range(3):
+                qpos[vessel.qpos[k]] = frozen[i, k]
+                qvel[vessel.dof[k]] = frozen[i, 3 + k]
+                warmstart[vessel.dof[k]] = frozen[i, 6 + k]
+            act[vessel.actuator[0]], act[vessel.actuator[1]] = frozen[i, 9], frozen[i, 10]
+    return -2
 
-    def configure(self, vessel: VesselParams) -> None:
-        """Attach the vessel's hydrodynamics (call once after construction)."""
+
+def raise_unstable(status: int) -> None:
+    """`control.PhysicsError` for a `substeps` status other than -2, naming the environment."""
+    where = "an environment" if status == _UNSTABLE else f"environment {status}"
+    raise control.PhysicsError(
+        f"the physics of {where} became invalid (NaN, inf or huge values): MuJoCo had to "
+        f"reset its state; check the vessel's parameters and the current")
+
+
+class Physics(mujoco.Physics):
+    """E arenas' physics with named accessors; `step` applies hydrodynamics every substep."""
+
+    def configure(self, vessel: VesselParams, envs: int | None = None) -> None:
+        """Attach the vessel's hydrodynamics (call once after construction); ``envs``: the
+        number of arenas of a batch model, None for the single arena."""
+        check_model(self.model.ptr)
         self.vessel_params = vessel
-        self._current = (0.0, 0.0)
-        material = self.model.ptr.material(HULL_MATERIAL).id
-        self._hull_rgba = self.model.ptr.mat_rgba[material].copy()
+        self._prefixed = envs
+        count = 1 if envs is None else envs
+        self.currents = np.zeros((count, 2))
+        self.obstacle_velocities = np.zeros((count, len(OBSTACLE_BODIES), 2))
+        self.contact_in_last_step = np.zeros(count, dtype=bool)
+        if envs is None:
+            material = self.model.ptr.material(HULL_MATERIAL).id
+            self._hull_rgba = self.model.ptr.mat_rgba[material].copy()
         self._bind()
 
     # -- copies --------------------------------------------------------------------------------
     def __getstate__(self):
-        return self.data, {name: getattr(self, name) for name in _KEPT if hasattr(self, name)}
+        kept = {name: getattr(self, name) for name in _KEPT if hasattr(self, name)}
+        return self.data, {**kept, "_prefixed": self._prefixed}
 
     def __setstate__(self, state) -> None:
         data, kept = state
@@ -82,198 +191,80 @@ class Physics(mujoco.Physics):
         return twin
 
     def _restore(self, kept: dict) -> None:
-        self.__dict__.update(kept)
-        self._bind()  # views into the twin's data; it starts these two arrays anew, so:
-        for name in ("obstacle_velocities", "contact_in_last_step"):
-            setattr(self, name, np.array(kept[name]))
-        self._dynamics.current = self._current
+        self.__dict__.update({name: np.array(value) if isinstance(value, np.ndarray) else value
+                              for name, value in kept.items()})
+        self._bind()
 
     def _bind(self) -> None:
         model, data = self.model.ptr, self.data.ptr
-        self._dynamics = VesselDynamics(model, data, self.vessel_params, self._current)
+        self.index = ArenaIndices.of(model, self._prefixed)
+        self._slots = self.index.slots()
+        hull_body = int(self.index.hull_body[0])
+        self._hull = rigid_body_coefficients(model, self.vessel_params, hull_body).record
+        self._thrusters = ThrusterLaw.of(self.vessel_params).record
         self._bound_data = data
-        self.index = ArenaIndices.of(model)
-        self._mocap_pos = data.mocap_pos
-        self._obstacle_rows = self.index.obstacle_mocap[0]
-        self._goal_row = int(self.index.goal_mocap[0])
-        self.obstacle_velocities = np.zeros((1, len(OBSTACLE_BODIES), 2))
-        """Velocity (1, n, 2) the obstacles move at during the present control step (m/s)."""
-        self.contact_in_last_step = np.zeros(1, dtype=bool)
-        """Whether MuJoCo reported a hull-obstacle contact during the last `step` (1,)."""
-
-    def set_hull_rgba(self, rgba) -> None:
-        """Colour the hull's material with ``rgba`` (4 numbers in [0, 1]), or back to its own
-        colour with None."""
-        material = self.model.ptr.material(HULL_MATERIAL).id
-        self.model.ptr.mat_rgba[material] = self._hull_rgba if rgba is None else rgba
-
-    @property
-    def dynamics(self) -> VesselDynamics:
-        """The vessel's hydrodynamics, bound to this physics' data."""
-        if self._bound_data is not self.data.ptr:
-            self._bind()
-        return self._dynamics
-
-    def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` substeps: hydrodynamic forcing, obstacles moved, contacts noted."""
-        dynamics = self.dynamics
-        model, data = self.model.ptr, self.data.ptr
-        rows = self._obstacle_rows
-        glide = _glide(self._mocap_pos[rows, :2], self.obstacle_velocities[0],
-                       model.opt.timestep, nstep)
-        contact = False
-        with self.check_invalid_state():
-            for k in range(nstep):
-                dynamics.apply()
-                mj.mj_step(model, data)
-                self._mocap_pos[rows, :2] = glide[k]
-                contact = contact or data.ncon > 0
-            mj.mj_kinematics(model, data)  # body poses at the new state, for rendering
-        self.contact_in_last_step[0] = contact
-
-    # -- what SceneCore reads and sets (arrays with a leading axis of one environment) --------
-    def vessel_state(self) -> tuple[np.ndarray, ...]:
-        """(x, y, psi, u, v, r), each (1,): the body origin's pose and body velocity."""
-        return tuple(np.array([value]) for value in self.dynamics.state()[:6])
-
-    def place_vessels(self, envs, x, y, psi) -> None:
-        """Place the vessel at rest at (x, y, psi), thrusters off."""
-        set_planar_state(self.data.ptr, self.dynamics.index, (x[0], y[0], psi[0]))
-        self.data.act[:] = 0.0
-        self.data.ctrl[:] = 0.0
-
-    def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
-        """Command the thrusts (N) the thrusters lag towards."""
-        self.dynamics.command_thrust(float(port[0]), float(starboard[0]))
-
-    def set_currents(self, envs, currents: np.ndarray) -> None:
-        """Set the uniform world-frame current (east, north) in m/s."""
-        self._current = (float(currents[0][0]), float(currents[0][1]))
-        self.dynamics.current = self._current
-
-    def place_goals(self, envs, centres: np.ndarray) -> None:
-        """Move the goal rectangle's centre to ``centres[0]`` (x, y)."""
-        self._mocap_pos[self._goal_row, :2] = centres[0]
-
-    def place_obstacles(self, envs, positions: np.ndarray) -> None:
-        """Place the obstacles at ``positions[0]`` (n, 2)."""
-        self._mocap_pos[self._obstacle_rows, :2] = positions[0]
-
-    # -- named accessors -----------------------------------------------------------------------
-    def current(self) -> tuple[float, float]:
-        """The uniform world-frame current (m/s)."""
-        return self._current
-
-    def usv_position(self) -> np.ndarray:
-        """Vessel position (x, y) in metres."""
-        x, y, _ = self.dynamics.pose()
-        return np.array([x, y])
-
-    def usv_heading(self) -> float:
-        """Vessel heading psi (rad, counter-clockwise from east)."""
-        return self.dynamics.pose()[2]
-
-    def usv_body_velocity(self) -> np.ndarray:
-        """Body-frame velocity over ground (u m/s, v m/s, r rad/s)."""
-        return np.array(self.dynamics.body_velocity())
-
-    def set_usv_pose(self, x: float, y: float, psi: float) -> None:
-        """Place the vessel at rest at (x, y) with heading psi."""
-        set_planar_state(self.data.ptr, self.dynamics.index, (x, y, psi))
-
-    def usv_to_goal(self) -> float:
-        """Distance from the vessel's centre to the goal rectangle (0 inside it), metres."""
-        own, goal = self.usv_position()[None], self.goal_position()[None]
-        return float(goal_distance(own, goal)[0])
-
-    def obstacle_positions(self) -> np.ndarray:
-        """Obstacle positions (n, 2) in metres (their bodies')."""
-        return self._mocap_pos[self._obstacle_rows, :2].copy()
-
-    def goal_position(self) -> np.ndarray:
-        """Centre (x, y) of the goal rectangle in metres."""
-        return self._mocap_pos[self._goal_row, :2].copy()
-
-
-class BatchPhysics:
-    """E arenas in one MuJoCo model and data (`usv_mujoco.suite.arena`), stepped together."""
-
-    def __init__(self, vessel: VesselParams, envs: int, has_obstacles: bool = True) -> None:
-        model = build_batch_arena(vessel, envs, has_obstacles)
-        self._attach(mj.MjData(model), vessel, envs)
-        self.obstacle_velocities = np.zeros((envs, len(OBSTACLE_BODIES), 2))
-        """Velocity (E, n, 2) the obstacles move at during the present control step (m/s)."""
-        self.contact_in_last_step = np.zeros(envs, dtype=bool)
-        """Whether MuJoCo reported a hull-obstacle contact in each environment (E,)."""
-        self._local_obstacles = np.zeros((envs, len(OBSTACLE_BODIES), 2))
-        self.active: np.ndarray | None = None
-        """Environments that step (E,), None: all; the others' vessels stay exactly as they are
-        (their obstacles must be given zero velocity)."""
-
-    def _attach(self, data: mj.MjData, vessel: VesselParams, envs: int) -> None:
-        """Bind the indices, the vessels' dynamics and the views to ``data`` and its model."""
-        self.model, self.data, self.vessel = data.model, data, vessel
-        self.index = ArenaIndices.of(self.model, envs)
-        self.dynamics = BatchDynamics(self.model, data, vessel, envs,
-                                      int(self.index.hull_body[0]))
-        self._obstacle_view = self.index.mocap_view(data.mocap_pos)[:, 1:, :2]
-
-    def __getstate__(self) -> dict:
-        state = {name: value for name, value in self.__dict__.items()
-                 if name not in ("model", "index", "dynamics", "_obstacle_view")}
-        state["current"] = self.dynamics.current
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        state = dict(state)
-        current = state.pop("current")
-        self.__dict__.update(state)
-        self._attach(self.data, self.vessel, len(current))
-        self.dynamics.current = current
+        self._arguments = (
+            address(model), address(data), self._hull[0], self._thrusters[0],
+            float(model.opt.timestep), self._slots, self._slots["vessel"], data.qpos, data.qvel,
+            data.act, data.ctrl, data.qfrc_applied, data.userdata, data.qacc_warmstart,
+            data.mocap_pos, data.sensordata, data.warning.number, BAD_STATE_CODES, self.currents,
+            self.obstacle_velocities, self.contact_in_last_step)
 
     @property
     def envs(self) -> int:
-        """Number of environments."""
+        """Number of arenas."""
         return self.index.envs
 
-    def step(self, nstep: int) -> None:
-        """Advance ``nstep`` substeps of every environment."""
-        model, data, index = self.model, self.data, self.index
-        glide = _glide(self._local_obstacles, self.obstacle_velocities, model.opt.timestep,
-                       nstep)
-        contact = np.zeros(self.envs, dtype=bool)
-        active = self.active
-        frozen = None if active is None or active.all() else np.flatnonzero(~active)
-        kept = None if frozen is None else self.dynamics.snapshot(frozen)
-        obstacles = self._obstacle_view
-        for k in range(nstep):
-            self.dynamics.apply(active)
-            mj.mj_step(model, data)
-            obstacles[...] = glide[k]
-            if data.ncon:
-                geoms = data.contact.geom[: data.ncon, 0]
-                contact[index.geom_env[geoms]] = True
-        if frozen is not None:
-            self.dynamics.restore(frozen, kept)
-            contact[frozen] = False
-        self._local_obstacles = glide[-1]
-        self.contact_in_last_step = contact
+    def kernel_arguments(self) -> tuple:
+        """What `substeps` takes before ``nstep``: the model's and data's addresses, the
+        vessel's records, the arenas' slots and views into MjData, and this physics' arrays."""
+        if self._bound_data is not self.data.ptr:
+            self._bind()
+        return self._arguments
 
+    def set_hull_rgba(self, rgba) -> None:
+        """Colour the hull's material with ``rgba`` (4 numbers in [0, 1]), or back to its own
+        colour with None (the single arena only)."""
+        material = self.model.ptr.material(HULL_MATERIAL).id
+        self.model.ptr.mat_rgba[material] = self._hull_rgba if rgba is None else rgba
+
+    def step(self, nstep: int = 1, active: np.ndarray | None = None) -> None:
+        """Advance ``nstep`` substeps of the ``active`` environments (default all):
+        hydrodynamic forcing, obstacles moved, contacts noted; the others stay as they are."""
+        active = np.ones(self.envs, bool) if active is None else active
+        status = substeps(*self.kernel_arguments(), int(nstep), active)
+        if status != -2:
+            raise_unstable(status)
+        mj.mj_kinematics(self.model.ptr, self.data.ptr)  # body poses at the new state
+
+    # -- what the scene logic reads and sets ----------------------------------------------------
     def vessel_state(self) -> tuple[np.ndarray, ...]:
         """(x, y, psi, u, v, r), each (E,): the body origins' poses and body velocities."""
-        return self.dynamics.state()[:6]
+        x, y, psi = self.data.qpos[self.index.qpos].T
+        xd, yd, r = self.data.qvel[self.index.dof].T
+        c, s = np.cos(psi), np.sin(psi)
+        return x, y, psi, c * xd + s * yd, c * yd - s * xd, r
 
     def place_vessels(self, envs, x, y, psi) -> None:
-        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off."""
-        self.dynamics.set_rest(envs, x, y, psi)
+        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off, history anew."""
+        index, data = self.index, self.data
+        data.qpos[index.qpos[envs]] = np.stack([x, y, psi], axis=1)
+        data.qvel[index.dof[envs]] = 0.0
+        data.qacc_warmstart[index.dof[envs]] = 0.0
+        data.act[index.actuators[envs]] = 0.0
+        data.ctrl[index.actuators[envs]] = 0.0
+        data.userdata[index.history[envs]] = 0.0
 
     def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
-        """Command the thrusts (E,) (N) the thrusters lag towards."""
-        self.dynamics.command_thrust(port, starboard)
+        """Command the thrusts (E,) (N) the thrusters lag towards (saturated to their limits)."""
+        law = self._thrusters[0]
+        for i, (p, s) in enumerate(zip(port, starboard, strict=True)):
+            self.data.ctrl[self.index.actuators[i]] = (state_command(law, float(p)),
+                                                       state_command(law, float(s)))
 
     def set_currents(self, envs, currents: np.ndarray) -> None:
         """Set the world-frame currents (k, 2) of environments ``envs`` (m/s)."""
-        self.dynamics.current[envs] = currents
+        self.currents[envs] = currents
 
     def place_goals(self, envs, centres: np.ndarray) -> None:
         """Move the goals of environments ``envs`` to ``centres`` (k, 2)."""
@@ -281,8 +272,28 @@ class BatchPhysics:
 
     def place_obstacles(self, envs, positions: np.ndarray) -> None:
         """Place the obstacles of environments ``envs`` at ``positions`` (k, n, 2)."""
-        self._local_obstacles[envs] = positions
         self.data.mocap_pos[self.index.obstacle_mocap[envs], :2] = positions
 
+    # -- named accessors (environment 0) -------------------------------------------------------
+    def current(self) -> tuple[float, float]:
+        """The uniform world-frame current (m/s)."""
+        return tuple(self.currents[0].tolist())
 
-__all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "BatchPhysics", "Physics", "make_physics"]
+    def usv_position(self) -> np.ndarray:
+        """Vessel position (x, y) in metres."""
+        return self.data.qpos[self.index.qpos[0, :2]].copy()
+
+    def usv_heading(self) -> float:
+        """Vessel heading psi (rad, counter-clockwise from east)."""
+        return float(self.data.qpos[self.index.qpos[0, 2]])
+
+    def obstacle_positions(self) -> np.ndarray:
+        """Obstacle positions (n, 2) in metres (their bodies')."""
+        return self.data.mocap_pos[self.index.obstacle_mocap[0], :2].copy()
+
+    def goal_position(self) -> np.ndarray:
+        """Centre (x, y) of the goal rectangle in metres."""
+        return self.data.mocap_pos[self.index.goal_mocap[0], :2].copy()
+
+
+__all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "ArenaPhysics", "Physics", "make_physics"]

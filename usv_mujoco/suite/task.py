@@ -1,32 +1,26 @@
 """`USVTask`: one scene (a `SceneSpec`) for a vessel with inertia, driven through the autopilot.
 
-The hooks follow dm_control's suite tasks: `initialize_episode` draws the scene from
-``self.random`` (vessel start, goal, obstacle routes, current, sensor noise), `before_step`
-turns the action into an autopilot command and moves the obstacle traffic, `after_step` updates
-the episode's flags and reward, and `get_observation` reads the scene's entries. The logic is
-`SceneCore`'s for one environment, the same code a batch of environments runs.
-
-`USVTask` derives from `dm_control.rl.control.Task` and offers what `dm_control.suite.base.Task`
-adds (``random``, ``visualize_reward``) itself: importing ``dm_control.suite`` loads every
-dm_control domain, and with them scipy. A task pickles and deep-copies into a twin that goes on
-exactly as it would (scene state, autopilot, traffic, tracks and its RandomState).
+A task holds what dm_control's suite tasks hold: the scene logic (`SceneCore`, here of one
+environment), its ``random`` state (every scene draw and all sensor noise), ``visualize_reward``,
+and the episode's ``flags`` and ``reward_terms``. Its environment
+(`usv_mujoco.suite.environment.USVEnvironment`) steps it as a batch of one, through the same
+compiled code as any batch: a task offers dm_control's reading hooks (``get_observation``,
+``get_reward``, ``get_termination``, the specs) but no stepping hooks of its own. The action space and
+its validation are here, written once for single environments and batches.
 """
 
 from __future__ import annotations
 
 import collections
 import math
-import numbers
 
 import numpy as np
-from dm_control.rl import control
 from dm_env import specs
 
-from usv_mujoco.suite import copying, scene
+from usv_mujoco.suite import scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.physics import Physics
 from usv_mujoco.suite.scenes import scene_spec
 from usv_mujoco.vessel.coupling import as_current
 from usv_mujoco.vessel.params import VesselParams
@@ -70,6 +64,31 @@ def action_spec(action_mode: str) -> specs.BoundedArray:
 COURSES = np.asarray(scene.ACTION_COURSES_RAD)
 """Course (rad) of each discrete action."""
 
+
+def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
+    """The commanded courses (rad) (count,) of ``count`` actions; ValueError naming what is
+    accepted (integers in [0, 5), or finite angles in [-pi, pi] rad with ``"course"``)."""
+    values = np.asarray(actions)
+    if values.shape != (count,):
+        raise ValueError(f"actions must be an array of shape ({count},), got shape "
+                         f"{values.shape}")
+    if action_mode == "course":
+        if not np.issubdtype(values.dtype, np.number) or np.iscomplexobj(values) or not (
+                np.isfinite(values).all() and (np.abs(values) <= math.pi).all()):
+            raise ValueError(f"course actions must be finite angles in [-pi, pi] rad, got "
+                             f"{values.tolist()}")
+        return values.astype(np.float64)
+    n = len(scene.ACTION_COURSES_RAD)
+    if not np.issubdtype(values.dtype, np.integer):
+        raise ValueError(f"actions must be integers in [0, {n}) (course indices), got "
+                         f"dtype {values.dtype}: {values.tolist()}")
+    bad = (values < 0) | (values >= n)
+    if bad.any():
+        raise ValueError(f"actions {values[bad].tolist()} out of range; valid actions: "
+                         f"0..{n - 1}")
+    return COURSES[values]
+
+
 REWARD_COLOURS: dict[str, tuple[float, float, float, float]] = {
     "success": (0.2, 0.8, 0.3, 1.0),
     "collision": (0.9, 0.1, 0.1, 1.0),
@@ -79,7 +98,7 @@ REWARD_COLOURS: dict[str, tuple[float, float, float, float]] = {
 case keeps the hull's own colour."""
 
 
-class USVTask(control.Task):
+class USVTask:
     """One of the paper's scenes for a vessel with inertia, driven through the autopilot."""
 
     def __init__(
@@ -126,12 +145,6 @@ class USVTask(control.Task):
             raise ValueError(f"visualize_reward must be True or False, got {value!r}")
         self._visualize_reward = value
 
-    def __getstate__(self) -> bytes:
-        return copying.dumps(self.__dict__)
-
-    def __setstate__(self, state: bytes) -> None:
-        self.__dict__.update(copying.loads(state))
-
     @property
     def flags(self) -> EpisodeFlags:
         """The episode's success flags and path statistics so far."""
@@ -145,70 +158,31 @@ class USVTask(control.Task):
     @property
     def traffic(self):
         """The obstacle traffic (`ObstacleTraffic` of one crowd), or None without obstacles."""
-        return self.core.traffic
+        return self.core.traffic if self.has_obstacles else None
 
-    @property
-    def last_course_rad(self) -> float:
-        """Course (rad) commanded at the last step."""
-        return float(self.core.courses[0])
-
-    def initialize_episode(self, physics: Physics) -> None:
-        self.core.reset([0], [self.random], physics)
-        if self._visualize_reward:
-            physics.set_hull_rgba(None)
-
-    def before_step(self, action, physics: Physics) -> None:
-        if self.action_mode == "course":
-            course = validate_course(action)
-        else:
-            course = scene.ACTION_COURSES_RAD[validate_action(action)]
-        self.core.before_step(np.array([course]), physics)
-
-    def after_step(self, physics: Physics) -> None:
-        self.core.after_step(physics, [self.random])
-        if self._visualize_reward:
-            case = next(iter(self.reward_terms), None)  # the one case that applied
-            physics.set_hull_rgba(REWARD_COLOURS.get(case))
-
-    def get_reward(self, physics: Physics) -> float:
-        return float(self.core.reward[0])
-
-    def get_termination(self, physics: Physics) -> float | None:
-        return 0.0 if self.core.terminal[0] else None
-
-    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
-        return observation_spec(self.spec.observations)
-
-    def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        return action_spec(self.action_mode)
-
-    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+    # -- dm_control's reading hooks (the physics argument is its environment's) ---------------
+    def get_observation(self, physics) -> collections.OrderedDict:
+        """The observation after the last step (or reset)."""
         return collections.OrderedDict(
             (key, value[0]) for key, value in self.core.observation().items())
 
+    def get_reward(self, physics) -> float:
+        """The last step's reward."""
+        return float(self.core.reward[0])
 
-def validate_action(action) -> int:
-    """The action as an int in [0, 5); anything else raises ValueError naming it."""
-    n = len(scene.ACTION_COURSES_RAD)
-    value = action
-    if isinstance(value, np.ndarray):
-        if value.shape not in ((), (1,)):
-            raise ValueError(f"action must be a scalar integer in [0, {n}), got shape "
-                             f"{value.shape}")
-        value = value.reshape(()).item() if np.issubdtype(value.dtype, np.integer) else value
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"action must be an integer in [0, {n}) (course index), got {action!r}")
-    if not 0 <= int(value) < n:
-        raise ValueError(f"action {int(value)} out of range; valid actions: 0..{n - 1}")
-    return int(value)
+    def get_termination(self, physics) -> float | None:
+        """0.0 (the discount) if the last step ended the episode, else None."""
+        return 0.0 if self.core.terminal[0] else None
 
+    def action_spec(self, physics) -> specs.BoundedArray:
+        """The spec of ``action_mode``."""
+        return action_spec(self.action_mode)
 
-def validate_course(action) -> float:
-    """A course action in radians, finite and within [-pi, pi]; else ValueError naming it."""
-    value = np.asarray(action)
-    if value.shape not in ((), (1,)) or not np.issubdtype(value.dtype, np.number):
-        raise ValueError(f"course action must be one number in radians, got {action!r}")
-    course = float(value.reshape(()))
-    if not (math.isfinite(course) and -math.pi <= course <= math.pi):
-        raise ValueError(f"course action must be a finite angle in [-pi, pi] rad, got {action!r}")
-    return course
+    def observation_spec(self, physics) -> collections.OrderedDict:
+        """The scene's observation entries' specs."""
+        return observation_spec(self.spec.observations)
+
+    def hull_colour(self) -> tuple[float, float, float, float] | None:
+        """The hull's colour under ``visualize_reward`` after the last step (None: its own)."""
+        case = next(iter(self.reward_terms), None)  # the one case that applied
+        return REWARD_COLOURS.get(case)

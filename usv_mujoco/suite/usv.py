@@ -64,7 +64,7 @@ from dm_control.utils import containers
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
 from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, environment_settings
-from usv_mujoco.suite.physics import BatchPhysics, make_physics
+from usv_mujoco.suite.physics import make_physics
 from usv_mujoco.suite.scenes import scene_spec
 from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
 from usv_mujoco.vessel.params import VesselParams
@@ -128,11 +128,10 @@ def _environment(task_name: str, random=None, environment_kwargs: dict | None = 
     settings = _checked(**{**defaults, **kwargs})
     settings.pop("time_limit")
     free = environment_settings(time_limit, environment_kwargs)
-    physics = make_physics(settings["vessel"], scene_spec(scene_name).has_obstacles,
+    physics = make_physics(settings["vessel"], None, scene_spec(scene_name).has_obstacles,
                            free.physics_timestep)
     task = USVTask(scene_name, random=random, **settings)
     return USVEnvironment(physics, task, time_limit=free.time_limit,
-                          control_timestep=scene.CONTROL_TIMESTEP_S,
                           flat_observation=free.flat_observation)
 
 
@@ -148,8 +147,9 @@ def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvi
     vessel, action_mode = settings.pop("vessel"), settings.pop("action_mode")
     time_limit = settings.pop("time_limit")
     core = make_core(scene_name, vessel, num_envs, **settings)
-    physics = BatchPhysics(vessel, num_envs, core.spec.has_obstacles)
-    return BatchEnvironment(core, physics, seeds, action_mode=action_mode,
+    physics = make_physics(vessel, num_envs, core.spec.has_obstacles)
+    return BatchEnvironment(core, physics, [np.random.RandomState(s) for s in seeds],
+                            action_mode=action_mode,
                             time_limit_s=time_limit, control_timestep_s=scene.CONTROL_TIMESTEP_S)
 
 

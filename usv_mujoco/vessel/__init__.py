@@ -2,12 +2,8 @@
 
 Modules, bottom up: ``params`` (`VesselParams`, the presets), ``hydrodynamics`` (the
 energy-consistent velocity update), ``model`` (the MJCF and compiling it for given
-parameters), ``coupling`` (hydrodynamic forcing before every ``mj_step``), ``autopilot``
+parameters), ``thrusters`` (thrust law and lag), ``coupling`` (hydrodynamic forcing before every ``mj_step``), ``autopilot``
 (course and speed to thrust), ``simulate`` (open-loop thrust runs) and ``maneuvering``
-(standard trials: top speed, turning circle, crash stop, zig-zag).
+(standard trials: top speed, turning circle, crash stop, zig-zag); ``native`` gives the
+compiled kernels MuJoCo's C ``mj_step``. Importing the package loads none of them.
 """
-
-from usv_mujoco.vessel.params import VesselParams
-from usv_mujoco.vessel.simulate import Trajectory, simulate
-
-__all__ = ["Trajectory", "VesselParams", "simulate"]

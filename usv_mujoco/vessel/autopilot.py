@@ -21,11 +21,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
 
 import numpy as np
+from numba import njit
 
-from usv_mujoco.vessel.arrays import FLOATS
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -57,88 +56,115 @@ class AutopilotGains:
                 raise ValueError(f"AutopilotGains.{field.name} must be > 0, got {value!r}")
 
 
+PILOT = np.dtype([
+    ("bandwidth", "f8"), ("damping_ratio", "f8"), ("speed_time_constant", "f8"),
+    ("integral_time", "f8"), ("max_yaw_rate", "f8"), ("crab_filter_time", "f8"),
+    ("crab_min_speed", "f8"), ("max_crab", "f8"), ("m11", "f8"), ("m33", "f8"),
+    ("d_u", "f8"), ("q_u", "f8"), ("d_r", "f8"), ("q_r_turn", "f8"),
+    ("max_thrust_forward", "f8"), ("max_thrust_reverse", "f8"), ("lever_arm", "f8"),
+])
+"""An autopilot for the kernels: the `AutopilotGains`, the yaw-rate limit (rad/s), and what it
+knows of its vessel (M_11, M_33, surge and yaw damping of a pure turn, thrust limits, lever)."""
+
+
+def pilot_record(params: VesselParams, gains: AutopilotGains | None = None) -> np.ndarray:
+    """The `PILOT` record (shape (1,)) of an autopilot for ``params``."""
+    g = gains or AutopilotGains()
+    full_moment = params.thruster_lever_arm * (params.max_thrust_forward
+                                               + params.max_thrust_reverse)
+    record = np.zeros(1, PILOT)
+    record[0] = (g.heading_bandwidth_rad_s, g.heading_damping_ratio, g.speed_time_constant_s,
+                 g.speed_integral_time_s,
+                 g.max_yaw_rate_fraction * params.steady_yaw_rate(full_moment),
+                 g.crab_filter_time_s, g.crab_min_speed_m_s, g.max_crab_rad,
+                 params.mass_matrix[0][0], params.mass_matrix[2][2], params.linear_damping[0],
+                 params.quadratic_damping[0], params.linear_damping[2],
+                 params.yaw_quadratic_damping, params.max_thrust_forward,
+                 params.max_thrust_reverse, params.thruster_lever_arm)
+    record.flags.writeable = False
+    return record
+
+
+@njit(cache=True)
 def wrap_angle(angle: float) -> float:
     """Angle wrapped to [-pi, pi) (rad)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class Autopilot:
-    """Stateful course + speed controller; call `command` every control step.
+@njit(cache=True)
+def allocate(pilot, force: float, moment: float) -> tuple[float, float, bool]:
+    """Split surge force (N) and yaw moment (N m) over the thrusters, keeping the moment first:
+    (T_port, T_stbd, saturated)."""
+    hi, lo = pilot.max_thrust_forward, -pilot.max_thrust_reverse
+    wanted = moment / (2.0 * pilot.lever_arm)
+    half_diff = min(max(wanted, 0.5 * (lo - hi)), 0.5 * (hi - lo))
+    mean = 0.5 * force
+    mean_clipped = min(max(mean, lo + abs(half_diff)), hi - abs(half_diff))
+    saturated = mean_clipped != mean or half_diff != wanted
+    return mean_clipped - half_diff, mean_clipped + half_diff, saturated
 
-    ``Autopilot(params)`` steers one vessel in plain floats; ``Autopilot(params, envs=N)``
-    steers N vessels at once with numpy arrays of shape (N,), with the same formulas.
+
+@njit(cache=True)
+def command(pilot, memory, course: float, speed: float, psi: float, u: float, v: float,
+            r: float, dt: float) -> tuple[float, float]:
+    """Thrusts (T_port, T_stbd) in N for one vessel to hold ``course`` (rad, world) at ``speed``
+    (m/s), from heading ``psi`` and body velocity (u, v, r) over ground, ``dt`` seconds until
+    the next call. ``memory`` (2,): the speed integrator (N) and the crab-angle estimate (rad),
+    updated in place."""
+    integral, crab = memory[0], memory[1]
+    alpha = min(dt / pilot.crab_filter_time, 1.0)
+    if math.hypot(u, v) > pilot.crab_min_speed:
+        crab = crab + alpha * (math.atan2(v, u) - crab)
+    crab_used = min(max(crab, -pilot.max_crab), pilot.max_crab)
+    heading_error = wrap_angle(course - crab_used - psi)
+
+    w, zeta = pilot.bandwidth, pilot.damping_ratio
+    rate_ref = w / (2.0 * zeta) * heading_error
+    rate_ref = min(max(rate_ref, -pilot.max_yaw_rate), pilot.max_yaw_rate)
+    yaw_damping = pilot.d_r + pilot.q_r_turn * abs(rate_ref)
+    moment = pilot.m33 * 2.0 * zeta * w * (rate_ref - r) + yaw_damping * rate_ref
+
+    speed_ref = speed * max(math.cos(heading_error), 0.0)
+    speed_error = speed_ref - u
+    drag = pilot.d_u * speed_ref + pilot.q_u * speed_ref * speed_ref
+    force = drag + pilot.m11 / pilot.speed_time_constant * speed_error + integral
+    t_port, t_stbd, saturated = allocate(pilot, force, moment)
+    if not saturated:
+        gain = pilot.m11 / (pilot.speed_time_constant * pilot.integral_time)
+        integral = integral + gain * speed_error * dt
+    memory[0], memory[1] = integral, crab
+    return t_port, t_stbd
+
+
+class Autopilot:
+    """Stateful course + speed controller of one vessel; call `command` every control step.
+
+    The scenes run the same `command` kernel inside their compiled step, one per vessel.
     """
 
-    def __init__(self, params: VesselParams, gains: AutopilotGains | None = None,
-                 envs: int | None = None) -> None:
+    def __init__(self, params: VesselParams, gains: AutopilotGains | None = None) -> None:
         self.params = params
         self.gains = gains or AutopilotGains()
-        full_moment = params.thruster_lever_arm * (
-            params.max_thrust_forward + params.max_thrust_reverse
-        )
-        self.max_yaw_rate = self.gains.max_yaw_rate_fraction * params.steady_yaw_rate(full_moment)
+        self._pilot = pilot_record(params, self.gains)
+        self.memory = np.zeros(2)
+        """The speed integrator (N) and the crab-angle estimate (rad)."""
+
+    @property
+    def max_yaw_rate(self) -> float:
         """Yaw-rate limit of the heading loop (rad/s)."""
-        self._m11, self._m33 = params.mass_matrix[0][0], params.mass_matrix[2][2]
-        self._yaw_quadratic = params.yaw_quadratic_damping
-        self._envs = envs
-        self._xp = FLOATS if envs is None else np
-        self._speed_integral_n: Any = 0.0 if envs is None else np.zeros(envs)
-        self._crab_rad: Any = 0.0 if envs is None else np.zeros(envs)
+        return float(self._pilot[0]["max_yaw_rate"])
 
-    def reset(self, envs: Any = None) -> None:
-        """Forget the speed integrator and the crab-angle estimate (of ``envs``, default all)."""
-        if self._envs is None:
-            self._speed_integral_n = self._crab_rad = 0.0
-        else:
-            self._speed_integral_n[slice(None) if envs is None else envs] = 0.0
-            self._crab_rad[slice(None) if envs is None else envs] = 0.0
+    def reset(self) -> None:
+        """Forget the speed integrator and the crab-angle estimate."""
+        self.memory[:] = 0.0
 
-    def command(self, course, speed, psi, body_velocity, dt: float, active=None):
+    def command(self, course: float, speed: float, psi: float,
+                body_velocity: tuple[float, float, float], dt: float) -> tuple[float, float]:
         """Thrust commands (T_port, T_stbd) in N for a course (rad, world) and speed (m/s).
 
         ``psi`` is the present heading (rad), ``body_velocity`` (u, v, r) over ground, ``dt``
-        the time until the next call (s); floats, or arrays of shape (N,). With N vessels,
-        ``active`` (N,) marks those that step: the others keep their state and get no thrust.
+        the time until the next call (s).
         """
-        if active is not None:
-            kept = self._speed_integral_n.copy(), self._crab_rad.copy()
-            t_port, t_stbd = self.command(course, speed, psi, body_velocity, dt)
-            self._speed_integral_n = np.where(active, self._speed_integral_n, kept[0])
-            self._crab_rad = np.where(active, self._crab_rad, kept[1])
-            return np.where(active, t_port, 0.0), np.where(active, t_stbd, 0.0)
-        p, g, xp = self.params, self.gains, self._xp
         u, v, r = body_velocity
-        alpha = min(dt / g.crab_filter_time_s, 1.0)
-        crab_now = self._crab_rad + alpha * (xp.arctan2(v, u) - self._crab_rad)
-        self._crab_rad = xp.where(xp.hypot(u, v) > g.crab_min_speed_m_s, crab_now,
-                                  self._crab_rad)
-        crab = xp.minimum(xp.maximum(self._crab_rad, -g.max_crab_rad), g.max_crab_rad)
-        heading_error = wrap_angle(course - crab - psi)
-
-        m11, m33 = self._m11, self._m33
-        w, zeta = g.heading_bandwidth_rad_s, g.heading_damping_ratio
-        rate_ref = w / (2.0 * zeta) * heading_error
-        rate_ref = xp.minimum(xp.maximum(rate_ref, -self.max_yaw_rate), self.max_yaw_rate)
-        yaw_damping = p.linear_damping[2] + self._yaw_quadratic * abs(rate_ref)
-        moment = m33 * 2.0 * zeta * w * (rate_ref - r) + yaw_damping * rate_ref
-
-        speed_ref = speed * xp.maximum(xp.cos(heading_error), 0.0)
-        speed_error = speed_ref - u
-        drag = p.linear_damping[0] * speed_ref + p.quadratic_damping[0] * speed_ref * speed_ref
-        force = drag + m11 / g.speed_time_constant_s * speed_error + self._speed_integral_n
-        t_port, t_stbd, saturated = self._allocate(force, moment)
-        gain = m11 / (g.speed_time_constant_s * g.speed_integral_time_s)
-        self._speed_integral_n = xp.where(
-            saturated, self._speed_integral_n, self._speed_integral_n + gain * speed_error * dt)
-        return t_port, t_stbd
-
-    def _allocate(self, force, moment):
-        """Split surge force and yaw moment over the thrusters, keeping the moment first."""
-        p, xp = self.params, self._xp
-        hi, lo = p.max_thrust_forward, -p.max_thrust_reverse
-        wanted = moment / (2.0 * p.thruster_lever_arm)
-        half_diff = xp.minimum(xp.maximum(wanted, 0.5 * (lo - hi)), 0.5 * (hi - lo))
-        mean = 0.5 * force
-        mean_clipped = xp.minimum(xp.maximum(mean, lo + abs(half_diff)), hi - abs(half_diff))
-        saturated = xp.logical_or(mean_clipped != mean, half_diff != wanted)
-        return mean_clipped - half_diff, mean_clipped + half_diff, saturated
+        return command(self._pilot[0], self.memory, float(course), float(speed), float(psi),
+                       float(u), float(v), float(r), float(dt))

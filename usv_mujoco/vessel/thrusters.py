@@ -14,9 +14,8 @@ propeller model's thrust therefore rises as (1 - e^(-t/T))^2, the thrust model's
 (1 - e^(-t/T)).
 
 Over a substep of dt the coupling applies the thrust at the state's midpoint,
-q(dt/2) = q_c + (q - q_c) e^(-dt / 2T), which keeps the whole update second order. Like
-`usv_mujoco.vessel.hydrodynamics`, the functions take an ``xp`` namespace (`FLOATS` or numpy)
-so one implementation serves a single vessel and a batch.
+q(dt/2) = q_c + (q - q_c) e^(-dt / 2T), which keeps the whole update second order. The kernels
+(numba) take a `THRUSTERS` record and work on one vessel.
 """
 
 from __future__ import annotations
@@ -24,8 +23,17 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from usv_mujoco.vessel.arrays import FLOATS
+import numpy as np
+from numba import njit
+
 from usv_mujoco.vessel.params import VesselParams
+
+THRUSTERS = np.dtype([
+    ("propeller", "b1"), ("k_forward", "f8"), ("k_reverse", "f8"),
+    ("state_min", "f8"), ("state_max", "f8"), ("time_constant", "f8"), ("lever_arm", "f8"),
+])
+"""The thrusters for the kernels: whether the state is a propeller speed, the thrust
+coefficients k (N s^2/rad^2), the state's range, the lag T (s) and the lever arm (m)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,13 +48,6 @@ class ThrusterLaw:
     """(k_forward, k_reverse) (N s^2/rad^2), or None when the thrust itself lags."""
     lever_arm_m: float
     """Lateral distance of each thruster from the centre line (m)."""
-    _k_mean: float = dataclasses.field(init=False, repr=False, compare=False)
-    _k_half: float = dataclasses.field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        k_forward, k_reverse = self.coefficients or (0.0, 0.0)
-        object.__setattr__(self, "_k_mean", 0.5 * (k_forward + k_reverse))
-        object.__setattr__(self, "_k_half", 0.5 * (k_forward - k_reverse))
 
     @classmethod
     def of(cls, params: VesselParams) -> ThrusterLaw:
@@ -59,37 +60,52 @@ class ThrusterLaw:
                            math.sqrt(params.max_thrust_forward / k[0]))
         return cls(params.thruster_time_constant, state_range, k, params.thruster_lever_arm)
 
-    def command(self, thrust, xp=FLOATS):
-        """The state command (clipped to `state_range`) whose steady thrust is ``thrust`` (N)."""
-        lo, hi = self.state_range
-        if self.coefficients is None:
-            return xp.minimum(xp.maximum(thrust, lo), hi)
-        k = self._k_mean + self._k_half * xp.copysign(1.0, thrust)
-        speed = xp.copysign((abs(thrust) / k) ** 0.5, thrust)
-        return xp.minimum(xp.maximum(speed, lo), hi)
-
-    def thrust(self, state, xp=FLOATS):
-        """Thrust (N) of one thruster at lagged state ``state``."""
-        if self.coefficients is None:
-            return state
-        return state * (self._k_mean * abs(state) + self._k_half * state)
+    @property
+    def record(self) -> np.ndarray:
+        """The `THRUSTERS` record (shape (1,)) of this law, for the kernels."""
+        record = np.zeros(1, THRUSTERS)
+        k_forward, k_reverse = self.coefficients or (0.0, 0.0)
+        record[0] = (self.coefficients is not None, k_forward, k_reverse, *self.state_range,
+                     self.time_constant_s, self.lever_arm_m)
+        record.flags.writeable = False
+        return record
 
     def half_decay(self, dt: float) -> float:
         """e^(-dt / 2T): how much of the state's distance to its command is left after dt/2."""
         return math.exp(-0.5 * dt / self.time_constant_s)
 
-    def forces(self, t_port, t_stbd):
-        """Surge force (N) and yaw moment (N m, counter-clockwise) of the two thrusts."""
-        return t_port + t_stbd, self.lever_arm_m * (t_stbd - t_port)
 
-    def midpoint_forces(self, state_port, state_stbd, command_port, command_stbd,
-                        half_decay: float, xp=FLOATS):
-        """Surge force (N) and yaw moment (N m) of the thrusters at the middle of a substep that
-        starts at their states under their state commands (clipped to `state_range` first, as
-        MuJoCo does); ``half_decay`` is `half_decay` of the substep."""
-        lo, hi = self.state_range
-        port = xp.minimum(xp.maximum(command_port, lo), hi)
-        stbd = xp.minimum(xp.maximum(command_stbd, lo), hi)
-        t_port = self.thrust(port + (state_port - port) * half_decay, xp)
-        t_stbd = self.thrust(stbd + (state_stbd - stbd) * half_decay, xp)
-        return t_port + t_stbd, self.lever_arm_m * (t_stbd - t_port)
+@njit(cache=True)
+def thrust(thrusters, state: float) -> float:
+    """Thrust (N) of one thruster at lagged state ``state``."""
+    if not thrusters.propeller:
+        return state
+    k = thrusters.k_forward if state > 0.0 else thrusters.k_reverse
+    return k * state * abs(state)
+
+
+@njit(cache=True)
+def state_command(thrusters, thrust_n: float) -> float:
+    """The state command (clipped to the state's range) whose steady thrust is ``thrust_n``."""
+    if thrusters.propeller:
+        if thrust_n > 0.0:
+            command = math.sqrt(thrust_n / thrusters.k_forward)
+        else:
+            command = -math.sqrt(-thrust_n / thrusters.k_reverse)
+    else:
+        command = thrust_n
+    return min(max(command, thrusters.state_min), thrusters.state_max)
+
+
+@njit(cache=True)
+def midpoint_forces(thrusters, state_port: float, state_stbd: float, command_port: float,
+                    command_stbd: float, half_decay: float) -> tuple[float, float]:
+    """Surge force (N) and yaw moment (N m, counter-clockwise) of the thrusters in the middle of
+    a substep that starts at their states under their commands (clipped to the state's range
+    first, as MuJoCo does); ``half_decay`` is `ThrusterLaw.half_decay` of the substep."""
+    lo, hi = thrusters.state_min, thrusters.state_max
+    port = min(max(command_port, lo), hi)
+    stbd = min(max(command_stbd, lo), hi)
+    t_port = thrust(thrusters, port + (state_port - port) * half_decay)
+    t_stbd = thrust(thrusters, stbd + (state_stbd - stbd) * half_decay)
+    return t_port + t_stbd, thrusters.lever_arm * (t_stbd - t_port)

@@ -14,8 +14,10 @@ the obstacles is their position plus zero-mean Gaussian noise of standard deviat
   initial velocity uncertainty ``initial_speed_std_m_s``; filterpy's Joseph-form update.
 
 Every matrix of that filter is block-diagonal in the two axes, so it is run as two (position,
-velocity) filters per obstacle, written out elementwise for a batch of environments at once;
-``tests/test_sensing.py`` checks it against filterpy itself.
+velocity) filters per obstacle, written out in the compiled `kalman_update` (one filter; the
+scenes call it inside their compiled step); ``tests/test_sensing.py`` checks it against
+filterpy itself. The noise is drawn in Python, from each environment's
+``numpy.random.RandomState``, so the random streams are numpy's own.
 """
 
 from __future__ import annotations
@@ -23,9 +25,61 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 TRACKERS = ("none", "kalman")
 """Accepted tracker names."""
+
+TRACK = np.dtype([("position", "f8"), ("velocity", "f8"), ("p11", "f8"), ("p12", "f8"),
+                  ("p22", "f8")])
+"""One axis of one obstacle's track: state (position m, velocity m/s) and covariance P."""
+TRACKER = np.dtype([("kalman", "b1"), ("dt", "f8"), ("q11", "f8"), ("q12", "f8"),
+                    ("q22", "f8"), ("r", "f8")])
+"""A sensor for the kernels: whether it tracks, the step (s), the process noise Q (per axis)
+and the measurement variance R (m^2)."""
+
+
+@njit(cache=True)
+def kalman_update(tracker, track, measured: float) -> None:
+    """filterpy's ``predict()`` then ``update(measured)`` of one axis's `TRACK`, in place."""
+    dt, r = tracker.dt, tracker.r
+    # predict: x = F x, P = F P F^T + Q
+    p12_dt = track.p12 + dt * track.p22
+    p11 = track.p11 + dt * track.p12 + dt * p12_dt + tracker.q11
+    p12 = p12_dt + tracker.q12
+    p22 = track.p22 + tracker.q22
+    position = track.position + dt * track.velocity
+    # update: K = P H^T / (H P H^T + R), x += K y, P = (I - K H) P (I - K H)^T + K R K^T
+    innovation_variance = p11 + r
+    k1, k2 = p11 / innovation_variance, p12 / innovation_variance
+    residual = measured - position
+    keep = 1.0 - k1
+    track.position = position + k1 * residual
+    track.velocity = track.velocity + k2 * residual
+    track.p11 = keep * p11 * keep + k1 * r * k1
+    track.p12 = keep * (p12 - k2 * p11) + k1 * r * k2
+    track.p22 = k2 * p11 * k2 - k2 * p12 - k2 * p12 + p22 + k2 * r * k2
+
+
+@njit(cache=True)
+def sense(tracker, tracks, true_positions, noise, observed) -> None:
+    """What one environment's vessel observes of its obstacles ((n, 2) true positions plus
+    ``noise``), raw or through its (n, 2) `TRACK` filters, into ``observed`` (n, 2)."""
+    for k in range(true_positions.shape[0]):
+        for axis in range(2):
+            measured = true_positions[k, axis] + noise[k, axis]
+            if tracker.kalman:
+                kalman_update(tracker, tracks[k, axis], measured)
+                observed[k, axis] = tracks[k, axis].position
+            else:
+                observed[k, axis] = measured
+
+
+@njit(cache=True)
+def _sense_all(tracker, tracks, true_positions, noise, active, observed) -> None:
+    for e in range(len(tracks)):
+        if active[e]:
+            sense(tracker, tracks[e], true_positions[e], noise[e], observed[e])
 
 
 class ObstacleSensor:
@@ -52,68 +106,51 @@ class ObstacleSensor:
         self.initial_speed_std_m_s = initial_speed_std_m_s
         variance = acceleration_std_m_s2**2
         # filterpy's Q_discrete_white_noise(dim=2, dt, var): G G^T var with G = (dt^2 / 2, dt).
-        self._q = (0.25 * dt**4 * variance, 0.5 * dt**3 * variance, dt * dt * variance)
-        self._r = max(self.noise_std_m, 1e-6) ** 2
-        shape = (envs, obstacles, 2)  # the last axis: x and y, each its own filter
-        self._position = np.zeros(shape)
-        self._velocity = np.zeros(shape)
-        self._p11, self._p12, self._p22 = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        self.record = np.zeros(1, TRACKER)
+        """The `TRACKER` record of this sensor."""
+        self.record[0] = (tracker == "kalman", dt, 0.25 * dt**4 * variance,
+                          0.5 * dt**3 * variance, dt * dt * variance,
+                          max(self.noise_std_m, 1e-6) ** 2)
+        self.tracks = np.zeros((envs, obstacles, 2), TRACK)
+        """Each environment's obstacles' tracks (E, n, 2), one per axis."""
+        self.noise = np.zeros((envs, obstacles, 2))
+        """The noise (E, n, 2) of the latest measurement (m)."""
 
-    def measure(self, true_positions: np.ndarray, randoms: Sequence,
-                active: np.ndarray | None = None) -> np.ndarray:
-        """Noisy measurements (k, n, 2) of true positions (k, n, 2), one random state each;
-        only the ``active`` rows (default all) draw noise."""
-        measured = np.array(true_positions, dtype=float)
+    def draw_noise(self, randoms: Sequence, active: np.ndarray | None = None) -> np.ndarray:
+        """Draw the next measurement's noise into `noise` for the ``active`` rows (default all),
+        one random state each; returns it."""
         if self.noise_std_m > 0.0:
             for i, random in enumerate(randoms):
                 if active is None or active[i]:
-                    measured[i] += random.normal(0.0, self.noise_std_m, size=measured[i].shape)
-        return measured
+                    self.noise[i] = random.normal(0.0, self.noise_std_m,
+                                                  size=self.noise[i].shape)
+        return self.noise
 
     def reset(self, envs: Sequence[int], true_positions: np.ndarray,
               randoms: Sequence) -> np.ndarray:
         """Start new episodes in ``envs``; returns their first observed positions (k, n, 2)."""
-        measured = self.measure(true_positions, randoms)
+        measured = np.array(true_positions, dtype=float)
+        if self.noise_std_m > 0.0:
+            for i, random in enumerate(randoms):
+                measured[i] += random.normal(0.0, self.noise_std_m, size=measured[i].shape)
         if self.tracker == "kalman":
-            self._position[envs] = measured
-            self._velocity[envs] = 0.0
-            self._p11[envs] = self._r
-            self._p12[envs] = 0.0
-            self._p22[envs] = self.initial_speed_std_m_s**2
+            tracks = self.tracks[envs]
+            tracks["position"] = measured
+            tracks["velocity"] = 0.0
+            tracks["p11"] = self.record[0]["r"]
+            tracks["p12"] = 0.0
+            tracks["p22"] = self.initial_speed_std_m_s**2
+            self.tracks[envs] = tracks
         return measured
 
     def observe(self, true_positions: np.ndarray, randoms: Sequence,
                 active: np.ndarray | None = None) -> np.ndarray:
         """Observed positions (E, n, 2) after one control step: raw or tracked. Environments
-        not ``active`` (E,) draw no noise and keep their tracks as they are."""
-        measured = self.measure(true_positions, randoms, active)
-        if self.tracker == "none":
-            return measured
-        state = self._predicted_and_updated(measured)
-        if active is not None:
-            keep = ~active
-            for new, old in zip(state, self._tracks(), strict=True):
-                new[keep] = old[keep]
-        self._position, self._velocity, self._p11, self._p12, self._p22 = state
-        return self._position.copy()
-
-    def _tracks(self) -> tuple[np.ndarray, ...]:
-        return self._position, self._velocity, self._p11, self._p12, self._p22
-
-    def _predicted_and_updated(self, measured: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The tracks after filterpy's ``predict()`` and ``update(measured)``."""
-        dt, (q11, q12, q22), r = self.dt, self._q, self._r
-        # predict: x = F x, P = F P F^T + Q
-        p12_dt = self._p12 + dt * self._p22
-        p11 = self._p11 + dt * self._p12 + dt * p12_dt + q11
-        p12 = p12_dt + q12
-        p22 = self._p22 + q22
-        position = self._position + dt * self._velocity
-        # update: K = P H^T / (H P H^T + R), x += K y, P = (I - K H) P (I - K H)^T + K R K^T
-        innovation_variance = p11 + r
-        k1, k2 = p11 / innovation_variance, p12 / innovation_variance
-        residual = measured - position
-        keep = 1.0 - k1
-        return (position + k1 * residual, self._velocity + k2 * residual,
-                keep * p11 * keep + k1 * r * k1, keep * (p12 - k2 * p11) + k1 * r * k2,
-                k2 * p11 * k2 - k2 * p12 - k2 * p12 + p22 + k2 * r * k2)
+        not ``active`` (E,) draw no noise and keep their tracks as they are (their rows of the
+        result are meaningless)."""
+        active = np.ones(len(self.tracks), bool) if active is None else active
+        noise = self.draw_noise(randoms, active)
+        observed = np.zeros(self.noise.shape)
+        _sense_all(self.record[0], self.tracks, np.asarray(true_positions, float), noise,
+                   active, observed)
+        return observed

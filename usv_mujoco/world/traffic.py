@@ -6,19 +6,21 @@ conflicts between obstacles. Obstacles are non-cooperative with respect to the U
 see it, which is what makes the scene hard. An obstacle that reached its destination holds
 position (its preferred velocity is zero) but still gives way.
 
-`ObstacleTraffic` holds the traffic of a batch of environments (E crowds of n obstacles) and
-steps them all at once; a single environment is a batch of one, and a crowd's motion does not
-depend on the others in the batch.
+`ObstacleTraffic` holds the traffic of a batch of environments (E crowds of n obstacles); the
+compiled `move_crowd` steps one crowd (the scenes call it inside their compiled step), so a
+crowd's motion does not depend on the others in the batch.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
-from usv_mujoco.world import orca
+from usv_mujoco.world.orca import new_velocity
 from usv_mujoco.world.routes import astar_path
 
 
@@ -50,25 +52,100 @@ _AT_END_M = 1e-3
 """An obstacle this close to its destination has arrived (m)."""
 
 
+TRAFFIC = np.dtype([("radius", "f8"), ("cruise_speed", "f8"), ("lookahead", "f8"),
+                    ("time_horizon", "f8"), ("neighbor_dist", "f8")])
+"""A `TrafficConfig` for the kernels: ORCA radius (obstacle radius plus safety margin, m),
+cruise speed (m/s), pure-pursuit look-ahead (m), ORCA time horizon (s) and neighbour distance
+(m)."""
+
+
+def traffic_record(config: TrafficConfig) -> np.ndarray:
+    """The `TRAFFIC` record (shape (1,)) of ``config``."""
+    record = np.zeros(1, TRAFFIC)
+    record[0] = (config.radius_m + config.orca_safety_margin_m, config.cruise_speed_m_s,
+                 config.lookahead_m, config.orca_time_horizon_s, config.orca_neighbor_dist_m)
+    record.flags.writeable = False
+    return record
+
+
+@njit(cache=True)
+def pursuit_velocity(traffic, position, end, path, length: int, progress,
+                     k: int) -> tuple[float, float]:
+    """Velocity obstacle ``k`` would take alone: pure pursuit along its ``path`` (P, 2) of
+    ``length`` waypoints, slowing to arrive at its ``end``; ``progress[k]`` (the last waypoint
+    reached) advances past the waypoints within the look-ahead."""
+    x, y = position[0], position[1]
+    distance_to_end = math.hypot(end[0] - x, end[1] - y)
+    if distance_to_end < _AT_END_M:
+        return 0.0, 0.0  # arrived: hold position
+    reach = traffic.lookahead * traffic.lookahead
+    slot = progress[k] + 1
+    while slot < length:
+        dx, dy = path[slot, 0] - x, path[slot, 1] - y
+        if dx * dx + dy * dy >= reach:
+            break
+        slot += 1
+    progress[k] = slot - 1
+    target = min(progress[k] + 1, length - 1)
+    to_x, to_y = path[target, 0] - x, path[target, 1] - y
+    distance = math.hypot(to_x, to_y)
+    if not distance > 1e-9:
+        return 0.0, 0.0
+    scale = min(traffic.cruise_speed, distance_to_end / ARRIVAL_TIME_S) / distance
+    return to_x * scale, to_y * scale
+
+
+@njit(cache=True)
+def move_crowd(traffic, positions, velocities, ends, paths, lengths, progress,
+               time_step: float) -> None:
+    """One step of ``time_step`` seconds of one crowd ((n, 2) positions, velocities and ends,
+    (n, P, 2) paths): each obstacle's preferred velocity, ORCA among them, then positions +=
+    velocities * time_step (as ORCA assumes)."""
+    n = len(positions)
+    preferred = np.empty((n, 2))
+    for k in range(n):
+        preferred[k] = pursuit_velocity(traffic, positions[k], ends[k], paths[k], lengths[k],
+                                        progress, k)
+    radii = np.full(n, traffic.radius)
+    speeds = np.full(n, traffic.cruise_speed)
+    chosen = np.empty((n, 2))
+    for k in range(n):
+        chosen[k] = new_velocity(positions, velocities, radii, speeds, preferred, k, time_step,
+                                 traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5)
+    for k in range(n):
+        velocities[k] = chosen[k]
+        positions[k, 0] += chosen[k, 0] * time_step
+        positions[k, 1] += chosen[k, 1] * time_step
+
+
+@njit(cache=True)
+def _move_crowds(traffic, positions, velocities, ends, paths, lengths, progress, time_step,
+                 active) -> None:
+    for e in range(len(positions)):
+        if active[e]:
+            move_crowd(traffic, positions[e], velocities[e], ends[e], paths[e], lengths[e],
+                       progress[e], time_step)
+
+
 class ObstacleTraffic:
     """Positions, velocities and planned paths of E crowds of n obstacles (world frame, m)."""
 
     def __init__(self, config: TrafficConfig, envs: int, obstacles: int) -> None:
         self.config = config
+        self.record = traffic_record(config)
+        """The `TRAFFIC` record of ``config``."""
         self.positions = np.zeros((envs, obstacles, 2))
         """Obstacle positions (E, n, 2) (m)."""
         self.velocities = np.zeros((envs, obstacles, 2))
         """Velocities (E, n, 2) the obstacles move at during the present step (m/s)."""
         self.ends = np.zeros((envs, obstacles, 2))
         """Destinations (E, n, 2) (m)."""
-        # Waypoints component first (2, E, n, P), padded with each path's last point, so that
-        # the pursuit's distances run over contiguous slots.
-        self._paths = np.zeros((2, envs, obstacles, 2))
-        self._lengths = np.ones((envs, obstacles), dtype=np.int64)
-        self._progress = np.zeros((envs, obstacles), dtype=np.int64)
-        self._rows = np.arange(envs * obstacles).reshape(envs, obstacles)
-        self._radii = np.full(obstacles, config.radius_m + config.orca_safety_margin_m)
-        self._max_speeds = np.full(obstacles, config.cruise_speed_m_s)
+        self.paths = np.zeros((envs, obstacles, 2, 2))
+        """Waypoints (E, n, P, 2) of each obstacle's A* path, padded with its last point."""
+        self.lengths = np.ones((envs, obstacles), dtype=np.int64)
+        """Waypoints (E, n) in each path."""
+        self.progress = np.zeros((envs, obstacles), dtype=np.int64)
+        """The last waypoint (E, n) each obstacle reached."""
 
     @property
     def count(self) -> int:
@@ -83,69 +160,26 @@ class ObstacleTraffic:
                   for s, e in zip(start, end, strict=True)]
                  for start, end in zip(starts, ends, strict=True)]
         longest = max(len(p) for crowd in paths for p in crowd)
-        slots = self._paths.shape[3]
-        if longest + 1 > slots:  # one padding slot always stops the pursuit
-            grown = np.empty((*self._paths.shape[:3], longest + 1))
-            grown[..., :slots] = self._paths
-            grown[..., slots:] = self._paths[..., -1:]
-            self._paths = grown
+        slots = self.paths.shape[2]
+        if longest > slots:
+            grown = np.empty((*self.paths.shape[:2], longest, 2))
+            grown[:, :, :slots] = self.paths
+            grown[:, :, slots:] = self.paths[:, :, -1:]
+            self.paths = grown
         for env, crowd in zip(envs, paths, strict=True):
             for k, path in enumerate(crowd):
-                self._paths[:, env, k, : len(path)] = path.T
-                self._paths[:, env, k, len(path):] = path[-1][:, None]
-                self._lengths[env, k] = len(path)
-        self._progress[envs] = 0
+                self.paths[env, k, : len(path)] = path
+                self.paths[env, k, len(path):] = path[-1]
+                self.lengths[env, k] = len(path)
+        self.progress[envs] = 0
         self.positions[envs] = starts
         self.velocities[envs] = 0.0
         self.ends[envs] = ends
 
-    def preferred_velocities(self) -> np.ndarray:
-        """Velocity (E, n, 2) each obstacle would take alone: pure pursuit along its path."""
-        cfg = self.config
-        to_end = self.ends - self.positions
-        distance_to_end = np.hypot(to_end[..., 0], to_end[..., 1])
-        moving = distance_to_end >= _AT_END_M
-        # Advance past the waypoints within the look-ahead, from the one reached.
-        px, py = self._paths
-        dx = px - self.positions[:, :, 0, None]
-        dy = py - self.positions[:, :, 1, None]
-        dx *= dx
-        dy *= dy
-        dx += dy
-        far = dx >= cfg.lookahead_m * cfg.lookahead_m
-        slots = np.arange(px.shape[2])
-        far |= slots >= self._lengths[..., None]
-        far &= slots > self._progress[..., None]
-        reached = np.argmax(far, axis=-1) - 1
-        self._progress = np.where(moving, reached, self._progress)
-        target_slot = np.minimum(self._progress + 1, self._lengths - 1)
-        flat = self._rows * px.shape[2] + target_slot
-        target = np.stack([px.reshape(-1)[flat], py.reshape(-1)[flat]], axis=-1)
-        to_target = target - self.positions
-        length = np.hypot(to_target[..., 0], to_target[..., 1])
-        speed = np.minimum(cfg.cruise_speed_m_s, distance_to_end / ARRIVAL_TIME_S)
-        steer = moving & (length > 1e-9)
-        scale = np.where(steer, speed / np.where(steer, length, 1.0), 0.0)
-        return to_target * scale[..., None]
-
     def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
-        """Choose the velocities for the next ``time_step`` seconds; returns them (E, n, 2).
-
-        Positions are advanced too, as ORCA assumes: ``positions += velocities * time_step``.
-        Crowds not ``active`` (E,) stay as they are.
-        """
-        cfg = self.config
-        progress = self._progress
-        velocities, positions = orca.step(
-            self.positions, self.velocities, self._radii, self._max_speeds,
-            self.preferred_velocities(), time_step, cfg.orca_time_horizon_s,
-            cfg.orca_neighbor_dist_m, self.count - 1, check=False,
-        )
-        if active is None:
-            self.velocities, self.positions = velocities, positions
-        else:
-            keep = ~active
-            velocities[keep], positions[keep] = self.velocities[keep], self.positions[keep]
-            self._progress[keep] = progress[keep]
-            self.velocities, self.positions = velocities, positions
+        """Move the crowds ``active`` (E,) (default all) by one step of ``time_step`` seconds;
+        returns the velocities (E, n, 2) they move at. The others stay as they are."""
+        active = np.ones(len(self.positions), bool) if active is None else active
+        _move_crowds(self.record[0], self.positions, self.velocities, self.ends, self.paths,
+                     self.lengths, self.progress, float(time_step), active)
         return self.velocities

@@ -1,0 +1,43 @@
+"""MuJoCo's C ``mj_step`` for compiled kernels: a whole control step runs without Python.
+
+The Python bindings hand out the addresses of their ``mjModel`` and ``mjData`` (``_address``).
+This module finds the MuJoCo library those bindings loaded, registers its ``mj_step`` with
+LLVM under its own name, and declares it to numba as an external C function, so that an
+``@njit`` kernel calls ``mj_step(model_address, data_address)`` directly. The symbol is bound by
+name when a kernel is compiled or loaded from numba's cache, so cached kernels stay valid in a
+new process (a ctypes pointer would be frozen into the cache as a number).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import llvmlite.binding as llvm
+import mujoco
+from numba import types
+
+_PATTERNS = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+"""The MuJoCo library's file name on Linux, macOS and Windows."""
+
+
+def _library() -> ctypes.CDLL:
+    folder = os.path.dirname(mujoco.__file__)
+    found = sorted(path for pattern in _PATTERNS
+                   for path in glob.glob(os.path.join(folder, pattern)))
+    if not found:
+        raise ImportError(f"no MuJoCo library ({', '.join(_PATTERNS)}) in {folder}")
+    return ctypes.CDLL(found[0])
+
+
+_MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
+llvm.add_symbol("mj_step", _MJ_STEP)
+
+mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp))
+"""``mj_step(model_address, data_address)``: one MuJoCo step, callable from ``@njit`` code."""
+
+
+def address(struct: mujoco.MjModel | mujoco.MjData) -> int:
+    """The C address of a binding's ``mjModel`` or ``mjData``, for `mj_step`."""
+    return int(struct._address)
