@@ -85,8 +85,8 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
     currents = rng.normal(scale=0.2, size=(6, 2))
     active = np.array([True, True, False, True, True, True])
     history = data.userdata.copy()
-    hull = physics.kernel_arguments()[2]
-    law = physics.kernel_arguments()[3]
+    hull = physics.kernel_arguments()[2][0]
+    law = physics.kernel_arguments()[3][0]
     dt = float(physics.model.ptr.opt.timestep)
     apply_forces(hull, law, dt, index.slots()["vessel"], data.qpos, data.qvel, data.act,
                  data.ctrl, data.qfrc_applied, data.userdata, currents, active)

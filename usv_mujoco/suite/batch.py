@@ -91,45 +91,46 @@ class BatchEnvironment:
                              f"physics timestep {physics_timestep} s")
         self._step_limit = (math.inf if time_limit_s == math.inf
                             else time_limit_s / (physics_timestep * self.n_sub_steps))
-        self._step_count = np.zeros(self.num_envs, dtype=np.int64)
         self._reset_next = np.ones(self.num_envs, dtype=bool)
+        self._every = np.arange(self.num_envs)
+        self._everyone = np.ones(self.num_envs, dtype=bool)
         self._action_spec = action_spec(action_mode)
         self._observation_spec = observation_spec(core.spec.observations)
 
     # -- dm_env's interface --------------------------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
         """Start a new episode in every environment."""
-        every = np.arange(self.num_envs)
-        self._reset(every)
+        self._reset(self._every)
         n = self.num_envs
         return dm_env.TimeStep(np.full(n, _FIRST, dtype=np.int64), np.zeros(n), np.ones(n),
-                               self._observation(every))
+                               self._observation(self._every))
 
     def step(self, actions, env_ids=None) -> dm_env.TimeStep:
         """Step environments ``env_ids`` (default all) with ``actions`` (one per environment).
 
         An action array that does not fit raises ValueError and changes nothing.
         """
-        ids = self._check_ids(env_ids)
-        courses = self._courses(actions, len(ids))
+        ids = self._every if env_ids is None else self._check_ids(env_ids)
+        courses = check_courses(actions, self.action_mode, len(ids))
         restart = self._reset_next[ids]
-        resetting, stepping = ids[restart], ids[~restart]
-        if len(resetting):
-            self._reset(resetting)
-        reward = np.zeros(len(ids))
-        discount = np.ones(len(ids))
-        step_type = np.full(len(ids), _FIRST, dtype=np.int64)
-        if len(stepping):
-            self._advance(stepping, courses[~restart])
-            self._step_count[stepping] += 1
-            limit = self._step_count[stepping] >= self._step_limit
-            terminal = self.core.terminal[stepping]
-            last = limit | terminal
-            reward[~restart] = self.core.reward[stepping]
-            discount[~restart] = np.where(terminal & ~limit, 0.0, 1.0)
-            step_type[~restart] = np.where(last, _LAST, _MID)
-            self._reset_next[stepping] = last
-        return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
+        if env_ids is None and not restart.any():
+            active, wanted = self._everyone, courses
+        else:
+            self._reset(ids[restart])
+            active = np.zeros(self.num_envs, dtype=bool)
+            active[ids[~restart]] = True
+            wanted = self.core.courses.copy()
+            wanted[ids] = courses
+        if active is self._everyone or active.any():
+            self.core.step(wanted, self.physics, self.n_sub_steps, self.random, active)
+        state = self.core.state
+        terminal = state["terminal"][ids]  # False, and 0 steps, where an episode just began
+        limit = state["steps"][ids] >= self._step_limit
+        last = terminal | limit
+        self._reset_next[ids] = last
+        step_type = np.where(restart, _FIRST, np.where(last, _LAST, _MID))
+        discount = np.where(terminal & ~limit, 0.0, 1.0)
+        return dm_env.TimeStep(step_type, state["reward"][ids], discount, self._observation(ids))
 
     def action_spec(self):
         """A single environment's action spec."""
@@ -154,26 +155,14 @@ class BatchEnvironment:
 
     # -- internals -----------------------------------------------------------------------------
     def _reset(self, envs: np.ndarray) -> None:
-        self.core.reset(envs, [self.random[i] for i in envs], self.physics)
-        self._step_count[envs] = 0
-        self._reset_next[envs] = False
-
-    def _advance(self, envs: np.ndarray, courses: np.ndarray) -> None:
-        active = np.zeros(self.num_envs, dtype=bool)
-        active[envs] = True
-        all_courses = np.array(self.core.courses)
-        all_courses[envs] = courses
-        self.core.step(all_courses, self.physics, self.n_sub_steps, self.random, active)
+        if len(envs):
+            self.core.reset(envs, [self.random[i] for i in envs], self.physics)
+            self._reset_next[envs] = False
 
     def _observation(self, ids: np.ndarray) -> collections.OrderedDict:
-        everything = self.core.observation()
-        if len(ids) == self.num_envs and (ids == np.arange(self.num_envs)).all():
-            return everything
-        return collections.OrderedDict((key, value[ids]) for key, value in everything.items())
+        return self.core.observation(None if ids is self._every else ids)
 
     def _check_ids(self, env_ids) -> np.ndarray:
-        if env_ids is None:
-            return np.arange(self.num_envs)
         ids = np.asarray(env_ids)
         if ids.ndim != 1 or not np.issubdtype(ids.dtype, np.integer) or len(ids) == 0:
             raise ValueError(f"env_ids must be a non-empty 1-D integer array, got {env_ids!r}")
@@ -182,5 +171,3 @@ class BatchEnvironment:
                              f"{ids.tolist()}")
         return ids.astype(np.int64)
 
-    def _courses(self, actions, n: int) -> np.ndarray:
-        return check_courses(actions, self.action_mode, n)

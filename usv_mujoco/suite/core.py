@@ -13,6 +13,7 @@ of the step) stay exactly as they are: no noise drawn, autopilot and tracks kept
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Sequence
 
@@ -20,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.suite import scene
-from usv_mujoco.suite.observations import assemble
+from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, raise_unstable, substeps
 from usv_mujoco.suite.scenes import SceneSpec
@@ -150,9 +151,21 @@ def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
 
 
 @njit(cache=True)
+def _observe_env(env, out) -> None:
+    observe(env.own_history, env.heading, env.body_velocity, env.obstacle_history, env.goal,
+            out)
+
+
+@njit(cache=True)
+def _observe_envs(state, observations, envs) -> None:
+    for i in envs:
+        _observe_env(state[i], observations[i])
+
+
+@njit(cache=True)
 def _after_physics(sc, tracker, env, slot, qpos, qvel, contact: bool, positions, tracks,
-                   noise) -> None:
-    """One environment's flags, observations and reward after the physics step."""
+                   noise, observation) -> None:
+    """One environment's flags, observation and reward after the physics step."""
     x, y, psi, u, v, r = _vessel_state(slot, qpos, qvel)
     history = env.own_history
     env.path_length_m += math.hypot(x - history[2, 0], y - history[2, 1])
@@ -176,17 +189,21 @@ def _after_physics(sc, tracker, env, slot, qpos, qvel, contact: bool, positions,
             highest = max(highest, positions[k, 1])
         env.min_clearance_m = min(env.min_clearance_m, nearest - sc.contact_distance)
     _score(sc, env, x, y, nearest, contact, highest)
+    _observe_env(env, observation)
 
 
 @njit(cache=True)
-def control_step(sc, pilot, traffic, tracker, model_address, data_address, hull, thrusters,
-                 dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata, warmstart,
-                 mocap_pos, sensordata, warnings, bad, currents, obstacle_velocities, contacts,
-                 nstep, env, positions, velocities, ends, paths, lengths, progress, tracks,
-                 noise, courses, active) -> int:
+def control_step(scenes, pilots, traffics, trackers, model_address, data_address, hulls,
+                 thrusters_records, dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata,
+                 warmstart, mocap_pos, sensordata, warnings, bad, currents, obstacle_velocities,
+                 contacts, nstep, env, observations, positions, velocities, ends, paths,
+                 lengths, progress, tracks, noise, courses, active) -> int:
     """One control step of the ``active`` environments: each one's course (rad) to the
     autopilot and its obstacles' traffic, ``nstep`` physics substeps, then sensing, flags and
-    rewards. Returns `substeps`' status (-2: the physics stayed valid)."""
+    rewards. The records come as (1,) arrays (`SCENE`, `PILOT`, `TRAFFIC`, `TRACKER`, `HULL`,
+    `THRUSTERS`). Returns `substeps`' status (-2: the physics stayed valid)."""
+    sc, pilot, traffic, tracker = scenes[0], pilots[0], traffics[0], trackers[0]
+    thrusters = thrusters_records[0]
     for i in range(len(env)):
         if not active[i]:
             continue
@@ -201,15 +218,15 @@ def control_step(sc, pilot, traffic, tracker, model_address, data_address, hull,
             move_crowd(traffic, positions[i], velocities[i], ends[i], paths[i], lengths[i],
                        progress[i], sc.control_timestep)
             obstacle_velocities[i] = velocities[i]
-    status = substeps(model_address, data_address, hull, thrusters, dt, slots, vessels, qpos,
-                      qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata,
+    status = substeps(model_address, data_address, hulls, thrusters_records, dt, slots, vessels,
+                      qpos, qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata,
                       warnings, bad, currents, obstacle_velocities, contacts, nstep, active)
     if status != -2:
         return status
     for i in range(len(env)):
         if active[i]:
             _after_physics(sc, tracker, env[i], vessels[i], qpos, qvel, contacts[i],
-                           positions[i], tracks[i], noise[i])
+                           positions[i], tracks[i], noise[i], observations[i])
     return status
 
 
@@ -245,6 +262,8 @@ class SceneCore:
         """Each environment's `ENV` record."""
         self.state["course"] = scene.USV_START_HEADING_RAD
         self.state["case"] = -1
+        self.observations = np.zeros(envs, OBSERVATION)
+        """Each environment's latest observation, every entry (`OBSERVATION`)."""
         self._scene = scene_record(spec, vessel, terminate_on_collision)
         self._pilot = pilot_record(vessel)
 
@@ -315,6 +334,7 @@ class SceneCore:
             clearance = nearest - self.vessel.hull_radius - scene.OBSTACLE_RADIUS_M
         fresh["min_clearance_m"] = clearance
         self.state[envs] = fresh
+        _observe_envs(self.state, self.observations, envs)
 
     def _draw(self, random: np.random.RandomState):
         """One episode's scene, drawn in the single environment's order."""
@@ -348,8 +368,9 @@ class SceneCore:
         noise = self.sensor.draw_noise(randoms, active)
         t = self.traffic
         status = control_step(
-            self._scene[0], self._pilot[0], t.record[0], self.sensor.record[0],
-            *physics.kernel_arguments(), int(nstep), self.state, t.positions, t.velocities,
+            self._scene, self._pilot, t.record, self.sensor.record,
+            *physics.kernel_arguments(), int(nstep), self.state, self.observations, t.positions,
+            t.velocities,
             t.ends, t.paths, t.lengths, t.progress, self.sensor.tracks, noise, courses, active)
         if status != -2:
             raise_unstable(status)
@@ -361,11 +382,11 @@ class SceneCore:
         return self.traffic.positions
 
     # -- reading -------------------------------------------------------------------------------
-    def observation(self) -> dict[str, np.ndarray]:
-        """The scene's observation entries, each with a leading E axis, clipped to its spec."""
-        state = self.state
-        return assemble(self.spec.observations, state["own_history"], state["heading"],
-                        state["body_velocity"], state["obstacle_history"], state["goal"])
+    def observation(self, envs: np.ndarray | None = None) -> collections.OrderedDict:
+        """The scene's observation entries of environments ``envs`` (default all), each with a
+        leading axis, clipped to its spec."""
+        rows = self.observations if envs is None else self.observations[envs]
+        return collections.OrderedDict((key, rows[key].copy()) for key in self.spec.observations)
 
     def episode_flags(self, env: int) -> EpisodeFlags:
         """Environment ``env``'s `EpisodeFlags`."""

@@ -94,6 +94,10 @@ def environment_settings(time_limit, environment_kwargs: dict | None) -> Environ
                                            kwargs.get("n_sub_steps")))
 
 
+_LAST = int(dm_env.StepType.LAST)
+_STEP_TYPES = (dm_env.StepType.MID, dm_env.StepType.LAST)
+
+
 class USVEnvironment(control.Environment):
     """dm_control's `Environment` of one scene, stepped as a `BatchEnvironment` of one.
 
@@ -128,11 +132,10 @@ class USVEnvironment(control.Environment):
         mujoco.mj_kinematics(self._physics.model.ptr, self._physics.data.ptr)  # poses to render
         if self._task.visualize_reward:
             self._physics.set_hull_rgba(self._task.hull_colour())
-        last = timestep.step_type[0] == dm_env.StepType.LAST
-        self._reset_next_step = bool(last)
-        return dm_env.TimeStep(dm_env.StepType.LAST if last else dm_env.StepType.MID,
-                               float(timestep.reward[0]), float(timestep.discount[0]),
-                               self._observation(timestep))
+        last = bool(timestep.step_type[0] == _LAST)
+        self._reset_next_step = last
+        return dm_env.TimeStep(_STEP_TYPES[last], float(timestep.reward[0]),
+                               float(timestep.discount[0]), self._observation(timestep))
 
     def action_spec(self) -> specs.BoundedArray:
         return self._batch.action_spec()

@@ -1,16 +1,19 @@
-"""The scenes' observation entries: their specs (shape, bounds) and how each one is read.
+"""The scenes' observation entries: their specs (shape, bounds) and how each one is written.
 
 Every entry is float64 in the world frame (metres, m/s, rad/s) and clipped to its spec's
-bounds. A scene observes a subset of `ENTRIES`, in `SceneSpec.observations` order.
+bounds. A scene observes a subset of `ENTRIES`, in `SceneSpec.observations` order; the compiled
+step writes every entry of every environment (`observe`) into an `OBSERVATION` record.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from dm_env import specs
+from numba import njit
 
 from usv_mujoco.suite import scene
 
@@ -36,30 +39,29 @@ def observation_spec(keys: Sequence[str]) -> collections.OrderedDict:
     return spec
 
 
-def assemble(
-    keys: Sequence[str],
-    own_history: np.ndarray,
-    heading_rad: np.ndarray,
-    body_velocity: np.ndarray,
-    obstacle_history: np.ndarray,
-    goal_centres: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """The entries ``keys`` of E environments, each with a leading E axis, clipped to bounds.
+OBSERVATION = np.dtype([(key, "f8", shape) for key, (shape, _) in ENTRIES.items()])
+"""Every entry of one environment's observation, for the kernels that write them."""
 
-    ``own_history`` (E, 3, 2) and ``obstacle_history`` (E, 3, 3, 2) hold the positions at t-2,
-    t-1, t; ``heading_rad`` (E,), ``body_velocity`` (E, 3), ``goal_centres`` (E, 2).
-    """
-    values = {
-        "usv_positions": lambda: own_history.copy(),
-        "heading": lambda: np.stack([np.cos(heading_rad), np.sin(heading_rad)], axis=1),
-        "body_velocity": lambda: body_velocity.copy(),
-        "obstacle_positions": lambda: obstacle_history.copy(),
-        "goal_offset": lambda: goal_centres - own_history[:, -1],
-    }
-    obs = collections.OrderedDict()
-    for key in keys:
-        value = values[key]()
-        bound = ENTRIES[key][1]
-        np.minimum(value, bound, out=value)
-        obs[key] = np.maximum(value, -bound, out=value)
-    return obs
+
+@njit(cache=True)
+def _clip(value: float, bound: float) -> float:
+    return min(max(value, -bound), bound)
+
+
+@njit(cache=True)
+def observe(own_history, heading_rad: float, body_velocity, obstacle_history, goal_centre,
+            out) -> None:
+    """Write one environment's entries, clipped to their bounds, into ``out`` (an
+    `OBSERVATION` record): own (x, y) (3, 2) and sensed obstacle (x, y) (n, 3, 2) at t-2, t-1,
+    t, heading (rad), body velocity (u, v, r) and the goal's centre (m)."""
+    for t in range(3):
+        for axis in range(2):
+            out.usv_positions[t, axis] = _clip(own_history[t, axis], _POSITION_BOUND_M)
+            for k in range(obstacle_history.shape[0]):
+                out.obstacle_positions[k, t, axis] = _clip(obstacle_history[k, t, axis],
+                                                           _POSITION_BOUND_M)
+        out.body_velocity[t] = _clip(body_velocity[t], _VELOCITY_BOUND)
+    out.heading[0], out.heading[1] = math.cos(heading_rad), math.sin(heading_rad)
+    for axis in range(2):
+        out.goal_offset[axis] = _clip(goal_centre[axis] - own_history[2, axis],
+                                      2.0 * _POSITION_BOUND_M)

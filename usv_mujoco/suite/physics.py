@@ -94,12 +94,15 @@ def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: b
 
 
 @njit(cache=True)
-def substeps(model_address, data_address, hull, thrusters, dt, slots, vessels, qpos, qvel, act,
-             ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata, warnings, bad, currents,
-             obstacle_velocities, contacts, nstep, active) -> int:
+def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, vessels, qpos,
+             qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata, warnings, bad,
+             currents, obstacle_velocities, contacts, nstep, active) -> int:
     """``nstep`` MuJoCo steps of the ``active`` environments: hydrodynamic forces before each,
     obstacles glided and contacts counted after each. The others stay exactly as they were.
-    Returns -2, or the environment whose state MuJoCo had to reset (-1: none in particular)."""
+    ``hulls`` and ``thrusters_records``: the (1,) `HULL` and `THRUSTERS` records (arrays are
+    cheaper to hand to compiled code than records). Returns -2, or the environment whose state
+    MuJoCo had to reset (-1: none in particular)."""
+    hull, thrusters = hulls[0], thrusters_records[0]
     envs = len(slots)
     frozen = np.empty((envs, 11))
     starts = np.empty(obstacle_velocities.shape)
@@ -204,7 +207,7 @@ class Physics(mujoco.Physics):
         self._thrusters = ThrusterLaw.of(self.vessel_params).record
         self._bound_data = data
         self._arguments = (
-            address(model), address(data), self._hull[0], self._thrusters[0],
+            address(model), address(data), self._hull, self._thrusters,
             float(model.opt.timestep), self._slots, self._slots["vessel"], data.qpos, data.qvel,
             data.act, data.ctrl, data.qfrc_applied, data.userdata, data.qacc_warmstart,
             data.mocap_pos, data.sensordata, data.warning.number, BAD_STATE_CODES, self.currents,

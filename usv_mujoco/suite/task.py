@@ -79,13 +79,12 @@ def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
                              f"{values.tolist()}")
         return values.astype(np.float64)
     n = len(scene.ACTION_COURSES_RAD)
-    if not np.issubdtype(values.dtype, np.integer):
+    if values.dtype.kind not in "iu":
         raise ValueError(f"actions must be integers in [0, {n}) (course indices), got "
                          f"dtype {values.dtype}: {values.tolist()}")
-    bad = (values < 0) | (values >= n)
-    if bad.any():
-        raise ValueError(f"actions {values[bad].tolist()} out of range; valid actions: "
-                         f"0..{n - 1}")
+    if values.min() < 0 or values.max() >= n:
+        bad = values[(values < 0) | (values >= n)]
+        raise ValueError(f"actions {bad.tolist()} out of range; valid actions: 0..{n - 1}")
     return COURSES[values]
 
 
