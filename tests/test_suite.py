@@ -23,7 +23,7 @@ def place(physics, x: float, y: float, psi: float) -> None:
 
 def to_goal(physics) -> float:
     """Distance from the vessel's centre to the goal rectangle (0 inside it), m."""
-    return float(goal_distance(physics.usv_position()[None], physics.goal_position()[None])[0])
+    return goal_distance(*physics.usv_position(), *physics.goal_position())
 
 
 def load(task, seed=0, **kwargs):

@@ -23,12 +23,12 @@ from numba import njit
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.physics import ArenaPhysics, raise_unstable, substeps
+from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
 from usv_mujoco.suite.scenes import SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
-from usv_mujoco.world.sensing import ObstacleSensor, sense
+from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig, move_crowd
 
 TRAFFIC = TrafficConfig(
@@ -46,6 +46,8 @@ TRAFFIC = TrafficConfig(
 TERMS = ("collision", "success", "near_miss", "progress")
 """The reward's cases, in the order they take precedence."""
 N_OBSTACLES = len(scene.OBSTACLE_START_CENTRES_M)
+_START_HEADING_RAD = scene.USV_START_HEADING_RAD
+_OBSTACLE_RADIUS_M = scene.OBSTACLE_RADIUS_M
 FLAGS = ("collided", "left_arena", "goal_reached", "obstacles_passed", "path_length_m",
          "steps", "time_s", "time_to_goal_s", "min_clearance_m")
 """The `EpisodeFlags` fields an `ENV` record holds."""
@@ -71,28 +73,26 @@ from."""
 SCENE = np.dtype([
     ("has_obstacles", "b1"), ("has_goal", "b1"), ("pass_obstacles", "b1"),
     ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
-    ("step_cost", "f8"), ("contact_distance", "f8"), ("reach_distance", "f8"),
-    ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("goal_half_x", "f8"),
-    ("goal_half_y", "f8"), ("control_timestep", "f8"), ("cruise_speed", "f8"),
-    ("terminate_on_collision", "b1"),
+    ("step_cost", "f8"), ("contact_distance", "f8"), ("hull_radius", "f8"),
+    ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("control_timestep", "f8"),
+    ("cruise_speed", "f8"), ("terminate_on_collision", "b1"),
 ])
 """A scene for the kernels: its `SceneSpec` (whether it has obstacles and a goal, whether its
-objective is passing the obstacles, its rewards), the centre distances of a contact (hull plus
-obstacle radius) and of reaching the goal (the hull radius), the near-miss margin, the arena's
-and the goal's half sizes (m), the control step (s), the cruise speed (m/s), and whether a
-collision ends the episode."""
+objective is passing the obstacles, its rewards), the centre distance of a contact (hull plus
+obstacle radius), the hull radius (the vessel's centre within it of the goal reaches it), the
+near-miss margin, the arena's half size (m), the control step (s), the cruise speed (m/s), and
+whether a collision ends the episode."""
 
 
-def goal_distance(own: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """Distance (E,) from each vessel's centre (E, 2) to its goal rectangle (0 inside it), m."""
-    gap = np.abs(own - goals) - 0.5 * np.asarray(scene.GOAL_SIZE_M)
-    return np.hypot(np.maximum(gap[:, 0], 0.0), np.maximum(gap[:, 1], 0.0))
+_GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in scene.GOAL_SIZE_M)
 
 
 @njit(cache=True)
-def _goal_distance(sc, x: float, y: float, goal) -> float:
-    gap_x = abs(x - goal[0]) - sc.goal_half_x
-    gap_y = abs(y - goal[1]) - sc.goal_half_y
+def goal_distance(x: float, y: float, goal_x: float, goal_y: float) -> float:
+    """Distance from a vessel's centre (x, y) to its goal rectangle centred at (goal_x, goal_y)
+    (0 inside it), m."""
+    gap_x = abs(x - goal_x) - _GOAL_HALF_X_M
+    gap_y = abs(y - goal_y) - _GOAL_HALF_Y_M
     return math.hypot(max(gap_x, 0.0), max(gap_y, 0.0))
 
 
@@ -117,8 +117,8 @@ def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
     terminal = left or (new_contact and sc.terminate_on_collision)
     env.left_arena = env.left_arena or left
     env.collided = env.collided or collision
-    distance = _goal_distance(sc, x, y, env.goal)
-    if sc.has_goal and not env.goal_reached and distance <= sc.reach_distance:
+    distance = goal_distance(x, y, env.goal[0], env.goal[1])
+    if sc.has_goal and not env.goal_reached and distance <= sc.hull_radius:
         env.goal_reached = True
         env.time_to_goal_s = env.time_s
     if sc.has_obstacles and not (env.obstacles_passed or env.collided):
@@ -154,12 +154,6 @@ def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
 def _observe_env(env, out) -> None:
     observe(env.own_history, env.heading, env.body_velocity, env.obstacle_history, env.goal,
             out)
-
-
-@njit(cache=True)
-def _observe_envs(state, observations, envs) -> None:
-    for i in envs:
-        _observe_env(state[i], observations[i])
 
 
 @njit(cache=True)
@@ -230,6 +224,45 @@ def control_step(scenes, pilots, traffics, trackers, model_address, data_address
     return status
 
 
+@njit(cache=True)
+def begin_episodes(scenes, trackers, slots, vessels, qpos, qvel, act, ctrl, warmstart, userdata,
+                   mocap_pos, currents, obstacle_velocities, contacts, env, observations, tracks,
+                   envs, x, y, goals, starts, waters, seen) -> None:
+    """Start episodes in environments ``envs`` (whose `ENV` records are zero) from their draws:
+    the vessel at rest at (x, y) bow north, the goal centres (k, 2), the obstacles' starts
+    (k, n, 2) and their first sensed positions ``seen``, the currents ``waters`` (k, 2)."""
+    sc, tracker = scenes[0], trackers[0]
+    for j in range(len(envs)):
+        i, slot, record = envs[j], slots[envs[j]], env[envs[j]]
+        place_vessel(vessels[i], qpos, qvel, act, ctrl, warmstart, userdata, x[j], y[j],
+                     _START_HEADING_RAD)
+        mocap_pos[slot.goal_mocap, 0], mocap_pos[slot.goal_mocap, 1] = goals[j, 0], goals[j, 1]
+        nearest = math.inf
+        for k in range(starts.shape[1]):
+            row = slot.obstacle_mocap[k]
+            mocap_pos[row, 0], mocap_pos[row, 1] = starts[j, k, 0], starts[j, k, 1]
+            for t in range(3):
+                record.obstacle_history[k, t, 0] = seen[j, k, 0]
+                record.obstacle_history[k, t, 1] = seen[j, k, 1]
+            nearest = min(nearest, math.hypot(starts[j, k, 0] - x[j], starts[j, k, 1] - y[j]))
+        currents[i, 0], currents[i, 1] = waters[j, 0], waters[j, 1]
+        obstacle_velocities[i] = 0.0
+        contacts[i] = False
+        if tracker.kalman:
+            start_tracks(tracker, tracks[i], seen[j])
+        record.course = record.heading = _START_HEADING_RAD
+        for t in range(3):
+            record.own_history[t, 0], record.own_history[t, 1] = x[j], y[j]
+        record.goal[0], record.goal[1] = goals[j, 0], goals[j, 1]
+        record.previous_y = y[j]
+        record.previous_goal_distance = goal_distance(x[j], y[j], goals[j, 0], goals[j, 1])
+        record.time_to_goal_s = math.nan
+        record.case = -1
+        record.min_clearance_m = (nearest - sc.hull_radius - _OBSTACLE_RADIUS_M
+                                  if sc.has_obstacles else math.inf)
+        _observe_env(record, observations[i])
+
+
 def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: bool
                  ) -> np.ndarray:
     """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
@@ -239,7 +272,6 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
                  rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
                  rewards.step_cost, vessel.hull_radius + scene.OBSTACLE_RADIUS_M,
                  vessel.hull_radius, scene.NEAR_MISS_MARGIN_M, scene.ARENA_HALF_SIZE_M,
-                 0.5 * scene.GOAL_SIZE_M[0], 0.5 * scene.GOAL_SIZE_M[1],
                  scene.CONTROL_TIMESTEP_S, scene.CRUISE_SPEED_M_S, terminate_on_collision)
     record.flags.writeable = False
     return record
@@ -309,32 +341,18 @@ class SceneCore:
         """Start new episodes in ``envs``, each drawn from its own random state."""
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
-        x, y, goals, starts, ends, currents = (np.array(col) for col in zip(*draws, strict=True))
-        physics.place_vessels(envs, x, y, np.full(len(envs), scene.USV_START_HEADING_RAD))
-        physics.place_goals(envs, goals)
-        physics.place_obstacles(envs, starts)
-        physics.currents[envs] = currents
-        physics.obstacle_velocities[envs] = 0.0
-        physics.contact_in_last_step[envs] = False
+        x, y, goals, starts, ends, waters = (np.array(col) for col in zip(*draws, strict=True))
         if self.spec.has_obstacles:
             self.traffic.reset(envs, starts, ends)
-        own = np.stack([x, y], axis=1)
-        fresh = np.zeros(len(envs), ENV)
-        fresh["course"] = fresh["heading"] = scene.USV_START_HEADING_RAD
-        fresh["own_history"] = own[:, None]
-        fresh["obstacle_history"] = self.sensor.reset(envs, starts, randoms)[:, :, None]
-        fresh["goal"] = goals
-        fresh["previous_y"] = y
-        fresh["previous_goal_distance"] = goal_distance(own, goals)
-        fresh["time_to_goal_s"] = math.nan
-        fresh["case"] = -1
-        clearance = np.full(len(envs), math.inf)
-        if self.spec.has_obstacles:
-            nearest = np.hypot(*np.moveaxis(starts - own[:, None], -1, 0)).min(axis=1)
-            clearance = nearest - self.vessel.hull_radius - scene.OBSTACLE_RADIUS_M
-        fresh["min_clearance_m"] = clearance
-        self.state[envs] = fresh
-        _observe_envs(self.state, self.observations, envs)
+        seen = self.sensor.measure_first(starts, randoms)
+        self.state[envs] = np.zeros((), ENV)
+        (model, data, hull, thrusters, dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata,
+         warmstart, mocap_pos, *_, currents, obstacle_velocities,
+         contacts) = physics.kernel_arguments()
+        begin_episodes(self._scene, self.sensor.record, slots, vessels, qpos, qvel, act, ctrl,
+                       warmstart, userdata, mocap_pos, currents, obstacle_velocities, contacts,
+                       self.state, self.observations, self.sensor.tracks, envs, x, y, goals,
+                       starts, waters, seen)
 
     def _draw(self, random: np.random.RandomState):
         """One episode's scene, drawn in the single environment's order."""

@@ -35,6 +35,7 @@ from usv_mujoco.suite.arena import (
 )
 from usv_mujoco.vessel.coupling import (
     BAD_STATE_CODES,
+    HISTORY_SIZE,
     apply_forces,
     bad_state_count,
     check_model,
@@ -54,7 +55,8 @@ _UNSTABLE = -1
 
 
 class ArenaPhysics(Protocol):
-    """What the scene logic needs of the physics of its E environments."""
+    """What the scene logic needs of the physics of its E environments: the arrays its compiled
+    kernels read and write (`kernel_arguments`), in this order, and what travels beside them."""
 
     vessel_params: VesselParams
     currents: np.ndarray
@@ -65,19 +67,12 @@ class ArenaPhysics(Protocol):
     """Whether a hull touched an obstacle during the last control step (E,)."""
 
     def kernel_arguments(self) -> tuple:
-        """What `substeps` takes before ``nstep``, for compiled callers."""
-
-    def step(self, nstep: int = 1, active: np.ndarray | None = None) -> None:
-        """Advance ``nstep`` substeps of the ``active`` environments (default all)."""
-
-    def place_vessels(self, envs, x, y, psi) -> None:
-        """Place vessels ``envs`` at rest at (x, y, psi), thrusters off."""
-
-    def place_goals(self, envs, centres: np.ndarray) -> None:
-        """Move the goals of ``envs`` to ``centres`` (k, 2)."""
-
-    def place_obstacles(self, envs, positions: np.ndarray) -> None:
-        """Place the obstacles of ``envs`` at ``positions`` (k, n, 2)."""
+        """What `substeps` takes before ``nstep``: the model's and data's addresses, the
+        vessel's (1,) `HULL` and `THRUSTERS` records, the timestep (s), the arenas' `ARENA_SLOT`
+        records and their vessels' `SLOT` records, MjData's qpos, qvel, act, ctrl,
+        qfrc_applied, userdata, qacc_warmstart, mocap_pos, sensordata and warning counts, the
+        bad-state warning codes, then `currents`, `obstacle_velocities` and
+        `contact_in_last_step`."""
 
 
 def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: bool = True,
@@ -151,6 +146,30 @@ def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, v
     return -2
 
 
+@njit(cache=True)
+def place_vessel(vessel, qpos, qvel, act, ctrl, warmstart, userdata, x: float, y: float,
+                 psi: float) -> None:
+    """Put one vessel (its `SLOT`) at rest at (x, y, psi), thrusters off, coupling history
+    anew."""
+    qpos[vessel.qpos[0]], qpos[vessel.qpos[1]], qpos[vessel.qpos[2]] = x, y, psi
+    for k in range(3):
+        qvel[vessel.dof[k]] = 0.0
+        warmstart[vessel.dof[k]] = 0.0
+    for k in range(2):
+        act[vessel.actuator[k]] = 0.0
+        ctrl[vessel.actuator[k]] = 0.0
+    for k in range(HISTORY_SIZE):
+        userdata[vessel.history + k] = 0.0
+
+
+@njit(cache=True)
+def _place_vessels(vessels, qpos, qvel, act, ctrl, warmstart, userdata, envs, x, y,
+                   psi) -> None:
+    for j in range(len(envs)):
+        place_vessel(vessels[envs[j]], qpos, qvel, act, ctrl, warmstart, userdata, x[j], y[j],
+                     psi[j])
+
+
 def raise_unstable(status: int) -> None:
     """`control.PhysicsError` for a `substeps` status other than -2, naming the environment."""
     where = "an environment" if status == _UNSTABLE else f"environment {status}"
@@ -219,8 +238,7 @@ class Physics(mujoco.Physics):
         return self.index.envs
 
     def kernel_arguments(self) -> tuple:
-        """What `substeps` takes before ``nstep``: the model's and data's addresses, the
-        vessel's records, the arenas' slots and views into MjData, and this physics' arrays."""
+        """What `substeps` takes before ``nstep`` (`ArenaPhysics.kernel_arguments`)."""
         if self._bound_data is not self.data.ptr:
             self._bind()
         return self._arguments
@@ -241,22 +259,12 @@ class Physics(mujoco.Physics):
         mj.mj_kinematics(self.model.ptr, self.data.ptr)  # body poses at the new state
 
     # -- what the scene logic reads and sets ----------------------------------------------------
-    def vessel_state(self) -> tuple[np.ndarray, ...]:
-        """(x, y, psi, u, v, r), each (E,): the body origins' poses and body velocities."""
-        x, y, psi = self.data.qpos[self.index.qpos].T
-        xd, yd, r = self.data.qvel[self.index.dof].T
-        c, s = np.cos(psi), np.sin(psi)
-        return x, y, psi, c * xd + s * yd, c * yd - s * xd, r
-
     def place_vessels(self, envs, x, y, psi) -> None:
         """Place vessels ``envs`` at rest at (x, y, psi), thrusters off, history anew."""
-        index, data = self.index, self.data
-        data.qpos[index.qpos[envs]] = np.stack([x, y, psi], axis=1)
-        data.qvel[index.dof[envs]] = 0.0
-        data.qacc_warmstart[index.dof[envs]] = 0.0
-        data.act[index.actuators[envs]] = 0.0
-        data.ctrl[index.actuators[envs]] = 0.0
-        data.userdata[index.history[envs]] = 0.0
+        data = self.data.ptr
+        _place_vessels(self._slots["vessel"], data.qpos, data.qvel, data.act, data.ctrl,
+                       data.qacc_warmstart, data.userdata, np.asarray(envs, np.int64),
+                       *(np.asarray(a, float) for a in (x, y, psi)))
 
     def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:
         """Command the thrusts (E,) (N) the thrusters lag towards (saturated to their limits)."""
@@ -264,14 +272,6 @@ class Physics(mujoco.Physics):
         for i, (p, s) in enumerate(zip(port, starboard, strict=True)):
             self.data.ctrl[self.index.actuators[i]] = (state_command(law, float(p)),
                                                        state_command(law, float(s)))
-
-    def set_currents(self, envs, currents: np.ndarray) -> None:
-        """Set the world-frame currents (k, 2) of environments ``envs`` (m/s)."""
-        self.currents[envs] = currents
-
-    def place_goals(self, envs, centres: np.ndarray) -> None:
-        """Move the goals of environments ``envs`` to ``centres`` (k, 2)."""
-        self.data.mocap_pos[self.index.goal_mocap[envs], :2] = centres
 
     def place_obstacles(self, envs, positions: np.ndarray) -> None:
         """Place the obstacles of environments ``envs`` at ``positions`` (k, n, 2)."""

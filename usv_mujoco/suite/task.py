@@ -5,8 +5,8 @@ environment), its ``random`` state (every scene draw and all sensor noise), ``vi
 and the episode's ``flags`` and ``reward_terms``. Its environment
 (`usv_mujoco.suite.environment.USVEnvironment`) steps it as a batch of one, through the same
 compiled code as any batch: a task offers dm_control's reading hooks (``get_observation``,
-``get_reward``, ``get_termination``, the specs) but no stepping hooks of its own. The action space and
-its validation are here, written once for single environments and batches.
+``get_reward``, ``get_termination``, the specs) but no stepping hooks of its own. The action
+space and its validation are here, written once for single environments and batches.
 """
 
 from __future__ import annotations

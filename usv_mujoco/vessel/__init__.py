@@ -2,8 +2,9 @@
 
 Modules, bottom up: ``params`` (`VesselParams`, the presets), ``hydrodynamics`` (the
 energy-consistent velocity update), ``model`` (the MJCF and compiling it for given
-parameters), ``thrusters`` (thrust law and lag), ``coupling`` (hydrodynamic forcing before every ``mj_step``), ``autopilot``
-(course and speed to thrust), ``simulate`` (open-loop thrust runs) and ``maneuvering``
-(standard trials: top speed, turning circle, crash stop, zig-zag); ``native`` gives the
-compiled kernels MuJoCo's C ``mj_step``. Importing the package loads none of them.
+parameters), ``thrusters`` (thrust law and lag), ``coupling`` (hydrodynamic forcing before
+every ``mj_step``), ``autopilot`` (course and speed to thrust), ``simulate`` (open-loop thrust
+runs) and ``maneuvering`` (standard trials: top speed, turning circle, crash stop, zig-zag);
+``native`` gives the compiled kernels MuJoCo's C ``mj_step``. Importing the package loads none
+of them.
 """

@@ -56,12 +56,12 @@ HULL = np.dtype([
     ("a_u", "f8"), ("a_v", "f8"), ("a_vr", "f8"), ("a_r", "f8"),
     ("d_u", "f8"), ("d_v", "f8"), ("d_r", "f8"),
     ("q_u", "f8"), ("q_v", "f8"), ("q_r", "f8"),
-    ("length", "f8"), ("strips", "i8"), ("crossflow_gain", "f8"),
+    ("strips", "i8"), ("strip_first", "f8"), ("strip_step", "f8"), ("crossflow_gain", "f8"),
 ])
 """One hull's coefficients for the kernels (SI units): rigid-body mass m (kg), CG forward of the
 body origin x_g (m) and yaw inertia about the origin I_z (kg m^2); added masses a_u, a_v, a_vr,
 a_r; linear damping d_* (N s/m, N m s); quadratic damping q_* (N s^2/m^2, N m s^2); the strips'
-hull length L (m), count n and gain c (N s^2/m^2)."""
+count n, first point -L/2 and spacing L/n (m) and gain c (N s^2/m^2)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,7 +88,9 @@ class HydroCoefficients:
         hull["a_vr"] = params.added_mass_sway_yaw
         hull["d_u"], hull["d_v"], hull["d_r"] = params.linear_damping
         hull["q_u"], hull["q_v"], hull["q_r"] = params.quadratic_damping
-        hull["length"], hull["strips"] = params.hull_length, params.crossflow_strips
+        hull["strips"] = params.crossflow_strips
+        hull["strip_first"] = -0.5 * params.hull_length
+        hull["strip_step"] = params.hull_length / params.crossflow_strips
         hull["crossflow_gain"] = params.crossflow_gain
         record.flags.writeable = False
         return cls(record)
@@ -118,9 +120,8 @@ class HydroCoefficients:
 def crossflow_damping(hull, v_r: float, r: float) -> tuple[float, float, float]:
     """(D22, D23, D33) of the strip-theory cross-flow damping matrix at (v_r, r)."""
     d22 = d23 = d33 = 0.0
-    n, length = hull.strips, hull.length
-    for i in range(n + 1):
-        x = -0.5 * length + i * length / n
+    for i in range(hull.strips + 1):
+        x = hull.strip_first + i * hull.strip_step
         speed = abs(v_r + x * r)
         d22 += speed
         d23 += x * speed
@@ -152,10 +153,12 @@ def midpoint_step(hull, u: float, v: float, r: float, psi: float, tau_u: float, 
     m23 = m * x_g + hull.a_vr
     m33 = hull.I_z + hull.a_r
     # The current in the body frame in the middle of the step, and the velocity through water.
-    heading = psi + 0.5 * dt * r_mid
-    c, s = math.cos(heading), math.sin(heading)
-    u_c = c * current_east + s * current_north
-    v_c = c * current_north - s * current_east
+    u_c = v_c = 0.0
+    if current_east != 0.0 or current_north != 0.0:
+        heading = psi + 0.5 * dt * r_mid
+        c, s = math.cos(heading), math.sin(heading)
+        u_c = c * current_east + s * current_north
+        v_c = c * current_north - s * current_east
     u_r, v_r = u_mid - u_c, v_mid - v_c
     # Momenta of hull and added mass: C_RB(nu) + C_A(nu_r) = C(p_x, p_y).
     pa_x = hull.a_u * u_r

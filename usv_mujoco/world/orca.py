@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from usv_mujoco.world.orca_arguments import validate
 
-__all__ = ["RVO2_EPSILON", "new_velocity", "step"]
+__all__ = ["RVO2_EPSILON", "new_velocity", "step", "workspace"]
 
 RVO2_EPSILON = 0.00001
 """Parallel-line threshold of RVO2 (``RVO_EPSILON``)."""
@@ -40,12 +40,19 @@ def det(ax: float, ay: float, bx: float, by: float) -> float:
 
 
 @njit(cache=True)
-def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int) -> np.ndarray:
-    """Indices of ``agent``'s neighbours, nearest first (ties: lower index first)."""
+def workspace(n: int):
+    """Scratch arrays for `new_velocity` in a crowd of ``n``: neighbour indices and squared
+    distances (n,), ORCA lines (n, 4) and the result (2,)."""
+    return np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 4)), np.empty(2)
+
+
+@njit(cache=True)
+def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int, found,
+               dist) -> np.ndarray:
+    """Indices of ``agent``'s neighbours, nearest first (ties: lower index first), written into
+    ``found`` (with their squared distances in ``dist``); returns the part of ``found`` used."""
     range_sq = neighbor_dist * neighbor_dist
     px, py = positions[agent, 0], positions[agent, 1]
-    found = np.empty(len(positions), dtype=np.int64)
-    dist = np.empty(len(positions))
     count = 0
     for j in range(len(positions)):
         if j == agent:
@@ -65,9 +72,10 @@ def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int) 
 
 @njit(cache=True)
 def orca_lines(positions, velocities, radii, agent: int, others, time_horizon: float,
-               time_step: float, responsibility: float) -> np.ndarray:
-    """The ORCA half-plane of ``agent`` against each of ``others``, (len(others), 4)."""
-    lines = np.empty((len(others), 4))
+               time_step: float, responsibility: float, buffer) -> np.ndarray:
+    """The ORCA half-plane of ``agent`` against each of ``others``, (len(others), 4), written
+    into the first rows of ``buffer``."""
+    lines = buffer[:len(others)]
     inv_time_horizon = 1.0 / time_horizon
     vx, vy = velocities[agent, 0], velocities[agent, 1]
     for i in range(len(others)):
@@ -215,13 +223,13 @@ def linear_program3(lines, begin_line: int, radius: float, result) -> None:
 @njit(cache=True)
 def new_velocity(positions, velocities, radii, max_speeds, pref_velocities, agent: int,
                  time_step: float, time_horizon: float, neighbor_dist: float,
-                 max_neighbors: int, responsibility: float) -> tuple[float, float]:
+                 max_neighbors: int, responsibility: float, scratch) -> tuple[float, float]:
     """RVO2's new velocity of ``agent`` in a crowd ((n, 2) positions, velocities and preferred
-    velocities, (n,) radii and largest speeds)."""
-    others = neighbours(positions, agent, neighbor_dist, max_neighbors)
+    velocities, (n,) radii and largest speeds); ``scratch``: the crowd's `workspace`."""
+    found, dist, buffer, result = scratch
+    others = neighbours(positions, agent, neighbor_dist, max_neighbors, found, dist)
     lines = orca_lines(positions, velocities, radii, agent, others, time_horizon, time_step,
-                       responsibility)
-    result = np.empty(2)
+                       responsibility, buffer)
     speed = max_speeds[agent]
     pref_x, pref_y = pref_velocities[agent, 0], pref_velocities[agent, 1]
     line_fail = linear_program2(lines, speed, pref_x, pref_y, False, result)
@@ -233,11 +241,12 @@ def new_velocity(positions, velocities, radii, max_speeds, pref_velocities, agen
 @njit(cache=True)
 def _step_crowds(positions, velocities, radii, max_speeds, pref_velocities, time_step,
                  horizons, neighbor_dist, max_neighbors, shares, agents, new_velocities):
+    scratch = workspace(positions.shape[1])
     for b in range(positions.shape[0]):
         for k in range(len(agents)):
             vx, vy = new_velocity(positions[b], velocities[b], radii[b], max_speeds[b],
                                   pref_velocities[b], agents[k], time_step, horizons[b, agents[k]],
-                                  neighbor_dist, max_neighbors, shares[b, agents[k]])
+                                  neighbor_dist, max_neighbors, shares[b, agents[k]], scratch)
             new_velocities[b, k, 0], new_velocities[b, k, 1] = vx, vy
 
 

@@ -40,11 +40,11 @@ def _astar_cells(
     return tuple(nx.astar_path(graph, start, goal, heuristic=heuristic, weight="weight"))
 
 
-def _cell(x: float, y: float, half_size: float, resolution: float, n: int) -> tuple[int, int]:
-    """The grid cell nearest (x, y), clipped to the grid (ties round to even, as numpy)."""
-    i = min(max(round((x + half_size) / resolution), 0), n - 1)
-    j = min(max(round((y + half_size) / resolution), 0), n - 1)
-    return int(i), int(j)
+def _cells(points: np.ndarray, half_size: float, resolution: float) -> list[tuple[int, int]]:
+    """The grid cells nearest ``points`` (m, 2), clipped to the grid (ties round to even)."""
+    n = int(round(2 * half_size / resolution)) + 1
+    cells = np.clip(np.rint((points + half_size) / resolution), 0, n - 1).astype(np.int64)
+    return [tuple(cell) for cell in cells.tolist()]
 
 
 @functools.lru_cache(maxsize=4096)
@@ -57,15 +57,23 @@ def _inner_points(start: tuple[int, int], goal: tuple[int, int], half_size: floa
     return points
 
 
+def astar_paths(starts: np.ndarray, goals: np.ndarray, half_size: float,
+                resolution: float) -> list[np.ndarray]:
+    """Waypoints (k, 2) in metres from each of ``starts`` (m, 2) to its goal in ``goals``
+    (m, 2) over the arena grid, both ends included."""
+    starts, goals = (np.asarray(a, dtype=float).reshape(-1, 2) for a in (starts, goals))
+    paths = []
+    for start, goal, a, b in zip(starts, goals, _cells(starts, half_size, resolution),
+                                 _cells(goals, half_size, resolution), strict=True):
+        inner = _inner_points(a, b, half_size, resolution)
+        path = np.empty((len(inner) + 2, 2))
+        path[0], path[1:-1], path[-1] = start, inner, goal
+        paths.append(path)
+    return paths
+
+
 def astar_path(
     start: np.ndarray, goal: np.ndarray, half_size: float, resolution: float
 ) -> np.ndarray:
     """Waypoints (k, 2) in metres from ``start`` to ``goal`` over the arena grid, both included."""
-    n = int(round(2 * half_size / resolution)) + 1
-    (sx, sy), (gx, gy) = np.asarray(start, dtype=float).tolist(), np.asarray(
-        goal, dtype=float).tolist()
-    inner = _inner_points(_cell(sx, sy, half_size, resolution, n),
-                          _cell(gx, gy, half_size, resolution, n), half_size, resolution)
-    path = np.empty((len(inner) + 2, 2))
-    path[0], path[1:-1], path[-1] = (sx, sy), inner, (gx, gy)
-    return path
+    return astar_paths(start, goal, half_size, resolution)[0]

@@ -34,9 +34,9 @@ TRACK = np.dtype([("position", "f8"), ("velocity", "f8"), ("p11", "f8"), ("p12",
                   ("p22", "f8")])
 """One axis of one obstacle's track: state (position m, velocity m/s) and covariance P."""
 TRACKER = np.dtype([("kalman", "b1"), ("dt", "f8"), ("q11", "f8"), ("q12", "f8"),
-                    ("q22", "f8"), ("r", "f8")])
-"""A sensor for the kernels: whether it tracks, the step (s), the process noise Q (per axis)
-and the measurement variance R (m^2)."""
+                    ("q22", "f8"), ("r", "f8"), ("initial_speed_variance", "f8")])
+"""A sensor for the kernels: whether it tracks, the step (s), the process noise Q (per axis),
+the measurement variance R (m^2) and the initial velocity variance ((m/s)^2)."""
 
 
 @njit(cache=True)
@@ -59,6 +59,25 @@ def kalman_update(tracker, track, measured: float) -> None:
     track.p11 = keep * p11 * keep + k1 * r * k1
     track.p12 = keep * (p12 - k2 * p11) + k1 * r * k2
     track.p22 = k2 * p11 * k2 - k2 * p12 - k2 * p12 + p22 + k2 * r * k2
+
+
+@njit(cache=True)
+def start_tracks(tracker, tracks, measured) -> None:
+    """Start one environment's (n, 2) `TRACK` filters at rest at its first ``measured``
+    positions (n, 2), as filterpy's filter is initialised."""
+    for k in range(measured.shape[0]):
+        for axis in range(2):
+            track = tracks[k, axis]
+            track.position = measured[k, axis]
+            track.velocity = 0.0
+            track.p11, track.p12 = tracker.r, 0.0
+            track.p22 = tracker.initial_speed_variance
+
+
+@njit(cache=True)
+def _start_all(tracker, tracks, envs, measured) -> None:
+    for j in range(len(envs)):
+        start_tracks(tracker, tracks[envs[j]], measured[j])
 
 
 @njit(cache=True)
@@ -110,7 +129,7 @@ class ObstacleSensor:
         """The `TRACKER` record of this sensor."""
         self.record[0] = (tracker == "kalman", dt, 0.25 * dt**4 * variance,
                           0.5 * dt**3 * variance, dt * dt * variance,
-                          max(self.noise_std_m, 1e-6) ** 2)
+                          max(self.noise_std_m, 1e-6) ** 2, initial_speed_std_m_s**2)
         self.tracks = np.zeros((envs, obstacles, 2), TRACK)
         """Each environment's obstacles' tracks (E, n, 2), one per axis."""
         self.noise = np.zeros((envs, obstacles, 2))
@@ -126,21 +145,21 @@ class ObstacleSensor:
                                                   size=self.noise[i].shape)
         return self.noise
 
-    def reset(self, envs: Sequence[int], true_positions: np.ndarray,
-              randoms: Sequence) -> np.ndarray:
-        """Start new episodes in ``envs``; returns their first observed positions (k, n, 2)."""
+    def measure_first(self, true_positions: np.ndarray, randoms: Sequence) -> np.ndarray:
+        """The first measurements (k, n, 2) of new episodes' true positions (k, n, 2), one
+        random state each."""
         measured = np.array(true_positions, dtype=float)
         if self.noise_std_m > 0.0:
             for i, random in enumerate(randoms):
                 measured[i] += random.normal(0.0, self.noise_std_m, size=measured[i].shape)
+        return measured
+
+    def reset(self, envs: Sequence[int], true_positions: np.ndarray,
+              randoms: Sequence) -> np.ndarray:
+        """Start new episodes in ``envs``; returns their first observed positions (k, n, 2)."""
+        measured = self.measure_first(true_positions, randoms)
         if self.tracker == "kalman":
-            tracks = self.tracks[envs]
-            tracks["position"] = measured
-            tracks["velocity"] = 0.0
-            tracks["p11"] = self.record[0]["r"]
-            tracks["p12"] = 0.0
-            tracks["p22"] = self.initial_speed_std_m_s**2
-            self.tracks[envs] = tracks
+            _start_all(self.record[0], self.tracks, np.asarray(envs, np.int64), measured)
         return measured
 
     def observe(self, true_positions: np.ndarray, randoms: Sequence,

@@ -20,8 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from usv_mujoco.world.orca import new_velocity
-from usv_mujoco.world.routes import astar_path
+from usv_mujoco.world.orca import new_velocity, workspace
+from usv_mujoco.world.routes import astar_paths
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,16 +102,18 @@ def move_crowd(traffic, positions, velocities, ends, paths, lengths, progress,
     (n, P, 2) paths): each obstacle's preferred velocity, ORCA among them, then positions +=
     velocities * time_step (as ORCA assumes)."""
     n = len(positions)
-    preferred = np.empty((n, 2))
+    crowd = np.empty((4, n, 2))  # preferred and chosen velocities, radii and speeds
+    preferred, chosen = crowd[0], crowd[1]
+    radii, speeds = crowd[2, :, 0], crowd[3, :, 0]
+    radii[:], speeds[:] = traffic.radius, traffic.cruise_speed
     for k in range(n):
         preferred[k] = pursuit_velocity(traffic, positions[k], ends[k], paths[k], lengths[k],
                                         progress, k)
-    radii = np.full(n, traffic.radius)
-    speeds = np.full(n, traffic.cruise_speed)
-    chosen = np.empty((n, 2))
+    scratch = workspace(n)
     for k in range(n):
         chosen[k] = new_velocity(positions, velocities, radii, speeds, preferred, k, time_step,
-                                 traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5)
+                                 traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5,
+                                 scratch)
     for k in range(n):
         velocities[k] = chosen[k]
         positions[k, 0] += chosen[k, 0] * time_step
@@ -156,21 +158,21 @@ class ObstacleTraffic:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
         cfg = self.config
-        paths = [[astar_path(s, e, cfg.arena_half_size_m, cfg.grid_resolution_m)
-                  for s, e in zip(start, end, strict=True)]
-                 for start, end in zip(starts, ends, strict=True)]
-        longest = max(len(p) for crowd in paths for p in crowd)
+        n = self.count
+        paths = astar_paths(starts.reshape(-1, 2), ends.reshape(-1, 2), cfg.arena_half_size_m,
+                            cfg.grid_resolution_m)
+        longest = max(len(p) for p in paths)
         slots = self.paths.shape[2]
         if longest > slots:
             grown = np.empty((*self.paths.shape[:2], longest, 2))
             grown[:, :, :slots] = self.paths
             grown[:, :, slots:] = self.paths[:, :, -1:]
             self.paths = grown
-        for env, crowd in zip(envs, paths, strict=True):
-            for k, path in enumerate(crowd):
-                self.paths[env, k, : len(path)] = path
-                self.paths[env, k, len(path):] = path[-1]
-                self.lengths[env, k] = len(path)
+        for row, path in enumerate(paths):
+            env, k = envs[row // n], row % n
+            self.paths[env, k, : len(path)] = path
+            self.paths[env, k, len(path):] = path[-1]
+            self.lengths[env, k] = len(path)
         self.progress[envs] = 0
         self.positions[envs] = starts
         self.velocities[envs] = 0.0
