@@ -4,11 +4,14 @@ A saved policy is a directory holding ``q_network.pt`` (the online network's ``s
 and ``manifest.json`` (how to rebuild the network plus whatever provenance the caller adds:
 observation spec, training command, seed, episodes, wall time, package version, final success).
 
-Loading verifies before it builds anything: the manifest's fields have the right types and
-sizes, ``q_network.pt`` has the SHA-256 digest the manifest records (``weights_sha256``: a
-flipped bit or a swapped file is refused, not evaluated), the network those sizes describe fits
-in a file that large, and the weights load with ``weights_only=True`` into exactly that network.
-Every failure is a `PolicyLoadError` naming the directory and the problem.
+Loading verifies before it builds anything: both files are regular files, not links (read by
+`agents.checkpoint.read_file`), of at most `MAX_MANIFEST_BYTES` and `MAX_WEIGHTS_BYTES`; the
+manifest's fields have the right types and sizes; the weights archive expands to at most
+`MAX_WEIGHTS_BYTES` (a compressed zip bomb is refused unread); ``q_network.pt`` has the SHA-256
+digest the manifest records (``weights_sha256``: a flipped bit or a swapped file is refused,
+not evaluated); the network those sizes describe fits in a file that large; and the weights
+load with ``weights_only=True`` into exactly that network. Every failure is a
+`PolicyLoadError` naming the directory and the problem.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import io
 import json
 import os
 import re
+import zipfile
 from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
@@ -26,7 +30,12 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import torch
 
-from agents.checkpoint import atomic_write_bytes, atomic_write_text, describe_load_error
+from agents.checkpoint import (
+    atomic_write_bytes,
+    atomic_write_text,
+    describe_load_error,
+    read_file,
+)
 from agents.dqn import DQNAgent
 from agents.networks import build_q_network, q_values
 
@@ -35,6 +44,11 @@ WEIGHTS = "q_network.pt"
 FORMAT = "agents.policy/1"
 DIGEST = "weights_sha256"
 """Manifest field holding the SHA-256 of the weights file."""
+MAX_MANIFEST_BYTES = 2**20
+"""The largest manifest.json loaded (a shipped one is a few kB)."""
+MAX_WEIGHTS_BYTES = 256 * 2**20
+"""The largest q_network.pt loaded, and the most its archive may expand to (64M float32
+parameters; the shipped networks are tens of kB)."""
 
 
 @runtime_checkable
@@ -230,14 +244,12 @@ def load_q_function(
 
 def _read_manifest(directory: Path) -> dict[str, Any]:
     """The parsed, type-checked manifest.json of ``directory``."""
+    data = _read(directory, MANIFEST, MAX_MANIFEST_BYTES)
     try:
-        manifest = json.loads((directory / MANIFEST).read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise PolicyLoadError(directory, f"no {MANIFEST}") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise PolicyLoadError(directory, f"{MANIFEST} is not valid JSON ({exc})") from exc
-    except OSError as exc:
-        raise PolicyLoadError(directory, f"cannot read {MANIFEST} ({exc.strerror})") from exc
+        manifest = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError
+        reason = "it nests too deeply" if isinstance(exc, RecursionError) else str(exc)
+        raise PolicyLoadError(directory, f"{MANIFEST} is not valid JSON ({reason})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise PolicyLoadError(directory, f"{MANIFEST} is not an {FORMAT} manifest")
     problems = [f"{key} {problem}" for key, check in _FIELDS.items()
@@ -250,14 +262,39 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
     return manifest
 
 
-def _verified_weights(directory: Path, manifest: dict[str, Any]) -> bytes:
-    """The bytes of q_network.pt, if they have the manifest's digest and fit its network."""
+def _read(directory: Path, name: str, limit: int) -> bytes:
+    """The bytes of ``directory/name`` (`read_file`: a regular file of at most ``limit``)."""
     try:
-        data = (directory / WEIGHTS).read_bytes()
+        return read_file(directory / name, limit)
     except FileNotFoundError as exc:
-        raise PolicyLoadError(directory, f"no {WEIGHTS}") from exc
+        raise PolicyLoadError(directory, f"no {name}") from exc
+    except ValueError as exc:
+        raise PolicyLoadError(directory, f"{name} {exc}") from None
     except OSError as exc:
-        raise PolicyLoadError(directory, f"cannot read {WEIGHTS} ({exc.strerror})") from exc
+        raise PolicyLoadError(directory, f"cannot read {name} ({exc.strerror})") from exc
+
+
+def _expanded_size(directory: Path, data: bytes) -> int:
+    """What the weights expand to when loaded: their zip members' sizes (torch saves a zip),
+    or the file's own size (the legacy format is not compressed)."""
+    if not zipfile.is_zipfile(io.BytesIO(data)):
+        return len(data)
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            return sum(member.file_size for member in archive.infolist())
+    except (zipfile.BadZipFile, ValueError) as exc:
+        raise PolicyLoadError(directory, f"{WEIGHTS} is a damaged zip archive ({exc})") from None
+
+
+def _verified_weights(directory: Path, manifest: dict[str, Any]) -> bytes:
+    """The bytes of q_network.pt, if they expand to at most `MAX_WEIGHTS_BYTES`, have the
+    manifest's digest and fit its network."""
+    data = _read(directory, WEIGHTS, MAX_WEIGHTS_BYTES)
+    expanded = _expanded_size(directory, data)
+    if expanded > MAX_WEIGHTS_BYTES:
+        raise PolicyLoadError(
+            directory, f"{WEIGHTS} expands to {expanded} bytes, more than the "
+                       f"{MAX_WEIGHTS_BYTES} accepted (MAX_WEIGHTS_BYTES): refused unread")
     if sha256(data) != manifest[DIGEST]:
         raise PolicyLoadError(
             directory, f"{WEIGHTS} is damaged or was replaced: its SHA-256 is {sha256(data)}, "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 
 import pytest
 import torch
@@ -69,3 +70,11 @@ def test_a_refused_pickle_names_the_object_and_never_suggests_trusting_it(tmp_pa
         load_checkpoint(path)
     message = str(info.value)
     assert "weights_only" not in message and "truncated" not in message and "\n" not in message
+
+
+def test_a_target_that_is_not_a_regular_file_is_refused_and_kept(tmp_path):
+    os.mkfifo(tmp_path / "pipe")
+    with pytest.raises(ValueError, match=r"cannot write .*pipe: it exists and is not a regular"):
+        save_checkpoint(tmp_path / "pipe", {"step": torch.tensor(1)})
+    assert stat.S_ISFIFO(os.lstat(tmp_path / "pipe").st_mode)
+    assert os.listdir(tmp_path) == ["pipe"]

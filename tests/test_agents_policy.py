@@ -8,6 +8,9 @@ import io
 import json
 import os
 import re
+import stat
+import threading
+import zipfile
 
 import numpy as np
 import pytest
@@ -175,3 +178,86 @@ def test_greedy_policy_applies_view():
     policy = GreedyQPolicy(Stub(), view=lambda o: np.array([o["x"]]))
     assert policy.act({"x": 1.0}) == 0 and policy.act({"x": -1.0}) == 1
     policy.reset()
+
+
+def _unblock_after(fifo, seconds: float = 5.0) -> threading.Timer:
+    """Open ``fifo`` for writing after a while, so a reader that blocks on it returns (the test
+    then fails on the message instead of hanging)."""
+    timer = threading.Timer(seconds, lambda: os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)))
+    timer.start()
+    return timer
+
+
+@pytest.mark.parametrize("name", ["manifest.json", "q_network.pt"])
+def test_a_named_pipe_is_refused_without_opening_it(tmp_path, name):
+    _, directory = _saved(tmp_path)
+    (directory / name).unlink()
+    os.mkfifo(directory / name)
+    timer = _unblock_after(directory / name)
+    try:
+        with pytest.raises(PolicyLoadError, match=rf"pol: {name} is not a regular file"):
+            load_policy(directory)
+    finally:
+        timer.cancel()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="making a device node needs root")
+def test_a_device_or_a_link_to_one_is_refused(tmp_path):
+    _, directory = _saved(tmp_path)
+    weights = directory / "q_network.pt"
+    weights.unlink()
+    os.mknod(weights, 0o600 | stat.S_IFCHR, os.makedev(1, 3))  # a null device: reads nothing
+    with pytest.raises(PolicyLoadError, match="q_network.pt is not a regular file"):
+        load_policy(directory)
+    weights.unlink()
+    os.mknod(tmp_path / "null", 0o600 | stat.S_IFCHR, os.makedev(1, 3))
+    weights.symlink_to(tmp_path / "null")
+    with pytest.raises(PolicyLoadError, match="q_network.pt is a symbolic link"):
+        load_policy(directory)
+
+
+def test_a_link_to_a_regular_file_is_refused(tmp_path):
+    _, directory = _saved(tmp_path)
+    weights = directory / "q_network.pt"
+    weights.rename(tmp_path / "elsewhere.pt")
+    weights.symlink_to(tmp_path / "elsewhere.pt")
+    with pytest.raises(PolicyLoadError, match="q_network.pt is a symbolic link"):
+        load_policy(directory)
+
+
+def test_files_too_large_are_refused_before_they_are_read(tmp_path, monkeypatch):
+    _, directory = _saved(tmp_path)
+    monkeypatch.setattr(policy_module, "MAX_WEIGHTS_BYTES", 2**20)
+    with open(directory / "q_network.pt", "r+b") as weights:
+        weights.truncate(2**20 + 1)  # sparse: large, yet nothing written
+    with pytest.raises(PolicyLoadError, match=r"q_network.pt is 1048577 bytes, more than the "
+                                              r"1048576 accepted"):
+        load_policy(directory)
+    monkeypatch.setattr(policy_module, "MAX_MANIFEST_BYTES", 100)
+    with pytest.raises(PolicyLoadError, match=r"manifest.json is \d+ bytes, more than the 100"):
+        load_policy(directory)
+
+
+def test_a_compressed_weights_bomb_is_refused_unread(tmp_path, monkeypatch):
+    agent, directory = _saved(tmp_path)
+    buffer = io.BytesIO()
+    torch.save({**agent.online.state_dict(), "pad": torch.zeros(2**20)}, buffer)  # 4 MiB
+    bomb = io.BytesIO()
+    with zipfile.ZipFile(buffer) as plain, zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as z:
+        for member in plain.infolist():
+            z.writestr(member.filename, plain.read(member))
+    assert len(bomb.getvalue()) < 2**20  # small on disk, 4 MiB once expanded
+    (directory / "q_network.pt").write_bytes(bomb.getvalue())
+    _edit_manifest(directory, **{DIGEST: hashlib.sha256(bomb.getvalue()).hexdigest()})
+    monkeypatch.setattr(policy_module, "MAX_WEIGHTS_BYTES", 2**20)
+    monkeypatch.setattr(torch, "load", lambda *a, **k: pytest.fail("the bomb was loaded"))
+    with pytest.raises(PolicyLoadError, match=r"q_network.pt expands to \d+ bytes, more than "
+                                              r"the 1048576 accepted"):
+        load_policy(directory)
+
+
+def test_a_manifest_nested_too_deep_is_one_clear_error(tmp_path):
+    _, directory = _saved(tmp_path)
+    (directory / "manifest.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(PolicyLoadError, match="manifest.json is not valid JSON .it nests too"):
+        load_policy(directory)

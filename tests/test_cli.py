@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import sys
 from pathlib import Path
 
@@ -138,3 +139,21 @@ def test_any_other_os_error_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(training, "train_method", unreadable)
     err = _one_line_error(capsys, cli.main(_commands(tmp_path / "out")["train"]))
     assert err == "usv-mujoco train: error: Permission denied: /somewhere/policies\n"
+
+
+def test_outputs_that_are_pipes_or_devices_are_refused_and_kept(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(evaluation, "evaluate", lambda *a, **k: pytest.fail("evaluated"))
+    os.mkfifo(tmp_path / "pipe")
+    targets = [tmp_path / "pipe"]
+    if os.geteuid() == 0:  # a full device, as /dev/full
+        os.mknod(tmp_path / "full", 0o600 | stat.S_IFCHR, os.makedev(1, 7))
+        targets.append(tmp_path / "full")
+    html = str(tmp_path / "r.html")
+    for target in map(str, targets):
+        for argv in (["replay", "--method", "random", "--out", target],
+                     ["replay", "--method", "random", "--out", html, "--save-npz", target],
+                     [*_commands(tmp_path)["evaluate"], "--json", target]):
+            err = _one_line_error(capsys, cli.main(argv))
+            assert f"cannot write {target}: it is a " in err and "not a regular file" in err
+        assert not stat.S_ISREG(os.lstat(target).st_mode)
+    assert sorted(os.listdir(tmp_path)) == sorted(p.name for p in targets)

@@ -4,14 +4,20 @@ A write goes to a temporary file in the target's directory, is flushed and fsync
 ``os.replace``-d over the target, so readers (and a run killed mid-write) only ever see the old
 or the new file. Bad targets fail before any work with one clear error naming the path:
 ``FileNotFoundError`` for a missing directory, ``ValueError`` for a parent that is not a
-directory, a target that is a directory, or a place that cannot be written.
+directory, a target that is a directory or another non-regular file (a device or named pipe
+would be replaced by the rename), or a place that cannot be written.
+
+Reads of the files a run keeps (`read_bytes`, `read_json`) open only regular files, never
+following a link, up to a size bound, and name the file in every error: a named pipe would
+block, a device or a sparse file would be read without end, a link may point anywhere.
 
 A run that writes a whole directory (train, sweep, reproduce) holds its lock (`locked_directory`)
 so that a second run into the same directory fails at once instead of silently mixing its files
 with the first one's.
 
-`agents` keeps its own atomic writer for checkpoints: it is a library that never imports this
-package. Both name their temporary files alike, so `locked_directory` cleans up after either.
+`agents` keeps its own atomic writer and checked reader for checkpoints and policies: it is a
+library that never imports this package. Both name their temporary files alike, so
+`locked_directory` cleans up after either.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import os
 import re
 import secrets
 import shlex
+import stat
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -32,10 +39,21 @@ LOCK_NAME = ".usv-mujoco.lock"
 """The lock file `locked_directory` holds in a directory while a run writes it."""
 _TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{16}\.tmp$")
 """Names of the atomic writers' temporary files: ``.<target>.<16 hex digits>.tmp``."""
+MAX_JSON_BYTES = 64 * 2**20
+"""The largest JSON file `read_json` reads (a full reproduction's largest, the per-episode
+results, is a few MB)."""
 
 
 class DirectoryInUseError(RuntimeError):
     """Another live process holds the lock of an output directory."""
+
+
+def file_kind(mode: int) -> str:
+    """What kind of file an ``st_mode`` describes, for errors (``"named pipe"``, ...)."""
+    kinds = ((stat.S_ISDIR, "directory"), (stat.S_ISLNK, "symbolic link"),
+             (stat.S_ISFIFO, "named pipe"), (stat.S_ISCHR, "character device"),
+             (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket"))
+    return next((name for test, name in kinds if test(mode)), "special file")
 
 
 def _check_place(path: Path) -> Path:
@@ -44,8 +62,11 @@ def _check_place(path: Path) -> Path:
         raise FileNotFoundError(f"cannot write {path}: directory {parent} does not exist")
     if not parent.is_dir():
         raise ValueError(f"cannot write {path}: {parent} is not a directory")
-    if path.is_dir():
-        raise ValueError(f"cannot write {path}: it is a directory")
+    with contextlib.suppress(FileNotFoundError):  # absent (or a dangling link): written anew
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):
+            raise ValueError(f"cannot write {path}: it is a {file_kind(mode)}, not a regular "
+                             f"file")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ValueError(f"cannot write {path}: directory {parent} is not writable")
     return path
@@ -118,6 +139,104 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def read_bytes(path: str | os.PathLike[str], limit: int) -> bytes:
+    """The bytes of regular file ``path`` if it holds at most ``limit``; a ValueError naming it
+    otherwise (a link, a named pipe, a device, a file too large), FileNotFoundError if absent.
+
+    The type and size are checked before the file is opened (opening a pipe blocks, reading a
+    device never ends) and again on the open descriptor, which never follows a link.
+    """
+    path = Path(path)
+    _check_readable(path, os.lstat(path), limit)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_BINARY", 0))
+    except OSError as err:
+        raise ValueError(f"cannot read {path}: {err.strerror}") from None
+    with os.fdopen(fd, "rb") as file:
+        _check_readable(path, os.fstat(fd), limit)  # the file opened is the one checked
+        data = file.read(limit + 1)
+    if len(data) > limit:  # it grew since
+        raise ValueError(f"{path} holds more than {limit} bytes, the most accepted")
+    return data
+
+
+def _check_readable(path: Path, status: os.stat_result, limit: int) -> None:
+    if not stat.S_ISREG(status.st_mode):
+        raise ValueError(f"cannot read {path}: it is a {file_kind(status.st_mode)}, not a "
+                         f"regular file")
+    if status.st_size > limit:
+        raise ValueError(f"{path} is {status.st_size} bytes, more than the {limit} accepted")
+
+
+def read_json(path: str | os.PathLike[str], limit: int = MAX_JSON_BYTES) -> Any:
+    """The JSON data in ``path`` (read by `read_bytes`); a ValueError naming the file if it is
+    not valid JSON (or nests too deep to parse)."""
+    data = read_bytes(path, limit)
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError) as err:  # JSONDecodeError and UnicodeDecodeError
+        reason = "it nests too deeply" if isinstance(err, RecursionError) else str(err)
+        raise ValueError(f"{path} is not valid JSON ({reason})") from None
+
+
+def json_field(source: str | os.PathLike[str], record: Any, key: str,
+               accepted: Callable[[Any], bool], meaning: str) -> Any:
+    """``record[key]`` if ``accepted(value)``; else one-line ValueError naming the file
+    ``source``, the field and what it must be (``meaning``)."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{source}: expected a JSON object holding {key!r}, got "
+                         f"{_brief(record)}")
+    if key not in record:
+        raise ValueError(f"{source}: field {key!r} is missing (it must be {meaning})")
+    value = record[key]
+    if not accepted(value):
+        raise ValueError(f"{source}: field {key!r} must be {meaning}, got {_brief(value)}")
+    return value
+
+
+def is_number(value: Any) -> bool:
+    """Whether JSON ``value`` is a finite number (not a boolean)."""
+    return (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _brief(value: Any) -> str:
+    """``repr(value)``, cut to one short line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def copy_tree(source: str | os.PathLike[str], target: str | os.PathLike[str],
+              skip: Sequence[str] = ()) -> Path:
+    """Copy directory ``source`` to a new ``target``, leaving out top-level names in ``skip``.
+
+    Only directories and regular files are copied: a link (which would copy whatever it points
+    to, from anywhere) or any other special file is a ValueError naming it, before anything is
+    copied.
+    """
+    source, target = Path(source), Path(target)
+    entries = []
+    for folder, dirs, files in os.walk(source):
+        for name in (*dirs, *files):
+            path = Path(folder) / name
+            if path.parent == source and name in skip:
+                continue
+            mode = path.lstat().st_mode
+            if not (stat.S_ISDIR(mode) or stat.S_ISREG(mode)):
+                raise ValueError(f"cannot copy {source}: {path} is a {file_kind(mode)}; only "
+                                 f"regular files and directories are copied")
+            entries.append(path)
+        dirs[:] = [d for d in dirs if not (Path(folder) == source and d in skip)]
+    target.mkdir(parents=True)
+    for path in entries:
+        destination = target / path.relative_to(source)
+        if path.is_dir():
+            destination.mkdir()
+        else:
+            atomic_write_bytes(destination, read_bytes(path, path.stat().st_size))
+    return target
+
+
 def json_safe(value: Any) -> Any:
     """JSON data: tuples become lists, NaN and inf become null."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -165,12 +284,21 @@ def locked_directory(path: str | os.PathLike[str], subdirs: Sequence[str] = ()) 
 
 
 def _acquire(lock: Path) -> int:
-    """A descriptor of the file at ``lock``, exclusively flocked; DirectoryInUseError if held."""
+    """A descriptor of the file at ``lock``, exclusively flocked; DirectoryInUseError if held.
+
+    A lock that is not a regular file is refused, never opened: a link would let the pid line
+    truncate whatever it points to.
+    """
     import fcntl
 
     while True:
-        try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        with contextlib.suppress(FileNotFoundError):
+            mode = os.lstat(lock).st_mode
+            if not stat.S_ISREG(mode):
+                raise ValueError(f"cannot lock {lock.parent}: {lock} is a {file_kind(mode)}, "
+                                 f"not a regular file; remove it")
+        try:  # O_NOFOLLOW: a link put there since is refused too
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         except OSError as err:
             raise ValueError(f"cannot write in {lock.parent}: {err.strerror}") from None
         try:
