@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import signal
@@ -18,11 +19,13 @@ from usv_mujoco.io import (
     atomic_write_text,
     check_target,
     copy_tree,
+    file_sha256,
     is_number,
     json_field,
     locked_directory,
     make_dir,
     read_json,
+    tree_sha256,
 )
 
 LINUX = sys.platform.startswith("linux")  # sysfs refuses new files and folders, even to root
@@ -214,3 +217,18 @@ def test_copy_tree_refuses_links_and_special_files_before_copying(tmp_path):
     os.mkfifo(source / "pipe")
     with pytest.raises(ValueError, match="pipe is a named pipe"):
         copy_tree(source, tmp_path / "with_pipe")
+
+
+def test_tree_digests_change_with_any_file_and_refuse_links(tmp_path):
+    (tmp_path / "a" / "sub").mkdir(parents=True)
+    (tmp_path / "a" / "manifest.json").write_text("{}")
+    (tmp_path / "a" / "sub" / "q.pt").write_bytes(b"w")
+    before = tree_sha256(tmp_path / "a")
+    assert file_sha256(tmp_path / "a" / "sub" / "q.pt") == hashlib.sha256(b"w").hexdigest()
+    (tmp_path / "a" / "sub" / "q.pt").write_bytes(b"v")
+    assert tree_sha256(tmp_path / "a") != before
+    (tmp_path / "a" / "sub" / "q.pt").rename(tmp_path / "a" / "q.pt")  # same bytes, moved
+    assert tree_sha256(tmp_path / "a") not in (before, tree_sha256(tmp_path / "a" / "sub"))
+    (tmp_path / "a" / "linked").symlink_to(tmp_path / "a" / "sub")
+    with pytest.raises(ValueError, match=r"cannot read .*linked: it is a symbolic link"):
+        tree_sha256(tmp_path / "a")

@@ -2,12 +2,14 @@
 
 import json
 import re
+import shutil
 
 import pytest
 
 from usv_mujoco import cli
-from usv_mujoco.experiments import registry
+from usv_mujoco.experiments import evaluation, registry, reproduce, seeds
 from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.registry import PAPER_METHODS, load_policy
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -127,3 +129,77 @@ def test_the_reading_names_the_best_method_and_those_significantly_above_the_ens
     methods["dueling_dqn"] = methods["ensemble"]
     assert "No method is significantly above the ensemble" in _reading(
         {"methods": methods}, episodes)[0]
+
+
+def _seed_policies(out, seed=0):
+    """Seed ``seed``'s policies: copies of the shipped ones, all of the same seed and score."""
+    target = seeds.seed_policies(out, seed)
+    for method in registry.TRAINABLE:
+        shutil.copytree(default_policies_dir() / method, target / method)
+        path = target / method / "manifest.json"
+        path.write_text(json.dumps({**json.loads(path.read_text()), "seed": seed,
+                                    "episodes": 2, "validation_success": 0.5}))
+    return target
+
+
+def test_a_seeds_evaluation_is_redone_when_its_policies_are_swapped_or_damaged(tmp_path,
+                                                                               monkeypatch):
+    policies = _seed_policies(tmp_path)
+    evaluated = []
+
+    def fake_evaluate(methods, *, policies_dir, **kwargs):
+        evaluated.append({m: json.loads((policies_dir / m / "manifest.json").read_text())[
+            "method"] for m in reproduce.TRAINED_PAPER_METHODS if m in registry.TRAINABLE})
+        return {"methods": {m: {"success_rate": 0.5} for m in methods}}, {}
+
+    monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
+    config = reproduce.ReproduceConfig(out=tmp_path, episodes=2, train=True, progress=False)
+    pieces = Pieces(tmp_path / "pieces.json")
+    for _ in range(2):
+        reproduce._evaluate_seed(config, pieces, 0)
+    assert len(evaluated) == 1  # reused
+    (policies / "per_ddqn").rename(tmp_path / "swap")
+    (policies / "dueling_dqn").rename(policies / "per_ddqn")
+    (tmp_path / "swap").rename(policies / "dueling_dqn")
+    reproduce._evaluate_seed(config, pieces, 0)
+    assert len(evaluated) == 2 and evaluated[1]["per_ddqn"] == "dueling_dqn"
+
+
+def test_a_damaged_evaluation_is_named_and_redone(tmp_path, monkeypatch, capsys):
+    _seed_policies(tmp_path)
+    calls = []
+
+    def fake_evaluate(methods, **kwargs):
+        calls.append(methods)
+        return {"methods": {m: {"success_rate": 0.5} for m in methods}}, {}
+
+    monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
+    config = reproduce.ReproduceConfig(out=tmp_path, episodes=2, train=True, progress=False)
+    reproduce._evaluate_seed(config, Pieces(tmp_path / "pieces.json"), 0)
+    report = tmp_path / "seeds" / "0" / "evaluation_path_planning.json"
+    report.write_text('{"methods": {')  # cut short
+    result = reproduce._evaluate_seed(config, Pieces(tmp_path / "pieces.json"), 0)
+    assert len(calls) == 2 and result["methods"]["ensemble"]["success_rate"] == 0.5
+    assert f"redoing piece 'evaluate_seed/0': its output {report} was changed" in \
+        capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", ["../../evil", -1, 2**32, True, 1.0, None])
+def test_a_shipped_manifests_seed_must_be_a_seed_before_it_becomes_a_path(tmp_path, seed):
+    policies, first = tmp_path / "policies", next(iter(registry.TRAINABLE))
+    (policies / first).mkdir(parents=True)
+    (policies / first / "manifest.json").write_text(json.dumps({"seed": seed}))
+    config = reproduce.ReproduceConfig(out=tmp_path, train=True, progress=False)
+    with pytest.raises(ValueError, match=rf"policies/{first}/manifest.json: field 'seed' must "
+                                         r"be an integer from 0 to 4294967295"):
+        reproduce._learning_curves(config, policies)
+
+
+def test_training_seeds_past_the_largest_seed_leave_no_output_directory(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["reproduce", "--out", str(out), "--train", "--seed", str(2**32 - 1),
+            "--training-seeds", "2", "--quiet"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pass the largest seed 4294967295" in err
+    assert not out.exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -106,3 +107,90 @@ def test_ablation_summary_has_no_path_where_no_seed_succeeded():
     assert summary["path_length_m"] == {"mean": 16.0, "std": None,
                                         "by_seed": {"1": None, "0": 16.0}}
     assert summarise_seeds({"0": row})["path_length_m"]["mean"] is None
+
+
+def _swap(a, b):
+    a.rename(a.with_name("swap"))
+    b.rename(a)
+    a.with_name("swap").rename(b)
+
+
+def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkeypatch, capsys):
+    trained = []
+
+    def fake_train_job(method, seed, run_dir, policies_dir, *args):
+        trained.append((seed, method))
+        shutil.rmtree(Path(policies_dir) / method, ignore_errors=True)
+        shutil.copytree(default_policies_dir() / method, Path(policies_dir) / method)
+        return {"seed": seed, "wall_time_s": 0.0}
+
+    monkeypatch.setattr(seeds, "train_job", fake_train_job)
+    monkeypatch.setattr(seeds, "run_on", lambda backend, function, args, workers, address: [
+        (a, function(*a)) for a in args])
+    out = tmp_path / "out"
+
+    def train() -> None:
+        seeds.train_seeds(out, (0,), Pieces(out / "pieces.json"), backend="local", workers=1)
+
+    train()
+    assert sorted(trained) == sorted((0, m) for m in registry.TRAINABLE)
+    trained.clear()
+    train()
+    assert trained == []  # everything reused
+    policies = seeds.seed_policies(out, 0)
+    _swap(policies / "per_ddqn", policies / "dueling_dqn")
+    train()
+    assert sorted(trained) == [(0, "dueling_dqn"), (0, "per_ddqn")]
+    assert "was changed or replaced since it was made" in capsys.readouterr().err
+    for method in ("per_ddqn", "dueling_dqn"):
+        assert json.loads((policies / method / "manifest.json").read_text())["method"] == method
+
+
+def test_shipping_refuses_links_in_a_seeds_policies(tmp_path):
+    _fake_seed_runs(tmp_path, {0: {}})
+    source = seeds.seed_policies(tmp_path, 0)
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "outside" / "secret.txt").write_text("not a policy's")
+    (source / "per_ddqn" / "notes.txt").symlink_to(tmp_path / "outside" / "secret.txt")
+    with pytest.raises(ValueError, match=r"cannot copy .*per_ddqn: .*notes.txt is a symbolic "
+                                         r"link; only regular files and directories"):
+        seeds.select_by_validation(tmp_path, (0,))
+    assert not (tmp_path / "policies" / "per_ddqn").exists()
+    (source / "per_ddqn" / "notes.txt").unlink()
+    shutil.rmtree(source / "obstacle_avoidance")
+    (source / "obstacle_avoidance").symlink_to(default_policies_dir() / "obstacle_avoidance")
+    with pytest.raises(ValueError, match=r"obstacle_avoidance: it is a symbolic link, not a "
+                                         r"directory"):
+        seeds.select_by_validation(tmp_path, (0,))
+
+
+@pytest.mark.parametrize("value", ["high", None, True, 1.5])
+def test_a_seeds_validation_success_of_the_wrong_shape_names_file_and_field(tmp_path, value):
+    _fake_seed_runs(tmp_path, {0: {}, 1: {"per_ddqn": value}})
+    with pytest.raises(ValueError, match=r"seeds/1/policies/per_ddqn/manifest.json: field "
+                                         r"'validation_success' must be a number from 0 to 1"):
+        seeds.select_by_validation(tmp_path, (0, 1))
+
+
+def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatch):
+    from usv_mujoco.experiments import ablations
+
+    name = next(iter(ablations.ABLATIONS))
+    seen = []
+
+    def fake_train_into(method, run_dir, policies_dir, **kwargs):
+        seen.append({used: json.loads((policies_dir / used / "manifest.json").read_text())[
+            "episodes"] for used in registry.METHODS["ensemble"].uses})
+        return {"seed": kwargs["seed"], "validation_success": 0.5, "wall_time_s": 0.0}
+
+    monkeypatch.setattr(ablations, "train_into", fake_train_into)
+    for episodes in (11, 22):  # the seed's sub-agents are retrained with another budget
+        _fake_seed_runs(tmp_path / str(episodes), {0: {}})
+        shutil.rmtree(seeds.seed_policies(tmp_path, 0), ignore_errors=True)
+        shutil.copytree(seeds.seed_policies(tmp_path / str(episodes), 0),
+                        seeds.seed_policies(tmp_path, 0))
+        for used in registry.METHODS["ensemble"].uses:
+            path = seeds.seed_policies(tmp_path, 0) / used / "manifest.json"
+            path.write_text(json.dumps({**json.loads(path.read_text()), "episodes": episodes}))
+        ablations.ablation_job(name, 0, str(tmp_path), episodes, None, "")
+    assert seen == [dict.fromkeys(registry.METHODS["ensemble"].uses, n) for n in (11, 22)]

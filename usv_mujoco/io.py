@@ -23,6 +23,7 @@ library that never imports this package. Both name their temporary files alike, 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -142,9 +143,43 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 def read_bytes(path: str | os.PathLike[str], limit: int) -> bytes:
     """The bytes of regular file ``path`` if it holds at most ``limit``; a ValueError naming it
     otherwise (a link, a named pipe, a device, a file too large), FileNotFoundError if absent.
+    """
+    with _open_regular(path, limit) as file:
+        data = file.read(limit + 1)
+    if len(data) > limit:  # it grew since
+        raise ValueError(f"{path} holds more than {limit} bytes, the most accepted")
+    return data
 
-    The type and size are checked before the file is opened (opening a pipe blocks, reading a
-    device never ends) and again on the open descriptor, which never follows a link.
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of regular file ``path``, read in blocks (errors as `read_bytes`)."""
+    digest = hashlib.sha256()
+    with _open_regular(path, None) as file:
+        while block := file.read(2**20):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def tree_sha256(directory: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of every regular file under ``directory`` with its relative path; a link or
+    special file in it is a ValueError naming it."""
+    directory = Path(directory)
+    digest = hashlib.sha256()
+    for folder, dirs, files in sorted(os.walk(directory)):
+        for name in sorted(dirs + files):
+            path = Path(folder) / name
+            if name in dirs and not path.is_symlink():
+                continue  # walked in turn; a linked one is refused by file_sha256
+            entry = f"{path.relative_to(directory).as_posix()}\0{file_sha256(path)}\n"
+            digest.update(entry.encode())
+    return digest.hexdigest()
+
+
+def _open_regular(path: str | os.PathLike[str], limit: int | None) -> IO[bytes]:
+    """``path`` opened for reading, checked to be a regular file (of at most ``limit`` bytes).
+
+    The type and size are checked before it is opened (opening a pipe blocks, reading a device
+    never ends) and again on the descriptor, which never follows a link.
     """
     path = Path(path)
     _check_readable(path, os.lstat(path), limit)
@@ -152,19 +187,20 @@ def read_bytes(path: str | os.PathLike[str], limit: int) -> bytes:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_BINARY", 0))
     except OSError as err:
         raise ValueError(f"cannot read {path}: {err.strerror}") from None
-    with os.fdopen(fd, "rb") as file:
+    file = os.fdopen(fd, "rb")
+    try:
         _check_readable(path, os.fstat(fd), limit)  # the file opened is the one checked
-        data = file.read(limit + 1)
-    if len(data) > limit:  # it grew since
-        raise ValueError(f"{path} holds more than {limit} bytes, the most accepted")
-    return data
+    except ValueError:
+        file.close()
+        raise
+    return file
 
 
-def _check_readable(path: Path, status: os.stat_result, limit: int) -> None:
+def _check_readable(path: Path, status: os.stat_result, limit: int | None) -> None:
     if not stat.S_ISREG(status.st_mode):
         raise ValueError(f"cannot read {path}: it is a {file_kind(status.st_mode)}, not a "
                          f"regular file")
-    if status.st_size > limit:
+    if limit is not None and status.st_size > limit:
         raise ValueError(f"{path} is {status.st_size} bytes, more than the {limit} accepted")
 
 
@@ -211,10 +247,13 @@ def copy_tree(source: str | os.PathLike[str], target: str | os.PathLike[str],
     """Copy directory ``source`` to a new ``target``, leaving out top-level names in ``skip``.
 
     Only directories and regular files are copied: a link (which would copy whatever it points
-    to, from anywhere) or any other special file is a ValueError naming it, before anything is
-    copied.
+    to, from anywhere), ``source`` itself included, or any other special file is a ValueError
+    naming it, before anything is copied.
     """
     source, target = Path(source), Path(target)
+    mode = source.lstat().st_mode
+    if not stat.S_ISDIR(mode):
+        raise ValueError(f"cannot copy {source}: it is a {file_kind(mode)}, not a directory")
     entries = []
     for folder, dirs, files in os.walk(source):
         for name in (*dirs, *files):

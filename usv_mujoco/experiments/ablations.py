@@ -19,8 +19,9 @@ import numpy as np
 from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
-from usv_mujoco.experiments.seeds import run_pieces, seed_policies
+from usv_mujoco.experiments.seeds import policy_files, run_pieces, seed_policies
 from usv_mujoco.experiments.training import train_into
+from usv_mujoco.io import copy_tree
 
 ABLATIONS: dict[str, dict[str, Any]] = {
     "the paper's main agent (observes the state only)": {"sees_proposals": False},
@@ -38,11 +39,12 @@ def _slug(name: str) -> str:
 
 def ablation_job(name: str, seed: int, out: str, episodes: int | None,
                  validation_episodes: int | None, command: str) -> dict[str, Any]:
-    """Train the ensemble variant ``name`` for one seed on that seed's sub-agents."""
+    """Train the ensemble variant ``name`` for one seed on that seed's sub-agents (copied
+    afresh: a rerun after the seed's sub-agents were retrained uses the new ones)."""
     policies = _policies(Path(out), name, seed)
     for used in registry.METHODS["ensemble"].uses:
-        if not (policies / used).exists():
-            shutil.copytree(seed_policies(Path(out), seed) / used, policies / used)
+        shutil.rmtree(policies / used, ignore_errors=True)
+        copy_tree(seed_policies(Path(out), seed) / used, policies / used)
     manifest = train_into(
         "ensemble", Path(out) / "ablations" / _slug(name) / str(seed) / "training", policies,
         episodes=episodes, seed=seed, resume=True, progress=False, command=command,
@@ -60,9 +62,9 @@ def train_ablations(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend:
     for name in ABLATIONS:
         for seed in seeds:
             piece, label = f"ablation/{_slug(name)}/{seed}", f"ablation {_slug(name)} (seed {seed})"
-            outputs = [_policies(out, name, seed) / "ensemble" / "manifest.json"]
+            outputs = policy_files(_policies(out, name, seed), "ensemble")
             if not pieces.finished(piece, {**settings, "seed": seed}, outputs, label=label):
-                jobs.append((piece, {**settings, "seed": seed}, label,
+                jobs.append((piece, {**settings, "seed": seed}, label, outputs,
                              (name, seed, str(out), episodes, validation_episodes, command)))
     run_pieces(pieces, backend, ablation_job, jobs, workers, ray_address)
 

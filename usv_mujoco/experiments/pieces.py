@@ -1,18 +1,24 @@
 """A resumable record of finished pieces of work, so that a rerun reuses what is done.
 
-Each piece is stored by name in one JSON file with the settings that produced it, its result and
-its wall time; a piece reruns when its settings changed or one of its output files is missing.
+Each piece is stored by name in one JSON file with the settings that produced it (including
+the digests of what it used, e.g. the policies it evaluated), its result, its wall time and the
+SHA-256 of each output file it made. A piece reruns when its settings changed, or when one of
+its outputs is missing, does not read, or is not the file it made (damaged, or swapped for
+another): a line on stderr says which, so a damaged output is remade instead of breaking every
+rerun.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from usv_mujoco.io import atomic_write_text
+from usv_mujoco.io import atomic_write_text, file_sha256, is_number, json_field, read_json
 
 
 class Pieces:
@@ -20,11 +26,11 @@ class Pieces:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.done: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+        self.done: dict[str, Any] = _load(path) if path.exists() else {}
         self.walls: dict[str, tuple[float, bool]] = {}
         """Wall time (s) and whether it was reused, of every piece run or reused so far."""
 
-    def run(self, name: str, settings: dict[str, Any], outputs: list[Path],
+    def run(self, name: str, settings: dict[str, Any], outputs: Sequence[Path],
             make: Callable[[], Any], label: str | None = None) -> Any:
         """The result of piece ``name``; reruns it if its settings or outputs changed.
 
@@ -34,22 +40,69 @@ class Pieces:
             return self.done[name].get("result")
         start = time.perf_counter()
         result = make()
-        self.record(name, settings, result, time.perf_counter() - start, label)
+        self.record(name, settings, result, time.perf_counter() - start, outputs, label)
         return result
 
-    def finished(self, name: str, settings: dict[str, Any], outputs: list[Path],
+    def finished(self, name: str, settings: dict[str, Any], outputs: Sequence[Path],
                  label: str | None = None) -> bool:
-        """Whether piece ``name`` is done with these settings and outputs (then it counts as
-        reused in `walls`)."""
+        """Whether piece ``name`` is done with these settings and made exactly these outputs
+        (then it counts as reused in `walls`); says on stderr why a done piece is redone."""
         entry = self.done.get(name)
-        if entry and entry["settings"] == settings and all(p.exists() for p in outputs):
-            self.walls[label or name] = (entry["wall_s"], True)
-            return True
-        return False
+        if entry is None or entry["settings"] != settings:
+            return False
+        problem = self._changed_output(entry, outputs)
+        if problem:
+            print(f"{self.path}: redoing piece {name!r}: {problem}", file=sys.stderr)
+            return False
+        self.walls[label or name] = (entry["wall_s"], True)
+        return True
 
     def record(self, name: str, settings: dict[str, Any], result: Any, wall_s: float,
-               label: str | None = None) -> None:
-        """Record piece ``name`` as finished (pieces made elsewhere, e.g. by worker jobs)."""
-        self.done[name] = {"settings": settings, "wall_s": wall_s, "result": result}
+               outputs: Sequence[Path], label: str | None = None) -> None:
+        """Record piece ``name`` as finished with the digests of its ``outputs`` (pieces made
+        elsewhere, e.g. by worker jobs, too)."""
+        self.done[name] = {"settings": settings, "wall_s": wall_s, "result": result,
+                           "outputs": {self._key(p): file_sha256(p) for p in outputs}}
         atomic_write_text(self.path, json.dumps(self.done, indent=2, sort_keys=True))
         self.walls[label or name] = (wall_s, False)
+
+    def _key(self, output: Path) -> str:
+        """An output's name in the record: its path relative to the record's folder."""
+        return Path(os.path.relpath(output, self.path.parent)).as_posix()
+
+    def _changed_output(self, entry: dict[str, Any], outputs: Sequence[Path]) -> str | None:
+        """Why the outputs are not those the piece made, or None when they are."""
+        made = entry.get("outputs")
+        if made is None:
+            return "it was recorded without the digests of its outputs"
+        for output in outputs:
+            key = self._key(output)
+            if key not in made:
+                return f"{output} is not among the outputs it recorded"
+            try:
+                digest = file_sha256(output)
+            except FileNotFoundError:
+                return f"its output {output} is missing"
+            except (ValueError, OSError) as err:
+                return f"its output {output} does not read ({err})"
+            if digest != made[key]:
+                return f"its output {output} was changed or replaced since it was made"
+        return None
+
+
+def _load(path: Path) -> dict[str, Any]:
+    """The record in ``path``, checked field by field: a ValueError names the file, the piece
+    and the field that is not of the shape `Pieces.record` writes."""
+    done = read_json(path)
+    if not isinstance(done, dict):
+        raise ValueError(f"{path}: expected a JSON object of finished pieces by name, got "
+                         f"{type(done).__name__}; remove it to redo every piece")
+    for name, entry in done.items():
+        where = f"{path}: piece {name!r}"
+        json_field(where, entry, "settings", lambda v: isinstance(v, dict), "a JSON object")
+        json_field(where, entry, "wall_s", lambda v: is_number(v) and v >= 0,
+                   "a number of seconds >= 0")
+        if "outputs" in entry:
+            json_field(where, entry, "outputs", lambda v: isinstance(v, dict) and all(
+                isinstance(d, str) for d in v.values()), "a JSON object of digests by file")
+    return done

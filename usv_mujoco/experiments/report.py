@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
-import json
 import platform
 from typing import Any
 
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.statistics import mcnemar_exact, paired_sign_flip
+from usv_mujoco.io import read_json
 
 MAIN_TASK = "path_planning"
 
@@ -281,7 +281,7 @@ def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
               "| policy | training episodes | seed | greedy validation success | "
               "training wall time s | command |", "|---|---|---|---|---|---|"]
     for manifest_path in sorted(policies.glob("*/manifest.json")):
-        m = json.loads(manifest_path.read_text())
+        m = read_json(manifest_path)
         lines.append(
             f"| {manifest_path.parent.name} | {m.get('episodes')} | {m.get('seed')} | "
             f"{m.get('validation_success')} | {m.get('wall_time_s')} | "

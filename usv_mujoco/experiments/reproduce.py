@@ -4,14 +4,15 @@
 ``--train``, trains everything from scratch first) on ``path_planning`` and the
 beyond-the-paper variants, draws trajectories of the same scenes for every method, writes HTML
 replays, and puts it all in ``DIR/report.md``. Each piece is recorded in ``DIR/pieces.json``
-with the settings that produced it; rerunning with the same ``--out`` reuses finished pieces.
+with the settings that produced it, the digests of the policies it used and of the files it
+made; rerunning with the same ``--out`` reuses finished pieces whose inputs and outputs are
+unchanged (`pieces.Pieces`).
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import shlex
 from pathlib import Path
 from typing import Any
@@ -22,8 +23,15 @@ from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.report import report_markdown
-from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
-from usv_mujoco.io import atomic_write_text, locked_directory, write_json
+from usv_mujoco.experiments.rollout import SEED_MAX, check_seed, evaluation_seed, is_seed
+from usv_mujoco.io import (
+    atomic_write_text,
+    json_field,
+    locked_directory,
+    read_json,
+    tree_sha256,
+    write_json,
+)
 
 SEEDS_FILE = "seeds.json"
 """Written by a training run (and shipped with the policies): per-seed figures and selection."""
@@ -71,22 +79,18 @@ class ReproduceConfig:
     """The command line, for the report."""
 
 
-def _policy_fingerprint(policies: Path) -> dict[str, Any]:
-    """What identifies the policies a piece used: their manifests' seeds and episodes."""
-    out = {}
-    for manifest in sorted(policies.glob("*/manifest.json")):
-        data = json.loads(manifest.read_text())
-        out[manifest.parent.name] = [data.get("seed"), data.get("episodes"),
-                                     data.get("validation_success")]
-    return out
+def _policy_fingerprint(policies: Path) -> dict[str, str]:
+    """What identifies the policies a piece used: the digest of each policy directory's files
+    (weights, manifest, sub-agents), so swapped or retrained policies are evaluated anew."""
+    return {manifest.parent.name: tree_sha256(manifest.parent)
+            for manifest in sorted(policies.glob("*/manifest.json"))}
 
 
 def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     """Train every method over the training seeds, evaluate each seed's policies, and ship
     each method's best-validated seed into ``out/policies``; returns that directory."""
     out = Path(config.out)
-    count = config.training_seeds or seeds.DEFAULT_TRAINING_SEEDS
-    chosen = seeds.training_seeds(config.seed, count)
+    chosen = _training_seeds(config)
     training = seeds.train_seeds(
         out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
         ray_address=config.ray_address, episodes=config.train_episodes,
@@ -133,7 +137,7 @@ def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[s
                 "policies": _policy_fingerprint(policies)}
     pieces.run(f"evaluate_seed/{seed}", settings, [path], make,
                label=f"evaluate seed {seed}'s policies ({config.episodes} episodes)")
-    return json.loads(path.read_text())
+    return read_json(path)
 
 
 def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
@@ -142,8 +146,10 @@ def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
     curves = {}
     for method in registry.TRAINABLE:
         metrics = policies / method / "metrics.csv"
-        if config.train:
-            seed = json.loads((policies / method / "manifest.json").read_text())["seed"]
+        if config.train:  # the seed becomes a path: an integer in range, nothing else
+            manifest = policies / method / "manifest.json"
+            seed = json_field(manifest, read_json(manifest), "seed", is_seed,
+                              f"an integer from 0 to {SEED_MAX}")
             metrics = out / "seeds" / str(seed) / "training" / method / "metrics.csv"
         if metrics.exists():
             with metrics.open() as f:
@@ -179,7 +185,7 @@ def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
         settings = {"episodes": episodes, "seed": config.seed, "policies": fingerprint}
         pieces.run(f"evaluate/{task}", settings, [path, per_episode], make,
                    label=f"evaluate {task} ({episodes} episodes x {len(methods)} methods)")
-        reports[task] = json.loads(path.read_text())
+        reports[task] = read_json(path)
     return reports
 
 
@@ -241,6 +247,8 @@ def run(config: ReproduceConfig) -> Path:
     check_seed(config.seed)
     if config.replays < 0:
         raise ValueError(f"replays must be >= 0, got {config.replays}")
+    if config.train:
+        _training_seeds(config)  # before the output directory is made
     with locked_directory(config.out, subdirs=("replays",)):
         return _run(config)
 
@@ -254,14 +262,20 @@ def _run(config: ReproduceConfig) -> Path:
     reports = _evaluate_all(config, pieces, policies, fingerprint)
     figures = _figures(config, pieces, policies, fingerprint)
     replay_paths = _replays(config, pieces, policies, fingerprint)
-    episodes = json.loads((out / "episodes_path_planning.json").read_text())
+    episodes = read_json(out / "episodes_path_planning.json")
     trained = out / SEEDS_FILE if config.train else policies / SEEDS_FILE
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(
         config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
-        json.loads(trained.read_text()) if trained.exists() else None,
+        read_json(trained) if trained.exists() else None,
     ))
     return report_path
+
+
+def _training_seeds(config: ReproduceConfig) -> tuple[int, ...]:
+    """The training seeds of a ``train`` run (ValueError if they pass the largest seed)."""
+    return seeds.training_seeds(config.seed,
+                                config.training_seeds or seeds.DEFAULT_TRAINING_SEEDS)
 
 
 def command_line(argv: list[str]) -> str:

@@ -21,9 +21,14 @@ SEED_MAX = 2**32 - 1
 """Largest run seed: the suite seeds numpy's ``RandomState``, which takes 0 .. 2**32 - 1."""
 
 
+def is_seed(value: object) -> bool:
+    """Whether ``value`` is a seed: an integer (not a boolean) in 0 .. `SEED_MAX`."""
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX
+
+
 def check_seed(seed: int, name: str = "seed") -> int:
     """``seed`` if it is an integer in 0 .. `SEED_MAX`; else ValueError naming ``name``."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+    if not is_seed(seed):
         raise ValueError(f"{name} must be an integer from 0 to {SEED_MAX} (2**32 - 1), "
                          f"got {seed!r}")
     return seed

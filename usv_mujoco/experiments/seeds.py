@@ -7,7 +7,8 @@ checkpoint and is recorded as a finished piece when it ends, so an interrupted r
 job by job; results are the same on either backend. `select_by_validation` then ships, per
 method, the seed with the highest greedy validation success (on the validation scenes, never
 the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a method with
-sub-agents carries the ones it was trained with in ``<method>/sub_agents/``.
+sub-agents carries the ones it was trained with in ``<method>/sub_agents/``. Shipping copies
+only directories and regular files: a link in a seed's policies is refused, not followed.
 `across_seeds` summarises each method's evaluation success over the seeds.
 """
 
@@ -26,7 +27,7 @@ from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import SEED_MAX
 from usv_mujoco.experiments.statistics import bootstrap_mean_interval
 from usv_mujoco.experiments.training import train_into
-from usv_mujoco.io import atomic_write_text
+from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 
 DEFAULT_TRAINING_SEEDS = 5
 """Training seeds per method when ``reproduce`` trains and no count is given."""
@@ -52,6 +53,11 @@ def seed_policies(out: Path, seed: int) -> Path:
 
 def _run_dir(out: Path, seed: int, method: str) -> Path:
     return Path(out) / "seeds" / str(seed) / "training" / method
+
+
+def policy_files(policies: Path, method: str) -> list[Path]:
+    """The files of a trained policy, a training piece's outputs."""
+    return [Path(policies) / method / name for name in ("manifest.json", "q_network.pt")]
 
 
 def waves() -> tuple[tuple[str, ...], ...]:
@@ -91,13 +97,12 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
         jobs = []
         for method in wave:
             for seed in seeds:
-                name = f"train/{seed}/{method}"
-                outputs = [seed_policies(out, seed) / method / "manifest.json"]
-                if pieces.finished(name, {**settings, "seed": seed}, outputs,
-                                   label=f"train {method} (seed {seed})"):
+                name, label = f"train/{seed}/{method}", f"train {method} (seed {seed})"
+                outputs = policy_files(seed_policies(out, seed), method)
+                if pieces.finished(name, {**settings, "seed": seed}, outputs, label=label):
                     summaries[f"{seed}/{method}"] = pieces.done[name]["result"]
                     continue
-                jobs.append((name, {**settings, "seed": seed}, f"train {method} (seed {seed})",
+                jobs.append((name, {**settings, "seed": seed}, label, outputs,
                              (method, seed, str(_run_dir(out, seed, method)),
                               str(seed_policies(out, seed)), episodes, validation_episodes,
                               command)))
@@ -107,18 +112,19 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
     return summaries
 
 
-def run_pieces(pieces: Pieces, backend: str, function, jobs: list[tuple[str, dict[str, Any],
-               str, tuple]], workers: int, ray_address: str | None) -> dict[str, Any]:
-    """Run ``function(*args)`` for every job (piece name, settings, label, args) on
-    ``backend`` and record each finished one as a piece, its wall time the result's
+def run_pieces(pieces: Pieces, backend: str, function,
+               jobs: list[tuple[str, dict[str, Any], str, list[Path], tuple]], workers: int,
+               ray_address: str | None) -> dict[str, Any]:
+    """Run ``function(*args)`` for every job (piece name, settings, label, output files, args)
+    on ``backend`` and record each finished one as a piece, its wall time the result's
     ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
-    by_args = {args: (name, settings, label) for name, settings, label, args in jobs}
+    by_args = {job[-1]: job[:-1] for job in jobs}
     results = {}
     for args, result in run_on(backend, function, list(by_args), workers, ray_address):
         if isinstance(result, BaseException):
             raise result
-        name, settings, label = by_args[args]
-        pieces.record(name, settings, result, float(result["wall_time_s"]), label=label)
+        name, settings, label, outputs = by_args[args]
+        pieces.record(name, settings, result, float(result["wall_time_s"]), outputs, label)
         results[name] = result
     return results
 
@@ -129,8 +135,7 @@ def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
     target = Path(out) / "policies"
     selection: dict[str, Any] = {}
     for method in registry.TRAINABLE:
-        scores = {seed: _manifest(seed_policies(out, seed) / method)["validation_success"]
-                  for seed in seeds}
+        scores = {seed: validation_success(seed_policies(out, seed) / method) for seed in seeds}
         best = max(seeds, key=lambda seed: (scores[seed], -seed))
         record = {"by": "validation_success", "seed": best,
                   "validation_success": {str(seed): scores[seed] for seed in seeds}}
@@ -145,10 +150,10 @@ def _install(source: Path, method: str, target: Path, record: dict[str, Any]) ->
     place of any it carries) to ``target/method``."""
     staging = target / f".{method}.staging"
     shutil.rmtree(staging, ignore_errors=True)
-    shutil.copytree(source / method, staging, ignore=shutil.ignore_patterns(SUB_AGENTS_DIR))
+    copy_tree(source / method, staging, skip=(SUB_AGENTS_DIR,))
     for used in registry.METHODS[method].uses:
-        shutil.copytree(source / used, staging / SUB_AGENTS_DIR / used)
-    manifest = _manifest(staging)
+        copy_tree(source / used, staging / SUB_AGENTS_DIR / used)
+    manifest = read_json(staging / "manifest.json")
     manifest[SELECTION] = record
     atomic_write_text(staging / "manifest.json", json.dumps(manifest, indent=2, sort_keys=True)
                       + "\n")
@@ -156,8 +161,11 @@ def _install(source: Path, method: str, target: Path, record: dict[str, Any]) ->
     staging.rename(target / method)
 
 
-def _manifest(directory: Path) -> dict[str, Any]:
-    return json.loads((Path(directory) / "manifest.json").read_text())
+def validation_success(directory: Path) -> float:
+    """The validation success a trained policy's manifest records (checked: 0 to 1)."""
+    path = Path(directory) / "manifest.json"
+    return json_field(path, read_json(path), "validation_success",
+                      lambda v: is_number(v) and 0 <= v <= 1, "a number from 0 to 1")
 
 
 def across_seeds(per_seed: dict[int, dict[str, Any]], methods: Sequence[str],

@@ -32,7 +32,7 @@ from usv_mujoco.experiments.rollout import (
     run_episodes,
     validation_seed,
 )
-from usv_mujoco.io import atomic_write_text, locked_directory
+from usv_mujoco.io import atomic_write_text, copy_tree, locked_directory, read_json
 from usv_mujoco.suite.views import VIEW_NAME, scene_view
 from usv_mujoco.vessel.params import VesselParams
 
@@ -229,7 +229,7 @@ def _check_counts(**counts: tuple[Any, int]) -> None:
 def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:
     """Add the run's totals to the best policy's manifest; returns the manifest."""
     recent = rows[-100:]
-    final = json.loads((out_dir / "policy" / "manifest.json").read_text())
+    final = read_json(out_dir / "policy" / "manifest.json")
     final.update({
         "episodes": len(rows),
         "training_command": command,
@@ -252,5 +252,5 @@ def train_into(method: str, run_dir: Path, policies_dir: Path, **kwargs: Any) ->
     manifest = train_method(method, run_dir, policies_dir=policies_dir, **kwargs)
     target = policies_dir / method
     shutil.rmtree(target, ignore_errors=True)
-    shutil.copytree(run_dir / "policy", target)
+    copy_tree(run_dir / "policy", target)
     return manifest
