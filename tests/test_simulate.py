@@ -1,12 +1,19 @@
 """`simulate` against theory: the 3-DOF model solved independently with scipy."""
 
+import importlib
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
+from dm_control.rl.control import PhysicsError
 from scipy.integrate import solve_ivp
 
 from usv_mujoco import VesselParams, simulate
+
+simulate_module = importlib.import_module("usv_mujoco.vessel.simulate")  # the name is the function
 
 PAPER = VesselParams.preset("paper")
 OTTER = VesselParams.preset("otter")
@@ -214,3 +221,51 @@ def test_bad_arguments_raise_value_error(kwargs, match):
     args = {"params": PAPER, "thrust": (1.0, 1.0), "duration": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
         simulate(**args)
+
+
+@pytest.mark.parametrize(("params", "kwargs"), [
+    (PAPER.replace({"yaw_inertia": 1e308}), {}),
+    (PAPER.replace({"added_mass.sway": 1e300}), {"thrust": (3.0, 12.0)}),
+    (PAPER, {"current": (1e300, 0.0)}),
+])
+def test_a_blow_up_raises_instead_of_returning_the_reset_state(params, kwargs, tmp_path,
+                                                              monkeypatch):
+    monkeypatch.chdir(tmp_path)  # where MuJoCo logs its warning (MUJOCO_LOG.TXT)
+    args = {"thrust": (1.0, 1.0), "duration": 5.0, **kwargs}
+    with pytest.raises(PhysicsError, match=r"the dynamics blew up by t = 0.1 s \(mjWARN_BADQACC"):
+        simulate(params, **args)
+
+
+def test_the_step_limit_is_exact_and_named(monkeypatch):
+    monkeypatch.setattr(simulate_module, "MAX_STEPS", 5)
+    assert len(simulate(PAPER, (1.0, 1.0), duration=0.5).t) == 6
+    with pytest.raises(ValueError, match=r"0.6 s / 0.1 s is 6 control steps; simulate samples at "
+                                         r"most MAX_STEPS = 5"):
+        simulate(PAPER, (1.0, 1.0), duration=0.6)
+
+
+def test_sizes_that_cannot_fit_are_refused_up_front_under_a_memory_limit():
+    code = textwrap.dedent("""
+        import resource
+        from usv_mujoco import VesselParams, simulate
+        with open("/proc/self/status") as f:
+            size = next(int(l.split()[1]) for l in f if l.startswith("VmSize:")) * 1024
+        resource.setrlimit(resource.RLIMIT_AS, (size + 2**29, size + 2**29))  # 512 MiB more
+        for kwargs in ({"duration": 1e9}, {"duration": 1, "control_timestep": 1e-9}):
+            try:
+                simulate(VesselParams.preset("paper"), thrust=(1, 1), **kwargs)
+            except ValueError as err:
+                print(err)
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
+    lines = run.stdout.splitlines()
+    assert len(lines) == 2 and all("simulate samples at most MAX_STEPS = 10000000" in line
+                                   for line in lines), lines
+
+
+def test_a_control_step_shorter_than_the_physics_step_is_refused():
+    with pytest.raises(ValueError, match=r"control_timestep \(0.001 s\) must be a whole multiple "
+                                         r"of physics_timestep \(0.01 s\)"):
+        simulate(PAPER, (1.0, 1.0), duration=0.001, control_timestep=0.001)

@@ -284,3 +284,38 @@ def test_retrain_trains_policies_under_the_point(tmp_path, monkeypatch):
         assert manifest["method"] == method and manifest["episodes"] == 2
     row = _rows(tmp_path / "results.csv", drop=())[0]
     assert row["method"] == "ensemble" and float(row["retrain_wall_time_s"]) > 0
+
+
+def test_a_point_whose_physics_blows_up_is_stored_as_failed_with_the_reason(tmp_path, capsys,
+                                                                          monkeypatch):
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")  # where MuJoCo logs its warning (MUJOCO_LOG.TXT)
+    argv = ("--study", "maneuvering", "--axis", "yaw_inertia=1e308", "--out", str(tmp_path),
+            "--workers", "1")
+    assert cli.sweep.run(_sweep_args(*argv)) == 1
+    stored = json.loads((tmp_path / "points" / "yaw_inertia=1e+308.json").read_text())
+    assert stored["status"] == "failed" and "result" not in stored
+    assert stored["error"].startswith("PhysicsError: the dynamics blew up by t = ")
+    assert "point yaw_inertia=1e+308 failed: PhysicsError" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("status", None, "field 'status' is missing (it must be 'ok' or 'failed')"),
+    ("status", "done", "field 'status' must be 'ok' or 'failed', got 'done'"),
+    ("result", None, "field 'result' must be a JSON object (the point's result), got None"),
+    ("spec", 5, "field 'spec' must be a JSON object, got 5"),
+])
+def test_a_stored_point_of_the_wrong_shape_names_file_and_field(tmp_path, capsys, field, value,
+                                                                message):
+    argv = ["sweep", "--study", "maneuvering", "--axis", "mass=1x", "--out", str(tmp_path),
+            "--workers", "1", "--quiet"]
+    assert cli.main(argv) == 0
+    path = tmp_path / "points" / "mass=10.0.json"
+    record = json.loads(path.read_text())
+    record[field] = value
+    if field == "status" and value is None:
+        del record[field]
+    path.write_text(json.dumps(record))
+    capsys.readouterr()
+    assert cli.main(argv) == 2
+    assert capsys.readouterr().err == f"usv-mujoco sweep: error: {path}: {message}\n"

@@ -2,7 +2,10 @@
 
 Used by tests, sensitivity studies and anyone checking the model from outside: it builds the
 vessel scene for the given parameters, holds (or follows) thrust commands per control step and
-returns the sampled trajectory.
+returns the sampled trajectory. A run longer than `MAX_STEPS` control steps is refused before
+anything is built, and a run whose dynamics blow up (MuJoCo finds a non-finite or huge
+position, velocity or acceleration and resets the state) raises `PhysicsError`, as the suite's
+environments do, instead of returning a trajectory of the reset state.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import math
 
 import mujoco
 import numpy as np
+from dm_control.rl.control import PhysicsError
 
 from usv_mujoco.vessel.coupling import (
     VesselDynamics,
@@ -21,6 +25,14 @@ from usv_mujoco.vessel.coupling import (
 )
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
+
+MAX_STEPS = 10_000_000
+"""The most control steps one run samples: 72 bytes each (the state and time), 0.7 GB in all;
+at the default 0.1 s step, 11.6 days of simulated time."""
+_BLOW_UPS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                   mujoco.mjtWarning.mjWARN_BADQVEL,
+                                   mujoco.mjtWarning.mjWARN_BADQACC))
+"""MuJoCo's warnings of an unstable simulation (it resets the state when it raises them)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,17 +113,23 @@ def simulate(
     ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s) and ``initial_thrust``
     the thrusters' steady thrust (N) at t = 0 (default: at rest); ``current`` the uniform
     world-frame current (m/s). ``physics_timestep`` defaults to the MJCF's (0.01 s) and must
-    divide the control timestep.
+    divide the control timestep. Raises ValueError for bad arguments or more than `MAX_STEPS`
+    control steps, and `PhysicsError` if the dynamics blow up.
     """
     if not isinstance(params, VesselParams):
         raise ValueError(f"params must be a VesselParams, got {type(params).__name__}")
     duration = _positive_finite("duration", duration, allow_zero=True)
     control_timestep = _positive_finite("control_timestep", control_timestep)
     n_steps = _whole_ratio("duration", duration, "control_timestep", control_timestep)
+    if n_steps > MAX_STEPS:
+        raise ValueError(f"duration / control_timestep = {duration:g} s / {control_timestep:g} s "
+                         f"is {n_steps} control steps; simulate samples at most MAX_STEPS = "
+                         f"{MAX_STEPS} (about {72 * MAX_STEPS / 1e9:.1f} GB): shorten the run or "
+                         f"lengthen the step")
     model = build_model(params, physics_timestep=_optional_timestep(physics_timestep))
     n_sub = _whole_ratio("control_timestep", control_timestep, "physics_timestep",
                          float(model.opt.timestep))
-    commands = _thrust_commands(thrust, n_steps).tolist()
+    commands = _thrust_commands(thrust, n_steps)
     nu0 = _finite_vector("initial_velocity", initial_velocity, 3, "(u, v, r)")
     thrust0 = _finite_vector("initial_thrust", initial_thrust, 2, "(T_port, T_stbd) in N")
     data = mujoco.MjData(model)
@@ -120,12 +138,16 @@ def simulate(
     dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)
 
-    rows = [dynamics.state()]
+    samples = np.empty((n_steps + 1, 8))
+    samples[0] = dynamics.state()
+    blow_ups = [data.warning[w] for w in _BLOW_UPS]  # live views of MuJoCo's counters
     for k in range(n_steps):
-        dynamics.command_thrust(*commands[k])
+        dynamics.command_thrust(*commands[k].tolist())
         dynamics.step(n_sub)
-        rows.append(dynamics.state())
-    samples = np.array(rows)
+        samples[k + 1] = row = dynamics.state()
+        # A sum that is not finite: a non-finite value, or one near the largest float.
+        if any(w.number for w in blow_ups) or not math.isfinite(sum(row)):
+            raise PhysicsError(_blow_up(data, (k + 1) * control_timestep))
     return Trajectory(
         t=np.arange(n_steps + 1) * control_timestep,
         x=samples[:, 0],
@@ -138,6 +160,15 @@ def simulate(
         warnings=warning_counts(data),
         cg_x=dynamics.coefficients.cg_x,
     )
+
+
+def _blow_up(data: mujoco.MjData, t: float) -> str:
+    """Why the simulation stopped at time ``t``, in one line."""
+    found = [mujoco.mjtWarning(w).name for w in _BLOW_UPS
+             if data.warning[w].number] or ["non-finite state"]
+    return (f"the dynamics blew up by t = {t:g} s ({', '.join(found)}: a non-finite or huge "
+            f"position, velocity or acceleration, and MuJoCo reset the state); the vessel "
+            f"parameters, current or thrust make the simulation unstable")
 
 
 def _finite_vector(name: str, value: object, size: int, meaning: str) -> tuple[float, ...]:
@@ -164,7 +195,7 @@ def _optional_timestep(value: float | None) -> float | None:
 
 def _whole_ratio(num_name: str, num: float, den_name: str, den: float) -> int:
     n = round(num / den)
-    if abs(n * den - num) > 1e-9 * max(1.0, num):
+    if (num > 0 and n < 1) or abs(n * den - num) > 1e-9 * max(1.0, num):
         raise ValueError(f"{num_name} ({num} s) must be a whole multiple of {den_name} ({den} s)")
     return int(n)
 

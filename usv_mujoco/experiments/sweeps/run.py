@@ -19,7 +19,15 @@ from usv_mujoco.experiments.sweeps.jobs import PointJob, policy_digests, run_poi
 from usv_mujoco.experiments.sweeps.plots import plot_png
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 from usv_mujoco.experiments.sweeps.tables import csv_text, result_rows
-from usv_mujoco.io import atomic_write_bytes, atomic_write_text, dumps, locked_directory, make_dir
+from usv_mujoco.io import (
+    atomic_write_bytes,
+    atomic_write_text,
+    dumps,
+    json_field,
+    locked_directory,
+    make_dir,
+    read_json,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,14 +140,17 @@ def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
 
 
 def _stored_record(path: Path, expected: dict[str, Any]) -> dict[str, Any] | None:
-    """The stored record of a point, None when absent; ValueError if another sweep wrote it."""
+    """The stored record of a point, None when absent; ValueError if another sweep wrote it,
+    or naming the field that is not of the shape a point record has."""
     if not path.exists():
         return None
-    try:
-        record = json.loads(path.read_text())
-        stored = record["spec"]
-    except (ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path} is not a point record ({err}); remove it to recompute") from None
+    record = read_json(path)
+    stored = json_field(path, record, "spec", lambda v: isinstance(v, dict), "a JSON object")
+    status = json_field(path, record, "status", lambda v: v in ("ok", "failed"),
+                        "'ok' or 'failed'")
+    if status == "ok":
+        json_field(path, record, "result", lambda v: isinstance(v, dict),
+                   "a JSON object (the point's result)")
     if stored != expected:
         keys = sorted(k for k in set(stored) | set(expected) if stored.get(k) != expected.get(k))
         differences = "; ".join(
