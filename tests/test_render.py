@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import html.parser
+import json
 import multiprocessing
 import os
 import re
@@ -199,6 +200,27 @@ def test_npz_round_trip(tmp_path, choices):
         else:
             assert other == value, name
     assert [p.name for p in tmp_path.iterdir()] == ["rec.npz"]
+
+
+@pytest.mark.parametrize(("field", "value", "meaning"), [
+    ("control_timestep_s", "0.2", "a number of seconds > 0"),
+    ("flags", [1, 2], "a JSON object"),
+    ("seed", True, "an integer"),
+    ("goal_centre", [1, "a"], "null or a pair of numbers (m)"),
+    ("choice_names", "CA", "a list of strings"),
+    ("hull_radius", None, "a number of metres > 0"),
+])
+def test_npz_meta_of_the_wrong_shape_names_file_and_field(tmp_path, field, value, meaning):
+    path = synthetic(steps=3).save_npz(tmp_path / "rec.npz")
+    with np.load(path) as data:
+        contents = {name: data[name] for name in data.files}
+    meta = json.loads(str(contents["meta"]))
+    contents["meta"] = np.array(json.dumps({**meta, field: value}))
+    np.savez(path, **contents)
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))}: recording meta: field "
+                                         rf"'{field}' must be {re.escape(meaning)}, got ") as info:
+        Recording.load_npz(path)
+    assert "\n" not in str(info.value)
 
 
 def test_round_trip_of_a_recorded_episode(random_recording, tmp_path):

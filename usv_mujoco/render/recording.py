@@ -22,7 +22,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from usv_mujoco.io import atomic_write
+from usv_mujoco.io import atomic_write, is_number, json_field
 from usv_mujoco.suite.physics import GOAL_BODY, OBSTACLE_BODIES
 from usv_mujoco.vessel.model import COLLISION_GEOM, HULL_MESH
 
@@ -159,8 +159,10 @@ class Recording:
             raise ValueError(f"{path} is not a usv-mujoco recording: no 'meta' entry")
         try:
             meta = json.loads(str(contents["meta"]))
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path} is not a usv-mujoco recording: bad 'meta': {err}") from err
+        except (json.JSONDecodeError, RecursionError) as err:
+            reason = "it nests too deeply" if isinstance(err, RecursionError) else err
+            raise ValueError(f"{path} is not a usv-mujoco recording: bad 'meta': {reason}") \
+                from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise ValueError(f"{path} is not a usv-mujoco recording: format tag missing")
         if meta.get("version") != VERSION:
@@ -172,6 +174,8 @@ class Recording:
         missing += [key for key in _META_KEYS if key not in meta]
         if missing:
             raise ValueError(f"{path} is not a complete recording: missing {missing}")
+        for key, (accepted, meaning) in _META_FIELDS.items():
+            json_field(f"{path}: recording meta", meta, key, accepted, meaning)
         goal = meta["goal_centre"]
         return cls(
             task=meta["task"],
@@ -186,6 +190,25 @@ class Recording:
             flags=meta["flags"],
             **{name: contents[name] for name in _ARRAYS},
         )
+
+
+def _is_text_list(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(v, str) for v in value)
+
+
+_META_FIELDS: dict[str, tuple[Any, str]] = {
+    "task": (lambda v: isinstance(v, str), "a string"),
+    "method": (lambda v: isinstance(v, str), "a string"),
+    "seed": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    "control_timestep_s": (lambda v: is_number(v) and v > 0, "a number of seconds > 0"),
+    "goal_centre": (lambda v: v is None or isinstance(v, list) and len(v) == 2
+                    and all(map(is_number, v)), "null or a pair of numbers (m)"),
+    "hull_radius": (lambda v: is_number(v) and v > 0, "a number of metres > 0"),
+    "obstacle_radius": (lambda v: is_number(v) and v >= 0, "a number of metres >= 0"),
+    "choice_names": (_is_text_list, "a list of strings"),
+    "flags": (lambda v: isinstance(v, dict), "a JSON object"),
+}
+"""Each meta field's check and what it must be."""
 
 
 def _check_shape(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
