@@ -208,3 +208,28 @@ def test_copies_continue_exactly_as_the_original():
             got = twin.step(a)
             assert all(close(x, y, 0) for x, y in zip(got[:4], want[:4], strict=True))
             assert same_info(got[4], want[4], 0)
+
+
+@pytest.mark.parametrize(("seed", "got"), [
+    ([9, -1, 2, 3], "got -1 for environment 1"), (1.5, "got 1.5"), ("a", "got 'a'"),
+    ([True, 1, 2, 3], "got True for environment 0"), (-2, "got -2"), ({1, 2, 3, 4}, "got {"),
+    (np.bool_(True), r"got (np\.)?True"), ([1, 2], "got 2"), ([0, 1, 2, 3.0], "got 3.0 for env"),
+])
+def test_a_bad_reset_seed_is_refused_before_any_environment_is_reseeded(seed, got):
+    env, twin = make_vec(), make_vec()
+    env.reset(seed=[5, 6, 7, 8])
+    twin.reset(seed=[5, 6, 7, 8])
+    with pytest.raises(ValueError, match=r"seed must be None, an integer >= 0 \(environment i is "
+                                         r"seeded seed \+ i\) or a list of integers >= 0 or None, "
+                                         rf"one per environment: num_envs=4 seeds, {got}"):
+        env.reset(seed=seed)
+    assert close(env.reset()[0], twin.reset()[0])  # every stream as it was
+
+
+def test_numpy_integers_seed_as_python_integers_do():
+    env = make_vec()
+    plain, _ = env.reset(seed=5)
+    assert close(env.reset(seed=np.int64(5))[0], plain)
+    assert close(env.reset(seed=np.arange(5, 9))[0], plain)
+    assert close(env.reset(seed=(np.uint32(5), 6, 7, 8))[0], plain)
+    assert close(env.reset(seed=[5, None, 7, None])[0][::2], plain[::2])

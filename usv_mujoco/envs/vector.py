@@ -148,12 +148,29 @@ class USVVectorEnv(VectorEnv):
         self._batch.close()
 
     def _seeds(self, seed) -> list[int | None]:
+        """Each environment's seed; the whole argument is checked before any is reseeded.
+
+        Integers are Python's or numpy's (as Gymnasium takes them), booleans are not.
+        """
         if seed is None:
             return [None] * self.num_envs
-        if isinstance(seed, int) and not isinstance(seed, bool):
-            return [seed + i for i in range(self.num_envs)]
+        if _is_seed(seed):
+            return [int(seed) + i for i in range(self.num_envs)]
+        accepted = (f"seed must be None, an integer >= 0 (environment i is seeded seed + i) or "
+                    f"a list of integers >= 0 or None, one per environment: num_envs="
+                    f"{self.num_envs} seeds")
+        if not isinstance(seed, list | tuple | np.ndarray):
+            raise ValueError(f"{accepted}, got {seed!r}")
         seeds = list(seed)
         if len(seeds) != self.num_envs:
-            raise ValueError(f"seed must be an integer, None or a list of num_envs="
-                             f"{self.num_envs} seeds, got {len(seeds)}")
-        return seeds
+            raise ValueError(f"{accepted}, got {len(seeds)}")
+        bad = next((i for i, s in enumerate(seeds) if s is not None and not _is_seed(s)), None)
+        if bad is not None:
+            raise ValueError(f"{accepted}, got {seeds[bad]!r} for environment {bad}")
+        return [None if s is None else int(s) for s in seeds]
+
+
+def _is_seed(value: Any) -> bool:
+    """Whether ``value`` is an integer >= 0 (Python's or numpy's, not a boolean)."""
+    return (isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+            and value >= 0)
