@@ -24,6 +24,7 @@ from usv_mujoco import suite  # noqa: E402
 from usv_mujoco.envs import gym as usv_gym  # noqa: E402
 from usv_mujoco.envs import info as usv_info  # noqa: E402
 from usv_mujoco.envs import registration, rendering  # noqa: E402
+from usv_mujoco.envs import spaces as usv_spaces  # noqa: E402
 from usv_mujoco.suite import scene  # noqa: E402
 from usv_mujoco.suite.views import scene_view  # noqa: E402
 
@@ -34,6 +35,7 @@ IDS = {
     "USV/PathPlanningCurrent-v0": "path_planning_current",
     "USV/PathPlanningNoisy-v0": "path_planning_noisy",
 }
+SCALED_IDS = {gym_id.replace("-v0", "Scaled-v0"): task for gym_id, task in IDS.items()}
 
 
 def make(env_id: str = "USV/PathPlanning-v0", **kwargs) -> usv_gym.USVGymEnv:
@@ -105,6 +107,36 @@ def test_one_id_per_suite_task_with_the_scenes_episode_length():
         assert gymnasium.make(env_id).spec.max_episode_steps == 300
 
 
+def test_the_scaled_ids_are_the_v0_ids_with_the_float32_scaled_observation():
+    assert usv_mujoco.gym.SCALED_ENV_IDS == SCALED_IDS
+    assert tuple(registration.ID_SUFFIXES) == usv_spaces.OBSERVATIONS
+    for env_id, task in SCALED_IDS.items():
+        spec = gymnasium.spec(env_id)
+        assert spec.kwargs == {"task_name": task, "observation": "scaled"}
+        assert spec.max_episode_steps == 300
+        assert spec.vector_entry_point == "usv_mujoco.envs.vector:USVVectorEnv"
+        assert registration.env_id(task, "scaled") == env_id
+    scaled = gymnasium.make("USV/PathPlanningScaled-v0")
+    v0 = gymnasium.make("USV/PathPlanning-v0", observation="scaled")
+    assert scaled.observation_space == v0.observation_space
+    assert scaled.observation_space.dtype == np.float32
+    assert gymnasium.make("USV/PathPlanning-v0").observation_space.dtype == np.float64
+    runs = []
+    for env in (scaled, v0):
+        obs, _ = env.reset(seed=3)
+        run = [obs]
+        for action in np.random.default_rng(0).integers(0, 5, 30):
+            run.extend(env.step(int(action))[:4])
+        runs.append(run)
+    assert all(np.array_equal(a, b) for a, b in zip(*runs, strict=True))
+
+
+def test_env_id_names_the_observation_options():
+    with pytest.raises(ValueError, match=r"unknown observation 'float32'; valid: \['raw', "
+                                         r"'scaled'\]"):
+        registration.env_id("path_planning", "float32")
+
+
 def test_registration_is_idempotent():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -129,7 +161,8 @@ def test_the_module_qualified_id_needs_nothing_imported_first():
             "env.reset(seed=0)\n"
             "print(env.spec.id, env.spec.max_episode_steps,"
             " sorted(i for i in gymnasium.registry if i.startswith('USV/')))")
-    assert fresh_python(code) == ("USV/PathPlanningNoisy-v0 300 " + str(sorted(IDS)))
+    assert fresh_python(code) == ("USV/PathPlanningNoisy-v0 300 "
+                                  + str(sorted([*IDS, *SCALED_IDS])))
 
 
 def test_importing_registers_without_scipy_torch_or_the_simulator():

@@ -59,6 +59,13 @@ def test_make_vec_gives_the_native_vector_env_with_gymnasiums_api(env_id):
     assert env.spec.id == env_id
 
 
+def test_the_scaled_ids_make_float32_vector_envs():
+    env = make_vec("USV/PathPlanningScaled-v0")
+    assert env.observation == "scaled" and env.single_observation_space.dtype == np.float32
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and obs in env.observation_space
+
+
 def run_side_by_side(envs: list, seed: int, steps: int, action_seed: int = 0):
     """Step every vector env with the same random, mostly northward actions (towards the goal
     and the obstacles, so that episodes end both ways); their results, per step."""

@@ -8,6 +8,11 @@
 | ``USV/PathPlanningCurrent-v0`` | path_planning_current |
 | ``USV/PathPlanningNoisy-v0``   | path_planning_noisy   |
 
+The v0 ids give the raw observation (float64, the suite's own); each has a ``Scaled`` twin,
+``USV/PathPlanningScaled-v0`` and so on (`SCALED_ENV_IDS`), registered with
+``observation="scaled"``: float32 out of the box, as DQN scripts written for Gymnasium's
+discrete-action envs assume.
+
 Every spec has ``max_episode_steps=300`` (60 s of 0.2 s steps) and both entry points:
 `gymnasium.make` gives a `USVGymEnv` (`usv_mujoco.envs.gym`), `gymnasium.make_vec` a native
 `USVVectorEnv` (`usv_mujoco.envs.vector`). With nothing imported first, name the module in the
@@ -22,7 +27,13 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from usv_mujoco.envs.registration import ENV_IDS, MAX_EPISODE_STEPS, env_id, register_envs
+from usv_mujoco.envs.registration import (
+    ENV_IDS,
+    MAX_EPISODE_STEPS,
+    SCALED_ENV_IDS,
+    env_id,
+    register_envs,
+)
 
 if TYPE_CHECKING:  # for readers and type checkers; at run time `__getattr__` loads them
     from usv_mujoco.envs.gym import USVGymEnv
@@ -39,5 +50,5 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "USVGymEnv", "USVVectorEnv", "env_id",
-           "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "SCALED_ENV_IDS", "USVGymEnv", "USVVectorEnv",
+           "env_id", "register_envs"]
