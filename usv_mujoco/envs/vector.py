@@ -31,6 +31,22 @@ from usv_mujoco.suite import scene
 _FIRST = int(dm_env.StepType.FIRST)
 
 
+def batch_task_kwargs(task_kwargs: dict[str, Any],
+                      max_episode_steps: int | None) -> dict[str, Any]:
+    """The batch's task kwargs: ``task_kwargs`` checked, with the time limit that ends each
+    episode after exactly ``max_episode_steps`` steps (None: never), as ``TimeLimit`` would."""
+    if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int)
+            or max_episode_steps < 1):
+        raise ValueError(f"max_episode_steps must be an integer >= 1 or None, got "
+                         f"{max_episode_steps!r}")
+    # The batch ends an episode after time_limit / 0.2 s steps, a float; half a step short of
+    # N steps it ends them after exactly N, whatever the rounding.
+    time_limit = (math.inf if max_episode_steps is None
+                  else (max_episode_steps - 0.5) * scene.CONTROL_TIMESTEP_S)
+    return {**check_task_kwargs(task_kwargs), "time_limit": time_limit}
+
+
 class USVVectorEnv(VectorEnv):
     """N environments of a suite task stepped together (`usv_mujoco.suite.load_batch`).
 
@@ -73,19 +89,11 @@ class USVVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: [None] (the batch's "
                              f"model has no visuals; vectorization_mode='sync' renders)")
-        if max_episode_steps is not None and (
-                isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int)
-                or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be an integer >= 1 or None, got "
-                             f"{max_episode_steps!r}")
         self.task_name = task_name
         self.max_episode_steps = max_episode_steps
-        # The batch ends an episode after time_limit / 0.2 s steps, a float; half a step short
-        # of N steps it ends them after exactly N, whatever the rounding.
-        time_limit = (math.inf if max_episode_steps is None
-                      else (max_episode_steps - 0.5) * scene.CONTROL_TIMESTEP_S)
-        kwargs = {**check_task_kwargs(task_kwargs), "time_limit": time_limit}
-        self._batch = suite.load_batch(DOMAIN, task_name, num_envs, task_kwargs=kwargs)
+        self._batch = suite.load_batch(DOMAIN, task_name, num_envs,
+                                       task_kwargs=batch_task_kwargs(task_kwargs,
+                                                                     max_episode_steps))
         self.num_envs = self._batch.num_envs
         core = self._batch.core
         self._flat = FlatObservation(observation, self._batch.observation_spec(), core.spec.name)
