@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -138,3 +139,15 @@ def test_any_other_os_error_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(training, "train_method", unreadable)
     err = _one_line_error(capsys, cli.main(_commands(tmp_path / "out")["train"]))
     assert err == "usv-mujoco train: error: Permission denied: /somewhere/policies\n"
+
+
+@pytest.mark.parametrize("module", ["usv_mujoco", "usv_mujoco.cli"])
+def test_python_dash_m_runs_the_command(module, tmp_path):
+    run = [sys.executable, "-m", module]
+    helped = subprocess.run([*run, "--help"], capture_output=True, text=True, timeout=120)
+    assert helped.returncode == 0 and helped.stdout.startswith("usage: usv-mujoco ")
+    assert "reproduce" in helped.stdout
+    refused = subprocess.run([*run, "evaluate", "--methods", "random", "--episodes", "0"],
+                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert refused.returncode == 2 and refused.stderr.startswith("usv-mujoco evaluate: error:")
+    assert refused.stderr.count("\n") == 1

@@ -55,7 +55,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{prefix}: interrupted by {signal.Signals(signum).name}; "
               f"{args.interrupted(args, exc)}", file=sys.stderr)
         return 128 + signum
-
-
-if __name__ == "__main__":
-    sys.exit(main())
