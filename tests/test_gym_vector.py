@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import copy
 import pickle
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +22,7 @@ import usv_mujoco.gym  # noqa: E402
 from usv_mujoco.envs.vector import USVVectorEnv  # noqa: E402
 
 N = 4
+CLEANRL_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_dqn_batch.py"
 
 
 def make_vec(env_id="USV/PathPlanning-v0", num_envs=N, **kwargs) -> USVVectorEnv:
@@ -215,3 +220,16 @@ def test_copies_continue_exactly_as_the_original():
             got = twin.step(a)
             assert all(close(x, y, 0) for x, y in zip(got[:4], want[:4], strict=True))
             assert same_info(got[4], want[4], 0)
+
+
+@pytest.mark.slow
+def test_the_cleanrl_style_dqn_example_trains_on_the_batch_on_a_tiny_budget():
+    out = subprocess.run([sys.executable, str(CLEANRL_EXAMPLE), "--total-timesteps", "640",
+                          "--num-envs", "8", "--learning-starts", "160", "--buffer-size", "1000",
+                          "--eval-episodes", "4"],
+                         capture_output=True, text=True, check=True, timeout=300)
+    assert out.stdout.count("global_step=") == 10, out.stdout
+    match = re.search(r"__cleanrl_dqn_batch__1__\d+: 640 env steps in \d+ s; greedy success "
+                      r"(\d+\.\d)% on 4 episodes seeded 1000000\.\.", out.stdout)
+    assert match, out.stdout + out.stderr
+    assert float(match.group(1)) in (0.0, 25.0, 50.0, 75.0, 100.0)
