@@ -1,0 +1,99 @@
+"""SB3 PPO's collected environment steps per second: the batch adapter against SB3's own VecEnvs.
+
+At N = 16 and 64 environments of ``USV/PathPlanning-v0``, in the same run, alternating, median
+of the repeats: `usv_mujoco.envs.sb3.make_batch_vec_env` (one batch call steps all N) against
+``make_vec_env`` with ``DummyVecEnv`` and with ``SubprocVecEnv`` (``start_method="fork"``,
+one worker process per environment) of single environments. Every rate is environment steps
+per wall second of ``PPO.learn``, one rollout per call, its update included.
+
+Environment-bound settings, so that the figure is the environment's and SB3's per-step cost,
+not the learner's: ``n_steps`` 16 per environment, a tiny network (one hidden layer of 16
+units for policy and value), one epoch of one minibatch per rollout, torch on one thread,
+CPU. Target at N = 64: the adapter >= 5x the faster of the two.
+Run: ``python benchmarks/sb3.py [--seconds 3] [--repeats 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import torch
+from learner import rate  # benchmarks/learner.py: calls per second over a wall-time budget
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from usv_mujoco.envs.sb3 import make_batch_vec_env
+
+ENV_ID = "usv_mujoco.gym:USV/PathPlanning-v0"
+SIZES = (16, 64)
+KINDS = ("adapter", "dummy", "subproc")
+N_STEPS = 16
+
+
+def make_env(kind: str, n: int, seed: int = 0) -> VecEnv:
+    """N environments of `ENV_ID` as ``kind``: the batch adapter or make_vec_env's VecEnvs."""
+    if kind == "adapter":
+        return make_batch_vec_env(ENV_ID, n_envs=n, seed=seed)
+    vec_env_cls = DummyVecEnv if kind == "dummy" else SubprocVecEnv
+    vec_env_kwargs = {"start_method": "fork"} if kind == "subproc" else None
+    return make_vec_env(ENV_ID, n_envs=n, seed=seed, vec_env_cls=vec_env_cls,
+                        vec_env_kwargs=vec_env_kwargs)
+
+
+def ppo(env: VecEnv, seed: int = 0) -> PPO:
+    """PPO with the environment-bound settings of the module docstring."""
+    n = env.num_envs
+    return PPO("MlpPolicy", env, n_steps=N_STEPS, batch_size=N_STEPS * n, n_epochs=1,
+               policy_kwargs={"net_arch": [16]}, device="cpu", seed=seed, verbose=0)
+
+
+def collected_rate(model: PPO, seconds: float) -> float:
+    """Environment steps per wall second of ``model.learn``, one rollout per call."""
+    steps = N_STEPS * model.n_envs
+
+    def one_rollout() -> None:
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+
+    return steps * rate(one_rollout, seconds, warmup=1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=3.0,
+                        help="wall seconds per measurement")
+    parser.add_argument("--repeats", type=int, default=3, help="alternating runs of each")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    envs = {(kind, n): make_env(kind, n) for n in args.sizes for kind in KINDS}
+    models = {key: ppo(env) for key, env in envs.items()}
+    rates: dict[tuple[str, int], list[float]] = {key: [] for key in envs}
+    try:
+        for _ in range(args.repeats):  # alternate so that machine drift hits all alike
+            for key, model in models.items():
+                rates[key].append(collected_rate(model, args.seconds))
+    finally:
+        for env in envs.values():
+            env.close()
+    median = {key: statistics.median(values) for key, values in rates.items()}
+    print(f"SB3 PPO on {ENV_ID.split(':')[1]}, env steps / s (median of {args.repeats}):")
+    print(f"{'N':>4s} {'adapter':>9s} {'Dummy':>9s} {'Subproc':>9s} {'x Dummy':>8s} "
+          f"{'x Subproc':>10s} {'x faster':>9s}")
+    for n in args.sizes:
+        adapter, dummy, subproc = (median[(kind, n)] for kind in KINDS)
+        print(f"{n:4d} {adapter:9.0f} {dummy:9.0f} {subproc:9.0f} {adapter / dummy:8.2f} "
+              f"{adapter / subproc:10.2f} {adapter / max(dummy, subproc):9.2f}")
+    if 64 in args.sizes:
+        best = max(median[("dummy", 64)], median[("subproc", 64)])
+        ratio = median[("adapter", 64)] / best
+        print(f"target at N=64: adapter >= 5x the faster of DummyVecEnv and SubprocVecEnv "
+              f"({ratio:.2f}x: {'met' if ratio >= 5 else 'not met'})")
+    spread = {key: (min(v), max(v)) for key, v in rates.items()}
+    print("range over the repeats: " + ", ".join(
+        f"{kind} N={n} {lo:.0f}-{hi:.0f}" for (kind, n), (lo, hi) in spread.items()))
+
+
+if __name__ == "__main__":
+    main()
