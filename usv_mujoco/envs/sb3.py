@@ -112,7 +112,7 @@ class BatchVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
         self._needs_reset = True
         super().__init__(num_envs, self._flat.space, action_space(self._batch.action_mode))
-        self.metadata = USVGymEnv.metadata
+        self.metadata = dict(USVGymEnv.metadata)
 
     def _render_twin(self, render_env: int, num_envs: int, width: int, height: int,
                      task_kwargs: dict[str, Any]) -> USVGymEnv | None:
