@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+import subprocess
 import sys
 from pathlib import Path
 
@@ -157,3 +158,15 @@ def test_outputs_that_are_pipes_or_devices_are_refused_and_kept(tmp_path, capsys
             assert f"cannot write {target}: it is a " in err and "not a regular file" in err
         assert not stat.S_ISREG(os.lstat(target).st_mode)
     assert sorted(os.listdir(tmp_path)) == sorted(p.name for p in targets)
+
+
+@pytest.mark.parametrize("module", ["usv_mujoco", "usv_mujoco.cli"])
+def test_python_dash_m_runs_the_command(module, tmp_path):
+    run = [sys.executable, "-m", module]
+    helped = subprocess.run([*run, "--help"], capture_output=True, text=True, timeout=120)
+    assert helped.returncode == 0 and helped.stdout.startswith("usage: usv-mujoco ")
+    assert "reproduce" in helped.stdout
+    refused = subprocess.run([*run, "evaluate", "--methods", "random", "--episodes", "0"],
+                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert refused.returncode == 2 and refused.stderr.startswith("usv-mujoco evaluate: error:")
+    assert refused.stderr.count("\n") == 1

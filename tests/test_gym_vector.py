@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import copy
 import pickle
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +22,7 @@ import usv_mujoco.gym  # noqa: E402
 from usv_mujoco.envs.vector import USVVectorEnv  # noqa: E402
 
 N = 4
+CLEANRL_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_dqn_batch.py"
 
 
 def make_vec(env_id="USV/PathPlanning-v0", num_envs=N, **kwargs) -> USVVectorEnv:
@@ -57,6 +62,13 @@ def test_make_vec_gives_the_native_vector_env_with_gymnasiums_api(env_id):
     assert result[0] in env.observation_space
     assert [r.dtype for r in result[1:4]] == [np.float64, np.bool_, np.bool_]
     assert env.spec.id == env_id
+
+
+def test_the_scaled_ids_make_float32_vector_envs():
+    env = make_vec("USV/PathPlanningScaled-v0")
+    assert env.observation == "scaled" and env.single_observation_space.dtype == np.float32
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and obs in env.observation_space
 
 
 def run_side_by_side(envs: list, seed: int, steps: int, action_seed: int = 0):
@@ -233,3 +245,16 @@ def test_numpy_integers_seed_as_python_integers_do():
     assert close(env.reset(seed=np.arange(5, 9))[0], plain)
     assert close(env.reset(seed=(np.uint32(5), 6, 7, 8))[0], plain)
     assert close(env.reset(seed=[5, None, 7, None])[0][::2], plain[::2])
+
+
+@pytest.mark.slow
+def test_the_cleanrl_style_dqn_example_trains_on_the_batch_on_a_tiny_budget():
+    out = subprocess.run([sys.executable, str(CLEANRL_EXAMPLE), "--total-timesteps", "640",
+                          "--num-envs", "8", "--learning-starts", "160", "--buffer-size", "1000",
+                          "--eval-episodes", "4"],
+                         capture_output=True, text=True, check=True, timeout=300)
+    assert out.stdout.count("global_step=") == 10, out.stdout
+    match = re.search(r"__cleanrl_dqn_batch__1__\d+: 640 env steps in \d+ s; greedy success "
+                      r"(\d+\.\d)% on 4 episodes seeded 1000000\.\.", out.stdout)
+    assert match, out.stdout + out.stderr
+    assert float(match.group(1)) in (0.0, 25.0, 50.0, 75.0, 100.0)
