@@ -1,7 +1,7 @@
 """Cost of the hydrodynamic step: `simulate` against a bare `mujoco.mj_step` loop.
 
 Prints simulated seconds per wall second for both on the same compiled model, and their ratio
-(target: the full step costs at most 3.5x the bare one). Run: ``python benchmarks/physics.py``.
+(target: the full step costs at most 2x the bare one). Run: ``python benchmarks/physics.py``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import mujoco
 
 from usv_mujoco import VesselParams, simulate
 from usv_mujoco.vessel.coupling import VesselDynamics
-from usv_mujoco.vessel.hydrodynamics import midpoint_step
 from usv_mujoco.vessel.model import build_model
 
 
@@ -43,22 +42,17 @@ def profile(params: VesselParams, n: int = 20000) -> dict[str, float]:
     model = build_model(params)
     data = mujoco.MjData(model)
     dynamics = VesselDynamics(model, data, params)
-    coeffs = dynamics.coefficients
+    dynamics.step(1)  # compiled (or loaded) before timing
     parts = {}
     start = time.perf_counter()
-    for _ in range(n):
-        midpoint_step(coeffs, 1.0, 0.1, 0.2, 0.3, (5.0, 0.0, 0.5), None, 0.01, (1.0, 0.1, 0.2))
-    parts["midpoint_step (the velocity update)"] = (time.perf_counter() - start) / n * 1e6
-    start = time.perf_counter()
-    for _ in range(n):
-        dynamics.apply()
-    parts["apply (state reads, velocity update, force write)"] = (
+    dynamics.step(n)
+    parts["VesselDynamics.step (force + mj_step, compiled)"] = (
         (time.perf_counter() - start) / n * 1e6
     )
     start = time.perf_counter()
     for _ in range(n):
         mujoco.mj_step(model, data)
-    parts["mujoco.mj_step"] = (time.perf_counter() - start) / n * 1e6
+    parts["mujoco.mj_step from Python"] = (time.perf_counter() - start) / n * 1e6
     return parts
 
 
@@ -72,7 +66,7 @@ def main() -> None:
     full = max(simulate_rate(params, args.seconds) for _ in range(args.repeats))
     print(f"bare mujoco.mj_step loop : {bare:10.0f} simulated s / wall s")
     print(f"simulate (hydrodynamics) : {full:10.0f} simulated s / wall s")
-    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 3.5x)")
+    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 2x)")
     print("profile, microseconds per 0.01 s substep:")
     for name, us in profile(params).items():
         print(f"  {name:52s} {us:6.2f}")

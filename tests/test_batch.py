@@ -5,8 +5,9 @@ from __future__ import annotations
 import dm_env
 import numpy as np
 import pytest
+from dm_control.rl import control
 
-from usv_mujoco import suite
+from usv_mujoco import VesselParams, suite
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 TOLERANCE = 1e-9
@@ -233,3 +234,19 @@ def test_an_integer_seed_seeds_consecutive_environments():
     b = suite.load_batch("usv", "path_planning", 3, seeds=[40, 41, 42]).reset()
     for key in a.observation:
         np.testing.assert_array_equal(a.observation[key], b.observation[key])
+
+
+@pytest.mark.parametrize("task_kwargs", [
+    {"vessel": VesselParams.preset("paper").replace({"yaw_inertia": 1e308})},
+    {"vessel": VesselParams.preset("paper").replace({"added_mass.sway": 1e300})},
+    {"current": (1e300, 0.0)},
+])
+def test_a_blow_up_raises_naming_the_environment_as_the_single_env_does(task_kwargs):
+    batch = suite.load_batch("usv", "path_planning", 3, seeds=0, task_kwargs=task_kwargs)
+    single = suite.load("usv", "path_planning", task_kwargs={"random": 0, **task_kwargs})
+    batch.reset()
+    single.reset()
+    with pytest.raises(control.PhysicsError, match=r"physics of environment 0 became invalid"):
+        single.step(2)
+    with pytest.raises(control.PhysicsError, match=r"physics of environment 0 became invalid"):
+        batch.step(np.array([2, 2, 2]))

@@ -26,6 +26,7 @@ from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
 from usv_mujoco.suite.scenes import SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
+from usv_mujoco.vessel.native import announce_compilation
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
@@ -297,6 +298,7 @@ class SceneCore:
         self.observations = np.zeros(envs, OBSERVATION)
         """Each environment's latest observation, every entry (`OBSERVATION`)."""
         self._scene = scene_record(spec, vessel, terminate_on_collision)
+        announce_compilation(control_step)
         self._pilot = pilot_record(vessel)
 
     # -- what other layers read (views into `state`) --------------------------------------------

@@ -174,8 +174,8 @@ def raise_unstable(status: int) -> None:
     """`control.PhysicsError` for a `substeps` status other than -2, naming the environment."""
     where = "an environment" if status == _UNSTABLE else f"environment {status}"
     raise control.PhysicsError(
-        f"the physics of {where} became invalid (NaN, inf or huge values): MuJoCo had to "
-        f"reset its state; check the vessel's parameters and the current")
+        f"the physics of {where} became invalid (NaN, inf or huge values in its forces or "
+        f"state); check the vessel's parameters and the current")
 
 
 class Physics(mujoco.Physics):

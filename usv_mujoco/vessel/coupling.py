@@ -42,7 +42,7 @@ from numba import njit
 
 from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, midpoint_step
 from usv_mujoco.vessel.model import HISTORY_SIZE, VesselIndices
-from usv_mujoco.vessel.native import address, mj_step
+from usv_mujoco.vessel.native import address, announce_compilation, mj_step
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import ThrusterLaw, midpoint_forces, state_command, thrust
 
@@ -184,6 +184,7 @@ class VesselDynamics:
         self.current = current
         self._dt = float(model.opt.timestep)
         self._addresses = address(model), address(data)
+        announce_compilation(step_vessels)
 
     @property
     def current(self) -> tuple[float, float]:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import sys
+from pathlib import Path
 
 import llvmlite.binding as llvm
 import mujoco
@@ -41,3 +43,21 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp)
 def address(struct: mujoco.MjModel | mujoco.MjData) -> int:
     """The C address of a binding's ``mjModel`` or ``mjData``, for `mj_step`."""
     return int(struct._address)
+
+
+_announced = False
+
+
+def announce_compilation(kernel) -> None:
+    """Say on stderr, once per process, that the kernels are about to be compiled, when numba's
+    cache holds no compiled copy of ``kernel`` (an ``@njit(cache=True)`` function): the first
+    run on a machine compiles for 15 to 30 s, later runs load the cache."""
+    global _announced
+    if _announced or kernel.signatures:
+        return
+    _announced = True
+    index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None),
+                    "_index_path", None)
+    if index is not None and not Path(index).exists():
+        print(f"usv-mujoco: compiling the simulator's kernels for this machine (once, 15 to 30 "
+              f"s; numba caches them in {Path(index).parent})", file=sys.stderr)
