@@ -29,7 +29,6 @@ import itertools
 import numpy as np
 
 from usv_mujoco.suite.core import TERMS, SceneCore
-from usv_mujoco.suite.scenes import PASS_OBSTACLES
 
 REWARD_KEYS = tuple(f"reward_{term}" for term in TERMS)
 """The reward breakdown's keys, in `usv_mujoco.suite.core.TERMS` order."""
@@ -38,11 +37,8 @@ REWARD_KEYS = tuple(f"reward_{term}" for term in TERMS)
 def info_arrays(core: SceneCore) -> dict[str, np.ndarray]:
     """Every environment's info entries, arrays (E,) of bool, int64 or float64."""
     spec, flags = core.spec, core.flags
-    objective = flags["obstacles_passed"] if spec.objective == PASS_OBSTACLES else (
-        flags["goal_reached"])
-    # The scene's own success rule, tabulated over its two inputs, then looked up per env.
-    rule = np.array([[spec.success(bool(met), bool(hit)) for hit in (0, 1)] for met in (0, 1)])
-    info = {"is_success": rule[objective.astype(np.intp), flags["collided"].astype(np.intp)]}
+    info = {"is_success": spec.success(flags["obstacles_passed"], flags["goal_reached"],
+                                       flags["collided"])}
     info.update((name, values.copy()) for name, values in flags.items())
     info["time_to_goal_s"][np.isnan(info["time_to_goal_s"])] = np.inf
     info.update(zip(REWARD_KEYS, core.terms.T.copy(), strict=True))

@@ -24,7 +24,7 @@ from usv_mujoco.suite import scene
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
-from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.suite.scenes import Objective, SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
 from usv_mujoco.vessel.native import announce_compilation
 from usv_mujoco.vessel.params import VesselParams
@@ -269,7 +269,7 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
     """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
     rewards = spec.rewards
     record = np.zeros(1, SCENE)
-    record[0] = (spec.has_obstacles, spec.has_goal, spec.objective == "pass_obstacles",
+    record[0] = (spec.has_obstacles, spec.has_goal, spec.objective is Objective.PASS_OBSTACLES,
                  rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
                  rewards.step_cost, vessel.hull_radius + scene.OBSTACLE_RADIUS_M,
                  vessel.hull_radius, scene.NEAR_MISS_MARGIN_M, scene.ARENA_HALF_SIZE_M,

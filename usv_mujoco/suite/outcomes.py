@@ -6,7 +6,7 @@ import dataclasses
 import math
 from typing import Any
 
-from usv_mujoco.suite.scenes import PASS_OBSTACLES, SCENES
+from usv_mujoco.suite.scenes import SCENES
 
 
 @dataclasses.dataclass
@@ -37,13 +37,13 @@ class EpisodeFlags:
     @property
     def objective_met(self) -> bool:
         """The scene's objective: obstacles passed, or goal reached."""
-        spec = SCENES[self.scene]
-        return self.obstacles_passed if spec.objective == PASS_OBSTACLES else self.goal_reached
+        return bool(SCENES[self.scene].objective_met(self.obstacles_passed, self.goal_reached))
 
     @property
     def success(self) -> bool:
         """The scene's own success: avoidance, goal, or goal without collision."""
-        return SCENES[self.scene].success(self.objective_met, self.collided)
+        return bool(SCENES[self.scene].success(self.obstacles_passed, self.goal_reached,
+                                               self.collided))
 
     @property
     def path_planning_success(self) -> bool:

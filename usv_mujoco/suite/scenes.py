@@ -8,13 +8,20 @@ one entry to `SCENES` (and a task factory in `usv_mujoco.suite.usv`). Constants 
 from __future__ import annotations
 
 import dataclasses
+import enum
+
+import numpy as np
 
 from usv_mujoco.suite import scene
 
-PASS_OBSTACLES = "pass_obstacles"
-"""Objective: get north of every obstacle without touching one (progress: metres north)."""
-REACH_GOAL = "reach_goal"
-"""Objective: touch the goal rectangle (progress: metres closer to it)."""
+
+class Objective(enum.Enum):
+    """What a scene's success and progress measure."""
+
+    PASS_OBSTACLES = "pass_obstacles"
+    """Get north of every obstacle without touching one (progress: metres north)."""
+    REACH_GOAL = "reach_goal"
+    """Touch the goal rectangle (progress: metres closer to it)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,8 +52,8 @@ class SceneSpec:
     """Three obstacles cross the arena (else they are parked far outside it)."""
     has_goal: bool
     """A goal rectangle is drawn at the top (else it is placed far outside the arena)."""
-    objective: str
-    """`PASS_OBSTACLES` or `REACH_GOAL`: what success and progress measure."""
+    objective: Objective
+    """What success and progress measure."""
     rewards: Rewards
     """The reward equation."""
     start_x_m: tuple[float, float]
@@ -55,9 +62,16 @@ class SceneSpec:
     """Range of the vessel's start y, or one number for a fixed start line (then no random
     number is drawn for it, which keeps the scenes' random streams as they are)."""
 
-    def success(self, objective_met: bool, collided: bool) -> bool:
-        """The scene's success: the objective met, and no collision where obstacles exist."""
-        return objective_met and not (self.has_obstacles and collided)
+    def objective_met(self, obstacles_passed, goal_reached):
+        """Whether the objective is met, from the episode flags (bools or arrays of them)."""
+        return obstacles_passed if self.objective is Objective.PASS_OBSTACLES else goal_reached
+
+    def success(self, obstacles_passed, goal_reached, collided):
+        """The scene's success, from the episode flags (bools or arrays of them): the objective
+        met, and no collision where obstacles exist. The one place this rule is written."""
+        met = np.asarray(self.objective_met(obstacles_passed, goal_reached), dtype=bool)
+        hit = np.asarray(collided, dtype=bool) & self.has_obstacles
+        return met & ~hit
 
 
 _OWN = ("usv_positions", "heading", "body_velocity")
@@ -68,7 +82,7 @@ SCENES: dict[str, SceneSpec] = {
         observations=(*_OWN, "obstacle_positions"),
         has_obstacles=True,
         has_goal=False,
-        objective=PASS_OBSTACLES,
+        objective=Objective.PASS_OBSTACLES,
         rewards=Rewards(collision=-2.0, progress_gain=0.3, step_cost=0.015),
         start_x_m=scene.USV_START_X_M,
         start_y_m=scene.USV_START_Y_M,
@@ -78,7 +92,7 @@ SCENES: dict[str, SceneSpec] = {
         observations=(*_OWN, "goal_offset"),
         has_obstacles=False,
         has_goal=True,
-        objective=REACH_GOAL,
+        objective=Objective.REACH_GOAL,
         rewards=Rewards(collision=-1.5, progress_gain=0.2, step_cost=0.005),
         start_x_m=scene.GOAL_SCENE_START_X_M,
         start_y_m=scene.GOAL_SCENE_START_Y_M,
@@ -88,7 +102,7 @@ SCENES: dict[str, SceneSpec] = {
         observations=(*_OWN, "obstacle_positions", "goal_offset"),
         has_obstacles=True,
         has_goal=True,
-        objective=REACH_GOAL,
+        objective=Objective.REACH_GOAL,
         rewards=Rewards(collision=-1.5, progress_gain=0.5, step_cost=0.005),
         start_x_m=scene.USV_START_X_M,
         start_y_m=scene.USV_START_Y_M,

@@ -210,7 +210,8 @@ def linear_program3(lines, begin_line: int, radius: float, result) -> None:
                     point_x, point_y = px + s * dx, py + s * dy
                 nx, ny = ex - dx, ey - dy
                 length = math.sqrt(nx * nx + ny * ny)
-                projected[count] = (point_x, point_y, nx / length, ny / length)
+                projected[count, 0], projected[count, 1] = point_x, point_y
+                projected[count, 2], projected[count, 3] = nx / length, ny / length
                 count += 1
             candidate[0], candidate[1] = result[0], result[1]
             if linear_program2(projected[:count], radius, -dy, dx, True,

@@ -107,15 +107,15 @@ def move_crowd(traffic, positions, velocities, ends, paths, lengths, progress,
     radii, speeds = crowd[2, :, 0], crowd[3, :, 0]
     radii[:], speeds[:] = traffic.radius, traffic.cruise_speed
     for k in range(n):
-        preferred[k] = pursuit_velocity(traffic, positions[k], ends[k], paths[k], lengths[k],
-                                        progress, k)
+        preferred[k, 0], preferred[k, 1] = pursuit_velocity(
+            traffic, positions[k], ends[k], paths[k], lengths[k], progress, k)
     scratch = workspace(n)
     for k in range(n):
-        chosen[k] = new_velocity(positions, velocities, radii, speeds, preferred, k, time_step,
-                                 traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5,
-                                 scratch)
+        chosen[k, 0], chosen[k, 1] = new_velocity(
+            positions, velocities, radii, speeds, preferred, k, time_step,
+            traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5, scratch)
     for k in range(n):
-        velocities[k] = chosen[k]
+        velocities[k, 0], velocities[k, 1] = chosen[k, 0], chosen[k, 1]
         positions[k, 0] += chosen[k, 0] * time_step
         positions[k, 1] += chosen[k, 1] * time_step
 
