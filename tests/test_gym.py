@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
+from without_scipy import WITHOUT_SCIPY
 
 gymnasium = pytest.importorskip("gymnasium")
 
@@ -173,12 +174,7 @@ def test_importing_registers_without_scipy_torch_or_the_simulator():
 
 
 def test_making_and_stepping_every_task_needs_no_scipy_or_torch():
-    code = ("import sys\n"
-            "class Refuse:\n"
-            "    def find_spec(self, name, path=None, target=None):\n"
-            "        if name.split('.')[0] in ('scipy', 'filterpy'):\n"
-            "            raise ImportError(f'no {name} here')\n"
-            "sys.meta_path.insert(0, Refuse())\n"
+    code = (WITHOUT_SCIPY +
             "import gymnasium, usv_mujoco.gym\n"
             "for env_id in usv_mujoco.gym.ENV_IDS:\n"
             "    env = gymnasium.make(env_id)\n"

@@ -15,6 +15,7 @@ import dm_env
 import numpy as np
 import pytest
 from dm_control.rl import control
+from without_scipy import WITHOUT_SCIPY
 
 from usv_mujoco import suite
 from usv_mujoco.suite import scene
@@ -208,12 +209,7 @@ def test_a_batch_copies_into_a_twin():
 
 # -- imports ---------------------------------------------------------------------------------
 def test_loading_and_stepping_needs_neither_scipy_nor_filterpy():
-    code = ("import sys\n"
-            "class Refuse:\n"
-            "    def find_spec(self, name, path=None, target=None):\n"
-            "        if name.split('.')[0] in ('scipy', 'filterpy'):\n"
-            "            raise ImportError(f'no {name} here')\n"
-            "sys.meta_path.insert(0, Refuse())\n"
+    code = (WITHOUT_SCIPY +
             "from usv_mujoco import suite\n"
             "for _, task in suite.ALL_TASKS:\n"
             "    env = suite.load('usv', task, task_kwargs={'random': 0})\n"
