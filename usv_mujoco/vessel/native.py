@@ -51,9 +51,10 @@ _announced = False
 def announce_compilation(kernel) -> None:
     """Say on stderr, once per process, that the kernels are about to be compiled, when numba's
     cache holds no compiled copy of ``kernel`` (an ``@njit(cache=True)`` function): the first
-    run on a machine compiles for 15 to 30 s, later runs load the cache."""
+    run on a machine compiles for 15 to 30 s, later runs load the cache. Only to a terminal:
+    what scripts and tests read on stderr stays as it is."""
     global _announced
-    if _announced or kernel.signatures:
+    if _announced or kernel.signatures or not sys.stderr.isatty():
         return
     _announced = True
     index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None),
