@@ -58,6 +58,14 @@ def _arena_spec(vessel: VesselParams, obstacles_collide: bool, visuals: bool) ->
     return spec
 
 
+def _strip_goal(spec: mujoco.MjSpec) -> None:
+    """Remove the goal body (a marker the physics never touches: the scene logic holds the goal)
+    and the keyframes that list its pose: a fifth of a batch model's bodies."""
+    for key in list(spec.keys):
+        spec.delete(key)
+    spec.delete(spec.body(GOAL_BODY))
+
+
 def _strip_visuals(spec: mujoco.MjSpec) -> None:
     """Remove what only rendering uses: geoms that collide with nothing (all of them massless
     or on mocap bodies), sites, lights, cameras, materials, textures and meshes."""
@@ -88,7 +96,8 @@ def build_arena(vessel: VesselParams, obstacles_collide: bool = True) -> mujoco.
 def build_batch_arena(vessel: VesselParams, envs: int,
                       obstacles_collide: bool = True) -> mujoco.MjModel:
     """The compiled model of ``envs`` co-located arenas for ``vessel``, without what only
-    rendering needs (a batch is not rendered: ``mj_step`` is a quarter cheaper)."""
+    rendering needs (a batch is not rendered: ``mj_step`` is a quarter cheaper) and without the
+    goal bodies (another tenth)."""
     parent = mujoco.MjSpec()
     first = _arena_spec(vessel, obstacles_collide, visuals=False)
     for name in _OPTIONS:  # the vessel's physics options, which attaching does not carry
@@ -96,6 +105,7 @@ def build_batch_arena(vessel: VesselParams, envs: int,
     collision_geoms = (COLLISION_GEOM, *(f"{name}_collision" for name in OBSTACLE_BODIES))
     for env in range(envs):
         child = first if env == 0 else _arena_spec(vessel, obstacles_collide, visuals=False)
+        _strip_goal(child)
         child.nuserdata = 0  # the parent holds every vessel's history
         for name in collision_geoms:
             geom = child.geom(name)  # None where an obstacle collides with nothing (stripped)
@@ -125,9 +135,7 @@ class ArenaIndices:
     obstacle_mocap: np.ndarray
     """Mocap ids (E, 3) of each environment's obstacles."""
     goal_mocap: np.ndarray
-    """Mocap id (E,) of each environment's goal."""
-    geom_env: np.ndarray
-    """The environment (ngeom,) each geom belongs to (-1: none)."""
+    """Mocap id (E,) of each environment's goal (-1: a batch model, which has none)."""
     hull_body: np.ndarray
     """Body id (E,) of each vessel's hull."""
     contact_sensor: np.ndarray
@@ -145,19 +153,16 @@ class ArenaIndices:
 
         joints = [[model.joint(f"{_prefix(e, prefixed)}{n}") for n in JOINTS]
                   for e in range(envs)]
-        geom_env = np.full(model.ngeom, -1)
-        bodies = ids(model.body, (HULL_BODY, GOAL_BODY, *OBSTACLE_BODIES))
-        for env in range(envs):
-            geom_env[np.isin(model.geom_bodyid, bodies[env])] = env
+        goals = (model.body_mocapid[ids(model.body, (GOAL_BODY,))[:, 0]] if prefixed is None
+                 else np.full(envs, -1))
         return cls(
             qpos=np.array([[int(j.qposadr[0]) for j in row] for row in joints]),
             dof=np.array([[int(j.dofadr[0]) for j in row] for row in joints]),
             actuators=ids(model.actuator, THRUSTERS),
             history=HISTORY_SIZE * np.arange(envs)[:, None] + np.arange(HISTORY_SIZE),
             obstacle_mocap=model.body_mocapid[ids(model.body, OBSTACLE_BODIES)],
-            goal_mocap=model.body_mocapid[ids(model.body, (GOAL_BODY,))[:, 0]],
-            geom_env=geom_env,
-            hull_body=bodies[:, 0],
+            goal_mocap=goals,
+            hull_body=ids(model.body, (HULL_BODY,))[:, 0],
             contact_sensor=np.array([model.sensor_adr[model.sensor(
                 f"{_prefix(e, prefixed)}{CONTACT_SENSOR}").id] for e in range(envs)]),
         )

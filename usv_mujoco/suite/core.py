@@ -237,7 +237,9 @@ def begin_episodes(scenes, trackers, slots, vessels, qpos, qvel, act, ctrl, warm
         i, slot, record = envs[j], slots[envs[j]], env[envs[j]]
         place_vessel(vessels[i], qpos, qvel, act, ctrl, warmstart, userdata, x[j], y[j],
                      _START_HEADING_RAD)
-        mocap_pos[slot.goal_mocap, 0], mocap_pos[slot.goal_mocap, 1] = goals[j, 0], goals[j, 1]
+        if slot.goal_mocap >= 0:  # the single arena's goal marker, for rendering
+            mocap_pos[slot.goal_mocap, 0] = goals[j, 0]
+            mocap_pos[slot.goal_mocap, 1] = goals[j, 1]
         nearest = math.inf
         for k in range(starts.shape[1]):
             row = slot.obstacle_mocap[k]

@@ -296,7 +296,11 @@ class Physics(mujoco.Physics):
 
     def goal_position(self) -> np.ndarray:
         """Centre (x, y) of the goal rectangle in metres."""
-        return self.data.mocap_pos[self.index.goal_mocap[0], :2].copy()
+        row = int(self.index.goal_mocap[0])
+        if row < 0:
+            raise ValueError("a batch's model has no goal bodies: its goals are the scene "
+                             "logic's (BatchEnvironment.core.goals)")
+        return self.data.mocap_pos[row, :2].copy()
 
 
 __all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "ArenaPhysics", "Physics", "make_physics"]
