@@ -71,6 +71,9 @@ last step's reward by case (`TERMS`) and the case that applied (-1: none yet), t
 whether the step ended the episode, and what the next step's progress and contact are measured
 from."""
 
+_FRESH = np.zeros((), ENV)
+"""An all-zero `ENV` record, what a new episode's record starts from."""
+
 SCENE = np.dtype([
     ("has_obstacles", "b1"), ("has_goal", "b1"), ("pass_obstacles", "b1"),
     ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
@@ -349,7 +352,7 @@ class SceneCore:
         if self.spec.has_obstacles:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
-        self.state[envs] = np.zeros((), ENV)
+        self.state[envs] = _FRESH
         (model, data, hull, thrusters, dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata,
          warmstart, mocap_pos, *_, currents, obstacle_velocities,
          contacts) = physics.kernel_arguments()

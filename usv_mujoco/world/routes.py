@@ -41,10 +41,12 @@ def _astar_cells(
 
 
 def _cells(points: np.ndarray, half_size: float, resolution: float) -> list[tuple[int, int]]:
-    """The grid cells nearest ``points`` (m, 2), clipped to the grid (ties round to even)."""
+    """The grid cells nearest ``points`` (m, 2), clipped to the grid (ties round to even, as
+    numpy's rint; plain Python, faster than numpy for the few points of a reset)."""
     n = int(round(2 * half_size / resolution)) + 1
-    cells = np.clip(np.rint((points + half_size) / resolution), 0, n - 1).astype(np.int64)
-    return [tuple(cell) for cell in cells.tolist()]
+    return [(min(max(round((x + half_size) / resolution), 0), n - 1),
+             min(max(round((y + half_size) / resolution), 0), n - 1))
+            for x, y in points.tolist()]
 
 
 @functools.lru_cache(maxsize=4096)
@@ -57,19 +59,26 @@ def _inner_points(start: tuple[int, int], goal: tuple[int, int], half_size: floa
     return points
 
 
+def astar_routes(starts: np.ndarray, goals: np.ndarray, half_size: float,
+                 resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """The grid waypoints between each of ``starts`` (m, 2) and its goal in ``goals`` (m, 2),
+    ends excluded: all of them concatenated (M, 2) in metres, and how many each has (m,)."""
+    starts, goals = (np.asarray(a, dtype=float).reshape(-1, 2) for a in (starts, goals))
+    inner = [_inner_points(a, b, half_size, resolution)
+             for a, b in zip(_cells(starts, half_size, resolution),
+                             _cells(goals, half_size, resolution), strict=True)]
+    return np.concatenate(inner), np.array([len(points) for points in inner])
+
+
 def astar_paths(starts: np.ndarray, goals: np.ndarray, half_size: float,
                 resolution: float) -> list[np.ndarray]:
     """Waypoints (k, 2) in metres from each of ``starts`` (m, 2) to its goal in ``goals``
     (m, 2) over the arena grid, both ends included."""
     starts, goals = (np.asarray(a, dtype=float).reshape(-1, 2) for a in (starts, goals))
-    paths = []
-    for start, goal, a, b in zip(starts, goals, _cells(starts, half_size, resolution),
-                                 _cells(goals, half_size, resolution), strict=True):
-        inner = _inner_points(a, b, half_size, resolution)
-        path = np.empty((len(inner) + 2, 2))
-        path[0], path[1:-1], path[-1] = start, inner, goal
-        paths.append(path)
-    return paths
+    inner, counts = astar_routes(starts, goals, half_size, resolution)
+    pieces = np.split(inner, np.cumsum(counts)[:-1])
+    return [np.concatenate([start[None], points, goal[None]])
+            for start, points, goal in zip(starts, pieces, goals, strict=True)]
 
 
 def astar_path(

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.world.orca import new_velocity, workspace
-from usv_mujoco.world.routes import astar_paths
+from usv_mujoco.world.routes import astar_routes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,6 +129,27 @@ def _move_crowds(traffic, positions, velocities, ends, paths, lengths, progress,
                        progress[e], time_step)
 
 
+@njit(cache=True)
+def _start_crowds(paths, lengths, progress, positions, velocities, destinations, envs, starts,
+                  ends, inner, counts) -> None:
+    """Lay each new obstacle's path (its start, its ``counts`` grid waypoints from ``inner``,
+    its end, padded with the end) and put it at rest at its start."""
+    row = used = 0
+    for j in range(len(envs)):
+        e = envs[j]
+        for k in range(starts.shape[1]):
+            path, count = paths[e, k], counts[row]
+            path[0] = starts[j, k]
+            path[1:count + 1] = inner[used:used + count]
+            path[count + 1:] = ends[j, k]
+            lengths[e, k] = count + 2
+            progress[e, k] = 0
+            positions[e, k] = starts[j, k]
+            velocities[e, k] = 0.0
+            destinations[e, k] = ends[j, k]
+            row, used = row + 1, used + count
+
+
 class ObstacleTraffic:
     """Positions, velocities and planned paths of E crowds of n obstacles (world frame, m)."""
 
@@ -158,25 +179,18 @@ class ObstacleTraffic:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
         cfg = self.config
-        n = self.count
-        paths = astar_paths(starts.reshape(-1, 2), ends.reshape(-1, 2), cfg.arena_half_size_m,
-                            cfg.grid_resolution_m)
-        longest = max(len(p) for p in paths)
+        envs = np.asarray(envs, dtype=np.int64)
+        inner, counts = astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2),
+                                     cfg.arena_half_size_m, cfg.grid_resolution_m)
+        longest = int(counts.max()) + 2
         slots = self.paths.shape[2]
         if longest > slots:
             grown = np.empty((*self.paths.shape[:2], longest, 2))
             grown[:, :, :slots] = self.paths
             grown[:, :, slots:] = self.paths[:, :, -1:]
             self.paths = grown
-        for row, path in enumerate(paths):
-            env, k = envs[row // n], row % n
-            self.paths[env, k, : len(path)] = path
-            self.paths[env, k, len(path):] = path[-1]
-            self.lengths[env, k] = len(path)
-        self.progress[envs] = 0
-        self.positions[envs] = starts
-        self.velocities[envs] = 0.0
-        self.ends[envs] = ends
+        _start_crowds(self.paths, self.lengths, self.progress, self.positions, self.velocities,
+                      self.ends, envs, starts, ends, inner, counts)
 
     def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
         """Move the crowds ``active`` (E,) (default all) by one step of ``time_step`` seconds;
