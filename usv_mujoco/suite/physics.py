@@ -115,12 +115,10 @@ def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, v
             frozen[i, 9], frozen[i, 10] = act[vessel.actuator[0]], act[vessel.actuator[1]]
     before = bad_state_count(warnings, bad)
     for step in range(nstep):
-        apply_forces(hull, thrusters, dt, vessels, qpos, qvel, act, ctrl, qfrc,
-                     userdata, currents, active)
-        for i in range(envs):
-            for k in range(3):
-                if not np.isfinite(qfrc[vessels[i].dof[k]]):
-                    return i
+        blown = apply_forces(hull, thrusters, dt, vessels, qpos, qvel, act, ctrl, qfrc,
+                             userdata, currents, active)
+        if blown >= 0:
+            return blown
         mj_step(model_address, data_address)
         if bad_state_count(warnings, bad) != before:
             return _UNSTABLE

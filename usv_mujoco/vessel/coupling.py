@@ -98,11 +98,13 @@ def substep_force(hull, thrusters, dt: float, half_decay: float, psi: float, xd:
 
 @njit(cache=True)
 def apply_forces(hull, thrusters, dt: float, slots, qpos, qvel, act, ctrl, qfrc, userdata,
-                 currents, active) -> None:
+                 currents, active) -> int:
     """Write each ``active`` vessel's hydrodynamic force for the next ``mj_step`` into
     ``qfrc_applied`` and its velocity now into its history; the others get no force and keep
-    their history. ``currents`` (E, 2): each vessel's world-frame current (m/s)."""
+    their history. ``currents`` (E, 2): each vessel's world-frame current (m/s). Returns the
+    first vessel whose force is not finite (its state blew up), or -1."""
     half_decay = math.exp(-0.5 * dt / thrusters.time_constant)
+    blown = -1
     for i in range(len(slots)):
         slot = slots[i]
         if not active[i]:
@@ -118,6 +120,9 @@ def apply_forces(hull, thrusters, dt: float, slots, qpos, qvel, act, ctrl, qfrc,
             userdata[h + 3])
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
+        if blown < 0 and not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fr)):
+            blown = i
+    return blown
 
 
 @njit(cache=True)

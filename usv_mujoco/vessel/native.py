@@ -6,6 +6,10 @@ LLVM under its own name, and declares it to numba as an external C function, so 
 ``@njit`` kernel calls ``mj_step(model_address, data_address)`` directly. The symbol is bound by
 name when a kernel is compiled or loaded from numba's cache, so cached kernels stay valid in a
 new process (a ctypes pointer would be frozen into the cache as a number).
+
+numba's cache checks only the source file of the kernel it holds, not the kernels it calls
+from other modules; `refresh_cache` (run on import) drops the package's cached kernels when any
+of its kernel modules changed since they were cached, so an edited callee is never run stale.
 """
 
 from __future__ import annotations
@@ -33,6 +37,36 @@ def _library() -> ctypes.CDLL:
     return ctypes.CDLL(found[0])
 
 
+_PACKAGE = Path(__file__).resolve().parents[1]
+_KERNEL_LAYERS = ("vessel", "world", "suite")
+"""The package's folders whose modules hold compiled kernels."""
+
+
+def refresh_cache(package: Path = _PACKAGE) -> None:
+    """Drop the numba cache indexes in the kernel folders' ``__pycache__`` when a kernel module
+    changed (size or time) since the cache was stamped, then stamp it; numba recompiles what it
+    no longer finds. A no-op for an installed package, whose sources do not change."""
+    sources = sorted(path for layer in _KERNEL_LAYERS for path in (package / layer).glob("*.py"))
+    stamp = ";".join(f"{p.name}:{p.stat().st_size}:{p.stat().st_mtime_ns}" for p in sources)
+    stamp_file = package / "vessel" / "__pycache__" / "kernel-sources.stamp"
+    try:
+        if stamp_file.read_text() == stamp:
+            return
+    except OSError:
+        pass
+    try:
+        for layer in _KERNEL_LAYERS:
+            for index in (package / layer / "__pycache__").glob("*.nbi"):
+                index.unlink(missing_ok=True)
+        stamp_file.parent.mkdir(exist_ok=True)
+        partial = stamp_file.with_name(f"{stamp_file.name}.{os.getpid()}")
+        partial.write_text(stamp)
+        os.replace(partial, stamp_file)
+    except OSError:  # a read-only installation: numba caches elsewhere, or not at all
+        pass
+
+
+refresh_cache()
 _MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
 llvm.add_symbol("mj_step", _MJ_STEP)
 
