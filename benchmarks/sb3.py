@@ -20,6 +20,7 @@ import statistics
 
 import torch
 from learner import rate  # benchmarks/learner.py: calls per second over a wall-time budget
+from readme_table import write_table
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
@@ -65,6 +66,7 @@ def main() -> None:
                         help="wall seconds per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="alternating runs of each")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--readme", action="store_true", help="write the table into README")
     args = parser.parse_args()
     torch.set_num_threads(1)
     envs = {(kind, n): make_env(kind, n) for n in args.sizes for kind in KINDS}
@@ -93,6 +95,15 @@ def main() -> None:
     spread = {key: (min(v), max(v)) for key, v in rates.items()}
     print("range over the repeats: " + ", ".join(
         f"{kind} N={n} {lo:.0f}-{hi:.0f}" for (kind, n), (lo, hi) in spread.items()))
+    if args.readme:
+        lines = ["| N | adapter | `DummyVecEnv` | `SubprocVecEnv` | x Dummy | x Subproc | "
+                 "x the faster |", "|---|---:|---:|---:|---:|---:|---:|"]
+        for n in args.sizes:
+            adapter, dummy, subproc = (median[(kind, n)] for kind in KINDS)
+            lines.append(f"| {n} | {adapter:,.0f} | {dummy:,.0f} | {subproc:,.0f} | "
+                         f"{adapter / dummy:.2f} | {adapter / subproc:.2f} | "
+                         f"{adapter / max(dummy, subproc):.2f} |")
+        write_table("sb3-table", lines)
 
 
 if __name__ == "__main__":
