@@ -26,6 +26,7 @@ from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
 from usv_mujoco.suite.scenes import Objective, SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
+from usv_mujoco.vessel.coupling import to_body
 from usv_mujoco.vessel.native import announce_compilation
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
@@ -104,9 +105,8 @@ def goal_distance(x: float, y: float, goal_x: float, goal_y: float) -> float:
 def _vessel_state(slot, qpos, qvel) -> tuple[float, float, float, float, float, float]:
     """(x, y, psi, u, v, r) of one vessel: its body origin's pose and body velocity."""
     psi = qpos[slot.qpos[2]]
-    xd, yd, r = qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]
-    c, s = math.cos(psi), math.sin(psi)
-    return qpos[slot.qpos[0]], qpos[slot.qpos[1]], psi, c * xd + s * yd, c * yd - s * xd, r
+    u, v = to_body(math.cos(psi), math.sin(psi), qvel[slot.dof[0]], qvel[slot.dof[1]])
+    return qpos[slot.qpos[0]], qpos[slot.qpos[1]], psi, u, v, qvel[slot.dof[2]]
 
 
 @njit(cache=True)

@@ -59,6 +59,13 @@ BAD_STATE_CODES = np.array([int(w) for w in BAD_STATE_WARNINGS])
 
 
 @njit(cache=True)
+def to_body(c: float, s: float, xd: float, yd: float) -> tuple[float, float]:
+    """A world-frame velocity (xd, yd) in the body frame of heading psi (c, s = cos, sin psi):
+    (u, v) = R(psi)^T (xd, yd)."""
+    return c * xd + s * yd, c * yd - s * xd
+
+
+@njit(cache=True)
 def substep_force(hull, thrusters, dt: float, half_decay: float, psi: float, xd: float,
                   yd: float, r: float, state_port: float, state_stbd: float, command_port: float,
                   command_stbd: float, current_east: float, current_north: float,
@@ -73,8 +80,7 @@ def substep_force(hull, thrusters, dt: float, half_decay: float, psi: float, xd:
     state was set it is nu itself.
     """
     c, s = math.cos(psi), math.sin(psi)
-    u = c * xd + s * yd
-    v = c * yd - s * xd
+    u, v = to_body(c, s, xd, yd)
     half = 0.5 * history_valid
     u_mid = u + half * (u - u_before)
     v_mid = v + half * (v - v_before)
@@ -209,8 +215,7 @@ class VesselDynamics:
         """Body-frame velocity over ground of the body origin (u m/s, v m/s, r rad/s)."""
         psi = float(self.data.qpos[self.index.qpos[2]])
         xd, yd, r = self.data.qvel[self.index.dof].tolist()
-        c, s = math.cos(psi), math.sin(psi)
-        return c * xd + s * yd, -s * xd + c * yd, r
+        return (*to_body(math.cos(psi), math.sin(psi), xd, yd), r)
 
     def state(self) -> tuple[float, ...]:
         """(x, y, psi, u, v, r, T_port, T_stbd): `pose`, `body_velocity` and `thrust` at once."""
