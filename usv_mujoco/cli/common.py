@@ -10,7 +10,7 @@ import signal
 import threading
 from collections.abc import Iterator
 
-from usv_mujoco.experiments.rollout import SEED_MAX
+from usv_mujoco.suite.batch import SEED_MAX
 
 SEED = (0, SEED_MAX)
 """The range of every ``--seed``."""

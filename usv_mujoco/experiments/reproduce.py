@@ -23,7 +23,7 @@ from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.report import report_markdown
-from usv_mujoco.experiments.rollout import SEED_MAX, check_seed, evaluation_seed, is_seed
+from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
 from usv_mujoco.io import (
     atomic_write_text,
     json_field,
@@ -32,6 +32,7 @@ from usv_mujoco.io import (
     tree_sha256,
     write_json,
 )
+from usv_mujoco.suite.batch import SEED_MAX, is_seed
 
 SEEDS_FILE = "seeds.json"
 """Written by a training run (and shipped with the policies): per-seed figures and selection."""

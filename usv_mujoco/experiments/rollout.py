@@ -16,14 +16,7 @@ import dm_env
 import numpy as np
 
 from usv_mujoco import suite
-
-SEED_MAX = 2**32 - 1
-"""Largest run seed: the suite seeds numpy's ``RandomState``, which takes 0 .. 2**32 - 1."""
-
-
-def is_seed(value: object) -> bool:
-    """Whether ``value`` is a seed: an integer (not a boolean) in 0 .. `SEED_MAX`."""
-    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX
+from usv_mujoco.suite.batch import SEED_MAX, is_seed
 
 
 def check_seed(seed: int, name: str = "seed") -> int:

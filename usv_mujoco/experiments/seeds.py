@@ -24,10 +24,10 @@ from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import run_on
 from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
 from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.rollout import SEED_MAX
 from usv_mujoco.experiments.statistics import bootstrap_mean_interval
 from usv_mujoco.experiments.training import train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
+from usv_mujoco.suite.batch import SEED_MAX
 
 DEFAULT_TRAINING_SEEDS = 5
 """Training seeds per method when ``reproduce`` trains and no count is given."""

@@ -46,6 +46,17 @@ _FIRST, _MID, _LAST = (int(t) for t in (dm_env.StepType.FIRST, dm_env.StepType.M
                                         dm_env.StepType.LAST))
 
 
+SEED_MAX = 2**32 - 1
+"""Largest seed: every environment seeds numpy's ``RandomState``, which takes 0 .. 2**32 - 1."""
+
+
+def is_seed(value: object) -> bool:
+    """Whether ``value`` is a seed: an integer (Python's or numpy's, not a boolean) in
+    0 .. `SEED_MAX`."""
+    return (isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+            and 0 <= value <= SEED_MAX)
+
+
 def check_seeds(seeds, num_envs: int) -> list[int | None]:
     """Per-environment seeds: ``seeds`` (a list, tuple or array of N integers), an integer s
     (s, s + 1, ...) or None; ValueError naming what is accepted."""
@@ -63,8 +74,7 @@ def check_seeds(seeds, num_envs: int) -> list[int | None]:
     if len(seeds) != num_envs:
         raise ValueError(f"seeds must hold num_envs={num_envs} integers, got {len(seeds)}")
     for seed in seeds:
-        if isinstance(seed, bool | np.bool_) or not isinstance(seed, numbers.Integral) or not (
-                0 <= seed < 2**32):
+        if not is_seed(seed):
             raise ValueError(f"every seed must be an integer in [0, 2**32), got {seed!r}")
     return [int(seed) for seed in seeds]
 
