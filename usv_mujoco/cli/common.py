@@ -1,11 +1,10 @@
-"""What every subcommand shares: argument types and checks, the default worker count, and
-interrupts (SIGINT, SIGTERM) raised as `Interrupted` so that work in progress is saved."""
+"""What every subcommand shares: argument types and checks, and interrupts (SIGINT, SIGTERM)
+raised as `Interrupted` so that work in progress is saved."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -22,11 +21,6 @@ def comma_list(text: str) -> list[str]:
     if not names:
         raise argparse.ArgumentTypeError("give at least one name")
     return names
-
-
-def default_workers() -> int:
-    """All cores of this machine (the default of every ``--workers``)."""
-    return os.cpu_count() or 1
 
 
 def check_args(args: argparse.Namespace, **ranges: tuple[int, int | None]) -> None:

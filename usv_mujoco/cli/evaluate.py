@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from usv_mujoco.cli.common import SEED, check_args, comma_list, default_workers
+from usv_mujoco.cli.common import SEED, check_args, comma_list
+from usv_mujoco.experiments.backends import default_workers
 from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS
 
 

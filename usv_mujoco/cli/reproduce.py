@@ -6,8 +6,8 @@ import argparse
 import shlex
 from pathlib import Path
 
-from usv_mujoco.cli.common import SEED, check_args, default_workers
-from usv_mujoco.experiments.backends import BACKENDS
+from usv_mujoco.cli.common import SEED, check_args
+from usv_mujoco.experiments.backends import BACKENDS, default_workers
 from usv_mujoco.experiments.seeds import DEFAULT_TRAINING_SEEDS
 
 
