@@ -1,7 +1,7 @@
 """Generic discrete-action RL library (torch, numpy, dm_env): PER-DDQN and its ensembles.
 
 Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), ``networks``,
-``dqn`` (config, agent, double-DQN target), ``policy`` (policy interface, save/load),
-``ensemble`` (main agent choosing a sub-agent), ``voting`` (voting baselines), ``checkpoint``
-(atomic files), ``training`` (resumable episode loop).
+``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (policy
+interface, save/load), ``ensemble`` (main agent choosing a sub-agent), ``voting`` (voting
+baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loop).
 """

@@ -8,7 +8,7 @@ which sub-agent acted. The main agent learns from transitions
 
 Training with ``agents.training.train``::
 
-    train(env, ensemble.main, episodes, flatten=ensemble.main_view, act=ensemble.explore_act,
+    train(env, ensemble.main, episodes, flatten=ensemble.main_input, act=ensemble.explore_act,
           ...)
 """
 
