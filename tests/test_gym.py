@@ -64,20 +64,6 @@ def fresh_python(code: str) -> str:
     return out.stdout.strip()
 
 
-@pytest.fixture(scope="module")
-def render_failure() -> str | None:
-    """Why no GL backend can be created here, or None when rendering works."""
-    env = make(render_mode="rgb_array", width=8, height=8)
-    try:
-        env.reset(seed=0)
-        env.render()
-    except RuntimeError as err:
-        return str(err)
-    finally:
-        env.close()
-    return None
-
-
 def greedy_to_goal(env: usv_gym.USVGymEnv, obs: np.ndarray) -> int:
     """The course index closest to the bearing of the goal."""
     dx, dy = obs[env.observation_slices()["goal_offset"]]

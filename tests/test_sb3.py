@@ -206,20 +206,6 @@ def test_import_without_sb3_names_the_extra(monkeypatch):
 
 
 # -- rendering and the helper ----------------------------------------------------------------
-@pytest.fixture(scope="module")
-def render_failure() -> str | None:
-    """Why no GL backend can be created here, or None when rendering works."""
-    env = gymnasium.make("USV/PathPlanning-v0", render_mode="rgb_array", width=8, height=8)
-    try:
-        env.reset(seed=0)
-        env.render()
-    except RuntimeError as err:
-        return str(err)
-    finally:
-        env.close()
-    return None
-
-
 def test_render_is_the_frame_of_environment_render_env(render_failure):
     if render_failure is not None:
         pytest.skip(render_failure)

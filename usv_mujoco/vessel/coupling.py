@@ -238,14 +238,6 @@ class VesselDynamics:
         self.data.act[self.index.actuators] = (state_command(law, float(port)),
                                                state_command(law, float(starboard)))
 
-    def apply(self) -> None:
-        """Write the hydrodynamic generalized force for the next `mj_step` into qfrc_applied,
-        and the velocity now into the history."""
-        d = self.data
-        apply_forces(self.coefficients.hull, self._thrusters[0], self._dt, self._slots, d.qpos,
-                     d.qvel, d.act, d.ctrl, d.qfrc_applied, d.userdata, self._currents,
-                     np.ones(1, dtype=bool))
-
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics substeps with hydrodynamic forcing at every one (a state
         MuJoCo has to reset stops the run; `warning_counts` tells)."""
