@@ -28,13 +28,14 @@ def double_dqn_targets(
     discounts: torch.Tensor,
     gamma: float,
 ) -> torch.Tensor:
-    """``y = r + gamma * discount * Q_target(s', argmax_a Q_online(s', a))``.
+    """``y = r + gamma * discount * Q_target(s', argmax_a Q_online(s', a))``, actions on the
+    last axis (batches (B, A), or (K, B, A) for stacked networks).
 
     Passing the target network's values as ``q_online_next`` too gives the plain DQN target
     ``r + gamma * discount * max_a Q_target(s', a)``.
     """
-    next_actions = q_online_next.argmax(dim=1, keepdim=True)
-    next_values = q_target_next.gather(1, next_actions).squeeze(1)
+    next_actions = q_online_next.argmax(dim=-1, keepdim=True)
+    next_values = q_target_next.gather(-1, next_actions).squeeze(-1)
     return rewards + gamma * discounts * next_values
 
 
@@ -93,9 +94,15 @@ class DQNAgent:
 
     def act(self, obs: np.ndarray, explore: bool = False) -> int:
         """Greedy action, or with probability epsilon (when exploring) a uniform random one."""
-        if explore and self._rng.random() < self.epsilon:
+        random = self.random_action() if explore else None
+        return int(np.argmax(self.q_values(obs))) if random is None else random
+
+    def random_action(self) -> int | None:
+        """With probability epsilon a uniform random action, else None (act greedily): the
+        exploration draw of one epsilon-greedy step."""
+        if self._rng.random() < self.epsilon:
             return int(self._rng.integers(self.n_actions))
-        return int(np.argmax(self.q_values(obs)))
+        return None
 
     # -- learning --------------------------------------------------------------------------
     def observe(
@@ -106,16 +113,20 @@ class DQNAgent:
         ``discount`` is the environment's (dm_env) discount: 0 at a terminal step, 1 when an
         episode is merely truncated, so time limits still bootstrap.
         """
+        return self.update() if self.store(obs, action, reward, next_obs, discount) else None
+
+    def store(
+        self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, discount: float
+    ) -> bool:
+        """Store a transition and count the environment step; whether an update is due now."""
         self.buffer.add(obs, action, reward, next_obs, discount)
         self.counters.env_steps += 1
         c = self.config
-        if (
+        return (
             self.counters.env_steps >= c.learning_starts
             and self.counters.env_steps % c.train_frequency == 0
             and len(self.buffer) >= c.batch_size
-        ):
-            return self.update()
-        return None
+        )
 
     def update(self) -> float:
         """One gradient step on a replay batch; returns the weighted Huber loss."""

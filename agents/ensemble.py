@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from agents.dqn import DQNAgent
+from agents.networks import StackedQNetworks
 from agents.policy import QFunction, View
 
 
@@ -62,11 +63,8 @@ class EnsembleAgent:
         return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q
 
     def _main_inputs(self, observations: Any, proposals: np.ndarray, n_actions: int):
-        rows = self.main_view.batch(observations)
-        if not self.sees_proposals:
-            return rows
-        onehot = np.eye(n_actions, dtype=np.float32)[proposals].reshape(len(rows), -1)
-        return np.concatenate([rows, onehot], axis=1)
+        return main_inputs(self.main_view, observations, proposals, n_actions,
+                           self.sees_proposals)
 
     def main_input(self, observation: Any) -> np.ndarray:
         """What the main agent observes of one observation (its learner's flat input)."""
@@ -103,6 +101,55 @@ class EnsembleAgent:
     def explore_act(self, observation: Any) -> tuple[int, int]:
         """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""
         return self.choose(observation, explore=True)
+
+    def reset(self) -> None:
+        """Stateless between episodes."""
+
+
+def main_inputs(main_view: View, observations: Any, proposals: np.ndarray, n_actions: int,
+                sees_proposals: bool) -> np.ndarray:
+    """The main agent's inputs (E, D) of a batch: its view, then (``sees_proposals``) each
+    sub-agent's proposal (E, n_subs) one-hot over ``n_actions``."""
+    rows = main_view.batch(observations)
+    if not sees_proposals:
+        return rows
+    onehot = np.eye(n_actions, dtype=np.float32)[proposals].reshape(len(rows), -1)
+    return np.concatenate([rows, onehot], axis=1)
+
+
+class StackedEnsemble:
+    """Ensembles of several group members, each over its own frozen sub-agents.
+
+    ``sub_agents[j]`` stacks sub-agent j of every member (network k is member k's); row i of a
+    batch is member ``members[i]``'s. As a ``GroupActor`` it gives each member's main inputs
+    and its sub-agents' proposals (the environment action each choice stands for); with
+    ``main`` (stacked main networks, network k member k's) it acts greedily for validation.
+    """
+
+    def __init__(self, sub_agents: Sequence[StackedQNetworks], sub_views: Sequence[View],
+                 main_view: View, sees_proposals: bool,
+                 main: StackedQNetworks | None = None) -> None:
+        if len(sub_agents) != len(sub_views):
+            raise ValueError(f"need one view per sub-agent; got {len(sub_agents)} sub-agents, "
+                             f"{len(sub_views)} views")
+        self.sub_agents, self.sub_views = list(sub_agents), list(sub_views)
+        self.main_view, self.sees_proposals, self.main = main_view, sees_proposals, main
+
+    def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's main input (N, D) and its sub-agents' greedy actions (N, n_subs)."""
+        q = [agent.q_values(view.batch(observations), members)
+             for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
+        proposals = np.stack([np.argmax(values, axis=1) for values in q], axis=1)
+        return main_inputs(self.main_view, observations, proposals, q[0].shape[1],
+                           self.sees_proposals), proposals
+
+    def act_batch(self, observations: Any, members: np.ndarray) -> np.ndarray:
+        """The greedy main networks' choices, executed: (N,) actions."""
+        if self.main is None:
+            raise ValueError("acting needs the main networks (main=...)")
+        rows, proposals = self.inputs(observations, members)
+        chosen = np.argmax(self.main.q_values(rows, members), axis=1)
+        return proposals[np.arange(len(chosen)), chosen]
 
     def reset(self) -> None:
         """Stateless between episodes."""

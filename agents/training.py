@@ -23,7 +23,8 @@ from __future__ import annotations
 import csv
 import io
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -73,7 +74,8 @@ class Learner(Stateful, Protocol):
 
 
 class TrainingInterrupted(KeyboardInterrupt):
-    """A run was interrupted and checkpointed: ``checkpoint`` holds its ``episodes`` episodes."""
+    """A run was interrupted and checkpointed: ``checkpoint`` holds its ``episodes`` episodes
+    (a group's: the checkpoints in ``checkpoint``, at least ``episodes`` episodes each)."""
 
     def __init__(self, checkpoint: Path, episodes: int) -> None:
         super().__init__(f"checkpoint {checkpoint} saved after {episodes} episodes")
@@ -215,7 +217,7 @@ def _run_episode(
     return row
 
 
-def _check_counts(**counts: tuple[Any, int]) -> None:
+def check_counts(**counts: tuple[Any, int]) -> None:
     """Raise ValueError unless every ``name=(value, low)`` is an integer >= low."""
     for name, (value, low) in counts.items():
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -226,7 +228,7 @@ def _start(out_dir: Path, learner: Learner, extra_state: Stateful | None, seed: 
            resume: bool, episodes: int,
            checkpoint_every: int) -> tuple[list[dict[str, Any]], float]:
     """(rows, elapsed seconds) to continue from: the checkpoint's, or a fresh start."""
-    _check_counts(episodes=(episodes, 1), checkpoint_every=(checkpoint_every, 0))
+    check_counts(episodes=(episodes, 1), checkpoint_every=(checkpoint_every, 0))
     path = out_dir / CHECKPOINT
     if path.exists() and not resume:
         raise FileExistsError(f"{path} exists: pass resume=True or use another out_dir")
@@ -287,3 +289,240 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, text.getvalue())
+
+
+# -- a group: several learners (one method's training seeds) trained together ------------------
+
+@dataclass(frozen=True)
+class Schedule:
+    """How long a group trains and how it keeps its records."""
+
+    episodes: int
+    """Episodes of every member, counting those of a resumed checkpoint."""
+    checkpoint_every: int = 10
+    """Checkpoint a member every this many of its episodes (0: at the end and on interrupt)."""
+    resume: bool = False
+    """Continue each member from its checkpoint, if it has one (see `train`)."""
+    progress: bool = True
+    """Show one tqdm bar over all the members' episodes."""
+    rolling_window: int = 100
+    """Episodes in the rolling success / return shown and plotted."""
+
+
+@dataclass(frozen=True)
+class Member:
+    """One member of a group: its run seed and its training directory (today's layout)."""
+
+    seed: int
+    out_dir: Path
+
+
+class GroupLearner(Protocol):
+    """What `train_group` needs from its learners (``agents.group.DQNGroup`` implements it):
+    member k's state is a single learner's, so each member's checkpoint is a single run's."""
+
+    def __len__(self) -> int: ...
+
+    def act(self, obs: np.ndarray, members: np.ndarray, explore: bool = False) -> np.ndarray: ...
+
+    def observe(self, members: np.ndarray, obs: np.ndarray, actions: np.ndarray,
+                rewards: np.ndarray, next_obs: np.ndarray, discounts: np.ndarray) -> None: ...
+
+    def epsilon(self, member: int) -> float: ...
+
+    def state_dict(self, member: int) -> dict[str, Any]: ...
+
+    def load_state_dict(self, member: int, state: dict[str, Any]) -> None: ...
+
+
+class GroupActor(Protocol):
+    """How the members see their environments' observations."""
+
+    def inputs(self, observations: Any, members: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The learner inputs (N, D) of member ``members[i]``'s observation row i, and the
+        environment action each learner action stands for (N, A) (None: the learner's action
+        is the environment's; an ensemble's main agent picks a sub-agent, whose proposal is
+        executed)."""
+        ...
+
+
+class GroupRecorder(Protocol):
+    """Per-episode metrics of the members, of which some may come later (a validation played
+    for several members at once), and each member's record for its checkpoint."""
+
+    def episode_end(self, member: int, envs: Any) -> Mapping[str, Any]: ...
+
+    def late_columns(self, final: bool) -> list[tuple[int, int, Mapping[str, Any]]]:
+        """Columns that are ready now (all of them when ``final``), as (member, episode,
+        columns)."""
+        ...
+
+    def state_dict(self, member: int) -> dict[str, Any]: ...
+
+    def load_state_dict(self, member: int, state: dict[str, Any]) -> None: ...
+
+
+class _MemberState:
+    """Member ``member``'s part of a per-member state (a checkpoint's learner or extra)."""
+
+    def __init__(self, owner: Any, member: int) -> None:
+        self.owner, self.member = owner, member
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.owner.state_dict(self.member)
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.owner.load_state_dict(self.member, state)
+
+
+def train_group(
+    envs: Any,
+    learners: GroupLearner,
+    members: Sequence[Member],
+    schedule: Schedule,
+    actor: GroupActor,
+    recorder: GroupRecorder | None = None,
+    seed_env: Callable[[Any, int, int], None] | None = None,
+) -> list[list[dict[str, Any]]]:
+    """Train every member for ``schedule.episodes`` episodes, member k in environment k of the
+    batch ``envs``; returns each member's metrics rows.
+
+    ``envs`` is a batch of ``len(members)`` environments (``reset(env_ids)``, ``step(actions,
+    env_ids)`` with dm_env step types per environment). Each member plays its own episodes:
+    before each, ``seed_env(envs, k, episode_seed(seed_k, episode))`` reseeds its environment,
+    which is reset at once, so every member takes one environment step per batch step and
+    learns on its own schedule. Each member's directory gets what `train` writes for one run
+    (checkpoint, metrics.csv, learning curve), and a member's rows are those of its seed alone
+    (`GroupLearner`), whatever the others do; so is its resumption from its own checkpoint.
+    """
+    k = len(members)
+    if len(learners) != k:
+        raise ValueError(f"{len(learners)} learners for {k} members")
+    extras = [None if recorder is None else _MemberState(recorder, i) for i in range(k)]
+    states = [_MemberState(learners, i) for i in range(k)]
+    started = [_start(m.out_dir, states[i], extras[i], m.seed, schedule.resume,
+                      schedule.episodes, schedule.checkpoint_every)
+               for i, m in enumerate(members)]
+    rows = [r for r, _ in started]
+    now = time.perf_counter()
+    clock_zero = [now - elapsed for _, elapsed in started]
+
+    def save(i: int) -> None:
+        _save(members[i].out_dir, members[i].seed, states[i], extras[i], rows[i],
+              time.perf_counter() - clock_zero[i])
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=k * schedule.episodes, initial=sum(map(len, rows)),
+               disable=not schedule.progress, unit="episode")
+    loop = _GroupLoop(envs, learners, actor, k)
+    try:
+        loop.begin(np.flatnonzero([len(r) < schedule.episodes for r in rows]), rows, members,
+                   seed_env)
+        while loop.active.any():
+            for i in loop.step():
+                row = {"episode": len(rows[i]), **loop.episode_metrics(i)}
+                if recorder is not None:
+                    row.update({n: _python_scalar(v)
+                                for n, v in recorder.episode_end(i, envs).items()})
+                row["wall_time_s"] = time.perf_counter() - clock_zero[i]
+                rows[i].append(row)
+                bar.update(1)
+                bar.set_postfix(_postfix(rows[i], schedule.rolling_window), refresh=False)
+            _fill_late(rows, recorder, final=False)
+            for i in loop.ended:
+                if (schedule.checkpoint_every and len(rows[i]) % schedule.checkpoint_every == 0
+                        and len(rows[i]) < schedule.episodes):
+                    save(i)
+            loop.active[loop.ended] = False
+            loop.begin([i for i in loop.ended if len(rows[i]) < schedule.episodes], rows,
+                       members, seed_env)
+        _fill_late(rows, recorder, final=True)
+        for i in range(k):
+            save(i)
+    except KeyboardInterrupt as interrupt:
+        for i in range(k):
+            save(i)
+        place = members[0].out_dir / CHECKPOINT if k == 1 else _common_parent(members)
+        raise TrainingInterrupted(place, min(map(len, rows))) from interrupt
+    finally:
+        bar.close()
+    for member, member_rows in zip(members, rows, strict=True):
+        write_learning_curve(member.out_dir / LEARNING_CURVE, member_rows,
+                             schedule.rolling_window)
+    return rows
+
+
+class _GroupLoop:
+    """The members' environments and learners, one batch step at a time."""
+
+    def __init__(self, envs: Any, learners: GroupLearner, actor: GroupActor, k: int) -> None:
+        self.envs, self.learners, self.actor = envs, learners, actor
+        self.active = np.zeros(k, dtype=bool)
+        self.ended = np.zeros(0, dtype=np.int64)
+        self.inputs: np.ndarray | None = None
+        self.options: np.ndarray | None = None
+        self.returns = np.zeros(k)
+        self.steps = np.zeros(k, dtype=np.int64)
+
+    def begin(self, ids, rows: list[list[dict[str, Any]]], members: Sequence[Member],
+              seed_env: Callable[[Any, int, int], None] | None) -> None:
+        """Reseed and reset environments ``ids`` for their members' next episodes."""
+        ids = np.asarray(ids, dtype=np.int64)
+        if not len(ids):
+            return
+        if seed_env is not None:
+            for i in ids:
+                seed_env(self.envs, int(i), episode_seed(members[i].seed, len(rows[i])))
+        inputs, options = self.actor.inputs(self.envs.reset(ids).observation, ids)
+        self._store(ids, inputs, options)
+        self.returns[ids], self.steps[ids], self.active[ids] = 0.0, 0, True
+
+    def step(self) -> np.ndarray:
+        """One environment step of every active member, learning from it; the members whose
+        episodes ended (also kept as ``ended``)."""
+        ids = np.flatnonzero(self.active)
+        obs = self.inputs[ids]
+        actions = self.learners.act(obs, ids, explore=True)
+        executed = actions if self.options is None else self.options[ids, actions]
+        timestep = self.envs.step(executed, env_ids=ids)
+        next_inputs, options = self.actor.inputs(timestep.observation, ids)
+        rewards = np.asarray(timestep.reward, dtype=np.float64)
+        self.learners.observe(ids, obs, actions, rewards, next_inputs,
+                              np.asarray(timestep.discount, dtype=np.float64))
+        self._store(ids, next_inputs, options)
+        self.returns[ids] += rewards
+        self.steps[ids] += 1
+        self.ended = ids[np.asarray(timestep.step_type) == int(dm_env.StepType.LAST)]
+        return self.ended
+
+    def episode_metrics(self, i: int) -> dict[str, Any]:
+        return {"return": float(self.returns[i]), "steps": int(self.steps[i]),
+                "epsilon": self.learners.epsilon(i)}
+
+    def _store(self, ids: np.ndarray, inputs: np.ndarray, options: np.ndarray | None) -> None:
+        k = len(self.active)
+        if self.inputs is None:
+            self.inputs = np.zeros((k, inputs.shape[1]), dtype=np.float32)
+            if options is not None:
+                self.options = np.zeros((k, options.shape[1]), dtype=np.int64)
+        self.inputs[ids] = inputs
+        if options is not None:
+            self.options[ids] = options
+
+
+def _fill_late(rows: list[list[dict[str, Any]]], recorder: GroupRecorder | None,
+               final: bool) -> None:
+    """Add the recorder's late columns to the rows they belong to."""
+    if recorder is None:
+        return
+    for member, episode, columns in recorder.late_columns(final):
+        row = rows[member][episode]
+        wall = {name: row.pop(name) for name in WALL_TIME_COLUMNS if name in row}
+        row.update({n: _python_scalar(v) for n, v in columns.items()}, **wall)  # wall time last
+
+
+def _common_parent(members: Sequence[Member]) -> Path:
+    parents = {m.out_dir.resolve().parent for m in members}
+    return parents.pop() if len(parents) == 1 else members[0].out_dir

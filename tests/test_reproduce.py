@@ -99,9 +99,8 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert "### What each change did to the ensemble" in report
     assert (out / "learning_curves.png").read_bytes()[:8] == PNG
     pieces = json.loads((out / "pieces.json").read_text())
-    assert {f"train/{s}/{m}" for s in (0, 1) for m in registry.TRAINABLE} <= set(pieces)
-    assert {f"ablation/the_paper_s_main_agent__observes_the_state_only/{s}"
-            for s in (0, 1)} <= set(pieces)
+    assert {f"train/{m}" for m in registry.TRAINABLE} <= set(pieces)  # each: both seeds
+    assert "ablation/the_paper_s_main_agent__observes_the_state_only" in pieces
     before = {name: pieces[name]["wall_s"] for name in pieces}
     assert cli.main(argv) == 0  # a rerun reuses every finished job
     again = json.loads((out / "pieces.json").read_text())

@@ -118,11 +118,13 @@ def _swap(a, b):
 def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkeypatch, capsys):
     trained = []
 
-    def fake_train_job(method, seed, run_dir, policies_dir, *args):
-        trained.append((seed, method))
-        shutil.rmtree(Path(policies_dir) / method, ignore_errors=True)
-        shutil.copytree(default_policies_dir() / method, Path(policies_dir) / method)
-        return {"seed": seed, "wall_time_s": 0.0}
+    def fake_train_job(method, training_seeds, out, *args):
+        for seed in training_seeds:
+            trained.append((seed, method))
+            policies_dir = seeds.seed_policies(Path(out), seed)
+            shutil.rmtree(policies_dir / method, ignore_errors=True)
+            shutil.copytree(default_policies_dir() / method, policies_dir / method)
+        return {"seeds": {str(s): {"seed": s} for s in training_seeds}, "wall_time_s": 0.0}
 
     monkeypatch.setattr(seeds, "train_job", fake_train_job)
     monkeypatch.setattr(seeds, "run_on", lambda backend, function, args, workers, address: [
@@ -140,7 +142,7 @@ def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkey
     policies = seeds.seed_policies(out, 0)
     _swap(policies / "per_ddqn", policies / "dueling_dqn")
     train()
-    assert sorted(trained) == [(0, "dueling_dqn"), (0, "per_ddqn")]
+    assert sorted(trained) == [(0, "dueling_dqn"), (0, "per_ddqn")]  # the jobs of both methods
     assert "was changed or replaced since it was made" in capsys.readouterr().err
     for method in ("per_ddqn", "dueling_dqn"):
         assert json.loads((policies / method / "manifest.json").read_text())["method"] == method
@@ -178,10 +180,12 @@ def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatc
     name = next(iter(ablations.ABLATIONS))
     seen = []
 
-    def fake_train_into(method, run_dir, policies_dir, **kwargs):
-        seen.append({used: json.loads((policies_dir / used / "manifest.json").read_text())[
+    def fake_train_into(method, runs, setup):
+        (run,) = runs
+        seen.append({used: json.loads((run.policies_dir / used / "manifest.json").read_text())[
             "episodes"] for used in registry.METHODS["ensemble"].uses})
-        return {"seed": kwargs["seed"], "validation_success": 0.5, "wall_time_s": 0.0}
+        return [{"seed": run.seed, "validation_success": 0.5, "wall_time_s": 0.0,
+                 "session_wall_time_s": 0.0}]
 
     monkeypatch.setattr(ablations, "train_into", fake_train_into)
     for episodes in (11, 22):  # the seed's sub-agents are retrained with another budget
@@ -192,5 +196,5 @@ def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatc
         for used in registry.METHODS["ensemble"].uses:
             path = seeds.seed_policies(tmp_path, 0) / used / "manifest.json"
             path.write_text(json.dumps({**json.loads(path.read_text()), "episodes": episodes}))
-        ablations.ablation_job(name, 0, str(tmp_path), episodes, None, "")
+        ablations.ablation_job(name, (0,), str(tmp_path), episodes, None, "")
     assert seen == [dict.fromkeys(registry.METHODS["ensemble"].uses, n) for n in (11, 22)]

@@ -134,11 +134,11 @@ def test_a_signal_checkpoints_and_says_how_to_resume(tmp_path, signum, status):
         episodes = []
         metrics = training.episode_info
 
-        def metrics_then_signal(env):  # the signal arrives in the third episode
-            episodes.append(env)
+        def metrics_then_signal(flags):  # the signal arrives in the third episode
+            episodes.append(flags)
             if len(episodes) == 3:
                 os.kill(os.getpid(), {int(signum)})
-            return metrics(env)
+            return metrics(flags)
 
         training.episode_info = metrics_then_signal
         sys.exit(cli.main(sys.argv[1:]))

@@ -1,7 +1,7 @@
 """What each change to the paper's method does to the ensemble, measured on the same scenes.
 
-For every training seed, each `ABLATIONS` variant of the ensemble is trained on that seed's own
-sub-agents (the same ones the shipped method of that seed uses) with the same budget, then
+For every training seed, each `ABLATIONS` variant of the ensemble is trained (all seeds of a
+variant together, `training.train_group`) on that seed's own sub-agents (the same ones the shipped method of that seed uses) with the same budget, then
 evaluated on the main scene's evaluation scenes like the methods. `switching` measures, for an
 ensemble, which sub-agent was in control when a collision began and how many steps after the
 main agent's last switch. The report tabulates both (`report.py`).
@@ -20,7 +20,7 @@ from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.seeds import policy_files, run_pieces, seed_policies
-from usv_mujoco.experiments.training import train_into
+from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
 
 ABLATIONS: dict[str, dict[str, Any]] = {
@@ -37,35 +37,41 @@ def _slug(name: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in name).strip("_")[:60]
 
 
-def ablation_job(name: str, seed: int, out: str, episodes: int | None,
+def ablation_job(name: str, seeds: tuple[int, ...], out: str, episodes: int | None,
                  validation_episodes: int | None, command: str) -> dict[str, Any]:
-    """Train the ensemble variant ``name`` for one seed on that seed's sub-agents (copied
-    afresh: a rerun after the seed's sub-agents were retrained uses the new ones)."""
-    policies = _policies(Path(out), name, seed)
-    for used in registry.METHODS["ensemble"].uses:
-        shutil.rmtree(policies / used, ignore_errors=True)
-        copy_tree(seed_policies(Path(out), seed) / used, policies / used)
-    manifest = train_into(
-        "ensemble", Path(out) / "ablations" / _slug(name) / str(seed) / "training", policies,
-        episodes=episodes, seed=seed, resume=True, progress=False, command=command,
-        validation_episodes=validation_episodes, variant=ABLATIONS[name],
-    )
-    return {k: manifest[k] for k in ("seed", "validation_success", "wall_time_s")}
+    """Train the ensemble variant ``name`` for all ``seeds`` together, each on its seed's
+    sub-agents (copied afresh: a rerun after the seed's sub-agents were retrained uses the new
+    ones); each seed's summary, and the job's wall time."""
+    runs = []
+    for seed in seeds:
+        policies = _policies(Path(out), name, seed)
+        for used in registry.METHODS["ensemble"].uses:
+            shutil.rmtree(policies / used, ignore_errors=True)
+            copy_tree(seed_policies(Path(out), seed) / used, policies / used)
+        runs.append(SeedRun(seed, Path(out) / "ablations" / _slug(name) / str(seed) / "training",
+                            policies))
+    manifests = train_into("ensemble", runs, TrainingSetup(
+        episodes=episodes, resume=True, progress=False, command=command,
+        validation_episodes=validation_episodes, variant=ABLATIONS[name]))
+    return {"seeds": {str(m["seed"]): {k: m[k] for k in ("seed", "validation_success",
+                                                         "wall_time_s")} for m in manifests},
+            "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
 
 
 def train_ablations(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str,
                     workers: int, ray_address: str | None = None, episodes: int | None = None,
                     validation_episodes: int | None = None, command: str = "") -> None:
-    """Train every variant for every seed (those not yet done)."""
-    settings = {"episodes": episodes, "validation_episodes": validation_episodes}
+    """Train every variant for all the seeds, one job per variant (those not yet done)."""
+    settings = {"episodes": episodes, "validation_episodes": validation_episodes,
+                "seeds": list(seeds)}
     jobs = []
     for name in ABLATIONS:
-        for seed in seeds:
-            piece, label = f"ablation/{_slug(name)}/{seed}", f"ablation {_slug(name)} (seed {seed})"
-            outputs = policy_files(_policies(out, name, seed), "ensemble")
-            if not pieces.finished(piece, {**settings, "seed": seed}, outputs, label=label):
-                jobs.append((piece, {**settings, "seed": seed}, label, outputs,
-                             (name, seed, str(out), episodes, validation_episodes, command)))
+        piece, label = f"ablation/{_slug(name)}", f"ablation {_slug(name)} ({len(seeds)} seeds)"
+        outputs = [path for seed in seeds
+                   for path in policy_files(_policies(out, name, seed), "ensemble")]
+        if not pieces.finished(piece, settings, outputs, label=label):
+            jobs.append((piece, settings, label, outputs,
+                         (name, tuple(seeds), str(out), episodes, validation_episodes, command)))
     run_pieces(pieces, backend, ablation_job, jobs, workers, ray_address)
 
 

@@ -99,8 +99,8 @@ def run_episode(
     return env.task.flags, steps, choices
 
 
-def run_episodes(batch, policy, seeds: Sequence[int],
-                 choices: bool = False) -> list[tuple[Any, ...]]:
+def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
+                 owners: Sequence[int] | None = None) -> list[tuple[Any, ...]]:
     """Play one episode per scene seed on ``batch``'s environments, up to ``batch.num_envs`` at
     once; returns (task flags, steps) per seed, in order. With ``choices`` the policy acts
     through ``choose_batch`` (the ensemble's) and each result also holds the episode's choices
@@ -114,7 +114,9 @@ def run_episodes(batch, policy, seeds: Sequence[int],
     sizes, by about 1e-15 m/s at a contact).
     A policy with ``act_batch`` (stateless) acts for every slot in one call per step; any
     other policy acts through one copy per slot, reset (and seeded, if `EpisodeSeeded`) at each
-    episode's start, as `run_episode` does.
+    episode's start, as `run_episode` does. With ``owners`` (one per seed) several networks play
+    in one batch: the policy acts through ``act_batch(observations, owners of their episodes)``
+    (`agents.group.StackedGreedy`, a validation of several training seeds at once).
     """
     slots = min(batch.num_envs, len(seeds))
     per_slot = None if hasattr(policy, "act_batch") else [copy.deepcopy(policy)
@@ -157,8 +159,12 @@ def run_episodes(batch, policy, seeds: Sequence[int],
         if acting.any():
             rows = live[acting]
             observations = {key: value[rows] for key, value in store.items()}
-            actions[acting] = _act(policy, per_slot, observations, rows,
-                                   chosen if choices else None)
+            if owners is None:
+                actions[acting] = _act(policy, per_slot, observations, rows,
+                                       chosen if choices else None)
+            else:
+                actions[acting] = policy.act_batch(observations,
+                                                   np.asarray(owners)[episode_of[rows]])
         timestep = batch.step(actions, env_ids=live)
         for key, value in timestep.observation.items():
             store[key][live] = value

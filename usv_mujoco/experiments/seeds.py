@@ -1,10 +1,11 @@
 """Training every method over several seeds, and choosing each method's policy by validation.
 
-`train_seeds` trains each trainable method once per training seed, as independent jobs on a
-local process pool or as Ray tasks (`backends.run_on`): seed s trains the whole stack into
-``out/seeds/<s>/`` (its ensemble on seed s's own sub-agents). Each job resumes from its own
-checkpoint and is recorded as a finished piece when it ends, so an interrupted run continues
-job by job; results are the same on either backend. `select_by_validation` then ships, per
+`train_seeds` trains each trainable method for all the training seeds together, one job per
+method (`training.train_group`), the methods as independent jobs on a local process pool or as
+Ray tasks (`backends.run_on`) in their dependency waves: seed s trains the whole stack into
+``out/seeds/<s>/`` (its ensemble on seed s's own sub-agents). Each seed resumes from its own
+checkpoint and a job is recorded as a finished piece when it ends, so an interrupted run
+continues where it stopped; results are the same on either backend. `select_by_validation` then ships, per
 method, the seed with the highest greedy validation success (on the validation scenes, never
 the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a method with
 sub-agents carries the ones it was trained with in ``<method>/sub_agents/``. Shipping copies
@@ -25,7 +26,7 @@ from usv_mujoco.experiments.backends import run_on
 from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.statistics import bootstrap_mean_interval
-from usv_mujoco.experiments.training import train_into
+from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
 
@@ -74,41 +75,43 @@ def waves() -> tuple[tuple[str, ...], ...]:
     return tuple(out)
 
 
-def train_job(method: str, seed: int, run_dir: str, policies_dir: str, episodes: int | None,
+def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | None,
               validation_episodes: int | None, command: str) -> dict[str, Any]:
-    """Train one method with one seed (resuming its checkpoint); a summary of its manifest."""
-    manifest = train_into(
-        method, Path(run_dir), Path(policies_dir), episodes=episodes, seed=seed, resume=True,
-        progress=False, command=command, validation_episodes=validation_episodes,
-    )
-    return {k: manifest[k] for k in ("seed", "episodes", "validation_success",
-                                      "validation_episode", "final_training_success",
-                                      "wall_time_s")}
+    """Train one method for all ``seeds`` together (resuming their checkpoints), each seed on
+    its own sub-agents; a summary of each seed's manifest by seed, and the job's wall time."""
+    runs = [SeedRun(seed, _run_dir(Path(out), seed, method), seed_policies(Path(out), seed))
+            for seed in seeds]
+    manifests = train_into(method, runs, TrainingSetup(
+        episodes=episodes, resume=True, progress=False, command=command,
+        validation_episodes=validation_episodes))
+    fields = ("seed", "episodes", "validation_success", "validation_episode",
+              "final_training_success", "wall_time_s")
+    return {"seeds": {str(m["seed"]): {k: m[k] for k in fields} for m in manifests},
+            "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
 
 
 def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str, workers: int,
                 ray_address: str | None = None, episodes: int | None = None,
                 validation_episodes: int | None = None, command: str = "") -> dict[str, Any]:
-    """Train every trainable method once per seed (jobs not yet done); returns each job's
-    summary by ``"<seed>/<method>"``."""
+    """Train every trainable method for all the seeds, one job per method (the jobs not yet
+    done); returns each seed's summary by ``"<seed>/<method>"``."""
     summaries: dict[str, Any] = {}
-    settings = {"episodes": episodes, "validation_episodes": validation_episodes}
+    settings = {"episodes": episodes, "validation_episodes": validation_episodes,
+                "seeds": list(seeds)}
     for wave in waves():
         jobs = []
         for method in wave:
-            for seed in seeds:
-                name, label = f"train/{seed}/{method}", f"train {method} (seed {seed})"
-                outputs = policy_files(seed_policies(out, seed), method)
-                if pieces.finished(name, {**settings, "seed": seed}, outputs, label=label):
-                    summaries[f"{seed}/{method}"] = pieces.done[name]["result"]
-                    continue
-                jobs.append((name, {**settings, "seed": seed}, label, outputs,
-                             (method, seed, str(_run_dir(out, seed, method)),
-                              str(seed_policies(out, seed)), episodes, validation_episodes,
+            name, label = f"train/{method}", f"train {method} ({len(seeds)} seeds together)"
+            outputs = [path for seed in seeds
+                       for path in policy_files(seed_policies(out, seed), method)]
+            if not pieces.finished(name, settings, outputs, label=label):
+                jobs.append((name, settings, label, outputs,
+                             (method, tuple(seeds), str(out), episodes, validation_episodes,
                               command)))
-        for name, result in run_pieces(pieces, backend, train_job, jobs, workers,
-                                       ray_address).items():
-            summaries[name.removeprefix("train/")] = result
+        run_pieces(pieces, backend, train_job, jobs, workers, ray_address)
+        for method in wave:
+            for seed, summary in pieces.done[f"train/{method}"]["result"]["seeds"].items():
+                summaries[f"{seed}/{method}"] = summary
     return summaries
 
 

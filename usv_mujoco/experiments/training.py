@@ -1,22 +1,29 @@
-"""Training a method of the registry with `agents.training.train`, keeping the best policy.
+"""Training a method of the registry, one or several training seeds together, keeping the best
+policy of each.
 
-DQN's greedy performance wanders during training, so every budget/16 episodes the greedy
-policy is validated on `VALIDATION_EPISODES` held-out scenes (`rollout.validation_seed`,
-never the evaluation scenes), played together in a batch of environments; the
-best-validated network is the method's policy, written to ``out_dir/policy`` with a manifest
-of its provenance (an ensemble's pins the digests of the sub-agents it was trained with). The
-checkpoint holds the record of the best policy, so a resumed run ships the policy of the
-checkpoint's own history (`_BestPolicyKeeper`).
+The seeds of one method train as one group (`agents.training.train_group`): their
+environments are one batch, their networks one batched computation (`agents.group.DQNGroup`),
+and each seed's directory is a complete single run (checkpoint, metrics.csv, policy/). DQN's
+greedy performance wanders during training, so every budget/16 episodes each seed's greedy
+network is snapshotted and validated on `VALIDATION_EPISODES` held-out scenes
+(`rollout.validation_seed`, never the evaluation scenes); snapshots are validated as soon as
+there is one per seed, all of them in one batch of episodes, and the best-validated network is
+the seed's policy, written to ``<run>/policy`` with a manifest of its provenance (an
+ensemble's pins the digests of the sub-agents it was trained with). Each seed's checkpoint
+holds its record (best policy, snapshots not yet validated), so a resumed group ships the
+policies of the checkpoints' own histories (`_ValidationKeeper`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import shlex
 import shutil
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,8 +34,7 @@ from usv_mujoco.experiments import loaders, registry
 from usv_mujoco.experiments.rollout import (
     check_seed,
     make_batch,
-    make_env,
-    reseed_env,
+    reseed_env_random,
     run_episodes,
     validation_seed,
 )
@@ -41,13 +47,48 @@ VALIDATION_EPISODES = 100
 50, picking the best of 16 checks was optimistic by several points (an obstacle sub-agent
 validated at 1.0 scored 97.5% on 200 held-out scenes)."""
 VALIDATION_ENVS = 128
-"""At most this many validation episodes are stepped together (one batch, one forward pass
-of the greedy network per step for all of them)."""
+"""At most this many validation episodes of one network are stepped together."""
 
 
-def episode_info(env) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class SeedRun:
+    """One training seed of a group and where it lives."""
+
+    seed: int
+    """Its run seed: weights, exploration, replay and its training scenes."""
+    out_dir: Path
+    """Its run directory (checkpoint, metrics.csv, policy/)."""
+    policies_dir: Path | None = None
+    """Where a method with sub-agents finds this seed's (None: the shipped policies)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingSetup:
+    """How a method's seeds are trained: everything but the seeds and their places."""
+
+    episodes: int | None = None
+    """Training episodes per seed (None: the method's budget)."""
+    resume: bool = False
+    """Continue each seed from its checkpoint, if it has one."""
+    progress: bool = True
+    """Show a progress bar."""
+    checkpoint_every: int = 25
+    """Checkpoint a seed every this many of its episodes (0: at the end and on interrupt)."""
+    validate_every: int | None = None
+    """Validate every this many episodes (None: a sixteenth of the budget)."""
+    command: str | None = None
+    """The command line recorded in the manifests (None: this process's)."""
+    task_kwargs: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    """Suite task arguments (e.g. ``vessel`` for a sweep point)."""
+    validation_episodes: int | None = None
+    """Greedy episodes per validation (None: `VALIDATION_EPISODES`)."""
+    variant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    """Changes to the method's registry entry for this run (an ablation; in the manifest)."""
+
+
+def episode_info(flags) -> dict[str, Any]:
     """Per-episode metrics from the task's flags (``success`` drives the training curve)."""
-    flags = env.task.flags.as_dict()
+    flags = flags.as_dict()
     return {
         "success": int(flags["success"]),
         "goal_reached": int(flags["goal_reached"]),
@@ -56,70 +97,134 @@ def episode_info(env) -> dict[str, Any]:
     }
 
 
-class _BestPolicyKeeper:
-    """Per-episode metrics; every ``every`` episodes a greedy validation, keeping the best.
+class _Validator:
+    """Validates snapshots of several seeds' networks in one batch of greedy episodes."""
 
-    Its record (episodes seen; the best network's weights and manifest) is the training run's
-    ``extra_state``: it is checkpointed with the learner and the metrics, so a resumed run
-    continues from the record of the checkpoint's episodes, whatever a kill left in ``out``;
-    restoring it rewrites ``out`` (the policy directory) from it.
+    def __init__(self, learner: Any, entry: registry.Method, runs: Sequence[SeedRun],
+                 episodes: int, sub_agents: Sequence[Sequence[Any]] | None,
+                 task_kwargs: Mapping[str, Any]) -> None:
+        self.learner, self.entry, self.runs, self.episodes = learner, entry, runs, episodes
+        self.sub_agents = sub_agents
+        self.batch = make_batch(entry.training.task,
+                                len(runs) * min(episodes, VALIDATION_ENVS),
+                                **{**task_kwargs, "terminate_on_collision": False})
+
+    def __call__(self, snapshots: Sequence[tuple[int, dict[str, Any]]]) -> list[float]:
+        """Greedy validation success of each (member, weights) on that member's scenes."""
+        from agents.ensemble import StackedEnsemble
+        from agents.group import StackedGreedy, stack_weights
+
+        group = self.learner
+        main = stack_weights([weights for _, weights in snapshots], group.obs_dim,
+                             group.n_actions, group.config)
+        view = scene_view(self.entry.scene)
+        if self.sub_agents is None:
+            policy = StackedGreedy(main, view)
+        else:
+            subs, sub_views = _stacked_sub_agents([self.sub_agents[m] for m, _ in snapshots])
+            policy = StackedEnsemble(subs, sub_views, view, self.entry.sees_proposals, main)
+        seeds, owners = [], []
+        for slot, (member, _) in enumerate(snapshots):
+            seeds += [validation_seed(self.runs[member].seed, i) for i in range(self.episodes)]
+            owners += [slot] * self.episodes
+        played = run_episodes(self.batch, policy, seeds, owners=owners)
+        return [sum(flags.success for flags, _ in played[s * self.episodes:
+                                                         (s + 1) * self.episodes])
+                / self.episodes for s in range(len(snapshots))]
+
+
+class _ValidationKeeper:
+    """Each seed's per-episode metrics, validation snapshots and best-validated policy.
+
+    Member k's record (episodes seen; snapshots not validated yet; the best network's weights
+    and manifest) is its checkpoint's extra state, so a resumed seed continues from the record
+    of its checkpoint's episodes, whatever a kill left in its ``policy/``; restoring it
+    rewrites that directory from it. Snapshots are validated oldest first, as soon as there are
+    as many as seeds (at the end, all of them): a snapshot's score depends on its weights and
+    its seed only, so when it is validated changes nothing.
     """
 
-    def __init__(self, policy, batch, seed: int, every: int, total: int, out: Path, learner,
-                 manifest: dict[str, Any], validation_episodes: int) -> None:
-        self.policy, self.batch, self.seed, self.every, self.out = policy, batch, seed, every, out
-        self.total, self.learner, self.manifest = total, learner, manifest
-        self.validation_episodes = validation_episodes
-        self.record: dict[str, Any] = {"episode": 0, "best": None}
+    def __init__(self, learner: Any, validate: _Validator, every: int, total: int,
+                 manifests: Sequence[dict[str, Any]], runs: Sequence[SeedRun]) -> None:
+        self.learner, self.validate, self.every, self.total = learner, validate, every, total
+        self.manifests, self.runs = manifests, runs
+        self.records: list[dict[str, Any]] = [{"episode": 0, "best": None, "pending": []}
+                                              for _ in runs]
 
-    def state_dict(self) -> dict[str, Any]:
-        return self.record
+    def state_dict(self, member: int) -> dict[str, Any]:
+        return self.records[member]
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.record = {"episode": int(state["episode"]), "best": state["best"]}
-        if self.record["best"] is None:  # no validation yet: any policy there is from a lost run
-            shutil.rmtree(self.out, ignore_errors=True)
+    def load_state_dict(self, member: int, state: dict[str, Any]) -> None:
+        self.records[member] = {"episode": int(state["episode"]), "best": state["best"],
+                                "pending": list(state["pending"])}
+        if state["best"] is None:  # no validation yet: any policy there is from a lost run
+            shutil.rmtree(self._policy_dir(member), ignore_errors=True)
         else:
-            self._write(self.record["best"])
+            self._write(member, state["best"])
 
-    def _write(self, best: dict[str, Any]) -> None:
-        from agents.policy import write_policy
-
-        write_policy(self.out, best["weights"], best["manifest"])
-
-    def validate(self) -> float:
-        seeds = [validation_seed(self.seed, i) for i in range(self.validation_episodes)]
-        played = run_episodes(self.batch, self.policy, seeds)
-        return sum(flags.success for flags, _ in played) / self.validation_episodes
-
-    def __call__(self, env) -> dict[str, Any]:
+    def episode_end(self, member: int, envs) -> dict[str, Any]:
         from agents.policy import policy_manifest
 
-        info = episode_info(env)
-        episode, best = self.record["episode"] + 1, self.record["best"]
+        info = episode_info(envs.flags(member))
+        record = self.records[member]
+        episode = record["episode"] + 1
+        pending = record["pending"]
         if episode % self.every == 0 or episode == self.total:
-            score = self.validate()
-            info["validation_success"] = score
-            if best is None or score > best["manifest"]["validation_success"]:
-                weights = {k: v.clone() for k, v in self.learner.online.state_dict().items()}
-                best = {"weights": weights, "manifest": policy_manifest(self.learner, {
-                    **self.manifest, "validation_success": score, "validation_episode": episode,
-                    "validation_episodes": self.validation_episodes,
-                })}
-                self._write(best)
-        self.record = {"episode": episode, "best": best}  # one assignment: old or new, never half
+            snapshot = {"episode": episode,
+                        "weights": self.learner.online.state_dict(member),
+                        "manifest": policy_manifest(self.learner.members[member],
+                                                    self.manifests[member])}
+            pending = [*pending, snapshot]
+        self.records[member] = {**record, "episode": episode, "pending": pending}  # at once
         return info
 
+    def late_columns(self, final: bool) -> list[tuple[int, int, dict[str, Any]]]:
+        waiting = sorted((snap["episode"], member) for member, record in enumerate(self.records)
+                         for snap in record["pending"])
+        columns: list[tuple[int, int, dict[str, Any]]] = []
+        while len(waiting) >= len(self.runs) or (final and waiting):
+            chosen, waiting = waiting[:len(self.runs)], waiting[len(self.runs):]
+            snaps = [(member, next(s for s in self.records[member]["pending"]
+                                   if s["episode"] == episode)) for episode, member in chosen]
+            scores = self.validate([(member, snap["weights"]) for member, snap in snaps])
+            for (member, snap), score in zip(snaps, scores, strict=True):
+                self._keep(member, snap, score)
+                columns.append((member, snap["episode"] - 1, {"validation_success": score}))
+        return columns
 
-def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | None,
-              sub_digests: dict[str, str], vessel: VesselParams) -> dict[str, Any]:
+    def _keep(self, member: int, snap: dict[str, Any], score: float) -> None:
+        """Record a validated snapshot: the member's best if it beats the best so far."""
+        record = self.records[member]
+        best = record["best"]
+        if best is None or score > best["manifest"]["validation_success"]:
+            best = {"weights": snap["weights"], "manifest": {
+                **snap["manifest"], "validation_success": score,
+                "validation_episode": snap["episode"],
+                "validation_episodes": self.validate.episodes,
+            }}
+            self._write(member, best)
+        pending = [s for s in record["pending"] if s is not snap]
+        self.records[member] = {**record, "best": best, "pending": pending}  # never half
+
+    def _policy_dir(self, member: int) -> Path:
+        return self.runs[member].out_dir / "policy"
+
+    def _write(self, member: int, best: dict[str, Any]) -> None:
+        from agents.policy import write_policy
+
+        write_policy(self._policy_dir(member), best["weights"], best["manifest"])
+
+
+def _manifest(entry: registry.Method, episodes: int, seed: int, command: str,
+              sub_digests: dict[str, str], vessel: VesselParams,
+              variant: Mapping[str, Any]) -> dict[str, Any]:
     manifest = {
         "method": entry.name,
         "task": entry.training.task,
         loaders.VESSEL: vessel.identity(),
         "observation_keys": list(scene_view(entry.scene).keys),
         "observation_view": VIEW_NAME,
-        "training_command": command or shlex.join(sys.argv),
+        "training_command": command,
         "seed": seed,
         "episodes": episodes,
         "package_version": __version__,
@@ -128,102 +233,117 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str | N
         manifest["sub_agents"] = dict(zip(entry.choice_names, entry.uses, strict=True))
         manifest[loaders.SUB_AGENT_DIGESTS] = sub_digests
         manifest[loaders.SEES_PROPOSALS] = entry.sees_proposals
+    if variant:
+        manifest["variant"] = dict(variant)
     return manifest
 
 
-def _learner(entry: registry.Method, env, seed: int, policies_dir, vessel: VesselParams):
-    """(learner, its greedy batch policy for validation, train() kwargs, sub-agents' weight
-    digests) of a method."""
-    from agents.dqn import DQNAgent
-    from agents.ensemble import EnsembleAgent
-    from agents.policy import DIGEST, GreedyQPolicy
+def _stacked_sub_agents(per_member: Sequence[Sequence[Any]]):
+    """Each sub-agent stacked over the members (network k is member k's) and their views."""
+    from agents.networks import StackedQNetworks
 
-    config = dataclasses.replace(entry.training.config, seed=seed)
-    view = scene_view(entry.scene)
-    obs_dim, n_actions = view.size(env.observation_spec()), int(env.action_spec().num_values)
-    if not entry.uses:
-        learner = DQNAgent(obs_dim, n_actions, config)
-        return learner, GreedyQPolicy(learner, view), {"flatten": view}, {}
-    context = loaders.LoadContext(
-        Path(policies_dir) if policies_dir else loaders.default_policies_dir(), seed,
-        vessel, registry.METHODS, vessel,
-    )
-    subs, sub_views = loaders.sub_agents(entry, context)
-    extra = len(subs) * n_actions if entry.sees_proposals else 0
-    learner = DQNAgent(obs_dim + extra, len(subs), config)
-    ensemble = EnsembleAgent(learner, subs, sub_views, view, entry.sees_proposals)
-    digests = {name: q.manifest[DIGEST] for name, q in zip(entry.uses, subs, strict=True)}
-    return learner, ensemble, {"act": ensemble.explore_act, "flatten": ensemble.main_input}, \
-        digests
+    n_subs = len(per_member[0])
+    stacks = [StackedQNetworks([subs[j][0].network for subs in per_member])
+              for j in range(n_subs)]
+    return stacks, [view for _, view in per_member[0]]
 
 
-def train_method(
-    method: str,
-    out_dir: str | Path,
-    *,
-    episodes: int | None = None,
-    seed: int = 0,
-    resume: bool = False,
-    policies_dir: str | Path | None = None,
-    progress: bool = True,
-    checkpoint_every: int = 25,
-    validate_every: int | None = None,
-    command: str | None = None,
-    task_kwargs: dict[str, Any] | None = None,
-    validation_episodes: int | None = None,
-    variant: dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """Train ``method`` into ``out_dir``; the best-validated policy lands in ``out_dir/policy``.
+def _check_setup(setup: TrainingSetup, episodes: int, runs: Sequence[SeedRun]) -> int:
+    """The validation episodes, once every count and seed of the run is checked."""
+    from agents.training import check_counts
 
-    ``variant`` changes fields of the method's registry entry for this run (an ablation, e.g.
-    ``{"sees_proposals": False}``); the manifest records it.
+    n_validation = (VALIDATION_EPISODES if setup.validation_episodes is None
+                    else setup.validation_episodes)
+    check_counts(episodes=(episodes, 1), validation_episodes=(n_validation, 1),
+                 checkpoint_every=(setup.checkpoint_every, 0))
+    if not runs:
+        raise ValueError("give at least one training seed")
+    for run in runs:
+        check_seed(run.seed)
+    seeds = [run.seed for run in runs]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"training seeds must be distinct, got {seeds}")
+    return n_validation
 
-    ``validation_episodes`` (default `VALIDATION_EPISODES`) greedy episodes score each check.
-    ``task_kwargs`` go to the suite (e.g. ``vessel`` for a sweep point). A method that uses
-    sub-agents loads them from ``policies_dir`` (default: the shipped ones). Every input is
-    checked before ``out_dir`` is created; the run holds its lock (`locked_directory`).
-    Returns the manifest written with the policy.
+
+def train_group(method: str, runs: Sequence[SeedRun],
+                setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
+    """Train ``method`` once per seed of ``runs``, all together; each seed's best-validated
+    policy lands in its ``out_dir/policy``. Returns each seed's manifest.
+
+    A method that uses sub-agents loads each seed's from its ``policies_dir``. Every input is
+    checked before a directory is created; the run holds each directory's lock
+    (`locked_directory`).
     """
     import torch
 
-    from agents.training import train
+    from agents.group import DQNGroup, ViewActor
+    from agents.training import Member, Schedule, train_group as train_members
 
     entry = registry.variant(registry.check_methods([method], registry.TRAINABLE)[0],
-                             variant or {})
-    episodes = entry.training.episodes if episodes is None else episodes
-    n_validation = VALIDATION_EPISODES if validation_episodes is None else validation_episodes
-    _check_counts(episodes=(episodes, 1), validation_episodes=(n_validation, 1),
-                  checkpoint_every=(checkpoint_every, 0))
-    check_seed(seed)
-    validate_every = validate_every or max(1, episodes // 16)
+                             dict(setup.variant))
+    episodes = entry.training.episodes if setup.episodes is None else setup.episodes
+    n_validation = _check_setup(setup, episodes, runs)
     torch.set_num_threads(1)
-    torch.manual_seed(seed)
-    out_dir = Path(out_dir)
-    task_kwargs = dict(task_kwargs or {})
-    env = make_env(entry.training.task, seed, **task_kwargs)
-    vessel = task_kwargs.get("vessel") or VesselParams.preset()
-    learner, greedy, train_kwargs, digests = _learner(entry, env, seed, policies_dir, vessel)
-    manifest = _manifest(entry, episodes, seed, command, digests, vessel)
-    if variant:
-        manifest["variant"] = dict(variant)
-    validation = make_batch(entry.training.task, min(n_validation, VALIDATION_ENVS),
-                            **{**task_kwargs, "terminate_on_collision": False})
-    keeper = _BestPolicyKeeper(greedy, validation, seed, validate_every, episodes,
-                               out_dir / "policy", learner, manifest, n_validation)
+    command = setup.command or shlex.join(sys.argv)
+    vessel = setup.task_kwargs.get("vessel") or VesselParams.preset()
+    envs = make_batch(entry.training.task, len(runs), **setup.task_kwargs)
+    view = scene_view(entry.scene)
+    obs_dim, courses = view.size(envs.observation_spec()), int(envs.action_spec().num_values)
+    configs = [dataclasses.replace(entry.training.config, seed=run.seed) for run in runs]
+    subs, digests = None, [{} for _ in runs]
+    actor: Any = ViewActor(view)
+    if entry.uses:
+        subs, digests = _load_sub_agents(entry, runs, vessel)
+        from agents.ensemble import StackedEnsemble
+
+        actor = StackedEnsemble(*_stacked_sub_agents(subs), view, entry.sees_proposals)
+        obs_dim += len(entry.uses) * courses if entry.sees_proposals else 0
+    learner = DQNGroup(obs_dim, len(entry.uses) or courses, configs)
+    manifests = [_manifest(entry, episodes, run.seed, command, digests[i], vessel, setup.variant)
+                 for i, run in enumerate(runs)]
+    keeper = _ValidationKeeper(
+        learner, _Validator(learner, entry, runs, n_validation, subs, setup.task_kwargs),
+        setup.validate_every or max(1, episodes // 16), episodes, manifests, runs)
+    schedule = Schedule(episodes, setup.checkpoint_every, setup.resume, setup.progress)
     start = time.perf_counter()
-    with locked_directory(out_dir, subdirs=("policy",)):
-        rows = train(env, learner, episodes, out_dir=out_dir, seed_env=reseed_env,
-                     seed=seed, resume=resume, progress=progress,
-                     checkpoint_every=checkpoint_every, episode_info=keeper, extra_state=keeper,
-                     **train_kwargs)
-        return _finish_manifest(out_dir, rows, manifest["training_command"], start)
+    with contextlib.ExitStack() as locks:
+        for run in runs:
+            locks.enter_context(locked_directory(run.out_dir, subdirs=("policy",)))
+        rows = train_members(envs, learner, [Member(r.seed, Path(r.out_dir)) for r in runs],
+                             schedule, actor, keeper, seed_env=_reseed_member)
+        return [_finish_manifest(Path(run.out_dir), member_rows, command, start)
+                for run, member_rows in zip(runs, rows, strict=True)]
 
 
-def _check_counts(**counts: tuple[Any, int]) -> None:
-    """Raise ValueError unless every ``name=(value, low)`` is an integer >= low."""
-    for name, (value, low) in counts.items():
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+def _reseed_member(envs, member: int, seed: int) -> None:
+    """Reseed environment ``member`` of the batch (its next episode's scene) from ``seed``."""
+    reseed_env_random(envs.random[member], seed)
+
+
+def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: VesselParams):
+    """Each seed's sub-agents (Q-function, view) and their weights' digests."""
+    from agents.policy import DIGEST
+
+    subs, digests = [], []
+    for run in runs:
+        context = loaders.LoadContext(
+            Path(run.policies_dir) if run.policies_dir else loaders.default_policies_dir(),
+            run.seed, vessel, registry.METHODS, vessel,
+        )
+        q_functions, views = loaders.sub_agents(entry, context)
+        subs.append(list(zip(q_functions, views, strict=True)))
+        digests.append({name: q.manifest[DIGEST]
+                        for name, q in zip(entry.uses, q_functions, strict=True)})
+    return subs, digests
+
+
+def train_method(method: str, out_dir: str | Path, *, seed: int = 0,
+                 policies_dir: str | Path | None = None, **setup: Any) -> dict[str, Any]:
+    """Train one seed of ``method`` into ``out_dir`` (a group of one, `train_group`);
+    ``setup`` holds `TrainingSetup`'s fields. Returns the manifest written with the policy."""
+    run = SeedRun(seed, Path(out_dir), Path(policies_dir) if policies_dir else None)
+    return train_group(method, [run], TrainingSetup(**setup))[0]
 
 
 def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:
@@ -243,14 +363,21 @@ def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[st
     return final
 
 
-def train_into(method: str, run_dir: Path, policies_dir: Path, **kwargs: Any) -> dict[str, Any]:
-    """Train ``method`` in ``run_dir`` and install its policy as ``policies_dir/method``.
-
-    The policies it uses are read from ``policies_dir`` too, so training a method's
-    dependencies first into the same directory trains a whole stack.
-    """
-    manifest = train_method(method, run_dir, policies_dir=policies_dir, **kwargs)
-    target = policies_dir / method
+def install(run_dir: Path, policies_dir: Path, method: str) -> None:
+    """Install the policy trained in ``run_dir`` as ``policies_dir/method``."""
+    target = Path(policies_dir) / method
     shutil.rmtree(target, ignore_errors=True)
-    copy_tree(run_dir / "policy", target)
-    return manifest
+    copy_tree(Path(run_dir) / "policy", target)
+
+
+def train_into(method: str, runs: Sequence[SeedRun],
+               setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
+    """`train_group`, then install each seed's policy into its ``policies_dir``.
+
+    The policies a method uses are read from the same ``policies_dir``, so training a
+    method's dependencies first into the same directories trains a whole stack per seed.
+    """
+    manifests = train_group(method, runs, setup)
+    for run in runs:
+        install(run.out_dir, run.policies_dir, method)
+    return manifests

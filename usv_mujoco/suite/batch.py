@@ -108,12 +108,14 @@ class BatchEnvironment:
         self._observation_spec = observation_spec(core.spec.observations)
 
     # -- dm_env's interface --------------------------------------------------------------------
-    def reset(self) -> dm_env.TimeStep:
-        """Start a new episode in every environment."""
-        self._reset(self._every)
-        n = self.num_envs
+    def reset(self, env_ids=None) -> dm_env.TimeStep:
+        """Start a new episode in environments ``env_ids`` (default every one); the others
+        keep theirs."""
+        ids = self._every if env_ids is None else self._check_ids(env_ids)
+        self._reset(ids)
+        n = len(ids)
         return dm_env.TimeStep(np.full(n, _FIRST, dtype=np.int64), np.zeros(n), np.ones(n),
-                               self._observation(self._every))
+                               self._observation(ids))
 
     def step(self, actions, env_ids=None) -> dm_env.TimeStep:
         """Step environments ``env_ids`` (default all) with ``actions`` (one per environment).

@@ -21,7 +21,7 @@ from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.statistics import mean_interval
 from usv_mujoco.experiments.sweeps.axes import Point
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
-from usv_mujoco.experiments.training import train_into
+from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.vessel.maneuvering import maneuvering_figures
 
 
@@ -102,11 +102,10 @@ def _retrain(spec: SweepSpec, task_kwargs: dict[str, Any], point_dir: Path) -> P
     policies = point_dir / "policies"
     policies.mkdir(parents=True)
     for method in registry.trained_policies(spec.methods):
-        train_into(
-            method, point_dir / "training" / method, policies, episodes=spec.retrain_episodes,
-            seed=spec.seed, task_kwargs=task_kwargs, progress=False,
-            command=f"usv-mujoco sweep --retrain (point {point_dir.name})",
-        )
+        train_into(method, [SeedRun(spec.seed, point_dir / "training" / method, policies)],
+                   TrainingSetup(episodes=spec.retrain_episodes, task_kwargs=task_kwargs,
+                                 progress=False,
+                                 command=f"usv-mujoco sweep --retrain (point {point_dir.name})"))
     return policies
 
 
