@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from agents.dqn import DQNAgent
-from agents.networks import StackedQNetworks
+from agents.networks import FORWARD_ROWS, StackedQNetworks
 from agents.policy import QFunction, View
 
 
@@ -136,20 +136,29 @@ class StackedEnsemble:
         self.main_view, self.sees_proposals, self.main = main_view, sees_proposals, main
 
     def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each row's main input (N, D) and its sub-agents' greedy actions (N, n_subs)."""
-        q = [agent.q_values(view.batch(observations), members)
-             for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
-        proposals = np.stack([np.argmax(values, axis=1) for values in q], axis=1)
-        return main_inputs(self.main_view, observations, proposals, q[0].shape[1],
+        """Each row's main input (N, D) and its sub-agents' greedy actions (N, n_subs), for one
+        row per member (a training step: blocks of one row)."""
+        proposals, n_actions = self._proposals(observations, members, block_rows=1)
+        return main_inputs(self.main_view, observations, proposals, n_actions,
                            self.sees_proposals), proposals
 
     def act_batch(self, observations: Any, members: np.ndarray) -> np.ndarray:
-        """The greedy main networks' choices, executed: (N,) actions."""
+        """The greedy main networks' choices, executed: (N,) actions (blocks of
+        `FORWARD_ROWS` rows, whatever the rows)."""
         if self.main is None:
             raise ValueError("acting needs the main networks (main=...)")
-        rows, proposals = self.inputs(observations, members)
+        proposals, n_actions = self._proposals(observations, members, FORWARD_ROWS)
+        rows = main_inputs(self.main_view, observations, proposals, n_actions,
+                           self.sees_proposals)
         chosen = np.argmax(self.main.q_values(rows, members), axis=1)
         return proposals[np.arange(len(chosen)), chosen]
+
+    def _proposals(self, observations: Any, members: np.ndarray,
+                   block_rows: int) -> tuple[np.ndarray, int]:
+        """Each row's sub-agents' greedy actions (N, n_subs), and their number of actions."""
+        q = [agent.q_values(view.batch(observations), members, block_rows)
+             for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
+        return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q[0].shape[1]
 
     def reset(self) -> None:
         """Stateless between episodes."""

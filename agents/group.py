@@ -66,11 +66,13 @@ class DQNGroup:
 
     # -- acting ----------------------------------------------------------------------------
     def q_values(self, obs: np.ndarray, members: np.ndarray) -> np.ndarray:
-        """Online Q values (N, A) of observations (N, D), row i by member ``members[i]``."""
-        return self.online.q_values(obs, members)
+        """Online Q values (N, A) of observations (N, D), row i by member ``members[i]`` (one
+        row per member: blocks of one row)."""
+        return self.online.q_values(obs, members, block_rows=1)
 
     def act(self, obs: np.ndarray, members: np.ndarray, explore: bool = False) -> np.ndarray:
-        """Each row's action (N,) by its member: `DQNAgent.act` of that member."""
+        """Each row's action (N,) by its member (one row per member): `DQNAgent.act` of that
+        member, its greedy values in blocks of one row."""
         greedy = np.argmax(self.q_values(obs, members), axis=1)
         actions = greedy.copy()
         if explore:
@@ -135,24 +137,38 @@ class DQNGroup:
 
     def _clip_and_step(self, mask: torch.Tensor, due: np.ndarray) -> None:
         """Clip each member's gradient to ``max_grad_norm`` (its own global norm), then an Adam
-        step of the members in ``mask``, the others left exactly as they were."""
-        c = self.config
-        grads = [p.grad for p in self.online.params]
-        norms = torch.stack([g.flatten(1).norm(dim=1) for g in grads]).norm(dim=0)
+        step (torch's arithmetic, per-member step counts) of the members in ``mask``, the
+        others left exactly as they were."""
+        c, params = self.config, self.online.params
+        grads = [p.grad for p in params]
+        norms = torch.cat([g.flatten(1) for g in grads], dim=1).norm(dim=1)
         scale = (c.max_grad_norm / (norms + 1e-6)).clamp(max=1.0)
         self._adam_steps[due] += 1
         steps = np.maximum(self._adam_steps, 1).astype(np.float64)
         step_size = torch.from_numpy(c.learning_rate / (1.0 - _BETAS[0] ** steps)).float()
         correction2 = torch.from_numpy(np.sqrt(1.0 - _BETAS[1] ** steps)).float()
-        for p, g, m, v in zip(self.online.params, grads, self._exp_avg, self._exp_avg_sq,
-                              strict=True):
-            shape = (-1,) + (1,) * (p.dim() - 1)
-            g = g * scale.view(shape)
-            keep = mask.view(shape)
-            m.copy_(torch.where(keep, m.lerp(g, 1.0 - _BETAS[0]), m))
-            v.copy_(torch.where(keep, v.mul(_BETAS[1]).addcmul(g, g, value=1.0 - _BETAS[1]), v))
-            denom = v.sqrt() / correction2.view(shape) + _ADAM_EPS
-            p.copy_(torch.where(keep, p - step_size.view(shape) * m / denom, p))
+        shapes = [(-1,) + (1,) * (p.dim() - 1) for p in params]
+        grads = torch._foreach_mul(grads, [scale.view(shape) for shape in shapes])
+        if due.all():
+            m, v, out = self._exp_avg, self._exp_avg_sq, params
+        else:  # the same arithmetic on copies, then kept only where ``mask`` holds
+            m, v = [t.clone() for t in self._exp_avg], [t.clone() for t in self._exp_avg_sq]
+            out = [p.detach().clone() for p in params]
+        torch._foreach_lerp_(m, grads, 1.0 - _BETAS[0])
+        torch._foreach_mul_(v, _BETAS[1])
+        torch._foreach_addcmul_(v, grads, grads, value=1.0 - _BETAS[1])
+        denom = torch._foreach_sqrt(v)
+        torch._foreach_div_(denom, [correction2.view(shape) for shape in shapes])
+        torch._foreach_add_(denom, _ADAM_EPS)
+        steps_taken = torch._foreach_mul(m, [step_size.view(shape) for shape in shapes])
+        torch._foreach_div_(steps_taken, denom)
+        torch._foreach_sub_(out, steps_taken)
+        if out is not params:
+            for j, shape in enumerate(shapes):
+                keep = mask.view(shape)
+                self._exp_avg[j].copy_(torch.where(keep, m[j], self._exp_avg[j]))
+                self._exp_avg_sq[j].copy_(torch.where(keep, v[j], self._exp_avg_sq[j]))
+                params[j].copy_(torch.where(keep, out[j], params[j]))
 
     # -- one member as a DQNAgent ----------------------------------------------------------
     def agent(self, member: int) -> DQNAgent:

@@ -91,12 +91,14 @@ class StackedQNetworks:
     def __init__(self, networks: Sequence[nn.Module]) -> None:
         if not networks:
             raise ValueError("need at least one network to stack")
-        self.template = networks[0]
-        self.names = [name for name, _ in self.template.named_parameters()]
+        template = networks[0]
+        self.names = [name for name, _ in template.named_parameters()]
         self.params = [
             torch.stack([dict(net.named_parameters())[name].detach() for net in networks])
             for name in self.names
         ]
+        index = {name: j for j, name in enumerate(self.names)}
+        self._program = _stacked_program(template, "", index)
 
     def __len__(self) -> int:
         return len(self.params[0])
@@ -105,32 +107,36 @@ class StackedQNetworks:
         """Q values (N, B, A) of ``obs`` (N, B, D): block n through network ``members[n]``
         (default: block k through network k, N = K)."""
         params = self.params if members is None else [p[members] for p in self.params]
-        return _stacked_forward(self.template, "", dict(zip(self.names, params, strict=True)),
-                                obs)
+        return _run(self._program, params, obs)
 
-    def q_values(self, obs: np.ndarray, members: np.ndarray) -> np.ndarray:
+    def q_values(self, obs: np.ndarray, members: np.ndarray,
+                 block_rows: int = FORWARD_ROWS) -> np.ndarray:
         """Q values (N, A) of observations (N, D), row i scored by network ``members[i]``, in
-        `FORWARD_ROWS`-row blocks per network (as `q_values`), without gradients."""
+        blocks of ``block_rows`` rows per network (as `q_values`), without gradients. A row's
+        values depend on its network and ``block_rows`` only; a batch with one row per
+        network is cheapest with ``block_rows=1``."""
         obs = np.asarray(obs, dtype=np.float32)
         members = np.asarray(members, dtype=np.int64)
-        block_rows, block_member, blocks = [], [], []
-        for member in np.unique(members):
-            rows = np.flatnonzero(members == member)
-            for start in range(0, len(rows), FORWARD_ROWS):
-                part = rows[start:start + FORWARD_ROWS]
-                block = np.zeros((FORWARD_ROWS, obs.shape[1]), dtype=np.float32)
-                block[: len(part)] = obs[part]
-                block_rows.append(part)
-                block_member.append(member)
-                blocks.append(block)
-        values = np.zeros((len(obs), 0), dtype=np.float32)
-        if blocks:
+        if block_rows == 1 and len(members) == len(self) and np.array_equal(
+                members, np.arange(len(self))):  # row k is network k's: one block each
             with torch.no_grad():
-                out = self.forward(torch.from_numpy(np.stack(blocks)),
-                                   torch.as_tensor(block_member)).numpy()
-            values = np.zeros((len(obs), out.shape[2]), dtype=np.float32)
-            for rows, block in zip(block_rows, out, strict=True):
-                values[rows] = block[: len(rows)]
+                return self.forward(torch.from_numpy(obs[:, None, :])).numpy()[:, 0]
+        order = np.argsort(members, kind="stable")
+        sorted_members = members[order]
+        position = np.arange(len(order)) - np.searchsorted(sorted_members, sorted_members)
+        keys, block = np.unique(sorted_members * (len(obs) + 1) + position // block_rows,
+                                return_inverse=True)
+        block_member = keys // (len(obs) + 1)
+        row = position % block_rows
+        blocks = np.zeros((len(keys), block_rows, obs.shape[1]), dtype=np.float32)
+        blocks[block, row] = obs[order]
+        # One block per network, in order: the stacked parameters as they are, no gather.
+        every = len(keys) == len(self) and np.array_equal(block_member, np.arange(len(self)))
+        with torch.no_grad():
+            out = self.forward(torch.from_numpy(blocks),
+                               None if every else torch.from_numpy(block_member)).numpy()
+        values = np.empty((len(obs), out.shape[2]), dtype=np.float32)
+        values[order] = out[block, row]
         return values
 
     def state_dict(self, member: int) -> dict[str, torch.Tensor]:
@@ -145,22 +151,35 @@ class StackedQNetworks:
                 p[member] = state[name]
 
 
-def _stacked_forward(module: nn.Module, prefix: str, params: dict[str, torch.Tensor],
-                     x: torch.Tensor) -> torch.Tensor:
-    """``module``'s forward pass with stacked parameters ``params`` (by ``state_dict`` name)."""
+def _stacked_program(module: nn.Module, prefix: str, index: dict[str, int]) -> list[tuple]:
+    """``module``'s forward pass as steps over stacked parameters (by position in ``index``):
+    ``("linear", weight, bias)``, ``("relu",)``, ``("dueling", trunk steps, value weight,
+    value bias, advantage weight, advantage bias)``."""
     if isinstance(module, nn.Linear):
-        weight, bias = params[prefix + "weight"], params[prefix + "bias"]
-        return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+        return [("linear", index[prefix + "weight"], index[prefix + "bias"])]
     if isinstance(module, nn.ReLU):
-        return torch.relu(x)
+        return [("relu",)]
     if isinstance(module, nn.Sequential):
-        for name, child in module.named_children():
-            x = _stacked_forward(child, f"{prefix}{name}.", params, x)
-        return x
+        return [step for name, child in module.named_children()
+                for step in _stacked_program(child, f"{prefix}{name}.", index)]
     if isinstance(module, DuelingQNetwork):
-        features = _stacked_forward(module.trunk, prefix + "trunk.", params, x)
-        return dueling_q(_stacked_forward(module.value, prefix + "value.", params, features),
-                         _stacked_forward(module.advantage, prefix + "advantage.", params,
-                                          features))
+        return [("dueling", _stacked_program(module.trunk, prefix + "trunk.", index),
+                 *(index[f"{prefix}{head}.{part}"] for head in ("value", "advantage")
+                   for part in ("weight", "bias")))]
     raise TypeError(f"cannot stack a {type(module).__name__}: only Linear, ReLU, Sequential "
                     "and DuelingQNetwork layers")
+
+
+def _run(program: list[tuple], params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+    for step in program:
+        if step[0] == "linear":
+            x = torch.baddbmm(params[step[2]].unsqueeze(1), x, params[step[1]].transpose(1, 2))
+        elif step[0] == "relu":
+            x = torch.relu(x)
+        else:  # both heads as one product: a one-column product rounds by the batch's shape
+            features = _run(step[1], params, x)
+            weight = torch.cat([params[step[2]], params[step[4]]], dim=1)
+            bias = torch.cat([params[step[3]], params[step[5]]], dim=1)
+            heads = torch.baddbmm(bias.unsqueeze(1), features, weight.transpose(1, 2))
+            x = dueling_q(heads[..., :1], heads[..., 1:])
+    return x

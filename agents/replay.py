@@ -1,4 +1,4 @@
-"""Experience replay: a vectorised sum tree and prioritised / uniform ring buffers.
+"""Experience replay: a sum tree (compiled, numba) and prioritised / uniform ring buffers.
 
 The prioritised buffer is the proportional variant of Schaul et al. (2015), "Prioritized
 Experience Replay": transition ``i`` is sampled with probability ``P(i) = p_i / sum_k p_k`` where
@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from numba import njit
 
 
 class SumTree:
@@ -38,50 +39,29 @@ class SumTree:
         self.capacity = capacity
         self._leaves = 1 << (capacity - 1).bit_length()
         self._depth = self._leaves.bit_length() - 1
-        self._shifts = np.arange(self._depth + 1)
         self._sum = np.zeros(2 * self._leaves, dtype=np.float64)
         self._min = np.full(2 * self._leaves, np.inf, dtype=np.float64)
 
     def update(self, indices: np.ndarray, priorities: np.ndarray) -> None:
         """Set leaf ``indices[j]`` to ``priorities[j]``; a repeated index keeps its last value."""
-        indices = np.asarray(indices, dtype=np.int64).ravel()
-        priorities = np.asarray(priorities, dtype=np.float64)
-        if indices.size == 1:  # the per-env-step path, in O(1) numpy calls instead of O(depth)
-            index, priority = int(indices[0]), float(priorities.item())
-            self._check(index, index, priority, priority)
-            self._update_one(index, priority)
-            return
+        indices = np.ascontiguousarray(indices, dtype=np.int64).ravel()
         if indices.size == 0:
             return
-        priorities = np.broadcast_to(priorities, indices.shape)
-        self._check(indices.min(), indices.max(), priorities.min(), priorities.max())
-        # np.unique on the reversed array returns each index's first position there, i.e. its
-        # last position in the original: this makes "last write wins" explicit.
-        _, reversed_first = np.unique(indices[::-1], return_index=True)
-        keep = indices.size - 1 - reversed_first
-        nodes = indices[keep] + self._leaves
-        self._sum[nodes] = priorities[keep]
-        self._min[nodes] = priorities[keep]
-        for _ in range(self._depth):
-            nodes = nodes >> 1  # duplicate parents are harmless: they all get the same value
-            left, right = 2 * nodes, 2 * nodes + 1
-            self._sum[nodes] = self._sum[left] + self._sum[right]
-            self._min[nodes] = np.minimum(self._min[left], self._min[right])
-
-    def _check(self, low_index: int, high_index: int, low: float, high: float) -> None:
-        if low_index < 0 or high_index >= self.capacity:
+        priorities = np.ascontiguousarray(np.broadcast_to(
+            np.asarray(priorities, dtype=np.float64), indices.shape))
+        if indices.min() < 0 or indices.max() >= self.capacity:
             raise IndexError(f"leaf indices must lie in [0, {self.capacity})")
-        if not 0.0 <= low <= high < np.inf:  # also rejects NaN
+        if not 0.0 <= priorities.min() <= priorities.max() < np.inf:  # also rejects NaN
             raise ValueError("priorities must be finite and non-negative")
+        _set_leaves(self._sum, self._min, self._leaves, indices, priorities)
 
-    def _update_one(self, index: int, priority: float) -> None:
-        # Along a leaf-to-root path every node is (its child on the path) + (that child's
-        # sibling), and the siblings are unchanged, so the new path sums are a cumulative sum:
-        # the same additions, in the same order, as the level loop, in a few numpy calls.
-        path = (index + self._leaves) >> self._shifts
-        siblings = path[:-1] ^ 1
-        self._sum[path] = np.cumsum(np.concatenate(([priority], self._sum[siblings])))
-        self._min[path] = np.minimum.accumulate(np.concatenate(([priority], self._min[siblings])))
+    def set(self, index: int, priority: float) -> None:
+        """`update` of one leaf (the per-environment-step path, without arrays)."""
+        if not 0 <= index < self.capacity:
+            raise IndexError(f"leaf indices must lie in [0, {self.capacity})")
+        if not 0.0 <= priority < np.inf:  # also rejects NaN
+            raise ValueError("priorities must be finite and non-negative")
+        _set_leaf(self._sum, self._min, index + self._leaves, float(priority))
 
     def get(self, indices: np.ndarray) -> np.ndarray:
         """Priorities stored at leaf ``indices``."""
@@ -99,19 +79,54 @@ class SumTree:
         """For each value in ``[0, total)``, the first leaf whose cumulative sum exceeds it.
 
         Equivalent to ``np.searchsorted(np.cumsum(leaves), values, side="right")``, in
-        ``O(len(values) * log capacity)``: all values descend the tree together, one level per
-        vectorised step. Results are clamped to ``[0, capacity)`` so rounding at the top end can
-        never return a padding leaf.
+        ``O(len(values) * log capacity)``: each value descends the tree, in compiled code.
+        Results are clamped to ``[0, capacity)`` so rounding at the top end can never return a
+        padding leaf.
         """
         values = np.array(values, dtype=np.float64).ravel()
-        nodes = np.ones(values.shape, dtype=np.int64)
-        for _ in range(self._depth):
-            left = 2 * nodes
-            left_sum = self._sum[left]
-            go_right = values >= left_sum
-            values = np.where(go_right, values - left_sum, values)
-            nodes = left + go_right
-        return np.minimum(nodes - self._leaves, self.capacity - 1)
+        return _find_prefixsum(self._sum, self._leaves, self._depth, values, self.capacity)
+
+
+@njit(cache=True)
+def _set_leaves(sums: np.ndarray, mins: np.ndarray, leaves: int, indices: np.ndarray,
+                priorities: np.ndarray) -> None:
+    """Write each leaf in turn and recompute its path to the root from the children. A node's
+    last recomputation comes after every leaf below it is final, so each node ends as the sum
+    (and min) of its children's final values: what a level-by-level pass computes, bit for bit,
+    and a repeated index keeps its last value."""
+    for j in range(len(indices)):
+        _set_leaf(sums, mins, indices[j] + leaves, priorities[j])
+
+
+@njit(cache=True)
+def _set_leaf(sums: np.ndarray, mins: np.ndarray, node: int, priority: float) -> None:
+    """Write leaf node ``node`` and recompute its path to the root."""
+    sums[node] = priority
+    mins[node] = priority
+    node >>= 1
+    while node >= 1:
+        sums[node] = sums[2 * node] + sums[2 * node + 1]
+        mins[node] = min(mins[2 * node], mins[2 * node + 1])
+        node >>= 1
+
+
+@njit(cache=True)
+def _find_prefixsum(sums: np.ndarray, leaves: int, depth: int, values: np.ndarray,
+                    capacity: int) -> np.ndarray:
+    """Each value's descent from the root: right (subtracting the left sum) when it is at
+    least the left child's sum, else left."""
+    out = np.empty(len(values), dtype=np.int64)
+    for j in range(len(values)):
+        value, node = values[j], 1
+        for _ in range(depth):
+            left = 2 * node
+            if value >= sums[left]:
+                value -= sums[left]
+                node = left + 1
+            else:
+                node = left
+        out[j] = min(node - leaves, capacity - 1)
+    return out
 
 
 @dataclass(frozen=True)
@@ -151,10 +166,20 @@ class _RingStorage:
         self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, discount: float
     ) -> None:
         """Store one transition; ``discount`` is 0 at a terminal step and 1 otherwise."""
-        self.add_batch(
-            np.asarray(obs)[None], np.asarray([action]), np.asarray([reward]),
-            np.asarray(next_obs)[None], np.asarray([discount]),
-        )  # fmt: skip
+        self._store_one(obs, action, reward, next_obs, discount)
+
+    def _store_one(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray,
+                   discount: float) -> int:
+        """`add_batch` of one transition, without the arrays of a batch; returns its slot."""
+        slot = self._position
+        self._obs[slot] = obs
+        self._actions[slot] = action
+        self._rewards[slot] = reward
+        self._next_obs[slot] = next_obs
+        self._discounts[slot] = discount
+        self._position = (slot + 1) % self.capacity
+        self._size = min(self._size + 1, self.capacity)
+        return slot
 
     def add_batch(
         self,
@@ -259,6 +284,13 @@ class PrioritizedReplayBuffer(_RingStorage):
         slots = super().add_batch(obs, actions, rewards, next_obs, discounts)
         self._tree.update(slots, self._max_priority)
         return slots
+
+    def add(
+        self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, discount: float
+    ) -> None:
+        """Store one transition at the largest priority seen so far."""
+        self._tree.set(self._store_one(obs, action, reward, next_obs, discount),
+                       self._max_priority)
 
     def sample(self, batch_size: int, beta: float) -> Batch:
         """Draw one transition from each of ``batch_size`` equal slices of the priority mass.

@@ -9,8 +9,8 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args
-from usv_mujoco.suite.batch import is_seed
 from usv_mujoco.experiments.registry import TRAINABLE
+from usv_mujoco.suite.batch import is_seed
 
 
 def add_parser(commands) -> None:

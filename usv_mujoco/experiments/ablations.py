@@ -1,10 +1,11 @@
 """What each change to the paper's method does to the ensemble, measured on the same scenes.
 
 For every training seed, each `ABLATIONS` variant of the ensemble is trained (all seeds of a
-variant together, `training.train_group`) on that seed's own sub-agents (the same ones the shipped method of that seed uses) with the same budget, then
-evaluated on the main scene's evaluation scenes like the methods. `switching` measures, for an
-ensemble, which sub-agent was in control when a collision began and how many steps after the
-main agent's last switch. The report tabulates both (`report.py`).
+variant together, `training.train_group`) on that seed's own sub-agents (the same ones the
+shipped method of that seed uses) with the same budget, then evaluated on the main scene's
+evaluation scenes like the methods. `switching` measures, for an ensemble, which sub-agent was
+in control when a collision began and how many steps after the main agent's last switch. The
+report tabulates both (`report.py`).
 """
 
 from __future__ import annotations

@@ -5,12 +5,12 @@ method (`training.train_group`), the methods as independent jobs on a local proc
 Ray tasks (`backends.run_on`) in their dependency waves: seed s trains the whole stack into
 ``out/seeds/<s>/`` (its ensemble on seed s's own sub-agents). Each seed resumes from its own
 checkpoint and a job is recorded as a finished piece when it ends, so an interrupted run
-continues where it stopped; results are the same on either backend. `select_by_validation` then ships, per
-method, the seed with the highest greedy validation success (on the validation scenes, never
-the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a method with
-sub-agents carries the ones it was trained with in ``<method>/sub_agents/``. Shipping copies
-only directories and regular files: a link in a seed's policies is refused, not followed.
-`across_seeds` summarises each method's evaluation success over the seeds.
+continues where it stopped; results are the same on either backend. `select_by_validation` then
+ships, per method, the seed with the highest greedy validation success (on the validation
+scenes, never the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a
+method with sub-agents carries the ones it was trained with in ``<method>/sub_agents/``.
+Shipping copies only directories and regular files: a link in a seed's policies is refused, not
+followed. `across_seeds` summarises each method's evaluation success over the seeds.
 """
 
 from __future__ import annotations

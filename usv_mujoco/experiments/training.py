@@ -278,7 +278,8 @@ def train_group(method: str, runs: Sequence[SeedRun],
     import torch
 
     from agents.group import DQNGroup, ViewActor
-    from agents.training import Member, Schedule, train_group as train_members
+    from agents.training import Member, Schedule
+    from agents.training import train_group as train_members
 
     entry = registry.variant(registry.check_methods([method], registry.TRAINABLE)[0],
                              dict(setup.variant))
