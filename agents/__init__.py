@@ -1,7 +1,9 @@
-"""Generic discrete-action RL library (torch, numpy, dm_env): PER-DDQN and its ensembles.
+"""Generic discrete-action RL library (torch, numpy, dm_env; numba for the sum tree): PER-DDQN
+and its ensembles.
 
 Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), ``networks``,
 ``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (policy
-interface, save/load), ``ensemble`` (main agent choosing a sub-agent), ``voting`` (voting
-baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loop).
+interface, save/load), ``group`` (several seeds' agents as one batched computation),
+``ensemble`` (main agent choosing a sub-agent), ``voting`` (voting baselines), ``checkpoint``
+(atomic files), ``training`` (resumable episode loops: one learner, or a group).
 """

@@ -396,62 +396,85 @@ def train_group(
     (checkpoint, metrics.csv, learning curve), and a member's rows are those of its seed alone
     (`GroupLearner`), whatever the others do; so is its resumption from its own checkpoint.
     """
-    k = len(members)
-    if len(learners) != k:
-        raise ValueError(f"{len(learners)} learners for {k} members")
-    extras = [None if recorder is None else _MemberState(recorder, i) for i in range(k)]
-    states = [_MemberState(learners, i) for i in range(k)]
-    started = [_start(m.out_dir, states[i], extras[i], m.seed, schedule.resume,
-                      schedule.episodes, schedule.checkpoint_every)
-               for i, m in enumerate(members)]
-    rows = [r for r, _ in started]
-    now = time.perf_counter()
-    clock_zero = [now - elapsed for _, elapsed in started]
-
-    def save(i: int) -> None:
-        _save(members[i].out_dir, members[i].seed, states[i], extras[i], rows[i],
-              time.perf_counter() - clock_zero[i])
-
+    if len(learners) != len(members):
+        raise ValueError(f"{len(learners)} learners for {len(members)} members")
+    records = _GroupRecords(members, learners, recorder, schedule)
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=k * schedule.episodes, initial=sum(map(len, rows)),
+    bar = tqdm(total=len(members) * schedule.episodes, initial=sum(map(len, records.rows)),
                disable=not schedule.progress, unit="episode")
-    loop = _GroupLoop(envs, learners, actor, k)
+    loop = _GroupLoop(envs, learners, actor, len(members))
     try:
-        loop.begin(np.flatnonzero([len(r) < schedule.episodes for r in rows]), rows, members,
-                   seed_env)
+        loop.begin(records.unfinished(range(len(members))), records.rows, members, seed_env)
         while loop.active.any():
             for i in loop.step():
-                row = {"episode": len(rows[i]), **loop.episode_metrics(i)}
-                if recorder is not None:
-                    row.update({n: _python_scalar(v)
-                                for n, v in recorder.episode_end(i, envs).items()})
-                row["wall_time_s"] = time.perf_counter() - clock_zero[i]
-                rows[i].append(row)
+                records.add_episode(i, loop.episode_metrics(i), envs)
                 bar.update(1)
-                bar.set_postfix(_postfix(rows[i], schedule.rolling_window), refresh=False)
-            _fill_late(rows, recorder, final=False)
-            for i in loop.ended:
-                if (schedule.checkpoint_every and len(rows[i]) % schedule.checkpoint_every == 0
-                        and len(rows[i]) < schedule.episodes):
-                    save(i)
+                bar.set_postfix(_postfix(records.rows[i], schedule.rolling_window),
+                                refresh=False)
+            _fill_late(records.rows, recorder, final=False)
+            records.checkpoint(loop.ended)
             loop.active[loop.ended] = False
-            loop.begin([i for i in loop.ended if len(rows[i]) < schedule.episodes], rows,
-                       members, seed_env)
-        _fill_late(rows, recorder, final=True)
-        for i in range(k):
-            save(i)
+            loop.begin(records.unfinished(loop.ended), records.rows, members, seed_env)
+        _fill_late(records.rows, recorder, final=True)
+        records.save_all()
     except KeyboardInterrupt as interrupt:
-        for i in range(k):
-            save(i)
-        place = members[0].out_dir / CHECKPOINT if k == 1 else _common_parent(members)
-        raise TrainingInterrupted(place, min(map(len, rows))) from interrupt
+        records.save_all()
+        place = (members[0].out_dir / CHECKPOINT if len(members) == 1
+                 else _common_parent(members))
+        raise TrainingInterrupted(place, min(map(len, records.rows))) from interrupt
     finally:
         bar.close()
-    for member, member_rows in zip(members, rows, strict=True):
+    for member, member_rows in zip(members, records.rows, strict=True):
         write_learning_curve(member.out_dir / LEARNING_CURVE, member_rows,
                              schedule.rolling_window)
-    return rows
+    return records.rows
+
+
+class _GroupRecords:
+    """Each member's metrics rows, clock and checkpoint (started or resumed as `train`'s)."""
+
+    def __init__(self, members: Sequence[Member], learners: GroupLearner,
+                 recorder: GroupRecorder | None, schedule: Schedule) -> None:
+        self.members, self.recorder, self.schedule = members, recorder, schedule
+        k = len(members)
+        self.extras = [None if recorder is None else _MemberState(recorder, i) for i in range(k)]
+        self.states = [_MemberState(learners, i) for i in range(k)]
+        started = [_start(m.out_dir, self.states[i], self.extras[i], m.seed, schedule.resume,
+                          schedule.episodes, schedule.checkpoint_every)
+                   for i, m in enumerate(members)]
+        self.rows = [rows for rows, _ in started]
+        now = time.perf_counter()
+        self.clock_zero = [now - elapsed for _, elapsed in started]
+
+    def unfinished(self, ids) -> list[int]:
+        """Those of members ``ids`` with episodes still to play."""
+        return [i for i in ids if len(self.rows[i]) < self.schedule.episodes]
+
+    def add_episode(self, i: int, metrics: dict[str, Any], envs: Any) -> None:
+        """Member ``i``'s row of the episode it just ended (with the recorder's columns)."""
+        row = {"episode": len(self.rows[i]), **metrics}
+        if self.recorder is not None:
+            row.update({n: _python_scalar(v)
+                        for n, v in self.recorder.episode_end(i, envs).items()})
+        row["wall_time_s"] = time.perf_counter() - self.clock_zero[i]
+        self.rows[i].append(row)
+
+    def checkpoint(self, ids) -> None:
+        """Save those of members ``ids`` due a periodic checkpoint."""
+        every = self.schedule.checkpoint_every
+        for i in self.unfinished(ids):
+            if every and len(self.rows[i]) % every == 0:
+                self.save(i)
+
+    def save(self, i: int) -> None:
+        member = self.members[i]
+        _save(member.out_dir, member.seed, self.states[i], self.extras[i], self.rows[i],
+              time.perf_counter() - self.clock_zero[i])
+
+    def save_all(self) -> None:
+        for i in range(len(self.members)):
+            self.save(i)
 
 
 class _GroupLoop:

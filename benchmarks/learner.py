@@ -1,4 +1,5 @@
-"""Learner throughput: PER-DDQN updates/s, prioritised vs uniform replay, sum tree vs cumsum.
+"""Learner throughput: PER-DDQN updates/s, one network and 5 batched (`agents.group.DQNGroup`,
+each with its own 1e5 buffer), prioritised vs uniform replay, sum tree vs cumsum.
 
 Run: ``python benchmarks/learner.py`` (all figures, the usv/path_planning environment
 included; ``--env none`` leaves the environment out).
@@ -22,10 +23,13 @@ import torch
 from dm_env import specs
 
 from agents.dqn import DQNAgent
+from agents.group import DQNGroup
 from agents.replay import PrioritizedReplayBuffer, UniformReplayBuffer
 from usv_mujoco.experiments.registry import METHODS
 
 BATCH = 256
+GROUP = 5
+"""Networks of the batched update (a method's default training seeds)."""
 
 
 def rate(fn: Callable[[], object], seconds: float, warmup: int = 3) -> float:
@@ -89,6 +93,19 @@ def run_benchmarks(
     fill(agent.buffer, config.buffer_capacity, rng)
     report("per_ddqn_updates_per_s (1e5 buffer)", rate(agent.update, seconds), "updates/s")
     del agent
+
+    for k in (1, GROUP):
+        group = DQNGroup(obs_dim, n_actions,
+                         [dataclasses.replace(config, seed=seed) for seed in range(k)])
+        for member in group.members:
+            fill(member.buffer, config.buffer_capacity, rng)
+        due = np.ones(k, dtype=bool)
+        report(f"group_updates_per_s (K={k}, 1e5 buffers)",
+               rate(lambda g=group, d=due: g.update(d), seconds), "batched updates/s")
+        del group
+    one = results["per_ddqn_updates_per_s (1e5 buffer)"]
+    report(f"ratio time of K={GROUP} batched / one update", one / results[
+        f"group_updates_per_s (K={GROUP}, 1e5 buffers)"], "(target <= 1.5)")
 
     td_errors = rng.normal(size=BATCH)
     for capacity, label in ((100_000, "1e5"), (1_000_000, "1e6")):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agents.policy import Policy
 from agents.voting import VotingPolicy, average_ranks, linear_vote, rank_vote
@@ -53,3 +54,20 @@ def test_voting_policy_uses_views_and_breaks_ties_low():
     assert VotingPolicy(tie, views, "linear").act(flipped) == 0  # [1, 0] + [1, 0]
     # -[1, 3, 2] ranks [2, 0, 1];  [4, 0, 4] ranks [1.5, 0, 1.5];  sum [3.5, 0, 2.5]
     assert VotingPolicy(subs, views, "rank").act(flipped) == 0
+
+
+def test_rank_ties_go_to_the_normalised_q_sum_not_to_action_0():
+    """[0, 9, 10] and [10, 9, 0] rank [0, 1, 2] and [2, 1, 0]: a three-way tie at 2. Their
+    normalised sums are [1, 1.8, 1]: the middle action, which both sub-agents nearly like best."""
+    subs = [StubQ([0, 9, 10]), StubQ([10, 9, 0])]
+    views = [lambda o: o["a"], lambda o: o["b"]]
+    obs = {"a": np.array([1.0]), "b": np.array([1.0])}
+    assert np.all(rank_vote([s.q for s in subs]) == 2.0)
+    assert VotingPolicy(subs, views, "rank").act(obs) == 1
+    assert VotingPolicy(subs, views, rank_vote).act(obs) == 0  # a bare rule: lowest index
+
+
+def test_an_unknown_rule_names_the_valid_ones():
+    with pytest.raises(ValueError, match=r"unknown voting rule 'borda'; valid rules: "
+                                         r"\['linear', 'rank'\]"):
+        VotingPolicy([], [], "borda")

@@ -7,7 +7,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -123,29 +122,36 @@ def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
         (uninterrupted / "policy" / "q_network.pt").read_bytes()
 
 
+SIGNAL_SCRIPT = """
+import os, sys
+from usv_mujoco import cli
+from usv_mujoco.experiments import training
+
+episodes = []
+metrics = training.episode_info
+
+def metrics_then_signal(flags):  # the signal arrives in the third episode
+    episodes.append(flags)
+    if len(episodes) == 3:
+        os.kill(os.getpid(), int(os.environ["SIGNUM"]))
+    return metrics(flags)
+
+training.episode_info = metrics_then_signal
+sys.exit(cli.main(sys.argv[1:]))
+"""
+"""Trains with the command line given, sending itself SIGNUM in the third episode."""
+
+
+def _signalled(argv: list[str], signum: int) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", SIGNAL_SCRIPT, *argv], capture_output=True,
+                          text=True, timeout=300, env={**os.environ, "SIGNUM": str(int(signum))})
+
+
 @pytest.mark.parametrize(("signum", "status"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_checkpoints_and_says_how_to_resume(tmp_path, signum, status):
     out = tmp_path / "run"
-    script = textwrap.dedent(f"""
-        import os, sys
-        from usv_mujoco import cli
-        from usv_mujoco.experiments import training
-
-        episodes = []
-        metrics = training.episode_info
-
-        def metrics_then_signal(flags):  # the signal arrives in the third episode
-            episodes.append(flags)
-            if len(episodes) == 3:
-                os.kill(os.getpid(), {int(signum)})
-            return metrics(flags)
-
-        training.episode_info = metrics_then_signal
-        sys.exit(cli.main(sys.argv[1:]))
-    """)
     argv = [*GA, "--out", str(out)]
-    run = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True,
-                         timeout=300)
+    run = _signalled(argv, signum)
     resume = shlex.join(["usv-mujoco", *argv, "--resume"])
     assert run.stderr == (f"usv-mujoco train: interrupted by {signal.Signals(signum).name}; "
                           f"checkpoint saved: {out / 'checkpoint.pt'} (2 episodes done); "
@@ -154,6 +160,21 @@ def test_a_signal_checkpoints_and_says_how_to_resume(tmp_path, signum, status):
     assert len(load_checkpoint(out / "checkpoint.pt")["metrics"]) == 2
     assert cli.main(shlex.split(resume)[1:]) == 0
     assert len(_metrics(out)) == 1 + 16
+
+
+def test_a_signal_checkpoints_every_seed_of_a_group(tmp_path):
+    out = tmp_path / "run"
+    argv = [*GROUP, "--seeds", "4,6", "--out", str(out)]
+    run = _signalled(argv, signal.SIGTERM)
+    resume = shlex.join(["usv-mujoco", *argv, "--resume"])
+    assert run.returncode == 143
+    done = [len(load_checkpoint(out / f"seed-{s}" / "checkpoint.pt")["metrics"]) for s in (4, 6)]
+    assert run.stderr == (f"usv-mujoco train: interrupted by SIGTERM; checkpoints saved in "
+                          f"{out}/seed-*/ (at least {min(done)} episodes each); resume with: "
+                          f"{resume}\n")
+    assert sum(done) == 2  # the third episode, of either seed, was cut short
+    assert cli.main(shlex.split(resume)[1:]) == 0
+    assert all(len(_metrics(out / f"seed-{s}")) == 1 + 12 for s in (4, 6))
 
 
 def test_a_second_run_into_the_same_out_is_refused(tmp_path, capsys):
@@ -220,3 +241,92 @@ def test_bad_out_places_are_one_line(tmp_path, capsys):
         assert cli.main([*GA, "--out", str(place)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err and str(place) in err
+
+
+# -- a method's seeds trained together -------------------------------------------------------
+GROUP = ["train", "--method", "goal_approaching", "--episodes", "12", "--quiet",
+         "--checkpoint-every", "2", "--validation-episodes", "3"]
+"""A group short enough for a test; its validations happen at different steps per seed."""
+
+
+def _same_run(a: Path, b: Path) -> bool:
+    """Two run directories hold the same run: metrics (but wall time) and policy weights."""
+    return _metrics(a) == _metrics(b) and (a / "policy" / "q_network.pt").read_bytes() == (
+        b / "policy" / "q_network.pt").read_bytes()
+
+
+@pytest.fixture(scope="module")
+def group(tmp_path_factory):
+    out = tmp_path_factory.mktemp("group") / "run"
+    assert cli.main([*GROUP, "--seeds", "2,5", "--out", str(out)]) == 0
+    return out
+
+
+def test_a_seed_trains_the_same_bits_in_any_group_of_the_same_size(tmp_path, group):
+    assert cli.main([*GROUP, "--seeds", "2,8", "--out", str(tmp_path / "other")]) == 0
+    assert _same_run(group / "seed-2", tmp_path / "other" / "seed-2")
+    assert _metrics(group / "seed-5") != _metrics(group / "seed-2")
+
+
+def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path, group):
+    from usv_mujoco.experiments import evaluation
+
+    single = tmp_path / "single"
+    assert cli.main([*GROUP, "--seed", "2", "--out", str(single)]) == 0
+    member = group / "seed-2"
+    assert sorted(p.name for p in member.iterdir()) == sorted(p.name for p in single.iterdir())
+    assert load_checkpoint(member / "checkpoint.pt").keys() == \
+        load_checkpoint(single / "checkpoint.pt").keys()
+    manifests = [json.loads((d / "policy" / "manifest.json").read_text())
+                 for d in (member, single)]
+    assert manifests[0].keys() == manifests[1].keys() and manifests[0]["seed"] == 2
+    reports = []
+    for run in (member, single):
+        policies = tmp_path / "policies" / run.name
+        shutil.copytree(run / "policy", policies / "goal_approaching")
+        report, _ = evaluation.evaluate(["goal_approaching"], episodes=4, seed=0,
+                                        task="goal_approaching", workers=1,
+                                        policies_dir=policies)
+        reports.append(report["methods"]["goal_approaching"])
+    assert reports[0].keys() == reports[1].keys() and 0 <= reports[0]["success_rate"] <= 1
+
+
+@pytest.mark.parametrize("killed_after", [3, 9])
+def test_a_killed_group_resumes_to_the_same_policies_and_left_nothing_half_written(
+        tmp_path, monkeypatch, group, killed_after):
+    from agents import training as agents_training
+    from agents.policy import load_q_function
+
+    write_metrics = agents_training._write_metrics
+    checkpoints = []
+
+    def killed_after_a_checkpoint(path, rows):
+        checkpoints.append(len(rows))
+        if len(checkpoints) == killed_after:
+            raise Killed  # this member's checkpoint.pt holds the episode, metrics.csv does not
+        write_metrics(path, rows)
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(agents_training, "_write_metrics", killed_after_a_checkpoint)
+    with pytest.raises(Killed):
+        cli.main([*GROUP, "--seeds", "2,5", "--out", str(out)])
+    monkeypatch.undo()
+    for seed in (2, 5):  # whatever is there reads whole: no file is half-written
+        member = out / f"seed-{seed}"
+        if (member / "checkpoint.pt").exists():
+            assert load_checkpoint(member / "checkpoint.pt")["seed"] == seed
+        if (member / "policy" / "manifest.json").exists():
+            load_q_function(member / "policy")
+        assert not [p for p in member.rglob("*.tmp")]
+    assert cli.main([*GROUP, "--seeds", "2,5", "--out", str(out), "--resume"]) == 0
+    for seed in (2, 5):
+        assert _same_run(out / f"seed-{seed}", group / f"seed-{seed}")
+
+
+def test_seeds_that_repeat_or_pass_the_range_name_the_flag(tmp_path, capsys):
+    for seeds in ("2,2", "1,-3", "a,b", f"1,{2**32}"):
+        with pytest.raises(SystemExit):
+            cli.main([*GROUP, "--seeds", seeds, "--out", str(tmp_path / "x")])
+        err = capsys.readouterr().err
+        assert "--seeds" in err and repr(seeds) in err
+    assert not (tmp_path / "x").exists()

@@ -20,7 +20,7 @@ import numpy as np
 from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
-from usv_mujoco.experiments.seeds import policy_files, run_pieces, seed_policies
+from usv_mujoco.experiments.seeds import Job, policy_files, seed_policies
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
 
@@ -59,10 +59,11 @@ def ablation_job(name: str, seeds: tuple[int, ...], out: str, episodes: int | No
             "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
 
 
-def train_ablations(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str,
-                    workers: int, ray_address: str | None = None, episodes: int | None = None,
-                    validation_episodes: int | None = None, command: str = "") -> None:
-    """Train every variant for all the seeds, one job per variant (those not yet done)."""
+def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, *,
+                  episodes: int | None = None, validation_episodes: int | None = None,
+                  command: str = "") -> list[Job]:
+    """The jobs that train every variant for all the seeds, one per variant (those not yet
+    done); they need the seeds' sub-agents, so they run beside the main agents' wave."""
     settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                 "seeds": list(seeds)}
     jobs = []
@@ -71,9 +72,10 @@ def train_ablations(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend:
         outputs = [path for seed in seeds
                    for path in policy_files(_policies(out, name, seed), "ensemble")]
         if not pieces.finished(piece, settings, outputs, label=label):
-            jobs.append((piece, settings, label, outputs,
-                         (name, tuple(seeds), str(out), episodes, validation_episodes, command)))
-    run_pieces(pieces, backend, ablation_job, jobs, workers, ray_address)
+            jobs.append(Job(piece, settings, label, outputs, ablation_job,
+                            (name, tuple(seeds), str(out), episodes, validation_episodes,
+                             command)))
+    return jobs
 
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,

@@ -11,7 +11,8 @@ and the paper-figures columns. Adding a method is one `Method` entry here plus i
 | ensemble           | path_planning        | PER-DDQN main agent over CA, TA  | 800          |
 |                    |                      | (sees their proposals, our add.) |              |
 | per_ddqn           | path_planning        | single-objective PER-DDQN        | 2400         |
-| dueling_dqn        | path_planning        | dueling DQN (uniform replay)     | 2400         |
+| dueling_dqn        | path_planning        | dueling double DQN (uniform      | 2400         |
+|                    |                      | replay)                          |              |
 | linear_voting      | (uses CA and TA)     | min-max normalised Q sum         | -            |
 | rank_voting        | (uses CA and TA)     | Borda rank sum                   | -            |
 | astar_orca         | (no learning)        | A* + ORCA planner                | -            |
@@ -150,7 +151,7 @@ _METHODS = (
         paper=PaperFigures(0.80, 0.98, 0.81, 18.57, rows=((4, 2),)),
     ),
     Method(
-        "dueling_dqn", "single-objective dueling DQN (uniform replay) on the main scene",
+        "dueling_dqn", "single-objective dueling double DQN (uniform replay) on the main scene",
         loaders.greedy_q, "path_planning",
         TrainingSpec("path_planning", _config(_MAIN_SCENE, epsilon_decay_steps=20_000,
                                               beta_anneal_steps=200_000, dueling=True,
@@ -166,7 +167,8 @@ _METHODS = (
            loaders.random_course, None),
 )
 """The single-objective baselines get the paper's 3x budget and a slower epsilon decay to
-explore it; the dueling DQN is the paper's plain dueling baseline (no PER). The
+explore it; the dueling baseline is a dueling network with uniform replay (no PER) and, like
+every DQN here, the double-DQN target (``double=True``; the paper says "dueling DQN"). The
 importance-sampling exponent reaches 1 at about the environment steps a method's budget takes
 (measured: some 50 steps per obstacle-scene episode, 90 per main-scene episode)."""
 

@@ -92,18 +92,15 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     each method's best-validated seed into ``out/policies``; returns that directory."""
     out = Path(config.out)
     chosen = _training_seeds(config)
+    budgets = {"episodes": config.train_episodes,
+               "validation_episodes": config.validation_episodes, "command": config.command}
     training = seeds.train_seeds(
         out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
-        ray_address=config.ray_address, episodes=config.train_episodes,
-        validation_episodes=config.validation_episodes, command=config.command,
+        ray_address=config.ray_address, **budgets,
+        beside_last_wave=ablations.ablation_jobs(out, chosen, pieces, **budgets),
     )
     per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
     selection = seeds.select_by_validation(out, chosen)
-    ablations.train_ablations(
-        out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
-        ray_address=config.ray_address, episodes=config.train_episodes,
-        validation_episodes=config.validation_episodes, command=config.command,
-    )
     shipped = ablations.summarise_seeds(
         {str(seed): per_seed[seed]["methods"]["ensemble"] for seed in chosen})
     write_json(out / SEEDS_FILE, {

@@ -15,9 +15,10 @@ followed. `across_seeds` summarises each method's evaluation success over the se
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -92,43 +93,61 @@ def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | Non
 
 def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str, workers: int,
                 ray_address: str | None = None, episodes: int | None = None,
-                validation_episodes: int | None = None, command: str = "") -> dict[str, Any]:
+                validation_episodes: int | None = None, command: str = "",
+                beside_last_wave: Sequence[Job] = ()) -> dict[str, Any]:
     """Train every trainable method for all the seeds, one job per method (the jobs not yet
-    done); returns each seed's summary by ``"<seed>/<method>"``."""
+    done); returns each seed's summary by ``"<seed>/<method>"``. ``beside_last_wave`` are more
+    jobs run with the last wave (they may use every method but its own)."""
     summaries: dict[str, Any] = {}
     settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                 "seeds": list(seeds)}
-    for wave in waves():
-        jobs = []
+    all_waves = waves()
+    for number, wave in enumerate(all_waves):
+        jobs = list(beside_last_wave) if number == len(all_waves) - 1 else []
         for method in wave:
             name, label = f"train/{method}", f"train {method} ({len(seeds)} seeds together)"
             outputs = [path for seed in seeds
                        for path in policy_files(seed_policies(out, seed), method)]
             if not pieces.finished(name, settings, outputs, label=label):
-                jobs.append((name, settings, label, outputs,
-                             (method, tuple(seeds), str(out), episodes, validation_episodes,
-                              command)))
-        run_pieces(pieces, backend, train_job, jobs, workers, ray_address)
+                jobs.append(Job(name, settings, label, outputs, train_job,
+                                (method, tuple(seeds), str(out), episodes, validation_episodes,
+                                 command)))
+        run_pieces(pieces, backend, jobs, workers, ray_address)
         for method in wave:
             for seed, summary in pieces.done[f"train/{method}"]["result"]["seeds"].items():
                 summaries[f"{seed}/{method}"] = summary
     return summaries
 
 
-def run_pieces(pieces: Pieces, backend: str, function,
-               jobs: list[tuple[str, dict[str, Any], str, list[Path], tuple]], workers: int,
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """A piece of work for a backend: ``function(*args)``, recorded as piece ``name``."""
+
+    name: str
+    settings: dict[str, Any]
+    label: str
+    outputs: list[Path]
+    function: Callable[..., dict[str, Any]]
+    args: tuple
+
+
+def _call(function: Callable[..., dict[str, Any]], args: tuple) -> dict[str, Any]:
+    return function(*args)
+
+
+def run_pieces(pieces: Pieces, backend: str, jobs: Sequence[Job], workers: int,
                ray_address: str | None) -> dict[str, Any]:
-    """Run ``function(*args)`` for every job (piece name, settings, label, output files, args)
-    on ``backend`` and record each finished one as a piece, its wall time the result's
-    ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
-    by_args = {job[-1]: job[:-1] for job in jobs}
+    """Run every job on ``backend`` and record each finished one as a piece, its wall time the
+    result's ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
+    by_call = {(job.function, job.args): job for job in jobs}
     results = {}
-    for args, result in run_on(backend, function, list(by_args), workers, ray_address):
+    for call, result in run_on(backend, _call, list(by_call), workers, ray_address):
         if isinstance(result, BaseException):
             raise result
-        name, settings, label, outputs = by_args[args]
-        pieces.record(name, settings, result, float(result["wall_time_s"]), outputs, label)
-        results[name] = result
+        job = by_call[call]
+        pieces.record(job.name, job.settings, result, float(result["wall_time_s"]),
+                      job.outputs, job.label)
+        results[job.name] = result
     return results
 
 
