@@ -91,22 +91,29 @@ def uninterrupted(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("killed_after", [1, 8])
-def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
-        tmp_path, monkeypatch, uninterrupted, killed_after):
+def _kill_after_checkpoint(monkeypatch, killed_after: int) -> list[int]:
+    """Raise `Killed` right after the ``killed_after``-th checkpoint: checkpoint.pt holds that
+    episode, metrics.csv does not. Returns the episodes of each checkpoint, as they come."""
     from agents import training as agents_training
 
     write_metrics = agents_training._write_metrics
-    checkpoints = []
+    checkpoints: list[int] = []
 
     def killed_after_the_checkpoint(path, rows):
         checkpoints.append(len(rows))
         if len(checkpoints) == killed_after:
-            raise Killed  # checkpoint.pt holds this episode, metrics.csv does not
+            raise Killed
         write_metrics(path, rows)
 
-    out = tmp_path / "run"
     monkeypatch.setattr(agents_training, "_write_metrics", killed_after_the_checkpoint)
+    return checkpoints
+
+
+@pytest.mark.parametrize("killed_after", [1, 8])
+def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
+        tmp_path, monkeypatch, uninterrupted, killed_after):
+    out = tmp_path / "run"
+    _kill_after_checkpoint(monkeypatch, killed_after)
     with pytest.raises(Killed):
         cli.main([*GA, "--out", str(out)])
     monkeypatch.undo()
@@ -294,20 +301,10 @@ def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path,
 @pytest.mark.parametrize("killed_after", [3, 9])
 def test_a_killed_group_resumes_to_the_same_policies_and_left_nothing_half_written(
         tmp_path, monkeypatch, group, killed_after):
-    from agents import training as agents_training
     from agents.policy import load_q_function
 
-    write_metrics = agents_training._write_metrics
-    checkpoints = []
-
-    def killed_after_a_checkpoint(path, rows):
-        checkpoints.append(len(rows))
-        if len(checkpoints) == killed_after:
-            raise Killed  # this member's checkpoint.pt holds the episode, metrics.csv does not
-        write_metrics(path, rows)
-
     out = tmp_path / "run"
-    monkeypatch.setattr(agents_training, "_write_metrics", killed_after_a_checkpoint)
+    _kill_after_checkpoint(monkeypatch, killed_after)  # one member's checkpoint, mid-group
     with pytest.raises(Killed):
         cli.main([*GROUP, "--seeds", "2,5", "--out", str(out)])
     monkeypatch.undo()

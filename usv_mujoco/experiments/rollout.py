@@ -114,9 +114,8 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
     sizes, by about 1e-15 m/s at a contact).
     A policy with ``act_batch`` (stateless) acts for every slot in one call per step; any
     other policy acts through one copy per slot, reset (and seeded, if `EpisodeSeeded`) at each
-    episode's start, as `run_episode` does. With ``owners`` (one per seed) several networks play
-    in one batch: the policy acts through ``act_batch(observations, owners of their episodes)``
-    (`agents.group.StackedGreedy`, a validation of several training seeds at once).
+    episode's start, as `run_episode` does. With ``owners`` (one per seed), several networks
+    play: ``act_batch(observations, owners of their episodes)`` (`agents.group.StackedGreedy`).
     """
     slots = min(batch.num_envs, len(seeds))
     per_slot = None if hasattr(policy, "act_batch") else [copy.deepcopy(policy)
@@ -159,12 +158,9 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
         if acting.any():
             rows = live[acting]
             observations = {key: value[rows] for key, value in store.items()}
-            if owners is None:
-                actions[acting] = _act(policy, per_slot, observations, rows,
-                                       chosen if choices else None)
-            else:
-                actions[acting] = policy.act_batch(observations,
-                                                   np.asarray(owners)[episode_of[rows]])
+            actions[acting] = _act(policy, per_slot, observations, rows,
+                                   chosen if choices else None,
+                                   None if owners is None else np.asarray(owners)[episode_of[rows]])
         timestep = batch.step(actions, env_ids=live)
         for key, value in timestep.observation.items():
             store[key][live] = value
@@ -186,10 +182,13 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
 
 
 def _act(policy, per_slot, observations: dict[str, np.ndarray], rows: np.ndarray,
-         chosen: list[list[int]] | None):
+         chosen: list[list[int]] | None, owners: np.ndarray | None):
     """The actions for the observations of slots ``rows``: one batched call, or one call per
     slot's own copy of the policy; with ``chosen`` (one list per slot) through the ensemble's
-    ``choose_batch``, appending each slot's choice to its list."""
+    ``choose_batch``, appending each slot's choice to its list; with ``owners`` (the network of
+    each row) through ``act_batch(observations, owners)``."""
+    if owners is not None:
+        return policy.act_batch(observations, owners)
     if chosen is not None:
         actions, picks = policy.choose_batch(observations)
         for slot, pick in zip(rows, picks.tolist(), strict=True):
