@@ -2,8 +2,9 @@
 and its ensembles.
 
 Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), ``networks``,
-``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (policy
-interface, save/load), ``group`` (several seeds' agents as one batched computation),
-``ensemble`` (main agent choosing a sub-agent), ``voting`` (voting baselines), ``checkpoint``
-(atomic files), ``training`` (resumable episode loops: one learner, or a group).
+``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (the
+policy interface), ``saved_policy`` (saving and verified loading), ``group`` (several seeds'
+agents as one batched computation), ``ensemble`` (main agent choosing a sub-agent), ``voting``
+(voting baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loops: one
+learner, or a group).
 """

@@ -161,8 +161,10 @@ def test_a_batch_records_the_ensembles_choices_as_a_single_environment_does():
     played = run_episodes(make_batch("path_planning", 2, terminate_on_collision=False), policy,
                           seeds, choices=True)
     env = make_env("path_planning", 0, terminate_on_collision=False)
-    for (flags, steps, choices, collision_step), seed in zip(played, seeds, strict=True):
+    for episode, seed in zip(played, seeds, strict=True):
         single_flags, single_steps, single_choices = run_episode(
             env, policy, seed, decide=lambda obs: policy.choose(obs))
-        assert (steps, choices) == (single_steps, single_choices) and len(choices) == steps
-        assert (collision_step is not None) == single_flags.collided == flags.collided
+        assert (episode.steps, list(episode.choices)) == (single_steps, single_choices)
+        assert len(episode.choices) == episode.steps
+        assert (episode.collision_step is not None) == single_flags.collided == \
+            episode.flags.collided

@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from agents.policy import PolicyLoadError
+from agents.saved_policy import PolicyLoadError
 from usv_mujoco import cli
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR, default_policies_dir
@@ -143,7 +143,7 @@ def test_a_bad_manifest_fails_the_evaluation_in_one_line(policies, capsys, field
 
 
 def test_the_ensemble_refuses_sub_agents_it_was_not_trained_with(policies):
-    from agents.policy import load_q_function, write_policy
+    from agents.saved_policy import load_q_function, write_policy
 
     own = policies / "ensemble" / SUB_AGENTS_DIR  # the sub-agents the ensemble loads
     for directory in {policies / "goal_approaching", (own if own.is_dir() else policies)

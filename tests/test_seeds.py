@@ -104,8 +104,8 @@ def test_ablation_summary_has_no_path_where_no_seed_succeeded():
                                                "path_length_m": 16.0}})
     assert summary["seeds"] == ["0", "1"]
     assert summary["success_rate"]["mean"] == 0.25
-    assert summary["path_length_m"] == {"mean": 16.0, "std": None,
-                                        "by_seed": {"1": None, "0": 16.0}}
+    assert summary["path_length_m"] == {"mean": 16.0, "std": None, "min": 16.0, "max": 16.0,
+                                        "ci95": None, "by_seed": {"1": None, "0": 16.0}}
     assert summarise_seeds({"0": row})["path_length_m"]["mean"] is None
 
 

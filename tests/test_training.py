@@ -301,7 +301,7 @@ def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path,
 @pytest.mark.parametrize("killed_after", [3, 9])
 def test_a_killed_group_resumes_to_the_same_policies_and_left_nothing_half_written(
         tmp_path, monkeypatch, group, killed_after):
-    from agents.policy import load_q_function
+    from agents.saved_policy import load_q_function
 
     out = tmp_path / "run"
     _kill_after_checkpoint(monkeypatch, killed_after)  # one member's checkpoint, mid-group

@@ -21,6 +21,7 @@ from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.seeds import Job, policy_files, seed_policies
+from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
 
@@ -94,15 +95,10 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int
 
 
 def summarise_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Mean and standard deviation over seeds of success, goal and collision rates and path
-    (None where no seed has a value, e.g. a path with no successful episode)."""
+    """`statistics.seed_summary` over seeds of success, goal and collision rates and path."""
     out: dict[str, Any] = {"seeds": sorted(per_seed, key=int)}
     for metric in ("success_rate", "goal_rate", "avoidance_rate", "path_length_m"):
-        values = np.array([m[metric] for m in per_seed.values() if m[metric] is not None],
-                          dtype=float)
-        out[metric] = {"mean": float(values.mean()) if len(values) else None,
-                       "std": float(values.std(ddof=1)) if len(values) > 1 else None,
-                       "by_seed": {s: m[metric] for s, m in per_seed.items()}}
+        out[metric] = seed_summary({s: m[metric] for s, m in per_seed.items()})
     return out
 
 
@@ -117,7 +113,8 @@ def switching(policies: Path, episodes: int, seed: int) -> dict[str, Any]:
                           choices=True)
     by_agent = dict.fromkeys(names, 0)
     since = []
-    for _, _, choices, step in played:
+    for episode in played:
+        choices, step = episode.choices, episode.collision_step
         if step is None or step >= len(choices):
             continue
         active = choices[step]
@@ -126,7 +123,7 @@ def switching(policies: Path, episodes: int, seed: int) -> dict[str, Any]:
         while start > 0 and choices[start - 1] == active:
             start -= 1
         since.append(step - start)
-    control = np.concatenate([np.asarray(c) for _, _, c, _ in played])
+    control = np.concatenate([np.asarray(episode.choices) for episode in played])
     return {
         "episodes": episodes,
         "collisions_by_agent_in_control": by_agent,

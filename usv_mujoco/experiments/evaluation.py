@@ -96,7 +96,8 @@ def _evaluate_chunk(
                                   policy_vessel=policy_vessel)
     played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
     results = []
-    for i, (flags, steps) in zip(episodes, played, strict=True):
+    for i, episode in zip(episodes, played, strict=True):
+        flags = episode.flags
         results.append(EpisodeResult(
             episode=i,
             success=flags.success,
@@ -105,7 +106,7 @@ def _evaluate_chunk(
             path_length_m=flags.path_length_m,
             time_to_goal_s=flags.time_to_goal_s,
             min_clearance_m=flags.min_clearance_m,
-            steps=steps,
+            steps=episode.steps,
         ))
     return results
 

@@ -58,7 +58,7 @@ class LoadContext:
 def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
     """The saved Q-function of a trained method with its view, checked against the suite (a
     main agent that sees its sub-agents' proposals reads them beyond the view)."""
-    from agents.policy import PolicyLoadError, load_q_function
+    from agents.saved_policy import PolicyLoadError, load_q_function
 
     if not context.policies_dir.is_dir():
         if context.policies_dir.exists():
@@ -94,7 +94,7 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
 
 def _sees(directory: Path, manifest: dict[str, Any], method: Any) -> bool:
     """Whether a method's main agent sees its sub-agents' proposals (False without them)."""
-    from agents.policy import PolicyLoadError
+    from agents.saved_policy import PolicyLoadError
 
     if not method.uses:
         return False
@@ -108,7 +108,7 @@ def _sees(directory: Path, manifest: dict[str, Any], method: Any) -> bool:
 
 def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParams) -> None:
     """Raise PolicyLoadError unless the manifest's vessel is ``vessel``."""
-    from agents.policy import PolicyLoadError
+    from agents.saved_policy import PolicyLoadError
 
     expected = vessel.identity()
     trained = manifest.get(VESSEL)
@@ -158,7 +158,7 @@ def ensemble(method: Any, context: LoadContext):
 def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],
                 subs: list[Any]) -> None:
     """Raise PolicyLoadError unless ``subs`` are the sub-agents the manifest pins."""
-    from agents.policy import DIGEST, PolicyLoadError
+    from agents.saved_policy import DIGEST, PolicyLoadError
 
     directory = context.policies_dir / method.name
     pins = manifest.get(SUB_AGENT_DIGESTS)

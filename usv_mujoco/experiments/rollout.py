@@ -9,6 +9,7 @@ held out from training, and from each other.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -99,12 +100,25 @@ def run_episode(
     return env.task.flags, steps, choices
 
 
+@dataclasses.dataclass(frozen=True)
+class PlayedEpisode:
+    """How one episode of `run_episodes` went."""
+
+    flags: Any
+    """The task's `EpisodeFlags` at its end."""
+    steps: int
+    """Control steps it took."""
+    choices: tuple[int, ...] = ()
+    """With ``choices``: the sub-agent the ensemble chose at each step."""
+    collision_step: int | None = None
+    """With ``choices``: the step at which its first collision began (None without one)."""
+
+
 def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
-                 owners: Sequence[int] | None = None) -> list[tuple[Any, ...]]:
+                 owners: Sequence[int] | None = None) -> list[PlayedEpisode]:
     """Play one episode per scene seed on ``batch``'s environments, up to ``batch.num_envs`` at
-    once; returns (task flags, steps) per seed, in order. With ``choices`` the policy acts
-    through ``choose_batch`` (the ensemble's) and each result also holds the episode's choices
-    and the step at which its first collision began (None without one).
+    once; returns each seed's `PlayedEpisode`, in order. With ``choices`` the policy acts
+    through ``choose_batch`` (the ensemble's) and the results record its choices.
 
     The batch restarts every environment first. Each slot then plays a seed's episode to its
     end, and the next pending seed's; spare slots stay as they are. Episode k is the episode
@@ -123,7 +137,7 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
     episode_of = np.full(batch.num_envs, -1)
     restarting = np.zeros(batch.num_envs, dtype=bool)  # their next step starts an episode
     steps = np.zeros(batch.num_envs, dtype=np.int64)
-    results: list[tuple[Any, ...] | None] = [None] * len(seeds)
+    results: list[PlayedEpisode | None] = [None] * len(seeds)
     chosen: list[list[int]] = [[] for _ in range(batch.num_envs)]
     collided_at: list[int | None] = [None] * batch.num_envs
     pending = iter(range(len(seeds)))
@@ -172,10 +186,8 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
                 if collided_at[slot] is None:
                     collided_at[slot] = int(steps[slot]) - 1
         for slot in live[timestep.step_type == int(dm_env.StepType.LAST)]:
-            record = (batch.flags(slot), int(steps[slot]))
-            if choices:
-                record += (chosen[slot], collided_at[slot])
-            results[episode_of[slot]] = record
+            results[episode_of[slot]] = PlayedEpisode(
+                batch.flags(slot), int(steps[slot]), tuple(chosen[slot]), collided_at[slot])
             start(slot)
         live = np.flatnonzero(episode_of >= 0)
     return results

@@ -26,7 +26,7 @@ from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import run_on
 from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
 from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.statistics import bootstrap_mean_interval
+from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
@@ -194,14 +194,5 @@ def across_seeds(per_seed: dict[int, dict[str, Any]], methods: Sequence[str],
                  metric: str = "success_rate") -> dict[str, Any]:
     """Per method: ``metric`` on the evaluation scenes for every seed (``per_seed``: seed ->
     evaluation report), its mean, standard deviation, range and 95% bootstrap interval."""
-    seeds = sorted(per_seed)
-    out: dict[str, Any] = {}
-    for method in methods:
-        values = [per_seed[seed]["methods"][method][metric] for seed in seeds]
-        mean = sum(values) / len(values)
-        spread = (sum((v - mean) ** 2 for v in values) / (len(values) - 1)) ** 0.5 if len(
-            values) > 1 else None
-        out[method] = {"by_seed": dict(zip((str(s) for s in seeds), values, strict=True)),
-                       "mean": mean, "std": spread, "min": min(values), "max": max(values),
-                       "ci95": bootstrap_mean_interval(values)}
-    return out
+    return {method: seed_summary({str(seed): per_seed[seed]["methods"][method][metric]
+                                  for seed in sorted(per_seed)}) for method in methods}

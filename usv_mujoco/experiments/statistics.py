@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +63,18 @@ def bootstrap_mean_interval(values: Sequence[float], resamples: int = 10_000,
     draws = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
     means = x[draws].mean(axis=1)
     return [float(np.quantile(means, 0.025)), float(np.quantile(means, 0.975))]
+
+
+def seed_summary(by_seed: Mapping[str, float | None]) -> dict[str, Any]:
+    """A metric over training seeds: each seed's value and, over the seeds that have one (None:
+    no value, e.g. a path with no successful episode), their mean, standard deviation, range and
+    95% bootstrap interval of the mean (None where too few have one)."""
+    values = [float(v) for v in by_seed.values() if v is not None]
+    return {"by_seed": dict(by_seed),
+            "mean": float(np.mean(values)) if values else None,
+            "std": float(np.std(values, ddof=1)) if len(values) > 1 else None,
+            "min": min(values) if values else None, "max": max(values) if values else None,
+            "ci95": bootstrap_mean_interval(values)}
 
 
 def paired_sign_flip(first: Sequence[float], second: Sequence[float]) -> float:

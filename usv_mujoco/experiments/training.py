@@ -128,8 +128,7 @@ class _Validator:
             seeds += [validation_seed(self.runs[member].seed, i) for i in range(self.episodes)]
             owners += [slot] * self.episodes
         played = run_episodes(self.batch, policy, seeds, owners=owners)
-        return [sum(flags.success for flags, _ in played[s * self.episodes:
-                                                         (s + 1) * self.episodes])
+        return [sum(p.flags.success for p in played[s * self.episodes:(s + 1) * self.episodes])
                 / self.episodes for s in range(len(snapshots))]
 
 
@@ -163,7 +162,7 @@ class _ValidationKeeper:
             self._write(member, state["best"])
 
     def episode_end(self, member: int, envs) -> dict[str, Any]:
-        from agents.policy import policy_manifest
+        from agents.saved_policy import policy_manifest
 
         info = episode_info(envs.flags(member))
         record = self.records[member]
@@ -210,7 +209,7 @@ class _ValidationKeeper:
         return self.runs[member].out_dir / "policy"
 
     def _write(self, member: int, best: dict[str, Any]) -> None:
-        from agents.policy import write_policy
+        from agents.saved_policy import write_policy
 
         write_policy(self._policy_dir(member), best["weights"], best["manifest"])
 
@@ -324,7 +323,7 @@ def _reseed_member(envs, member: int, seed: int) -> None:
 
 def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: VesselParams):
     """Each seed's sub-agents (Q-function, view) and their weights' digests."""
-    from agents.policy import DIGEST
+    from agents.saved_policy import DIGEST
 
     subs, digests = [], []
     for run in runs:

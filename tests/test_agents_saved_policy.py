@@ -16,17 +16,10 @@ import numpy as np
 import pytest
 import torch
 
-from agents import policy as policy_module
+from agents import saved_policy as policy_module
 from agents.dqn import DQNAgent, DQNConfig
-from agents.policy import (
-    DIGEST,
-    GreedyQPolicy,
-    Policy,
-    PolicyLoadError,
-    load_policy,
-    load_q_function,
-    save_policy,
-)
+from agents.policy import GreedyQPolicy, Policy
+from agents.saved_policy import DIGEST, PolicyLoadError, load_policy, load_q_function, save_policy
 
 CONFIG = DQNConfig(hidden_sizes=(8, 4), dueling=True, seed=7)
 
