@@ -58,13 +58,13 @@ def job(code: str, source: Path, method: str, episodes: int, seeds: list[int]) -
     budget = METHODS[method].training.episodes
     every = max(1, episodes // 16)
     validation = max(1, round(100 * episodes / budget))  # 16 checks, as over the full budget
-    env = {**os.environ, "PYTHONPATH": str(source)}
+    env = {**os.environ, "PYTHONPATH": str(source)}  # its usv_mujoco and agents, not ours
     with tempfile.TemporaryDirectory() as out:
         run = subprocess.run(
             [sys.executable, "-c", code, method, str(episodes), str(every), str(validation),
              str(Path(out) / "run"), *map(str, seeds)],
-            env=env, capture_output=True, text=True, check=False,
-        )
+            env=env, cwd=source, capture_output=True, text=True, check=False,
+        )  # run in the checkout: `-c` puts the working directory first on sys.path
     if run.returncode:
         raise RuntimeError(f"training job failed ({source}):\n{run.stderr[-3000:]}")
     return json.loads(run.stdout.strip().splitlines()[-1])["wall_s"]
