@@ -148,6 +148,27 @@ def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkey
         assert json.loads((policies / method / "manifest.json").read_text())["method"] == method
 
 
+def test_the_voting_rules_ship_one_seeds_sub_agents_not_each_ones_best(tmp_path):
+    """Obstacle avoidance validates best at seed 1, goal approaching at seed 0: voting over
+    the pair of one seed (the best mean: seed 0), never over seed 1's and seed 0's."""
+    _fake_seed_runs(tmp_path, {
+        0: {"obstacle_avoidance": 0.9, "goal_approaching": 1.0},
+        1: {"obstacle_avoidance": 0.95, "goal_approaching": 0.8},
+    })
+    selection = seeds.select_by_validation(tmp_path, (0, 1))
+    assert (selection["obstacle_avoidance"]["seed"], selection["goal_approaching"]["seed"]) == \
+        (1, 0)
+    for method in ("linear_voting", "rank_voting"):
+        assert selection[method]["seed"] == 0
+        assert selection[method]["validation_success"] == {"0": 0.95, "1": 0.875}
+        shipped = tmp_path / "policies" / method
+        for used in registry.METHODS[method].uses:
+            kept = json.loads((shipped / "sub_agents" / used / "manifest.json").read_text())
+            assert kept["seed"] == 0
+        policy = registry.load_policy(method, tmp_path / "policies")
+        assert len(policy.sub_agents) == 2
+
+
 def test_shipping_refuses_links_in_a_seeds_policies(tmp_path):
     _fake_seed_runs(tmp_path, {0: {}})
     source = seeds.seed_policies(tmp_path, 0)

@@ -8,7 +8,8 @@ checkpoint and a job is recorded as a finished piece when it ends, so an interru
 continues where it stopped; results are the same on either backend. `select_by_validation` then
 ships, per method, the seed with the highest greedy validation success (on the validation
 scenes, never the evaluation scenes; ties go to the lowest seed) into ``out/policies``; a
-method with sub-agents carries the ones it was trained with in ``<method>/sub_agents/``.
+method with sub-agents carries the ones it was trained with in ``<method>/sub_agents/``, and
+a voting rule the pair of the seed whose sub-agents validate best on average.
 Shipping copies only directories and regular files: a link in a seed's policies is refused, not
 followed. `across_seeds` summarises each method's evaluation success over the seeds.
 """
@@ -152,14 +153,22 @@ def run_pieces(pieces: Pieces, backend: str, jobs: Sequence[Job], workers: int,
 
 
 def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
-    """Ship each trainable method's best-validated seed into ``out/policies``; returns, per
-    method, the chosen seed and every seed's validation success."""
+    """Ship each trainable method's best-validated seed into ``out/policies``, and for each
+    untrained method over sub-agents (the voting rules) one seed's sub-agents, those of the seed
+    with the best mean validation success of them (sub-agents of different seeds never vote
+    together); returns, per method, the chosen seed and every seed's validation success."""
     target = Path(out) / "policies"
     selection: dict[str, Any] = {}
-    for method in registry.TRAINABLE:
-        scores = {seed: validation_success(seed_policies(out, seed) / method) for seed in seeds}
+    for method in registry.METHODS:
+        entry = registry.METHODS[method]
+        if entry.training is None and not entry.uses:
+            continue
+        scored = (method,) if entry.training is not None else entry.uses
+        scores = {seed: sum(validation_success(seed_policies(out, seed) / name)
+                            for name in scored) / len(scored) for seed in seeds}
         best = max(seeds, key=lambda seed: (scores[seed], -seed))
-        record = {"by": "validation_success", "seed": best,
+        record = {"by": "validation_success" if entry.training is not None else
+                  f"mean validation_success of {', '.join(entry.uses)}", "seed": best,
                   "validation_success": {str(seed): scores[seed] for seed in seeds}}
         _install(seed_policies(out, best), method, target, record)
         selection[method] = record
@@ -169,13 +178,19 @@ def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
 
 def _install(source: Path, method: str, target: Path, record: dict[str, Any]) -> None:
     """Copy ``source/method`` (with the sub-agents it was trained with, those of ``source``, in
-    place of any it carries) to ``target/method``."""
+    place of any it carries; an untrained method: only those and a manifest naming them) to
+    ``target/method``."""
     staging = target / f".{method}.staging"
     shutil.rmtree(staging, ignore_errors=True)
-    copy_tree(source / method, staging, skip=(SUB_AGENTS_DIR,))
-    for used in registry.METHODS[method].uses:
+    entry = registry.METHODS[method]
+    if entry.training is not None:
+        copy_tree(source / method, staging, skip=(SUB_AGENTS_DIR,))
+        manifest = read_json(staging / "manifest.json")
+    else:
+        staging.mkdir(parents=True)
+        manifest = {"method": method, "sub_agents": list(entry.uses)}
+    for used in entry.uses:
         copy_tree(source / used, staging / SUB_AGENTS_DIR / used)
-    manifest = read_json(staging / "manifest.json")
     manifest[SELECTION] = record
     atomic_write_text(staging / "manifest.json", json.dumps(manifest, indent=2, sort_keys=True)
                       + "\n")
