@@ -133,6 +133,23 @@ def test_summary_and_table():
     assert "random" in table and "success" in table
 
 
+def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
+    """A goal reached after a collision counts in the first reading, not in the second."""
+    from usv_mujoco.experiments.evaluation import EpisodeResult
+
+    def episode(i, success, goal, collided, path):
+        return EpisodeResult(episode=i, success=success, goal_reached=goal, collided=collided,
+                             path_length_m=path, time_to_goal_s=10.0, min_clearance_m=1.0,
+                             steps=100)
+
+    summary = summarise([episode(0, True, True, False, 16.0),
+                         episode(1, False, True, True, 20.0),
+                         episode(2, False, False, True, 5.0)])
+    assert summary["path_length_m"] == 18.0 and summary["path_length_successful_m"] == 16.0
+    assert summary["path_length_successful_m_std"] is None
+    assert summarise([episode(0, False, False, True, 5.0)])["path_length_successful_m"] is None
+
+
 def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
     from usv_mujoco.experiments.statistics import bootstrap_mean_interval
 

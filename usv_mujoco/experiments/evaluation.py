@@ -124,11 +124,15 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         summary[name] = count / n
         summary[f"{name}_ci"] = list(wilson_interval(count, n))
     reached = [r for r in results if r.goal_reached]
-    lengths = np.array([r.path_length_m for r in reached])
     times = np.array([r.time_to_goal_s for r in reached])
     clearances = np.array([r.min_clearance_m for r in results])
-    summary["path_length_m"] = float(lengths.mean()) if len(lengths) else None
-    summary["path_length_m_std"] = float(lengths.std(ddof=1)) if len(lengths) > 1 else None
+    # Two readings of the paper's Table 3 "path length": over the episodes that reach the goal
+    # (a collision on the way included), and over the successful ones only.
+    for key, episodes in (("path_length_m", reached),
+                          ("path_length_successful_m", [r for r in results if r.success])):
+        lengths = np.array([r.path_length_m for r in episodes])
+        summary[key] = float(lengths.mean()) if len(lengths) else None
+        summary[f"{key}_std"] = float(lengths.std(ddof=1)) if len(lengths) > 1 else None
     summary["time_to_goal_s"] = float(times.mean()) if len(times) else None
     finite = clearances[np.isfinite(clearances)]
     summary["min_clearance_m"] = float(finite.mean()) if len(finite) else None
@@ -207,7 +211,8 @@ def format_table(report: dict[str, Any]) -> str:
         f"{'path m':>14s} {'clearance m':>11s}"
     )
     lines = [f"task {report['task']}, {report['episodes']} episodes, seed {report['seed']}",
-             "ours (paper) — rates in %, path length over goal-reaching episodes", header]
+             "ours (paper) — rates in %, path length over goal-reaching episodes (collided ones "
+             "included; the report also gives it over successful ones)", header]
     for name, m in report["methods"].items():
         paper = registry.METHODS[name].paper if name in registry.METHODS else None
 

@@ -29,18 +29,18 @@ def _fmt_rate(metrics: dict[str, Any], name: str) -> str:
     return f"{100 * metrics[name]:.1f} [{100 * lo:.0f}, {100 * hi:.0f}]"
 
 
-def _fmt_len(metrics: dict[str, Any]) -> str:
-    if metrics["path_length_m"] is None:
+def _fmt_len(metrics: dict[str, Any], key: str = "path_length_m") -> str:
+    if metrics.get(key) is None:
         return "-"
-    std = metrics["path_length_m_std"]
-    return f"{metrics['path_length_m']:.2f}" + ("" if std is None else f" ± {std:.2f}")
+    std = metrics[f"{key}_std"]
+    return f"{metrics[key]:.2f}" + ("" if std is None else f" ± {std:.2f}")
 
 
 def _table(report: dict[str, Any], rows: tuple[str, ...]) -> str:
     lines = [
         "| method | path planning % (paper) | goal % (paper) | no collision % (paper) "
-        "| path m (paper) | min clearance m |",
-        "|---|---|---|---|---|---|",
+        "| path m, goal reached (paper) | path m, successful | min clearance m |",
+        "|---|---|---|---|---|---|---|",
     ]
     for method in rows:
         m, p = report["methods"][method], dataclasses.asdict(registry.method(method).paper)
@@ -49,7 +49,8 @@ def _table(report: dict[str, Any], rows: tuple[str, ...]) -> str:
             f"| {method} | {_fmt_rate(m, 'success_rate')} ({100 * p['success_rate']:.0f}) "
             f"| {_fmt_rate(m, 'goal_rate')} ({100 * p['goal_rate']:.0f}) "
             f"| {_fmt_rate(m, 'avoidance_rate')} ({100 * p['avoidance_rate']:.0f}) "
-            f"| {_fmt_len(m)} ({p['path_length_m']:.2f}) | {clearance} |"
+            f"| {_fmt_len(m)} ({p['path_length_m']:.2f}) "
+            f"| {_fmt_len(m, 'path_length_successful_m')} | {clearance} |"
         )
     return "\n".join(lines)
 
@@ -139,7 +140,10 @@ def _results(config, reports, episodes) -> list[str]:
         f"{reports[variants[0]]['episodes']} on each variant; collisions do not end episodes.",
         "",
         "Rates with Wilson 95% intervals in brackets; the paper's figures (100 episodes, a "
-        "kinematic boat) in parentheses. Path length: mean ± std over goal-reaching episodes.",
+        "kinematic boat) in parentheses. Path length, mean ± std, two ways: over the episodes "
+        "that reach the goal, a collision on the way included (\"goal reached\", compared "
+        "with the paper's figure), and over the successful episodes only (\"successful\": "
+        "goal reached without a collision, the more natural reading of the paper's Table 3).",
         "",
         *_reading(main, episodes),
         "## Table 3: ensemble methods",
