@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.experiments.rollout import make_env
 from usv_mujoco.suite import scene
+from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.views import VIEW_NAME, ObservationView, scene_view
 from usv_mujoco.vessel.model import assets_dir
 from usv_mujoco.vessel.params import VesselParams
@@ -78,9 +78,8 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
     if manifest.get("observation_keys") != list(view.keys):
         raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
                                          f"do not match the suite's {list(view.keys)}")
-    env = make_env(method.training.task)
-    courses = int(env.action_spec().num_values)
-    expected = view.size(env.observation_spec()) + len(method.uses) * courses * _sees(
+    courses = len(scene.ACTION_COURSES_RAD)  # the sizes are static: no environment is built
+    expected = view.size(observation_spec(view.keys)) + len(method.uses) * courses * _sees(
         directory, manifest, method)
     n_actions = len(method.uses) or courses
     if manifest["obs_dim"] != expected or manifest["n_actions"] != n_actions:
