@@ -18,6 +18,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from usv_mujoco.suite.scene import ACTION_COURSES_RAD
 from usv_mujoco.suite.views import scene_view
 
 OBSERVATIONS = ("raw", "scaled")
@@ -32,10 +33,11 @@ def check_observation(observation: str) -> str:
 
 
 def action_space(action_mode: str) -> spaces.Space:
-    """``Discrete(5)`` (course indices) or, for ``"course"``, ``Box(-pi, pi, (1,))`` (rad)."""
+    """``Discrete(n)`` over the scene's n courses (`scene.ACTION_COURSES_RAD`) or, for
+    ``"course"``, ``Box(-pi, pi, (1,))`` (rad)."""
     if action_mode == "course":
         return spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float64)
-    return spaces.Discrete(5)
+    return spaces.Discrete(len(ACTION_COURSES_RAD))
 
 
 class FlatObservation:
