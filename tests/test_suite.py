@@ -343,3 +343,17 @@ def test_leaving_the_arena_ends_the_episode_as_a_collision():
             break
     assert ts.last() and ts.discount == 0.0
     assert env.task.flags.left_arena and env.task.reward_terms == {"collision": -1.5}
+
+
+@pytest.mark.parametrize("task", [t for _, t in suite.ALL_TASKS])
+def test_a_tasks_observation_keys_are_known_without_building_it(task):
+    from usv_mujoco.suite.usv import task_observations
+
+    assert task_observations(task) == tuple(suite.load("usv", task).observation_spec())
+
+
+def test_an_unknown_task_has_no_observation_keys():
+    from usv_mujoco.suite.usv import task_observations
+
+    with pytest.raises(ValueError, match="unknown task 'sailing'; valid tasks: "):
+        task_observations("sailing")

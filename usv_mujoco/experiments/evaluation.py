@@ -24,6 +24,7 @@ from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import check_workers, run_jobs
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.statistics import wilson_interval
+from usv_mujoco.suite.usv import task_observations
 from usv_mujoco.vessel.params import VesselParams
 
 NUM_ENVS = 64
@@ -64,12 +65,11 @@ def check_task(task: str) -> str:
 
 def check_fits(methods: Sequence[str], task: str) -> None:
     """Raise unless ``task`` observes every key each of ``methods`` reads."""
-    observed = set(suite.load("usv", task).observation_spec())
+    observed = set(task_observations(task))
     for name in methods:
         needs = set(registry.method(name).observation_keys)
         if not needs <= observed:
-            fitting = [t for t in task_names()
-                       if needs <= set(suite.load("usv", t).observation_spec())]
+            fitting = [t for t in task_names() if needs <= set(task_observations(t))]
             raise ValueError(
                 f"method {name!r} needs observations {sorted(needs - observed)} that task "
                 f"{task!r} lacks; tasks it runs on: {fitting}"

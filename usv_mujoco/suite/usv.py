@@ -65,7 +65,7 @@ from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
 from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, environment_settings
 from usv_mujoco.suite.physics import make_physics
-from usv_mujoco.suite.scenes import scene_spec
+from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS, scene_spec
 from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
 from usv_mujoco.vessel.params import VesselParams
 
@@ -96,6 +96,15 @@ _TASKS: dict[str, tuple[str, dict]] = {
                                               "tracker": "kalman"}),
 }
 """Each task's scene and the keyword arguments it defaults differently."""
+
+
+def task_observations(task_name: str) -> tuple[str, ...]:
+    """The observation keys task ``task_name`` gives, in order (a static fact of its scene:
+    no environment is built)."""
+    try:
+        return SCENE_OBSERVATIONS[_TASKS[task_name][0]]
+    except KeyError:
+        raise ValueError(f"unknown task {task_name!r}; valid tasks: {list(_TASKS)}") from None
 
 
 def _checked(
