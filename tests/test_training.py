@@ -327,3 +327,21 @@ def test_seeds_that_repeat_or_pass_the_range_name_the_flag(tmp_path, capsys):
         err = capsys.readouterr().err
         assert "--seeds" in err and repr(seeds) in err
     assert not (tmp_path / "x").exists()
+
+
+def test_seeds_read_their_own_sub_agents_where_every_seed_has_a_folder(tmp_path):
+    import argparse
+
+    from usv_mujoco.cli.train import _runs
+
+    def runs(policies, seeds=(3, 4)):
+        args = argparse.Namespace(policies=str(policies), seeds=list(seeds), seed=None,
+                                  out=str(tmp_path / "out"))
+        return [(r.seed, r.out_dir, r.policies_dir) for r in _runs(args)]
+
+    (tmp_path / "p" / "seed-3").mkdir(parents=True)
+    assert runs(tmp_path / "p") == [(s, tmp_path / "out" / f"seed-{s}", tmp_path / "p")
+                                    for s in (3, 4)]  # seed 4 has none: one folder for all
+    (tmp_path / "p" / "seed-4").mkdir()
+    assert runs(tmp_path / "p") == [(s, tmp_path / "out" / f"seed-{s}",
+                                     tmp_path / "p" / f"seed-{s}") for s in (3, 4)]
