@@ -21,6 +21,7 @@ member or alone.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,8 +48,7 @@ class DQNGroup:
     def __init__(self, obs_dim: int, n_actions: int, configs: Sequence[DQNConfig]) -> None:
         if not configs:
             raise ValueError("a group needs at least one member")
-        shared = {(c.__class__, *(getattr(c, f) for f in _fields_but_seed(c))) for c in configs}
-        if len(shared) != 1:
+        if len({dataclasses.replace(c, seed=0) for c in configs}) != 1:
             raise ValueError("a group's configs may differ only in their seed")
         self.members = [DQNAgent(obs_dim, n_actions, c) for c in configs]
         self.config = configs[0]
@@ -201,10 +201,6 @@ class DQNGroup:
             m[member] = saved[j]["exp_avg"] if saved else 0.0
             v[member] = saved[j]["exp_avg_sq"] if saved else 0.0
         self._adam_steps[member] = int(saved[0]["step"]) if saved else 0
-
-
-def _fields_but_seed(config: DQNConfig) -> list[str]:
-    return [name for name in config.__dataclass_fields__ if name != "seed"]
 
 
 def _stack(batches: list, batch_size: int, obs_dim: int) -> tuple[torch.Tensor, ...]:

@@ -49,19 +49,19 @@ class SumTree:
             return
         priorities = np.ascontiguousarray(np.broadcast_to(
             np.asarray(priorities, dtype=np.float64), indices.shape))
-        if indices.min() < 0 or indices.max() >= self.capacity:
-            raise IndexError(f"leaf indices must lie in [0, {self.capacity})")
-        if not 0.0 <= priorities.min() <= priorities.max() < np.inf:  # also rejects NaN
-            raise ValueError("priorities must be finite and non-negative")
+        self._check(indices.min(), indices.max(), priorities.min(), priorities.max())
         _set_leaves(self._sum, self._min, self._leaves, indices, priorities)
 
     def set(self, index: int, priority: float) -> None:
         """`update` of one leaf (the per-environment-step path, without arrays)."""
-        if not 0 <= index < self.capacity:
-            raise IndexError(f"leaf indices must lie in [0, {self.capacity})")
-        if not 0.0 <= priority < np.inf:  # also rejects NaN
-            raise ValueError("priorities must be finite and non-negative")
+        self._check(index, index, priority, priority)
         _set_leaf(self._sum, self._min, index + self._leaves, float(priority))
+
+    def _check(self, low_index: int, high_index: int, low: float, high: float) -> None:
+        if low_index < 0 or high_index >= self.capacity:
+            raise IndexError(f"leaf indices must lie in [0, {self.capacity})")
+        if not 0.0 <= low <= high < np.inf:  # also rejects NaN
+            raise ValueError("priorities must be finite and non-negative")
 
     def get(self, indices: np.ndarray) -> np.ndarray:
         """Priorities stored at leaf ``indices``."""

@@ -74,7 +74,8 @@ def test_members_out_of_step_are_masked_out_of_an_update_not_left_out():
 
 def test_a_group_of_one_does_what_a_single_agent_does():
     """Batched products, per-network norms and Adam with per-network step sizes: the same
-    arithmetic as `DQNAgent` (bit for bit on this machine's BLAS, to rounding anywhere)."""
+    arithmetic as `DQNAgent`, to rounding (the products and the norm's reduction order may
+    round differently)."""
     agent = DQNAgent(OBS, ACTIONS, _configs((3,))[0])
     group = DQNGroup(OBS, ACTIONS, _configs((3,)))
     rng = np.random.default_rng(0)

@@ -178,13 +178,14 @@ class _ValidationKeeper:
         return info
 
     def late_columns(self, final: bool) -> list[tuple[int, int, dict[str, Any]]]:
-        waiting = sorted((snap["episode"], member) for member, record in enumerate(self.records)
+        # (episode, member) is unique, so the sort never compares the snapshots themselves.
+        waiting = sorted((snap["episode"], member, snap)
+                         for member, record in enumerate(self.records)
                          for snap in record["pending"])
         columns: list[tuple[int, int, dict[str, Any]]] = []
         while len(waiting) >= len(self.runs) or (final and waiting):
             chosen, waiting = waiting[:len(self.runs)], waiting[len(self.runs):]
-            snaps = [(member, next(s for s in self.records[member]["pending"]
-                                   if s["episode"] == episode)) for episode, member in chosen]
+            snaps = [(member, snap) for _, member, snap in chosen]
             scores = self.validate([(member, snap["weights"]) for member, snap in snaps])
             for (member, snap), score in zip(snaps, scores, strict=True):
                 self._keep(member, snap, score)
@@ -338,14 +339,6 @@ def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: Ve
     return subs, digests
 
 
-def train_method(method: str, out_dir: str | Path, *, seed: int = 0,
-                 policies_dir: str | Path | None = None, **setup: Any) -> dict[str, Any]:
-    """Train one seed of ``method`` into ``out_dir`` (a group of one, `train_group`);
-    ``setup`` holds `TrainingSetup`'s fields. Returns the manifest written with the policy."""
-    run = SeedRun(seed, Path(out_dir), Path(policies_dir) if policies_dir else None)
-    return train_group(method, [run], TrainingSetup(**setup))[0]
-
-
 def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:
     """Add the run's totals to the best policy's manifest; returns the manifest."""
     recent = rows[-100:]
@@ -363,13 +356,6 @@ def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[st
     return final
 
 
-def install(run_dir: Path, policies_dir: Path, method: str) -> None:
-    """Install the policy trained in ``run_dir`` as ``policies_dir/method``."""
-    target = Path(policies_dir) / method
-    shutil.rmtree(target, ignore_errors=True)
-    copy_tree(Path(run_dir) / "policy", target)
-
-
 def train_into(method: str, runs: Sequence[SeedRun],
                setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
     """`train_group`, then install each seed's policy into its ``policies_dir``.
@@ -379,5 +365,7 @@ def train_into(method: str, runs: Sequence[SeedRun],
     """
     manifests = train_group(method, runs, setup)
     for run in runs:
-        install(run.out_dir, run.policies_dir, method)
+        target = Path(run.policies_dir) / method
+        shutil.rmtree(target, ignore_errors=True)
+        copy_tree(Path(run.out_dir) / "policy", target)
     return manifests
