@@ -55,8 +55,13 @@ def batch_rate(batch, seconds: float, seed: int = 0) -> float:
 
 
 def physics_limit(batch, seconds: float) -> float:
-    """Environment steps per wall second of bare ``mj_step`` on the batch's own model."""
+    """Environment steps per wall second of bare ``mj_step`` on the batch's own model, from
+    freshly placed scenes at rest with the thrusters off: without the hydrodynamic damping the
+    env step applies, vessels left moving under thrust would speed up without bound (MuJoCo
+    then warns and resets), and the figure would depend on where the last benchmark left them."""
+    batch.reset()
     model, data = batch.physics.model.ptr, batch.physics.data.ptr
+    data.qvel[:], data.ctrl[:], data.act[:] = 0.0, 0.0, 0.0
     calls, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         mujoco.mj_step(model, data, batch.n_sub_steps)

@@ -106,6 +106,16 @@ def run_benchmarks(
     one = results["per_ddqn_updates_per_s (1e5 buffer)"]
     report(f"ratio time of K={GROUP} batched / one update", one / results[
         f"group_updates_per_s (K={GROUP}, 1e5 buffers)"], "(target <= 1.5)")
+    # Why the batched update grows with K: one hidden layer's product for one network's batch
+    # against K networks' batches, the same 32 x 32 weights (arithmetic, not call overhead).
+    weight, bias = torch.randn(32, 32), torch.randn(32)
+    rows = {k: torch.randn(k * BATCH, 32) for k in (1, GROUP)}
+    for k, x in rows.items():
+        report(f"addmm_per_s ({k * BATCH} x 32 @ 32 x 32)",
+               rate(lambda x=x: torch.addmm(bias, x, weight), seconds), "products/s")
+    report(f"ratio addmm time {GROUP * BATCH} / {BATCH} rows",
+           results[f"addmm_per_s ({BATCH} x 32 @ 32 x 32)"]
+           / results[f"addmm_per_s ({GROUP * BATCH} x 32 @ 32 x 32)"], "(1 = pure overhead)")
 
     td_errors = rng.normal(size=BATCH)
     for capacity, label in ((100_000, "1e5"), (1_000_000, "1e6")):
