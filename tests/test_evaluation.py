@@ -65,7 +65,7 @@ def test_same_seed_same_json_and_different_seed_differs(tmp_path):
                          str(seed), "--workers", "1", "--json", str(path), "--quiet"]) == 0
     a, b, c = (json.loads(p.read_text()) for p in paths)
     assert a == b and a != c
-    assert set(a) == {"task", "seed", "episodes", "methods"}
+    assert set(a) == {"task", "seed", "episodes", "profile", "methods"}
     metrics = a["methods"]["random"]
     for name in ("success_rate", "goal_rate", "avoidance_rate"):
         lo, hi = metrics[f"{name}_ci"]

@@ -86,12 +86,23 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert set(across) == {"rank_voting", "linear_voting", "ensemble", "per_ddqn",
                            "dueling_dqn"}
     assert set(across["ensemble"]["by_seed"]) == {"0", "1"}
-    ablation = record["ablations"]["the paper's main agent (observes the state only)"]
+    assert record["profile"]["name"] == "default"
+    variants = {"main_reward", "avoidance_start", "observations", "sees_proposals"}
+    assert {row["switch"] for name, row in record["ablations"].items()
+            if name.startswith("default with ")} == variants
+    ablation = record["ablations"]["default with sees_proposals=False"]
     assert set(ablation["success_rate"]["by_seed"]) == {"0", "1"}
-    manifest = json.loads((out / "ablations" / "the_paper_s_main_agent__observes_the_state_only"
-                           / "0" / "policies" / "ensemble" / "manifest.json").read_text())
-    assert manifest["sees_proposals"] is False and manifest["variant"] == {
-        "sees_proposals": False}
+    manifest = json.loads((out / "ablations" / "sees_proposals" / "0" / "policies"
+                           / "ensemble" / "manifest.json").read_text())
+    assert manifest["sees_proposals"] is False
+    assert manifest["profile"]["name"] == "default with sees_proposals=False"
+    # a switch that bears on a sub-agent retrains it under the variant, the other is copied
+    start = json.loads((out / "ablations" / "avoidance_start" / "0" / "policies"
+                        / "obstacle_avoidance" / "manifest.json").read_text())
+    assert start["profile"]["switches"]["avoidance_start"] == "region"
+    copied = json.loads((out / "ablations" / "avoidance_start" / "0" / "policies"
+                         / "goal_approaching" / "manifest.json").read_text())
+    assert copied["profile"]["name"] == "default"
     switching = record["switching"]
     assert sum(switching["share_of_steps_by_agent"].values()) == pytest.approx(1.0)
     report = (out / "report.md").read_text()
@@ -100,7 +111,7 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert (out / "learning_curves.png").read_bytes()[:8] == PNG
     pieces = json.loads((out / "pieces.json").read_text())
     assert {f"train/{m}" for m in registry.TRAINABLE} <= set(pieces)  # each: both seeds
-    assert "ablation/the_paper_s_main_agent__observes_the_state_only" in pieces
+    assert {f"ablation/{switch}" for switch in variants} <= set(pieces)
     before = {name: pieces[name]["wall_s"] for name in pieces}
     assert cli.main(argv) == 0  # a rerun reuses every finished job
     again = json.loads((out / "pieces.json").read_text())

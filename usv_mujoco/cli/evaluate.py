@@ -6,7 +6,7 @@ import argparse
 
 from usv_mujoco.cli.common import SEED, check_args, comma_list
 from usv_mujoco.experiments.backends import default_workers
-from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS
+from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS, PROFILES
 
 
 def add_parser(commands) -> None:
@@ -23,6 +23,11 @@ def add_parser(commands) -> None:
     evaluate.add_argument("--replays", type=int, default=0,
                           help="also write HTML replays of the first K episodes per method")
     evaluate.add_argument("--replay-dir", default="replays", help="where replays go")
+    evaluate.add_argument("--profile", choices=list(PROFILES), default="default",
+                          help="the readings of the paper the scenes and policies follow")
+    evaluate.add_argument("--any-profile", action="store_true",
+                          help="load policies trained under another profile (a deliberate "
+                               "cross-profile study)")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(run=run, interrupted=interrupted)
 
@@ -44,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         policies_dir=args.policies,
         progress=not args.quiet,
+        under=args.profile,
+        allow_other_profile=args.any_profile,
     )
     print(format_table(report))
     if args.json:
@@ -55,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             for i in range(args.replays):
                 path = replay_dir / f"{args.task}_{method}_episode{i}.html"
                 replay_to_html(method, args.task, evaluation_seed(args.seed, i), path,
-                               args.policies)
+                               args.policies, args.profile, args.any_profile)
                 print(f"replay: {path}")
     return 0
 

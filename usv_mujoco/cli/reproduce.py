@@ -8,6 +8,7 @@ from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args
 from usv_mujoco.experiments.backends import BACKENDS, default_workers
+from usv_mujoco.experiments.registry import PROFILES
 from usv_mujoco.experiments.seeds import DEFAULT_TRAINING_SEEDS
 
 
@@ -35,6 +36,11 @@ def add_parser(commands) -> None:
     reproduce.add_argument("--workers", type=int, default=default_workers())
     reproduce.add_argument("--replays", type=int, default=1,
                            help="HTML replays of the first K episodes per method")
+    reproduce.add_argument("--profile", choices=list(PROFILES), default="default",
+                           help="the readings of the paper to train and evaluate under "
+                                "(README: the profiles' table)")
+    reproduce.add_argument("--no-ablations", action="store_true",
+                           help="with --train: skip the one-switch variants of the ensemble")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=run, interrupted=interrupted)
 
@@ -50,12 +56,15 @@ def run(args: argparse.Namespace) -> int:
         for flag in ("training_seeds", "train_episodes", "validation_episodes"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')} needs --train")
+        if args.no_ablations:
+            raise ValueError("--no-ablations needs --train")
     report = reproduce(ReproduceConfig(
         out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
         seed=args.seed, train=args.train, train_episodes=args.train_episodes,
         workers=args.workers, replays=args.replays, progress=not args.quiet,
         validation_episodes=args.validation_episodes, command=command_line(args.argv),
         training_seeds=args.training_seeds, backend=args.backend, ray_address=args.ray_address,
+        profile=args.profile, ablations=not args.no_ablations,
     ))
     print(f"report: {report}")
     return 0

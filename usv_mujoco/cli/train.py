@@ -9,7 +9,7 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args
-from usv_mujoco.experiments.registry import TRAINABLE
+from usv_mujoco.experiments.registry import PROFILES, TRAINABLE
 from usv_mujoco.suite.batch import is_seed
 
 
@@ -34,6 +34,8 @@ def add_parser(commands) -> None:
                        help="episodes (0: only at the end and when interrupted)")
     train.add_argument("--validation-episodes", type=int, default=None,
                        help="greedy episodes per validation check (default: 100)")
+    train.add_argument("--profile", choices=list(PROFILES), default="default",
+                       help="the readings of the paper to train under")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(run=run, interrupted=interrupted)
 
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     manifests = train_group(args.method, runs, TrainingSetup(
         episodes=args.episodes, resume=args.resume, progress=not args.quiet,
         checkpoint_every=args.checkpoint_every, validation_episodes=args.validation_episodes,
-        command=shlex.join(["usv-mujoco", *args.argv]),
+        command=shlex.join(["usv-mujoco", *args.argv]), profile=PROFILES[args.profile],
     ))
     for seed_run, manifest in zip(runs, manifests, strict=True):
         print(f"{args.method} (seed {seed_run.seed}): {manifest['episodes']} episodes, final "

@@ -128,7 +128,7 @@ class USVGymEnv(gymnasium.Env[np.ndarray, Any]):
         self._env = suite.load(DOMAIN, task_name, task_kwargs=check_task_kwargs(task_kwargs),
                                environment_kwargs={"time_limit": float("inf")})
         task = self._env.task
-        self._flat = FlatObservation(observation, self._env.observation_spec(), task.scene)
+        self._flat = FlatObservation(observation, self._env.observation_spec(), task.spec)
         self.observation_space = self._flat.space
         self.action_space = action_space(task.action_mode)
         self._width, self._height = int(width), int(height)

@@ -104,7 +104,7 @@ class BatchVecEnv(VecEnv):
                                        task_kwargs=batch_task_kwargs(kwargs,
                                                                      self.max_episode_steps))
         self._flat = FlatObservation(self.observation, self._batch.observation_spec(),
-                                     self._batch.core.spec.name)
+                                     self._batch.core.spec)
         self._twin = self._render_twin(render_env, num_envs, width, height, kwargs)
         self.render_env = render_env
         self._course = self._batch.action_mode == "course"

@@ -19,7 +19,8 @@ import numpy as np
 from gymnasium import spaces
 
 from usv_mujoco.suite.scene import ACTION_COURSES_RAD
-from usv_mujoco.suite.views import scene_view
+from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.suite.views import spec_view
 
 OBSERVATIONS = ("raw", "scaled")
 """The observation options of the Gymnasium environments."""
@@ -44,7 +45,7 @@ class FlatObservation:
     """A task's observation entries as one flat vector, of one environment or a batch."""
 
     def __init__(self, observation: str, observation_spec: collections.OrderedDict,
-                 scene_name: str) -> None:
+                 scene: SceneSpec) -> None:
         self.kind = check_observation(observation)
         self.shapes = {key: tuple(spec.shape) for key, spec in observation_spec.items()}
         self.slices: dict[str, slice] = {}
@@ -52,7 +53,7 @@ class FlatObservation:
         for key, shape in self.shapes.items():
             self.slices[key] = slice(start, start + math.prod(shape))
             start += math.prod(shape)
-        self._view = scene_view(scene_name) if self.kind == "scaled" else None
+        self._view = spec_view(scene) if self.kind == "scaled" else None
         specs = observation_spec.values()
         low = np.concatenate([np.broadcast_to(s.minimum, s.shape).ravel() for s in specs])
         high = np.concatenate([np.broadcast_to(s.maximum, s.shape).ravel() for s in specs])

@@ -96,7 +96,7 @@ class USVVectorEnv(VectorEnv):
                                                                      max_episode_steps))
         self.num_envs = self._batch.num_envs
         core = self._batch.core
-        self._flat = FlatObservation(observation, self._batch.observation_spec(), core.spec.name)
+        self._flat = FlatObservation(observation, self._batch.observation_spec(), core.spec)
         self.single_observation_space = self._flat.space
         self.single_action_space = action_space(self._batch.action_mode)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

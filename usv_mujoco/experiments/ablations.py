@@ -1,11 +1,13 @@
-"""What each change to the paper's method does to the ensemble, measured on the same scenes.
+"""What each reading does to the ensemble: one switch at a time, measured on the same scenes.
 
-For every training seed, each `ABLATIONS` variant of the ensemble is trained (all seeds of a
-variant together, `training.train_group`) on that seed's own sub-agents (the same ones the
-shipped method of that seed uses) with the same budget, then evaluated on the main scene's
-evaluation scenes like the methods. `switching` measures, for an ensemble, which sub-agent was
-in control when a collision began and how many steps after the main agent's last switch. The
-report tabulates both (`report.py`).
+The variants of a run's profile (`ablation_profiles`) set one switch each to the other named
+profile's value, for every switch that bears on the ensemble or its sub-agents. For every
+training seed a variant retrains what the switch bears on (a sub-agent, then the ensemble on
+it; or the ensemble alone) with the same budget, the other sub-agent copied from that seed's
+own policies, all seeds of a variant together (`training.train_group`); then the ensembles
+are evaluated on the main scene's evaluation scenes like the methods. `switching` measures,
+for an ensemble, which sub-agent was in control when a collision began and how many steps
+after the main agent's last switch. The report tabulates both (`report.py`).
 """
 
 from __future__ import annotations
@@ -25,90 +27,125 @@ from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
 
-ABLATIONS: dict[str, dict[str, Any]] = {
-    "the paper's main agent (observes the state only)": {"sees_proposals": False},
-}
-"""Variants of the shipped ensemble, by description: the registry fields each one changes."""
+ENSEMBLE = "ensemble"
 
 
-def _policies(out: Path, name: str, seed: int) -> Path:
-    return Path(out) / "ablations" / _slug(name) / str(seed) / "policies"
+_STACK = (*registry.METHODS[ENSEMBLE].uses, ENSEMBLE)
+"""The ensemble and the sub-agents it is trained on."""
 
 
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in name).strip("_")[:60]
+def ablation_profiles(base: registry.Profile) -> dict[str, registry.Profile]:
+    """The one-switch variants of ``base``, by switch: each switch that bears on the ensemble
+    or its sub-agents, set to the other named profile's value (from ``paper`` towards
+    ``default``, from any other profile towards ``paper``)."""
+    other = registry.PROFILES["default" if base.name == "paper" else "paper"]
+    ours = base.switches()
+    bearing = {s for name in _STACK for s in base.bearing_on(name)}
+    return {switch: base.with_switch(switch, value)
+            for switch, value in other.switches().items()
+            if switch in bearing and value != ours[switch]}
 
 
-def ablation_job(name: str, seeds: tuple[int, ...], out: str, episodes: int | None,
-                 validation_episodes: int | None, command: str) -> dict[str, Any]:
-    """Train the ensemble variant ``name`` for all ``seeds`` together, each on its seed's
-    sub-agents (copied afresh: a rerun after the seed's sub-agents were retrained uses the new
-    ones); each seed's summary, and the job's wall time."""
-    runs = []
+def retrained(base: registry.Profile, switch: str) -> tuple[str, ...]:
+    """What a variant retrains: the sub-agents ``switch`` bears on, then the ensemble."""
+    return (*(name for name in registry.METHODS[ENSEMBLE].uses
+              if switch in base.bearing_on(name)), ENSEMBLE)
+
+
+def _root(out: Path, switch: str, seed: int) -> Path:
+    return Path(out) / "ablations" / switch / str(seed)
+
+
+def _policies(out: Path, switch: str, seed: int) -> Path:
+    return _root(out, switch, seed) / "policies"
+
+
+def ablation_job(base: registry.Profile, switch: str, seeds: tuple[int, ...], out: str,
+                 episodes: int | None, validation_episodes: int | None,
+                 command: str) -> dict[str, Any]:
+    """Train the variant of ``base`` with ``switch`` flipped for all ``seeds`` together: what
+    it retrains in order, each seed's other sub-agents copied afresh from its own policies (a
+    rerun after they were retrained uses the new ones); each seed's summary, the job's wall
+    time."""
+    variant = ablation_profiles(base)[switch]
+    methods = retrained(base, switch)
+    runs = {name: [] for name in methods}
     for seed in seeds:
-        policies = _policies(Path(out), name, seed)
-        for used in registry.METHODS["ensemble"].uses:
-            shutil.rmtree(policies / used, ignore_errors=True)
-            copy_tree(seed_policies(Path(out), seed) / used, policies / used)
-        runs.append(SeedRun(seed, Path(out) / "ablations" / _slug(name) / str(seed) / "training",
-                            policies))
-    manifests = train_into("ensemble", runs, TrainingSetup(
-        episodes=episodes, resume=True, progress=False, command=command,
-        validation_episodes=validation_episodes, variant=ABLATIONS[name]))
-    return {"seeds": {str(m["seed"]): {k: m[k] for k in ("seed", "validation_success",
+        policies = _policies(Path(out), switch, seed)
+        for used in registry.METHODS[ENSEMBLE].uses:
+            if used not in methods:
+                shutil.rmtree(policies / used, ignore_errors=True)
+                copy_tree(seed_policies(Path(out), seed) / used, policies / used)
+        for name in methods:
+            runs[name].append(SeedRun(seed, _root(Path(out), switch, seed) / "training" / name,
+                                      policies))
+    setup = TrainingSetup(episodes=episodes, resume=True, progress=False, command=command,
+                          validation_episodes=validation_episodes, profile=variant)
+    wall = 0.0
+    for name in methods:
+        manifests = train_into(name, runs[name], setup)
+        wall += max(m["session_wall_time_s"] for m in manifests)
+    return {"retrained": list(methods),
+            "seeds": {str(m["seed"]): {k: m[k] for k in ("seed", "validation_success",
                                                          "wall_time_s")} for m in manifests},
-            "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
+            "wall_time_s": wall}
 
 
-def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, *,
+def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registry.Profile, *,
                   episodes: int | None = None, validation_episodes: int | None = None,
                   command: str = "") -> list[Job]:
-    """The jobs that train every variant for all the seeds, one per variant (those not yet
-    done); they need the seeds' sub-agents, so they run beside the main agents' wave."""
-    settings = {"episodes": episodes, "validation_episodes": validation_episodes,
-                "seeds": list(seeds)}
+    """The jobs that train every variant of ``base`` for all the seeds, one per variant (those
+    not yet done); they need the seeds' sub-agents, so they run beside the main agents'
+    wave."""
     jobs = []
-    for name in ABLATIONS:
-        piece, label = f"ablation/{_slug(name)}", f"ablation {_slug(name)} ({len(seeds)} seeds)"
-        outputs = [path for seed in seeds
-                   for path in policy_files(_policies(out, name, seed), "ensemble")]
+    for switch, variant in ablation_profiles(base).items():
+        settings = {"episodes": episodes, "validation_episodes": validation_episodes,
+                    "seeds": list(seeds), "profile": variant.record()}
+        piece, label = f"ablation/{switch}", f"ablation {variant.name} ({len(seeds)} seeds)"
+        outputs = [path for seed in seeds for name in retrained(base, switch)
+                   for path in policy_files(_policies(out, switch, seed), name)]
         if not pieces.finished(piece, settings, outputs, label=label):
             jobs.append(Job(piece, settings, label, outputs, ablation_job,
-                            (name, tuple(seeds), str(out), episodes, validation_episodes,
-                             command)))
+                            (base, switch, tuple(seeds), str(out), episodes,
+                             validation_episodes, command)))
     return jobs
 
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,
-                       workers: int | None) -> dict[str, Any]:
-    """Each variant's ensembles on the evaluation scenes: per seed, and mean and spread."""
+                       workers: int | None, base: registry.Profile) -> dict[str, Any]:
+    """Each variant's ensembles on the evaluation scenes, by the variant's name: per seed, and
+    mean and spread."""
     rows: dict[str, Any] = {}
-    for name in ABLATIONS:
+    for switch, variant in ablation_profiles(base).items():
         per_seed = {}
         for training_seed in seeds:
             report, _ = evaluation.evaluate(
-                ["ensemble"], episodes=episodes, seed=seed, workers=workers,
-                policies_dir=_policies(out, name, training_seed))
-            per_seed[str(training_seed)] = report["methods"]["ensemble"]
-        rows[name] = summarise_seeds(per_seed)
+                [ENSEMBLE], episodes=episodes, seed=seed, workers=workers,
+                policies_dir=_policies(out, switch, training_seed), under=variant)
+            per_seed[str(training_seed)] = report["methods"][ENSEMBLE]
+        rows[variant.name] = {"switch": switch, "value": variant.switches()[switch],
+                              **summarise_seeds(per_seed)}
     return rows
 
 
 def summarise_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """`statistics.seed_summary` over seeds of success, goal and collision rates and path."""
     out: dict[str, Any] = {"seeds": sorted(per_seed, key=int)}
-    for metric in ("success_rate", "goal_rate", "avoidance_rate", "path_length_m"):
+    for metric in ("success_rate", "goal_rate", "avoidance_rate", "path_length_m",
+                   "path_length_successful_m"):
         out[metric] = seed_summary({s: m[metric] for s, m in per_seed.items()})
     return out
 
 
-def switching(policies: Path, episodes: int, seed: int) -> dict[str, Any]:
-    """For the ensemble in ``policies``, over the evaluation scenes: the share of steps each
-    sub-agent controls, the collisions by the sub-agent in control when they began, and how
-    many began within two steps of the main agent's last switch."""
-    policy = registry.load_policy("ensemble", policies, seed=seed)
-    names = registry.METHODS["ensemble"].choice_names
-    batch = make_batch("path_planning", evaluation.NUM_ENVS, terminate_on_collision=False)
+def switching(policies: Path, episodes: int, seed: int,
+              under: registry.Profile) -> dict[str, Any]:
+    """For the ensemble in ``policies`` (under profile ``under``), over the evaluation scenes:
+    the share of steps each sub-agent controls, the collisions by the sub-agent in control
+    when they began, and how many began within two steps of the main agent's last switch."""
+    policy = registry.load_policy(ENSEMBLE, policies, seed=seed, under=under)
+    names = registry.METHODS[ENSEMBLE].choice_names
+    batch = make_batch("path_planning", evaluation.NUM_ENVS, terminate_on_collision=False,
+                       profile=under.scenes)
     played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in range(episodes)],
                           choices=True)
     by_agent = dict.fromkeys(names, 0)

@@ -63,13 +63,16 @@ def check_task(task: str) -> str:
     return task
 
 
-def check_fits(methods: Sequence[str], task: str) -> None:
-    """Raise unless ``task`` observes every key each of ``methods`` reads."""
-    observed = set(task_observations(task))
+def check_fits(methods: Sequence[str], task: str, under: registry.Profile | None = None) -> None:
+    """Raise unless ``task`` observes every key each of ``methods`` reads (under profile
+    ``under``, default: the default profile)."""
+    chosen = registry.profile(under)
+    observed = set(task_observations(task, chosen.scenes))
     for name in methods:
-        needs = set(registry.method(name).observation_keys)
+        needs = set(registry.method(name, chosen).observation_keys)
         if not needs <= observed:
-            fitting = [t for t in task_names() if needs <= set(task_observations(t))]
+            fitting = [t for t in task_names()
+                       if needs <= set(task_observations(t, chosen.scenes))]
             raise ValueError(
                 f"method {name!r} needs observations {sorted(needs - observed)} that task "
                 f"{task!r} lacks; tasks it runs on: {fitting}"
@@ -85,15 +88,19 @@ def _evaluate_chunk(
     task_kwargs: dict[str, Any],
     num_envs: int,
     policy_vessel: VesselParams | None,
+    under: tuple[registry.Profile, bool],
 ) -> list[EpisodeResult]:
     import torch
 
     torch.set_num_threads(1)
-    entry = registry.method(method)
+    chosen, allow_other = under
+    entry = registry.method(method, chosen)
     batch = make_batch(task, num_envs, entry.action_mode,
-                       **{**task_kwargs, "terminate_on_collision": False})
+                       **{**task_kwargs, "terminate_on_collision": False,
+                          "profile": chosen.scenes})
     policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"),
-                                  policy_vessel=policy_vessel)
+                                  policy_vessel=policy_vessel, under=chosen,
+                                  allow_other_profile=allow_other)
     played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
     results = []
     for i, episode in zip(episodes, played, strict=True):
@@ -152,18 +159,22 @@ def evaluate(
     task_kwargs: dict[str, Any] | None = None,
     num_envs: int = NUM_ENVS,
     policy_vessel: VesselParams | None = None,
+    under: str | registry.Profile | None = None,
+    allow_other_profile: bool = False,
 ) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
     ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies;
     each job steps up to ``num_envs`` episodes together in a batch of ``num_envs``
     environments (`rollout.run_episodes`). The saved policies must have been trained on the
-    task's vessel, or on ``policy_vessel`` where a robustness study says so.
-    Returns the report ``{"task", "seed", "episodes", "methods": {name: metrics}}`` and the
-    per-episode results of each method.
+    task's vessel, or on ``policy_vessel`` where a robustness study says so, and under the
+    profile ``under`` (default: the default profile) unless ``allow_other_profile``.
+    Returns the report ``{"task", "seed", "episodes", "profile", "methods": {name: metrics}}``
+    and the per-episode results of each method.
     """
     methods = registry.check_methods(methods)
-    check_fits(methods, check_task(task))
+    chosen = registry.profile(under)
+    check_fits(methods, check_task(task), chosen)
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     check_seed(seed)
@@ -174,12 +185,13 @@ def evaluate(
     task_kwargs = dict(task_kwargs or {})
     for method in methods:  # fail early, in this process, on missing or mismatched policies
         registry.load_policy(method, policies, seed=seed, vessel=task_kwargs.get("vessel"),
-                             policy_vessel=policy_vessel)
+                             policy_vessel=policy_vessel, under=chosen,
+                             allow_other_profile=allow_other_profile)
 
     chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
     jobs = [
         (method, task, seed, list(range(start, min(start + chunk, episodes))), policies,
-         task_kwargs, num_envs, policy_vessel)
+         task_kwargs, num_envs, policy_vessel, (chosen, allow_other_profile))
         for method in methods
         for start in range(0, episodes, chunk)
     ]
@@ -199,6 +211,7 @@ def evaluate(
         "task": task,
         "seed": seed,
         "episodes": episodes,
+        "profile": chosen.record(),
         "methods": {method: summarise(per_method[method]) for method in methods},
     }
     return report, per_method

@@ -29,6 +29,8 @@ sub-agent's greedy action (`agents.ensemble.EnsembleAgent`)."""
 SUB_AGENTS_DIR = "sub_agents"
 """A shipped method with sub-agents keeps the ones it was trained with in this folder of its
 policy directory (each method's own policy may come from another training seed)."""
+PROFILE = "profile"
+"""Manifest field: the profile the policy was trained under (`registry.Profile.record`)."""
 SUB_AGENT_DIGESTS = "sub_agent_sha256"
 """Manifest field of a method with sub-agents: the weights digest of each one it was trained
 with, by method name; loading it with any other sub-agent is refused."""
@@ -53,6 +55,13 @@ class LoadContext:
     """The registry, to resolve the methods an entry uses."""
     policy_vessel: VesselParams
     """The vessel the saved networks must have been trained on (`VesselParams.identity`)."""
+    profile: Any
+    """The profile the policy is evaluated under (`registry.Profile`); ``methods`` are its
+    entries. A saved policy must agree with it on every switch that bears on its training."""
+    unrecorded_profile: Any
+    """The profile of a manifest that records none (written before profiles: the default)."""
+    allow_other_profile: bool = False
+    """Load policies trained under another profile (a deliberate cross-profile study)."""
 
 
 def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
@@ -65,7 +74,7 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
             raise ValueError(f"policies directory {context.policies_dir} is not a directory")
         raise FileNotFoundError(f"policies directory {context.policies_dir} does not exist")
     directory = context.policies_dir / method.name
-    view = scene_view(method.scene)
+    view = scene_view(method.scene, method.readings)
     q = load_q_function(directory)
     manifest = q.manifest
     if manifest.get("method") != method.name:
@@ -75,6 +84,7 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
         raise PolicyLoadError(directory, f"observation view {manifest.get('observation_view')!r}"
                                          f" is not this package's {VIEW_NAME!r}")
     _check_vessel(directory, manifest, context.policy_vessel)
+    _check_profile(directory, manifest, method.name, context)
     if manifest.get("observation_keys") != list(view.keys):
         raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
                                          f"do not match the suite's {list(view.keys)}")
@@ -119,6 +129,31 @@ def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParam
             directory, f"was trained on the vessel {_vessel_name(trained)}, not on the vessel "
                        f"it is asked to drive, {_vessel_name(expected)}: retrain it on that "
                        f"vessel (a robustness study passes the vessel it was trained on)")
+
+
+def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
+                   context: LoadContext) -> None:
+    """Raise PolicyLoadError unless the manifest's profile agrees with the context's on every
+    switch that bears on method ``name`` (or other profiles are allowed)."""
+    from agents.saved_policy import PolicyLoadError
+
+    if context.allow_other_profile:
+        return
+    trained = manifest.get(PROFILE, context.unrecorded_profile.record())
+    switches = trained.get("switches") if isinstance(trained, dict) else None
+    if not isinstance(switches, dict):
+        raise PolicyLoadError(directory, f"manifest.json's {PROFILE!r} must be a record with "
+                                         f"the profile's name and switches, got {trained!r}")
+    wanted = context.profile.switches()
+    differ = [s for s in context.profile.bearing_on(name) if switches.get(s) != wanted[s]]
+    if differ:
+        theirs = ", ".join(f"{s}={switches.get(s)!r}" for s in differ)
+        ours = ", ".join(f"{s}={wanted[s]!r}" for s in differ)
+        raise PolicyLoadError(
+            directory, f"was trained under profile {trained.get('name')!r} ({theirs}), not "
+                       f"under the evaluation's {context.profile.name!r} ({ours}): evaluate it "
+                       f"under its own profile (--profile), or allow other profiles "
+                       f"(--any-profile)")
 
 
 def _vessel_name(identity: dict[str, Any]) -> str:

@@ -29,7 +29,14 @@ from typing import Any
 
 from agents.config import DQNConfig
 from usv_mujoco.experiments import loaders
-from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
+from usv_mujoco.suite.scenes import (
+    AVOIDANCE_STARTS,
+    MAIN_REWARDS,
+    OBSERVATION_READINGS,
+    READINGS,
+    Readings,
+    scene_spec,
+)
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -82,11 +89,13 @@ class Method:
     """A method with sub-agents: its main agent also observes each sub-agent's greedy action."""
     paper: PaperFigures | None = None
     """Its row in the paper's tables, if the paper evaluates it."""
+    readings: Readings = READINGS["default"]
+    """The scenes' readings it is trained and evaluated under (its profile's, `Profile.apply`)."""
 
     @property
     def observation_keys(self) -> tuple[str, ...]:
         """Observation keys it reads; a task must provide them all."""
-        return () if self.scene is None else SCENE_OBSERVATIONS[self.scene]
+        return () if self.scene is None else scene_spec(self.scene, self.readings).observations
 
     @property
     def trained_policies(self) -> tuple[str, ...]:
@@ -189,27 +198,139 @@ def paper_table(number: int) -> tuple[str, ...]:
     return tuple(name for _, name in rows)
 
 
-def method(name: str) -> Method:
-    """The method called ``name``; unknown names list the valid ones."""
+def method(name: str, under: str | Profile | None = None) -> Method:
+    """The method called ``name`` under profile ``under`` (default: the default profile, the
+    entries of `METHODS`); unknown names list the valid ones."""
     try:
-        return METHODS[name]
+        entry = METHODS[name]
     except KeyError:
         raise ValueError(f"unknown method {name!r}; valid methods: {list(METHODS)}") from None
+    return entry if under is None else profile(under).apply(entry)
 
 
-VARIANT_FIELDS = ("sees_proposals",)
-"""The fields of a `Method` an ablation may change."""
+@dataclasses.dataclass(frozen=True)
+class Profile:
+    """One reading of the paper's text wherever it needs one: the scenes' switches (`Readings`)
+    and the methods'. `PROFILES` names the two the package ships; `with_switch` makes the
+    one-switch variants the ablations train."""
+
+    name: str
+    """Its name: ``default``, ``paper``, or a variant's ``<profile> with <switch>=<value>``."""
+    scenes: Readings
+    """The scenes' readings (main reward, obstacle-scene start, observations)."""
+    dueling_double: bool
+    """The dueling baseline uses the double-DQN target; False: the plain DQN target."""
+    sees_proposals: bool
+    """The ensemble's main agent also observes each sub-agent's greedy action; False: the
+    state of eq. (5) only."""
+
+    def switches(self) -> dict[str, Any]:
+        """Every switch by name, with its value (what manifests record)."""
+        return {**dataclasses.asdict(self.scenes), "dueling_double": self.dueling_double,
+                "sees_proposals": self.sees_proposals}
+
+    def record(self) -> dict[str, Any]:
+        """The profile as a manifest records it."""
+        return {"name": self.name, "switches": self.switches()}
+
+    def with_switch(self, switch: str, value: Any) -> Profile:
+        """This profile with one switch set to ``value``."""
+        if switch not in SWITCH_VALUES:
+            raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}")
+        if value not in SWITCH_VALUES[switch]:
+            raise ValueError(f"switch {switch} takes {list(SWITCH_VALUES[switch])}, got {value!r}")
+        name = f"{self.name} with {switch}={value}"
+        if switch in _SCENE_SWITCHES:
+            return dataclasses.replace(self, name=name,
+                                       scenes=dataclasses.replace(self.scenes, **{switch: value}))
+        return dataclasses.replace(self, name=name, **{switch: value})
+
+    def apply(self, entry: Method) -> Method:
+        """The registry entry ``entry`` under this profile."""
+        changes: dict[str, Any] = {"readings": self.scenes}
+        if entry.training is not None and entry.uses:
+            changes["sees_proposals"] = self.sees_proposals
+        if entry.training is not None and entry.training.config.dueling:
+            config = dataclasses.replace(entry.training.config, double=self.dueling_double)
+            changes["training"] = dataclasses.replace(entry.training, config=config)
+        return dataclasses.replace(entry, **changes)
+
+    def bearing_on(self, name: str) -> tuple[str, ...]:
+        """The switches that change how method ``name`` is trained (its config, what its main
+        agent sees, its training scene): those its saved policy must agree on."""
+        def trained(profile: Profile) -> tuple:
+            entry = profile.apply(METHODS[name])
+            if entry.training is None:
+                return ()
+            return (entry.training, entry.sees_proposals,
+                    scene_spec(entry.training.task, entry.readings))
+
+        own = trained(self)
+        return tuple(switch for switch, values in SWITCH_VALUES.items()
+                     if any(trained(self.with_switch(switch, v)) != own for v in values))
 
 
-def variant(name: str, changes: dict[str, Any]) -> Method:
-    """Method ``name`` with ``changes`` to its `VARIANT_FIELDS` (an ablation's entry)."""
-    entry = method(name)
-    unknown = sorted(set(changes) - set(VARIANT_FIELDS))
-    if unknown:
-        raise ValueError(f"a variant may change {list(VARIANT_FIELDS)}, not {unknown}")
-    if "sees_proposals" in changes and not entry.uses:
-        raise ValueError(f"method {name!r} has no sub-agents whose proposals it could see")
-    return dataclasses.replace(entry, **changes)
+_SCENE_SWITCHES = tuple(f.name for f in dataclasses.fields(Readings))
+SWITCH_VALUES: dict[str, tuple[Any, ...]] = {
+    "main_reward": MAIN_REWARDS,
+    "avoidance_start": AVOIDANCE_STARTS,
+    "observations": OBSERVATION_READINGS,
+    "dueling_double": (True, False),
+    "sees_proposals": (True, False),
+}
+"""Every switch and the values it takes."""
+SWITCH_READINGS: dict[str, tuple[str, str]] = {
+    "main_reward": (
+        "+1.5 on reaching the goal: the printed case pays for being north of the three ships "
+        "on every step, which a learner collects by loitering there instead of finishing",
+        "reading: +1.5 once, on the step the vessel first gets north of all three ships (eq. "
+        "(8) has no goal term; reaching the goal ends the episode with the progress term)"),
+    "avoidance_start": (
+        "y = -8 m, the main scene's start line, so the sub-agent trains where it is used",
+        "printed: start y drawn from [-8, -4] m (Section 4.1, scene (1))"),
+    "observations": (
+        "positions plus heading, body velocity and the goal's offset; obstacles relative to "
+        "the vessel: a vessel with inertia needs its motion, and relative positions let a "
+        "small network learn avoidance in a few hundred episodes",
+        "printed: positions only, eqs. (3)-(5) (own and obstacles' at t-2, t-1, t, the goal's "
+        "at t), in the world frame"),
+    "dueling_double": (
+        "the double-DQN target, like every DQN here, so the baselines differ only in the "
+        "network and the replay",
+        "printed: \"dueling DQN\", the plain DQN target"),
+    "sees_proposals": (
+        "the main agent also observes each sub-agent's greedy action (our addition): it can "
+        "tell when they agree",
+        "printed: the main agent observes the state of eq. (5) only"),
+}
+"""Per switch: what the default profile does and why, and what the paper profile does (printed
+text, or the reading where the text is not explicit)."""
+
+PROFILES: dict[str, Profile] = {
+    "default": Profile("default", READINGS["default"], dueling_double=True, sees_proposals=True),
+    "paper": Profile("paper", READINGS["paper"], dueling_double=False, sees_proposals=False),
+}
+"""The package's choices, and the paper's text as printed (its reading where it needs one)."""
+
+
+def profile(value: str | Profile | None) -> Profile:
+    """``value`` as a `Profile`: a profile's name, a `Profile`, or None (the default)."""
+    if value is None:
+        return PROFILES["default"]
+    if isinstance(value, Profile):
+        return value
+    if isinstance(value, str) and value in PROFILES:
+        return PROFILES[value]
+    raise ValueError(f"unknown profile {value!r}; valid profiles: {list(PROFILES)}")
+
+
+def profile_table() -> str:
+    """The README's table of the switches: each one's value and reason in either profile."""
+    default, paper = PROFILES["default"].switches(), PROFILES["paper"].switches()
+    lines = ["| switch | `default` | `paper` |", "|---|---|---|"]
+    for switch, (why, printed) in SWITCH_READINGS.items():
+        lines.append(f"| `{switch}` | `{default[switch]}`: {why} | `{paper[switch]}`: {printed} |")
+    return "\n".join(lines)
 
 
 def check_methods(names: Sequence[str], valid: Iterable[str] | None = None) -> tuple[str, ...]:
@@ -239,21 +360,29 @@ def load_policy(
     seed: int = 0,
     vessel: VesselParams | None = None,
     policy_vessel: VesselParams | None = None,
+    under: str | Profile | None = None,
+    allow_other_profile: bool = False,
 ) -> Any:
     """The policy of method ``name`` (``reset()``, ``act(observation)``), built by its loader.
 
     ``policies_dir`` holds the saved policies (default: the shipped ones); ``vessel`` (default:
     the paper preset) is the vessel the policy drives, and sizes the A* + ORCA planner's hull;
     ``policy_vessel`` (default: ``vessel``) the one its networks must have been trained on: a
-    robustness study drives a policy trained on one vessel on another, and says so.
+    robustness study drives a policy trained on one vessel on another, and says so. ``under``
+    is the profile it is evaluated under (default: the default profile): a policy trained
+    under another one is refused unless ``allow_other_profile``.
     """
-    entry = method(name)
+    chosen = profile(under)
+    entry = method(name, chosen)
     vessel = vessel or VesselParams.preset()
     context = loaders.LoadContext(
         policies_dir=Path(policies_dir) if policies_dir else loaders.default_policies_dir(),
         seed=seed,
         vessel=vessel,
-        methods=METHODS,
+        methods={n: chosen.apply(m) for n, m in METHODS.items()},
         policy_vessel=policy_vessel or vessel,
+        profile=chosen,
+        unrecorded_profile=PROFILES["default"],
+        allow_other_profile=allow_other_profile,
     )
     return entry.load(entry, context)

@@ -27,11 +27,18 @@ def record_episode(env: Any, policy: Any, seed: int, method: str = "",
 
 
 def play_and_record(method: str, task: str, seed: int,
-                    policies_dir: str | os.PathLike[str] | None = None) -> Recording:
-    """Play one episode of ``method`` in ``task`` from scene ``seed``; collisions do not end
-    it (as in evaluation)."""
-    policy = registry.load_policy(method, policies_dir, seed=seed)
-    env = make_env(task, seed, registry.method(method).action_mode, terminate_on_collision=False)
+                    policies_dir: str | os.PathLike[str] | None = None,
+                    under: str | registry.Profile | None = None,
+                    allow_other_profile: bool = False) -> Recording:
+    """Play one episode of ``method`` in ``task`` under profile ``under`` (default: the
+    default profile; its policies must have been trained under it unless
+    ``allow_other_profile``) from scene ``seed``; collisions do not end it (as in
+    evaluation)."""
+    chosen = registry.profile(under)
+    policy = registry.load_policy(method, policies_dir, seed=seed, under=chosen,
+                                  allow_other_profile=allow_other_profile)
+    env = make_env(task, seed, registry.method(method).action_mode, terminate_on_collision=False,
+                   profile=chosen.scenes)
     return record_episode(env, policy, seed, method=method, task=task)
 
 
@@ -41,12 +48,13 @@ def replay_to_html(
     seed: int,
     out_path: str | os.PathLike[str],
     policies_dir: str | os.PathLike[str] | None = None,
+    under: str | registry.Profile | None = None,
+    allow_other_profile: bool = False,
 ) -> Recording:
-    """Play one episode of ``method`` in ``task`` from scene ``seed`` and write its HTML replay.
-
-    Returns the recording.
+    """Play one episode of ``method`` in ``task`` (under profile ``under``) from scene ``seed``
+    and write its HTML replay. Returns the recording.
     """
     check_target(out_path)  # fail before simulating
-    recording = play_and_record(method, task, seed, policies_dir)
+    recording = play_and_record(method, task, seed, policies_dir, under, allow_other_profile)
     write_html(recording, out_path)
     return recording

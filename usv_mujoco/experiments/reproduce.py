@@ -78,6 +78,12 @@ class ReproduceConfig:
     """Show progress bars."""
     command: str = ""
     """The command line, for the report."""
+    profile: str = "default"
+    """The profile (`registry.PROFILES`) everything is trained and evaluated under; policies
+    trained under another one are refused."""
+    ablations: bool = True
+    """With ``train``: also train the one-switch variants of the ensemble
+    (`ablations.ablation_profiles`)."""
 
 
 def _policy_fingerprint(policies: Path) -> dict[str, str]:
@@ -92,28 +98,34 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     each method's best-validated seed into ``out/policies``; returns that directory."""
     out = Path(config.out)
     chosen = _training_seeds(config)
+    profile = registry.profile(config.profile)
     budgets = {"episodes": config.train_episodes,
                "validation_episodes": config.validation_episodes, "command": config.command}
+    variants = (ablations.ablation_jobs(out, chosen, pieces, profile, **budgets)
+                if config.ablations else [])
     training = seeds.train_seeds(
         out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
-        ray_address=config.ray_address, **budgets,
-        beside_last_wave=ablations.ablation_jobs(out, chosen, pieces, **budgets),
+        ray_address=config.ray_address, profile=profile, **budgets, beside_last_wave=variants,
     )
     per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
     selection = seeds.select_by_validation(out, chosen)
     shipped = ablations.summarise_seeds(
         {str(seed): per_seed[seed]["methods"]["ensemble"] for seed in chosen})
+    variants = (ablations.evaluate_ablations(out, chosen, config.episodes, config.seed,
+                                             config.workers, profile)
+                if config.ablations else {})
     write_json(out / SEEDS_FILE, {
+        "profile": profile.record(),
         "training_seeds": list(chosen),
         "evaluation": {"task": "path_planning", "episodes": config.episodes,
                        "seed": config.seed},
         "across_seeds": seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
+        "per_seed": {str(seed): per_seed[seed]["methods"] for seed in chosen},
         "selection": selection,
         "training": training,
-        "ablations": {"ensemble (shipped: its main agent sees the sub-agents' proposals)":
-                      shipped, **ablations.evaluate_ablations(out, chosen, config.episodes,
-                                                              config.seed, config.workers)},
-        "switching": ablations.switching(out / "policies", config.episodes, config.seed),
+        "ablations": {f"ensemble ({profile.name} profile)": shipped, **variants},
+        "switching": ablations.switching(out / "policies", config.episodes, config.seed,
+                                         profile),
     })
     return out / "policies"
 
@@ -125,13 +137,16 @@ def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[s
     path = out / "seeds" / str(seed) / "evaluation_path_planning.json"
 
     def make() -> None:
-        report, _ = evaluation.evaluate(
+        report, results = evaluation.evaluate(
             TRAINED_PAPER_METHODS, episodes=config.episodes, seed=config.seed,
             workers=config.workers, policies_dir=policies, progress=config.progress,
+            under=config.profile,
         )
+        report["successes"] = {method: [int(r.success) for r in rows]
+                               for method, rows in results.items()}
         write_json(path, report)
 
-    settings = {"episodes": config.episodes, "seed": config.seed,
+    settings = {"episodes": config.episodes, "seed": config.seed, "profile": config.profile,
                 "policies": _policy_fingerprint(policies)}
     pieces.run(f"evaluate_seed/{seed}", settings, [path], make,
                label=f"evaluate seed {seed}'s policies ({config.episodes} episodes)")
@@ -174,13 +189,15 @@ def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
             report, results = evaluation.evaluate(
                 methods, episodes=episodes, seed=config.seed, task=task,
                 workers=config.workers, policies_dir=policies, progress=config.progress,
+                under=config.profile,
             )
             write_json(path, report)
             write_json(per_episode, {
                 method: [dataclasses.asdict(r) for r in rows] for method, rows in results.items()
             })
 
-        settings = {"episodes": episodes, "seed": config.seed, "policies": fingerprint}
+        settings = {"episodes": episodes, "seed": config.seed, "profile": config.profile,
+                    "policies": fingerprint}
         pieces.run(f"evaluate/{task}", settings, [path, per_episode], make,
                    label=f"evaluate {task} ({episodes} episodes x {len(methods)} methods)")
         reports[task] = read_json(path)
@@ -200,7 +217,8 @@ def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
 
         recordings = {
             method: [play_and_record(method, "path_planning", evaluation_seed(config.seed, i),
-                                     policies) for i in range(TRAJECTORY_SCENES)]
+                                     policies, config.profile)
+                     for i in range(TRAJECTORY_SCENES)]
             for method in registry.PAPER_METHODS
         }
         for number, title in ((3, "Ensemble methods on the same three scenes (cf. the "
@@ -210,7 +228,8 @@ def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
             rows = registry.paper_table(number)
             trajectory_figure({m: recordings[m] for m in rows}, figures[f"table{number}"], title)
 
-    settings = {"seed": config.seed, "policies": fingerprint, "scenes": TRAJECTORY_SCENES}
+    settings = {"seed": config.seed, "profile": config.profile, "policies": fingerprint,
+                "scenes": TRAJECTORY_SCENES}
     pieces.run("figures", settings, list(figures.values()), make, label="trajectory figures")
     return figures
 
@@ -229,9 +248,11 @@ def _replays(config: ReproduceConfig, pieces: Pieces, policies: Path,
         for method in registry.PAPER_METHODS:
             for i in range(config.replays):
                 replay_to_html(method, "path_planning", evaluation_seed(config.seed, i),
-                               out / "replays" / f"{method}_episode{i}.html", policies)
+                               out / "replays" / f"{method}_episode{i}.html", policies,
+                               config.profile)
 
-    settings = {"seed": config.seed, "policies": fingerprint, "replays": config.replays}
+    settings = {"seed": config.seed, "profile": config.profile, "policies": fingerprint,
+                "replays": config.replays}
     pieces.run("replays", settings, paths, make, label="HTML replays")
     return paths
 
@@ -243,12 +264,30 @@ def run(config: ReproduceConfig) -> Path:
     the same directory fails at once.
     """
     check_seed(config.seed)
+    registry.profile(config.profile)
     if config.replays < 0:
         raise ValueError(f"replays must be >= 0, got {config.replays}")
     if config.train:
         _training_seeds(config)  # before the output directory is made
     with locked_directory(config.out, subdirs=("replays",)):
+        _check_out_profile(config)
         return _run(config)
+
+
+PROFILE_FILE = "profile.json"
+"""Names the profile a report directory was made under."""
+
+
+def _check_out_profile(config: ReproduceConfig) -> None:
+    """Record the run's profile in ``out``, or refuse a directory made under another one."""
+    path = Path(config.out) / PROFILE_FILE
+    if path.exists():
+        made = read_json(path).get("name")
+        if made != config.profile:
+            raise ValueError(f"{config.out} holds a reproduction under profile {made!r}, not "
+                             f"{config.profile!r}: give another --out")
+    else:
+        write_json(path, registry.profile(config.profile).record())
 
 
 def _run(config: ReproduceConfig) -> Path:

@@ -78,14 +78,16 @@ def waves() -> tuple[tuple[str, ...], ...]:
 
 
 def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | None,
-              validation_episodes: int | None, command: str) -> dict[str, Any]:
-    """Train one method for all ``seeds`` together (resuming their checkpoints), each seed on
-    its own sub-agents; a summary of each seed's manifest by seed, and the job's wall time."""
+              validation_episodes: int | None, command: str,
+              profile: registry.Profile) -> dict[str, Any]:
+    """Train one method under ``profile`` for all ``seeds`` together (resuming their
+    checkpoints), each seed on its own sub-agents; a summary of each seed's manifest by seed,
+    and the job's wall time."""
     runs = [SeedRun(seed, _run_dir(Path(out), seed, method), seed_policies(Path(out), seed))
             for seed in seeds]
     manifests = train_into(method, runs, TrainingSetup(
         episodes=episodes, resume=True, progress=False, command=command,
-        validation_episodes=validation_episodes))
+        validation_episodes=validation_episodes, profile=profile))
     fields = ("seed", "episodes", "validation_success", "validation_episode",
               "final_training_success", "wall_time_s")
     return {"seeds": {str(m["seed"]): {k: m[k] for k in fields} for m in manifests},
@@ -95,13 +97,15 @@ def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | Non
 def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str, workers: int,
                 ray_address: str | None = None, episodes: int | None = None,
                 validation_episodes: int | None = None, command: str = "",
+                profile: registry.Profile = registry.PROFILES["default"],
                 beside_last_wave: Sequence[Job] = ()) -> dict[str, Any]:
-    """Train every trainable method for all the seeds, one job per method (the jobs not yet
-    done); returns each seed's summary by ``"<seed>/<method>"``. ``beside_last_wave`` are more
-    jobs run with the last wave (they may use every method but its own)."""
+    """Train every trainable method under ``profile`` for all the seeds, one job per method
+    (the jobs not yet done); returns each seed's summary by ``"<seed>/<method>"``.
+    ``beside_last_wave`` are more jobs run with the last wave (they may use every method but
+    its own)."""
     summaries: dict[str, Any] = {}
     settings = {"episodes": episodes, "validation_episodes": validation_episodes,
-                "seeds": list(seeds)}
+                "seeds": list(seeds), "profile": profile.record()}
     all_waves = waves()
     for number, wave in enumerate(all_waves):
         jobs = list(beside_last_wave) if number == len(all_waves) - 1 else []
@@ -112,7 +116,7 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
             if not pieces.finished(name, settings, outputs, label=label):
                 jobs.append(Job(name, settings, label, outputs, train_job,
                                 (method, tuple(seeds), str(out), episodes, validation_episodes,
-                                 command)))
+                                 command, profile)))
         run_pieces(pieces, backend, jobs, workers, ray_address)
         for method in wave:
             for seed, summary in pieces.done[f"train/{method}"]["result"]["seeds"].items():

@@ -82,8 +82,9 @@ class TrainingSetup:
     """Suite task arguments (e.g. ``vessel`` for a sweep point)."""
     validation_episodes: int | None = None
     """Greedy episodes per validation (None: `VALIDATION_EPISODES`)."""
-    variant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    """Changes to the method's registry entry for this run (an ablation; in the manifest)."""
+    profile: registry.Profile = registry.PROFILES["default"]
+    """The profile it is trained under (a named one, or an ablation's variant; in the
+    manifest)."""
 
 
 def episode_info(flags) -> dict[str, Any]:
@@ -107,7 +108,8 @@ class _Validator:
         self.sub_agents = sub_agents
         self.batch = make_batch(entry.training.task,
                                 len(runs) * min(episodes, VALIDATION_ENVS),
-                                **{**task_kwargs, "terminate_on_collision": False})
+                                **{**task_kwargs, "terminate_on_collision": False,
+                                   "profile": entry.readings})
 
     def __call__(self, snapshots: Sequence[tuple[int, dict[str, Any]]]) -> list[float]:
         """Greedy validation success of each (member, weights) on that member's scenes."""
@@ -117,7 +119,7 @@ class _Validator:
         group = self.learner
         main = stack_weights([weights for _, weights in snapshots], group.obs_dim,
                              group.n_actions, group.config)
-        view = scene_view(self.entry.scene)
+        view = scene_view(self.entry.scene, self.entry.readings)
         if self.sub_agents is None:
             policy = StackedGreedy(main, view)
         else:
@@ -217,12 +219,13 @@ class _ValidationKeeper:
 
 def _manifest(entry: registry.Method, episodes: int, seed: int, command: str,
               sub_digests: dict[str, str], vessel: VesselParams,
-              variant: Mapping[str, Any]) -> dict[str, Any]:
+              profile: registry.Profile) -> dict[str, Any]:
     manifest = {
         "method": entry.name,
         "task": entry.training.task,
         loaders.VESSEL: vessel.identity(),
-        "observation_keys": list(scene_view(entry.scene).keys),
+        loaders.PROFILE: profile.record(),
+        "observation_keys": list(entry.observation_keys),
         "observation_view": VIEW_NAME,
         "training_command": command,
         "seed": seed,
@@ -233,8 +236,6 @@ def _manifest(entry: registry.Method, episodes: int, seed: int, command: str,
         manifest["sub_agents"] = dict(zip(entry.choice_names, entry.uses, strict=True))
         manifest[loaders.SUB_AGENT_DIGESTS] = sub_digests
         manifest[loaders.SEES_PROPOSALS] = entry.sees_proposals
-    if variant:
-        manifest["variant"] = dict(variant)
     return manifest
 
 
@@ -281,27 +282,28 @@ def train_group(method: str, runs: Sequence[SeedRun],
     from agents.training import Member, Schedule
     from agents.training import train_group as train_members
 
-    entry = registry.variant(registry.check_methods([method], registry.TRAINABLE)[0],
-                             dict(setup.variant))
+    entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0],
+                            setup.profile)
     episodes = entry.training.episodes if setup.episodes is None else setup.episodes
     n_validation = _check_setup(setup, episodes, runs)
     torch.set_num_threads(1)
     command = setup.command or shlex.join(sys.argv)
     vessel = setup.task_kwargs.get("vessel") or VesselParams.preset()
-    envs = make_batch(entry.training.task, len(runs), **setup.task_kwargs)
-    view = scene_view(entry.scene)
+    envs = make_batch(entry.training.task, len(runs),
+                      **{**setup.task_kwargs, "profile": entry.readings})
+    view = scene_view(entry.scene, entry.readings)
     obs_dim, courses = view.size(envs.observation_spec()), int(envs.action_spec().num_values)
     configs = [dataclasses.replace(entry.training.config, seed=run.seed) for run in runs]
     subs, digests = None, [{} for _ in runs]
     actor: Any = ViewActor(view)
     if entry.uses:
-        subs, digests = _load_sub_agents(entry, runs, vessel)
+        subs, digests = _load_sub_agents(entry, runs, vessel, setup.profile)
         from agents.ensemble import StackedEnsemble
 
         actor = StackedEnsemble(*_stacked_sub_agents(subs), view, entry.sees_proposals)
         obs_dim += len(entry.uses) * courses if entry.sees_proposals else 0
     learner = DQNGroup(obs_dim, len(entry.uses) or courses, configs)
-    manifests = [_manifest(entry, episodes, run.seed, command, digests[i], vessel, setup.variant)
+    manifests = [_manifest(entry, episodes, run.seed, command, digests[i], vessel, setup.profile)
                  for i, run in enumerate(runs)]
     keeper = _ValidationKeeper(
         learner, _Validator(learner, entry, runs, n_validation, subs, setup.task_kwargs),
@@ -322,15 +324,18 @@ def _reseed_member(envs, member: int, seed: int) -> None:
     reseed_env_random(envs.random[member], seed)
 
 
-def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: VesselParams):
-    """Each seed's sub-agents (Q-function, view) and their weights' digests."""
+def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: VesselParams,
+                     profile: registry.Profile):
+    """Each seed's sub-agents (Q-function, view), trained under ``profile``'s switches that bear
+    on them, and their weights' digests."""
     from agents.saved_policy import DIGEST
 
     subs, digests = [], []
+    methods = {name: profile.apply(m) for name, m in registry.METHODS.items()}
     for run in runs:
         context = loaders.LoadContext(
             Path(run.policies_dir) if run.policies_dir else loaders.default_policies_dir(),
-            run.seed, vessel, registry.METHODS, vessel,
+            run.seed, vessel, methods, vessel, profile, registry.PROFILES["default"],
         )
         q_functions, views = loaders.sub_agents(entry, context)
         subs.append(list(zip(q_functions, views, strict=True)))

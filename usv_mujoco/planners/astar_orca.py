@@ -74,7 +74,9 @@ class AStarOrcaPlanner:
         one batched ORCA step for all."""
         own_history = np.asarray(observations["usv_positions"], dtype=float)  # (E, 3, 2)
         own = own_history[:, -1]
-        goal_centres = own + np.asarray(observations["goal_offset"], dtype=float)
+        goal_centres = (np.asarray(observations["goal_position"], dtype=float)
+                        if "goal_position" in observations  # the paper profile's reading
+                        else own + np.asarray(observations["goal_offset"], dtype=float))
         pref = np.stack([self._preferred_velocity(p, g) for p, g in zip(own, goal_centres,
                                                                         strict=True)])
         history = np.asarray(observations["obstacle_positions"], dtype=float)  # (E, n, 3, 2)

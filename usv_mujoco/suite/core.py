@@ -80,13 +80,14 @@ SCENE = np.dtype([
     ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
     ("step_cost", "f8"), ("contact_distance", "f8"), ("hull_radius", "f8"),
     ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("control_timestep", "f8"),
-    ("cruise_speed", "f8"), ("terminate_on_collision", "b1"),
+    ("cruise_speed", "f8"), ("terminate_on_collision", "b1"), ("bonus_on_passing", "b1"),
 ])
 """A scene for the kernels: its `SceneSpec` (whether it has obstacles and a goal, whether its
 objective is passing the obstacles, its rewards), the centre distance of a contact (hull plus
 obstacle radius), the hull radius (the vessel's centre within it of the goal reaches it), the
-near-miss margin, the arena's half size (m), the control step (s), the cruise speed (m/s), and
-whether a collision ends the episode."""
+near-miss margin, the arena's half size (m), the control step (s), the cruise speed (m/s),
+whether a collision ends the episode, and whether the success reward is paid on passing the
+obstacles instead (`scenes.Rewards.bonus_on_passing`)."""
 
 
 _GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in scene.GOAL_SIZE_M)
@@ -125,20 +126,22 @@ def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
     if sc.has_goal and not env.goal_reached and distance <= sc.hull_radius:
         env.goal_reached = True
         env.time_to_goal_s = env.time_s
+    passing = False
     if sc.has_obstacles and not (env.obstacles_passed or env.collided):
         if y > highest_obstacle:
-            env.obstacles_passed = True
+            env.obstacles_passed = passing = True
     objective = env.obstacles_passed if sc.pass_obstacles else env.goal_reached
     success = objective and not collision
+    bonus = (passing and not collision) if sc.bonus_on_passing else success
     near_miss = (sc.contact_distance < nearest < sc.contact_distance + sc.near_miss_margin
-                 and not (collision or success))
+                 and not (collision or bonus))
     if sc.pass_obstacles:
         gain = sc.progress_gain * (y - env.previous_y) - sc.step_cost
     else:
         gain = sc.progress_gain * (env.previous_goal_distance - distance) - sc.step_cost
     if collision:
         case, reward = 0, sc.collision
-    elif success:
+    elif bonus:
         case, reward = 1, sc.success
     elif near_miss:
         case, reward = 2, sc.near_miss
@@ -278,7 +281,8 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
                  rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
                  rewards.step_cost, vessel.hull_radius + scene.OBSTACLE_RADIUS_M,
                  vessel.hull_radius, scene.NEAR_MISS_MARGIN_M, scene.ARENA_HALF_SIZE_M,
-                 scene.CONTROL_TIMESTEP_S, scene.CRUISE_SPEED_M_S, terminate_on_collision)
+                 scene.CONTROL_TIMESTEP_S, scene.CRUISE_SPEED_M_S, terminate_on_collision,
+                 rewards.bonus_on_passing)
     record.flags.writeable = False
     return record
 

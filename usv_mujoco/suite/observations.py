@@ -26,6 +26,7 @@ ENTRIES: dict[str, tuple[tuple[int, ...], float]] = {
     "body_velocity": ((3,), _VELOCITY_BOUND),
     "obstacle_positions": ((3, 3, 2), _POSITION_BOUND_M),
     "goal_offset": ((2,), 2.0 * _POSITION_BOUND_M),
+    "goal_position": ((2,), _POSITION_BOUND_M),
 }
 """Key -> (shape, symmetric bound) of every observation entry any scene has."""
 
@@ -53,7 +54,8 @@ def observe(own_history, heading_rad: float, body_velocity, obstacle_history, go
             out) -> None:
     """Write one environment's entries, clipped to their bounds, into ``out`` (an
     `OBSERVATION` record): own (x, y) (3, 2) and sensed obstacle (x, y) (n, 3, 2) at t-2, t-1,
-    t, heading (rad), body velocity (u, v, r) and the goal's centre (m)."""
+    t, heading (rad), body velocity (u, v, r), and the goal's centre (m) and its offset from own
+    position at t."""
     for t in range(3):
         for axis in range(2):
             out.usv_positions[t, axis] = _clip(own_history[t, axis], _POSITION_BOUND_M)
@@ -65,3 +67,4 @@ def observe(own_history, heading_rad: float, body_velocity, obstacle_history, go
     for axis in range(2):
         out.goal_offset[axis] = _clip(goal_centre[axis] - own_history[2, axis],
                                       2.0 * _POSITION_BOUND_M)
+        out.goal_position[axis] = _clip(goal_centre[axis], _POSITION_BOUND_M)

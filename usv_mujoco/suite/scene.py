@@ -35,6 +35,9 @@ USV_START_X_M = (-2.0, 2.0)
 """Start x range of the vessel in the obstacle avoidance and main scenes."""
 USV_START_Y_M = -8.0
 """Start y of the vessel in the obstacle avoidance and main scenes."""
+AVOIDANCE_START_Y_REGION_M = (-8.0, -4.0)
+"""Start y range of the vessel in the obstacle avoidance scene as the paper prints it
+(Section 4.1 (1), "[-4 m, -8 m]"); the paper profile's reading (`scenes.Readings`)."""
 GOAL_SCENE_START_X_M = (-6.0, 6.0)
 """Start x range of the vessel in the goal approaching scene."""
 GOAL_SCENE_START_Y_M = (-8.0, 4.0)

@@ -3,6 +3,12 @@
 A task never tests a scene's name: it reads the scene's `SceneSpec`. Adding a scene means adding
 one entry to `SCENES` (and a task factory in `usv_mujoco.suite.usv`). Constants live in
 `usv_mujoco.suite.scene`; the rewards are the paper's equations (6), (7) and (8).
+
+Where the paper's text needs a reading, the reading is a switch of `Readings`, and
+`scene_spec(name, readings)` is the scene under it: `READINGS["default"]` are the package's
+choices (what `SCENES` holds), `READINGS["paper"]` the text as printed where it is explicit.
+Each switch's values are documented on its field; the reasons for both profiles' choices are
+in `usv_mujoco.experiments.registry.SWITCH_READINGS` (the README's table of profiles).
 """
 
 from __future__ import annotations
@@ -35,9 +41,13 @@ class Rewards:
     step_cost: float
     """Subtracted from the progress reward at every step."""
     success: float = 1.5
-    """On the step the objective is achieved."""
+    """On the step the objective is achieved (or, with ``bonus_on_passing``, the step the vessel
+    first gets north of every obstacle)."""
     near_miss: float = -0.5
     """Centre distance within `scene.NEAR_MISS_MARGIN_M` beyond contact."""
+    bonus_on_passing: bool = False
+    """Pay ``success`` on passing the obstacles rather than on achieving the objective (the main
+    scene's eq. (8) as printed: ``1.5 if y_t > y_i,t for all i``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +71,9 @@ class SceneSpec:
     start_y_m: float | tuple[float, float]
     """Range of the vessel's start y, or one number for a fixed start line (then no random
     number is drawn for it, which keeps the scenes' random streams as they are)."""
+    obstacles_relative: bool = True
+    """Learners see obstacle positions relative to the vessel's own position at t (the
+    observation itself is in the world frame); False: as observed, in the world frame."""
 
     def objective_met(self, obstacles_passed, goal_reached):
         """Whether the objective is met, from the episode flags (bools or arrays of them)."""
@@ -74,49 +87,115 @@ class SceneSpec:
         return met & ~hit
 
 
-_OWN = ("usv_positions", "heading", "body_velocity")
+MAIN_REWARDS = ("goal", "obstacles_passed")
+"""Values of `Readings.main_reward`."""
+AVOIDANCE_STARTS = ("line", "region")
+"""Values of `Readings.avoidance_start`."""
+OBSERVATION_READINGS = ("kinematic", "positions")
+"""Values of `Readings.observations`."""
 
-SCENES: dict[str, SceneSpec] = {
-    "obstacle_avoidance": SceneSpec(
-        name="obstacle_avoidance",
-        observations=(*_OWN, "obstacle_positions"),
-        has_obstacles=True,
-        has_goal=False,
-        objective=Objective.PASS_OBSTACLES,
-        rewards=Rewards(collision=-2.0, progress_gain=0.3, step_cost=0.015),
-        start_x_m=scene.USV_START_X_M,
-        start_y_m=scene.USV_START_Y_M,
-    ),
-    "goal_approaching": SceneSpec(
-        name="goal_approaching",
-        observations=(*_OWN, "goal_offset"),
-        has_obstacles=False,
-        has_goal=True,
-        objective=Objective.REACH_GOAL,
-        rewards=Rewards(collision=-1.5, progress_gain=0.2, step_cost=0.005),
-        start_x_m=scene.GOAL_SCENE_START_X_M,
-        start_y_m=scene.GOAL_SCENE_START_Y_M,
-    ),
-    "path_planning": SceneSpec(
-        name="path_planning",
-        observations=(*_OWN, "obstacle_positions", "goal_offset"),
-        has_obstacles=True,
-        has_goal=True,
-        objective=Objective.REACH_GOAL,
-        rewards=Rewards(collision=-1.5, progress_gain=0.5, step_cost=0.005),
-        start_x_m=scene.USV_START_X_M,
-        start_y_m=scene.USV_START_Y_M,
-    ),
+
+@dataclasses.dataclass(frozen=True)
+class Readings:
+    """How the scenes read the paper where its text needs a reading: one switch per reading
+    (the table in this module's docstring; `READINGS` names the two profiles)."""
+
+    main_reward: str = "goal"
+    """When the main scene pays eq. (8)'s +1.5 (`MAIN_REWARDS`)."""
+    avoidance_start: str = "line"
+    """Where the obstacle scene's vessel starts (`AVOIDANCE_STARTS`)."""
+    observations: str = "kinematic"
+    """What every scene observes and how learners frame it (`OBSERVATION_READINGS`)."""
+
+    def __post_init__(self) -> None:
+        for field, valid in (("main_reward", MAIN_REWARDS),
+                             ("avoidance_start", AVOIDANCE_STARTS),
+                             ("observations", OBSERVATION_READINGS)):
+            value = getattr(self, field)
+            if value not in valid:
+                raise ValueError(f"unknown {field} reading {value!r}; valid: {list(valid)}")
+
+
+READINGS: dict[str, Readings] = {
+    "default": Readings(),
+    "paper": Readings(main_reward="obstacles_passed", avoidance_start="region",
+                      observations="positions"),
 }
-"""The paper's two sub-target scenes and its main scene."""
+"""The scenes' readings of the two profiles: the package's choices, and the paper as printed."""
+
+
+def readings(value: str | Readings | None) -> Readings:
+    """``value`` as `Readings`: a profile's name, `Readings` themselves, or None (default)."""
+    if value is None:
+        return READINGS["default"]
+    if isinstance(value, Readings):
+        return value
+    if isinstance(value, str) and value in READINGS:
+        return READINGS[value]
+    raise ValueError(f"unknown profile {value!r}; valid profiles: {list(READINGS)} (or a "
+                     f"usv_mujoco.suite.scenes.Readings)")
+
+
+def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
+    kinematic = chosen.observations == "kinematic"
+
+    def keys(obstacles: bool, goal: bool) -> tuple[str, ...]:
+        """Own positions (and motion), then the obstacles', then the goal's offset/position."""
+        own = ("usv_positions", "heading", "body_velocity") if kinematic else ("usv_positions",)
+        return (*own, *(("obstacle_positions",) if obstacles else ()),
+                *(("goal_offset" if kinematic else "goal_position",) if goal else ()))
+
+    avoidance_y = (scene.USV_START_Y_M if chosen.avoidance_start == "line"
+                   else scene.AVOIDANCE_START_Y_REGION_M)
+    return {
+        "obstacle_avoidance": SceneSpec(
+            name="obstacle_avoidance",
+            observations=keys(True, False),
+            has_obstacles=True,
+            has_goal=False,
+            objective=Objective.PASS_OBSTACLES,
+            rewards=Rewards(collision=-2.0, progress_gain=0.3, step_cost=0.015),
+            start_x_m=scene.USV_START_X_M,
+            start_y_m=avoidance_y,
+            obstacles_relative=kinematic,
+        ),
+        "goal_approaching": SceneSpec(
+            name="goal_approaching",
+            observations=keys(False, True),
+            has_obstacles=False,
+            has_goal=True,
+            objective=Objective.REACH_GOAL,
+            rewards=Rewards(collision=-1.5, progress_gain=0.2, step_cost=0.005),
+            start_x_m=scene.GOAL_SCENE_START_X_M,
+            start_y_m=scene.GOAL_SCENE_START_Y_M,
+            obstacles_relative=kinematic,
+        ),
+        "path_planning": SceneSpec(
+            name="path_planning",
+            observations=keys(True, True),
+            has_obstacles=True,
+            has_goal=True,
+            objective=Objective.REACH_GOAL,
+            rewards=Rewards(collision=-1.5, progress_gain=0.5, step_cost=0.005,
+                            bonus_on_passing=chosen.main_reward == "obstacles_passed"),
+            start_x_m=scene.USV_START_X_M,
+            start_y_m=scene.USV_START_Y_M,
+            obstacles_relative=kinematic,
+        ),
+    }
+
+
+SCENES: dict[str, SceneSpec] = _scenes(READINGS["default"])
+"""The paper's two sub-target scenes and its main scene, under the default readings."""
 
 SCENE_OBSERVATIONS = {name: spec.observations for name, spec in SCENES.items()}
-"""Observation keys of each scene, in order."""
+"""Observation keys of each scene (default readings), in order."""
 
 
-def scene_spec(name: str) -> SceneSpec:
-    """The scene called ``name``; unknown names list the valid ones."""
-    try:
-        return SCENES[name]
-    except KeyError:
-        raise ValueError(f"unknown scene {name!r}; valid scenes: {list(SCENES)}") from None
+def scene_spec(name: str, profile: str | Readings | None = None) -> SceneSpec:
+    """The scene called ``name`` under ``profile`` (a profile's name or `Readings`; default:
+    the default readings); unknown names list the valid ones."""
+    chosen = readings(profile)
+    if name not in SCENES:
+        raise ValueError(f"unknown scene {name!r}; valid scenes: {list(SCENES)}")
+    return SCENES[name] if chosen == READINGS["default"] else _scenes(chosen)[name]

@@ -21,7 +21,7 @@ from usv_mujoco.suite import scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.scenes import scene_spec
+from usv_mujoco.suite.scenes import Readings, scene_spec
 from usv_mujoco.vessel.coupling import as_current
 from usv_mujoco.vessel.params import VesselParams
 
@@ -32,9 +32,11 @@ course over ground in radians, for planners that command the autopilot directly.
 
 def make_core(scene_name: str, vessel: VesselParams, envs: int, *, current=None,
               max_random_current: float = 0.0, sensor_noise_std: float = 0.0,
-              tracker: str = "none", terminate_on_collision: bool = True) -> SceneCore:
-    """The task logic of ``scene_name`` for ``envs`` environments; checks every argument."""
-    spec = scene_spec(scene_name)
+              tracker: str = "none", terminate_on_collision: bool = True,
+              profile: str | Readings | None = None) -> SceneCore:
+    """The task logic of ``scene_name`` under ``profile``'s readings for ``envs`` environments;
+    checks every argument."""
+    spec = scene_spec(scene_name, profile)
     max_random_current = float(max_random_current)
     if not (math.isfinite(max_random_current) and max_random_current >= 0):
         raise ValueError(f"max_random_current must be >= 0 (m/s), got {max_random_current}")
@@ -111,11 +113,12 @@ class USVTask:
         terminate_on_collision: bool = True,
         action_mode: str = "discrete",
         random=None,
+        profile: str | Readings | None = None,
     ) -> None:
         self.core = make_core(
             scene_name, vessel, 1, current=current, max_random_current=max_random_current,
             sensor_noise_std=sensor_noise_std, tracker=tracker,
-            terminate_on_collision=terminate_on_collision,
+            terminate_on_collision=terminate_on_collision, profile=profile,
         )
         self.action_mode = check_action_mode(action_mode)
         self.scene = scene_name

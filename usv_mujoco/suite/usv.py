@@ -65,7 +65,7 @@ from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
 from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, environment_settings
 from usv_mujoco.suite.physics import make_physics
-from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS, scene_spec
+from usv_mujoco.suite.scenes import Readings, readings, scene_spec
 from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
 from usv_mujoco.vessel.params import VesselParams
 
@@ -81,9 +81,11 @@ TASK_KWARGS = (
     "terminate_on_collision",
     "time_limit",
     "action_mode",
+    "profile",
     "environment_kwargs",
 )
-"""Keyword arguments every task factory accepts."""
+"""Keyword arguments every task factory accepts (``profile``: ``"default"``, ``"paper"`` or a
+`usv_mujoco.suite.scenes.Readings`; the scenes' readings of the paper's text)."""
 BATCH_TASK_KWARGS = tuple(k for k in TASK_KWARGS if k not in ("random", "environment_kwargs"))
 """Keyword arguments `load_batch` accepts (its environments are seeded by ``seeds``)."""
 
@@ -98,13 +100,13 @@ _TASKS: dict[str, tuple[str, dict]] = {
 """Each task's scene and the keyword arguments it defaults differently."""
 
 
-def task_observations(task_name: str) -> tuple[str, ...]:
-    """The observation keys task ``task_name`` gives, in order (a static fact of its scene:
-    no environment is built)."""
-    try:
-        return SCENE_OBSERVATIONS[_TASKS[task_name][0]]
-    except KeyError:
-        raise ValueError(f"unknown task {task_name!r}; valid tasks: {list(_TASKS)}") from None
+def task_observations(task_name: str, profile: str | Readings | None = None
+                      ) -> tuple[str, ...]:
+    """The observation keys task ``task_name`` gives under ``profile``, in order (a static
+    fact of its scene: no environment is built)."""
+    if task_name not in _TASKS:
+        raise ValueError(f"unknown task {task_name!r}; valid tasks: {list(_TASKS)}")
+    return scene_spec(_TASKS[task_name][0], profile).observations
 
 
 def _checked(
@@ -117,6 +119,7 @@ def _checked(
     terminate_on_collision: bool = True,
     time_limit: float = scene.TIME_LIMIT_S,
     action_mode: str = "discrete",
+    profile: str | Readings | None = None,
 ) -> dict:
     """The task keyword arguments with their defaults, checked; ValueError naming a bad one."""
     vessel = vessel or VesselParams.preset("paper")
@@ -128,7 +131,8 @@ def _checked(
     return dict(vessel=vessel, current=current, max_random_current=max_random_current,
                 sensor_noise_std=sensor_noise_std, tracker=tracker,
                 terminate_on_collision=bool(terminate_on_collision),
-                time_limit=check_time_limit(time_limit), action_mode=check_action_mode(action_mode))
+                time_limit=check_time_limit(time_limit), action_mode=check_action_mode(action_mode),
+                profile=readings(profile))
 
 
 def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
