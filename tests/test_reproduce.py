@@ -107,7 +107,12 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert sum(switching["share_of_steps_by_agent"].values()) == pytest.approx(1.0)
     report = (out / "report.md").read_text()
     assert "## Across training seeds" in report and "this run" in report
-    assert "### What each change did to the ensemble" in report
+    assert "### What each reading does to the ensemble (from the `default` profile)" in report
+    assert report.index("## Profile `default`") < report.index("## The shipped policies")
+    assert "**Answer (profile `default`).** Across training seeds the ensemble is" in report
+    assert (out / "success_vs_path_default.png").read_bytes()[:8] == PNG
+    assert set(record["ensemble_against"]) == {"rank_voting", "linear_voting", "per_ddqn",
+                                               "dueling_dqn"}
     assert (out / "learning_curves.png").read_bytes()[:8] == PNG
     pieces = json.loads((out / "pieces.json").read_text())
     assert {f"train/{m}" for m in registry.TRAINABLE} <= set(pieces)  # each: both seeds

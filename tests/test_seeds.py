@@ -99,9 +99,11 @@ def test_ray_and_the_local_pool_train_the_same_policies(tmp_path):
 def test_ablation_summary_has_no_path_where_no_seed_succeeded():
     from usv_mujoco.experiments.ablations import summarise_seeds
 
-    row = {"success_rate": 0.0, "goal_rate": 0.0, "avoidance_rate": 1.0, "path_length_m": None}
+    row = {"success_rate": 0.0, "goal_rate": 0.0, "avoidance_rate": 1.0, "path_length_m": None,
+           "path_length_successful_m": None}
     summary = summarise_seeds({"1": row, "0": {**row, "success_rate": 0.5,
-                                               "path_length_m": 16.0}})
+                                               "path_length_m": 16.0,
+                                               "path_length_successful_m": 16.0}})
     assert summary["seeds"] == ["0", "1"]
     assert summary["success_rate"]["mean"] == 0.25
     assert summary["path_length_m"] == {"mean": 16.0, "std": None, "min": 16.0, "max": 16.0,
@@ -198,7 +200,6 @@ def test_a_seeds_validation_success_of_the_wrong_shape_names_file_and_field(tmp_
 def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatch):
     from usv_mujoco.experiments import ablations
 
-    name = next(iter(ablations.ABLATIONS))
     seen = []
 
     def fake_train_into(method, runs, setup):
@@ -217,5 +218,6 @@ def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatc
         for used in registry.METHODS["ensemble"].uses:
             path = seeds.seed_policies(tmp_path, 0) / used / "manifest.json"
             path.write_text(json.dumps({**json.loads(path.read_text()), "episodes": episodes}))
-        ablations.ablation_job(name, (0,), str(tmp_path), episodes, None, "")
+        ablations.ablation_job(registry.PROFILES["default"], "sees_proposals", (0,),
+                               str(tmp_path), episodes, None, "")
     assert seen == [dict.fromkeys(registry.METHODS["ensemble"].uses, n) for n in (11, 22)]

@@ -41,6 +41,9 @@ def add_parser(commands) -> None:
                                 "(README: the profiles' table)")
     reproduce.add_argument("--no-ablations", action="store_true",
                            help="with --train: skip the one-switch variants of the ensemble")
+    reproduce.add_argument("--compare", default=None, metavar="DIR",
+                           help="lead the report with the across-seed results of another "
+                                "profile's reproduce --train run in DIR too")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bars")
     reproduce.set_defaults(run=run, interrupted=interrupted)
 
@@ -65,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         validation_episodes=args.validation_episodes, command=command_line(args.argv),
         training_seeds=args.training_seeds, backend=args.backend, ray_address=args.ray_address,
         profile=args.profile, ablations=not args.no_ablations,
+        compare=Path(args.compare) if args.compare else None,
     ))
     print(f"report: {report}")
     return 0

@@ -23,7 +23,7 @@ from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.seeds import Job, policy_files, seed_policies
-from usv_mujoco.experiments.statistics import seed_summary
+from usv_mujoco.experiments.statistics import paired_sign_flip, seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
 
@@ -112,9 +112,11 @@ def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registr
 
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,
-                       workers: int | None, base: registry.Profile) -> dict[str, Any]:
-    """Each variant's ensembles on the evaluation scenes, by the variant's name: per seed, and
-    mean and spread."""
+                       workers: int | None, base: registry.Profile, pieces: Pieces,
+                       base_success: dict[str, float]) -> dict[str, Any]:
+    """Each variant's ensembles on the evaluation scenes, by the variant's name: per seed,
+    mean and spread, their validation success (what a lever is chosen by) and the seed-paired
+    sign-flip p against ``base_success`` (the base profile's ensemble, by seed)."""
     rows: dict[str, Any] = {}
     for switch, variant in ablation_profiles(base).items():
         per_seed = {}
@@ -123,8 +125,17 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int
                 [ENSEMBLE], episodes=episodes, seed=seed, workers=workers,
                 policies_dir=_policies(out, switch, training_seed), under=variant)
             per_seed[str(training_seed)] = report["methods"][ENSEMBLE]
-        rows[variant.name] = {"switch": switch, "value": variant.switches()[switch],
-                              **summarise_seeds(per_seed)}
+        trained = pieces.done[f"ablation/{switch}"]["result"]["seeds"]
+        ordered = sorted(per_seed, key=int)
+        rows[variant.name] = {
+            "switch": switch, "value": variant.switches()[switch],
+            **summarise_seeds(per_seed),
+            "validation_success": seed_summary({s: trained[s]["validation_success"]
+                                                for s in ordered}),
+            "seed_paired_p_vs_base": paired_sign_flip(
+                [per_seed[s]["success_rate"] for s in ordered],
+                [base_success[s] for s in ordered]),
+        }
     return rows
 
 

@@ -115,3 +115,28 @@ def learning_curves_figure(
     ax.set_ylim(-0.02, 1.02)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def success_path_figure(per_seed: Mapping[str, Mapping[str, Mapping[str, float | None]]],
+                        methods: Sequence[str], path: str | Path, title: str) -> Path:
+    """Success against mean path length (successful episodes) of each method, one point per
+    training seed (``per_seed``: seed -> method -> metrics), the methods' means as crosses."""
+    fig = Figure(figsize=(7, 5), layout="constrained")
+    ax = fig.add_subplot()
+    for k, method in enumerate(methods):
+        colour = f"C{k}"
+        points = [(m[method]["path_length_successful_m"], 100 * m[method]["success_rate"])
+                  for m in per_seed.values()
+                  if m[method]["path_length_successful_m"] is not None]
+        if not points:
+            continue
+        x, y = np.asarray(points).T
+        ax.scatter(x, y, color=colour, alpha=0.6, label=f"{method} ({len(points)} seeds)")
+        ax.scatter([x.mean()], [y.mean()], color=colour, marker="X", s=120, edgecolor="black")
+    ax.set_xlabel("mean path length of successful episodes (m)")
+    ax.set_ylabel("success on the evaluation scenes (%)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if ax.collections:
+        ax.legend(fontsize=8)
+    return _save(fig, path)

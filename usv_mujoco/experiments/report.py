@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
+import math
 import platform
 from typing import Any
 
 from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.statistics import mcnemar_exact, paired_sign_flip
+from usv_mujoco.experiments.statistics import mcnemar_exact
 from usv_mujoco.io import read_json
 
 MAIN_TASK = "path_planning"
@@ -116,10 +117,13 @@ def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]])
 
 
 def report_markdown(config, reports, episodes, walls, figures, replay_paths, policies,
-                    out, seeds_record=None) -> str:
+                    out, seeds_record=None, leads=()) -> str:
     """The reproduction report as Markdown, from the finished pieces; ``seeds_record`` is the
-    training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one."""
+    training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one, and ``leads``
+    the (record, figure) of each profile the report leads with."""
     lines = [
+        *_title(config),
+        *(line for record, figure in leads for line in _profile_lead(record, figure)),
         *_results(config, reports, episodes),
         *(_across_seeds(seeds_record, config.train) if seeds_record else []),
         *_trajectories(figures),
@@ -128,13 +132,78 @@ def report_markdown(config, reports, episodes, walls, figures, replay_paths, pol
     return "\n".join(lines)
 
 
+def _title(config) -> list[str]:
+    return ["# Reproduction report: multi-objective RL path planning for a USV, with physics",
+            "", f"Command: `{config.command or 'usv-mujoco reproduce'}`  ",
+            f"Profile: `{config.profile}` (the README's table of profiles)", ""]
+
+
+_VERDICTS = {"better": "significantly better than", "equal": "not significantly different from",
+             "worse": "significantly worse than"}
+"""The ensemble against a baseline, by the seed-paired test at 5%."""
+
+
+def _verdict(p: float, difference: float) -> str:
+    """A key of `_VERDICTS`."""
+    if p >= 0.05:
+        return "equal"
+    return "better" if difference > 0 else "worse"
+
+
+def _profile_lead(record: dict[str, Any], figure: str) -> list[str]:
+    """Is the ensemble's advantage real under this record's profile: each method's mean over
+    seeds with its interval, the seed- and scene-paired tests, the trade-off figure and what
+    each switch did."""
+    name, seeds = record["profile"]["name"], record["training_seeds"]
+    evaluation = record["evaluation"]
+    lines = [
+        f"## Profile `{name}`: the ensemble against each baseline over {len(seeds)} training "
+        "seeds", "",
+        f"Success on the {evaluation['episodes']} evaluation scenes of {evaluation['task']} "
+        f"(evaluation seed {evaluation['seed']}): per method the mean over the training seeds "
+        f"{seeds[0]}-{seeds[-1]}, a 95% bootstrap interval of that mean, the spread, and the "
+        "mean path of successful episodes.", "",
+        "| method | mean success % | 95% interval % | std | range % | path m, successful |",
+        "|---|---|---|---|---|---|",
+    ]
+    for method, row in record["across_seeds"].items():
+        lo, hi = row["ci95"] or (math.nan, math.nan)
+        paths = [record["per_seed"][str(s)][method]["path_length_successful_m"] for s in seeds]
+        paths = [p for p in paths if p is not None]
+        path = f"{sum(paths) / len(paths):.2f}" if paths else "-"
+        std = "-" if row["std"] is None else f"{100 * row['std']:.1f}"
+        lines.append(f"| {method} | {100 * row['mean']:.1f} | [{100 * lo:.1f}, {100 * hi:.1f}] "
+                     f"| {std} | {100 * row['min']:.1f}-{100 * row['max']:.1f} | {path} |")
+    lines += ["", "The ensemble against each baseline: seed-paired (exact sign-flip test of the "
+                  "per-seed differences; it asks whether the training method is better) and "
+                  "scene-paired (exact McNemar over every (seed, scene) pair; it asks whether "
+                  "these trained policies are), verdict by the seed-paired test at 5%:", "",
+              "| baseline | mean difference, points | seed-paired p | scene-paired: ensemble "
+              "only / baseline only, p | verdict |", "|---|---|---|---|---|"]
+    verdicts: dict[str, list[str]] = {}
+    for method, test in record.get("ensemble_against", {}).items():
+        scene = test["scene_paired"]
+        verdict = _verdict(test["seed_paired_p"], test["mean_difference"])
+        verdicts.setdefault(verdict, []).append(method)
+        lines.append(
+            f"| {method} | {100 * test['mean_difference']:+.1f} | {test['seed_paired_p']:.3g} "
+            f"| {scene['ensemble_only']} / {scene[f'{method}_only']}, {scene['p']:.2g} "
+            f"| ensemble {_VERDICTS[verdict]} {method} |")
+    if verdicts:
+        lines += ["", f"**Answer (profile `{name}`).** Across training seeds the ensemble is "
+                  + "; ".join(f"{text} {', '.join(verdicts[key])}"
+                              for key, text in _VERDICTS.items() if key in verdicts) + "."]
+    lines += ["", f"![success against path length, one point per seed]({figure})", "",
+              "Each point is one training seed of a method (crosses: the means): success "
+              "against the mean path of its successful episodes.", ""]
+    return [*lines, *_ablations(record.get("ablations", {}), name), ""]
+
+
 def _results(config, reports, episodes) -> list[str]:
     main = reports[MAIN_TASK]
     variants = [task for task in reports if task != MAIN_TASK]
     return [
-        "# Reproduction report: multi-objective RL path planning for a USV, with physics",
-        "",
-        f"Command: `{config.command or 'usv-mujoco reproduce'}`  ",
+        f"## The shipped policies on the evaluation scenes (profile `{config.profile}`)", "",
         f"Evaluation seed {config.seed}; episode i of every method uses the same scene. "
         f"{main['episodes']} episodes on path_planning, "
         f"{reports[variants[0]]['episodes']} on each variant; collisions do not end episodes.",
@@ -146,19 +215,19 @@ def _results(config, reports, episodes) -> list[str]:
         "goal reached without a collision, the more natural reading of the paper's Table 3).",
         "",
         *_reading(main, episodes),
-        "## Table 3: ensemble methods",
+        "### Table 3: ensemble methods",
         "",
         _table(main, registry.paper_table(3)),
         "",
-        "## Table 4: path-planning methods",
+        "### Table 4: path-planning methods",
         "",
         _table(main, registry.paper_table(4)),
         "",
-        "## Ensemble against each method (path_planning)",
+        "### Ensemble against each method (path_planning)",
         "",
         *_findings(main, episodes),
         "",
-        "## Beyond the paper: ocean current and noisy sensing",
+        "### Beyond the paper: ocean current and noisy sensing",
         "",
         _variant_table({t: reports[t] for t in variants}),
         "",
@@ -194,42 +263,55 @@ def _across_seeds(record: dict[str, Any], this_run: bool) -> list[str]:
         shipped = _shipped_seed(method, selection)
         lines.append(f"| {method} | " + " | ".join(cells)
                      + f" | {100 * row['mean']:.1f}{std} | {ci} | {shipped} |")
-    comparisons = _seed_comparisons(summary)
-    if comparisons:
-        lines += ["", "Paired over training seeds (exact sign-flip test of the per-seed "
-                      "differences):", "", *comparisons]
-    if "ablations" in record:
-        lines += ["", *_ablations(record["ablations"], record.get("switching"))]
-    return [*lines, ""]
+    return [*lines, "", *_switching(record.get("switching")), ""]
 
 
-def _ablations(rows: dict[str, Any], switching: dict[str, Any] | None) -> list[str]:
-    """What each change did to the ensemble, on the same evaluation scenes and seeds."""
-    lines = ["### What each change did to the ensemble", "",
-             "Each variant trained with every training seed on that seed's own sub-agents, the "
-             "same budget, evaluated on the same scenes; mean ± std over seeds.", "",
-             "| ensemble | success % | goal % | no collision % | path m |", "|---|---|---|---|---|"]
-    for name, row in rows.items():
+def _ablations(rows: dict[str, Any], profile: str) -> list[str]:
+    """What each switch did to the ensemble, on the same evaluation scenes and seeds."""
+    if len(rows) < 2:
+        return []
+    lines = [f"### What each reading does to the ensemble (from the `{profile}` profile)", "",
+             "Each variant sets one switch to the other profile's value and retrains what it "
+             "bears on (the sub-agent, then the ensemble) with every training seed and the "
+             "same budget; evaluated on the same scenes. Mean ± std over seeds; the change "
+             "against the profile's own ensemble with its seed-paired sign-flip p; the mean "
+             "greedy validation success (validation scenes: what a lever is chosen by).", "",
+             "| ensemble | success % | change, points (p) | validation % | goal % "
+             "| no collision % | path m, successful |", "|---|---|---|---|---|---|---|"]
+    base_name = f"ensemble ({profile} profile)"
+    base = rows[base_name]
+    for name, row in [(base_name, base), *((n, r) for n, r in rows.items() if r is not base)]:
         cells = []
         for metric, scale in (("success_rate", 100), ("goal_rate", 100),
-                              ("avoidance_rate", 100), ("path_length_m", 1)):
+                              ("avoidance_rate", 100), ("path_length_successful_m", 1)):
             value = row[metric]
             digits = 1 if scale == 100 else 2
             std = "" if value["std"] is None else f" ± {scale * value['std']:.{digits}f}"
             cells.append("—" if value["mean"] is None
                          else f"{scale * value['mean']:.{digits}f}{std}")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    if switching:
-        by_agent = switching["collisions_by_agent_in_control"]
-        share = switching["share_of_steps_by_agent"]
-        lines += ["", f"Switching (the shipped ensemble, {switching['episodes']} evaluation "
-                      f"scenes): collisions began with "
-                  + ", ".join(f"{name} in control in {n}" for name, n in by_agent.items())
-                  + f" episodes, {switching['collisions_within_2_steps_of_a_switch']} of them "
-                    f"within two steps of a switch; "
-                  + ", ".join(f"{name} controls {100 * v:.0f}% of the steps"
-                              for name, v in share.items()) + "."]
+        change = "—" if row is base else (
+            f"{100 * (row['success_rate']['mean'] - base['success_rate']['mean']):+.1f} "
+            f"({row['seed_paired_p_vs_base']:.2g})")
+        validation = row.get("validation_success", {}).get("mean")
+        validation = "—" if validation is None else f"{100 * validation:.1f}"
+        lines.append(f"| {name} | {cells[0]} | {change} | {validation} | " + " | ".join(cells[1:])
+                     + " |")
     return lines
+
+
+def _switching(switching: dict[str, Any] | None) -> list[str]:
+    """Which sub-agent was in control when the shipped ensemble's collisions began."""
+    if not switching:
+        return []
+    by_agent = switching["collisions_by_agent_in_control"]
+    share = switching["share_of_steps_by_agent"]
+    return [f"Switching (the shipped ensemble, {switching['episodes']} evaluation "
+            f"scenes): collisions began with "
+            + ", ".join(f"{name} in control in {n}" for name, n in by_agent.items())
+            + f" episodes, {switching['collisions_within_2_steps_of_a_switch']} of them "
+              f"within two steps of a switch; "
+            + ", ".join(f"{name} controls {100 * v:.0f}% of the steps"
+                        for name, v in share.items()) + "."]
 
 
 def _shipped_seed(method: str, selection: dict[str, Any]) -> str:
@@ -240,25 +322,9 @@ def _shipped_seed(method: str, selection: dict[str, Any]) -> str:
     return ", ".join(f"{name} {selection[name]['seed']}" for name in used) if used else "-"
 
 
-def _seed_comparisons(summary: dict[str, Any]) -> list[str]:
-    """The ensemble against each method, paired by training seed."""
-    if "ensemble" not in summary or len(summary["ensemble"]["by_seed"]) < 2:
-        return []
-    ours = summary["ensemble"]["by_seed"]
-    seeds = sorted(ours)
-    lines = []
-    for method in summary:
-        if method != "ensemble":
-            theirs = summary[method]["by_seed"]
-            p = paired_sign_flip([ours[s] for s in seeds], [theirs[s] for s in seeds])
-            lines.append(f"- ensemble {100 * summary['ensemble']['mean']:.1f}% vs {method} "
-                         f"{100 * summary[method]['mean']:.1f}% (means over seeds): p = {p:.2g}")
-    return lines
-
-
 def _trajectories(figures) -> list[str]:
     return [
-        "## Trajectories",
+        "### Trajectories",
         "",
         f"![Table 3 methods]({figures['table3'].name})",
         "",

@@ -24,6 +24,7 @@ from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.report import report_markdown
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
+from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.io import (
     atomic_write_text,
     json_field,
@@ -84,6 +85,9 @@ class ReproduceConfig:
     ablations: bool = True
     """With ``train``: also train the one-switch variants of the ensemble
     (`ablations.ablation_profiles`)."""
+    compare: Path | None = None
+    """Another training reproduction's directory (under the other profile): the report leads
+    with both profiles' across-seed results."""
 
 
 def _policy_fingerprint(policies: Path) -> dict[str, str]:
@@ -111,9 +115,11 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     selection = seeds.select_by_validation(out, chosen)
     shipped = ablations.summarise_seeds(
         {str(seed): per_seed[seed]["methods"]["ensemble"] for seed in chosen})
-    variants = (ablations.evaluate_ablations(out, chosen, config.episodes, config.seed,
-                                             config.workers, profile)
-                if config.ablations else {})
+    shipped["validation_success"] = seed_summary(
+        {str(seed): training[f"{seed}/ensemble"]["validation_success"] for seed in chosen})
+    variants = (ablations.evaluate_ablations(
+        out, chosen, config.episodes, config.seed, config.workers, profile, pieces,
+        shipped["success_rate"]["by_seed"]) if config.ablations else {})
     write_json(out / SEEDS_FILE, {
         "profile": profile.record(),
         "training_seeds": list(chosen),
@@ -121,6 +127,7 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
                        "seed": config.seed},
         "across_seeds": seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
         "per_seed": {str(seed): per_seed[seed]["methods"] for seed in chosen},
+        "ensemble_against": seeds.paired_tests(per_seed, "ensemble", TRAINED_PAPER_METHODS),
         "selection": selection,
         "training": training,
         "ablations": {f"ensemble ({profile.name} profile)": shipped, **variants},
@@ -265,6 +272,8 @@ def run(config: ReproduceConfig) -> Path:
     """
     check_seed(config.seed)
     registry.profile(config.profile)
+    if config.compare is not None:
+        compared_record(config)
     if config.replays < 0:
         raise ValueError(f"replays must be >= 0, got {config.replays}")
     if config.train:
@@ -304,9 +313,49 @@ def _run(config: ReproduceConfig) -> Path:
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(
         config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
-        read_json(trained) if trained.exists() else None,
+        read_json(trained) if trained.exists() else None, _leads(config),
     ))
     return report_path
+
+
+def _leads(config: ReproduceConfig) -> list[tuple[dict[str, Any], str]]:
+    """The across-seed records the report leads with (this run's, if it trained, then the
+    compared run's), each with its success-against-path figure, drawn into ``out``."""
+    from usv_mujoco.experiments.plots import success_path_figure
+
+    records = [read_json(Path(config.out) / SEEDS_FILE)] if config.train else []
+    if config.compare is not None:
+        records.append(compared_record(config))
+    leads = []
+    for record in records:
+        name = record["profile"]["name"]
+        figure = f"success_vs_path_{name}.png"
+        success_path_figure(record["per_seed"], list(record["across_seeds"]),
+                            Path(config.out) / figure,
+                            f"Profile {name}: each training seed on the evaluation scenes")
+        leads.append((record, figure))
+    return leads
+
+
+def compared_record(config: ReproduceConfig) -> dict[str, Any]:
+    """The compared run's across-seed record; ValueError unless it is a training run under
+    another profile, on the same evaluation scenes."""
+    path = Path(config.compare) / SEEDS_FILE
+    if not path.is_file():
+        raise ValueError(f"--compare {config.compare}: no {SEEDS_FILE} there (give the --out "
+                         f"of a reproduce --train run)")
+    record = read_json(path)
+    if "per_seed" not in record or "profile" not in record:
+        raise ValueError(f"--compare {config.compare}: {SEEDS_FILE} predates profiles; rerun "
+                         f"that reproduction to update it")
+    if record["profile"]["name"] == config.profile:
+        raise ValueError(f"--compare {config.compare} is a run under the same profile "
+                         f"{config.profile!r}; compare with the other one")
+    wanted = {"task": "path_planning", "episodes": config.episodes, "seed": config.seed}
+    if record["evaluation"] != wanted:
+        raise ValueError(f"--compare {config.compare} was evaluated on {record['evaluation']}, "
+                         f"not on this run's scenes {wanted}")
+    return record
 
 
 def _training_seeds(config: ReproduceConfig) -> tuple[int, ...]:

@@ -23,11 +23,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import run_on
 from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
 from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.statistics import seed_summary
+from usv_mujoco.experiments.statistics import paired_sign_flip, pooled_mcnemar, seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
@@ -215,3 +217,32 @@ def across_seeds(per_seed: dict[int, dict[str, Any]], methods: Sequence[str],
     evaluation report), its mean, standard deviation, range and 95% bootstrap interval."""
     return {method: seed_summary({str(seed): per_seed[seed]["methods"][method][metric]
                                   for seed in sorted(per_seed)}) for method in methods}
+
+
+def paired_tests(per_seed: dict[int, dict[str, Any]], reference: str,
+                 methods: Sequence[str]) -> dict[str, Any]:
+    """``reference`` against each other method of ``methods`` over the training seeds
+    (``per_seed``: seed -> evaluation report with per-episode ``successes``): the exact
+    sign-flip p of the per-seed success differences (seed-paired), and the exact McNemar
+    test over every (seed, scene) pair (scene-paired, pooled over seeds)."""
+    seeds = sorted(per_seed)
+
+    def success(method: str) -> list[float]:
+        return [per_seed[s]["methods"][method]["success_rate"] for s in seeds]
+
+    def outcomes(method: str) -> dict[str, list[int]]:
+        return {str(s): per_seed[s]["successes"][method] for s in seeds}
+
+    out = {}
+    for method in methods:
+        if method == reference:
+            continue
+        only_ours, only_theirs, p = pooled_mcnemar(outcomes(reference), outcomes(method))
+        out[method] = {
+            "mean_difference": float(np.mean(np.subtract(success(reference),
+                                                         success(method)))),
+            "seed_paired_p": paired_sign_flip(success(reference), success(method)),
+            "scene_paired": {f"{reference}_only": only_ours, f"{method}_only": only_theirs,
+                             "p": p},
+        }
+    return out

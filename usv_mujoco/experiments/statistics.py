@@ -89,3 +89,16 @@ def paired_sign_flip(first: Sequence[float], second: Sequence[float]) -> float:
     signs = 1.0 - 2.0 * ((np.arange(2**n)[:, None] >> np.arange(n)) & 1)
     observed = abs(d.sum())
     return float(np.mean(np.abs(signs @ d) >= observed - 1e-12))
+
+
+def pooled_mcnemar(first: Mapping[str, Sequence[bool]],
+                   second: Mapping[str, Sequence[bool]]) -> tuple[int, int, float]:
+    """`mcnemar_exact` over every (training seed, scene) pair: ``first[seed][i]`` and
+    ``second[seed][i]`` are two methods' outcomes of seed ``seed`` on scene i. Paired by
+    scene, pooled over the seeds (it tests these trained policies; the seed-paired
+    `paired_sign_flip` tests the training method)."""
+    if set(first) != set(second):
+        raise ValueError(f"the seeds differ: {sorted(first)} vs {sorted(second)}")
+    seeds = sorted(first)
+    return mcnemar_exact([x for s in seeds for x in first[s]],
+                         [x for s in seeds for x in second[s]])

@@ -1,0 +1,222 @@
+"""The profiles: each switch changes what it says, and policies keep to their own profile."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usv_mujoco import suite
+from usv_mujoco.experiments import registry
+from usv_mujoco.suite import scene
+from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
+from usv_mujoco.suite.views import scene_view
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+PAPER = registry.PROFILES["paper"]
+DEFAULT = registry.PROFILES["default"]
+
+
+def load(task, profile, seed=0, **kwargs):
+    return suite.load("usv", task, task_kwargs={"random": seed, "profile": profile, **kwargs})
+
+
+def _hold_obstacles(env, positions):
+    """Obstacles held at ``positions`` (n, 2) for the episode."""
+    traffic = env.task.traffic
+    traffic.positions[0] = traffic.ends[0] = positions
+    env.physics.place_obstacles([0], positions[None])
+
+
+def _place(env, x, y):
+    env.physics.place_vessels([0], np.array([x]), np.array([y]), np.array([math.pi / 2]))
+
+
+def test_the_default_profile_is_what_the_suite_gives_without_one():
+    assert scene_spec("path_planning", "default") is SCENES["path_planning"]
+    assert scene_spec("path_planning") is SCENES["path_planning"]
+    assert registry.method("ensemble", "default") == registry.METHODS["ensemble"]
+    assert all(DEFAULT.apply(m) == m for m in registry.METHODS.values())
+
+
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_main_reward_pays_the_bonus_where_the_profile_says(profile):
+    env = load("path_planning", profile)
+    env.reset()
+    _hold_obstacles(env, np.array([[-8.0, -5.0], [8.0, -5.0], [-5.0, -5.0]]))
+    _place(env, 3.0, -5.3)
+    while not env.task.flags.obstacles_passed:  # north, until above every obstacle
+        ts = env.step(2)
+    assert not ts.last()
+    paid_on_passing = env.task.reward_terms == {"success": 1.5}
+    assert paid_on_passing == (profile == "paper")
+    goal = env.physics.goal_position()
+    _place(env, goal[0], goal[1] - 1.5)
+    for _ in range(30):
+        ts = env.step(2)
+        if ts.last():
+            break
+    assert ts.last() and env.task.flags.success
+    assert (ts.reward == 1.5) == (profile == "default")
+    if profile == "paper":  # the goal ends the episode with the progress term of eq. (8)
+        assert set(env.task.reward_terms) == {"progress"}
+
+
+def test_the_passing_bonus_is_paid_once():
+    env = load("path_planning", "paper")
+    env.reset()
+    _hold_obstacles(env, np.array([[-8.0, -5.0], [8.0, -5.0], [-5.0, -5.0]]))
+    _place(env, 3.0, -5.3)
+    rewards = [env.step(2).reward for _ in range(20)]
+    assert env.task.flags.obstacles_passed and rewards.count(1.5) == 1
+
+
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_avoidance_start_follows_the_profile(profile):
+    batch = suite.load_batch("usv", "obstacle_avoidance", 64, seeds=0,
+                             task_kwargs={"profile": profile})
+    start_y = batch.reset().observation["usv_positions"][:, -1, 1]
+    if profile == "default":
+        assert np.all(start_y == scene.USV_START_Y_M)
+    else:
+        low, high = scene.AVOIDANCE_START_Y_REGION_M
+        assert np.all((low <= start_y) & (start_y <= high)) and np.ptp(start_y) > 2.0
+    main = suite.load_batch("usv", "path_planning", 8, seeds=0,
+                            task_kwargs={"profile": profile})
+    assert np.all(main.reset().observation["usv_positions"][:, -1, 1] == scene.USV_START_Y_M)
+
+
+def test_paper_observations_are_positions_in_the_world_frame():
+    assert scene_spec("obstacle_avoidance", "paper").observations == (
+        "usv_positions", "obstacle_positions")
+    assert scene_spec("goal_approaching", "paper").observations == (
+        "usv_positions", "goal_position")
+    env = load("path_planning", "paper", seed=3)
+    observation = env.reset().observation
+    assert tuple(observation) == ("usv_positions", "obstacle_positions", "goal_position")
+    np.testing.assert_allclose(observation["goal_position"], env.physics.goal_position())
+    paper, ours = scene_view("path_planning", "paper"), scene_view("path_planning")
+    flat = paper(observation)
+    assert flat.shape == (6 + 18 + 2,)
+    world = observation["obstacle_positions"].ravel() / scene.ARENA_HALF_SIZE_M
+    np.testing.assert_allclose(flat[6:24], world, rtol=1e-6)  # not relative to the vessel
+    kinematic = load("path_planning", "default", seed=3).reset().observation
+    own = kinematic["usv_positions"][-1]
+    relative = (kinematic["obstacle_positions"] - own).ravel() / scene.ARENA_HALF_SIZE_M
+    np.testing.assert_allclose(ours(kinematic)[11:29], relative, rtol=1e-6)
+
+
+def test_method_switches_change_their_methods_only():
+    assert registry.method("dueling_dqn", "paper").training.config.double is False
+    assert registry.method("dueling_dqn").training.config.double is True
+    assert registry.method("per_ddqn", "paper").training.config.double is True
+    assert registry.method("ensemble", "paper").sees_proposals is False
+    assert registry.method("ensemble").sees_proposals is True
+    assert PAPER.bearing_on("dueling_dqn") == ("main_reward", "observations", "dueling_double")
+    assert PAPER.bearing_on("per_ddqn") == ("main_reward", "observations")
+    assert PAPER.bearing_on("obstacle_avoidance") == ("avoidance_start", "observations")
+    assert PAPER.bearing_on("goal_approaching") == ("observations",)
+    assert PAPER.bearing_on("ensemble") == ("main_reward", "observations", "sees_proposals")
+    assert PAPER.bearing_on("linear_voting") == ()
+
+
+def test_a_variant_changes_one_switch_and_says_so():
+    variant = PAPER.with_switch("main_reward", "goal")
+    assert variant.name == "paper with main_reward=goal"
+    assert {k for k, v in variant.switches().items() if v != PAPER.switches()[k]} == {
+        "main_reward"}
+    with pytest.raises(ValueError, match=r"unknown switch 'speed'.*valid switches"):
+        PAPER.with_switch("speed", 1)
+    with pytest.raises(ValueError, match=r"main_reward takes \['goal', 'obstacles_passed'\]"):
+        PAPER.with_switch("main_reward", "north")
+
+
+def test_bad_profiles_and_readings_name_the_valid_ones():
+    with pytest.raises(ValueError, match=r"unknown profile 'papr'; valid profiles: "
+                                         r"\['default', 'paper'\]"):
+        registry.profile("papr")
+    with pytest.raises(ValueError, match=r"unknown profile 'papr'"):
+        load("path_planning", "papr")
+    with pytest.raises(ValueError, match=r"unknown observations reading 'pixels'; valid: "
+                                         r"\['kinematic', 'positions'\]"):
+        Readings(observations="pixels")
+    assert READINGS["paper"] == PAPER.scenes
+
+
+def test_policies_are_refused_under_a_profile_they_were_not_trained_under():
+    from agents.saved_policy import PolicyLoadError
+
+    other = DEFAULT.with_switch("main_reward", "obstacles_passed")
+    with pytest.raises(PolicyLoadError, match=r"trained under profile 'default' "
+                                              r"\(main_reward='goal'\).*--any-profile"):
+        registry.load_policy("per_ddqn", under=other)
+    assert registry.load_policy("per_ddqn", under=other, allow_other_profile=True) is not None
+    # the switch does not bear on the sub-agents: the voting rules load them as they are
+    assert registry.load_policy("linear_voting", under=other) is not None
+    with pytest.raises(PolicyLoadError, match="trained under profile 'default'"):
+        registry.load_policy("ensemble", under="paper")
+
+
+def test_the_gymnasium_ids_take_a_profile():
+    gymnasium = pytest.importorskip("gymnasium")
+    import usv_mujoco.gym  # noqa: F401  (registers the ids)
+
+    default = gymnasium.make("USV/PathPlanning-v0")
+    paper = gymnasium.make("USV/PathPlanning-v0", profile="paper")
+    assert default.observation_space.shape == (31,) and paper.observation_space.shape == (26,)
+    default.close()
+    paper.close()
+
+
+def test_the_readme_table_of_profiles_is_the_registrys():
+    text = README.read_text()
+    assert registry.profile_table() in text
+    for switch in registry.SWITCH_VALUES:
+        assert re.search(rf"^\| `{switch}` \|", text, re.M)
+
+
+def test_paired_tests_pair_by_seed_and_by_scene():
+    from usv_mujoco.experiments.seeds import paired_tests
+
+    def report(ens, base):
+        return {"methods": {"ensemble": {"success_rate": sum(ens) / len(ens)},
+                            "per_ddqn": {"success_rate": sum(base) / len(base)}},
+                "successes": {"ensemble": ens, "per_ddqn": base}}
+
+    per_seed = {s: report([1, 1, 1, 1], [1, 0, 0, 1]) for s in range(6)}
+    test = paired_tests(per_seed, "ensemble", ["ensemble", "per_ddqn"])["per_ddqn"]
+    assert test["mean_difference"] == pytest.approx(0.5)
+    assert test["seed_paired_p"] == pytest.approx(2 / 64)  # all six seeds agree in sign
+    assert test["scene_paired"]["ensemble_only"] == 12 and test["scene_paired"][
+        "per_ddqn_only"] == 0
+    assert test["scene_paired"]["p"] == pytest.approx(2 / 2**12)
+
+
+def test_a_report_directory_keeps_its_profile(tmp_path):
+    from usv_mujoco.experiments.reproduce import ReproduceConfig, _check_out_profile
+
+    _check_out_profile(ReproduceConfig(out=tmp_path, profile="paper"))
+    _check_out_profile(ReproduceConfig(out=tmp_path, profile="paper"))
+    with pytest.raises(ValueError, match=r"under profile 'paper', not 'default': give another"):
+        _check_out_profile(ReproduceConfig(out=tmp_path))
+
+
+def test_compare_needs_another_profiles_training_run(tmp_path):
+    from usv_mujoco.experiments.reproduce import ReproduceConfig, compared_record
+    from usv_mujoco.io import write_json
+
+    config = ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other")
+    with pytest.raises(ValueError, match="no seeds.json there"):
+        compared_record(config)
+    record = {"profile": PAPER.record(), "per_seed": {},
+              "evaluation": {"task": "path_planning", "episodes": 1000, "seed": 0}}
+    (tmp_path / "other").mkdir()
+    write_json(tmp_path / "other" / "seeds.json", record)
+    assert compared_record(config) == record
+    with pytest.raises(ValueError, match="same profile 'paper'"):
+        compared_record(ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other",
+                                        profile="paper"))
+    with pytest.raises(ValueError, match="not on this run's scenes"):
+        compared_record(ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other",
+                                        episodes=200))
