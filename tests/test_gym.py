@@ -84,7 +84,7 @@ def run_to_goal(env, seed: int):
 # -- registration ----------------------------------------------------------------------------
 def test_one_id_per_suite_task_with_the_scenes_episode_length():
     assert usv_mujoco.gym.ENV_IDS == usv_gym.ENV_IDS == IDS
-    assert registration.TASKS == suite.TASKS_BY_DOMAIN["usv"]
+    assert tuple(registration.TASKS) == suite.TASKS_BY_DOMAIN["usv"]
     assert registration.MAX_EPISODE_STEPS == round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
     for env_id, task in IDS.items():
         spec = gymnasium.spec(env_id)
@@ -154,8 +154,9 @@ def test_the_module_qualified_id_needs_nothing_imported_first():
 
 def test_importing_registers_without_scipy_torch_or_the_simulator():
     code = ("import sys, usv_mujoco.gym, gymnasium\n"
-            "print(sorted(m for m in ('scipy', 'torch', 'dm_control', 'usv_mujoco.suite')"
-            " if m in sys.modules), 'USV/PathPlanning-v0' in gymnasium.registry)")
+            "print(sorted(m for m in ('scipy', 'torch', 'dm_control', 'mujoco', 'numba',"
+            " 'usv_mujoco.suite.usv') if m in sys.modules),"
+            " 'USV/PathPlanning-v0' in gymnasium.registry)")
     assert fresh_python(code) == "[] True"
 
 

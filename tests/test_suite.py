@@ -357,3 +357,33 @@ def test_an_unknown_task_has_no_observation_keys():
 
     with pytest.raises(ValueError, match="unknown task 'sailing'; valid tasks: "):
         task_observations("sailing")
+
+
+def test_a_new_task_is_one_entry_of_the_task_table():
+    """A throwaway task added to `suite.tasks.TASKS` alone (before anything reads it) is in the
+    suite, among the Gymnasium ids and in evaluation."""
+    import subprocess
+    import sys
+
+    script = (
+        "from usv_mujoco.suite import tasks\n"
+        "tasks.TASKS['calm_crossing'] = tasks.TaskEntry('calm_crossing', 'path_planning',\n"
+        "    ('beyond_paper', 'main'), 'A throwaway task.', {'max_random_current': 0.1})\n"
+        "from usv_mujoco import suite\n"
+        "assert ('usv', 'calm_crossing') in suite.BEYOND_PAPER\n"
+        "env = suite.load('usv', 'calm_crossing', task_kwargs={'random': 0})\n"
+        "env.reset()\n"
+        "assert env.task.core.max_random_current == 0.1\n"
+        "import gymnasium, usv_mujoco.gym\n"
+        "assert usv_mujoco.gym.ENV_IDS['USV/CalmCrossing-v0'] == 'calm_crossing'\n"
+        "gymnasium.make('USV/CalmCrossing-v0').reset(seed=0)\n"
+        "from usv_mujoco.experiments import evaluation\n"
+        "report, _ = evaluation.evaluate(['random'], episodes=1, seed=0, task='calm_crossing',\n"
+        "                                workers=1)\n"
+        "assert report['task'] == 'calm_crossing'\n"
+        "print('ok')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "ok"

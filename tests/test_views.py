@@ -36,7 +36,7 @@ def test_sub_scene_keys_have_the_same_layout_in_the_main_scene():
 
 def test_view_of_given_keys():
     assert ObservationView(["heading"]).keys == ("heading",)
-    with pytest.raises(KeyError):
+    with pytest.raises(ValueError, match=r"unknown scene 'swimming'; valid scenes"):
         scene_view("swimming")
 
 

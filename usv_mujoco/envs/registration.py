@@ -1,8 +1,9 @@
 """The Gymnasium ids of the suite's tasks and their registration, without loading the suite.
 
-Registering only names the entry points (``module:Class`` strings), so it imports gymnasium and
-nothing of the simulator; the suite (MuJoCo, dm_control, the scenes) loads when an environment
-is made, as Gymnasium's own MuJoCo environments do.
+Registering only names the entry points (``module:Class`` strings) of the tasks of
+`usv_mujoco.suite.tasks`, so it imports gymnasium and nothing of the simulator; the suite
+(MuJoCo, dm_control, the scenes) loads when an environment is made, as Gymnasium's own MuJoCo
+environments do.
 """
 
 from __future__ import annotations
@@ -14,18 +15,11 @@ except ImportError as _err:  # tests/test_gym.py hides gymnasium to check this m
         "usv_mujoco.gym needs gymnasium; install it with: pip install usv-mujoco[gymnasium]"
     ) from _err
 
-TASKS = (
-    "obstacle_avoidance",
-    "goal_approaching",
-    "path_planning",
-    "path_planning_current",
-    "path_planning_noisy",
-)
-"""The ``usv`` domain's tasks (`usv_mujoco.suite.TASKS_BY_DOMAIN`; tests/test_gym.py keeps the
-two equal), written out so that registering needs no suite."""
-MAX_EPISODE_STEPS = 300
-"""Steps of 0.2 s in the scenes' 60 s episode (`usv_mujoco.suite.scene`; checked by a test):
-every spec's ``max_episode_steps``, so Gymnasium's ``TimeLimit`` ends the episodes."""
+# isort: split
+# The task table imports no simulator; MAX_EPISODE_STEPS is every spec's max_episode_steps, so
+# Gymnasium's TimeLimit ends the episodes.
+from usv_mujoco.suite.tasks import MAX_EPISODE_STEPS, TASKS
+
 ENTRY_POINT = "usv_mujoco.envs.gym:USVGymEnv"
 VECTOR_ENTRY_POINT = "usv_mujoco.envs.vector:USVVectorEnv"
 ID_SUFFIXES = {"raw": "", "scaled": "Scaled"}

@@ -2,7 +2,8 @@
 
 Mirrors `dm_control.suite`: domains are modules with a ``SUITE`` of tagged task factories;
 `load` builds a `dm_control.rl.control.Environment`, `load_batch` a `BatchEnvironment` of N of
-them stepped together.
+them stepped together. The task lists come from `usv_mujoco.suite.tasks` (no simulator is
+imported until an environment is made).
 """
 
 from __future__ import annotations
@@ -13,51 +14,67 @@ import warnings
 # through EGL/OSMesa when it renders at all, so the warning is noise on a headless machine.
 warnings.filterwarnings("ignore", message=".*DISPLAY environment variable is missing")
 
-from dm_control.rl import control  # noqa: E402
+from typing import TYPE_CHECKING, Any  # noqa: E402
 
-from usv_mujoco.suite import usv  # noqa: E402
-from usv_mujoco.suite.batch import BatchEnvironment  # noqa: E402
+from usv_mujoco.suite import tasks as _tasks_table  # noqa: E402
 
-_DOMAINS = {"usv": usv}
+if TYPE_CHECKING:
+    from dm_control.rl import control
+
+    from usv_mujoco.suite.batch import BatchEnvironment
+
+_DOMAIN_NAMES = ("usv",)
+"""The suite's domains; a domain is a module of this package with a ``SUITE``."""
 
 
 def _tasks(tag: str | None) -> tuple[tuple[str, str], ...]:
-    out = []
-    for domain_name in sorted(_DOMAINS):
-        tasks = _DOMAINS[domain_name].SUITE
-        tasks = tasks if tag is None else tasks.tagged(tag)
-        out.extend((domain_name, task_name) for task_name in tasks)
-    return tuple(out)
+    return tuple(("usv", name) for name in _tasks_table.tagged(tag))
 
 
-ALL_TASKS = _tasks(None)
-"""Every (domain, task) pair."""
-PAPER = _tasks("paper")
-"""The paper's three scenes."""
-BEYOND_PAPER = _tasks("beyond_paper")
-"""Harder variants: ocean current, noisy sensing."""
-SUB_TARGET = _tasks("sub_target")
-"""The two sub-target scenes the sub-agents train in."""
-MAIN = _tasks("main")
-"""Main-scene tasks: path planning and its variants."""
-BENCHMARKING = _tasks("benchmarking")
-"""The tasks to report an agent on, as dm_control's ``BENCHMARKING``: the main scene and its
-harder variants."""
-EXTRA = tuple(sorted(set(ALL_TASKS) - set(BENCHMARKING)))
-"""Every other task (the sub-target scenes), as dm_control's ``EXTRA``."""
-TASKS_BY_DOMAIN = {d: tuple(t for dd, t in ALL_TASKS if dd == d) for d in _DOMAINS}
+_TAGS = {
+    "ALL_TASKS": None,
+    "PAPER": "paper",
+    "BEYOND_PAPER": "beyond_paper",
+    "SUB_TARGET": "sub_target",
+    "MAIN": "main",
+    "BENCHMARKING": "benchmarking",
+}
+"""The suite's task lists, as dm_control's, read from the task table when asked: every
+(domain, task) pair; the paper's three scenes; the harder variants (ocean current, noisy
+sensing); the two sub-target scenes the sub-agents train in; the main-scene tasks; the tasks to
+report an agent on (dm_control's ``BENCHMARKING``: the main scene and its harder variants).
+``EXTRA`` is every other task (the sub-target scenes) and ``TASKS_BY_DOMAIN`` the tasks of each
+domain."""
 
 
 def _domain(domain_name: str, task_name: str):
-    if domain_name not in _DOMAINS:
-        raise ValueError(f"unknown domain {domain_name!r}; valid domains: {sorted(_DOMAINS)}")
-    domain = _DOMAINS[domain_name]
-    if task_name not in domain.SUITE:
+    if domain_name not in _DOMAIN_NAMES:
+        raise ValueError(f"unknown domain {domain_name!r}; valid domains: "
+                         f"{sorted(_DOMAIN_NAMES)}")
+    from usv_mujoco.suite import usv  # the simulator loads with the first environment
+
+    if task_name not in usv.SUITE:
         raise ValueError(
             f"unknown task {task_name!r} in domain {domain_name!r}; valid tasks: "
-            f"{list(domain.SUITE)}"
+            f"{list(usv.SUITE)}"
         )
-    return domain
+    return usv
+
+
+def __getattr__(name: str) -> Any:
+    """The task lists (`_TAGS`) and `BatchEnvironment`, when asked: importing the suite's task
+    lists loads no simulator, and a task added to the table is in them."""
+    if name in _TAGS:
+        return _tasks(_TAGS[name])
+    if name == "EXTRA":
+        return tuple(sorted(set(_tasks(None)) - set(_tasks("benchmarking"))))
+    if name == "TASKS_BY_DOMAIN":
+        return {d: tuple(t for dd, t in _tasks(None) if dd == d) for d in _DOMAIN_NAMES}
+    if name == "BatchEnvironment":
+        from usv_mujoco.suite.batch import BatchEnvironment
+
+        return BatchEnvironment
+    raise AttributeError(f"module 'usv_mujoco.suite' has no attribute {name!r}")
 
 
 def _check_kwargs(kwargs: dict, valid: tuple[str, ...], name: str) -> None:
@@ -78,7 +95,9 @@ def load(
     The arguments are dm_control's ``suite.load``'s. ``task_kwargs``: ``random`` (seed or
     RandomState), ``vessel`` (VesselParams), ``current`` ((east, north) m/s),
     ``max_random_current`` (m/s), ``sensor_noise_std`` (m), ``tracker`` (``"none"`` or
-    ``"kalman"``), ``terminate_on_collision``, ``action_mode``, ``time_limit`` (s).
+    ``"kalman"``), ``terminate_on_collision``, ``action_mode``, ``time_limit`` (s),
+    ``profile`` (``"default"``, ``"paper"`` or `usv_mujoco.suite.scenes.Readings`: the
+    scenes' readings of the paper's text).
     ``environment_kwargs``: ``time_limit`` (s), ``control_timestep`` (the scenes' 0.2 s only),
     ``n_sub_steps`` (physics steps per control step), ``flat_observation`` (see
     `usv_mujoco.suite.environment`). ``visualize_reward``: rendered frames colour the hull by

@@ -67,6 +67,7 @@ from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, envir
 from usv_mujoco.suite.physics import make_physics
 from usv_mujoco.suite.scenes import Readings, readings, scene_spec
 from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
+from usv_mujoco.suite.tasks import TASKS, TaskEntry, task_entry
 from usv_mujoco.vessel.params import VesselParams
 
 SUITE = containers.TaggedTasks()
@@ -89,24 +90,11 @@ TASK_KWARGS = (
 BATCH_TASK_KWARGS = tuple(k for k in TASK_KWARGS if k not in ("random", "environment_kwargs"))
 """Keyword arguments `load_batch` accepts (its environments are seeded by ``seeds``)."""
 
-_TASKS: dict[str, tuple[str, dict]] = {
-    "obstacle_avoidance": ("obstacle_avoidance", {}),
-    "goal_approaching": ("goal_approaching", {}),
-    "path_planning": ("path_planning", {}),
-    "path_planning_current": ("path_planning", {"max_random_current": scene.MAX_CURRENT_M_S}),
-    "path_planning_noisy": ("path_planning", {"sensor_noise_std": scene.NOISY_SENSOR_STD_M,
-                                              "tracker": "kalman"}),
-}
-"""Each task's scene and the keyword arguments it defaults differently."""
-
-
 def task_observations(task_name: str, profile: str | Readings | None = None
                       ) -> tuple[str, ...]:
     """The observation keys task ``task_name`` gives under ``profile``, in order (a static
     fact of its scene: no environment is built)."""
-    if task_name not in _TASKS:
-        raise ValueError(f"unknown task {task_name!r}; valid tasks: {list(_TASKS)}")
-    return scene_spec(_TASKS[task_name][0], profile).observations
+    return scene_spec(task_entry(task_name).scene, profile).observations
 
 
 def _checked(
@@ -137,8 +125,9 @@ def _checked(
 
 def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
                  time_limit=None, **kwargs) -> control.Environment:
-    scene_name, defaults = _TASKS[task_name]
-    settings = _checked(**{**defaults, **kwargs})
+    entry = task_entry(task_name)
+    scene_name = entry.scene
+    settings = _checked(**{**entry.defaults, **kwargs})
     settings.pop("time_limit")
     free = environment_settings(time_limit, environment_kwargs)
     physics = make_physics(settings["vessel"], None, scene_spec(scene_name).has_obstacles,
@@ -155,42 +144,27 @@ def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvi
     s for s, s + 1, ..., or None for fresh entropy; ``kwargs``: `BATCH_TASK_KWARGS`.
     """
     seeds = check_seeds(seeds, num_envs)
-    scene_name, defaults = _TASKS[task_name]
-    settings = _checked(**{**defaults, **kwargs})
+    entry = task_entry(task_name)
+    settings = _checked(**{**entry.defaults, **kwargs})
     vessel, action_mode = settings.pop("vessel"), settings.pop("action_mode")
     time_limit = settings.pop("time_limit")
-    core = make_core(scene_name, vessel, num_envs, **settings)
+    core = make_core(entry.scene, vessel, num_envs, **settings)
     physics = make_physics(vessel, num_envs, core.spec.has_obstacles)
     return BatchEnvironment(core, physics, [np.random.RandomState(s) for s in seeds],
                             action_mode=action_mode,
                             time_limit_s=time_limit, control_timestep_s=scene.CONTROL_TIMESTEP_S)
 
 
-@SUITE.add("paper", "sub_target")
-def obstacle_avoidance(**kwargs) -> control.Environment:
-    """The paper's dynamic obstacle avoidance sub-target scene."""
-    return _environment("obstacle_avoidance", **kwargs)
+def _factory(entry: TaskEntry):
+    """The suite's factory of task ``entry``: ``factory(**task_kwargs)``."""
+
+    def factory(**kwargs) -> control.Environment:
+        return _environment(entry.name, **kwargs)
+
+    factory.__name__ = factory.__qualname__ = entry.name
+    factory.__doc__ = entry.summary
+    return factory
 
 
-@SUITE.add("paper", "sub_target")
-def goal_approaching(**kwargs) -> control.Environment:
-    """The paper's goal approaching sub-target scene (no obstacles)."""
-    return _environment("goal_approaching", **kwargs)
-
-
-@SUITE.add("paper", "main", "benchmarking")
-def path_planning(**kwargs) -> control.Environment:
-    """The paper's path-planning main scene: random goal, three moving obstacles."""
-    return _environment("path_planning", **kwargs)
-
-
-@SUITE.add("beyond_paper", "main", "benchmarking")
-def path_planning_current(**kwargs) -> control.Environment:
-    """The main scene in a uniform current drawn per episode (speed up to 0.3 m/s)."""
-    return _environment("path_planning_current", **kwargs)
-
-
-@SUITE.add("beyond_paper", "main", "benchmarking")
-def path_planning_noisy(**kwargs) -> control.Environment:
-    """The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker."""
-    return _environment("path_planning_noisy", **kwargs)
+for _entry in TASKS.values():
+    SUITE.add(*_entry.tags)(_factory(_entry))

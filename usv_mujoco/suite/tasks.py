@@ -1,0 +1,70 @@
+"""The ``usv`` domain's tasks, one entry each: the one list the suite, the Gymnasium ids and
+the experiments read.
+
+A task is a scene (`usv_mujoco.suite.scenes.SCENES`) with its tags and the task arguments it
+defaults differently; adding a task is one `TaskEntry` in `TASKS` (plus a scene entry, if the
+scene is new). This module imports nothing of the simulator, so the Gymnasium ids register
+without MuJoCo or dm_control.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any
+
+from usv_mujoco.suite import scene
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskEntry:
+    """One task of the ``usv`` domain."""
+
+    name: str
+    """Task name (``suite.load("usv", name)``; the Gymnasium id is made from it)."""
+    scene: str
+    """The scene it plays (a key of `usv_mujoco.suite.scenes.SCENES`)."""
+    tags: tuple[str, ...]
+    """dm_control suite tags (``paper``, ``beyond_paper``, ``sub_target``, ``main``,
+    ``benchmarking``)."""
+    summary: str
+    """One line: the task factory's docstring."""
+    defaults: Mapping[str, Any] = dataclasses.field(
+        default_factory=lambda: MappingProxyType({}))
+    """Task arguments it defaults differently from the scene's own (`usv.TASK_KWARGS`)."""
+
+
+_ENTRIES = (
+    TaskEntry("obstacle_avoidance", "obstacle_avoidance", ("paper", "sub_target"),
+              "The paper's dynamic obstacle avoidance sub-target scene."),
+    TaskEntry("goal_approaching", "goal_approaching", ("paper", "sub_target"),
+              "The paper's goal approaching sub-target scene (no obstacles)."),
+    TaskEntry("path_planning", "path_planning", ("paper", "main", "benchmarking"),
+              "The paper's path-planning main scene: random goal, three moving obstacles."),
+    TaskEntry("path_planning_current", "path_planning", ("beyond_paper", "main", "benchmarking"),
+              "The main scene in a uniform current drawn per episode (speed up to 0.3 m/s).",
+              MappingProxyType({"max_random_current": scene.MAX_CURRENT_M_S})),
+    TaskEntry("path_planning_noisy", "path_planning", ("beyond_paper", "main", "benchmarking"),
+              "The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker.",
+              MappingProxyType({"sensor_noise_std": scene.NOISY_SENSOR_STD_M,
+                                "tracker": "kalman"})),
+)
+
+TASKS: dict[str, TaskEntry] = {entry.name: entry for entry in _ENTRIES}
+"""Every task of the ``usv`` domain, by name, in the suite's order."""
+MAX_EPISODE_STEPS = round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
+"""Control steps in an episode's time limit (300 of 0.2 s in 60 s)."""
+
+
+def task_entry(name: str) -> TaskEntry:
+    """The task called ``name``; unknown names list the valid ones."""
+    try:
+        return TASKS[name]
+    except KeyError:
+        raise ValueError(f"unknown task {name!r}; valid tasks: {list(TASKS)}") from None
+
+
+def tagged(tag: str | None) -> tuple[str, ...]:
+    """The tasks carrying ``tag`` (every task for None), in `TASKS` order."""
+    return tuple(name for name, entry in TASKS.items() if tag is None or tag in entry.tags)
