@@ -11,12 +11,13 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.observations import observation_spec
+from usv_mujoco.suite.scenes import Readings
 from usv_mujoco.suite.views import VIEW_NAME, ObservationView, scene_view
 from usv_mujoco.vessel.model import assets_dir
 from usv_mujoco.vessel.params import VesselParams
@@ -34,6 +35,24 @@ PROFILE = "profile"
 SUB_AGENT_DIGESTS = "sub_agent_sha256"
 """Manifest field of a method with sub-agents: the weights digest of each one it was trained
 with, by method name; loading it with any other sub-agent is refused."""
+
+
+class MethodEntry(Protocol):
+    """What a loader reads of its method's registry entry (`registry.Method`, which names the
+    loaders here and so cannot be imported by them)."""
+
+    name: str
+    """Its name, the policy directory's."""
+    scene: str | None
+    """The scene whose observation keys it reads."""
+    uses: tuple[str, ...]
+    """The trained methods whose policies it loads (its sub-agents)."""
+    readings: Readings
+    """The scenes' readings it is evaluated under."""
+
+
+Loader = Callable[[MethodEntry, "LoadContext"], Any]
+"""A method's loader: its entry and a `LoadContext` -> a policy (``reset()``, ``act(obs)``)."""
 
 
 def default_policies_dir() -> Path:
@@ -64,7 +83,7 @@ class LoadContext:
     """Load policies trained under another profile (a deliberate cross-profile study)."""
 
 
-def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
+def load_q(method: MethodEntry, context: LoadContext) -> tuple[Any, ObservationView]:
     """The saved Q-function of a trained method with its view, checked against the suite (a
     main agent that sees its sub-agents' proposals reads them beyond the view)."""
     from agents.saved_policy import PolicyLoadError, load_q_function
@@ -101,7 +120,7 @@ def load_q(method: Any, context: LoadContext) -> tuple[Any, ObservationView]:
     return q, view
 
 
-def _sees(directory: Path, manifest: dict[str, Any], method: Any) -> bool:
+def _sees(directory: Path, manifest: dict[str, Any], method: MethodEntry) -> bool:
     """Whether a method's main agent sees its sub-agents' proposals (False without them)."""
     from agents.saved_policy import PolicyLoadError
 
@@ -162,7 +181,8 @@ def _vessel_name(identity: dict[str, Any]) -> str:
     return f"{name}, parameters SHA-256 {str(identity.get('sha256'))[:12]}..."
 
 
-def sub_agents(method: Any, context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
+def sub_agents(method: MethodEntry,
+               context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
     """The Q-functions of the methods ``method`` uses, with their views: from its own
     `SUB_AGENTS_DIR` if it has one, else the policies directory's."""
     own = context.policies_dir / method.name / SUB_AGENTS_DIR
@@ -172,14 +192,14 @@ def sub_agents(method: Any, context: LoadContext) -> tuple[list[Any], list[Obser
     return [q for q, _ in loaded], [view for _, view in loaded]
 
 
-def greedy_q(method: Any, context: LoadContext):
+def greedy_q(method: MethodEntry, context: LoadContext):
     """A greedy policy over the method's own saved Q-network."""
     from agents.policy import GreedyQPolicy
 
     return GreedyQPolicy(*load_q(method, context))
 
 
-def ensemble(method: Any, context: LoadContext):
+def ensemble(method: MethodEntry, context: LoadContext):
     """The main agent over the sub-agents it was trained with (their digests are pinned)."""
     from agents.ensemble import EnsembleAgent
 
@@ -189,7 +209,7 @@ def ensemble(method: Any, context: LoadContext):
     return EnsembleAgent(main, subs, sub_views, view, main.manifest[SEES_PROPOSALS])
 
 
-def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],
+def _check_pins(method: MethodEntry, context: LoadContext, manifest: dict[str, Any],
                 subs: list[Any]) -> None:
     """Raise PolicyLoadError unless ``subs`` are the sub-agents the manifest pins."""
     from agents.saved_policy import DIGEST, PolicyLoadError
@@ -208,10 +228,10 @@ def _check_pins(method: Any, context: LoadContext, manifest: dict[str, Any],
             )
 
 
-def voting(rule: str) -> Callable[[Any, LoadContext], Any]:
+def voting(rule: str) -> Loader:
     """A loader of the voting rule ``rule`` over the method's sub-agents."""
 
-    def load(method: Any, context: LoadContext):
+    def load(method: MethodEntry, context: LoadContext):
         from agents.voting import VotingPolicy
 
         return VotingPolicy(*sub_agents(method, context), rule=rule)
@@ -219,7 +239,7 @@ def voting(rule: str) -> Callable[[Any, LoadContext], Any]:
     return load
 
 
-def astar_orca(method: Any, context: LoadContext):
+def astar_orca(method: MethodEntry, context: LoadContext):
     """The A* + ORCA planner sized for the context's vessel."""
     from usv_mujoco.planners.astar_orca import AStarOrcaPlanner
 
@@ -244,6 +264,6 @@ class RandomPolicy:
         """Nothing else to reset."""
 
 
-def random_course(method: Any, context: LoadContext) -> RandomPolicy:
+def random_course(method: MethodEntry, context: LoadContext) -> RandomPolicy:
     """Uniformly random course indices."""
     return RandomPolicy(context.seed)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -73,7 +73,7 @@ class Method:
     """Registry key and CLI name."""
     summary: str
     """One line for help texts and reports."""
-    load: Callable[[Method, loaders.LoadContext], Any]
+    load: loaders.Loader
     """Builds the policy (``reset()``, ``act(observation)``) from saved policies."""
     scene: str | None
     """The scene whose observation keys it reads (None: it reads none)."""
