@@ -220,3 +220,11 @@ def test_compare_needs_another_profiles_training_run(tmp_path):
     with pytest.raises(ValueError, match="not on this run's scenes"):
         compared_record(ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other",
                                         episodes=200))
+
+
+def test_the_exact_mcnemar_test_takes_thousands_of_discordant_pairs():
+    from usv_mujoco.experiments.statistics import mcnemar_exact
+
+    b, c, p = mcnemar_exact([1] * 3000 + [0] * 2000, [0] * 3000 + [1] * 2000)
+    assert (b, c) == (3000, 2000) and 0.0 < p < 1e-40
+    assert mcnemar_exact([1] * 600 + [0] * 600, [0] * 600 + [1] * 600)[2] == pytest.approx(1.0)

@@ -40,7 +40,7 @@ def mcnemar_exact(first: Sequence[bool], second: Sequence[bool]) -> tuple[int, i
     n = b + c
     if n == 0:
         return b, c, 1.0
-    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1)) / 2.0**n
+    tail = sum(math.comb(n, k) for k in range(min(b, c) + 1)) / 2**n  # exact integers
     return b, c, min(1.0, 2.0 * tail)
 
 
