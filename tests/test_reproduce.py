@@ -52,6 +52,9 @@ def test_shipped_policies_load_and_match_the_suite():
     }
     for manifest in manifests:
         data = json.loads(manifest.read_text())
+        if data["method"] not in registry.TRAINABLE:  # a voting rule names its sub-agents
+            assert data["sub_agents"] == list(registry.SUB_AGENTS)
+            continue
         for key in ("training_command", "seed", "episodes", "wall_time_s", "package_version",
                     "final_training_success", "validation_success"):
             assert key in data, (manifest, key)

@@ -36,11 +36,15 @@ def test_training_seeds_are_consecutive_and_checked():
 
 
 def _fake_seed_runs(out, scores):
-    """Each seed's policies: copies of the shipped ones with the given validation success."""
+    """Each seed's policies: copies of the shipped ones (the sub-agents the shipped ensemble was
+    trained with) with the given validation success."""
+    shipped = default_policies_dir()
     for seed, by_method in scores.items():
         target = seeds.seed_policies(out, seed)
         for method in registry.TRAINABLE:
-            shutil.copytree(default_policies_dir() / method, target / method)
+            source = (shipped / "ensemble" / "sub_agents" / method
+                      if method in registry.SUB_AGENTS else shipped / method)
+            shutil.copytree(source, target / method)
             path = target / method / "manifest.json"
             manifest = json.loads(path.read_text())
             manifest.update(seed=seed, validation_success=by_method.get(method, 0.5))

@@ -313,17 +313,27 @@ def _run(config: ReproduceConfig) -> Path:
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(
         config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
-        read_json(trained) if trained.exists() else None, _leads(config),
+        read_json(trained) if trained.exists() else None, _leads(config, policies),
     ))
     return report_path
 
 
-def _leads(config: ReproduceConfig) -> list[tuple[dict[str, Any], str]]:
-    """The across-seed records the report leads with (this run's, if it trained, then the
-    compared run's), each with its success-against-path figure, drawn into ``out``."""
+COMPARED_SEEDS_FILE = "seeds_paper.json"
+"""Shipped beside the policies: the paper profile's training record (`SEEDS_FILE` of its
+``reproduce --train --profile paper`` run), so the main job's report leads with both profiles."""
+
+
+def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[dict[str, Any], str]]:
+    """The across-seed records the report leads with, each with its success-against-path
+    figure drawn into ``out``: this run's (or, without training, the shipped policies'
+    training record and the shipped paper-profile record), then the compared run's."""
     from usv_mujoco.experiments.plots import success_path_figure
 
-    records = [read_json(Path(config.out) / SEEDS_FILE)] if config.train else []
+    if config.train:
+        records = [read_json(Path(config.out) / SEEDS_FILE)]
+    else:
+        found = [policies / SEEDS_FILE, policies / COMPARED_SEEDS_FILE]
+        records = [r for r in (read_json(p) for p in found if p.is_file()) if "per_seed" in r]
     if config.compare is not None:
         records.append(compared_record(config))
     leads = []
