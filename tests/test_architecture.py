@@ -17,6 +17,45 @@ ROOT = Path(__file__).resolve().parents[1]
 SOURCES = sorted([*(ROOT / "usv_mujoco").rglob("*.py"), *(ROOT / "agents").rglob("*.py")])
 MAX_MODULE_LINES = 600
 MAX_FUNCTION_LINES = 80
+SMALL_FUNCTION_LINES = 60
+MAX_PARAMETERS = 8
+OVER_LIMITS: dict[str, tuple[int, int]] = {
+    "agents/training.py:train": (80, 14),
+    "usv_mujoco/experiments/evaluation.py:_evaluate_chunk": (37, 9),
+    "usv_mujoco/experiments/evaluation.py:evaluate": (68, 12),
+    "usv_mujoco/experiments/report.py:report_markdown": (14, 10),
+    "usv_mujoco/experiments/rollout.py:run_episodes": (77, 5),
+    "usv_mujoco/experiments/seeds.py:train_seeds": (28, 11),
+    "usv_mujoco/experiments/sweeps/plots.py:plot_png": (61, 2),
+    "usv_mujoco/suite/core.py:_after_physics": (27, 11),
+    "usv_mujoco/suite/core.py:begin_episodes": (38, 24),
+    "usv_mujoco/suite/core.py:control_step": (35, 38),
+    "usv_mujoco/suite/physics.py:_place_vessels": (5, 11),
+    "usv_mujoco/suite/physics.py:place_vessel": (13, 10),
+    "usv_mujoco/suite/physics.py:substeps": (53, 23),
+    "usv_mujoco/suite/task.py:__init__": (27, 10),
+    "usv_mujoco/suite/task.py:make_core": (17, 9),
+    "usv_mujoco/suite/usv.py:_checked": (24, 9),
+    "usv_mujoco/vessel/autopilot.py:command": (29, 9),
+    "usv_mujoco/vessel/coupling.py:apply_forces": (26, 12),
+    "usv_mujoco/vessel/coupling.py:step_vessels": (14, 16),
+    "usv_mujoco/vessel/coupling.py:substep_force": (34, 18),
+    "usv_mujoco/vessel/hydrodynamics.py:midpoint_step": (53, 14),
+    "usv_mujoco/vessel/hydrodynamics.py:step_body_velocity": (17, 9),
+    "usv_mujoco/vessel/params.py:otter": (63, 0),
+    "usv_mujoco/vessel/simulate.py:simulate": (64, 8),
+    "usv_mujoco/world/orca.py:_step_crowds": (9, 12),
+    "usv_mujoco/world/orca.py:new_velocity": (15, 12),
+    "usv_mujoco/world/orca.py:orca_lines": (53, 9),
+    "usv_mujoco/world/orca.py:step": (62, 12),
+    "usv_mujoco/world/orca_arguments.py:validate": (28, 11),
+    "usv_mujoco/world/traffic.py:_move_crowds": (6, 9),
+    "usv_mujoco/world/traffic.py:_start_crowds": (18, 11),
+}
+"""``path:function`` -> (lines, parameters) of each function still over `SMALL_FUNCTION_LINES`
+or `MAX_PARAMETERS` (issue 24: mostly numba kernels that take their arrays one by one). None of
+them may grow, no other function may join them, and one brought under both limits leaves this
+list."""
 
 
 def _relative(path: Path) -> str:
@@ -34,6 +73,37 @@ def test_modules_and_functions_are_small(path):
         and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
     ]
     assert not long, f"{_relative(path)}: functions over {MAX_FUNCTION_LINES} lines: {long}"
+
+
+def _sizes() -> dict[str, tuple[int, int]]:
+    """``path:function`` -> (lines, parameters but self/cls) of every function in the sources."""
+    sizes: dict[str, tuple[int, int]] = {}
+    for path in SOURCES:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                args = node.args
+                count = (len(args.posonlyargs) + len(args.args) + len(args.kwonlyargs)
+                         + bool(args.vararg) + bool(args.kwarg))
+                if args.args and args.args[0].arg in ("self", "cls"):
+                    count -= 1
+                key = f"{_relative(path)}:{node.name}"
+                size = (node.end_lineno - node.lineno + 1, count)
+                sizes[key] = max(size, sizes.get(key, (0, 0)))
+    return sizes
+
+
+def test_functions_stay_within_60_lines_and_8_parameters_or_do_not_grow():
+    over = {key: size for key, size in _sizes().items()
+            if size[0] > SMALL_FUNCTION_LINES or size[1] > MAX_PARAMETERS}
+    new = sorted(set(over) - set(OVER_LIMITS))
+    assert not new, (f"functions over {SMALL_FUNCTION_LINES} lines or {MAX_PARAMETERS} "
+                     f"parameters: {[(k, over[k]) for k in new]}")
+    grown = [(k, OVER_LIMITS[k], size) for k, size in over.items() if k in OVER_LIMITS
+             and (size[0] > max(OVER_LIMITS[k][0], SMALL_FUNCTION_LINES)
+                  or size[1] > max(OVER_LIMITS[k][1], MAX_PARAMETERS))]
+    assert not grown, f"functions grew (name, listed, now): {grown}"
+    done = sorted(set(OVER_LIMITS) - set(over))
+    assert not done, f"within both limits now, remove from OVER_LIMITS: {done}"
 
 
 def _imports_torch(code: str) -> bool:
