@@ -34,8 +34,9 @@ from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
 
-DEFAULT_TRAINING_SEEDS = 5
-"""Training seeds per method when ``reproduce`` trains and no count is given."""
+DEFAULT_TRAINING_SEEDS = 8
+"""Training seeds per method when ``reproduce`` trains and no count is given: a sign-flip test
+over seeds needs 6 or more to reach p < 0.05 (8: p >= 2/256)."""
 SELECTION = "selection"
 """Manifest field of a shipped policy: the validation success of every seed it was chosen
 from, and that it was chosen by validation."""
