@@ -375,14 +375,23 @@ def load_policy(
     chosen = profile(under)
     entry = method(name, chosen)
     vessel = vessel or VesselParams.preset()
-    context = loaders.LoadContext(
+    context = load_context(policies_dir, seed, vessel, policy_vessel or vessel, chosen,
+                           allow_other_profile)
+    return entry.load(entry, context)
+
+
+def load_context(policies_dir: str | os.PathLike[str] | None, seed: int, vessel: VesselParams,
+                 policy_vessel: VesselParams, under: Profile,
+                 allow_other_profile: bool = False) -> loaders.LoadContext:
+    """What a loader may use to build a policy evaluated under profile ``under`` (the
+    registry's entries under it; a manifest without a profile read as the default's)."""
+    return loaders.LoadContext(
         policies_dir=Path(policies_dir) if policies_dir else loaders.default_policies_dir(),
         seed=seed,
         vessel=vessel,
-        methods={n: chosen.apply(m) for n, m in METHODS.items()},
-        policy_vessel=policy_vessel or vessel,
-        profile=chosen,
+        methods={n: under.apply(m) for n, m in METHODS.items()},
+        policy_vessel=policy_vessel,
+        profile=under,
         unrecorded_profile=PROFILES["default"],
         allow_other_profile=allow_other_profile,
     )
-    return entry.load(entry, context)

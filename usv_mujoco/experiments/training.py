@@ -331,12 +331,8 @@ def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: Ve
     from agents.saved_policy import DIGEST
 
     subs, digests = [], []
-    methods = {name: profile.apply(m) for name, m in registry.METHODS.items()}
     for run in runs:
-        context = loaders.LoadContext(
-            Path(run.policies_dir) if run.policies_dir else loaders.default_policies_dir(),
-            run.seed, vessel, methods, vessel, profile, registry.PROFILES["default"],
-        )
+        context = registry.load_context(run.policies_dir, run.seed, vessel, vessel, profile)
         q_functions, views = loaders.sub_agents(entry, context)
         subs.append(list(zip(q_functions, views, strict=True)))
         digests.append({name: q.manifest[DIGEST]
