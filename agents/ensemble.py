@@ -6,6 +6,10 @@ greedy action on *its* view. `EnsembleAgent.choose` returns the pair, so callers
 which sub-agent acted. The main agent learns from transitions
 ``(main_obs, k, reward, next_main_obs)``; the sub-agents stay frozen.
 
+A minimum time in control (`ControlHold`) keeps a sub-agent the main agent switches to in
+control for a few steps; batched callers then say which environment (slot) each row is and
+when a slot starts an episode (`agents.policy.SlotPolicy`).
+
 Training with ``agents.training.train``::
 
     train(env, ensemble.main, episodes, flatten=ensemble.main_input, act=ensemble.explore_act,
@@ -29,7 +33,9 @@ class EnsembleAgent:
 
     With ``sees_proposals`` the main agent observes, beside its own view, each sub-agent's
     greedy action on this observation (one-hot): what following it would do now. Every
-    sub-agent then scores every observation; the main agent's input is `main_input`.
+    sub-agent then scores every observation; the main agent's input is `main_input`. With
+    ``min_control_steps`` > 1 a chosen sub-agent keeps control that many steps at least
+    (`ControlHold`; one slot for `choose`, reset by `reset`).
     """
 
     def __init__(
@@ -39,6 +45,7 @@ class EnsembleAgent:
         sub_views: Sequence[View],
         main_view: View,
         sees_proposals: bool = False,
+        min_control_steps: int = 1,
     ) -> None:
         if not len(sub_agents) == len(sub_views) == main.n_actions:
             raise ValueError(
@@ -51,6 +58,7 @@ class EnsembleAgent:
         self.sub_views = list(sub_views)
         self.main_view = main_view
         self.sees_proposals = sees_proposals
+        self.hold = ControlHold(min_control_steps)
 
     def proposal_size(self, n_actions: int) -> int:
         """Entries `main_input` adds to the main view for sub-agents of ``n_actions`` actions."""
@@ -79,31 +87,92 @@ class EnsembleAgent:
         """``(action, k)``: sub-agent k chosen by the main agent and k's greedy action."""
         batch = _one(observation)
         proposals, q = self._proposals(batch)
-        k = self.main.act(self._main_inputs(batch, proposals, q[0].shape[1])[0], explore=explore)
+        wanted = self.main.act(self._main_inputs(batch, proposals, q[0].shape[1])[0],
+                               explore=explore)
+        k = int(self.hold.apply(np.array([wanted]), _ONE_SLOT)[0])
         return int(proposals[0, k]), k
 
-    def choose_batch(self, observations: Any) -> tuple[np.ndarray, np.ndarray]:
-        """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,); row i is
-        `choose` of observation i."""
+    def choose_batch(self, observations: Any,
+                     slots: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,). Row i is
+        `choose` of observation i, played in environment ``slots[i]`` (needed, and its
+        `ControlHold` applied, with ``min_control_steps`` > 1)."""
         proposals, q = self._proposals(observations)
         inputs = self._main_inputs(observations, proposals, q[0].shape[1])
-        k = np.argmax(self.main.q_values(inputs), axis=1)
+        k = self.hold.apply_batch(np.argmax(self.main.q_values(inputs), axis=1), slots)
         return proposals[np.arange(len(k)), k], k
 
     def act(self, observation: Any) -> int:
         """The greedy main agent's choice, executed: the chosen sub-agent's greedy action."""
         return self.choose(observation)[0]
 
-    def act_batch(self, observations: Any) -> np.ndarray:
-        """`act` of a batch of observations: actions (E,)."""
-        return self.choose_batch(observations)[0]
+    def act_batch(self, observations: Any, slots: np.ndarray | None = None) -> np.ndarray:
+        """`act` of a batch of observations: actions (E,) (``slots``: as `choose_batch`)."""
+        return self.choose_batch(observations, slots)[0]
 
     def explore_act(self, observation: Any) -> tuple[int, int]:
         """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""
         return self.choose(observation, explore=True)
 
+    def start_slots(self, slots: np.ndarray) -> None:
+        """Environments ``slots`` of a batch start episodes: their next choice is free."""
+        self.hold.start(slots)
+
     def reset(self) -> None:
-        """Stateless between episodes."""
+        """A new episode of `choose`: its first choice is free."""
+        self.hold.start(_ONE_SLOT)
+
+
+_ONE_SLOT = np.zeros(1, dtype=np.int64)
+"""The slot of `EnsembleAgent.choose`'s single environment."""
+
+
+class ControlHold:
+    """A minimum time in control: a sub-agent the main agent switches to (or starts with)
+    keeps control for at least ``min_steps`` control steps, kept per slot (an environment of
+    a batch). With ``min_steps`` = 1 every choice is executed as made."""
+
+    def __init__(self, min_steps: int) -> None:
+        if isinstance(min_steps, bool) or not isinstance(min_steps, int) or min_steps < 1:
+            raise ValueError(f"min_control_steps must be an integer >= 1, got {min_steps!r}")
+        self.min_steps = min_steps
+        self._held = np.zeros(0, dtype=np.int64)  # -1: the slot's next choice is free
+        self._steps = np.zeros(0, dtype=np.int64)  # steps the held sub-agent has been in control
+
+    def start(self, slots: np.ndarray) -> None:
+        """Slots ``slots`` start episodes: their next choice is free."""
+        slots = np.asarray(slots, dtype=np.int64)
+        self._grow(slots)
+        self._held[slots] = -1
+
+    def apply(self, wanted: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        """The executed choices (N,) for the main agent's ``wanted`` choices (N,) of slots
+        ``slots`` (N,): a slot's held sub-agent while it has been in control fewer than
+        ``min_steps`` steps, else the wanted one."""
+        slots = np.asarray(slots, dtype=np.int64)
+        self._grow(slots)
+        held, steps = self._held[slots], self._steps[slots]
+        executed = np.where((held >= 0) & (steps < self.min_steps), held, wanted)
+        self._steps[slots] = np.where(executed == held, steps + 1, 1)
+        self._held[slots] = executed
+        return executed
+
+    def apply_batch(self, wanted: np.ndarray, slots: np.ndarray | None) -> np.ndarray:
+        """`apply` for a batch whose slots may be unknown (None: each row is a choice of its
+        own, which only ``min_steps`` = 1 allows)."""
+        if slots is not None:
+            return self.apply(wanted, slots)
+        if self.min_steps > 1:
+            raise ValueError(f"a minimum time in control of {self.min_steps} steps needs the "
+                             f"environment (slot) of every row: pass slots")
+        return wanted
+
+    def _grow(self, slots: np.ndarray) -> None:
+        size = int(slots.max()) + 1 if len(slots) else 0
+        if size > len(self._held):
+            extra = size - len(self._held)
+            self._held = np.concatenate([self._held, np.full(extra, -1, dtype=np.int64)])
+            self._steps = np.concatenate([self._steps, np.zeros(extra, dtype=np.int64)])
 
 
 def main_inputs(main_view: View, observations: Any, proposals: np.ndarray, n_actions: int,
@@ -124,16 +193,19 @@ class StackedEnsemble:
     batch is member ``members[i]``'s. As a ``GroupActor`` it gives each member's main inputs
     and its sub-agents' proposals (the environment action each choice stands for); with
     ``main`` (stacked main networks, network k member k's) it acts greedily for validation.
+    Its `ControlHold` (``min_control_steps``) holds the choices per slot: in training the
+    members' environments (`held`), in validation the batch's (``act_batch``'s ``slots``).
     """
 
     def __init__(self, sub_agents: Sequence[StackedQNetworks], sub_views: Sequence[View],
                  main_view: View, sees_proposals: bool,
-                 main: StackedQNetworks | None = None) -> None:
+                 main: StackedQNetworks | None = None, min_control_steps: int = 1) -> None:
         if len(sub_agents) != len(sub_views):
             raise ValueError(f"need one view per sub-agent; got {len(sub_agents)} sub-agents, "
                              f"{len(sub_views)} views")
         self.sub_agents, self.sub_views = list(sub_agents), list(sub_views)
         self.main_view, self.sees_proposals, self.main = main_view, sees_proposals, main
+        self.hold = ControlHold(min_control_steps)
 
     def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each row's main input (N, D) and its sub-agents' greedy actions (N, n_subs), for one
@@ -142,15 +214,22 @@ class StackedEnsemble:
         return main_inputs(self.main_view, observations, proposals, n_actions,
                            self.sees_proposals), proposals
 
-    def act_batch(self, observations: Any, members: np.ndarray) -> np.ndarray:
+    def held(self, choices: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """The choices executed in training for the learners' ``choices`` of members
+        ``members`` (each in its own environment): what the learners are credited with."""
+        return self.hold.apply(choices, members)
+
+    def act_batch(self, observations: Any, members: np.ndarray,
+                  slots: np.ndarray | None = None) -> np.ndarray:
         """The greedy main networks' choices, executed: (N,) actions (blocks of
-        `FORWARD_ROWS` rows, whatever the rows)."""
+        `FORWARD_ROWS` rows, whatever the rows); ``slots``: as `EnsembleAgent.choose_batch`."""
         if self.main is None:
             raise ValueError("acting needs the main networks (main=...)")
         proposals, n_actions = self._proposals(observations, members, FORWARD_ROWS)
         rows = main_inputs(self.main_view, observations, proposals, n_actions,
                            self.sees_proposals)
-        chosen = np.argmax(self.main.q_values(rows, members), axis=1)
+        chosen = self.hold.apply_batch(np.argmax(self.main.q_values(rows, members), axis=1),
+                                       slots)
         return proposals[np.arange(len(chosen)), chosen]
 
     def _proposals(self, observations: Any, members: np.ndarray,
@@ -160,8 +239,13 @@ class StackedEnsemble:
              for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
         return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q[0].shape[1]
 
+    def start_slots(self, slots: np.ndarray) -> None:
+        """Environments (training: members) ``slots`` start episodes: their next choice is
+        free."""
+        self.hold.start(slots)
+
     def reset(self) -> None:
-        """Stateless between episodes."""
+        """Nothing beyond the slots' holds (`start_slots`)."""
 
 
 def _one(observation: Any) -> Any:

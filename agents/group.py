@@ -228,6 +228,13 @@ class ViewActor:
     def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, None]:
         return self.view.batch(observations), None
 
+    def start_slots(self, members: np.ndarray) -> None:
+        """No state per member."""
+
+    def held(self, actions: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """Every action is executed as chosen."""
+        return actions
+
 
 class StackedGreedy:
     """Greedy policies of several Q-networks over one view: observation row i acts with network

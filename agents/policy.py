@@ -41,6 +41,15 @@ class BatchPolicy(Protocol):
 
 
 @runtime_checkable
+class SlotPolicy(Protocol):
+    """A batched policy with state per environment of a batch (a slot, e.g. the ensemble's
+    time in control): told when slots start episodes, and which slot each row of a batch is
+    (``act_batch(observations, ..., slots=)``)."""
+
+    def start_slots(self, slots: np.ndarray) -> None: ...
+
+
+@runtime_checkable
 class View(Protocol):
     """What a learner sees of an observation: a flat float32 vector (D,), or (E, D) rows for a
     batch of observations (the environment's batch layout, e.g. entries with a leading E axis)."""

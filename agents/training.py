@@ -498,6 +498,7 @@ class _GroupLoop:
         if seed_env is not None:
             for i in ids:
                 seed_env(self.envs, int(i), episode_seed(members[i].seed, len(rows[i])))
+        self.actor.start_slots(ids)
         inputs, options = self.actor.inputs(self.envs.reset(ids).observation, ids)
         self._store(ids, inputs, options)
         self.returns[ids], self.steps[ids], self.active[ids] = 0.0, 0, True
@@ -507,7 +508,7 @@ class _GroupLoop:
         episodes ended (also kept as ``ended``)."""
         ids = np.flatnonzero(self.active)
         obs = self.inputs[ids]
-        actions = self.learners.act(obs, ids, explore=True)
+        actions = self.actor.held(self.learners.act(obs, ids, explore=True), ids)
         executed = actions if self.options is None else self.options[ids, actions]
         timestep = self.envs.step(executed, env_ids=ids)
         next_inputs, options = self.actor.inputs(timestep.observation, ids)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import dm_env
 import numpy as np
@@ -13,6 +14,7 @@ from agents import training as training_module
 from agents.checkpoint import load_checkpoint
 from agents.config import DQNConfig
 from agents.dqn import DQNAgent
+from agents.ensemble import ControlHold
 from agents.group import DQNGroup, ViewActor
 from agents.networks import DuelingQNetwork, StackedQNetworks, build_q_network
 from agents.policy import FlatView
@@ -229,3 +231,42 @@ def test_an_interrupted_group_checkpoints_every_member(tmp_path, monkeypatch):
     assert stopped.value.episodes == min(done) and all(0 < n < 24 for n in done)
     rows = _train(tmp_path, (2, 3), 24, resume=True)
     assert [len(r) for r in rows] == [24, 24]
+
+
+class _HeldActor(ViewActor):
+    """A view actor whose members' actions are held for 3 steps (`ControlHold`)."""
+
+    def __init__(self) -> None:
+        super().__init__(FlatView())
+        self.hold = ControlHold(3)
+
+    def start_slots(self, members):
+        self.hold.start(members)
+
+    def held(self, actions, members):
+        return self.hold.apply(actions, members)
+
+
+def test_the_loop_credits_the_learners_with_the_held_actions(tmp_path):
+    seeds = (4, 1)
+    group = DQNGroup(6, 2, [dataclasses.replace(CONFIG, seed=s, learning_starts=40,
+                                                epsilon_decay_steps=300) for s in seeds])
+    credited = {0: [], 1: []}
+    observe = group.observe
+
+    def recording(members, obs, actions, *rest):
+        for member, action in zip(members, actions, strict=True):
+            credited[int(member)].append(int(action))
+        observe(members, obs, actions, *rest)
+
+    group.observe = recording
+    rows = train_group(Corridors(2), group, [Member(s, tmp_path / str(s)) for s in seeds],
+                       Schedule(20, checkpoint_every=0, progress=False), _HeldActor(),
+                       seed_env=_reseed)
+    for member, member_rows in enumerate(rows):
+        actions = iter(credited[member])
+        for row in member_rows:
+            episode = [next(actions) for _ in range(row["steps"])]
+            runs = [len(list(run)) for _, run in itertools.groupby(episode)]
+            assert all(length >= 3 for length in runs[:-1]), episode
+        assert next(actions, None) is None

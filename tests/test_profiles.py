@@ -115,9 +115,11 @@ def test_method_switches_change_their_methods_only():
     assert registry.method("ensemble").sees_proposals is True
     assert PAPER.bearing_on("dueling_dqn") == ("main_reward", "observations", "dueling_double")
     assert PAPER.bearing_on("per_ddqn") == ("main_reward", "observations")
-    assert PAPER.bearing_on("obstacle_avoidance") == ("avoidance_start", "observations")
-    assert PAPER.bearing_on("goal_approaching") == ("observations",)
-    assert PAPER.bearing_on("ensemble") == ("main_reward", "observations", "sees_proposals")
+    assert PAPER.bearing_on("obstacle_avoidance") == ("avoidance_start", "observations",
+                                                      "sub_agent_episodes")
+    assert PAPER.bearing_on("goal_approaching") == ("observations", "sub_agent_episodes")
+    assert PAPER.bearing_on("ensemble") == ("main_reward", "observations", "sees_proposals",
+                                            "min_control_steps")
     assert PAPER.bearing_on("linear_voting") == ()
 
 

@@ -67,7 +67,8 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     out = tmp_path / "trained"
     argv = ["reproduce", "--out", str(out), "--train", "--training-seeds", "2",
             "--train-episodes", "2", "--episodes", "2", "--variant-episodes", "2",
-            "--replays", "0", "--validation-episodes", "2", "--workers", "2", "--quiet"]
+            "--replays", "0", "--validation-episodes", "2", "--workers", "2", "--quiet",
+            "--levers"]
     assert cli.main(argv) == 0
     record = json.loads((out / "seeds.json").read_text())
     assert record["training_seeds"] == [0, 1]
@@ -92,7 +93,16 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert record["profile"]["name"] == "default"
     variants = {"main_reward", "avoidance_start", "observations", "sees_proposals"}
     assert {row["switch"] for name, row in record["ablations"].items()
-            if name.startswith("default with ")} == variants
+            if name.startswith("default with ") and not row["lever"]} == variants
+    levers = {name: row for name, row in record["ablations"].items() if row.get("lever")}
+    assert sorted(levers) == ["default with min_control_steps=3",
+                              "default with min_control_steps=5",
+                              "default with sub_agent_episodes=1600"]
+    held = json.loads((out / "ablations" / "min_control_steps=3" / "1" / "policies"
+                       / "ensemble" / "manifest.json").read_text())
+    assert held["profile"]["levers"] == {"min_control_steps": 3}
+    assert set(record["levers_chosen"]) == set(registry.LEVER_VALUES)
+    assert record["levers_chosen"]["min_control_steps"] in (1, 3, 5)
     ablation = record["ablations"]["default with sees_proposals=False"]
     assert set(ablation["success_rate"]["by_seed"]) == {"0", "1"}
     manifest = json.loads((out / "ablations" / "sees_proposals" / "0" / "policies"
@@ -111,6 +121,8 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     report = (out / "report.md").read_text()
     assert "## Across training seeds" in report and "this run" in report
     assert "### What each reading does to the ensemble (from the `default` profile)" in report
+    assert "default with min_control_steps=5 (*lever*)" in report
+    assert "Levers chosen by mean validation success (profile `default`" in report
     assert report.index("## Profile `default`") < report.index("## The shipped policies")
     assert "**Answer (profile `default`).** Across training seeds the ensemble is" in report
     assert (out / "success_vs_path_default.png").read_bytes()[:8] == PNG
@@ -120,6 +132,7 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     pieces = json.loads((out / "pieces.json").read_text())
     assert {f"train/{m}" for m in registry.TRAINABLE} <= set(pieces)  # each: both seeds
     assert {f"ablation/{switch}" for switch in variants} <= set(pieces)
+    assert "ablation/sub_agent_episodes=1600" in pieces
     before = {name: pieces[name]["wall_s"] for name in pieces}
     assert cli.main(argv) == 0  # a rerun reuses every finished job
     again = json.loads((out / "pieces.json").read_text())

@@ -41,6 +41,10 @@ def add_parser(commands) -> None:
                                 "(README: the profiles' table)")
     reproduce.add_argument("--no-ablations", action="store_true",
                            help="with --train: skip the one-switch variants of the ensemble")
+    reproduce.add_argument("--levers", action="store_true",
+                           help="with --train: also train the ensemble at each value of each "
+                                "lever (minimum time in control, sub-agents' budget); "
+                                "validation chooses")
     reproduce.add_argument("--compare", default=None, metavar="DIR",
                            help="lead the report with the across-seed results of another "
                                 "profile's reproduce --train run in DIR too")
@@ -59,15 +63,18 @@ def run(args: argparse.Namespace) -> int:
         for flag in ("training_seeds", "train_episodes", "validation_episodes"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')} needs --train")
-        if args.no_ablations:
-            raise ValueError("--no-ablations needs --train")
+        for flag in ("no_ablations", "levers"):
+            if getattr(args, flag):
+                raise ValueError(f"--{flag.replace('_', '-')} needs --train")
+    if args.levers and args.no_ablations:
+        raise ValueError("--levers are reported among the ablations: drop --no-ablations")
     report = reproduce(ReproduceConfig(
         out=Path(args.out), episodes=args.episodes, variant_episodes=args.variant_episodes,
         seed=args.seed, train=args.train, train_episodes=args.train_episodes,
         workers=args.workers, replays=args.replays, progress=not args.quiet,
         validation_episodes=args.validation_episodes, command=command_line(args.argv),
         training_seeds=args.training_seeds, backend=args.backend, ray_address=args.ray_address,
-        profile=args.profile, ablations=not args.no_ablations,
+        profile=args.profile, ablations=not args.no_ablations, levers=args.levers,
         compare=Path(args.compare) if args.compare else None,
     ))
     print(f"report: {report}")

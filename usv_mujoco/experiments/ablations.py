@@ -1,7 +1,9 @@
 """What each reading does to the ensemble: one switch at a time, measured on the same scenes.
 
 The variants of a run's profile (`ablation_profiles`) set one switch each to the other named
-profile's value, for every switch that bears on the ensemble or its sub-agents. For every
+profile's value, for every switch that bears on the ensemble or its sub-agents; with levers
+(`lever_profiles`) also each value tried of each of the ensemble's `registry.Levers`, chosen
+afterwards by validation success only (`chosen_levers`). For every
 training seed a variant retrains what the switch bears on (a sub-agent, then the ensemble on
 it; or the ensemble alone) with the same budget, the other sub-agent copied from that seed's
 own policies, all seeds of a variant together (`training.train_group`); then the ensembles
@@ -46,6 +48,26 @@ def ablation_profiles(base: registry.Profile) -> dict[str, registry.Profile]:
             if switch in bearing and value != ours[switch]}
 
 
+def lever_profiles(base: registry.Profile) -> dict[str, registry.Profile]:
+    """The one-lever variants of ``base``, by ``<lever>=<value>``: each value of
+    `registry.LEVER_VALUES` other than ``base``'s."""
+    ours = base.settings()
+    return {f"{lever}={value}": base.with_switch(lever, value)
+            for lever, values in registry.LEVER_VALUES.items()
+            for value in values if value != ours[lever]}
+
+
+def variant_profiles(base: registry.Profile, levers: bool) -> dict[str, registry.Profile]:
+    """The variants a run trains, by key (its directory and piece name): the ablations, then
+    (``levers``) the lever values."""
+    return {**ablation_profiles(base), **(lever_profiles(base) if levers else {})}
+
+
+def _switch(key: str) -> str:
+    """The switch or lever a variant key moves."""
+    return key.split("=", 1)[0]
+
+
 def retrained(base: registry.Profile, switch: str) -> tuple[str, ...]:
     """What a variant retrains: the sub-agents ``switch`` bears on, then the ensemble."""
     return (*(name for name in registry.METHODS[ENSEMBLE].uses
@@ -60,24 +82,24 @@ def _policies(out: Path, switch: str, seed: int) -> Path:
     return _root(out, switch, seed) / "policies"
 
 
-def ablation_job(base: registry.Profile, switch: str, seeds: tuple[int, ...], out: str,
+def ablation_job(base: registry.Profile, key: str, seeds: tuple[int, ...], out: str,
                  episodes: int | None, validation_episodes: int | None,
                  command: str) -> dict[str, Any]:
-    """Train the variant of ``base`` with ``switch`` flipped for all ``seeds`` together: what
-    it retrains in order, each seed's other sub-agents copied afresh from its own policies (a
-    rerun after they were retrained uses the new ones); each seed's summary, the job's wall
-    time."""
-    variant = ablation_profiles(base)[switch]
-    methods = retrained(base, switch)
+    """Train the variant ``key`` of ``base`` (`variant_profiles`) for all ``seeds`` together:
+    what it retrains in order, each seed's other sub-agents copied afresh from its own
+    policies (a rerun after they were retrained uses the new ones); each seed's summary, the
+    job's wall time."""
+    variant = variant_profiles(base, levers=True)[key]
+    methods = retrained(base, _switch(key))
     runs = {name: [] for name in methods}
     for seed in seeds:
-        policies = _policies(Path(out), switch, seed)
+        policies = _policies(Path(out), key, seed)
         for used in registry.METHODS[ENSEMBLE].uses:
             if used not in methods:
                 shutil.rmtree(policies / used, ignore_errors=True)
                 copy_tree(seed_policies(Path(out), seed) / used, policies / used)
         for name in methods:
-            runs[name].append(SeedRun(seed, _root(Path(out), switch, seed) / "training" / name,
+            runs[name].append(SeedRun(seed, _root(Path(out), key, seed) / "training" / name,
                                       policies))
     setup = TrainingSetup(episodes=episodes, resume=True, progress=False, command=command,
                           validation_episodes=validation_episodes, profile=variant)
@@ -93,42 +115,44 @@ def ablation_job(base: registry.Profile, switch: str, seeds: tuple[int, ...], ou
 
 def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registry.Profile, *,
                   episodes: int | None = None, validation_episodes: int | None = None,
-                  command: str = "") -> list[Job]:
-    """The jobs that train every variant of ``base`` for all the seeds, one per variant (those
-    not yet done); they need the seeds' sub-agents, so they run beside the main agents'
-    wave."""
+                  command: str = "", levers: bool = False) -> list[Job]:
+    """The jobs that train every variant of ``base`` (`variant_profiles`) for all the seeds,
+    one per variant (those not yet done); they need the seeds' sub-agents, so they run beside
+    the main agents' wave."""
     jobs = []
-    for switch, variant in ablation_profiles(base).items():
+    for key, variant in variant_profiles(base, levers).items():
         settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                     "seeds": list(seeds), "profile": variant.record()}
-        piece, label = f"ablation/{switch}", f"ablation {variant.name} ({len(seeds)} seeds)"
-        outputs = [path for seed in seeds for name in retrained(base, switch)
-                   for path in policy_files(_policies(out, switch, seed), name)]
+        piece, label = f"ablation/{key}", f"ablation {variant.name} ({len(seeds)} seeds)"
+        outputs = [path for seed in seeds for name in retrained(base, _switch(key))
+                   for path in policy_files(_policies(out, key, seed), name)]
         if not pieces.finished(piece, settings, outputs, label=label):
             jobs.append(Job(piece, settings, label, outputs, ablation_job,
-                            (base, switch, tuple(seeds), str(out), episodes,
+                            (base, key, tuple(seeds), str(out), episodes,
                              validation_episodes, command)))
     return jobs
 
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,
                        workers: int | None, base: registry.Profile, pieces: Pieces,
-                       base_success: dict[str, float]) -> dict[str, Any]:
+                       base_success: dict[str, float], levers: bool = False) -> dict[str, Any]:
     """Each variant's ensembles on the evaluation scenes, by the variant's name: per seed,
     mean and spread, their validation success (what a lever is chosen by) and the seed-paired
     sign-flip p against ``base_success`` (the base profile's ensemble, by seed)."""
     rows: dict[str, Any] = {}
-    for switch, variant in ablation_profiles(base).items():
+    for key, variant in variant_profiles(base, levers).items():
         per_seed = {}
         for training_seed in seeds:
             report, _ = evaluation.evaluate(
                 [ENSEMBLE], episodes=episodes, seed=seed, workers=workers,
-                policies_dir=_policies(out, switch, training_seed), under=variant)
+                policies_dir=_policies(out, key, training_seed), under=variant)
             per_seed[str(training_seed)] = report["methods"][ENSEMBLE]
-        trained = pieces.done[f"ablation/{switch}"]["result"]["seeds"]
+        trained = pieces.done[f"ablation/{key}"]["result"]["seeds"]
         ordered = sorted(per_seed, key=int)
+        switch = _switch(key)
         rows[variant.name] = {
-            "switch": switch, "value": variant.switches()[switch],
+            "switch": switch, "value": variant.settings()[switch],
+            "lever": switch in registry.LEVER_VALUES,
             **summarise_seeds(per_seed),
             "validation_success": seed_summary({s: trained[s]["validation_success"]
                                                 for s in ordered}),
@@ -137,6 +161,21 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int
                 [base_success[s] for s in ordered]),
         }
     return rows
+
+
+def chosen_levers(rows: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+    """Per lever, the value with the best mean validation success among ``base`` (the
+    profile's own ensemble, at every lever's default) and the rows of `evaluate_ablations`
+    that move it: what validation alone chooses."""
+    defaults = registry.Levers()
+    chosen: dict[str, Any] = {}
+    for lever in registry.LEVER_VALUES:
+        tried = {getattr(defaults, lever): base["validation_success"]["mean"],
+                 **{row["value"]: row["validation_success"]["mean"]
+                    for row in rows.values() if row.get("lever") and row["switch"] == lever}}
+        if len(tried) > 1:
+            chosen[lever] = max(tried, key=lambda value: tried[value])
+    return chosen
 
 
 def summarise_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:

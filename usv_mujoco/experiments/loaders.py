@@ -49,6 +49,8 @@ class MethodEntry(Protocol):
     """The trained methods whose policies it loads (its sub-agents)."""
     readings: Readings
     """The scenes' readings it is evaluated under."""
+    min_control_steps: int
+    """A method with sub-agents: control steps a chosen sub-agent keeps control at least."""
 
 
 Loader = Callable[[MethodEntry, "LoadContext"], Any]
@@ -160,10 +162,14 @@ def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
         return
     trained = manifest.get(PROFILE, context.unrecorded_profile.record())
     switches = trained.get("switches") if isinstance(trained, dict) else None
-    if not isinstance(switches, dict):
+    levers = trained.get("levers", {}) if isinstance(trained, dict) else None
+    if not isinstance(switches, dict) or not isinstance(levers, dict):
         raise PolicyLoadError(directory, f"manifest.json's {PROFILE!r} must be a record with "
-                                         f"the profile's name and switches, got {trained!r}")
-    wanted = context.profile.switches()
+                                         f"the profile's name, switches and any levers moved, "
+                                         f"got {trained!r}")
+    # A lever the record does not list is at its default (levers are recorded once moved).
+    switches = {**context.unrecorded_profile.settings(), **switches, **levers}
+    wanted = context.profile.settings()
     differ = [s for s in context.profile.bearing_on(name) if switches.get(s) != wanted[s]]
     if differ:
         theirs = ", ".join(f"{s}={switches.get(s)!r}" for s in differ)
@@ -206,7 +212,8 @@ def ensemble(method: MethodEntry, context: LoadContext):
     main, view = load_q(method, context)
     subs, sub_views = sub_agents(method, context)
     _check_pins(method, context, main.manifest, subs)
-    return EnsembleAgent(main, subs, sub_views, view, main.manifest[SEES_PROPOSALS])
+    return EnsembleAgent(main, subs, sub_views, view, main.manifest[SEES_PROPOSALS],
+                         method.min_control_steps)
 
 
 def _check_pins(method: MethodEntry, context: LoadContext, manifest: dict[str, Any],

@@ -91,6 +91,9 @@ class Method:
     """Its row in the paper's tables, if the paper evaluates it."""
     readings: Readings = READINGS["default"]
     """The scenes' readings it is trained and evaluated under (its profile's, `Profile.apply`)."""
+    min_control_steps: int = 1
+    """A method with sub-agents: control steps a chosen sub-agent keeps control at least
+    (`agents.ensemble.ControlHold`; its profile's lever, `Levers`)."""
 
     @property
     def observation_keys(self) -> tuple[str, ...]:
@@ -209,10 +212,37 @@ def method(name: str, under: str | Profile | None = None) -> Method:
 
 
 @dataclasses.dataclass(frozen=True)
+class Levers:
+    """Settings of the ensemble that stay within the paper's method, where it prints none: what
+    `reproduce --levers` tries (`LEVER_VALUES`), choosing by validation success. Both profiles
+    keep these defaults; a profile's record lists only the levers moved from them, so a record
+    written before a lever existed reads as its default."""
+
+    min_control_steps: int = 1
+    """Control steps (0.2 s each) a sub-agent the main agent chooses keeps control at least;
+    1: the main agent re-chooses at every step (the paper gives no decision interval)."""
+    sub_agent_episodes: int | None = None
+    """Training episodes of each sub-agent (None: the paper's budget, the registry's)."""
+
+    def moved(self) -> dict[str, Any]:
+        """The levers not at their defaults, with their values."""
+        return {name: value for name, value in dataclasses.asdict(self).items()
+                if value != getattr(_DEFAULT_LEVERS, name)}
+
+
+_DEFAULT_LEVERS = Levers()
+LEVER_VALUES: dict[str, tuple[Any, ...]] = {
+    "min_control_steps": (1, 3, 5),
+    "sub_agent_episodes": (None, 1600),
+}
+"""Every lever and the values `reproduce --levers` tries (the default first)."""
+
+
+@dataclasses.dataclass(frozen=True)
 class Profile:
     """One reading of the paper's text wherever it needs one: the scenes' switches (`Readings`)
-    and the methods'. `PROFILES` names the two the package ships; `with_switch` makes the
-    one-switch variants the ablations train."""
+    and the methods', and the ensemble's `Levers`. `PROFILES` names the two the package ships;
+    `with_switch` makes the one-switch (or one-lever) variants the ablations train."""
 
     name: str
     """Its name: ``default``, ``paper``, or a variant's ``<profile> with <switch>=<value>``."""
@@ -223,26 +253,39 @@ class Profile:
     sees_proposals: bool
     """The ensemble's main agent also observes each sub-agent's greedy action; False: the
     state of eq. (5) only."""
+    levers: Levers = _DEFAULT_LEVERS
+    """The ensemble's levers (both named profiles: the defaults)."""
 
     def switches(self) -> dict[str, Any]:
         """Every switch by name, with its value (what manifests record)."""
         return {**dataclasses.asdict(self.scenes), "dueling_double": self.dueling_double,
                 "sees_proposals": self.sees_proposals}
 
+    def settings(self) -> dict[str, Any]:
+        """Every switch and lever by name, with its value."""
+        return {**self.switches(), **dataclasses.asdict(self.levers)}
+
     def record(self) -> dict[str, Any]:
-        """The profile as a manifest records it."""
-        return {"name": self.name, "switches": self.switches()}
+        """The profile as a manifest records it: its switches, and the levers it moved."""
+        moved = self.levers.moved()
+        return {"name": self.name, "switches": self.switches(),
+                **({"levers": moved} if moved else {})}
 
     def with_switch(self, switch: str, value: Any) -> Profile:
-        """This profile with one switch set to ``value``."""
-        if switch not in SWITCH_VALUES:
-            raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}")
-        if value not in SWITCH_VALUES[switch]:
-            raise ValueError(f"switch {switch} takes {list(SWITCH_VALUES[switch])}, got {value!r}")
+        """This profile with one switch (or lever) set to ``value``."""
+        values = {**SWITCH_VALUES, **LEVER_VALUES}
+        if switch not in values:
+            raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}, "
+                             f"levers: {list(LEVER_VALUES)}")
+        if value not in values[switch]:
+            raise ValueError(f"{switch} takes {list(values[switch])}, got {value!r}")
         name = f"{self.name} with {switch}={value}"
         if switch in _SCENE_SWITCHES:
             return dataclasses.replace(self, name=name,
                                        scenes=dataclasses.replace(self.scenes, **{switch: value}))
+        if switch in LEVER_VALUES:
+            return dataclasses.replace(self, name=name,
+                                       levers=dataclasses.replace(self.levers, **{switch: value}))
         return dataclasses.replace(self, name=name, **{switch: value})
 
     def apply(self, entry: Method) -> Method:
@@ -250,23 +293,28 @@ class Profile:
         changes: dict[str, Any] = {"readings": self.scenes}
         if entry.training is not None and entry.uses:
             changes["sees_proposals"] = self.sees_proposals
-        if entry.training is not None and entry.training.config.dueling:
-            config = dataclasses.replace(entry.training.config, double=self.dueling_double)
-            changes["training"] = dataclasses.replace(entry.training, config=config)
-        return dataclasses.replace(entry, **changes)
+            changes["min_control_steps"] = self.levers.min_control_steps
+        training = entry.training
+        if training is not None and training.config.dueling:
+            config = dataclasses.replace(training.config, double=self.dueling_double)
+            training = dataclasses.replace(training, config=config)
+        if training is not None and entry.name in SUB_AGENTS and self.levers.sub_agent_episodes:
+            training = dataclasses.replace(training, episodes=self.levers.sub_agent_episodes)
+        return dataclasses.replace(entry, training=training, **changes)
 
     def bearing_on(self, name: str) -> tuple[str, ...]:
-        """The switches that change how method ``name`` is trained (its config, what its main
-        agent sees, its training scene): those its saved policy must agree on."""
+        """The switches and levers that change how method ``name`` is trained (its config and
+        budget, what its main agent sees and how long a choice holds, its training scene):
+        those its saved policy must agree on."""
         def trained(profile: Profile) -> tuple:
             entry = profile.apply(METHODS[name])
             if entry.training is None:
                 return ()
-            return (entry.training, entry.sees_proposals,
+            return (entry.training, entry.sees_proposals, entry.min_control_steps,
                     scene_spec(entry.training.task, entry.readings))
 
         own = trained(self)
-        return tuple(switch for switch, values in SWITCH_VALUES.items()
+        return tuple(switch for switch, values in {**SWITCH_VALUES, **LEVER_VALUES}.items()
                      if any(trained(self.with_switch(switch, v)) != own for v in values))
 
 

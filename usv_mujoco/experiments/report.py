@@ -196,7 +196,8 @@ def _profile_lead(record: dict[str, Any], figure: str) -> list[str]:
     lines += ["", f"![success against path length, one point per seed]({figure})", "",
               "Each point is one training seed of a method (crosses: the means): success "
               "against the mean path of its successful episodes.", ""]
-    return [*lines, *_ablations(record.get("ablations", {}), name), ""]
+    return [*lines, *_ablations(record.get("ablations", {}), name),
+            *_levers(record.get("levers_chosen", {}), name), ""]
 
 
 def _results(config, reports, episodes) -> list[str]:
@@ -271,11 +272,13 @@ def _ablations(rows: dict[str, Any], profile: str) -> list[str]:
     if len(rows) < 2:
         return []
     lines = [f"### What each reading does to the ensemble (from the `{profile}` profile)", "",
-             "Each variant sets one switch to the other profile's value and retrains what it "
-             "bears on (the sub-agent, then the ensemble) with every training seed and the "
-             "same budget; evaluated on the same scenes. Mean ± std over seeds; the change "
-             "against the profile's own ensemble with its seed-paired sign-flip p; the mean "
-             "greedy validation success (validation scenes: what a lever is chosen by).", "",
+             "Each variant sets one switch to the other profile's value, or one lever (rows "
+             "marked *lever*) to a value tried, and retrains what it bears on (the sub-agent, "
+             "then the ensemble) with every training seed and the same budget (a sub-agent "
+             "budget lever: that budget); evaluated on the same scenes. Mean ± std over seeds; "
+             "the change against the profile's own ensemble with its seed-paired sign-flip p; "
+             "the mean greedy validation success (validation scenes: what a lever is chosen "
+             "by).", "",
              "| ensemble | success % | change, points (p) | validation % | goal % "
              "| no collision % | path m, successful |", "|---|---|---|---|---|---|---|"]
     base_name = f"ensemble ({profile} profile)"
@@ -294,9 +297,20 @@ def _ablations(rows: dict[str, Any], profile: str) -> list[str]:
             f"({row['seed_paired_p_vs_base']:.2g})")
         validation = row.get("validation_success", {}).get("mean")
         validation = "—" if validation is None else f"{100 * validation:.1f}"
-        lines.append(f"| {name} | {cells[0]} | {change} | {validation} | " + " | ".join(cells[1:])
-                     + " |")
+        label = f"{name} (*lever*)" if row.get("lever") else name
+        lines.append(f"| {label} | {cells[0]} | {change} | {validation} | "
+                     + " | ".join(cells[1:]) + " |")
     return lines
+
+
+def _levers(chosen: dict[str, Any], profile: str) -> list[str]:
+    """Which value of each lever validation chose (the evaluation scenes choose nothing)."""
+    if not chosen:
+        return []
+    picks = ", ".join(f"`{lever}={value}`" for lever, value in chosen.items())
+    return ["", f"Levers chosen by mean validation success (profile `{profile}`, the default "
+            f"value on a tie): {picks}. The shipped policies keep the profile's own levers; a "
+            "chosen value other than the default is the candidate for the next profile.", ""]
 
 
 def _switching(switching: dict[str, Any] | None) -> list[str]:

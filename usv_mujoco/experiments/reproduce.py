@@ -85,6 +85,9 @@ class ReproduceConfig:
     ablations: bool = True
     """With ``train``: also train the one-switch variants of the ensemble
     (`ablations.ablation_profiles`)."""
+    levers: bool = False
+    """With ``train``: also train the ensemble at each value of each lever
+    (`ablations.lever_profiles`) and say which value validation chooses."""
     compare: Path | None = None
     """Another training reproduction's directory (under the other profile): the report leads
     with both profiles' across-seed results."""
@@ -105,7 +108,8 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     profile = registry.profile(config.profile)
     budgets = {"episodes": config.train_episodes,
                "validation_episodes": config.validation_episodes, "command": config.command}
-    variants = (ablations.ablation_jobs(out, chosen, pieces, profile, **budgets)
+    variants = (ablations.ablation_jobs(out, chosen, pieces, profile, **budgets,
+                                        levers=config.levers)
                 if config.ablations else [])
     training = seeds.train_seeds(
         out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
@@ -119,7 +123,7 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         {str(seed): training[f"{seed}/ensemble"]["validation_success"] for seed in chosen})
     variants = (ablations.evaluate_ablations(
         out, chosen, config.episodes, config.seed, config.workers, profile, pieces,
-        shipped["success_rate"]["by_seed"]) if config.ablations else {})
+        shipped["success_rate"]["by_seed"], config.levers) if config.ablations else {})
     write_json(out / SEEDS_FILE, {
         "profile": profile.record(),
         "training_seeds": list(chosen),
@@ -131,6 +135,7 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         "selection": selection,
         "training": training,
         "ablations": {f"ensemble ({profile.name} profile)": shipped, **variants},
+        "levers_chosen": ablations.chosen_levers(variants, shipped),
         "switching": ablations.switching(out / "policies", config.episodes, config.seed,
                                          profile),
     })

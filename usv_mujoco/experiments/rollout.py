@@ -16,6 +16,7 @@ from typing import Any, Protocol, runtime_checkable
 import dm_env
 import numpy as np
 
+from agents.policy import SlotPolicy
 from usv_mujoco import suite
 from usv_mujoco.suite.batch import SEED_MAX, is_seed
 
@@ -126,14 +127,17 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
     slot plays it and whatever the other slots play; across batch sizes the same to
     floating-point rounding (MuJoCo's contact solver rounds differently in models of other
     sizes, by about 1e-15 m/s at a contact).
-    A policy with ``act_batch`` (stateless) acts for every slot in one call per step; any
-    other policy acts through one copy per slot, reset (and seeded, if `EpisodeSeeded`) at each
-    episode's start, as `run_episode` does. With ``owners`` (one per seed), several networks
-    play: ``act_batch(observations, owners of their episodes)`` (`agents.group.StackedGreedy`).
+    A policy with ``act_batch`` acts for every slot in one call per step: a stateless one, or a
+    `SlotPolicy`, told of each episode's start (``start_slots``) and given each row's slot
+    (``slots=``). Any other policy acts through one copy per slot, reset (and seeded, if
+    `EpisodeSeeded`) at each episode's start, as `run_episode` does. With ``owners`` (one per
+    seed), several networks play: ``act_batch(observations, owners of their episodes)``
+    (`agents.group.StackedGreedy`, `agents.ensemble.StackedEnsemble`).
     """
     slots = min(batch.num_envs, len(seeds))
     per_slot = None if hasattr(policy, "act_batch") else [copy.deepcopy(policy)
                                                           for _ in range(slots)]
+    slot_policy = policy if isinstance(policy, SlotPolicy) else None
     episode_of = np.full(batch.num_envs, -1)
     restarting = np.zeros(batch.num_envs, dtype=bool)  # their next step starts an episode
     steps = np.zeros(batch.num_envs, dtype=np.int64)
@@ -153,6 +157,8 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
             per_slot[slot].reset()
             if isinstance(per_slot[slot], EpisodeSeeded):
                 per_slot[slot].seed_episode(seeds[episode])
+        if slot_policy is not None:
+            slot_policy.start_slots(np.array([slot]))
         restarting[slot] = True
         return True
 
@@ -174,7 +180,8 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
             observations = {key: value[rows] for key, value in store.items()}
             actions[acting] = _act(policy, per_slot, observations, rows,
                                    chosen if choices else None,
-                                   None if owners is None else np.asarray(owners)[episode_of[rows]])
+                                   None if owners is None else np.asarray(owners)[episode_of[rows]],
+                                   slot_policy is not None)
         timestep = batch.step(actions, env_ids=live)
         for key, value in timestep.observation.items():
             store[key][live] = value
@@ -194,20 +201,22 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
 
 
 def _act(policy, per_slot, observations: dict[str, np.ndarray], rows: np.ndarray,
-         chosen: list[list[int]] | None, owners: np.ndarray | None):
+         chosen: list[list[int]] | None, owners: np.ndarray | None, by_slot: bool):
     """The actions for the observations of slots ``rows``: one batched call, or one call per
     slot's own copy of the policy; with ``chosen`` (one list per slot) through the ensemble's
     ``choose_batch``, appending each slot's choice to its list; with ``owners`` (the network of
-    each row) through ``act_batch(observations, owners)``."""
+    each row) through ``act_batch(observations, owners)``; ``by_slot``: a `SlotPolicy`, told
+    each row's slot."""
+    where = {"slots": rows} if by_slot else {}
     if owners is not None:
-        return policy.act_batch(observations, owners)
+        return policy.act_batch(observations, owners, **where)
     if chosen is not None:
-        actions, picks = policy.choose_batch(observations)
+        actions, picks = policy.choose_batch(observations, **where)
         for slot, pick in zip(rows, picks.tolist(), strict=True):
             chosen[slot].append(pick)
         return actions
     if per_slot is None:
-        return policy.act_batch(observations)
+        return policy.act_batch(observations, **where)
     return [per_slot[slot].act({k: v[i] for k, v in observations.items()})
             for i, slot in enumerate(rows)]
 

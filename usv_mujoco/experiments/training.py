@@ -124,7 +124,8 @@ class _Validator:
             policy = StackedGreedy(main, view)
         else:
             subs, sub_views = _stacked_sub_agents([self.sub_agents[m] for m, _ in snapshots])
-            policy = StackedEnsemble(subs, sub_views, view, self.entry.sees_proposals, main)
+            policy = StackedEnsemble(subs, sub_views, view, self.entry.sees_proposals, main,
+                                     self.entry.min_control_steps)
         seeds, owners = [], []
         for slot, (member, _) in enumerate(snapshots):
             seeds += [validation_seed(self.runs[member].seed, i) for i in range(self.episodes)]
@@ -300,7 +301,8 @@ def train_group(method: str, runs: Sequence[SeedRun],
         subs, digests = _load_sub_agents(entry, runs, vessel, setup.profile)
         from agents.ensemble import StackedEnsemble
 
-        actor = StackedEnsemble(*_stacked_sub_agents(subs), view, entry.sees_proposals)
+        actor = StackedEnsemble(*_stacked_sub_agents(subs), view, entry.sees_proposals,
+                                min_control_steps=entry.min_control_steps)
         obs_dim += len(entry.uses) * courses if entry.sees_proposals else 0
     learner = DQNGroup(obs_dim, len(entry.uses) or courses, configs)
     manifests = [_manifest(entry, episodes, run.seed, command, digests[i], vessel, setup.profile)
