@@ -21,12 +21,6 @@ SMALL_FUNCTION_LINES = 60
 MAX_PARAMETERS = 8
 OVER_LIMITS: dict[str, tuple[int, int]] = {
     "agents/training.py:train": (80, 14),
-    "usv_mujoco/experiments/evaluation.py:_evaluate_chunk": (37, 9),
-    "usv_mujoco/experiments/evaluation.py:evaluate": (68, 12),
-    "usv_mujoco/experiments/report.py:report_markdown": (14, 10),
-    "usv_mujoco/experiments/rollout.py:run_episodes": (77, 5),
-    "usv_mujoco/experiments/seeds.py:train_seeds": (28, 11),
-    "usv_mujoco/experiments/sweeps/plots.py:plot_png": (61, 2),
     "usv_mujoco/suite/core.py:_after_physics": (27, 11),
     "usv_mujoco/suite/core.py:begin_episodes": (38, 24),
     "usv_mujoco/suite/core.py:control_step": (35, 38),
@@ -42,8 +36,6 @@ OVER_LIMITS: dict[str, tuple[int, int]] = {
     "usv_mujoco/vessel/coupling.py:substep_force": (34, 18),
     "usv_mujoco/vessel/hydrodynamics.py:midpoint_step": (53, 14),
     "usv_mujoco/vessel/hydrodynamics.py:step_body_velocity": (17, 9),
-    "usv_mujoco/vessel/params.py:otter": (63, 0),
-    "usv_mujoco/vessel/simulate.py:simulate": (64, 8),
     "usv_mujoco/world/orca.py:_step_crowds": (9, 12),
     "usv_mujoco/world/orca.py:new_velocity": (15, 12),
     "usv_mujoco/world/orca.py:orca_lines": (53, 9),

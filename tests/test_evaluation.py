@@ -35,12 +35,14 @@ def test_wilson_interval_rejects_nonsense():
         wilson_interval(11, 10)
 
 
-def test_results_do_not_depend_on_worker_count_or_batch_size():
+def test_results_do_not_depend_on_worker_count_or_batch_size(monkeypatch):
+    from usv_mujoco.experiments import evaluation
+
     one, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=1)
     reference = json.dumps(one, sort_keys=True)
     for workers, num_envs in ((2, 64), (1, 1), (2, 3)):
-        other, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=workers,
-                            num_envs=num_envs)
+        monkeypatch.setattr(evaluation, "NUM_ENVS", num_envs)
+        other, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=workers)
         assert json.dumps(other, sort_keys=True) == reference, (workers, num_envs)
 
 

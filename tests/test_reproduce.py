@@ -178,8 +178,8 @@ def test_a_seeds_evaluation_is_redone_when_its_policies_are_swapped_or_damaged(t
     policies = _seed_policies(tmp_path)
     evaluated = []
 
-    def fake_evaluate(methods, *, policies_dir, **kwargs):
-        evaluated.append({m: json.loads((policies_dir / m / "manifest.json").read_text())[
+    def fake_evaluate(methods, *, source, **kwargs):
+        evaluated.append({m: json.loads((source.policies_dir / m / "manifest.json").read_text())[
             "method"] for m in reproduce.TRAINED_PAPER_METHODS if m in registry.TRAINABLE})
         return {"methods": {m: {"success_rate": 0.5} for m in methods}}, {}
 

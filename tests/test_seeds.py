@@ -92,8 +92,9 @@ def test_ray_and_the_local_pool_train_the_same_policies(tmp_path):
     results = {}
     for backend in ("local", "ray"):
         out = tmp_path / backend
-        seeds.train_seeds(out, (0, 1), Pieces(out / "pieces.json"), backend=backend,
-                          workers=2, episodes=2, validation_episodes=2)
+        seeds.train_seeds(out, (0, 1), Pieces(out / "pieces.json"),
+                          seeds.Budget(episodes=2, validation_episodes=2),
+                          seeds.Backend(backend, workers=2))
         results[backend] = {
             (seed, method): (seeds.seed_policies(out, seed) / method / "q_network.pt")
             .read_bytes() for seed in (0, 1) for method in registry.TRAINABLE}
@@ -138,7 +139,7 @@ def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkey
     out = tmp_path / "out"
 
     def train() -> None:
-        seeds.train_seeds(out, (0,), Pieces(out / "pieces.json"), backend="local", workers=1)
+        seeds.train_seeds(out, (0,), Pieces(out / "pieces.json"))
 
     train()
     assert sorted(trained) == sorted((0, m) for m in registry.TRAINABLE)

@@ -293,7 +293,7 @@ def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path,
         shutil.copytree(run / "policy", policies / "goal_approaching")
         report, _ = evaluation.evaluate(["goal_approaching"], episodes=4, seed=0,
                                         task="goal_approaching", workers=1,
-                                        policies_dir=policies)
+                                        source=evaluation.PolicySource(policies))
         reports.append(report["methods"]["goal_approaching"])
     assert reports[0].keys() == reports[1].keys() and 0 <= reports[0]["success_rate"] <= 1
 

@@ -33,7 +33,7 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.evaluation import evaluate, format_table
+    from usv_mujoco.experiments.evaluation import PolicySource, evaluate, format_table
     from usv_mujoco.experiments.rollout import evaluation_seed
     from usv_mujoco.io import check_target, make_dir, write_json
 
@@ -47,10 +47,9 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         task=args.task,
         workers=args.workers,
-        policies_dir=args.policies,
+        source=PolicySource(args.policies, under=args.profile,
+                            allow_other_profile=args.any_profile),
         progress=not args.quiet,
-        under=args.profile,
-        allow_other_profile=args.any_profile,
     )
     print(format_table(report))
     if args.json:

@@ -24,7 +24,7 @@ import numpy as np
 from usv_mujoco.experiments import evaluation, registry
 from usv_mujoco.experiments.pieces import Pieces
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
-from usv_mujoco.experiments.seeds import Job, policy_files, seed_policies
+from usv_mujoco.experiments.seeds import Budget, Job, policy_files, seed_policies
 from usv_mujoco.experiments.statistics import paired_sign_flip, seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree
@@ -113,13 +113,13 @@ def ablation_job(base: registry.Profile, key: str, seeds: tuple[int, ...], out: 
             "wall_time_s": wall}
 
 
-def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registry.Profile, *,
-                  episodes: int | None = None, validation_episodes: int | None = None,
-                  command: str = "", levers: bool = False) -> list[Job]:
+def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registry.Profile,
+                  budget: Budget, levers: bool = False) -> list[Job]:
     """The jobs that train every variant of ``base`` (`variant_profiles`) for all the seeds,
     one per variant (those not yet done); they need the seeds' sub-agents, so they run beside
     the main agents' wave."""
     jobs = []
+    episodes, validation_episodes = budget.episodes, budget.validation_episodes
     for key, variant in variant_profiles(base, levers).items():
         settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                     "seeds": list(seeds), "profile": variant.record()}
@@ -129,14 +129,14 @@ def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registr
         if not pieces.finished(piece, settings, outputs, label=label):
             jobs.append(Job(piece, settings, label, outputs, ablation_job,
                             (base, key, tuple(seeds), str(out), episodes,
-                             validation_episodes, command)))
+                             validation_episodes, budget.command)))
     return jobs
 
 
-def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int,
+def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scenes,
                        workers: int | None, base: registry.Profile, pieces: Pieces,
                        base_success: dict[str, float], levers: bool = False) -> dict[str, Any]:
-    """Each variant's ensembles on the evaluation scenes, by the variant's name: per seed,
+    """Each variant's ensembles on the evaluation ``scenes``, by the variant's name: per seed,
     mean and spread, their validation success (what a lever is chosen by) and the seed-paired
     sign-flip p against ``base_success`` (the base profile's ensemble, by seed)."""
     rows: dict[str, Any] = {}
@@ -144,8 +144,9 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], episodes: int, seed: int
         per_seed = {}
         for training_seed in seeds:
             report, _ = evaluation.evaluate(
-                [ENSEMBLE], episodes=episodes, seed=seed, workers=workers,
-                policies_dir=_policies(out, key, training_seed), under=variant)
+                [ENSEMBLE], episodes=scenes.episodes, seed=scenes.seed, workers=workers,
+                source=evaluation.PolicySource(_policies(out, key, training_seed),
+                                               under=variant))
             per_seed[str(training_seed)] = report["methods"][ENSEMBLE]
         trained = pieces.done[f"ablation/{key}"]["result"]["seeds"]
         ordered = sorted(per_seed, key=int)

@@ -79,28 +79,51 @@ def check_fits(methods: Sequence[str], task: str, under: registry.Profile | None
             )
 
 
-def _evaluate_chunk(
-    method: str,
-    task: str,
-    seed: int,
-    episodes: Sequence[int],
-    policies_dir: str | None,
-    task_kwargs: dict[str, Any],
-    num_envs: int,
-    policy_vessel: VesselParams | None,
-    under: tuple[registry.Profile, bool],
-) -> list[EpisodeResult]:
+@dataclasses.dataclass(frozen=True)
+class Scenes:
+    """The evaluation scenes of a task: episode i meets the scene `evaluation_seed` (seed, i)
+    draws."""
+
+    episodes: int
+    """How many."""
+    seed: int
+    """The evaluation seed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicySource:
+    """Where evaluated policies come from, and what they must agree with."""
+
+    policies_dir: str | Path | None = None
+    """The saved policies (None: the shipped ones)."""
+    policy_vessel: VesselParams | None = None
+    """The vessel their networks must have been trained on (None: the task's own; a
+    robustness study passes its base vessel)."""
+    under: str | registry.Profile | None = None
+    """The profile they are evaluated under (None: the default profile)."""
+    allow_other_profile: bool = False
+    """Load policies trained under another profile (a deliberate cross-profile study)."""
+
+    def load(self, method: str, seed: int, vessel: VesselParams | None) -> Any:
+        """Method ``method``'s policy from this source, driving ``vessel``."""
+        return registry.load_policy(method, None if self.policies_dir is None
+                                    else str(self.policies_dir), seed=seed, vessel=vessel,
+                                    policy_vessel=self.policy_vessel, under=self.under,
+                                    allow_other_profile=self.allow_other_profile)
+
+
+def _evaluate_chunk(method: str, task: str, seed: int, episodes: Sequence[int],
+                    source: PolicySource, task_kwargs: dict[str, Any],
+                    num_envs: int) -> list[EpisodeResult]:
     import torch
 
     torch.set_num_threads(1)
-    chosen, allow_other = under
+    chosen = registry.profile(source.under)
     entry = registry.method(method, chosen)
     batch = make_batch(task, num_envs, entry.action_mode,
                        **{**task_kwargs, "terminate_on_collision": False,
                           "profile": chosen.scenes})
-    policy = registry.load_policy(method, policies_dir, seed=seed, vessel=task_kwargs.get("vessel"),
-                                  policy_vessel=policy_vessel, under=chosen,
-                                  allow_other_profile=allow_other)
+    policy = source.load(method, seed, task_kwargs.get("vessel"))
     played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
     results = []
     for i, episode in zip(episodes, played, strict=True):
@@ -154,44 +177,36 @@ def evaluate(
     seed: int,
     task: str = "path_planning",
     workers: int | None = None,
-    policies_dir: str | Path | None = None,
+    source: PolicySource = PolicySource(),
     progress: bool = False,
     task_kwargs: dict[str, Any] | None = None,
-    num_envs: int = NUM_ENVS,
-    policy_vessel: VesselParams | None = None,
-    under: str | registry.Profile | None = None,
-    allow_other_profile: bool = False,
 ) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
     ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies;
-    each job steps up to ``num_envs`` episodes together in a batch of ``num_envs``
-    environments (`rollout.run_episodes`). The saved policies must have been trained on the
-    task's vessel, or on ``policy_vessel`` where a robustness study says so, and under the
-    profile ``under`` (default: the default profile) unless ``allow_other_profile``.
-    Returns the report ``{"task", "seed", "episodes", "profile", "methods": {name: metrics}}``
-    and the per-episode results of each method.
+    each job steps up to `NUM_ENVS` episodes together in a batch of `NUM_ENVS` environments
+    (`rollout.run_episodes`). The saved policies (``source``) must have been trained on the
+    task's vessel, or on ``source.policy_vessel`` where a robustness study says so, and under
+    the profile ``source.under`` (default: the default profile) unless
+    ``source.allow_other_profile``. Returns the report ``{"task", "seed", "episodes",
+    "profile", "methods": {name: metrics}}`` and the per-episode results of each method.
     """
     methods = registry.check_methods(methods)
-    chosen = registry.profile(under)
+    chosen = registry.profile(source.under)
+    source = dataclasses.replace(source, under=chosen)
     check_fits(methods, check_task(task), chosen)
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     check_seed(seed)
     workers = check_workers(workers)
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-    policies = None if policies_dir is None else str(policies_dir)
     task_kwargs = dict(task_kwargs or {})
     for method in methods:  # fail early, in this process, on missing or mismatched policies
-        registry.load_policy(method, policies, seed=seed, vessel=task_kwargs.get("vessel"),
-                             policy_vessel=policy_vessel, under=chosen,
-                             allow_other_profile=allow_other_profile)
+        source.load(method, seed, task_kwargs.get("vessel"))
 
     chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
     jobs = [
-        (method, task, seed, list(range(start, min(start + chunk, episodes))), policies,
-         task_kwargs, num_envs, policy_vessel, (chosen, allow_other_profile))
+        (method, task, seed, list(range(start, min(start + chunk, episodes))), source,
+         task_kwargs, NUM_ENVS)
         for method in methods
         for start in range(0, episodes, chunk)
     ]

@@ -6,6 +6,8 @@ import dataclasses
 import importlib.metadata
 import math
 import platform
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from usv_mujoco.experiments import registry
@@ -116,18 +118,39 @@ def _findings(report: dict[str, Any], episodes: dict[str, list[dict[str, Any]]])
     return lines
 
 
-def report_markdown(config, reports, episodes, walls, figures, replay_paths, policies,
-                    out, seeds_record=None, leads=()) -> str:
-    """The reproduction report as Markdown, from the finished pieces; ``seeds_record`` is the
-    training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one, and ``leads``
-    the (record, figure) of each profile the report leads with."""
+@dataclasses.dataclass(frozen=True)
+class ReportPieces:
+    """What a reproduction made, as the report reads it."""
+
+    reports: dict[str, dict[str, Any]]
+    """The evaluation report of every task, by task."""
+    episodes: dict[str, Any]
+    """The main task's per-episode results (``episodes_path_planning.json``)."""
+    walls: dict[str, tuple[float, bool]]
+    """Each piece's wall time (s) and whether it was reused (`Pieces.walls`)."""
+    figures: Any
+    """The trajectory figures."""
+    replay_paths: Any
+    """The HTML replays."""
+    policies: Path
+    """The policies evaluated."""
+    out: Path
+    """The run's directory."""
+    seeds_record: dict[str, Any] | None = None
+    """The training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one."""
+    leads: Sequence[tuple[dict[str, Any], str]] = ()
+    """The (record, figure) of each profile the report leads with."""
+
+
+def report_markdown(config, made: ReportPieces) -> str:
+    """The reproduction report as Markdown, from the finished pieces."""
     lines = [
         *_title(config),
-        *(line for record, figure in leads for line in _profile_lead(record, figure)),
-        *_results(config, reports, episodes),
-        *(_across_seeds(seeds_record, config.train) if seeds_record else []),
-        *_trajectories(figures),
-        *_provenance(config, walls, replay_paths, policies, out),
+        *(line for record, figure in made.leads for line in _profile_lead(record, figure)),
+        *_results(config, made.reports, made.episodes),
+        *(_across_seeds(made.seeds_record, config.train) if made.seeds_record else []),
+        *_trajectories(made.figures),
+        *_provenance(config, made.walls, made.replay_paths, made.policies, made.out),
     ]
     return "\n".join(lines)
 

@@ -22,7 +22,7 @@ from usv_mujoco.experiments import ablations, evaluation, registry, seeds
 from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.report import report_markdown
+from usv_mujoco.experiments.report import ReportPieces, report_markdown
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
 from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.io import (
@@ -106,15 +106,12 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     out = Path(config.out)
     chosen = _training_seeds(config)
     profile = registry.profile(config.profile)
-    budgets = {"episodes": config.train_episodes,
-               "validation_episodes": config.validation_episodes, "command": config.command}
-    variants = (ablations.ablation_jobs(out, chosen, pieces, profile, **budgets,
-                                        levers=config.levers)
+    budget = seeds.Budget(config.train_episodes, config.validation_episodes, config.command)
+    variants = (ablations.ablation_jobs(out, chosen, pieces, profile, budget, config.levers)
                 if config.ablations else [])
-    training = seeds.train_seeds(
-        out, chosen, pieces, backend=config.backend, workers=check_workers(config.workers),
-        ray_address=config.ray_address, profile=profile, **budgets, beside_last_wave=variants,
-    )
+    backend = seeds.Backend(config.backend, check_workers(config.workers), config.ray_address)
+    training = seeds.train_seeds(out, chosen, pieces, budget, backend, profile,
+                                 beside_last_wave=variants)
     per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
     selection = seeds.select_by_validation(out, chosen)
     shipped = ablations.summarise_seeds(
@@ -122,8 +119,8 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     shipped["validation_success"] = seed_summary(
         {str(seed): training[f"{seed}/ensemble"]["validation_success"] for seed in chosen})
     variants = (ablations.evaluate_ablations(
-        out, chosen, config.episodes, config.seed, config.workers, profile, pieces,
-        shipped["success_rate"]["by_seed"], config.levers) if config.ablations else {})
+        out, chosen, evaluation.Scenes(config.episodes, config.seed), config.workers, profile,
+        pieces, shipped["success_rate"]["by_seed"], config.levers) if config.ablations else {})
     write_json(out / SEEDS_FILE, {
         "profile": profile.record(),
         "training_seeds": list(chosen),
@@ -151,8 +148,8 @@ def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[s
     def make() -> None:
         report, results = evaluation.evaluate(
             TRAINED_PAPER_METHODS, episodes=config.episodes, seed=config.seed,
-            workers=config.workers, policies_dir=policies, progress=config.progress,
-            under=config.profile,
+            workers=config.workers, progress=config.progress,
+            source=evaluation.PolicySource(policies, under=config.profile),
         )
         report["successes"] = {method: [int(r.success) for r in rows]
                                for method, rows in results.items()}
@@ -200,8 +197,8 @@ def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
         def make(task=task, episodes=episodes, path=path, per_episode=per_episode) -> None:
             report, results = evaluation.evaluate(
                 methods, episodes=episodes, seed=config.seed, task=task,
-                workers=config.workers, policies_dir=policies, progress=config.progress,
-                under=config.profile,
+                workers=config.workers, progress=config.progress,
+                source=evaluation.PolicySource(policies, under=config.profile),
             )
             write_json(path, report)
             write_json(per_episode, {
@@ -316,10 +313,10 @@ def _run(config: ReproduceConfig) -> Path:
     episodes = read_json(out / "episodes_path_planning.json")
     trained = out / SEEDS_FILE if config.train else policies / SEEDS_FILE
     report_path = out / "report.md"
-    atomic_write_text(report_path, report_markdown(
-        config, reports, episodes, pieces.walls, figures, replay_paths, policies, out,
+    atomic_write_text(report_path, report_markdown(config, ReportPieces(
+        reports, episodes, pieces.walls, figures, replay_paths, policies, out,
         read_json(trained) if trained.exists() else None, _leads(config, policies),
-    ))
+    )))
     return report_path
 
 

@@ -134,70 +134,95 @@ def run_episodes(batch, policy, seeds: Sequence[int], choices: bool = False,
     seed), several networks play: ``act_batch(observations, owners of their episodes)``
     (`agents.group.StackedGreedy`, `agents.ensemble.StackedEnsemble`).
     """
-    slots = min(batch.num_envs, len(seeds))
-    per_slot = None if hasattr(policy, "act_batch") else [copy.deepcopy(policy)
-                                                          for _ in range(slots)]
-    slot_policy = policy if isinstance(policy, SlotPolicy) else None
-    episode_of = np.full(batch.num_envs, -1)
-    restarting = np.zeros(batch.num_envs, dtype=bool)  # their next step starts an episode
-    steps = np.zeros(batch.num_envs, dtype=np.int64)
-    results: list[PlayedEpisode | None] = [None] * len(seeds)
-    chosen: list[list[int]] = [[] for _ in range(batch.num_envs)]
-    collided_at: list[int | None] = [None] * batch.num_envs
-    pending = iter(range(len(seeds)))
-
-    def start(slot: int) -> bool:
-        episode = next(pending, None)
-        episode_of[slot] = -1 if episode is None else episode
-        if episode is None:
-            return False
-        reseed_env_random(batch.random[slot], seeds[episode])
-        chosen[slot], collided_at[slot] = [], None
-        if per_slot is not None:
-            per_slot[slot].reset()
-            if isinstance(per_slot[slot], EpisodeSeeded):
-                per_slot[slot].seed_episode(seeds[episode])
-        if slot_policy is not None:
-            slot_policy.start_slots(np.array([slot]))
-        restarting[slot] = True
-        return True
-
-    for slot in range(slots):
-        start(slot)
-    for slot in range(slots, batch.num_envs):  # spare slots: reset once (deterministically)
-        reseed_env_random(batch.random[slot], 0)
-    if per_slot is None:
-        policy.reset()
-    store = {key: value.copy() for key, value in batch.reset().observation.items()}
-    restarting[:] = False
-    live = np.flatnonzero(episode_of >= 0)
-    dtype = np.float64 if batch.action_mode == "course" else np.int64
+    play = _Playing(batch, policy, seeds, choices, owners)
+    live = play.begin()
     while len(live):
-        acting = ~restarting[live]
-        actions = np.zeros(len(live), dtype=dtype)
+        acting = ~play.restarting[live]
+        actions = np.zeros(len(live), dtype=np.float64 if batch.action_mode == "course"
+                           else np.int64)
         if acting.any():
-            rows = live[acting]
-            observations = {key: value[rows] for key, value in store.items()}
-            actions[acting] = _act(policy, per_slot, observations, rows,
-                                   chosen if choices else None,
-                                   None if owners is None else np.asarray(owners)[episode_of[rows]],
-                                   slot_policy is not None)
-        timestep = batch.step(actions, env_ids=live)
+            actions[acting] = play.act(live[acting])
+        live = play.step(live, actions)
+    return play.results
+
+
+class _Playing:
+    """`run_episodes`'s state: each slot's episode, steps, choices and first collision, and
+    the pending seeds."""
+
+    def __init__(self, batch, policy, seeds: Sequence[int], choices: bool,
+                 owners: Sequence[int] | None) -> None:
+        self.batch, self.policy, self.seeds, self.choices = batch, policy, seeds, choices
+        self.owners = None if owners is None else np.asarray(owners)
+        self.slots = min(batch.num_envs, len(seeds))
+        self.per_slot = None if hasattr(policy, "act_batch") else [
+            copy.deepcopy(policy) for _ in range(self.slots)]
+        self.slot_policy = policy if isinstance(policy, SlotPolicy) else None
+        n = batch.num_envs
+        self.episode_of = np.full(n, -1)
+        self.restarting = np.zeros(n, dtype=bool)  # their next step starts an episode
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.results: list[PlayedEpisode | None] = [None] * len(seeds)
+        self.chosen: list[list[int]] = [[] for _ in range(n)]
+        self.collided_at: list[int | None] = [None] * n
+        self.pending = iter(range(len(seeds)))
+        self.store: dict[str, np.ndarray] = {}
+
+    def begin(self) -> np.ndarray:
+        """Start the first episodes and restart the whole batch; the live slots."""
+        for slot in range(self.slots):
+            self.start(slot)
+        for slot in range(self.slots, self.batch.num_envs):  # spare: reset deterministically
+            reseed_env_random(self.batch.random[slot], 0)
+        if self.per_slot is None:
+            self.policy.reset()
+        self.store = {k: v.copy() for k, v in self.batch.reset().observation.items()}
+        self.restarting[:] = False
+        return np.flatnonzero(self.episode_of >= 0)
+
+    def start(self, slot: int) -> None:
+        """Give ``slot`` the next pending seed's episode (or nothing, when none is left)."""
+        episode = next(self.pending, None)
+        self.episode_of[slot] = -1 if episode is None else episode
+        if episode is None:
+            return
+        reseed_env_random(self.batch.random[slot], self.seeds[episode])
+        self.chosen[slot], self.collided_at[slot] = [], None
+        if self.per_slot is not None:
+            self.per_slot[slot].reset()
+            if isinstance(self.per_slot[slot], EpisodeSeeded):
+                self.per_slot[slot].seed_episode(self.seeds[episode])
+        if self.slot_policy is not None:
+            self.slot_policy.start_slots(np.array([slot]))
+        self.restarting[slot] = True
+
+    def act(self, rows: np.ndarray):
+        """The actions of slots ``rows`` on their current observations."""
+        observations = {key: value[rows] for key, value in self.store.items()}
+        return _act(self.policy, self.per_slot, observations, rows,
+                    self.chosen if self.choices else None,
+                    None if self.owners is None else self.owners[self.episode_of[rows]],
+                    self.slot_policy is not None)
+
+    def step(self, live: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Step slots ``live``, record the episodes that ended and start the next ones; the
+        slots live now."""
+        timestep = self.batch.step(actions, env_ids=live)
         for key, value in timestep.observation.items():
-            store[key][live] = value
-        steps[live] = np.where(timestep.step_type == int(dm_env.StepType.FIRST), 0,
-                               steps[live] + 1)
-        restarting[live] = False
-        if choices:
-            for slot in live[batch.core.flags["collided"][live]]:
-                if collided_at[slot] is None:
-                    collided_at[slot] = int(steps[slot]) - 1
+            self.store[key][live] = value
+        self.steps[live] = np.where(timestep.step_type == int(dm_env.StepType.FIRST), 0,
+                                    self.steps[live] + 1)
+        self.restarting[live] = False
+        if self.choices:
+            for slot in live[self.batch.core.flags["collided"][live]]:
+                if self.collided_at[slot] is None:
+                    self.collided_at[slot] = int(self.steps[slot]) - 1
         for slot in live[timestep.step_type == int(dm_env.StepType.LAST)]:
-            results[episode_of[slot]] = PlayedEpisode(
-                batch.flags(slot), int(steps[slot]), tuple(chosen[slot]), collided_at[slot])
-            start(slot)
-        live = np.flatnonzero(episode_of >= 0)
-    return results
+            self.results[self.episode_of[slot]] = PlayedEpisode(
+                self.batch.flags(slot), int(self.steps[slot]), tuple(self.chosen[slot]),
+                self.collided_at[slot])
+            self.start(slot)
+        return np.flatnonzero(self.episode_of >= 0)
 
 
 def _act(policy, per_slot, observations: dict[str, np.ndarray], rows: np.ndarray,

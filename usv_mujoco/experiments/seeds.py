@@ -97,9 +97,32 @@ def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | Non
             "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
 
 
-def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str, workers: int,
-                ray_address: str | None = None, episodes: int | None = None,
-                validation_episodes: int | None = None, command: str = "",
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How much every training job of a run trains, and the command it records."""
+
+    episodes: int | None = None
+    """Training episodes per method (None: each method's own budget)."""
+    validation_episodes: int | None = None
+    """Greedy episodes per validation check (None: the training default)."""
+    command: str = ""
+    """The command line recorded in the manifests."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Backend:
+    """Where a run's jobs run (`backends.run_on`)."""
+
+    name: str = "local"
+    """``local`` (a process pool) or ``ray``."""
+    workers: int = 1
+    """Jobs at once (local processes, or Ray's parallelism)."""
+    ray_address: str | None = None
+    """With ``ray``: the cluster's address (None: a local Ray)."""
+
+
+def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, budget: Budget = Budget(),
+                backend: Backend = Backend(),
                 profile: registry.Profile = registry.PROFILES["default"],
                 beside_last_wave: Sequence[Job] = ()) -> dict[str, Any]:
     """Train every trainable method under ``profile`` for all the seeds, one job per method
@@ -107,6 +130,7 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
     ``beside_last_wave`` are more jobs run with the last wave (they may use every method but
     its own)."""
     summaries: dict[str, Any] = {}
+    episodes, validation_episodes = budget.episodes, budget.validation_episodes
     settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                 "seeds": list(seeds), "profile": profile.record()}
     all_waves = waves()
@@ -119,8 +143,8 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, *, backend: str
             if not pieces.finished(name, settings, outputs, label=label):
                 jobs.append(Job(name, settings, label, outputs, train_job,
                                 (method, tuple(seeds), str(out), episodes, validation_episodes,
-                                 command, profile)))
-        run_pieces(pieces, backend, jobs, workers, ray_address)
+                                 budget.command, profile)))
+        run_pieces(pieces, backend, jobs)
         for method in wave:
             for seed, summary in pieces.done[f"train/{method}"]["result"]["seeds"].items():
                 summaries[f"{seed}/{method}"] = summary
@@ -143,13 +167,13 @@ def _call(function: Callable[..., dict[str, Any]], args: tuple) -> dict[str, Any
     return function(*args)
 
 
-def run_pieces(pieces: Pieces, backend: str, jobs: Sequence[Job], workers: int,
-               ray_address: str | None) -> dict[str, Any]:
+def run_pieces(pieces: Pieces, backend: Backend, jobs: Sequence[Job]) -> dict[str, Any]:
     """Run every job on ``backend`` and record each finished one as a piece, its wall time the
     result's ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
     by_call = {(job.function, job.args): job for job in jobs}
     results = {}
-    for call, result in run_on(backend, _call, list(by_call), workers, ray_address):
+    for call, result in run_on(backend.name, _call, list(by_call), backend.workers,
+                               backend.ray_address):
         if isinstance(result, BaseException):
             raise result
         job = by_call[call]

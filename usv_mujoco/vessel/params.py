@@ -342,17 +342,11 @@ def otter() -> VesselParams:
     0.1%; ``tests/test_pvs_reference.py`` checks them.
     """
     g = GRAVITY_M_S2
-    m_hull, m_payload, length = 55.0, 25.0, 2.0
-    mass = m_hull + m_payload
-    x_g = (m_hull * 0.2 + m_payload * 0.05) / mass
-    i_cg = m_hull * (0.25 * length) ** 2 + m_hull * x_g**2 + m_payload * 0.05**2
-    added = (0.1 * m_hull, 1.5 * m_hull, 1.7 * i_cg)
-    u_max = 6.0 * 0.5144
-    time_constant = 1.0
-    linear = (24.4 * g / u_max, (mass + added[1]) / time_constant,
-              (i_cg + mass * x_g**2 + added[2]) / time_constant)
-    pontoon_beam, block_coefficient = 0.25, 0.4
-    draft = (mass / WATER_DENSITY_KG_M3) / (2.0 * block_coefficient * pontoon_beam * length)
+    length, pontoon_beam = _OTTER_LENGTH_M, 0.25
+    mass, x_g, i_cg, added = _otter_rigid_body_and_added_mass()
+    linear = (24.4 * g / (6.0 * 0.5144), (mass + added[1]) / _OTTER_TIME_CONSTANT_S,
+              (i_cg + mass * x_g**2 + added[2]) / _OTTER_TIME_CONSTANT_S)
+    draft = (mass / WATER_DENSITY_KG_M3) / (2.0 * 0.4 * pontoon_beam * length)
     return VesselParams(
         mass=mass,
         yaw_inertia=i_cg,
@@ -372,6 +366,21 @@ def otter() -> VesselParams:
         water_density=1026.0,
         propeller_coefficients=(0.02216 / 2.0, 0.01289 / 2.0),
     )
+
+
+_OTTER_LENGTH_M = 2.0
+_OTTER_TIME_CONSTANT_S = 1.0
+"""PVS's sway and yaw time constants, which set its linear damping."""
+
+
+def _otter_rigid_body_and_added_mass() -> tuple[float, float, float, tuple[float, ...]]:
+    """The Otter's mass (kg), CG abscissa (m), yaw inertia about the CG (kg m^2) and added
+    masses (X_udot, Y_vdot, N_rdot magnitudes), as `otter` derives them."""
+    m_hull, m_payload = 55.0, 25.0
+    mass = m_hull + m_payload
+    x_g = (m_hull * 0.2 + m_payload * 0.05) / mass
+    i_cg = m_hull * (0.25 * _OTTER_LENGTH_M) ** 2 + m_hull * x_g**2 + m_payload * 0.05**2
+    return mass, x_g, i_cg, (0.1 * m_hull, 1.5 * m_hull, 1.7 * i_cg)
 
 
 PAPER_SCALE = 2.0

@@ -118,14 +118,7 @@ def simulate(
     """
     if not isinstance(params, VesselParams):
         raise ValueError(f"params must be a VesselParams, got {type(params).__name__}")
-    duration = _positive_finite("duration", duration, allow_zero=True)
-    control_timestep = _positive_finite("control_timestep", control_timestep)
-    n_steps = _whole_ratio("duration", duration, "control_timestep", control_timestep)
-    if n_steps > MAX_STEPS:
-        raise ValueError(f"duration / control_timestep = {duration:g} s / {control_timestep:g} s "
-                         f"is {n_steps} control steps; simulate samples at most MAX_STEPS = "
-                         f"{MAX_STEPS} (about {72 * MAX_STEPS / 1e9:.1f} GB): shorten the run or "
-                         f"lengthen the step")
+    n_steps, control_timestep = _control_steps(duration, control_timestep)
     model = build_model(params, physics_timestep=_optional_timestep(physics_timestep))
     n_sub = _whole_ratio("control_timestep", control_timestep, "physics_timestep",
                          float(model.opt.timestep))
@@ -138,16 +131,7 @@ def simulate(
     dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)
 
-    samples = np.empty((n_steps + 1, 8))
-    samples[0] = dynamics.state()
-    blow_ups = [data.warning[w] for w in _BLOW_UPS]  # live views of MuJoCo's counters
-    for k in range(n_steps):
-        dynamics.command_thrust(*commands[k].tolist())
-        dynamics.step(n_sub)
-        samples[k + 1] = row = dynamics.state()
-        # A sum that is not finite: a non-finite value, or one near the largest float.
-        if any(w.number for w in blow_ups) or not math.isfinite(sum(row)):
-            raise PhysicsError(_blow_up(data, (k + 1) * control_timestep))
+    samples = _run(dynamics, data, commands, n_sub, control_timestep)
     return Trajectory(
         t=np.arange(n_steps + 1) * control_timestep,
         x=samples[:, 0],
@@ -160,6 +144,37 @@ def simulate(
         warnings=warning_counts(data),
         cg_x=dynamics.coefficients.cg_x,
     )
+
+
+def _control_steps(duration: float, control_timestep: float) -> tuple[int, float]:
+    """The control steps in ``duration`` s (checked: whole, at most `MAX_STEPS`), and the
+    checked control timestep (s)."""
+    duration = _positive_finite("duration", duration, allow_zero=True)
+    control_timestep = _positive_finite("control_timestep", control_timestep)
+    n_steps = _whole_ratio("duration", duration, "control_timestep", control_timestep)
+    if n_steps > MAX_STEPS:
+        raise ValueError(f"duration / control_timestep = {duration:g} s / {control_timestep:g} s "
+                         f"is {n_steps} control steps; simulate samples at most MAX_STEPS = "
+                         f"{MAX_STEPS} (about {72 * MAX_STEPS / 1e9:.1f} GB): shorten the run or "
+                         f"lengthen the step")
+    return n_steps, control_timestep
+
+
+def _run(dynamics: VesselDynamics, data: mujoco.MjData, commands: np.ndarray, n_sub: int,
+         control_timestep: float) -> np.ndarray:
+    """The state rows (n_steps + 1, 8) of `VesselDynamics.state` under one thrust command per
+    control step of ``n_sub`` substeps; `PhysicsError` at the first blow-up."""
+    samples = np.empty((len(commands) + 1, 8))
+    samples[0] = dynamics.state()
+    blow_ups = [data.warning[w] for w in _BLOW_UPS]  # live views of MuJoCo's counters
+    for k, command in enumerate(commands):
+        dynamics.command_thrust(*command.tolist())
+        dynamics.step(n_sub)
+        samples[k + 1] = row = dynamics.state()
+        # A sum that is not finite: a non-finite value, or one near the largest float.
+        if any(w.number for w in blow_ups) or not math.isfinite(sum(row)):
+            raise PhysicsError(_blow_up(data, (k + 1) * control_timestep))
+    return samples
 
 
 def _blow_up(data: mujoco.MjData, t: float) -> str:

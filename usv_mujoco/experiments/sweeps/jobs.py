@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.evaluation import evaluate
+from usv_mujoco.experiments.evaluation import PolicySource, evaluate
 from usv_mujoco.experiments.loaders import default_policies_dir
 from usv_mujoco.experiments.statistics import mean_interval
 from usv_mujoco.experiments.sweeps.axes import Point
@@ -80,9 +80,10 @@ def _robustness(job: PointJob) -> dict[str, Any]:
     for method in spec.methods:  # one evaluation per method, to time each
         start = time.perf_counter()
         report, episodes = evaluate([method], episodes=spec.episodes, seed=spec.seed,
-                                    task=spec.task, workers=1, policies_dir=policies,
-                                    task_kwargs=kwargs,
-                                    policy_vessel=None if spec.retrain else spec.base)
+                                    task=spec.task, workers=1, task_kwargs=kwargs,
+                                    source=PolicySource(
+                                        policies,
+                                        policy_vessel=None if spec.retrain else spec.base))
         summary = report["methods"][method]
         runs = episodes[method]
         reached = [r for r in runs if r.goal_reached]

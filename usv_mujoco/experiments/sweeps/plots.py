@@ -65,6 +65,27 @@ def _axis_label(axis: Axis) -> str:
     return f"{axis.path} (base {axis.base:.4g})"
 
 
+def _curve(kept: Sequence[dict[str, Any]], path: str, metric: str,
+           method: str) -> tuple[list[Any], list[tuple[float, float, float]]]:
+    """The points of one line: each value of axis ``path`` with (value, low, high) of
+    ``metric`` (a method's pooled rate or path with its 95% band; without a method, the mean
+    of the finite values and no band); values where nothing is finite are left out."""
+    xs, values = [], []
+    for x in sorted({r[path] for r in kept}):
+        group = [r for r in kept if r[path] == x and (not method or r["method"] == method)]
+        if method and metric == "success_rate":
+            value = _pooled_rate(group, metric)
+        elif method:
+            value = _pooled_path_length(group)
+        else:
+            finite = [r[metric] for r in group if r[metric] is not None]
+            value = (float(np.mean(finite)), math.nan, math.nan) if finite else None
+        if value is not None:
+            xs.append(x)
+            values.append(value)
+    return xs, values
+
+
 def plot_png(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> bytes:
     """PNG of every figure vs every axis: success rate and path length per method (Wilson /
     normal 95% bands) for robustness, the four figures for maneuvering."""
@@ -89,27 +110,12 @@ def plot_png(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> bytes:
         ]))
         for j, (metric, label) in enumerate(panels):
             ax = grid[i][j]
-            lines = spec.methods if spec.study == "robustness" else ("",)
-            for method in lines:
-                xs, ys, lows, highs = [], [], [], []
-                for x in sorted({r[axis.path] for r in kept}):
-                    group = [r for r in kept if r[axis.path] == x
-                             and (not method or r["method"] == method)]
-                    if method and metric == "success_rate":
-                        value = _pooled_rate(group, metric)
-                    elif method:
-                        value = _pooled_path_length(group)
-                    else:
-                        finite = [r[metric] for r in group if r[metric] is not None]
-                        value = (float(np.mean(finite)), math.nan, math.nan) if finite else None
-                    if value is not None:
-                        xs.append(x)
-                        ys.append(value[0])
-                        lows.append(value[1])
-                        highs.append(value[2])
-                ax.plot(xs, ys, marker="o", label=method or None)
+            for method in (spec.methods if spec.study == "robustness" else ("",)):
+                xs, values = _curve(kept, axis.path, metric, method)
+                ax.plot(xs, [v[0] for v in values], marker="o", label=method or None)
                 if method:
-                    ax.fill_between(xs, lows, highs, alpha=0.2)
+                    ax.fill_between(xs, [v[1] for v in values], [v[2] for v in values],
+                                    alpha=0.2)
             ax.axvline(axis.base, color="grey", linestyle=":", linewidth=1)
             ax.set_xlabel(_axis_label(axis))
             ax.set_ylabel(label)
