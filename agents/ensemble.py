@@ -12,8 +12,8 @@ when a slot starts an episode (`agents.policy.SlotPolicy`).
 
 Training with ``agents.training.train``::
 
-    train(env, ensemble.main, episodes, flatten=ensemble.main_input, act=ensemble.explore_act,
-          ...)
+    train(env, ensemble.main, Schedule(episodes), out_dir=...,
+          hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act))
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
 """A generic, resumable episode loop for a learner on a ``dm_env.Environment``.
 
-Outputs in ``out_dir``: ``metrics.csv`` (one row per episode), ``checkpoint.pt`` (everything
-needed to continue) and, at the end, ``learning_curve.png``. Every file is written atomically.
+`train` plays one learner on one environment; `train_group` several learners (one method's
+training seeds) on a batch. Outputs in ``out_dir``: ``metrics.csv`` (one row per episode),
+``checkpoint.pt`` (everything needed to continue) and, at the end, ``learning_curve.png``.
+Every file is written atomically.
 The checkpoint is the one record of progress: it holds the learner, the metrics rows and the
 caller's ``extra_state`` in one file, so no kill can leave them out of step. ``metrics.csv`` is
 a view of its rows, rewritten after each checkpoint and again on resume.
@@ -88,46 +90,57 @@ def episode_seed(seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
 
 
+@dataclass(frozen=True)
+class Schedule:
+    """How long a group trains and how it keeps its records."""
+
+    episodes: int
+    """Episodes of every member, counting those of a resumed checkpoint."""
+    checkpoint_every: int = 10
+    """Checkpoint a member every this many of its episodes (0: at the end and on interrupt)."""
+    resume: bool = False
+    """Continue each member from its checkpoint, if it has one (see `train`)."""
+    progress: bool = True
+    """Show one tqdm bar over all the members' episodes."""
+    rolling_window: int = 100
+    """Episodes in the rolling success / return shown and plotted."""
+
+
+@dataclass(frozen=True)
+class EpisodeHooks:
+    """How `train` sees, plays and records its environment's episodes."""
+
+    flatten: Callable[[Any], np.ndarray] = FLAT
+    """Raw observation -> the learner's flat float32 observation."""
+    act: Callable[[Any], tuple[int, int]] | None = None
+    """``raw observation -> (env_action, learner_action)`` replacing
+    ``learner.act(flatten(obs), explore=True)``; e.g. ``EnsembleAgent.explore_act``, which
+    executes a sub-agent's action while the learner learns the sub-agent index."""
+    episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None
+    """``env -> {name: scalar}`` after each episode: extra metric columns (a ``success``
+    entry drives the rolling success shown and plotted)."""
+    seed_env: Callable[[dm_env.Environment, int], None] | None = None
+    """``(env, episode_seed)`` before each reset, for exact resumption."""
+
+
 def train(
     env: dm_env.Environment,
     learner: Learner,
-    episodes: int,
+    schedule: Schedule,
     *,
     out_dir: str | Path,
-    flatten: Callable[[Any], np.ndarray] = FLAT,
-    act: Callable[[Any], tuple[int, int]] | None = None,
-    episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None,
-    seed_env: Callable[[dm_env.Environment, int], None] | None = None,
+    hooks: EpisodeHooks = EpisodeHooks(),
     extra_state: Stateful | None = None,
     seed: int = 0,
-    checkpoint_every: int = 10,
-    resume: bool = False,
-    progress: bool = True,
-    rolling_window: int = 100,
 ) -> list[dict[str, Any]]:
-    """Train ``learner`` until ``episodes`` episodes are done; returns all metrics rows.
-
-    Args:
-      env: the environment; its observations go through ``flatten`` before the learner.
-      learner: acts on and learns from flat observations.
-      episodes: total number of episodes, counting those of a resumed checkpoint.
-      out_dir: where metrics.csv, checkpoint.pt and learning_curve.png are written.
-      flatten: raw observation -> flat float32 learner observation.
-      act: optional ``raw observation -> (env_action, learner_action)`` replacing
-        ``learner.act(flatten(obs), explore=True)``; e.g. ``EnsembleAgent.explore_act``, which
-        executes a sub-agent's action while the learner learns the sub-agent index.
-      episode_info: ``env -> {name: scalar}`` called after each episode; the values become
-        extra metric columns. A ``success`` entry drives the rolling success shown and plotted.
-      seed_env: ``(env, episode_seed)`` called before each reset, for exact resumption.
-      extra_state: checkpointed with the learner and restored on resume, so it always describes
-        the same episodes (e.g. the best-policy record a validating ``episode_info`` keeps).
-      seed: run seed, for ``seed_env``; a checkpoint only resumes a run with the same seed.
-      checkpoint_every: also checkpoint every this many episodes (0: at the end and on
-        interrupt only).
-      resume: continue from ``out_dir/checkpoint.pt`` if it exists (a fresh start if not).
-        Without ``resume`` an existing checkpoint is an error rather than silently overwritten.
-      progress: show a tqdm bar with the episode, its return and the rolling success.
-      rolling_window: episodes in the rolling success / return means.
+    """Train ``learner`` on ``env`` until ``schedule.episodes`` episodes are done (counting a
+    resumed checkpoint's); returns all metrics rows, written with the checkpoint and the
+    learning curve to ``out_dir``. ``hooks`` say how observations reach the learner and what
+    each episode records; ``extra_state`` is checkpointed with the learner and restored on
+    resume, so it always describes the same episodes (e.g. the best-policy record a validating
+    ``episode_info`` keeps); ``seed`` is the run's, for ``hooks.seed_env`` (a checkpoint
+    resumes only a run of the same seed). Without ``schedule.resume`` an existing checkpoint
+    is an error rather than silently overwritten.
 
     On KeyboardInterrupt the state is checkpointed and `TrainingInterrupted` raised. That
     checkpoint keeps what the learner learned during the unfinished episode, which is rerun on
@@ -136,11 +149,12 @@ def train(
 
     Raises:
       CheckpointError: the checkpoint is unreadable or belongs to another learner or seed.
-      FileExistsError: ``out_dir`` holds a checkpoint and ``resume`` is False.
+      FileExistsError: ``out_dir`` holds a checkpoint and ``schedule.resume`` is False.
       ValueError: a count out of range, or fewer episodes than the checkpoint holds.
     """
-    out_dir = Path(out_dir)
-    rows, elapsed = _start(out_dir, learner, extra_state, seed, resume, episodes, checkpoint_every)
+    out_dir, episodes = Path(out_dir), schedule.episodes
+    rows, elapsed = _start(out_dir, learner, extra_state, seed, schedule.resume, episodes,
+                           schedule.checkpoint_every)
     clock_zero = time.perf_counter() - elapsed
 
     def save() -> None:
@@ -148,17 +162,18 @@ def train(
 
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=episodes, initial=len(rows), disable=not progress, unit="episode")
+    bar = tqdm(total=episodes, initial=len(rows), disable=not schedule.progress, unit="episode")
     try:
         while len(rows) < episodes:
-            if seed_env is not None:
-                seed_env(env, episode_seed(seed, len(rows)))
-            row = {"episode": len(rows), **_run_episode(env, learner, flatten, act, episode_info)}
+            if hooks.seed_env is not None:
+                hooks.seed_env(env, episode_seed(seed, len(rows)))
+            row = {"episode": len(rows), **_run_episode(env, learner, hooks)}
             row["wall_time_s"] = time.perf_counter() - clock_zero
             rows.append(row)
             bar.update(1)
-            bar.set_postfix(_postfix(rows, rolling_window), refresh=False)
-            if checkpoint_every and len(rows) % checkpoint_every == 0 and len(rows) < episodes:
+            bar.set_postfix(_postfix(rows, schedule.rolling_window), refresh=False)
+            every = schedule.checkpoint_every
+            if every and len(rows) % every == 0 and len(rows) < episodes:
                 save()
         save()
     except KeyboardInterrupt as interrupt:
@@ -166,7 +181,7 @@ def train(
         raise TrainingInterrupted(out_dir / CHECKPOINT, len(rows)) from interrupt
     finally:
         bar.close()
-    write_learning_curve(out_dir / LEARNING_CURVE, rows, rolling_window)
+    write_learning_curve(out_dir / LEARNING_CURVE, rows, schedule.rolling_window)
     return rows
 
 
@@ -188,32 +203,27 @@ def _save(out_dir: Path, seed: int, learner: Learner, extra_state: Stateful | No
     _write_metrics(out_dir / METRICS, rows)
 
 
-def _run_episode(
-    env: dm_env.Environment,
-    learner: Learner,
-    flatten: Callable[[Any], np.ndarray],
-    act: Callable[[Any], tuple[int, int]] | None,
-    episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None,
-) -> dict[str, Any]:
-    """Play and learn from one episode; its metrics (with ``episode_info``'s)."""
+def _run_episode(env: dm_env.Environment, learner: Learner,
+                 hooks: EpisodeHooks) -> dict[str, Any]:
+    """Play and learn from one episode; its metrics (with ``hooks.episode_info``'s)."""
     timestep = env.reset()
-    obs = flatten(timestep.observation)
+    obs = hooks.flatten(timestep.observation)
     episode_return, steps = 0.0, 0
     while not timestep.last():
-        if act is None:
+        if hooks.act is None:
             env_action = learner_action = learner.act(obs, explore=True)
         else:
-            env_action, learner_action = act(timestep.observation)
+            env_action, learner_action = hooks.act(timestep.observation)
         timestep = env.step(env_action)
-        next_obs = flatten(timestep.observation)
+        next_obs = hooks.flatten(timestep.observation)
         reward = float(timestep.reward)
         learner.observe(obs, learner_action, reward, next_obs, float(timestep.discount))
         obs = next_obs
         episode_return += reward
         steps += 1
     row = {"return": episode_return, "steps": steps, "epsilon": learner.epsilon}
-    if episode_info is not None:
-        row.update({k: _python_scalar(v) for k, v in episode_info(env).items()})
+    if hooks.episode_info is not None:
+        row.update({k: _python_scalar(v) for k, v in hooks.episode_info(env).items()})
     return row
 
 
@@ -292,22 +302,6 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 # -- a group: several learners (one method's training seeds) trained together ------------------
-
-@dataclass(frozen=True)
-class Schedule:
-    """How long a group trains and how it keeps its records."""
-
-    episodes: int
-    """Episodes of every member, counting those of a resumed checkpoint."""
-    checkpoint_every: int = 10
-    """Checkpoint a member every this many of its episodes (0: at the end and on interrupt)."""
-    resume: bool = False
-    """Continue each member from its checkpoint, if it has one (see `train`)."""
-    progress: bool = True
-    """Show one tqdm bar over all the members' episodes."""
-    rolling_window: int = 100
-    """Episodes in the rolling success / return shown and plotted."""
-
 
 @dataclass(frozen=True)
 class Member:

@@ -20,6 +20,8 @@ from agents.ensemble import EnsembleAgent
 from agents.policy import FlatView
 from agents.training import (
     WALL_TIME_COLUMNS,
+    EpisodeHooks,
+    Schedule,
     TrainingInterrupted,
     train,
 )
@@ -88,11 +90,11 @@ def _single_thread():
     torch.set_num_threads(threads)
 
 
-def _run(out_dir, episodes, *, resume=False, env=None, config=CONFIG, **kwargs):
+def _run(out_dir, episodes, *, resume=False, env=None, config=CONFIG):
     return train(
-        env or Corridor(), DQNAgent(6, 2, config), episodes, out_dir=out_dir,
-        episode_info=success, seed_env=seed_corridor, seed=5, checkpoint_every=2,
-        resume=resume, progress=False, **kwargs,
+        env or Corridor(), DQNAgent(6, 2, config),
+        Schedule(episodes, checkpoint_every=2, resume=resume, progress=False), out_dir=out_dir,
+        hooks=EpisodeHooks(episode_info=success, seed_env=seed_corridor), seed=5,
     )  # fmt: skip
 
 
@@ -106,8 +108,8 @@ def _metrics_without_wall_time(path) -> list[dict[str, str]]:
 def test_dqn_learns_the_corridor(tmp_path):
     env, agent = Corridor(), DQNAgent(6, 2, CONFIG)
     rows = train(
-        env, agent, 45, out_dir=tmp_path, episode_info=success, seed_env=seed_corridor,
-        progress=False,
+        env, agent, Schedule(45, progress=False), out_dir=tmp_path,
+        hooks=EpisodeHooks(episode_info=success, seed_env=seed_corridor),
     )  # fmt: skip
     assert agent.counters.env_steps < 800  # "a few hundred steps"
     greedy = [agent.act(np.eye(6, dtype=np.float32)[p]) for p in range(5)]
@@ -129,9 +131,9 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
     main = DQNAgent(6, 2, CONFIG)
     ensemble = EnsembleAgent(main, [Constant(0), Constant(1)], [FlatView()] * 2, FlatView())
     train(
-        Corridor(), main, 45, out_dir=tmp_path, flatten=ensemble.main_input,
-        act=ensemble.explore_act, episode_info=success,
-        seed_env=seed_corridor, progress=False,
+        Corridor(), main, Schedule(45, progress=False), out_dir=tmp_path,
+        hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act,
+                           episode_info=success, seed_env=seed_corridor),
     )  # fmt: skip
     obs = {"position": np.eye(6, dtype=np.float32)[2]}
     assert ensemble.choose(obs) == (1, 1)  # follows the sub-agent that goes right
@@ -202,8 +204,8 @@ def test_checkpoint_of_another_learner_or_seed(tmp_path):
         _run(tmp_path, 4, resume=True, config=other)
     assert str(tmp_path / "checkpoint.pt") in str(info.value)
     with pytest.raises(CheckpointError, match="seed 5, not 6"):
-        train(Corridor(), DQNAgent(6, 2, CONFIG), 4, out_dir=tmp_path, seed=6, resume=True,
-              progress=False)  # fmt: skip
+        train(Corridor(), DQNAgent(6, 2, CONFIG), Schedule(4, resume=True, progress=False),
+              out_dir=tmp_path, seed=6)  # fmt: skip
 
 
 def test_rolling_mean():
@@ -240,9 +242,10 @@ def test_extra_state_is_checkpointed_with_the_learner(tmp_path, monkeypatch):
         write_metrics(path, rows)
 
     def run(episodes: int, counter: Counter, resume: bool = False) -> list[dict]:
-        return train(Corridor(), DQNAgent(6, 2, CONFIG), episodes, out_dir=tmp_path,
-                     episode_info=counter, extra_state=counter, seed_env=seed_corridor, seed=5,
-                     checkpoint_every=2, resume=resume, progress=False)
+        return train(Corridor(), DQNAgent(6, 2, CONFIG),
+                     Schedule(episodes, checkpoint_every=2, resume=resume, progress=False),
+                     out_dir=tmp_path, extra_state=counter, seed=5,
+                     hooks=EpisodeHooks(episode_info=counter, seed_env=seed_corridor))
 
     monkeypatch.setattr(training_module, "_write_metrics", killed_after_the_checkpoint)
     with pytest.raises(Killed):
@@ -273,6 +276,6 @@ def test_counts_out_of_range_are_refused(tmp_path, kwargs, message):
     arguments = {"episodes": 2, **kwargs}
     episodes = arguments.pop("episodes")
     with pytest.raises(ValueError, match=re.escape(message)):
-        train(Corridor(), DQNAgent(6, 2, CONFIG), episodes, out_dir=tmp_path, progress=False,
-              **arguments)
+        train(Corridor(), DQNAgent(6, 2, CONFIG),
+              Schedule(episodes, progress=False, **arguments), out_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []

@@ -20,7 +20,6 @@ MAX_FUNCTION_LINES = 80
 SMALL_FUNCTION_LINES = 60
 MAX_PARAMETERS = 8
 OVER_LIMITS: dict[str, tuple[int, int]] = {
-    "agents/training.py:train": (80, 14),
     "usv_mujoco/suite/core.py:_after_physics": (27, 11),
     "usv_mujoco/suite/core.py:begin_episodes": (38, 24),
     "usv_mujoco/suite/core.py:control_step": (35, 38),
