@@ -30,7 +30,7 @@ from dm_env import specs
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment
 from usv_mujoco.suite.physics import Physics
-from usv_mujoco.suite.task import USVTask
+from usv_mujoco.suite.task import USVTask, check_time_limit
 
 ENVIRONMENT_KWARGS = ("time_limit", "control_timestep", "n_sub_steps", "flat_observation")
 """The keys ``environment_kwargs`` accepts."""
@@ -46,15 +46,6 @@ class EnvironmentSettings:
     """Whether observations are one flat vector."""
     physics_timestep: float | None
     """Physics timestep (s) that ``n_sub_steps`` asks for; None: the scenes' own."""
-
-
-def check_time_limit(time_limit) -> float:
-    """``time_limit`` as a float of seconds > 0 (inf: no limit); else ValueError naming it."""
-    if isinstance(time_limit, bool) or not isinstance(time_limit, numbers.Real) or not (
-            time_limit > 0):  # also refuses NaN, which would silently mean no limit
-        raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
-                         f"got {time_limit!r}")
-    return float(time_limit)
 
 
 def _physics_timestep(control_timestep, n_sub_steps) -> float | None:

@@ -12,7 +12,10 @@ space and its validation are here, written once for single environments and batc
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
+import numbers
+from typing import Any
 
 import numpy as np
 from dm_env import specs
@@ -21,7 +24,7 @@ from usv_mujoco.suite import scene
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.scenes import Readings, scene_spec
+from usv_mujoco.suite.scenes import Readings, readings, scene_spec
 from usv_mujoco.vessel.coupling import as_current
 from usv_mujoco.vessel.params import VesselParams
 
@@ -30,23 +33,70 @@ ACTION_MODES = ("discrete", "course")
 course over ground in radians, for planners that command the autopilot directly."""
 
 
-def make_core(scene_name: str, vessel: VesselParams, envs: int, *, current=None,
-              max_random_current: float = 0.0, sensor_noise_std: float = 0.0,
-              tracker: str = "none", terminate_on_collision: bool = True,
-              profile: str | Readings | None = None) -> SceneCore:
-    """The task logic of ``scene_name`` under ``profile``'s readings for ``envs`` environments;
-    checks every argument."""
-    spec = scene_spec(scene_name, profile)
-    max_random_current = float(max_random_current)
-    if not (math.isfinite(max_random_current) and max_random_current >= 0):
-        raise ValueError(f"max_random_current must be >= 0 (m/s), got {max_random_current}")
-    if current is not None and max_random_current > 0:
-        raise ValueError("give either a fixed current or max_random_current, not both")
+@dataclasses.dataclass(frozen=True)
+class TaskSettings:
+    """What a task is made with beyond its scene and time limit (the task keyword arguments
+    but ``random``, ``time_limit`` and ``environment_kwargs``), checked on construction:
+    ValueError naming a bad value."""
+
+    vessel: VesselParams | None = None
+    """The vessel (None: the paper preset)."""
+    current: Any = None
+    """A fixed uniform current (u, v) in m/s, world frame, or None."""
+    max_random_current: float = 0.0
+    """Or a current drawn per episode, up to this speed (m/s)."""
+    sensor_noise_std: float = 0.0
+    """Standard deviation (m) of the noise on observed obstacle positions."""
+    tracker: str = "none"
+    """How noisy obstacle positions are tracked (``none``, ``kalman``)."""
+    terminate_on_collision: bool = True
+    """End an episode at its first collision."""
+    action_mode: str = "discrete"
+    """One of `ACTION_MODES`."""
+    profile: str | Readings | None = None
+    """The scenes' readings of the paper's text (a profile's name or `Readings`; None: the
+    default's); held as `Readings`."""
+
+    def __post_init__(self) -> None:
+        vessel = self.vessel or VesselParams.preset("paper")
+        if not isinstance(vessel, VesselParams):
+            raise ValueError(f"vessel must be a VesselParams, got {type(vessel).__name__}")
+        if not isinstance(self.terminate_on_collision, bool | np.bool_):
+            raise ValueError(f"terminate_on_collision must be True or False, got "
+                             f"{self.terminate_on_collision!r}")
+        max_random_current = float(self.max_random_current)
+        if not (math.isfinite(max_random_current) and max_random_current >= 0):
+            raise ValueError(f"max_random_current must be >= 0 (m/s), got {max_random_current}")
+        if self.current is not None and max_random_current > 0:
+            raise ValueError("give either a fixed current or max_random_current, not both")
+        checked = {"vessel": vessel, "max_random_current": max_random_current,
+                   "sensor_noise_std": float(self.sensor_noise_std),
+                   "terminate_on_collision": bool(self.terminate_on_collision),
+                   "action_mode": check_action_mode(self.action_mode),
+                   "profile": readings(self.profile)}
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+
+def make_core(scene_name: str, settings: TaskSettings, envs: int) -> SceneCore:
+    """The task logic of ``scene_name`` under ``settings`` for ``envs`` environments."""
+    current = settings.current
     return SceneCore(
-        spec, vessel, envs, fixed_current=None if current is None else as_current(current),
-        max_random_current=max_random_current, sensor_noise_std=float(sensor_noise_std),
-        tracker=tracker, terminate_on_collision=bool(terminate_on_collision),
+        scene_spec(scene_name, settings.profile), settings.vessel, envs,
+        fixed_current=None if current is None else as_current(current),
+        max_random_current=settings.max_random_current,
+        sensor_noise_std=settings.sensor_noise_std, tracker=settings.tracker,
+        terminate_on_collision=settings.terminate_on_collision,
     )
+
+
+def check_time_limit(time_limit) -> float:
+    """``time_limit`` as a float of seconds > 0 (inf: no limit); else ValueError naming it."""
+    if isinstance(time_limit, bool) or not isinstance(time_limit, numbers.Real) or not (
+            time_limit > 0):  # also refuses NaN, which would silently mean no limit
+        raise ValueError(f"time_limit must be a positive number of seconds (inf: no limit), "
+                         f"got {time_limit!r}")
+    return float(time_limit)
 
 
 def check_action_mode(action_mode: str) -> str:
@@ -102,27 +152,12 @@ case keeps the hull's own colour."""
 class USVTask:
     """One of the paper's scenes for a vessel with inertia, driven through the autopilot."""
 
-    def __init__(
-        self,
-        scene_name: str,
-        vessel: VesselParams,
-        current=None,
-        max_random_current: float = 0.0,
-        sensor_noise_std: float = 0.0,
-        tracker: str = "none",
-        terminate_on_collision: bool = True,
-        action_mode: str = "discrete",
-        random=None,
-        profile: str | Readings | None = None,
-    ) -> None:
-        self.core = make_core(
-            scene_name, vessel, 1, current=current, max_random_current=max_random_current,
-            sensor_noise_std=sensor_noise_std, tracker=tracker,
-            terminate_on_collision=terminate_on_collision, profile=profile,
-        )
-        self.action_mode = check_action_mode(action_mode)
+    def __init__(self, scene_name: str, settings: TaskSettings = TaskSettings(),
+                 random=None) -> None:
+        self.core = make_core(scene_name, settings, 1)
+        self.action_mode = settings.action_mode
         self.scene = scene_name
-        self.vessel = vessel
+        self.vessel = settings.vessel
         self.spec = self.core.spec
         self.has_obstacles = self.spec.has_obstacles
         self.has_goal = self.spec.has_goal

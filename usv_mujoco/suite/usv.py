@@ -63,12 +63,11 @@ from dm_control.utils import containers
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
-from usv_mujoco.suite.environment import USVEnvironment, check_time_limit, environment_settings
+from usv_mujoco.suite.environment import USVEnvironment, environment_settings
 from usv_mujoco.suite.physics import make_physics
-from usv_mujoco.suite.scenes import Readings, readings, scene_spec
-from usv_mujoco.suite.task import USVTask, check_action_mode, make_core
+from usv_mujoco.suite.scenes import Readings, scene_spec
+from usv_mujoco.suite.task import TaskSettings, USVTask, check_time_limit, make_core
 from usv_mujoco.suite.tasks import TASKS, TaskEntry, task_entry
-from usv_mujoco.vessel.params import VesselParams
 
 SUITE = containers.TaggedTasks()
 
@@ -97,42 +96,15 @@ def task_observations(task_name: str, profile: str | Readings | None = None
     return scene_spec(task_entry(task_name).scene, profile).observations
 
 
-def _checked(
-    *,
-    vessel: VesselParams | None = None,
-    current=None,
-    max_random_current: float = 0.0,
-    sensor_noise_std: float = 0.0,
-    tracker: str = "none",
-    terminate_on_collision: bool = True,
-    time_limit: float = scene.TIME_LIMIT_S,
-    action_mode: str = "discrete",
-    profile: str | Readings | None = None,
-) -> dict:
-    """The task keyword arguments with their defaults, checked; ValueError naming a bad one."""
-    vessel = vessel or VesselParams.preset("paper")
-    if not isinstance(vessel, VesselParams):
-        raise ValueError(f"vessel must be a VesselParams, got {type(vessel).__name__}")
-    if not isinstance(terminate_on_collision, bool | np.bool_):
-        raise ValueError(f"terminate_on_collision must be True or False, got "
-                         f"{terminate_on_collision!r}")
-    return dict(vessel=vessel, current=current, max_random_current=max_random_current,
-                sensor_noise_std=sensor_noise_std, tracker=tracker,
-                terminate_on_collision=bool(terminate_on_collision),
-                time_limit=check_time_limit(time_limit), action_mode=check_action_mode(action_mode),
-                profile=readings(profile))
-
-
 def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
                  time_limit=None, **kwargs) -> control.Environment:
     entry = task_entry(task_name)
     scene_name = entry.scene
-    settings = _checked(**{**entry.defaults, **kwargs})
-    settings.pop("time_limit")
+    settings = TaskSettings(**{**entry.defaults, **kwargs})
     free = environment_settings(time_limit, environment_kwargs)
-    physics = make_physics(settings["vessel"], None, scene_spec(scene_name).has_obstacles,
+    physics = make_physics(settings.vessel, None, scene_spec(scene_name).has_obstacles,
                            free.physics_timestep)
-    task = USVTask(scene_name, random=random, **settings)
+    task = USVTask(scene_name, settings, random)
     return USVEnvironment(physics, task, time_limit=free.time_limit,
                           flat_observation=free.flat_observation)
 
@@ -145,13 +117,13 @@ def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvi
     """
     seeds = check_seeds(seeds, num_envs)
     entry = task_entry(task_name)
-    settings = _checked(**{**entry.defaults, **kwargs})
-    vessel, action_mode = settings.pop("vessel"), settings.pop("action_mode")
-    time_limit = settings.pop("time_limit")
-    core = make_core(entry.scene, vessel, num_envs, **settings)
-    physics = make_physics(vessel, num_envs, core.spec.has_obstacles)
+    kwargs = {**entry.defaults, **kwargs}
+    time_limit = check_time_limit(kwargs.pop("time_limit", scene.TIME_LIMIT_S))
+    settings = TaskSettings(**kwargs)
+    core = make_core(entry.scene, settings, num_envs)
+    physics = make_physics(settings.vessel, num_envs, core.spec.has_obstacles)
     return BatchEnvironment(core, physics, [np.random.RandomState(s) for s in seeds],
-                            action_mode=action_mode,
+                            action_mode=settings.action_mode,
                             time_limit_s=time_limit, control_timestep_s=scene.CONTROL_TIMESTEP_S)
 
 
