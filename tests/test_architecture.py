@@ -20,18 +20,6 @@ MAX_FUNCTION_LINES = 80
 SMALL_FUNCTION_LINES = 60
 MAX_PARAMETERS = 8
 OVER_LIMITS: dict[str, tuple[int, int]] = {
-    "usv_mujoco/suite/core.py:_after_physics": (27, 11),
-    "usv_mujoco/suite/core.py:begin_episodes": (38, 24),
-    "usv_mujoco/suite/core.py:control_step": (35, 38),
-    "usv_mujoco/suite/physics.py:_place_vessels": (5, 11),
-    "usv_mujoco/suite/physics.py:place_vessel": (13, 10),
-    "usv_mujoco/suite/physics.py:substeps": (53, 23),
-    "usv_mujoco/vessel/autopilot.py:command": (29, 9),
-    "usv_mujoco/vessel/coupling.py:apply_forces": (26, 12),
-    "usv_mujoco/vessel/coupling.py:step_vessels": (14, 16),
-    "usv_mujoco/vessel/coupling.py:substep_force": (34, 18),
-    "usv_mujoco/vessel/hydrodynamics.py:midpoint_step": (53, 14),
-    "usv_mujoco/vessel/hydrodynamics.py:step_body_velocity": (17, 9),
     "usv_mujoco/world/orca.py:_step_crowds": (9, 12),
     "usv_mujoco/world/orca.py:new_velocity": (15, 12),
     "usv_mujoco/world/orca.py:orca_lines": (53, 9),

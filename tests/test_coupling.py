@@ -9,6 +9,8 @@ import pytest
 from usv_mujoco import VesselParams
 from usv_mujoco.suite.physics import make_physics
 from usv_mujoco.vessel.coupling import (
+    DataArrays,
+    Forcing,
     VesselDynamics,
     apply_forces,
     set_planar_state,
@@ -60,7 +62,7 @@ def test_one_mj_step_lands_on_the_hydrodynamic_step():
     act, ctrl = data.act.tolist(), data.ctrl.tolist()
     surge, moment = midpoint_forces(law.record[0], act[0], act[1], ctrl[0], ctrl[1], half)
     # Right after the state was set, the midpoint estimate is the velocity itself.
-    expected = step_body_velocity(dynamics.coefficients, u, v, r, 0.7, (surge, 0.0, moment),
+    expected = step_body_velocity(dynamics.coefficients, (u, v, r), 0.7, (surge, 0.0, moment),
                                   (0.2, -0.1), dt, midpoint=(u, v, r))
     dynamics.step()
     assert dynamics.body_velocity() == pytest.approx(expected, rel=1e-12, abs=1e-13)
@@ -85,11 +87,10 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
     currents = rng.normal(scale=0.2, size=(6, 2))
     active = np.array([True, True, False, True, True, True])
     history = data.userdata.copy()
-    hull = physics.kernel_arguments()[2][0]
-    law = physics.kernel_arguments()[3][0]
-    dt = float(physics.model.ptr.opt.timestep)
-    apply_forces(hull, law, dt, index.slots()["vessel"], data.qpos, data.qvel, data.act,
-                 data.ctrl, data.qfrc_applied, data.userdata, currents, active)
+    forcing = physics.kernel_arguments().forcing
+    hull, law, dt = forcing.hulls[0], forcing.thrusters[0], forcing.dt
+    apply_forces(Forcing(forcing.hulls, forcing.thrusters, dt, index.slots()["vessel"], currents),
+                 DataArrays.of(data), active)
     half = math.exp(-0.5 * dt / law["time_constant"])
     for i in range(6):
         q, v, a, h = index.qpos[i], index.dof[i], index.actuators[i], index.history[i]
@@ -97,8 +98,9 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
             assert data.qfrc_applied[v].tolist() == [0.0] * 3
             np.testing.assert_array_equal(data.userdata[h], history[h])
             continue
-        *alone, u, v_, r = substep_force(hull, law, dt, half, data.qpos[q[2]], *data.qvel[v],
-                                         *data.act[a], *data.ctrl[a], *currents[i], *history[h])
+        *alone, u, v_, r = substep_force(hull, law, dt, half, (data.qpos[q[2]], *data.qvel[v]),
+                                         (*data.act[a], *data.ctrl[a]), tuple(currents[i]),
+                                         tuple(history[h]))
         assert data.qfrc_applied[v].tolist() == alone
         assert data.userdata[h].tolist() == [1.0, u, v_, r]
 

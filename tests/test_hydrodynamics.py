@@ -48,7 +48,7 @@ def test_undamped_step_conserves_energy_exactly_for_any_dt(preset):
         u, v, r = 1.0, -0.4, 0.7
         e0 = kinetic_energy(coeffs.hull, u, v, r)
         for _ in range(200):
-            u, v, r = step_body_velocity(coeffs, u, v, r, 0.0, (0, 0, 0), None, dt)
+            u, v, r = step_body_velocity(coeffs, (u, v, r), 0.0, (0, 0, 0), None, dt)
         assert kinetic_energy(coeffs.hull, u, v, r) == pytest.approx(e0, rel=1e-12)
 
 
@@ -58,7 +58,7 @@ def test_damped_step_dissipates_with_the_crossflow_drag():
     energy = kinetic_energy(coeffs.hull, u, v, r)
     for dt in (0.01, 0.5):
         for _ in range(100):
-            u, v, r = step_body_velocity(coeffs, u, v, r, 0.0, (0, 0, 0), None, dt)
+            u, v, r = step_body_velocity(coeffs, (u, v, r), 0.0, (0, 0, 0), None, dt)
             new = kinetic_energy(coeffs.hull, u, v, r)
             assert new <= energy
             energy = new
@@ -72,7 +72,7 @@ def test_second_order_convergence():
     def run(dt):
         u, v, r = 1.5, 0.1, 0.0
         for _ in range(round(1.0 / dt)):
-            u, v, r = step_body_velocity(coeffs, u, v, r, 0.0, tau, None, dt)
+            u, v, r = step_body_velocity(coeffs, (u, v, r), 0.0, tau, None, dt)
         return np.array([u, v, r])
 
     exact = run(1e-4)
@@ -84,19 +84,19 @@ def test_second_order_convergence():
 def test_steady_surge_balances_drag():
     coeffs = HydroCoefficients.from_params(PAPER)
     u_steady = PAPER.steady_surge_speed(10.0)
-    u, v, r = step_body_velocity(coeffs, u_steady, 0.0, 0.0, 0.0, (10.0, 0, 0), None, 0.01)
+    u, v, r = step_body_velocity(coeffs, (u_steady, 0.0, 0.0), 0.0, (10.0, 0, 0), None, 0.01)
     assert (u, v, r) == pytest.approx((u_steady, 0.0, 0.0), abs=1e-12)
 
 
 def test_rest_in_current_is_accelerated_along_it():
     coeffs = HydroCoefficients.from_params(PAPER)
-    u, v, r = step_body_velocity(coeffs, 0.0, 0.0, 0.0, 0.0, (0, 0, 0), (0.3, 0.0), 0.01)
+    u, v, r = step_body_velocity(coeffs, (0.0, 0.0, 0.0), 0.0, (0, 0, 0), (0.3, 0.0), 0.01)
     assert u > 0 and abs(v) < 1e-12 and abs(r) < 1e-12
 
 
 def test_zero_current_is_still_water_bit_for_bit():
     coeffs = HydroCoefficients.from_params(OTTER)
-    state = (1.2, -0.3, 0.25, 0.7)
-    still = step_body_velocity(coeffs, *state, (100.0, 0.0, 20.0), None, 0.01)
-    zero = step_body_velocity(coeffs, *state, (100.0, 0.0, 20.0), (0.0, 0.0), 0.01)
+    nu, psi = (1.2, -0.3, 0.25), 0.7
+    still = step_body_velocity(coeffs, nu, psi, (100.0, 0.0, 20.0), None, 0.01)
+    zero = step_body_velocity(coeffs, nu, psi, (100.0, 0.0, 20.0), (0.0, 0.0), 0.01)
     assert still == zero

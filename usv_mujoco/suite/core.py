@@ -164,10 +164,13 @@ def _observe_env(env, out) -> None:
 
 
 @njit(cache=True)
-def _after_physics(sc, tracker, env, slot, qpos, qvel, contact: bool, positions, tracks,
-                   noise, observation) -> None:
-    """One environment's flags, observation and reward after the physics step."""
-    x, y, psi, u, v, r = _vessel_state(slot, qpos, qvel)
+def _after_physics(sc, tracker, env, vessel_state, contact: bool, positions, sensed,
+                   observation) -> None:
+    """One environment's flags, observation and reward after the physics step, from its
+    vessel's (x, y, psi, u, v, r), its contact, its obstacles' true positions and ``sensed``:
+    its (tracks, sensor noise)."""
+    x, y, psi, u, v, r = vessel_state
+    tracks, noise = sensed
     history = env.own_history
     env.path_length_m += math.hypot(x - history[2, 0], y - history[2, 1])
     env.steps += 1
@@ -194,23 +197,24 @@ def _after_physics(sc, tracker, env, slot, qpos, qvel, contact: bool, positions,
 
 
 @njit(cache=True)
-def control_step(scenes, pilots, traffics, trackers, model_address, data_address, hulls,
-                 thrusters_records, dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata,
-                 warmstart, mocap_pos, sensordata, warnings, bad, currents, obstacle_velocities,
-                 contacts, nstep, env, observations, positions, velocities, ends, paths,
-                 lengths, progress, tracks, noise, courses, active) -> int:
+def control_step(records, physics, crowd, sensing, nstep, env, courses, active) -> int:
     """One control step of the ``active`` environments: each one's course (rad) to the
     autopilot and its obstacles' traffic, ``nstep`` physics substeps, then sensing, flags and
-    rewards. The records come as (1,) arrays (`SCENE`, `PILOT`, `TRAFFIC`, `TRACKER`, `HULL`,
-    `THRUSTERS`). Returns `substeps`' status (-2: the physics stayed valid)."""
-    sc, pilot, traffic, tracker = scenes[0], pilots[0], traffics[0], trackers[0]
-    thrusters = thrusters_records[0]
+    rewards. ``records``: the (1,) `SCENE`, `PILOT`, `TRAFFIC` and `TRACKER` arrays;
+    ``physics``: `KernelPhysics`; ``crowd``: the traffic's positions, velocities, ends, paths,
+    lengths and progress; ``sensing``: the tracks, this step's sensor noise and the
+    observations. Returns `substeps`' status (-2: the physics stayed valid)."""
+    sc, pilot, traffic, tracker = records[0][0], records[1][0], records[2][0], records[3][0]
+    positions, velocities, ends, paths, lengths, progress = crowd
+    tracks, noise, observations = sensing
+    thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots
+    qpos, qvel, ctrl = physics.data.qpos, physics.data.qvel, physics.data.ctrl
     for i in range(len(env)):
         if not active[i]:
             continue
         vessel, record = vessels[i], env[i]
         x, y, psi, u, v, r = _vessel_state(vessel, qpos, qvel)
-        port, stbd = command(pilot, record.pilot, courses[i], sc.cruise_speed, psi, u, v, r,
+        port, stbd = command(pilot, record.pilot, courses[i], sc.cruise_speed, psi, (u, v, r),
                              sc.control_timestep)
         record.course = courses[i]
         ctrl[vessel.actuator[0]] = state_command(thrusters, port)
@@ -218,31 +222,34 @@ def control_step(scenes, pilots, traffics, trackers, model_address, data_address
         if sc.has_obstacles:
             move_crowd(traffic, positions[i], velocities[i], ends[i], paths[i], lengths[i],
                        progress[i], sc.control_timestep)
-            obstacle_velocities[i] = velocities[i]
-    status = substeps(model_address, data_address, hulls, thrusters_records, dt, slots, vessels,
-                      qpos, qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata,
-                      warnings, bad, currents, obstacle_velocities, contacts, nstep, active)
+            physics.obstacle_velocities[i] = velocities[i]
+    status = substeps(physics, nstep, active)
     if status != -2:
         return status
     for i in range(len(env)):
         if active[i]:
-            _after_physics(sc, tracker, env[i], vessels[i], qpos, qvel, contacts[i],
-                           positions[i], tracks[i], noise[i], observations[i])
+            _after_physics(sc, tracker, env[i], _vessel_state(vessels[i], qpos, qvel),
+                           physics.contacts[i], positions[i], (tracks[i], noise[i]),
+                           observations[i])
     return status
 
 
 @njit(cache=True)
-def begin_episodes(scenes, trackers, slots, vessels, qpos, qvel, act, ctrl, warmstart, userdata,
-                   mocap_pos, currents, obstacle_velocities, contacts, env, observations, tracks,
-                   envs, x, y, goals, starts, waters, seen) -> None:
-    """Start episodes in environments ``envs`` (whose `ENV` records are zero) from their draws:
-    the vessel at rest at (x, y) bow north, the goal centres (k, 2), the obstacles' starts
-    (k, n, 2) and their first sensed positions ``seen``, the currents ``waters`` (k, 2)."""
-    sc, tracker = scenes[0], trackers[0]
+def begin_episodes(records, physics, state, draws) -> None:
+    """Start episodes in environments ``envs`` (whose `ENV` records are zero) from their
+    ``draws`` (envs, x, y, goals, starts, waters, seen): the vessel at rest at (x, y) bow
+    north, the goal centres (k, 2), the obstacles' starts (k, n, 2) and their first sensed
+    positions ``seen``, the currents ``waters`` (k, 2). ``records``: the (1,) `SCENE` and
+    `TRACKER` arrays; ``physics``: `KernelPhysics`; ``state``: the `ENV` records, the
+    observations and the tracks."""
+    sc, tracker = records[0][0], records[1][0]
+    env, observations, tracks = state
+    envs, x, y, goals, starts, waters, seen = draws
+    slots, mocap_pos, currents = physics.slots, physics.mocap_pos, physics.forcing.currents
     for j in range(len(envs)):
         i, slot, record = envs[j], slots[envs[j]], env[envs[j]]
-        place_vessel(vessels[i], qpos, qvel, act, ctrl, warmstart, userdata, x[j], y[j],
-                     _START_HEADING_RAD)
+        place_vessel(physics.forcing.slots[i], physics.data, physics.warmstart,
+                     (x[j], y[j], _START_HEADING_RAD))
         if slot.goal_mocap >= 0:  # the single arena's goal marker, for rendering
             mocap_pos[slot.goal_mocap, 0] = goals[j, 0]
             mocap_pos[slot.goal_mocap, 1] = goals[j, 1]
@@ -255,8 +262,8 @@ def begin_episodes(scenes, trackers, slots, vessels, qpos, qvel, act, ctrl, warm
                 record.obstacle_history[k, t, 1] = seen[j, k, 1]
             nearest = min(nearest, math.hypot(starts[j, k, 0] - x[j], starts[j, k, 1] - y[j]))
         currents[i, 0], currents[i, 1] = waters[j, 0], waters[j, 1]
-        obstacle_velocities[i] = 0.0
-        contacts[i] = False
+        physics.obstacle_velocities[i] = 0.0
+        physics.contacts[i] = False
         if tracker.kalman:
             start_tracks(tracker, tracks[i], seen[j])
         record.course = record.heading = _START_HEADING_RAD
@@ -357,13 +364,9 @@ class SceneCore:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
         self.state[envs] = _FRESH
-        (model, data, hull, thrusters, dt, slots, vessels, qpos, qvel, act, ctrl, qfrc, userdata,
-         warmstart, mocap_pos, *_, currents, obstacle_velocities,
-         contacts) = physics.kernel_arguments()
-        begin_episodes(self._scene, self.sensor.record, slots, vessels, qpos, qvel, act, ctrl,
-                       warmstart, userdata, mocap_pos, currents, obstacle_velocities, contacts,
-                       self.state, self.observations, self.sensor.tracks, envs, x, y, goals,
-                       starts, waters, seen)
+        begin_episodes((self._scene, self.sensor.record), physics.kernel_arguments(),
+                       (self.state, self.observations, self.sensor.tracks),
+                       (envs, x, y, goals, starts, waters, seen))
 
     def _draw(self, random: np.random.RandomState):
         """One episode's scene, drawn in the single environment's order."""
@@ -397,10 +400,10 @@ class SceneCore:
         noise = self.sensor.draw_noise(randoms, active)
         t = self.traffic
         status = control_step(
-            self._scene, self._pilot, t.record, self.sensor.record,
-            *physics.kernel_arguments(), int(nstep), self.state, self.observations, t.positions,
-            t.velocities,
-            t.ends, t.paths, t.lengths, t.progress, self.sensor.tracks, noise, courses, active)
+            (self._scene, self._pilot, t.record, self.sensor.record), physics.kernel_arguments(),
+            (t.positions, t.velocities, t.ends, t.paths, t.lengths, t.progress),
+            (self.sensor.tracks, noise, self.observations), int(nstep), self.state, courses,
+            active)
         if status != -2:
             raise_unstable(status)
 

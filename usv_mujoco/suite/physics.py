@@ -17,7 +17,7 @@ the last contacts travel beside it.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import mujoco as mj
 import numpy as np
@@ -36,6 +36,8 @@ from usv_mujoco.suite.arena import (
 from usv_mujoco.vessel.coupling import (
     BAD_STATE_CODES,
     HISTORY_SIZE,
+    DataArrays,
+    Forcing,
     apply_forces,
     bad_state_count,
     check_model,
@@ -54,9 +56,32 @@ _UNSTABLE = -1
 """`substeps` status: MuJoCo had to reset a bad state, in no environment in particular."""
 
 
+class KernelPhysics(NamedTuple):
+    """What the compiled kernels take of E arenas' physics (`ArenaPhysics.kernel_arguments`)."""
+
+    model_address: int
+    data_address: int
+    forcing: Forcing
+    """The vessels' hydrodynamic forcing (hull, thrusters, timestep, `SLOT`s, currents)."""
+    data: DataArrays
+    """MjData's arrays the forcing reads and writes."""
+    warmstart: np.ndarray
+    """MjData's ``qacc_warmstart``."""
+    mocap_pos: np.ndarray
+    sensordata: np.ndarray
+    bad: np.ndarray
+    """`BAD_STATE_CODES`."""
+    slots: np.ndarray
+    """Each arena's `ARENA_SLOT` (E,)."""
+    obstacle_velocities: np.ndarray
+    """As `ArenaPhysics.obstacle_velocities` (E, n, 2)."""
+    contacts: np.ndarray
+    """As `ArenaPhysics.contact_in_last_step` (E,)."""
+
+
 class ArenaPhysics(Protocol):
     """What the scene logic needs of the physics of its E environments: the arrays its compiled
-    kernels read and write (`kernel_arguments`), in this order, and what travels beside them."""
+    kernels read and write (`kernel_arguments`), and what travels beside them."""
 
     vessel_params: VesselParams
     currents: np.ndarray
@@ -66,13 +91,8 @@ class ArenaPhysics(Protocol):
     contact_in_last_step: np.ndarray
     """Whether a hull touched an obstacle during the last control step (E,)."""
 
-    def kernel_arguments(self) -> tuple:
-        """What `substeps` takes before ``nstep``: the model's and data's addresses, the
-        vessel's (1,) `HULL` and `THRUSTERS` records, the timestep (s), the arenas' `ARENA_SLOT`
-        records and their vessels' `SLOT` records, MjData's qpos, qvel, act, ctrl,
-        qfrc_applied, userdata, qacc_warmstart, mocap_pos, sensordata and warning counts, the
-        bad-state warning codes, then `currents`, `obstacle_velocities` and
-        `contact_in_last_step`."""
+    def kernel_arguments(self) -> KernelPhysics:
+        """What the kernels (`substeps`) take: views of MjData and of the arrays above."""
 
 
 def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: bool = True,
@@ -89,15 +109,15 @@ def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: b
 
 
 @njit(cache=True)
-def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, vessels, qpos,
-             qvel, act, ctrl, qfrc, userdata, warmstart, mocap_pos, sensordata, warnings, bad,
-             currents, obstacle_velocities, contacts, nstep, active) -> int:
-    """``nstep`` MuJoCo steps of the ``active`` environments: hydrodynamic forces before each,
-    obstacles glided and contacts counted after each. The others stay exactly as they were.
-    ``hulls`` and ``thrusters_records``: the (1,) `HULL` and `THRUSTERS` records (arrays are
-    cheaper to hand to compiled code than records). Returns -2, or the environment whose state
-    MuJoCo had to reset (-1: none in particular)."""
-    hull, thrusters = hulls[0], thrusters_records[0]
+def substeps(physics, nstep, active) -> int:
+    """``nstep`` MuJoCo steps of the ``active`` environments of ``physics`` (`KernelPhysics`):
+    hydrodynamic forces before each, obstacles glided and contacts counted after each. The
+    others stay exactly as they were. Returns -2, or the environment whose state MuJoCo had to
+    reset (-1: none in particular)."""
+    forcing, data, slots = physics.forcing, physics.data, physics.slots
+    vessels, qpos, qvel, act = forcing.slots, data.qpos, data.qvel, data.act
+    mocap_pos, warmstart = physics.mocap_pos, physics.warmstart
+    obstacle_velocities, contacts = physics.obstacle_velocities, physics.contacts
     envs = len(slots)
     frozen = np.empty((envs, 11))
     starts = np.empty(obstacle_velocities.shape)
@@ -113,16 +133,15 @@ def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, v
                 frozen[i, 3 + k] = qvel[vessel.dof[k]]
                 frozen[i, 6 + k] = warmstart[vessel.dof[k]]
             frozen[i, 9], frozen[i, 10] = act[vessel.actuator[0]], act[vessel.actuator[1]]
-    before = bad_state_count(warnings, bad)
+    before = bad_state_count(data.warnings, physics.bad)
     for step in range(nstep):
-        blown = apply_forces(hull, thrusters, dt, vessels, qpos, qvel, act, ctrl, qfrc,
-                             userdata, currents, active)
+        blown = apply_forces(forcing, data, active)
         if blown >= 0:
             return blown
-        mj_step(model_address, data_address)
-        if bad_state_count(warnings, bad) != before:
+        mj_step(physics.model_address, physics.data_address)
+        if bad_state_count(data.warnings, physics.bad) != before:
             return _UNSTABLE
-        glide = dt * (step + 1)
+        glide = forcing.dt * (step + 1)
         for i in range(envs):
             slot = slots[i]
             if not active[i]:
@@ -131,7 +150,7 @@ def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, v
                 for axis in range(2):
                     mocap_pos[slot.obstacle_mocap[k], axis] = (
                         starts[i, k, axis] + glide * obstacle_velocities[i, k, axis])
-            if sensordata[slot.contact_sensor] > 0.0:
+            if physics.sensordata[slot.contact_sensor] > 0.0:
                 contacts[i] = True
     for i in range(envs):
         if not active[i]:
@@ -145,10 +164,12 @@ def substeps(model_address, data_address, hulls, thrusters_records, dt, slots, v
 
 
 @njit(cache=True)
-def place_vessel(vessel, qpos, qvel, act, ctrl, warmstart, userdata, x: float, y: float,
-                 psi: float) -> None:
-    """Put one vessel (its `SLOT`) at rest at (x, y, psi), thrusters off, coupling history
-    anew."""
+def place_vessel(vessel, data, warmstart, pose: tuple[float, float, float]) -> None:
+    """Put one vessel (its `SLOT`) at rest at ``pose`` (x m, y m, psi rad), thrusters off,
+    coupling history anew (``data``: `DataArrays`, ``warmstart``: MjData's
+    ``qacc_warmstart``)."""
+    qpos, qvel, act, ctrl, userdata = data.qpos, data.qvel, data.act, data.ctrl, data.userdata
+    x, y, psi = pose
     qpos[vessel.qpos[0]], qpos[vessel.qpos[1]], qpos[vessel.qpos[2]] = x, y, psi
     for k in range(3):
         qvel[vessel.dof[k]] = 0.0
@@ -161,11 +182,10 @@ def place_vessel(vessel, qpos, qvel, act, ctrl, warmstart, userdata, x: float, y
 
 
 @njit(cache=True)
-def _place_vessels(vessels, qpos, qvel, act, ctrl, warmstart, userdata, envs, x, y,
-                   psi) -> None:
+def _place_vessels(physics, envs, x, y, psi) -> None:
     for j in range(len(envs)):
-        place_vessel(vessels[envs[j]], qpos, qvel, act, ctrl, warmstart, userdata, x[j], y[j],
-                     psi[j])
+        place_vessel(physics.forcing.slots[envs[j]], physics.data, physics.warmstart,
+                     (x[j], y[j], psi[j]))
 
 
 def raise_unstable(status: int) -> None:
@@ -223,11 +243,11 @@ class Physics(mujoco.Physics):
         self._hull = rigid_body_coefficients(model, self.vessel_params, hull_body).record
         self._thrusters = ThrusterLaw.of(self.vessel_params).record
         self._bound_data = data
-        self._arguments = (
-            address(model), address(data), self._hull, self._thrusters,
-            float(model.opt.timestep), self._slots, self._slots["vessel"], data.qpos, data.qvel,
-            data.act, data.ctrl, data.qfrc_applied, data.userdata, data.qacc_warmstart,
-            data.mocap_pos, data.sensordata, data.warning.number, BAD_STATE_CODES, self.currents,
+        forcing = Forcing(self._hull, self._thrusters, float(model.opt.timestep),
+                          self._slots["vessel"], self.currents)
+        self._arguments = KernelPhysics(
+            address(model), address(data), forcing, DataArrays.of(data), data.qacc_warmstart,
+            data.mocap_pos, data.sensordata, BAD_STATE_CODES, self._slots,
             self.obstacle_velocities, self.contact_in_last_step)
 
     @property
@@ -235,8 +255,8 @@ class Physics(mujoco.Physics):
         """Number of arenas."""
         return self.index.envs
 
-    def kernel_arguments(self) -> tuple:
-        """What `substeps` takes before ``nstep`` (`ArenaPhysics.kernel_arguments`)."""
+    def kernel_arguments(self) -> KernelPhysics:
+        """What the kernels take (`ArenaPhysics.kernel_arguments`)."""
         if self._bound_data is not self.data.ptr:
             self._bind()
         return self._arguments
@@ -251,7 +271,7 @@ class Physics(mujoco.Physics):
         """Advance ``nstep`` substeps of the ``active`` environments (default all):
         hydrodynamic forcing, obstacles moved, contacts noted; the others stay as they are."""
         active = np.ones(self.envs, bool) if active is None else active
-        status = substeps(*self.kernel_arguments(), int(nstep), active)
+        status = substeps(self.kernel_arguments(), int(nstep), active)
         if status != -2:
             raise_unstable(status)
         mj.mj_kinematics(self.model.ptr, self.data.ptr)  # body poses at the new state
@@ -259,9 +279,7 @@ class Physics(mujoco.Physics):
     # -- what the scene logic reads and sets ----------------------------------------------------
     def place_vessels(self, envs, x, y, psi) -> None:
         """Place vessels ``envs`` at rest at (x, y, psi), thrusters off, history anew."""
-        data = self.data.ptr
-        _place_vessels(self._slots["vessel"], data.qpos, data.qvel, data.act, data.ctrl,
-                       data.qacc_warmstart, data.userdata, np.asarray(envs, np.int64),
+        _place_vessels(self.kernel_arguments(), np.asarray(envs, np.int64),
                        *(np.asarray(a, float) for a in (x, y, psi)))
 
     def command_thrust(self, port: np.ndarray, starboard: np.ndarray) -> None:

@@ -105,12 +105,13 @@ def allocate(pilot, force: float, moment: float) -> tuple[float, float, bool]:
 
 
 @njit(cache=True)
-def command(pilot, memory, course: float, speed: float, psi: float, u: float, v: float,
-            r: float, dt: float) -> tuple[float, float]:
+def command(pilot, memory, course: float, speed: float, psi: float,
+            nu: tuple[float, float, float], dt: float) -> tuple[float, float]:
     """Thrusts (T_port, T_stbd) in N for one vessel to hold ``course`` (rad, world) at ``speed``
-    (m/s), from heading ``psi`` and body velocity (u, v, r) over ground, ``dt`` seconds until
-    the next call. ``memory`` (2,): the speed integrator (N) and the crab-angle estimate (rad),
-    updated in place."""
+    (m/s), from heading ``psi`` and body velocity ``nu`` = (u, v, r) over ground, ``dt``
+    seconds until the next call. ``memory`` (2,): the speed integrator (N) and the crab-angle
+    estimate (rad), updated in place."""
+    u, v, r = nu
     integral, crab = memory[0], memory[1]
     alpha = min(dt / pilot.crab_filter_time, 1.0)
     if math.hypot(u, v) > pilot.crab_min_speed:
@@ -167,4 +168,4 @@ class Autopilot:
         """
         u, v, r = body_velocity
         return command(self._pilot[0], self.memory, float(course), float(speed), float(psi),
-                       float(u), float(v), float(r), float(dt))
+                       (float(u), float(v), float(r)), float(dt))

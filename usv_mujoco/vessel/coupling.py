@@ -35,6 +35,7 @@ itself (`usv_mujoco.vessel.native`), so a run of substeps makes no Python call.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -65,30 +66,69 @@ def to_body(c: float, s: float, xd: float, yd: float) -> tuple[float, float]:
     return c * xd + s * yd, c * yd - s * xd
 
 
+class Forcing(NamedTuple):
+    """What the hydrodynamic forcing of a model's vessels reads (the kernels' argument)."""
+
+    hulls: np.ndarray
+    """The vessel's `HULL` record as a (1,) array (`HydroCoefficients.record`: arrays are
+    cheaper to hand to compiled code than records)."""
+    thrusters: np.ndarray
+    """Its (1,) `THRUSTERS` record (`ThrusterLaw.record`)."""
+    dt: float
+    """The physics timestep (s)."""
+    slots: np.ndarray
+    """Each vessel's `SLOT` (E,)."""
+    currents: np.ndarray
+    """Each vessel's world-frame current (east, north) in m/s (E, 2)."""
+
+
+class DataArrays(NamedTuple):
+    """The MjData arrays the forcing reads and writes."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    act: np.ndarray
+    ctrl: np.ndarray
+    qfrc_applied: np.ndarray
+    userdata: np.ndarray
+    warnings: np.ndarray
+    """MuJoCo's warning counts (``data.warning.number``)."""
+
+    @classmethod
+    def of(cls, data: mujoco.MjData) -> DataArrays:
+        """The arrays of ``data`` (views: writes land in it)."""
+        return cls(data.qpos, data.qvel, data.act, data.ctrl, data.qfrc_applied, data.userdata,
+                   data.warning.number)
+
+
 @njit(cache=True)
-def substep_force(hull, thrusters, dt: float, half_decay: float, psi: float, xd: float,
-                  yd: float, r: float, state_port: float, state_stbd: float, command_port: float,
-                  command_stbd: float, current_east: float, current_north: float,
-                  history_valid: float, u_before: float, v_before: float, r_before: float):
+def substep_force(hull, thrusters, dt: float, half_decay: float,
+                  joints: tuple[float, float, float, float],
+                  thruster_states: tuple[float, float, float, float],
+                  current: tuple[float, float], history: tuple[float, float, float, float]):
     """Generalized force (x N, y N, yaw N m) for the next ``mj_step`` of ``dt`` seconds, and the
     body velocity (u, v, r) now, which is the next substep's history.
 
-    ``psi``, ``(xd, yd, r)``: heading and joint velocities now; ``state_*``, ``command_*``: the
-    thrusters' lagged states and commands; the history (valid, u, v, r) of the previous
-    substep, valid 1 if it led here, else 0. The midpoint velocity is extrapolated from the
-    previous substep's, nu* = nu + (nu - nu_before) / 2 (second order, free); right after the
-    state was set it is nu itself.
+    ``joints`` (psi, xd, yd, r): heading and joint velocities now; ``thruster_states``: the
+    thrusters' lagged states and commands (port, starboard, port, starboard); ``current``
+    (east, north) in m/s; ``history`` (valid, u, v, r) of the previous substep, valid 1 if it
+    led here, else 0. The midpoint velocity is extrapolated from the previous substep's,
+    nu* = nu + (nu - nu_before) / 2 (second order, free); right after the state was set it is
+    nu itself.
     """
+    psi, xd, yd, r = joints
+    history_valid, u_before, v_before, r_before = history
     c, s = math.cos(psi), math.sin(psi)
     u, v = to_body(c, s, xd, yd)
     half = 0.5 * history_valid
     u_mid = u + half * (u - u_before)
     v_mid = v + half * (v - v_before)
     r_mid = r + half * (r - r_before)
+    state_port, state_stbd, command_port, command_stbd = thruster_states
     surge, moment = midpoint_forces(thrusters, state_port, state_stbd, command_port,
                                     command_stbd, half_decay)
-    u1, v1, r1 = midpoint_step(hull, u, v, r, psi, surge, 0.0, moment, current_east,
-                               current_north, dt, u_mid, v_mid, r_mid)
+    u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, (surge, 0.0, moment), current, dt,
+                               (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
     psi1 = psi + dt * r1
     c1, s1 = math.cos(psi1), math.sin(psi1)
@@ -103,12 +143,15 @@ def substep_force(hull, thrusters, dt: float, half_decay: float, psi: float, xd:
 
 
 @njit(cache=True)
-def apply_forces(hull, thrusters, dt: float, slots, qpos, qvel, act, ctrl, qfrc, userdata,
-                 currents, active) -> int:
+def apply_forces(forcing, data, active) -> int:
     """Write each ``active`` vessel's hydrodynamic force for the next ``mj_step`` into
-    ``qfrc_applied`` and its velocity now into its history; the others get no force and keep
-    their history. ``currents`` (E, 2): each vessel's world-frame current (m/s). Returns the
-    first vessel whose force is not finite (its state blew up), or -1."""
+    ``qfrc_applied`` and its velocity now into its history (``forcing``: a `Forcing`,
+    ``data``: `DataArrays`); the others get no force and keep their history. Returns the first
+    vessel whose force is not finite (its state blew up), or -1."""
+    hull, thrusters = forcing.hulls[0], forcing.thrusters[0]
+    dt, slots = forcing.dt, forcing.slots
+    qpos, qvel, act, ctrl = data.qpos, data.qvel, data.act, data.ctrl
+    qfrc, userdata = data.qfrc_applied, data.userdata
     half_decay = math.exp(-0.5 * dt / thrusters.time_constant)
     blown = -1
     for i in range(len(slots)):
@@ -119,11 +162,12 @@ def apply_forces(hull, thrusters, dt: float, slots, qpos, qvel, act, ctrl, qfrc,
             continue
         h = slot.history
         fx, fy, fr, u, v, r = substep_force(
-            hull, thrusters, dt, half_decay, qpos[slot.qpos[2]], qvel[slot.dof[0]],
-            qvel[slot.dof[1]], qvel[slot.dof[2]], act[slot.actuator[0]],
-            act[slot.actuator[1]], ctrl[slot.actuator[0]], ctrl[slot.actuator[1]],
-            currents[i, 0], currents[i, 1], userdata[h], userdata[h + 1], userdata[h + 2],
-            userdata[h + 3])
+            hull, thrusters, dt, half_decay,
+            (qpos[slot.qpos[2]], qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]),
+            (act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
+             ctrl[slot.actuator[1]]),
+            (forcing.currents[i, 0], forcing.currents[i, 1]),
+            (userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]))
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
         if blown < 0 and not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fr)):
@@ -141,18 +185,17 @@ def bad_state_count(warnings, bad) -> int:
 
 
 @njit(cache=True)
-def step_vessels(model_address: int, data_address: int, hull, thrusters, dt: float, slots,
-                 qpos, qvel, act, ctrl, qfrc, userdata, currents, warnings, bad,
+def step_vessels(model_address: int, data_address: int, forcing, data, bad,
                  nstep: int) -> bool:
-    """``nstep`` MuJoCo steps with hydrodynamic forcing of every vessel at each; False if MuJoCo
-    had to reset a bad state (the run stops there)."""
-    active = np.ones(len(slots), dtype=np.bool_)
-    before = bad_state_count(warnings, bad)
+    """``nstep`` MuJoCo steps with hydrodynamic forcing of every vessel at each (``forcing``: a
+    `Forcing`, ``data``: `DataArrays`, ``bad``: `BAD_STATE_CODES`); False if MuJoCo had to reset
+    a bad state (the run stops there)."""
+    active = np.ones(len(forcing.slots), dtype=np.bool_)
+    before = bad_state_count(data.warnings, bad)
     for _ in range(nstep):
-        apply_forces(hull, thrusters, dt, slots, qpos, qvel, act, ctrl, qfrc, userdata,
-                     currents, active)
+        apply_forces(forcing, data, active)
         mj_step(model_address, data_address)
-        if bad_state_count(warnings, bad) != before:
+        if bad_state_count(data.warnings, bad) != before:
             return False
     return True
 
@@ -241,10 +284,10 @@ class VesselDynamics:
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics substeps with hydrodynamic forcing at every one (a state
         MuJoCo has to reset stops the run; `warning_counts` tells)."""
-        d = self.data
-        step_vessels(*self._addresses, self.coefficients.hull, self._thrusters[0], self._dt,
-                     self._slots, d.qpos, d.qvel, d.act, d.ctrl, d.qfrc_applied, d.userdata,
-                     self._currents, d.warning.number, BAD_STATE_CODES, int(nstep))
+        forcing = Forcing(self.coefficients.record, self._thrusters, self._dt, self._slots,
+                          self._currents)
+        step_vessels(*self._addresses, forcing, DataArrays.of(self.data), BAD_STATE_CODES,
+                     int(nstep))
 
 
 def check_model(model: mujoco.MjModel) -> None:
@@ -297,5 +340,6 @@ def as_current(value: object) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-__all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "VesselDynamics", "apply_forces",
+__all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "DataArrays", "Forcing", "VesselDynamics",
+           "apply_forces",
            "as_current", "set_planar_state", "step_vessels", "substep_force", "warning_counts"]

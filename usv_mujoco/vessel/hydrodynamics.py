@@ -141,12 +141,17 @@ def kinetic_energy(hull, u: float, v: float, r: float) -> float:
 
 
 @njit(cache=True)
-def midpoint_step(hull, u: float, v: float, r: float, psi: float, tau_u: float, tau_v: float,
-                  tau_r: float, current_east: float, current_north: float, dt: float,
-                  u_mid: float, v_mid: float, r_mid: float) -> tuple[float, float, float]:
-    """Body velocity over ground (u', v', r') after ``dt`` seconds from (u, v, r) at heading
-    ``psi`` under the body-frame force and moment tau (N, N, N m) and a world-frame current
-    (m/s), with K and f frozen at the midpoint estimate (u_mid, v_mid, r_mid)."""
+def midpoint_step(hull, nu: tuple[float, float, float], psi: float,
+                  tau: tuple[float, float, float], current: tuple[float, float], dt: float,
+                  nu_mid: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Body velocity over ground (u', v', r') after ``dt`` seconds from ``nu`` = (u, v, r) at
+    heading ``psi`` under the body-frame force and moment ``tau`` (N, N, N m) and a
+    world-frame ``current`` (east, north) in m/s, with K and f frozen at the midpoint estimate
+    ``nu_mid``."""
+    u, v, r = nu
+    tau_u, tau_v, tau_r = tau
+    current_east, current_north = current
+    u_mid, v_mid, r_mid = nu_mid
     m, x_g = hull.m, hull.x_g
     m11 = m + hull.a_u
     m22 = m + hull.a_v
@@ -196,20 +201,27 @@ def midpoint_step(hull, u: float, v: float, r: float, psi: float, tau_u: float, 
     return (b1 - a13 * r_next) / a11, v_next, r_next
 
 
-def step_body_velocity(coeffs: HydroCoefficients, u: float, v: float, r: float, psi: float,
+def step_body_velocity(coeffs: HydroCoefficients, nu: tuple[float, float, float], psi: float,
                        tau: tuple[float, float, float], current: tuple[float, float] | None,
                        dt: float, midpoint: tuple[float, float, float] | None = None
                        ) -> tuple[float, float, float]:
-    """Body velocity over ground (u', v', r') after one step of ``dt`` seconds.
+    """Body velocity over ground (u', v', r') after one step of ``dt`` seconds from ``nu`` =
+    (u, v, r).
 
     ``psi`` is the heading (rad) at the start of the step, ``tau`` the body-frame force and
     moment (N, N, N m) over the step, ``current`` the world-frame current (east, north) in m/s
     (None: still water), and ``midpoint`` a second-order estimate (u*, v*, r*) of the velocity
     in the middle of the step, or None to make one with a predictor pass.
     """
-    hull = coeffs.hull
-    east, north = (0.0, 0.0) if current is None else current
+    hull, psi, dt = coeffs.hull, float(psi), float(dt)
+    nu, tau = _floats(nu), _floats(tau)
+    current = (0.0, 0.0) if current is None else _floats(current)
     if midpoint is None:
-        predicted = midpoint_step(hull, u, v, r, psi, *tau, east, north, dt, u, v, r)
-        midpoint = tuple(0.5 * (a + b) for a, b in zip((u, v, r), predicted, strict=True))
-    return midpoint_step(hull, u, v, r, psi, *tau, east, north, dt, *midpoint)
+        predicted = midpoint_step(hull, nu, psi, tau, current, dt, nu)
+        midpoint = tuple(0.5 * (a + b) for a, b in zip(nu, predicted, strict=True))
+    return midpoint_step(hull, nu, psi, tau, current, dt, _floats(midpoint))
+
+
+def _floats(values) -> tuple[float, ...]:
+    """``values`` as a tuple of Python floats (one compiled signature for every caller)."""
+    return tuple(float(x) for x in values)
