@@ -17,8 +17,9 @@ for _, task in suite.ALL_TASKS:
     batch.step(np.array([2, 1]))
     batch.step(np.array([2]), env_ids=np.array([1]))
 simulate(VesselParams.preset("otter"), (50.0, 60.0), 1.0)
-orca.step(np.zeros((1, 2, 2)) + [[[0, 0], [3, 0]]], np.zeros((1, 2, 2)), np.full(2, 0.5),
-          np.ones(2), np.ones((1, 2, 2)), 0.2, 2.0, 5.0, 1)
+orca.step(orca.Crowds(np.zeros((1, 2, 2)) + [[[0, 0], [3, 0]]], np.zeros((1, 2, 2)),
+                      np.full(2, 0.5), np.ones(2), np.ones((1, 2, 2))),
+          orca.OrcaSettings(0.2, 2.0, 5.0, 1))
 tree = SumTree(4)  # the replay buffer's sum-tree kernels
 tree.update(np.arange(2), np.ones(2))
 tree.set(2, 1.0)

@@ -33,9 +33,18 @@ def _scenario_params() -> list[Any]:
     return [pytest.param(sc, id=sc["name"]) for sc in _load_reference()]
 
 
+def _step(positions, velocities, radii, max_speeds, pref_velocities, time_step, time_horizon,
+          neighbor_dist, max_neighbors, responsibilities=None, agents=None, check=True):
+    """`orca.step` of the arguments RVO2 names, as its records."""
+    return orca.step(
+        orca.Crowds(positions, velocities, radii, max_speeds, pref_velocities),
+        orca.OrcaSettings(time_step, time_horizon, neighbor_dist, max_neighbors,
+                          responsibilities), agents, check=check)
+
+
 def single(pos, vel, radii, vmax, pref, *args, **kwargs):
     """One crowd through the batched step: a batch of one."""
-    new_vel, new_pos = orca.step(np.asarray(pos, float)[None], np.asarray(vel, float)[None],
+    new_vel, new_pos = _step(np.asarray(pos, float)[None], np.asarray(vel, float)[None],
                                  radii, vmax, np.asarray(pref, float)[None], *args, **kwargs)
     return new_vel[0], new_pos[0]
 
@@ -193,11 +202,11 @@ def test_invalid_inputs_raise_value_error_naming_argument(arg: str, bad: Any) ->
     kwargs = _good_args()
     kwargs[arg] = bad
     with pytest.raises(ValueError, match=arg):
-        orca.step(**kwargs)
+        _step(**kwargs)
 
 
 def test_valid_arguments_pass_validation() -> None:
-    vel, pos = orca.step(**_good_args())
+    vel, pos = _step(**_good_args())
     assert vel.shape == pos.shape == (1, 2, 2)
 
 
@@ -207,8 +216,8 @@ def test_unchecked_fast_path_matches_the_checked_one():
         rng.uniform(-5, 5, (6, 4, 2)), rng.uniform(-1, 1, (6, 4, 2)), np.full(4, 0.5),
         np.full(4, 1.0), rng.uniform(-1, 1, (6, 4, 2)), 0.2, 2.0, 6.0, 3,
     )
-    checked = orca.step(*args)
-    unchecked = orca.step(*args, check=False)
+    checked = _step(*args)
+    unchecked = _step(*args, check=False)
     for a, b in zip(checked, unchecked, strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -230,7 +239,7 @@ def test_one_step_scenarios_stacked_into_batches_match_rvo2() -> None:
         stack = {key: np.stack([a[key] for a in arrays]) for key in arrays[0]}
         horizons = np.stack([np.broadcast_to(sc["time_horizon"], len(sc["agents"]))
                              for sc in group])
-        vel, pos = orca.step(stack["position"], stack["velocity"], stack["radius"],
+        vel, pos = _step(stack["position"], stack["velocity"], stack["radius"],
                              stack["max_speed"], stack["pref_velocity"], dt, horizons, ndist, k)
         expected = np.array([[e["velocity"] for e in sc["expected"][0]] for sc in group])
         assert np.abs(vel - expected).max() <= ONE_STEP_TOL
@@ -246,12 +255,12 @@ def test_a_crowd_does_not_depend_on_the_rest_of_its_batch(agents) -> None:
     radii, vmax = rng.uniform(0.3, 0.8, (b, n)), rng.uniform(0.5, 1.5, (b, n))
     resp = rng.uniform(0.2, 1.0, (b, n))
     args = (0.2, 2.0, 5.0, 3)
-    whole = orca.step(pos, vel, radii, vmax, pref, *args, responsibilities=resp, agents=agents)
+    whole = _step(pos, vel, radii, vmax, pref, *args, responsibilities=resp, agents=agents)
     order = rng.permutation(b)
-    shuffled = orca.step(pos[order], vel[order], radii[order], vmax[order], pref[order], *args,
+    shuffled = _step(pos[order], vel[order], radii[order], vmax[order], pref[order], *args,
                          responsibilities=resp[order], agents=agents)
     for i in range(b):
-        alone = orca.step(pos[i:i + 1], vel[i:i + 1], radii[i:i + 1], vmax[i:i + 1],
+        alone = _step(pos[i:i + 1], vel[i:i + 1], radii[i:i + 1], vmax[i:i + 1],
                           pref[i:i + 1], *args, responsibilities=resp[i:i + 1], agents=agents)
         for w, a in zip(whole, alone, strict=True):
             np.testing.assert_array_equal(w[i], a[0])

@@ -85,10 +85,12 @@ class AStarOrcaPlanner:
         positions = np.concatenate([own[:, None], history[:, :, -1]], axis=1)
         velocities = np.concatenate([own_vel[:, None], obstacle_vel], axis=1)
         new_vel, _ = orca.step(
-            positions, velocities, self._radii, self._speeds,
-            np.concatenate([pref[:, None], obstacle_vel], axis=1), scene.CONTROL_TIMESTEP_S,
-            self._horizons, self.config.neighbor_dist_m, len(self._radii) - 1,
-            responsibilities=self._shares, agents=(0,),
+            orca.Crowds(positions, velocities, self._radii, self._speeds,
+                        np.concatenate([pref[:, None], obstacle_vel], axis=1)),
+            orca.OrcaSettings(scene.CONTROL_TIMESTEP_S, self._horizons,
+                              self.config.neighbor_dist_m, len(self._radii) - 1,
+                              responsibilities=self._shares),
+            agents=(0,),
         )
         vx, vy = new_vel[:, 0].T
         still = np.hypot(vx, vy) < 1e-6

@@ -401,7 +401,7 @@ class SceneCore:
         t = self.traffic
         status = control_step(
             (self._scene, self._pilot, t.record, self.sensor.record), physics.kernel_arguments(),
-            (t.positions, t.velocities, t.ends, t.paths, t.lengths, t.progress),
+            t.arrays(),
             (self.sensor.tracks, noise, self.observations), int(nstep), self.state, courses,
             active)
         if status != -2:

@@ -18,6 +18,7 @@ A line is a row (point x, point y, direction x, direction y); vectors are (x, y)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 
@@ -27,7 +28,7 @@ from numpy.typing import ArrayLike
 
 from usv_mujoco.world.orca_arguments import validate
 
-__all__ = ["RVO2_EPSILON", "new_velocity", "step", "workspace"]
+__all__ = ["RVO2_EPSILON", "Crowds", "OrcaSettings", "new_velocity", "step", "workspace"]
 
 RVO2_EPSILON = 0.00001
 """Parallel-line threshold of RVO2 (``RVO_EPSILON``)."""
@@ -71,10 +72,11 @@ def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int, 
 
 
 @njit(cache=True)
-def orca_lines(positions, velocities, radii, agent: int, others, time_horizon: float,
-               time_step: float, responsibility: float, buffer) -> np.ndarray:
+def orca_lines(positions, velocities, radii, agent: int, others,
+               horizons: tuple[float, float], responsibility: float, buffer) -> np.ndarray:
     """The ORCA half-plane of ``agent`` against each of ``others``, (len(others), 4), written
-    into the first rows of ``buffer``."""
+    into the first rows of ``buffer``; ``horizons``: (time horizon, time step) in s."""
+    time_horizon, time_step = horizons
     lines = buffer[:len(others)]
     inv_time_horizon = 1.0 / time_horizon
     vx, vy = velocities[agent, 0], velocities[agent, 1]
@@ -222,14 +224,16 @@ def linear_program3(lines, begin_line: int, radius: float, result) -> None:
 
 
 @njit(cache=True)
-def new_velocity(positions, velocities, radii, max_speeds, pref_velocities, agent: int,
-                 time_step: float, time_horizon: float, neighbor_dist: float,
-                 max_neighbors: int, responsibility: float, scratch) -> tuple[float, float]:
-    """RVO2's new velocity of ``agent`` in a crowd ((n, 2) positions, velocities and preferred
-    velocities, (n,) radii and largest speeds); ``scratch``: the crowd's `workspace`."""
+def new_velocity(crowd, agent: int, settings, scratch) -> tuple[float, float]:
+    """RVO2's new velocity of ``agent`` in a ``crowd`` ((n, 2) positions, velocities, (n,)
+    radii, largest speeds, (n, 2) preferred velocities) under ``settings`` (time step s, time
+    horizon s, neighbour distance m, most neighbours, responsibility); ``scratch``: the
+    crowd's `workspace`."""
+    positions, velocities, radii, max_speeds, pref_velocities = crowd
+    time_step, time_horizon, neighbor_dist, max_neighbors, responsibility = settings
     found, dist, buffer, result = scratch
     others = neighbours(positions, agent, neighbor_dist, max_neighbors, found, dist)
-    lines = orca_lines(positions, velocities, radii, agent, others, time_horizon, time_step,
+    lines = orca_lines(positions, velocities, radii, agent, others, (time_horizon, time_step),
                        responsibility, buffer)
     speed = max_speeds[agent]
     pref_x, pref_y = pref_velocities[agent, 0], pref_velocities[agent, 1]
@@ -240,67 +244,82 @@ def new_velocity(positions, velocities, radii, max_speeds, pref_velocities, agen
 
 
 @njit(cache=True)
-def _step_crowds(positions, velocities, radii, max_speeds, pref_velocities, time_step,
-                 horizons, neighbor_dist, max_neighbors, shares, agents, new_velocities):
+def _step_crowds(crowds, settings, agents, new_velocities) -> None:
+    """`new_velocity` of ``agents`` in each crowd: ``crowds`` the B crowds' (positions,
+    velocities, radii, max_speeds, pref_velocities), ``settings`` (time step, horizons (B, n),
+    neighbour distance, most neighbours, responsibilities (B, n))."""
+    positions, velocities, radii, max_speeds, pref_velocities = crowds
+    time_step, horizons, neighbor_dist, max_neighbors, shares = settings
     scratch = workspace(positions.shape[1])
     for b in range(positions.shape[0]):
+        crowd = (positions[b], velocities[b], radii[b], max_speeds[b], pref_velocities[b])
         for k in range(len(agents)):
-            vx, vy = new_velocity(positions[b], velocities[b], radii[b], max_speeds[b],
-                                  pref_velocities[b], agents[k], time_step, horizons[b, agents[k]],
-                                  neighbor_dist, max_neighbors, shares[b, agents[k]], scratch)
+            agent = agents[k]
+            vx, vy = new_velocity(crowd, agent, (time_step, horizons[b, agent], neighbor_dist,
+                                                 max_neighbors, shares[b, agent]), scratch)
             new_velocities[b, k, 0], new_velocities[b, k, 1] = vx, vy
 
 
-def step(
-    positions: ArrayLike,
-    velocities: ArrayLike,
-    radii: ArrayLike,
-    max_speeds: ArrayLike,
-    pref_velocities: ArrayLike,
-    time_step: float,
-    time_horizon: float | ArrayLike,
-    neighbor_dist: float,
-    max_neighbors: int,
-    responsibilities: ArrayLike | None = None,
-    agents: int | tuple[int, ...] | list[int] | None = None,
-    *,
-    check: bool = True,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Advance B independent crowds of n agents by one ORCA step, exactly as RVO2's doStep.
+@dataclasses.dataclass(frozen=True)
+class Crowds:
+    """B independent crowds of n agents: what RVO2 holds of each agent."""
 
-    Args:
-        positions, velocities, pref_velocities: (B, n, 2) arrays [m], [m/s].
-        radii, max_speeds: (n,) or (B, n) arrays, >= 0.
-        time_step: step length [s], > 0 (also the horizon used for already-colliding pairs).
-        time_horizon: ORCA time horizon [s], > 0: a scalar, (n,) or (B, n).
-        neighbor_dist: only agents closer than this (strictly) are neighbours, >= 0.
-        max_neighbors: at most this many (nearest) neighbours per agent, integer >= 0.
-        responsibilities: optional (n,) or (B, n) share of each avoidance an agent takes, in
-            (0, 1]; the default 0.5 is reciprocal ORCA, exactly as RVO2.
-        agents: optional agent indices (an int or a sequence) whose new velocity is computed
-            (the others still act as neighbours). Default: all n.
-        check: validate every argument (the default); callers that build the arguments
-            themselves pass False.
+    positions: ArrayLike
+    """(B, n, 2) m."""
+    velocities: ArrayLike
+    """(B, n, 2) m/s."""
+    radii: ArrayLike
+    """(n,) or (B, n) m, >= 0."""
+    max_speeds: ArrayLike
+    """(n,) or (B, n) m/s, >= 0."""
+    pref_velocities: ArrayLike
+    """(B, n, 2) m/s."""
 
-    Returns:
-        ``(new_velocities, new_positions)``, new (B, m, 2) float arrays, where m = n, or
-        m = len(agents) (in that order) when ``agents`` is given; ``new_positions =
-        positions + new_velocities * time_step``. Inputs are not modified.
 
-    Raises:
-        ValueError (only with check=True): an argument has the wrong shape or type, is NaN/inf,
-        or is out of range; the message names the argument.
+@dataclasses.dataclass(frozen=True)
+class OrcaSettings:
+    """RVO2's simulation settings of a step."""
+
+    time_step: float
+    """Step length (s), > 0 (also the horizon used for already-colliding pairs)."""
+    time_horizon: float | ArrayLike
+    """ORCA time horizon (s), > 0: a scalar, (n,) or (B, n)."""
+    neighbor_dist: float
+    """Only agents closer than this (strictly) are neighbours (m), >= 0."""
+    max_neighbors: int
+    """At most this many (nearest) neighbours per agent, integer >= 0."""
+    responsibilities: ArrayLike | None = None
+    """Optional (n,) or (B, n) share of each avoidance an agent takes, in (0, 1]; None: 0.5,
+    reciprocal ORCA, exactly as RVO2."""
+
+
+def step(crowds: Crowds, settings: OrcaSettings,
+         agents: int | tuple[int, ...] | list[int] | None = None, *,
+         check: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Advance B independent ``crowds`` of n agents by one ORCA step under ``settings``,
+    exactly as RVO2's doStep.
+
+    ``agents``: optional agent indices (an int or a sequence) whose new velocity is computed
+    (the others still act as neighbours); default all n. ``check``: validate every argument
+    (the default); callers that build the arguments themselves pass False.
+
+    Returns ``(new_velocities, new_positions)``, new (B, m, 2) float arrays, where m = n, or
+    m = len(agents) (in that order) when ``agents`` is given; ``new_positions = positions +
+    new_velocities * time_step``. Inputs are not modified.
+
+    Raises ValueError (only with check=True) when an argument has the wrong shape or type, is
+    NaN/inf or out of range; the message names the argument.
     """
     if check:
-        (pos, vel, rad, vmax, pref, dt, tau, ndist, k_max, resp, agents) = validate(
-            positions, velocities, radii, max_speeds, pref_velocities, time_step,
-            time_horizon, neighbor_dist, max_neighbors, responsibilities, agents)
+        (pos, vel, rad, vmax, pref), (dt, tau, ndist, k_max, resp), agents = validate(
+            crowds, settings, agents)
     else:
-        pos, vel, pref = (np.asarray(a, dtype=np.float64)
-                          for a in (positions, velocities, pref_velocities))
-        rad, vmax = np.asarray(radii, np.float64), np.asarray(max_speeds, np.float64)
-        dt, ndist, k_max, tau, resp = (float(time_step), float(neighbor_dist),
-                                       int(max_neighbors), time_horizon, responsibilities)
+        pos, vel, pref = (np.asarray(a, dtype=np.float64) for a in (
+            crowds.positions, crowds.velocities, crowds.pref_velocities))
+        rad, vmax = (np.asarray(a, np.float64) for a in (crowds.radii, crowds.max_speeds))
+        dt, ndist, k_max = (float(settings.time_step), float(settings.neighbor_dist),
+                            int(settings.max_neighbors))
+        tau, resp = settings.time_horizon, settings.responsibilities
         if agents is not None:
             agents = ((int(agents),) if isinstance(agents, numbers.Integral)
                       else tuple(int(a) for a in agents))
@@ -308,8 +327,9 @@ def step(
     crowd = (b, n)
     chosen = np.arange(n) if agents is None else np.asarray(agents, dtype=np.int64)
     new_vel = np.empty((b, len(chosen), 2))
-    _step_crowds(pos, vel, np.broadcast_to(rad, crowd), np.broadcast_to(vmax, crowd), pref, dt,
-                 np.broadcast_to(np.asarray(tau, np.float64), crowd), ndist, k_max,
-                 np.broadcast_to(np.asarray(0.5 if resp is None else resp, np.float64), crowd),
-                 chosen, new_vel)
+    _step_crowds(
+        (pos, vel, np.broadcast_to(rad, crowd), np.broadcast_to(vmax, crowd), pref),
+        (dt, np.broadcast_to(np.asarray(tau, np.float64), crowd), ndist, k_max,
+         np.broadcast_to(np.asarray(0.5 if resp is None else resp, np.float64), crowd)),
+        chosen, new_vel)
     return new_vel, pos[:, chosen] + new_vel * dt

@@ -94,15 +94,19 @@ def _integer(name: str, value: object) -> int:
     return int(value)
 
 
-def validate(positions, velocities, radii, max_speeds, pref_velocities, time_step,
-              time_horizon, neighbor_dist, max_neighbors, responsibilities, agents):
-    pos = _arr("positions", positions, "(B, n, 2)")
+def validate(crowds, settings, agents):
+    """The checked arrays and numbers of `orca.step`'s ``crowds`` (`orca.Crowds`),
+    ``settings`` (`orca.OrcaSettings`) and ``agents``: (positions, velocities, radii,
+    max_speeds, pref_velocities), (time_step, time_horizon, neighbor_dist, max_neighbors,
+    responsibilities) and the agents' indices (None: all)."""
+    pos = _arr("positions", crowds.positions, "(B, n, 2)")
     if pos.ndim != 3 or pos.shape[2] != 2:
         raise ValueError(f"positions must have shape (B, n, 2), got shape {pos.shape}")
     b, n = pos.shape[:2]
     _values("positions", pos, None, False)
     out = [pos]
-    for name, value in (("velocities", velocities), ("pref_velocities", pref_velocities)):
+    for name, value in (("velocities", crowds.velocities),
+                        ("pref_velocities", crowds.pref_velocities)):
         arr = _arr(name, value, f"(B, n, 2) = ({b}, {n}, 2)")
         if arr.shape != pos.shape:
             raise ValueError(f"{name} must have shape (B, n, 2) = ({b}, {n}, 2), "
@@ -110,18 +114,18 @@ def validate(positions, velocities, radii, max_speeds, pref_velocities, time_ste
         _values(name, arr, None, False)
         out.append(arr)
     vel, pref = out[1], out[2]
-    rad = _per_agent("radii", radii, b, n, 0.0, False)
-    vmax = _per_agent("max_speeds", max_speeds, b, n, 0.0, False)
-    dt = _scalar("time_step", time_step, 0.0, True)
-    tau = _per_agent("time_horizon", time_horizon, b, n, 0.0, True, scalar_ok=True)
-    ndist = _scalar("neighbor_dist", neighbor_dist, 0.0, False)
-    k = _integer("max_neighbors", max_neighbors)
-    if responsibilities is not None:
-        responsibilities = _per_agent("responsibilities", responsibilities, b, n, 0.0, True,
-                                      maximum=1.0)
+    rad = _per_agent("radii", crowds.radii, b, n, 0.0, False)
+    vmax = _per_agent("max_speeds", crowds.max_speeds, b, n, 0.0, False)
+    dt = _scalar("time_step", settings.time_step, 0.0, True)
+    tau = _per_agent("time_horizon", settings.time_horizon, b, n, 0.0, True, scalar_ok=True)
+    ndist = _scalar("neighbor_dist", settings.neighbor_dist, 0.0, False)
+    k = _integer("max_neighbors", settings.max_neighbors)
+    shares = settings.responsibilities
+    if shares is not None:
+        shares = _per_agent("responsibilities", shares, b, n, 0.0, True, maximum=1.0)
     if agents is not None:
         agents = _agents(agents, n)
-    return pos, vel, rad, vmax, pref, dt, tau, ndist, k, responsibilities, agents
+    return (pos, vel, rad, vmax, pref), (dt, tau, ndist, k, shares), agents
 
 
 def _agents(agents: object, n: int) -> tuple[int, ...]:

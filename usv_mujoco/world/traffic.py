@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -112,17 +113,29 @@ def move_crowd(traffic, positions, velocities, ends, paths, lengths, progress,
     scratch = workspace(n)
     for k in range(n):
         chosen[k, 0], chosen[k, 1] = new_velocity(
-            positions, velocities, radii, speeds, preferred, k, time_step,
-            traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5, scratch)
+            (positions, velocities, radii, speeds, preferred), k,
+            (time_step, traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5), scratch)
     for k in range(n):
         velocities[k, 0], velocities[k, 1] = chosen[k, 0], chosen[k, 1]
         positions[k, 0] += chosen[k, 0] * time_step
         positions[k, 1] += chosen[k, 1] * time_step
 
 
+class CrowdArrays(NamedTuple):
+    """The arrays of E crowds of n obstacles the kernels read and write (`ObstacleTraffic`'s,
+    which documents them)."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    ends: np.ndarray
+    paths: np.ndarray
+    lengths: np.ndarray
+    progress: np.ndarray
+
+
 @njit(cache=True)
-def _move_crowds(traffic, positions, velocities, ends, paths, lengths, progress, time_step,
-                 active) -> None:
+def _move_crowds(traffic, crowds, time_step, active) -> None:
+    positions, velocities, ends, paths, lengths, progress = crowds
     for e in range(len(positions)):
         if active[e]:
             move_crowd(traffic, positions[e], velocities[e], ends[e], paths[e], lengths[e],
@@ -130,10 +143,11 @@ def _move_crowds(traffic, positions, velocities, ends, paths, lengths, progress,
 
 
 @njit(cache=True)
-def _start_crowds(paths, lengths, progress, positions, velocities, destinations, envs, starts,
-                  ends, inner, counts) -> None:
+def _start_crowds(crowds, envs, starts, ends, inner, counts) -> None:
     """Lay each new obstacle's path (its start, its ``counts`` grid waypoints from ``inner``,
-    its end, padded with the end) and put it at rest at its start."""
+    its end, padded with the end) and put it at rest at its start, in ``crowds``
+    (`CrowdArrays`)."""
+    positions, velocities, destinations, paths, lengths, progress = crowds
     row = used = 0
     for j in range(len(envs)):
         e = envs[j]
@@ -189,13 +203,17 @@ class ObstacleTraffic:
             grown[:, :, :slots] = self.paths
             grown[:, :, slots:] = self.paths[:, :, -1:]
             self.paths = grown
-        _start_crowds(self.paths, self.lengths, self.progress, self.positions, self.velocities,
-                      self.ends, envs, starts, ends, inner, counts)
+        _start_crowds(self.arrays(), envs, starts, ends, inner, counts)
 
     def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
         """Move the crowds ``active`` (E,) (default all) by one step of ``time_step`` seconds;
         returns the velocities (E, n, 2) they move at. The others stay as they are."""
         active = np.ones(len(self.positions), bool) if active is None else active
-        _move_crowds(self.record[0], self.positions, self.velocities, self.ends, self.paths,
-                     self.lengths, self.progress, float(time_step), active)
+        _move_crowds(self.record[0], self.arrays(), float(time_step), active)
         return self.velocities
+
+    def arrays(self) -> CrowdArrays:
+        """The crowds' arrays for the kernels (``paths`` is replaced when a longer path
+        comes: take them anew after a `reset`)."""
+        return CrowdArrays(self.positions, self.velocities, self.ends, self.paths,
+                           self.lengths, self.progress)
