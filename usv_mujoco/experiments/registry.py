@@ -35,6 +35,7 @@ from usv_mujoco.suite.scenes import (
     OBSERVATION_READINGS,
     READINGS,
     Readings,
+    named,
     scene_spec,
 )
 from usv_mujoco.vessel.params import VesselParams
@@ -363,13 +364,7 @@ PROFILES: dict[str, Profile] = {
 
 def profile(value: str | Profile | None) -> Profile:
     """``value`` as a `Profile`: a profile's name, a `Profile`, or None (the default)."""
-    if value is None:
-        return PROFILES["default"]
-    if isinstance(value, Profile):
-        return value
-    if isinstance(value, str) and value in PROFILES:
-        return PROFILES[value]
-    raise ValueError(f"unknown profile {value!r}; valid profiles: {list(PROFILES)}")
+    return named(value, PROFILES, Profile)
 
 
 def profile_table() -> str:

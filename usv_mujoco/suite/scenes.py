@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -124,16 +126,22 @@ READINGS: dict[str, Readings] = {
 """The scenes' readings of the two profiles: the package's choices, and the paper as printed."""
 
 
+def named(value: Any, table: Mapping[str, Any], kind: type, hint: str = "") -> Any:
+    """``value`` as an entry of ``table`` (a profile's readings, a profile): its name, an
+    entry itself (a ``kind``), or None (the ``"default"`` entry); else ValueError listing the
+    names (and ``hint``)."""
+    if value is None:
+        return table["default"]
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, str) and value in table:
+        return table[value]
+    raise ValueError(f"unknown profile {value!r}; valid profiles: {list(table)}{hint}")
+
+
 def readings(value: str | Readings | None) -> Readings:
     """``value`` as `Readings`: a profile's name, `Readings` themselves, or None (default)."""
-    if value is None:
-        return READINGS["default"]
-    if isinstance(value, Readings):
-        return value
-    if isinstance(value, str) and value in READINGS:
-        return READINGS[value]
-    raise ValueError(f"unknown profile {value!r}; valid profiles: {list(READINGS)} (or a "
-                     f"usv_mujoco.suite.scenes.Readings)")
+    return named(value, READINGS, Readings, " (or a usv_mujoco.suite.scenes.Readings)")
 
 
 def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
