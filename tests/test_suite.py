@@ -346,17 +346,28 @@ def test_leaving_the_arena_ends_the_episode_as_a_collision():
 
 
 @pytest.mark.parametrize("task", [t for _, t in suite.ALL_TASKS])
-def test_a_tasks_observation_keys_are_known_without_building_it(task):
-    from usv_mujoco.suite.usv import task_observations
+@pytest.mark.parametrize(("profile", "action_mode"), [("default", "discrete"),
+                                                      ("paper", "course")])
+def test_a_tasks_specs_are_known_without_building_it(task, profile, action_mode):
+    from usv_mujoco.envs.registration import MAX_EPISODE_STEPS
+    from usv_mujoco.suite.usv import task_spec
 
-    assert task_observations(task) == tuple(suite.load("usv", task).observation_spec())
+    spec = task_spec(task, profile, action_mode)
+    env = suite.load("usv", task, task_kwargs={"profile": profile, "action_mode": action_mode})
+    assert spec.observation_spec == env.observation_spec()
+    assert spec.observation_keys == tuple(env.observation_spec())
+    assert spec.action_spec == env.action_spec()
+    assert spec.max_episode_steps == MAX_EPISODE_STEPS == round(env._step_limit)  # dm_control's
+    assert spec.time_limit_s == pytest.approx(spec.max_episode_steps * env.control_timestep())
 
 
-def test_an_unknown_task_has_no_observation_keys():
-    from usv_mujoco.suite.usv import task_observations
+def test_an_unknown_task_or_action_mode_has_no_spec():
+    from usv_mujoco.suite.usv import task_spec
 
     with pytest.raises(ValueError, match="unknown task 'sailing'; valid tasks: "):
-        task_observations("sailing")
+        task_spec("sailing")
+    with pytest.raises(ValueError, match=r"unknown action_mode 'rudder'; valid: "):
+        task_spec("path_planning", action_mode="rudder")
 
 
 def test_a_new_task_is_one_entry_of_the_task_table():

@@ -16,10 +16,11 @@ import collections
 import math
 
 import numpy as np
+from dm_env import specs
 from gymnasium import spaces
 
-from usv_mujoco.suite.scene import ACTION_COURSES_RAD
 from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.suite.task import action_spec
 from usv_mujoco.suite.views import spec_view
 
 OBSERVATIONS = ("raw", "scaled")
@@ -34,11 +35,12 @@ def check_observation(observation: str) -> str:
 
 
 def action_space(action_mode: str) -> spaces.Space:
-    """``Discrete(n)`` over the scene's n courses (`scene.ACTION_COURSES_RAD`) or, for
-    ``"course"``, ``Box(-pi, pi, (1,))`` (rad)."""
-    if action_mode == "course":
-        return spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float64)
-    return spaces.Discrete(len(ACTION_COURSES_RAD))
+    """The Gymnasium space of the suite's action spec (`usv_mujoco.suite.task.action_spec`):
+    ``Discrete(n)`` over the n courses, or for ``"course"`` ``Box(-pi, pi, (1,))`` (rad)."""
+    spec = action_spec(action_mode)
+    if isinstance(spec, specs.DiscreteArray):
+        return spaces.Discrete(spec.num_values)
+    return spaces.Box(float(spec.minimum), float(spec.maximum), shape=(1,), dtype=np.float64)
 
 
 class FlatObservation:

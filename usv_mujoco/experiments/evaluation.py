@@ -24,7 +24,7 @@ from usv_mujoco.experiments import registry
 from usv_mujoco.experiments.backends import check_workers, run_jobs
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.statistics import wilson_interval
-from usv_mujoco.suite.usv import task_observations
+from usv_mujoco.suite.usv import task_spec
 from usv_mujoco.vessel.params import VesselParams
 
 NUM_ENVS = 64
@@ -67,12 +67,12 @@ def check_fits(methods: Sequence[str], task: str, under: registry.Profile | None
     """Raise unless ``task`` observes every key each of ``methods`` reads (under profile
     ``under``, default: the default profile)."""
     chosen = registry.profile(under)
-    observed = set(task_observations(task, chosen.scenes))
+    observed = set(task_spec(task, chosen.scenes).observation_keys)
     for name in methods:
         needs = set(registry.method(name, chosen).observation_keys)
         if not needs <= observed:
             fitting = [t for t in task_names()
-                       if needs <= set(task_observations(t, chosen.scenes))]
+                       if needs <= set(task_spec(t, chosen.scenes).observation_keys)]
             raise ValueError(
                 f"method {name!r} needs observations {sorted(needs - observed)} that task "
                 f"{task!r} lacks; tasks it runs on: {fitting}"

@@ -57,17 +57,29 @@ step's reward broken down and ``task.flags`` the episode's success flags and pat
 
 from __future__ import annotations
 
+import collections
+import dataclasses
+
 import numpy as np
 from dm_control.rl import control
 from dm_control.utils import containers
+from dm_env import specs
 
 from usv_mujoco.suite import scene
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
 from usv_mujoco.suite.environment import USVEnvironment, environment_settings
+from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.physics import make_physics
 from usv_mujoco.suite.scenes import Readings, scene_spec
-from usv_mujoco.suite.task import TaskSettings, USVTask, check_time_limit, make_core
-from usv_mujoco.suite.tasks import TASKS, TaskEntry, task_entry
+from usv_mujoco.suite.task import (
+    TaskSettings,
+    USVTask,
+    action_spec,
+    check_action_mode,
+    check_time_limit,
+    make_core,
+)
+from usv_mujoco.suite.tasks import MAX_EPISODE_STEPS, TASKS, TaskEntry, task_entry
 
 SUITE = containers.TaggedTasks()
 
@@ -89,11 +101,39 @@ TASK_KWARGS = (
 BATCH_TASK_KWARGS = tuple(k for k in TASK_KWARGS if k not in ("random", "environment_kwargs"))
 """Keyword arguments `load_batch` accepts (its environments are seeded by ``seeds``)."""
 
-def task_observations(task_name: str, profile: str | Readings | None = None
-                      ) -> tuple[str, ...]:
-    """The observation keys task ``task_name`` gives under ``profile``, in order (a static
-    fact of its scene: no environment is built)."""
-    return scene_spec(task_entry(task_name).scene, profile).observations
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+    """The static facts of a task: what its environments' specs say, known without building
+    one (`task_spec`)."""
+
+    name: str
+    """The task."""
+    scene: str
+    """The scene it plays."""
+    observation_spec: collections.OrderedDict
+    """Each observation entry's dm_env spec, in order (its keys: the layout)."""
+    action_spec: specs.BoundedArray
+    """The spec of its action mode (five course indices, or a course in rad)."""
+    time_limit_s: float
+    """An episode's default time limit (s)."""
+    max_episode_steps: int
+    """Control steps of that limit (the Gymnasium ids' ``max_episode_steps``)."""
+
+    @property
+    def observation_keys(self) -> tuple[str, ...]:
+        """The observation entries, in order."""
+        return tuple(self.observation_spec)
+
+
+def task_spec(task_name: str, profile: str | Readings | None = None,
+              action_mode: str = "discrete") -> TaskSpec:
+    """The `TaskSpec` of task ``task_name`` under ``profile``'s readings in ``action_mode``,
+    from its scene spec; unknown names list the valid ones."""
+    entry = task_entry(task_name)
+    keys = scene_spec(entry.scene, profile).observations
+    return TaskSpec(entry.name, entry.scene, observation_spec(keys),
+                    action_spec(check_action_mode(action_mode)), scene.TIME_LIMIT_S,
+                    MAX_EPISODE_STEPS)
 
 
 def _environment(task_name: str, random=None, environment_kwargs: dict | None = None,
