@@ -331,9 +331,20 @@ def _levers(chosen: dict[str, Any], profile: str) -> list[str]:
     if not chosen:
         return []
     picks = ", ".join(f"`{lever}={value}`" for lever, value in chosen.items())
-    return ["", f"Levers chosen by mean validation success (profile `{profile}`, the default "
-            f"value on a tie): {picks}. The shipped policies keep the profile's own levers; a "
-            "chosen value other than the default is the candidate for the next profile.", ""]
+    lines = [f"Levers chosen by mean validation success (profile `{profile}`, the default "
+             f"value on a tie): {picks}. The shipped policies keep the profile's own levers; a "
+             "chosen value other than the default is the candidate for the next profile."]
+    budget = chosen.get("sub_agent_episodes")
+    if budget is not None:
+        stack = [registry.METHODS[m].training.episodes for m in (*registry.SUB_AGENTS,
+                                                                   "ensemble")]
+        single = registry.METHODS["per_ddqn"].training.episodes
+        lines.append(f"A sub-agent budget of {budget} episodes gives the ensemble's stack "
+                     f"{2 * budget + stack[-1]} training episodes against the single-policy "
+                     f"baselines' {single} (the paper's {' + '.join(map(str, stack))} = "
+                     f"{sum(stack)}), and validates every {budget // 16} episodes instead of "
+                     f"{stack[0] // 16}: not a like-for-like comparison with the baselines.")
+    return ["", " ".join(lines), ""]
 
 
 def _switching(switching: dict[str, Any] | None) -> list[str]:
