@@ -22,12 +22,12 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco.experiments import evaluation, registry
-from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.pieces import Pieces, policy_fingerprint
 from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.seeds import Budget, Job, policy_files, seed_policies
 from usv_mujoco.experiments.statistics import paired_sign_flip, seed_summary
 from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
-from usv_mujoco.io import copy_tree
+from usv_mujoco.io import copy_tree, read_json, write_json
 
 ENSEMBLE = "ensemble"
 
@@ -141,13 +141,8 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scene
     sign-flip p against ``base_success`` (the base profile's ensemble, by seed)."""
     rows: dict[str, Any] = {}
     for key, variant in variant_profiles(base, levers).items():
-        per_seed = {}
-        for training_seed in seeds:
-            report, _ = evaluation.evaluate(
-                [ENSEMBLE], episodes=scenes.episodes, seed=scenes.seed, workers=workers,
-                source=evaluation.PolicySource(_policies(out, key, training_seed),
-                                               under=variant))
-            per_seed[str(training_seed)] = report["methods"][ENSEMBLE]
+        per_seed = {str(s): _evaluate_variant(out, key, variant, s, scenes, workers, pieces)
+                    for s in seeds}
         trained = pieces.done[f"ablation/{key}"]["result"]["seeds"]
         ordered = sorted(per_seed, key=int)
         switch = _switch(key)
@@ -162,6 +157,27 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scene
                 [base_success[s] for s in ordered]),
         }
     return rows
+
+
+def _evaluate_variant(out: Path, key: str, variant: registry.Profile, training_seed: int,
+                      scenes: evaluation.Scenes, workers: int | None,
+                      pieces: Pieces) -> dict[str, Any]:
+    """Variant ``key``'s ensemble of one training seed on the evaluation scenes (a piece,
+    redone when its policies or the scenes change): its metrics."""
+    policies = _policies(out, key, training_seed)
+    path = _root(out, key, training_seed) / "evaluation_path_planning.json"
+
+    def make() -> None:
+        report, _ = evaluation.evaluate(
+            [ENSEMBLE], episodes=scenes.episodes, seed=scenes.seed, workers=workers,
+            source=evaluation.PolicySource(policies, under=variant))
+        write_json(path, report)
+
+    settings = {"episodes": scenes.episodes, "seed": scenes.seed, "profile": variant.record(),
+                "policies": policy_fingerprint(policies)}
+    pieces.run(f"evaluate_ablation/{key}/{training_seed}", settings, [path], make,
+               label=f"evaluate {variant.name}, seed {training_seed}")
+    return read_json(path)["methods"][ENSEMBLE]
 
 
 def chosen_levers(rows: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:

@@ -18,7 +18,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from usv_mujoco.io import atomic_write_text, file_sha256, is_number, json_field, read_json
+from usv_mujoco.io import (
+    atomic_write_text,
+    file_sha256,
+    is_number,
+    json_field,
+    read_json,
+    tree_sha256,
+)
 
 
 class Pieces:
@@ -88,6 +95,13 @@ class Pieces:
             if digest != made[key]:
                 return f"its output {output} was changed or replaced since it was made"
         return None
+
+
+def policy_fingerprint(policies: Path) -> dict[str, str]:
+    """What identifies the policies a piece used: the digest of each policy directory's files
+    (weights, manifest, sub-agents), so swapped or retrained policies are evaluated anew."""
+    return {manifest.parent.name: tree_sha256(manifest.parent)
+            for manifest in sorted(Path(policies).glob("*/manifest.json"))}
 
 
 def _load(path: Path) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from usv_mujoco import suite
 from usv_mujoco.experiments import ablations, evaluation, registry, seeds
 from usv_mujoco.experiments.backends import check_workers
 from usv_mujoco.experiments.loaders import default_policies_dir
-from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.pieces import Pieces, policy_fingerprint
 from usv_mujoco.experiments.report import ReportPieces, report_markdown
 from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
 from usv_mujoco.experiments.statistics import seed_summary
@@ -30,7 +30,6 @@ from usv_mujoco.io import (
     json_field,
     locked_directory,
     read_json,
-    tree_sha256,
     write_json,
 )
 from usv_mujoco.suite.batch import SEED_MAX, is_seed
@@ -93,13 +92,6 @@ class ReproduceConfig:
     with both profiles' across-seed results."""
 
 
-def _policy_fingerprint(policies: Path) -> dict[str, str]:
-    """What identifies the policies a piece used: the digest of each policy directory's files
-    (weights, manifest, sub-agents), so swapped or retrained policies are evaluated anew."""
-    return {manifest.parent.name: tree_sha256(manifest.parent)
-            for manifest in sorted(policies.glob("*/manifest.json"))}
-
-
 def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     """Train every method over the training seeds, evaluate each seed's policies, and ship
     each method's best-validated seed into ``out/policies``; returns that directory."""
@@ -156,7 +148,7 @@ def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[s
         write_json(path, report)
 
     settings = {"episodes": config.episodes, "seed": config.seed, "profile": config.profile,
-                "policies": _policy_fingerprint(policies)}
+                "policies": policy_fingerprint(policies)}
     pieces.run(f"evaluate_seed/{seed}", settings, [path], make,
                label=f"evaluate seed {seed}'s policies ({config.episodes} episodes)")
     return read_json(path)
@@ -305,7 +297,7 @@ def _run(config: ReproduceConfig) -> Path:
     out = Path(config.out)
     pieces = Pieces(out / "pieces.json")
     policies = _train_all(config, pieces) if config.train else default_policies_dir()
-    fingerprint = _policy_fingerprint(policies)
+    fingerprint = policy_fingerprint(policies)
     _learning_curves(config, policies)
     reports = _evaluate_all(config, pieces, policies, fingerprint)
     figures = _figures(config, pieces, policies, fingerprint)
