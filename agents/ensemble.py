@@ -62,7 +62,7 @@ class EnsembleAgent:
 
     def proposal_size(self, n_actions: int) -> int:
         """Entries `main_input` adds to the main view for sub-agents of ``n_actions`` actions."""
-        return len(self.sub_agents) * n_actions if self.sees_proposals else 0
+        return proposal_size(len(self.sub_agents), n_actions, self.sees_proposals)
 
     def _proposals(self, observations: Any) -> tuple[np.ndarray, list[np.ndarray]]:
         """Each sub-agent's greedy action on a batch (E, n_subs), and their Q values."""
@@ -173,6 +173,12 @@ class ControlHold:
             extra = size - len(self._held)
             self._held = np.concatenate([self._held, np.full(extra, -1, dtype=np.int64)])
             self._steps = np.concatenate([self._steps, np.zeros(extra, dtype=np.int64)])
+
+
+def proposal_size(n_subs: int, n_actions: int, sees_proposals: bool) -> int:
+    """Entries the proposals of ``n_subs`` sub-agents of ``n_actions`` actions add to a main
+    agent's input (one-hot each; none unless it ``sees_proposals``)."""
+    return n_subs * n_actions if sees_proposals else 0
 
 
 def main_inputs(main_view: View, observations: Any, proposals: np.ndarray, n_actions: int,

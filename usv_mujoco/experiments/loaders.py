@@ -109,9 +109,11 @@ def load_q(method: MethodEntry, context: LoadContext) -> tuple[Any, ObservationV
     if manifest.get("observation_keys") != list(view.keys):
         raise PolicyLoadError(directory, f"observation keys {manifest.get('observation_keys')} "
                                          f"do not match the suite's {list(view.keys)}")
+    from agents.ensemble import proposal_size
+
     courses = len(scene.ACTION_COURSES_RAD)  # the sizes are static: no environment is built
-    expected = view.size(observation_spec(view.keys)) + len(method.uses) * courses * _sees(
-        directory, manifest, method)
+    expected = view.size(observation_spec(view.keys)) + proposal_size(
+        len(method.uses), courses, _sees(directory, manifest, method))
     n_actions = len(method.uses) or courses
     if manifest["obs_dim"] != expected or manifest["n_actions"] != n_actions:
         raise PolicyLoadError(

@@ -299,11 +299,11 @@ def train_group(method: str, runs: Sequence[SeedRun],
     actor: Any = ViewActor(view)
     if entry.uses:
         subs, digests = _load_sub_agents(entry, runs, vessel, setup.profile)
-        from agents.ensemble import StackedEnsemble
+        from agents.ensemble import StackedEnsemble, proposal_size
 
         actor = StackedEnsemble(*_stacked_sub_agents(subs), view, entry.sees_proposals,
                                 min_control_steps=entry.min_control_steps)
-        obs_dim += len(entry.uses) * courses if entry.sees_proposals else 0
+        obs_dim += proposal_size(len(entry.uses), courses, entry.sees_proposals)
     learner = DQNGroup(obs_dim, len(entry.uses) or courses, configs)
     manifests = [_manifest(entry, episodes, run.seed, command, digests[i], vessel, setup.profile)
                  for i, run in enumerate(runs)]
