@@ -20,10 +20,10 @@ from usv_mujoco.experiments.registry import load_policy
 from usv_mujoco.experiments.replays import record_episode
 from usv_mujoco.experiments.rollout import run_episode
 from usv_mujoco.render import write_html
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 TASK = "path_planning"
-FULL_STEPS = round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
+FULL_STEPS = round(constants.TIME_LIMIT_S / constants.CONTROL_TIMESTEP_S)
 
 
 def full_length_seed(env, tries: int = 200) -> int:

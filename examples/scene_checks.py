@@ -15,7 +15,7 @@ import itertools
 import numpy as np
 
 from usv_mujoco import suite
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 
 def tracker_rmse(tracker: str, episodes: int = 5, steps: int = 100) -> float:
@@ -40,8 +40,8 @@ def closest_obstacle_distance(episodes: int = 1000, seconds: float = 30.0) -> fl
     for _ in range(episodes):
         env.reset()
         traffic = env.task.traffic
-        for _ in range(round(seconds / scene.CONTROL_TIMESTEP_S)):
-            traffic.step(scene.CONTROL_TIMESTEP_S)
+        for _ in range(round(seconds / constants.CONTROL_TIMESTEP_S)):
+            traffic.step(constants.CONTROL_TIMESTEP_S)
             for i, j in itertools.combinations(range(traffic.count), 2):
                 closest = min(closest, float(np.linalg.norm(
                     traffic.positions[i] - traffic.positions[j])))

@@ -26,7 +26,7 @@ from usv_mujoco.envs import gym as usv_gym  # noqa: E402
 from usv_mujoco.envs import info as usv_info  # noqa: E402
 from usv_mujoco.envs import registration, rendering  # noqa: E402
 from usv_mujoco.envs import spaces as usv_spaces  # noqa: E402
-from usv_mujoco.suite import scene  # noqa: E402
+from usv_mujoco.suite import constants  # noqa: E402
 from usv_mujoco.suite.views import scene_view  # noqa: E402
 
 IDS = {
@@ -68,7 +68,7 @@ def greedy_to_goal(env: usv_gym.USVGymEnv, obs: np.ndarray) -> int:
     """The course index closest to the bearing of the goal."""
     dx, dy = obs[env.observation_slices()["goal_offset"]]
     bearing = math.atan2(dy, dx)
-    errors = [abs(math.remainder(bearing - c, 2 * math.pi)) for c in scene.ACTION_COURSES_RAD]
+    errors = [abs(math.remainder(bearing - c, 2 * math.pi)) for c in constants.ACTION_COURSES_RAD]
     return int(np.argmin(errors))
 
 
@@ -85,7 +85,8 @@ def run_to_goal(env, seed: int):
 def test_one_id_per_suite_task_with_the_scenes_episode_length():
     assert usv_mujoco.gym.ENV_IDS == usv_gym.ENV_IDS == IDS
     assert tuple(registration.TASKS) == suite.TASKS_BY_DOMAIN["usv"]
-    assert registration.MAX_EPISODE_STEPS == round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
+    assert registration.MAX_EPISODE_STEPS == round(
+        constants.TIME_LIMIT_S / constants.CONTROL_TIMESTEP_S)
     for env_id, task in IDS.items():
         spec = gymnasium.spec(env_id)
         assert spec.kwargs == {"task_name": task}
@@ -235,7 +236,7 @@ def test_goal_reach_terminates_with_is_success():
     assert reward == pytest.approx(1.5)
     assert info["is_success"] is True and info["goal_reached"] and not info["collided"]
     assert info["reward_success"] == 1.5 and info["reward_progress"] == 0.0
-    assert info["time_to_goal_s"] == pytest.approx(n * scene.CONTROL_TIMESTEP_S)
+    assert info["time_to_goal_s"] == pytest.approx(n * constants.CONTROL_TIMESTEP_S)
     assert info["steps"] == n and info["path_length_m"] > 0
     with pytest.raises(ResetNeeded):
         env.step(0)

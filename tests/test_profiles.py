@@ -9,7 +9,7 @@ import pytest
 
 from usv_mujoco import suite
 from usv_mujoco.experiments import registry
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
 
@@ -78,13 +78,13 @@ def test_avoidance_start_follows_the_profile(profile):
                              task_kwargs={"profile": profile})
     start_y = batch.reset().observation["usv_positions"][:, -1, 1]
     if profile == "default":
-        assert np.all(start_y == scene.USV_START_Y_M)
+        assert np.all(start_y == constants.USV_START_Y_M)
     else:
-        low, high = scene.AVOIDANCE_START_Y_REGION_M
+        low, high = constants.AVOIDANCE_START_Y_REGION_M
         assert np.all((low <= start_y) & (start_y <= high)) and np.ptp(start_y) > 2.0
     main = suite.load_batch("usv", "path_planning", 8, seeds=0,
                             task_kwargs={"profile": profile})
-    assert np.all(main.reset().observation["usv_positions"][:, -1, 1] == scene.USV_START_Y_M)
+    assert np.all(main.reset().observation["usv_positions"][:, -1, 1] == constants.USV_START_Y_M)
 
 
 def test_paper_observations_are_positions_in_the_world_frame():
@@ -99,11 +99,11 @@ def test_paper_observations_are_positions_in_the_world_frame():
     paper, ours = scene_view("path_planning", "paper"), scene_view("path_planning")
     flat = paper(observation)
     assert flat.shape == (6 + 18 + 2,)
-    world = observation["obstacle_positions"].ravel() / scene.ARENA_HALF_SIZE_M
+    world = observation["obstacle_positions"].ravel() / constants.ARENA_HALF_SIZE_M
     np.testing.assert_allclose(flat[6:24], world, rtol=1e-6)  # not relative to the vessel
     kinematic = load("path_planning", "default", seed=3).reset().observation
     own = kinematic["usv_positions"][-1]
-    relative = (kinematic["obstacle_positions"] - own).ravel() / scene.ARENA_HALF_SIZE_M
+    relative = (kinematic["obstacle_positions"] - own).ravel() / constants.ARENA_HALF_SIZE_M
     np.testing.assert_allclose(ours(kinematic)[11:29], relative, rtol=1e-6)
 
 

@@ -24,7 +24,7 @@ from usv_mujoco import suite
 from usv_mujoco.experiments.registry import load_policy
 from usv_mujoco.experiments.replays import record_episode, replay_to_html
 from usv_mujoco.render import EpisodeRecorder, Recording, html_from_npz, meshcat_html, write_html
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 
 def _env(task: str = "path_planning"):
@@ -128,11 +128,11 @@ def test_record_episode_reads_poses_and_model_geometry(random_recording):
     n = rec.steps + 1
     assert rec.usv_xy.shape == (n, 2) and rec.usv_yaw.shape == (n,)
     assert rec.obstacles_xy.shape == (n, 3, 2)
-    np.testing.assert_allclose(np.diff(rec.t), scene.CONTROL_TIMESTEP_S, atol=1e-9)
-    assert rec.control_timestep_s == pytest.approx(scene.CONTROL_TIMESTEP_S)
-    assert rec.usv_xy[0, 1] == pytest.approx(scene.USV_START_Y_M)
-    np.testing.assert_allclose(rec.goal_size, scene.GOAL_SIZE_M)
-    assert rec.obstacle_radius == pytest.approx(scene.OBSTACLE_RADIUS_M)
+    np.testing.assert_allclose(np.diff(rec.t), constants.CONTROL_TIMESTEP_S, atol=1e-9)
+    assert rec.control_timestep_s == pytest.approx(constants.CONTROL_TIMESTEP_S)
+    assert rec.usv_xy[0, 1] == pytest.approx(constants.USV_START_Y_M)
+    np.testing.assert_allclose(rec.goal_size, constants.GOAL_SIZE_M)
+    assert rec.obstacle_radius == pytest.approx(constants.OBSTACLE_RADIUS_M)
     assert rec.hull_radius == pytest.approx(env.task.vessel.hull_radius)
     # The hull mesh: a pentagon, bow at +x, as wide as the hull's 0.5 m beam.
     assert len(rec.hull_outline) == 5
@@ -345,7 +345,7 @@ def test_html_is_self_contained(random_html):
 def test_html_animates_every_step(random_recording, random_html):
     rec, animated = random_recording, clips(random_html)
     usv = animated["/meshcat/usv"]
-    assert usv["fps"] == pytest.approx(1 / scene.CONTROL_TIMESTEP_S)
+    assert usv["fps"] == pytest.approx(1 / constants.CONTROL_TIMESTEP_S)
     for track in usv["tracks"]:
         assert [k["time"] for k in track["keys"]] == list(range(rec.steps + 1))
     last = next(t for t in usv["tracks"] if t["name"] == ".position")["keys"][-1]["value"]

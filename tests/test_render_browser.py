@@ -19,7 +19,7 @@ from usv_mujoco import suite
 from usv_mujoco.experiments.registry import load_policy
 from usv_mujoco.experiments.replays import record_episode
 from usv_mujoco.render import meshcat_html, write_html
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 CHROMIUM = Path("/usr/bin/chromium")
 WINDOW_PX = 800
@@ -53,7 +53,7 @@ def near(pixels: np.ndarray, colour: int) -> np.ndarray:
 def arena_edge_px() -> tuple[int, int]:
     """Where the arena's west and east edges fall on screen (camera frames VIEW_HALF_SIZE_M)."""
     scale = (WINDOW_PX / 2) / meshcat_html.VIEW_HALF_SIZE_M
-    offset = scene.ARENA_HALF_SIZE_M * scale
+    offset = constants.ARENA_HALF_SIZE_M * scale
     return round(WINDOW_PX / 2 - offset), round(WINDOW_PX / 2 + offset)
 
 

@@ -5,7 +5,7 @@ import pytest
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.world.sensing import ObstacleSensor
 
 
@@ -31,7 +31,7 @@ def test_kalman_tracker_beats_raw_measurements_by_30_percent():
 
 
 def test_noise_free_sensor_is_exact():
-    sensor = ObstacleSensor(0.0, "none", scene.CONTROL_TIMESTEP_S, envs=1, obstacles=2)
+    sensor = ObstacleSensor(0.0, "none", constants.CONTROL_TIMESTEP_S, envs=1, obstacles=2)
     truth = np.array([[[1.0, 2.0], [3.0, 4.0]]])
     rng = [np.random.RandomState(0)]
     np.testing.assert_array_equal(sensor.reset([0], truth, rng), truth)
@@ -61,7 +61,7 @@ def filterpy_tracker(first: np.ndarray, dt: float, noise_std: float) -> KalmanFi
 
 
 def test_tracker_gives_filterpys_numbers_for_a_batch():
-    dt, noise = scene.CONTROL_TIMESTEP_S, 0.2
+    dt, noise = constants.CONTROL_TIMESTEP_S, 0.2
     envs, n = 5, 3
     truth = np.cumsum(np.random.default_rng(7).normal(scale=0.2, size=(80, envs, n, 2)), axis=0)
     sensor = ObstacleSensor(noise, "kalman", dt, envs, n)

@@ -9,7 +9,7 @@ from dm_control.rl import control
 from dm_env import test_utils
 
 from usv_mujoco import VesselParams, suite
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.core import goal_distance
 from usv_mujoco.suite.scenes import SCENE_OBSERVATIONS
 
@@ -173,7 +173,7 @@ def test_invalid_actions_raise_and_leave_env_usable(bad):
 
 
 def test_actions_steer_the_courses():
-    for action, course in enumerate(scene.ACTION_COURSES_RAD):
+    for action, course in enumerate(constants.ACTION_COURSES_RAD):
         env = load("goal_approaching", seed=0)
         env.reset()
         place(env.physics, 0.0, -4.0, math.pi / 2)
@@ -212,8 +212,8 @@ def test_scene_statistics_over_1000_resets():
     assert np.all(np.abs(goals[:, 0]) <= 5.0) and np.all(goals[:, 1] == 8.0)
     assert goals[:, 0].std() == pytest.approx(10 / math.sqrt(12), rel=0.08)
     # Obstacles: uniform in 2 m squares around the start and end centres.
-    for points, centres in ((obstacles, scene.OBSTACLE_START_CENTRES_M),
-                            (ends, scene.OBSTACLE_END_CENTRES_M)):
+    for points, centres in ((obstacles, constants.OBSTACLE_START_CENTRES_M),
+                            (ends, constants.OBSTACLE_END_CENTRES_M)):
         offsets = points - np.asarray(centres)
         assert np.all(np.abs(offsets) <= 1.0)
         assert np.abs(offsets.mean(axis=0)).max() < 0.08
@@ -231,13 +231,13 @@ def test_obstacles_never_collide_in_1000_episodes():
     for _ in range(1000):
         env.reset()
         traffic = env.task.traffic
-        for _ in range(int(30.0 / scene.CONTROL_TIMESTEP_S)):
-            traffic.step(scene.CONTROL_TIMESTEP_S)
+        for _ in range(int(30.0 / constants.CONTROL_TIMESTEP_S)):
+            traffic.step(constants.CONTROL_TIMESTEP_S)
             p = traffic.positions[0]
             gaps = [np.linalg.norm(p[i] - p[j]) for i in range(3) for j in range(i + 1, 3)]
             closest = min(closest, min(gaps))
         np.testing.assert_allclose(traffic.positions[0], traffic.ends[0], atol=0.3)
-    assert closest > 2 * scene.OBSTACLE_RADIUS_M, closest
+    assert closest > 2 * constants.OBSTACLE_RADIUS_M, closest
 
 
 def test_collision_terminates_in_training_and_is_recorded_otherwise():
@@ -284,7 +284,7 @@ def test_current_variant_draws_currents_up_to_limit():
     for _ in range(50):
         env.reset()
         speeds.append(np.hypot(*env.physics.current()))
-    assert max(speeds) <= scene.MAX_CURRENT_M_S and np.ptp(speeds) > 0.1
+    assert max(speeds) <= constants.MAX_CURRENT_M_S and np.ptp(speeds) > 0.1
 
 
 def test_vessel_kwarg_changes_the_hull():

@@ -18,7 +18,7 @@ from dm_control.rl import control
 from without_scipy import WITHOUT_SCIPY
 
 from usv_mujoco import suite
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.task import REWARD_COLOURS
 
 TASKS = [task for _, task in suite.ALL_TASKS]
@@ -52,7 +52,7 @@ def test_n_sub_steps_refines_the_physics_within_the_control_step():
     fine = load(seed=3, environment_kwargs={"n_sub_steps": 10})
     coarse = load(seed=3, environment_kwargs={"control_timestep": 0.2})
     assert fine.physics.timestep() == pytest.approx(0.02)
-    assert coarse.physics.timestep() == pytest.approx(scene.PHYSICS_TIMESTEP_S)
+    assert coarse.physics.timestep() == pytest.approx(constants.PHYSICS_TIMESTEP_S)
     assert fine.control_timestep() == pytest.approx(coarse.control_timestep()) == 0.2
     fine.reset()
     coarse.reset()

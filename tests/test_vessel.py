@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import VesselParams, simulate
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.vessel.model import asset_path, assets_dir, build_model
 from usv_mujoco.vessel.thrusters import ThrusterLaw
 
@@ -86,10 +86,10 @@ def test_physics_options_come_with_the_vessel():
 
 
 def test_arena_sizes_agree_with_the_scene_constants():
-    """The arena's MJCF repeats two sizes of `suite.scene`, its one source: they must agree."""
+    """The arena's MJCF repeats two sizes of `suite.constants`, its one source: they must agree."""
     model = mujoco.MjModel.from_xml_path(str(asset_path("arena.xml")))
     for body in ("obstacle_0", "obstacle_1", "obstacle_2"):
         geom = model.body_geomadr[model.body(body).id]
-        assert model.geom_size[geom, 0] == pytest.approx(scene.OBSTACLE_RADIUS_M)
+        assert model.geom_size[geom, 0] == pytest.approx(constants.OBSTACLE_RADIUS_M)
     goal = model.body_geomadr[model.body("goal").id]
-    np.testing.assert_allclose(2 * model.geom_size[goal, :2], scene.GOAL_SIZE_M)
+    np.testing.assert_allclose(2 * model.geom_size[goal, :2], constants.GOAL_SIZE_M)

@@ -24,7 +24,7 @@ from usv_mujoco import suite
 from usv_mujoco.envs.info import single_info
 from usv_mujoco.envs.rendering import OffscreenRenderer
 from usv_mujoco.envs.spaces import FlatObservation, action_space
-from usv_mujoco.suite import scene, usv
+from usv_mujoco.suite import constants, usv
 
 DOMAIN = "usv"
 CAMERA = "top"
@@ -40,7 +40,7 @@ def check_task_kwargs(task_kwargs: dict[str, Any]) -> dict[str, Any]:
     if "time_limit" in task_kwargs:
         raise ValueError(f"time_limit={task_kwargs['time_limit']!r} is not a Gymnasium argument: "
                          f"the episode length is gymnasium.make(..., max_episode_steps=N), N "
-                         f"steps of {scene.CONTROL_TIMESTEP_S} s")
+                         f"steps of {constants.CONTROL_TIMESTEP_S} s")
     unknown = sorted(set(task_kwargs) - set(GYM_TASK_KWARGS))
     if unknown:
         raise ValueError(f"unknown task_kwargs {unknown}; valid task_kwargs: "
@@ -106,7 +106,7 @@ class USVGymEnv(gymnasium.Env[np.ndarray, Any]):
 
     metadata: dict[str, Any] = {
         "render_modes": ["rgb_array"],
-        "render_fps": round(1.0 / scene.CONTROL_TIMESTEP_S),
+        "render_fps": round(1.0 / constants.CONTROL_TIMESTEP_S),
     }
 
     def __init__(

@@ -26,7 +26,7 @@ from usv_mujoco import suite
 from usv_mujoco.envs.gym import DOMAIN, check_task_kwargs, task_seed
 from usv_mujoco.envs.info import vector_info
 from usv_mujoco.envs.spaces import FlatObservation, action_space
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 _FIRST = int(dm_env.StepType.FIRST)
 
@@ -43,7 +43,7 @@ def batch_task_kwargs(task_kwargs: dict[str, Any],
     # The batch ends an episode after time_limit / 0.2 s steps, a float; half a step short of
     # N steps it ends them after exactly N, whatever the rounding.
     time_limit = (math.inf if max_episode_steps is None
-                  else (max_episode_steps - 0.5) * scene.CONTROL_TIMESTEP_S)
+                  else (max_episode_steps - 0.5) * constants.CONTROL_TIMESTEP_S)
     return {**check_task_kwargs(task_kwargs), "time_limit": time_limit}
 
 

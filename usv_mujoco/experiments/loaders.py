@@ -15,7 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.scenes import Readings
 from usv_mujoco.suite.views import VIEW_NAME, ObservationView, scene_view
@@ -111,7 +111,7 @@ def load_q(method: MethodEntry, context: LoadContext) -> tuple[Any, ObservationV
                                          f"do not match the suite's {list(view.keys)}")
     from agents.ensemble import proposal_size
 
-    courses = len(scene.ACTION_COURSES_RAD)  # the sizes are static: no environment is built
+    courses = len(constants.ACTION_COURSES_RAD)  # the sizes are static: no environment is built
     expected = view.size(observation_spec(view.keys)) + proposal_size(
         len(method.uses), courses, _sees(directory, manifest, method))
     n_actions = len(method.uses) or courses
@@ -263,7 +263,7 @@ class RandomPolicy:
         self._rng = np.random.default_rng(seed)
 
     def act(self, observation: Any) -> int:
-        return int(self._rng.integers(len(scene.ACTION_COURSES_RAD)))
+        return int(self._rng.integers(len(constants.ACTION_COURSES_RAD)))
 
     def seed_episode(self, episode_seed: int) -> None:
         """Restart the action stream for an episode, so results do not depend on order."""

@@ -16,7 +16,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from agents.curves import rolling_mean
 from usv_mujoco.io import atomic_write_bytes
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 CHOICE_COLOURS = {"CA": "tab:blue", "TA": "tab:purple"}
 """Trail colours of the ensemble's sub-agent choices."""
@@ -31,7 +31,7 @@ def _save(fig: Figure, path: str | Path) -> Path:
 
 def draw_episode(ax, recording, title: str) -> None:
     """One episode on an axis: goal, obstacle tracks, the vessel's path, collisions marked."""
-    half = scene.ARENA_HALF_SIZE_M
+    half = constants.ARENA_HALF_SIZE_M
     ax.set_xlim(-half, half)
     ax.set_ylim(-half, half)
     ax.set_aspect("equal")

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.world import orca
 from usv_mujoco.world.routes import astar_path
 
@@ -50,13 +50,13 @@ class AStarOrcaPlanner:
         self.hull_radius_m = float(hull_radius_m)
         """The vessel's collision radius (m), from its `VesselParams`."""
         self.config = config or AStarOrcaConfig()
-        cfg, n = self.config, 1 + len(scene.OBSTACLE_START_CENTRES_M)
+        cfg, n = self.config, 1 + len(constants.OBSTACLE_START_CENTRES_M)
         # ORCA's per-agent settings: the vessel first, then the obstacles.
-        self._radii = np.full(n, scene.OBSTACLE_RADIUS_M)
+        self._radii = np.full(n, constants.OBSTACLE_RADIUS_M)
         self._radii[0] = self.hull_radius_m + cfg.safety_margin_m
-        self._speeds = np.full(n, scene.OBSTACLE_MAX_SPEED_M_S)
-        self._speeds[0] = scene.CRUISE_SPEED_M_S
-        self._horizons = np.full(n, scene.OBSTACLE_ORCA_TIME_HORIZON_S)
+        self._speeds = np.full(n, constants.OBSTACLE_MAX_SPEED_M_S)
+        self._speeds[0] = constants.CRUISE_SPEED_M_S
+        self._horizons = np.full(n, constants.OBSTACLE_ORCA_TIME_HORIZON_S)
         self._horizons[0] = cfg.time_horizon_s
         self._shares = np.full(n, 0.5)
         self._shares[0] = 1.0
@@ -80,14 +80,14 @@ class AStarOrcaPlanner:
         pref = np.stack([self._preferred_velocity(p, g) for p, g in zip(own, goal_centres,
                                                                         strict=True)])
         history = np.asarray(observations["obstacle_positions"], dtype=float)  # (E, n, 3, 2)
-        obstacle_vel = (history[:, :, -1] - history[:, :, -2]) / scene.CONTROL_TIMESTEP_S
-        own_vel = (own_history[:, -1] - own_history[:, -2]) / scene.CONTROL_TIMESTEP_S
+        obstacle_vel = (history[:, :, -1] - history[:, :, -2]) / constants.CONTROL_TIMESTEP_S
+        own_vel = (own_history[:, -1] - own_history[:, -2]) / constants.CONTROL_TIMESTEP_S
         positions = np.concatenate([own[:, None], history[:, :, -1]], axis=1)
         velocities = np.concatenate([own_vel[:, None], obstacle_vel], axis=1)
         new_vel, _ = orca.step(
             orca.Crowds(positions, velocities, self._radii, self._speeds,
                         np.concatenate([pref[:, None], obstacle_vel], axis=1)),
-            orca.OrcaSettings(scene.CONTROL_TIMESTEP_S, self._horizons,
+            orca.OrcaSettings(constants.CONTROL_TIMESTEP_S, self._horizons,
                               self.config.neighbor_dist_m, len(self._radii) - 1,
                               responsibilities=self._shares),
             agents=(0,),
@@ -99,9 +99,10 @@ class AStarOrcaPlanner:
 
     def _preferred_velocity(self, own: np.ndarray, goal_centre: np.ndarray) -> np.ndarray:
         """Cruise-speed velocity towards the pure-pursuit point of the A* path to the goal."""
-        half = 0.5 * np.asarray(scene.GOAL_SIZE_M)
+        half = 0.5 * np.asarray(constants.GOAL_SIZE_M)
         target = np.clip(own, goal_centre - half, goal_centre + half)  # nearest goal point
-        path = astar_path(own, target, scene.ARENA_HALF_SIZE_M, scene.ASTAR_GRID_RESOLUTION_M)
+        path = astar_path(own, target, constants.ARENA_HALF_SIZE_M,
+                          constants.ASTAR_GRID_RESOLUTION_M)
         aim = path[-1]
         for point in path[1:]:
             if np.linalg.norm(point - own) >= self.config.lookahead_m:
@@ -111,4 +112,4 @@ class AStarOrcaPlanner:
         distance = float(np.linalg.norm(to_aim))
         if distance <= 1e-9:
             return np.zeros(2)
-        return to_aim / distance * scene.CRUISE_SPEED_M_S
+        return to_aim / distance * constants.CRUISE_SPEED_M_S

@@ -39,7 +39,7 @@ from meshcat.visualizer import ViewerWindow
 
 from usv_mujoco.io import atomic_write, check_target
 from usv_mujoco.render.recording import Recording
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 SEA = 0x0D2B45
 """Background: the water outside the arena."""
@@ -76,7 +76,7 @@ HULL_HEIGHT_M = 0.15
 OBSTACLE_HEIGHT_M = 0.3
 CAMERA_FOV_DEG = 30.0
 """Narrow field of view from far above: nearly orthographic."""
-VIEW_HALF_SIZE_M = scene.ARENA_HALF_SIZE_M + 2.0
+VIEW_HALF_SIZE_M = constants.ARENA_HALF_SIZE_M + 2.0
 """Half the height of the view at the water (m): the arena and a 2 m margin for the captions."""
 
 
@@ -196,7 +196,7 @@ def _set_view(vis: meshcat.Visualizer) -> None:
 
 
 def _draw_arena(vis: meshcat.Visualizer) -> None:
-    half = scene.ARENA_HALF_SIZE_M
+    half = constants.ARENA_HALF_SIZE_M
     vis["arena/water"].set_object(g.Box([2 * half, 2 * half, 0.02]), _basic(WATER))
     vis["arena/water"].set_transform(_place(0.0, 0.0, -0.03))
     ticks = np.arange(-half + GRID_SPACING_M, half, GRID_SPACING_M)

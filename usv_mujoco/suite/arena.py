@@ -21,7 +21,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.vessel.coupling import SLOT
 from usv_mujoco.vessel.model import (
     COLLISION_GEOM,
@@ -48,7 +48,7 @@ mocap ids of its obstacles and goal, and the sensordata address of its contact c
 
 def _arena_spec(vessel: VesselParams, obstacles_collide: bool, visuals: bool) -> mujoco.MjSpec:
     spec = build_spec(vessel, "arena.xml")
-    spec.option.timestep = scene.PHYSICS_TIMESTEP_S
+    spec.option.timestep = constants.PHYSICS_TIMESTEP_S
     if not obstacles_collide:
         for name in OBSTACLE_BODIES:
             geom = spec.geom(f"{name}_collision")

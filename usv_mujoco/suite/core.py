@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
@@ -34,22 +34,22 @@ from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig, move_crowd
 
 TRAFFIC = TrafficConfig(
-    radius_m=scene.OBSTACLE_RADIUS_M,
-    cruise_speed_m_s=scene.OBSTACLE_MAX_SPEED_M_S,
-    arena_half_size_m=scene.ARENA_HALF_SIZE_M,
-    grid_resolution_m=scene.ASTAR_GRID_RESOLUTION_M,
-    lookahead_m=scene.PATH_LOOKAHEAD_M,
-    orca_time_horizon_s=scene.OBSTACLE_ORCA_TIME_HORIZON_S,
-    orca_neighbor_dist_m=scene.OBSTACLE_ORCA_NEIGHBOR_DIST_M,
-    orca_safety_margin_m=scene.OBSTACLE_ORCA_SAFETY_MARGIN_M,
+    radius_m=constants.OBSTACLE_RADIUS_M,
+    cruise_speed_m_s=constants.OBSTACLE_MAX_SPEED_M_S,
+    arena_half_size_m=constants.ARENA_HALF_SIZE_M,
+    grid_resolution_m=constants.ASTAR_GRID_RESOLUTION_M,
+    lookahead_m=constants.PATH_LOOKAHEAD_M,
+    orca_time_horizon_s=constants.OBSTACLE_ORCA_TIME_HORIZON_S,
+    orca_neighbor_dist_m=constants.OBSTACLE_ORCA_NEIGHBOR_DIST_M,
+    orca_safety_margin_m=constants.OBSTACLE_ORCA_SAFETY_MARGIN_M,
 )
 """How the scenes' obstacles plan, move and avoid each other."""
 
 TERMS = ("collision", "success", "near_miss", "progress")
 """The reward's cases, in the order they take precedence."""
-N_OBSTACLES = len(scene.OBSTACLE_START_CENTRES_M)
-_START_HEADING_RAD = scene.USV_START_HEADING_RAD
-_OBSTACLE_RADIUS_M = scene.OBSTACLE_RADIUS_M
+N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
+_START_HEADING_RAD = constants.USV_START_HEADING_RAD
+_OBSTACLE_RADIUS_M = constants.OBSTACLE_RADIUS_M
 FLAGS = ("collided", "left_arena", "goal_reached", "obstacles_passed", "path_length_m",
          "steps", "time_s", "time_to_goal_s", "min_clearance_m")
 """The `EpisodeFlags` fields an `ENV` record holds."""
@@ -90,7 +90,7 @@ whether a collision ends the episode, and whether the success reward is paid on 
 obstacles instead (`scenes.Rewards.bonus_on_passing`)."""
 
 
-_GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in scene.GOAL_SIZE_M)
+_GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in constants.GOAL_SIZE_M)
 
 
 @njit(cache=True)
@@ -286,9 +286,9 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
     record = np.zeros(1, SCENE)
     record[0] = (spec.has_obstacles, spec.has_goal, spec.objective is Objective.PASS_OBSTACLES,
                  rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
-                 rewards.step_cost, vessel.hull_radius + scene.OBSTACLE_RADIUS_M,
-                 vessel.hull_radius, scene.NEAR_MISS_MARGIN_M, scene.ARENA_HALF_SIZE_M,
-                 scene.CONTROL_TIMESTEP_S, scene.CRUISE_SPEED_M_S, terminate_on_collision,
+                 rewards.step_cost, vessel.hull_radius + constants.OBSTACLE_RADIUS_M,
+                 vessel.hull_radius, constants.NEAR_MISS_MARGIN_M, constants.ARENA_HALF_SIZE_M,
+                 constants.CONTROL_TIMESTEP_S, constants.CRUISE_SPEED_M_S, terminate_on_collision,
                  rewards.bonus_on_passing)
     record.flags.writeable = False
     return record
@@ -304,12 +304,12 @@ class SceneCore:
         self.fixed_current = fixed_current
         self.max_random_current = max_random_current
         self.terminate_on_collision = terminate_on_collision
-        self.sensor = ObstacleSensor(sensor_noise_std, tracker, scene.CONTROL_TIMESTEP_S, envs,
+        self.sensor = ObstacleSensor(sensor_noise_std, tracker, constants.CONTROL_TIMESTEP_S, envs,
                                      N_OBSTACLES)
         self.traffic = ObstacleTraffic(TRAFFIC, envs, N_OBSTACLES)
         self.state = np.zeros(envs, ENV)
         """Each environment's `ENV` record."""
-        self.state["course"] = scene.USV_START_HEADING_RAD
+        self.state["course"] = constants.USV_START_HEADING_RAD
         self.state["case"] = -1
         self.observations = np.zeros(envs, OBSERVATION)
         """Each environment's latest observation, every entry (`OBSERVATION`)."""
@@ -374,15 +374,16 @@ class SceneCore:
         x = random.uniform(*spec.start_x_m)
         start_y = spec.start_y_m
         y = start_y if isinstance(start_y, float) else random.uniform(*start_y)
-        goal = ((random.uniform(*scene.GOAL_CENTRE_X_M), scene.GOAL_CENTRE_Y_M)
+        goal = ((random.uniform(*constants.GOAL_CENTRE_X_M), constants.GOAL_CENTRE_Y_M)
                 if spec.has_goal else (0.0, 100.0))
         if spec.has_obstacles:
-            half = 0.5 * scene.OBSTACLE_SQUARE_SIDE_M
-            starts = np.asarray(scene.OBSTACLE_START_CENTRES_M) + random.uniform(-half, half,
-                                                                                 (3, 2))
-            ends = np.asarray(scene.OBSTACLE_END_CENTRES_M) + random.uniform(-half, half, (3, 2))
+            half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
+            starts = (np.asarray(constants.OBSTACLE_START_CENTRES_M)
+                      + random.uniform(-half, half, (3, 2)))
+            ends = (np.asarray(constants.OBSTACLE_END_CENTRES_M)
+                    + random.uniform(-half, half, (3, 2)))
         else:
-            starts = ends = np.asarray(scene.OBSTACLE_PARKING_M)
+            starts = ends = np.asarray(constants.OBSTACLE_PARKING_M)
         if self.max_random_current > 0:
             speed = random.uniform(0.0, self.max_random_current)
             angle = random.uniform(-math.pi, math.pi)
@@ -410,7 +411,7 @@ class SceneCore:
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""
         if not self.spec.has_obstacles:
-            return np.broadcast_to(np.asarray(scene.OBSTACLE_PARKING_M), (self.envs, 3, 2))
+            return np.broadcast_to(np.asarray(constants.OBSTACLE_PARKING_M), (self.envs, 3, 2))
         return self.traffic.positions
 
     # -- reading -------------------------------------------------------------------------------

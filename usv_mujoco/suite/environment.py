@@ -27,7 +27,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.batch import BatchEnvironment
 from usv_mujoco.suite.physics import Physics
 from usv_mujoco.suite.task import USVTask, check_time_limit
@@ -53,16 +53,16 @@ def _physics_timestep(control_timestep, n_sub_steps) -> float | None:
         raise ValueError("give either n_sub_steps or control_timestep, not both (as dm_control)")
     if control_timestep is not None and not (
             isinstance(control_timestep, numbers.Real) and not isinstance(control_timestep, bool)
-            and abs(control_timestep - scene.CONTROL_TIMESTEP_S) <= 1e-9):
-        raise ValueError(f"control_timestep must be the scenes' {scene.CONTROL_TIMESTEP_S} s (the "
-                         f"autopilot, obstacle traffic and tracker run at it), got "
+            and abs(control_timestep - constants.CONTROL_TIMESTEP_S) <= 1e-9):
+        raise ValueError(f"control_timestep must be the scenes' {constants.CONTROL_TIMESTEP_S} s "
+                         f"(the autopilot, obstacle traffic and tracker run at it), got "
                          f"{control_timestep!r}; n_sub_steps sets the physics steps within it")
     if n_sub_steps is None:
         return None
     if isinstance(n_sub_steps, bool) or not isinstance(n_sub_steps, numbers.Integral) or (
             n_sub_steps < 1):
         raise ValueError(f"n_sub_steps must be an integer >= 1, got {n_sub_steps!r}")
-    return scene.CONTROL_TIMESTEP_S / int(n_sub_steps)
+    return constants.CONTROL_TIMESTEP_S / int(n_sub_steps)
 
 
 def environment_settings(time_limit, environment_kwargs: dict | None) -> EnvironmentSettings:
@@ -75,7 +75,8 @@ def environment_settings(time_limit, environment_kwargs: dict | None) -> Environ
                          f"{list(ENVIRONMENT_KWARGS)}")
     if "time_limit" in kwargs and time_limit is not None:
         raise ValueError("time_limit given twice: as a task argument and in environment_kwargs")
-    time_limit = kwargs.get("time_limit", scene.TIME_LIMIT_S if time_limit is None else time_limit)
+    time_limit = kwargs.get("time_limit",
+                            constants.TIME_LIMIT_S if time_limit is None else time_limit)
     flat = kwargs.get("flat_observation", False)
     if not isinstance(flat, bool | np.bool_):
         raise ValueError(f"flat_observation must be True or False, got {flat!r}")
@@ -101,11 +102,11 @@ class USVEnvironment(control.Environment):
     def __init__(self, physics: Physics, task: USVTask, *, time_limit: float,
                  flat_observation: bool) -> None:
         super().__init__(physics, task, time_limit=time_limit,
-                         control_timestep=scene.CONTROL_TIMESTEP_S,
+                         control_timestep=constants.CONTROL_TIMESTEP_S,
                          flat_observation=flat_observation)
         self._batch = BatchEnvironment(task.core, physics, (task.random,),
                                        action_mode=task.action_mode, time_limit_s=time_limit,
-                                       control_timestep_s=scene.CONTROL_TIMESTEP_S)
+                                       control_timestep_s=constants.CONTROL_TIMESTEP_S)
 
     def reset(self) -> dm_env.TimeStep:
         self._reset_next_step = False

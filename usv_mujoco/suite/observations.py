@@ -15,9 +15,9 @@ import numpy as np
 from dm_env import specs
 from numba import njit
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
-_POSITION_BOUND_M = scene.ARENA_HALF_SIZE_M + 2.0
+_POSITION_BOUND_M = constants.ARENA_HALF_SIZE_M + 2.0
 _VELOCITY_BOUND = 5.0
 
 ENTRIES: dict[str, tuple[tuple[int, ...], float]] = {

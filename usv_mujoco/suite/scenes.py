@@ -2,7 +2,7 @@
 
 A task never tests a scene's name: it reads the scene's `SceneSpec`. Adding a scene means adding
 one entry to `SCENES` (and a task factory in `usv_mujoco.suite.usv`). Constants live in
-`usv_mujoco.suite.scene`; the rewards are the paper's equations (6), (7) and (8).
+`usv_mujoco.suite.constants`; the rewards are the paper's equations (6), (7) and (8).
 
 Where the paper's text needs a reading, the reading is a switch of `Readings`, and
 `scene_spec(name, readings)` is the scene under it: `READINGS["default"]` are the package's
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 
 class Objective(enum.Enum):
@@ -46,7 +46,7 @@ class Rewards:
     """On the step the objective is achieved (or, with ``bonus_on_passing``, the step the vessel
     first gets north of every obstacle)."""
     near_miss: float = -0.5
-    """Centre distance within `scene.NEAR_MISS_MARGIN_M` beyond contact."""
+    """Centre distance within `constants.NEAR_MISS_MARGIN_M` beyond contact."""
     bonus_on_passing: bool = False
     """Pay ``success`` on passing the obstacles rather than on achieving the objective (the main
     scene's eq. (8) as printed: ``1.5 if y_t > y_i,t for all i``)."""
@@ -153,8 +153,8 @@ def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
         return (*own, *(("obstacle_positions",) if obstacles else ()),
                 *(("goal_offset" if kinematic else "goal_position",) if goal else ()))
 
-    avoidance_y = (scene.USV_START_Y_M if chosen.avoidance_start == "line"
-                   else scene.AVOIDANCE_START_Y_REGION_M)
+    avoidance_y = (constants.USV_START_Y_M if chosen.avoidance_start == "line"
+                   else constants.AVOIDANCE_START_Y_REGION_M)
     return {
         "obstacle_avoidance": SceneSpec(
             name="obstacle_avoidance",
@@ -163,7 +163,7 @@ def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
             has_goal=False,
             objective=Objective.PASS_OBSTACLES,
             rewards=Rewards(collision=-2.0, progress_gain=0.3, step_cost=0.015),
-            start_x_m=scene.USV_START_X_M,
+            start_x_m=constants.USV_START_X_M,
             start_y_m=avoidance_y,
             obstacles_relative=kinematic,
         ),
@@ -174,8 +174,8 @@ def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
             has_goal=True,
             objective=Objective.REACH_GOAL,
             rewards=Rewards(collision=-1.5, progress_gain=0.2, step_cost=0.005),
-            start_x_m=scene.GOAL_SCENE_START_X_M,
-            start_y_m=scene.GOAL_SCENE_START_Y_M,
+            start_x_m=constants.GOAL_SCENE_START_X_M,
+            start_y_m=constants.GOAL_SCENE_START_Y_M,
             obstacles_relative=kinematic,
         ),
         "path_planning": SceneSpec(
@@ -186,8 +186,8 @@ def _scenes(chosen: Readings) -> dict[str, SceneSpec]:
             objective=Objective.REACH_GOAL,
             rewards=Rewards(collision=-1.5, progress_gain=0.5, step_cost=0.005,
                             bonus_on_passing=chosen.main_reward == "obstacles_passed"),
-            start_x_m=scene.USV_START_X_M,
-            start_y_m=scene.USV_START_Y_M,
+            start_x_m=constants.USV_START_X_M,
+            start_y_m=constants.USV_START_Y_M,
             obstacles_relative=kinematic,
         ),
     }

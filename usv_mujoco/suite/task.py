@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from dm_env import specs
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
@@ -110,10 +110,10 @@ def action_spec(action_mode: str) -> specs.BoundedArray:
     """The action spec of ``action_mode``."""
     if action_mode == "course":
         return specs.BoundedArray((), np.float64, -math.pi, math.pi, name="course_rad")
-    return specs.DiscreteArray(len(scene.ACTION_COURSES_RAD), dtype=np.int64, name="course")
+    return specs.DiscreteArray(len(constants.ACTION_COURSES_RAD), dtype=np.int64, name="course")
 
 
-COURSES = np.asarray(scene.ACTION_COURSES_RAD)
+COURSES = np.asarray(constants.ACTION_COURSES_RAD)
 """Course (rad) of each discrete action."""
 
 
@@ -130,7 +130,7 @@ def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
             raise ValueError(f"course actions must be finite angles in [-pi, pi] rad, got "
                              f"{values.tolist()}")
         return values.astype(np.float64)
-    n = len(scene.ACTION_COURSES_RAD)
+    n = len(constants.ACTION_COURSES_RAD)
     if values.dtype.kind not in "iu":
         raise ValueError(f"actions must be integers in [0, {n}) (course indices), got "
                          f"dtype {values.dtype}: {values.tolist()}")

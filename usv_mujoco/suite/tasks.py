@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,16 +44,16 @@ _ENTRIES = (
               "The paper's path-planning main scene: random goal, three moving obstacles."),
     TaskEntry("path_planning_current", "path_planning", ("beyond_paper", "main", "benchmarking"),
               "The main scene in a uniform current drawn per episode (speed up to 0.3 m/s).",
-              MappingProxyType({"max_random_current": scene.MAX_CURRENT_M_S})),
+              MappingProxyType({"max_random_current": constants.MAX_CURRENT_M_S})),
     TaskEntry("path_planning_noisy", "path_planning", ("beyond_paper", "main", "benchmarking"),
               "The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker.",
-              MappingProxyType({"sensor_noise_std": scene.NOISY_SENSOR_STD_M,
+              MappingProxyType({"sensor_noise_std": constants.NOISY_SENSOR_STD_M,
                                 "tracker": "kalman"})),
 )
 
 TASKS: dict[str, TaskEntry] = {entry.name: entry for entry in _ENTRIES}
 """Every task of the ``usv`` domain, by name, in the suite's order."""
-MAX_EPISODE_STEPS = round(scene.TIME_LIMIT_S / scene.CONTROL_TIMESTEP_S)
+MAX_EPISODE_STEPS = round(constants.TIME_LIMIT_S / constants.CONTROL_TIMESTEP_S)
 """Control steps in an episode's time limit (300 of 0.2 s in 60 s)."""
 
 

@@ -2,7 +2,7 @@
 
 A USV with Fossen 3-DOF dynamics starts at the bottom of a 20 m x 20 m arena; a goal rectangle
 lies at the top and three obstacle vessels cross from top to bottom along A* paths, avoiding
-each other with ORCA but not the USV. All scene constants live in `usv_mujoco.suite.scene`.
+each other with ORCA but not the USV. All scene constants live in `usv_mujoco.suite.constants`.
 
 Tasks (``usv_mujoco.suite.load("usv", name)``; the three main-scene tasks carry dm_control's
 ``benchmarking`` tag, the two sub-target scenes are training aids):
@@ -65,7 +65,7 @@ from dm_control.rl import control
 from dm_control.utils import containers
 from dm_env import specs
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
 from usv_mujoco.suite.environment import USVEnvironment, environment_settings
 from usv_mujoco.suite.observations import observation_spec
@@ -132,7 +132,7 @@ def task_spec(task_name: str, profile: str | Readings | None = None,
     entry = task_entry(task_name)
     keys = scene_spec(entry.scene, profile).observations
     return TaskSpec(entry.name, entry.scene, observation_spec(keys),
-                    action_spec(check_action_mode(action_mode)), scene.TIME_LIMIT_S,
+                    action_spec(check_action_mode(action_mode)), constants.TIME_LIMIT_S,
                     MAX_EPISODE_STEPS)
 
 
@@ -158,13 +158,14 @@ def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvi
     seeds = check_seeds(seeds, num_envs)
     entry = task_entry(task_name)
     kwargs = {**entry.defaults, **kwargs}
-    time_limit = check_time_limit(kwargs.pop("time_limit", scene.TIME_LIMIT_S))
+    time_limit = check_time_limit(kwargs.pop("time_limit", constants.TIME_LIMIT_S))
     settings = TaskSettings(**kwargs)
     core = make_core(entry.scene, settings, num_envs)
     physics = make_physics(settings.vessel, num_envs, core.spec.has_obstacles)
     return BatchEnvironment(core, physics, [np.random.RandomState(s) for s in seeds],
                             action_mode=settings.action_mode,
-                            time_limit_s=time_limit, control_timestep_s=scene.CONTROL_TIMESTEP_S)
+                            time_limit_s=time_limit,
+                            control_timestep_s=constants.CONTROL_TIMESTEP_S)
 
 
 def _factory(entry: TaskEntry):

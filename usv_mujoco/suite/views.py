@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.suite import scene
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import Readings, SceneSpec, scene_spec
 
 _POSITION_KEYS = frozenset({"usv_positions", "obstacle_positions", "goal_offset",
@@ -33,7 +33,7 @@ class ObservationView:
     def __init__(self, keys: Sequence[str], obstacles_relative: bool = True) -> None:
         self.keys = tuple(keys)
         self.obstacles_relative = bool(obstacles_relative)
-        self._scale = 1.0 / scene.ARENA_HALF_SIZE_M
+        self._scale = 1.0 / constants.ARENA_HALF_SIZE_M
 
     def __call__(self, observation: Any) -> np.ndarray:
         """The flat vector (D,) of one observation."""
