@@ -230,3 +230,19 @@ def test_the_exact_mcnemar_test_takes_thousands_of_discordant_pairs():
     b, c, p = mcnemar_exact([1] * 3000 + [0] * 2000, [0] * 3000 + [1] * 2000)
     assert (b, c) == (3000, 2000) and 0.0 < p < 1e-40
     assert mcnemar_exact([1] * 600 + [0] * 600, [0] * 600 + [1] * 600)[2] == pytest.approx(1.0)
+
+
+def test_the_default_profiles_target_is_checked_on_all_three_counts():
+    from usv_mujoco.experiments.report import _target
+
+    def record(success, path):
+        return {"training_seeds": [0, 1], "across_seeds": {"ensemble": {"mean": success}},
+                "per_seed": {s: {"ensemble": {"path_length_successful_m": path}}
+                             for s in ("0", "1")}}
+
+    assert _target(record(0.975, 16.4), [])[-1].endswith("reached.")
+    missed = _target(record(0.878, 16.92), ["dueling_dqn"])[-1]
+    assert missed.endswith("not reached (success 87.8%; path 16.92 m; significantly below "
+                           "dueling_dqn).")
+    assert "not reached (significantly below per_ddqn)" in _target(record(0.98, 16.0),
+                                                                   ["per_ddqn"])[-1]

@@ -125,6 +125,7 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert "Levers chosen by mean validation success (profile `default`" in report
     assert report.index("## Profile `default`") < report.index("## The shipped policies")
     assert "**Answer (profile `default`).** Across training seeds the ensemble is" in report
+    assert "**Target** (ensemble >= 97% over seeds" in report
     assert (out / "success_vs_path_default.png").read_bytes()[:8] == PNG
     assert set(record["ensemble_against"]) == {"rank_voting", "linear_voting", "per_ddqn",
                                                "dueling_dqn"}

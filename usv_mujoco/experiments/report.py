@@ -173,6 +173,30 @@ def _verdict(p: float, difference: float) -> str:
     return "better" if difference > 0 else "worse"
 
 
+TARGET_SUCCESS = 0.97
+TARGET_PATH_M = 16.5
+"""The target for the default profile's ensemble (issue 21): mean success over seeds >= 97%,
+not significantly below any baseline (seed-paired), mean successful path <= 16.5 m."""
+
+
+def _target(record: dict[str, Any], below: list[str]) -> list[str]:
+    """Whether the default profile's ensemble reaches `TARGET_SUCCESS` and `TARGET_PATH_M`
+    without being significantly below any baseline."""
+    success = record["across_seeds"]["ensemble"]["mean"]
+    paths = [record["per_seed"][str(s)]["ensemble"]["path_length_successful_m"]
+             for s in record["training_seeds"]]
+    paths = [p for p in paths if p is not None]
+    path = sum(paths) / len(paths) if paths else math.inf
+    reached = success >= TARGET_SUCCESS and path <= TARGET_PATH_M and not below
+    missed = [f"success {100 * success:.1f}%" if success < TARGET_SUCCESS else "",
+              f"path {path:.2f} m" if path > TARGET_PATH_M else "",
+              f"significantly below {', '.join(below)}" if below else ""]
+    return ["", f"**Target** (ensemble >= {100 * TARGET_SUCCESS:.0f}% over seeds, not "
+            f"significantly below any baseline, successful path <= {TARGET_PATH_M} m): "
+            + ("reached." if reached else
+               "not reached (" + "; ".join(m for m in missed if m) + ").")]
+
+
 def _profile_lead(record: dict[str, Any], figure: str) -> list[str]:
     """Is the ensemble's advantage real under this record's profile: each method's mean over
     seeds with its interval, the seed- and scene-paired tests, the trade-off figure and what
@@ -216,6 +240,7 @@ def _profile_lead(record: dict[str, Any], figure: str) -> list[str]:
         lines += ["", f"**Answer (profile `{name}`).** Across training seeds the ensemble is "
                   + "; ".join(f"{text} {', '.join(verdicts[key])}"
                               for key, text in _VERDICTS.items() if key in verdicts) + "."]
+        lines += _target(record, verdicts.get("worse", [])) if name == "default" else []
     lines += ["", f"![success against path length, one point per seed]({figure})", "",
               "Each point is one training seed of a method (crosses: the means): success "
               "against the mean path of its successful episodes.", ""]
