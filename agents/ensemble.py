@@ -13,7 +13,8 @@ when a slot starts an episode (`agents.policy.SlotPolicy`).
 Training with ``agents.training.train``::
 
     train(env, ensemble.main, Schedule(episodes), out_dir=...,
-          hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act))
+          hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act,
+                             begin_episode=ensemble.reset))
 """
 
 from __future__ import annotations

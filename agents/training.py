@@ -121,6 +121,9 @@ class EpisodeHooks:
     entry drives the rolling success shown and plotted)."""
     seed_env: Callable[[dm_env.Environment, int], None] | None = None
     """``(env, episode_seed)`` before each reset, for exact resumption."""
+    begin_episode: Callable[[], None] | None = None
+    """Called before each episode: e.g. ``EnsembleAgent.reset``, which frees a choice held
+    from the last episode (`agents.ensemble.ControlHold`)."""
 
 
 def train(
@@ -206,6 +209,8 @@ def _save(out_dir: Path, seed: int, learner: Learner, extra_state: Stateful | No
 def _run_episode(env: dm_env.Environment, learner: Learner,
                  hooks: EpisodeHooks) -> dict[str, Any]:
     """Play and learn from one episode; its metrics (with ``hooks.episode_info``'s)."""
+    if hooks.begin_episode is not None:
+        hooks.begin_episode()
     timestep = env.reset()
     obs = hooks.flatten(timestep.observation)
     episode_return, steps = 0.0, 0

@@ -133,7 +133,8 @@ def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
     train(
         Corridor(), main, Schedule(45, progress=False), out_dir=tmp_path,
         hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act,
-                           episode_info=success, seed_env=seed_corridor),
+                           episode_info=success, seed_env=seed_corridor,
+                           begin_episode=ensemble.reset),
     )  # fmt: skip
     obs = {"position": np.eye(6, dtype=np.float32)[2]}
     assert ensemble.choose(obs) == (1, 1)  # follows the sub-agent that goes right
@@ -279,3 +280,29 @@ def test_counts_out_of_range_are_refused(tmp_path, kwargs, message):
         train(Corridor(), DQNAgent(6, 2, CONFIG),
               Schedule(episodes, progress=False, **arguments), out_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_held_ensemble_starts_every_episode_free(tmp_path):
+    """`EpisodeHooks.begin_episode` frees the choice the last episode held."""
+
+    class Constant:
+        def __init__(self, action: int) -> None:
+            self.q = np.eye(2)[action]
+
+        def q_values(self, obs: np.ndarray) -> np.ndarray:
+            return np.tile(self.q, (len(obs), 1))
+
+    ensemble = EnsembleAgent(DQNAgent(6, 2, CONFIG), [Constant(0), Constant(1)],
+                             [FlatView()] * 2, FlatView(), min_control_steps=50)
+    firsts = []
+
+    def act(observation):
+        step = ensemble.explore_act(observation)
+        if ensemble.hold._steps[0] == 1:  # the first step of a new choice
+            firsts.append(step[1])
+        return step
+
+    train(Corridor(), ensemble.main, Schedule(6, progress=False), out_dir=tmp_path,
+          hooks=EpisodeHooks(flatten=ensemble.main_input, act=act, seed_env=seed_corridor,
+                             begin_episode=ensemble.reset))
+    assert len(firsts) == 6  # one free choice per episode, held for the whole episode
