@@ -44,7 +44,7 @@ def closest_obstacle_distance(episodes: int = 1000, seconds: float = 30.0) -> fl
             traffic.step(constants.CONTROL_TIMESTEP_S)
             for i, j in itertools.combinations(range(traffic.count), 2):
                 closest = min(closest, float(np.linalg.norm(
-                    traffic.positions[i] - traffic.positions[j])))
+                    traffic.positions[0, i] - traffic.positions[0, j])))
     return closest
 
 
