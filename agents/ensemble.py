@@ -85,7 +85,9 @@ class EnsembleAgent:
         return self._main_inputs(observations, proposals, q[0].shape[1])
 
     def choose(self, observation: Any, explore: bool = False) -> tuple[int, int]:
-        """``(action, k)``: sub-agent k chosen by the main agent and k's greedy action."""
+        """``(action, k)``: sub-agent k in control (the main agent's choice, or the one its
+        `ControlHold` keeps) and k's greedy action. `choose` and `reset` play slot 0: batched
+        calls on the same object (``choose_batch(slots=...)``) must not use it meanwhile."""
         batch = _one(observation)
         proposals, q = self._proposals(batch)
         wanted = self.main.act(self._main_inputs(batch, proposals, q[0].shape[1])[0],

@@ -92,16 +92,19 @@ def episode_seed(seed: int, episode: int) -> int:
 
 @dataclass(frozen=True)
 class Schedule:
-    """How long a group trains and how it keeps its records."""
+    """How long a run (`train`) or each member of a group (`train_group`) trains, and how it
+    keeps its records."""
 
     episodes: int
-    """Episodes of every member, counting those of a resumed checkpoint."""
+    """Episodes of the run or of every member, counting those of a resumed checkpoint."""
     checkpoint_every: int = 10
-    """Checkpoint a member every this many of its episodes (0: at the end and on interrupt)."""
+    """Checkpoint a run or member every this many of its episodes (0: at the end and on
+    interrupt)."""
     resume: bool = False
-    """Continue each member from its checkpoint, if it has one (see `train`)."""
+    """Continue from the checkpoint (each member from its own), if there is one; without it an
+    existing checkpoint is an error."""
     progress: bool = True
-    """Show one tqdm bar over all the members' episodes."""
+    """Show one tqdm bar over all the episodes (a group's: every member's)."""
     rolling_window: int = 100
     """Episodes in the rolling success / return shown and plotted."""
 
@@ -343,6 +346,15 @@ class GroupActor(Protocol):
         environment action each learner action stands for (N, A) (None: the learner's action
         is the environment's; an ensemble's main agent picks a sub-agent, whose proposal is
         executed)."""
+        ...
+
+    def start_slots(self, members: np.ndarray) -> None:
+        """Members ``members`` start episodes (an actor may hold state per member)."""
+        ...
+
+    def held(self, actions: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """The learner actions executed for the learners' ``actions`` of members ``members``:
+        what the learners are credited with (an ensemble's minimum time in control)."""
         ...
 
 

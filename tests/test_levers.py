@@ -176,3 +176,16 @@ def test_validation_alone_chooses_a_lever_and_a_tie_keeps_the_default():
                   "validation_success": {"mean": 0.99}}}
     assert ablations.chosen_levers(rows, base) == {"min_control_steps": 3,
                                                    "sub_agent_episodes": None}
+
+
+def test_a_budget_override_keeps_the_levers_ratio_and_lever_values_keep_their_type():
+    from usv_mujoco.experiments.training import _budget
+
+    budget = DEFAULT.with_switch("sub_agent_episodes", 1600)
+    assert _budget(registry.method("obstacle_avoidance", budget), None) == 1600
+    assert _budget(registry.method("obstacle_avoidance", budget), 2) == 4
+    assert _budget(registry.method("ensemble", budget), 2) == 2
+    assert _budget(registry.method("per_ddqn"), 7) == 7
+    for bad in (True, 3.0):
+        with pytest.raises(ValueError, match=r"min_control_steps takes \[1, 3, 5\]"):
+            DEFAULT.with_switch("min_control_steps", bad)

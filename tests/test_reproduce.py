@@ -101,6 +101,9 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     held = json.loads((out / "ablations" / "min_control_steps=3" / "1" / "policies"
                        / "ensemble" / "manifest.json").read_text())
     assert held["profile"]["levers"] == {"min_control_steps": 3}
+    doubled = json.loads((out / "ablations" / "sub_agent_episodes=1600" / "0" / "policies"
+                          / "obstacle_avoidance" / "manifest.json").read_text())
+    assert doubled["episodes"] == 4  # the override of 2, doubled as the lever doubles 800
     assert set(record["levers_chosen"]) == set(registry.LEVER_VALUES)
     assert record["levers_chosen"]["min_control_steps"] in (1, 3, 5)
     ablation = record["ablations"]["default with sees_proposals=False"]

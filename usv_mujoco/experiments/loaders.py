@@ -170,7 +170,7 @@ def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
                                          f"the profile's name, switches and any levers moved, "
                                          f"got {trained!r}")
     # A lever the record does not list is at its default (levers are recorded once moved).
-    switches = {**context.unrecorded_profile.settings(), **switches, **levers}
+    switches = {**switches, **dataclasses.asdict(context.unrecorded_profile.levers), **levers}
     wanted = context.profile.settings()
     differ = [s for s in context.profile.bearing_on(name) if switches.get(s) != wanted[s]]
     if differ:
@@ -208,7 +208,9 @@ def greedy_q(method: MethodEntry, context: LoadContext):
 
 
 def ensemble(method: MethodEntry, context: LoadContext):
-    """The main agent over the sub-agents it was trained with (their digests are pinned)."""
+    """The main agent over the sub-agents it was trained with (their digests are pinned),
+    acting with the evaluation profile's minimum time in control (a policy trained with
+    another one loads only with ``allow_other_profile``)."""
     from agents.ensemble import EnsembleAgent
 
     main, view = load_q(method, context)

@@ -278,7 +278,7 @@ class Profile:
         if switch not in values:
             raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}, "
                              f"levers: {list(LEVER_VALUES)}")
-        if value not in values[switch]:
+        if not any(value == v and type(value) is type(v) for v in values[switch]):
             raise ValueError(f"{switch} takes {list(values[switch])}, got {value!r}")
         name = f"{self.name} with {switch}={value}"
         if switch in _SCENE_SWITCHES:

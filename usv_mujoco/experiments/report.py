@@ -364,7 +364,8 @@ def _levers(chosen: dict[str, Any], profile: str) -> list[str]:
         stack = [registry.METHODS[m].training.episodes for m in (*registry.SUB_AGENTS,
                                                                    "ensemble")]
         single = registry.METHODS["per_ddqn"].training.episodes
-        lines.append(f"A sub-agent budget of {budget} episodes gives the ensemble's stack "
+        lines.append(f"At the paper's budgets, a sub-agent budget of {budget} episodes gives "
+                     f"the ensemble's stack "
                      f"{2 * budget + stack[-1]} training episodes against the single-policy "
                      f"baselines' {single} (the paper's {' + '.join(map(str, stack))} = "
                      f"{sum(stack)}), and validates every {budget // 16} episodes instead of "

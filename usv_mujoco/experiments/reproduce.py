@@ -67,7 +67,8 @@ class ReproduceConfig:
     ray_address: str | None = None
     """With the ray backend: the cluster's address (None: a local Ray)."""
     train_episodes: int | None = None
-    """Override every method's training budget (default: the paper's)."""
+    """Override every method's training budget (default: the paper's); a lever that scales a
+    budget (``sub_agent_episodes``) scales the override alike."""
     validation_episodes: int | None = None
     """Greedy episodes per validation check while training (default: the methods' own)."""
     workers: int | None = None

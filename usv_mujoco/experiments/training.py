@@ -67,7 +67,8 @@ class TrainingSetup:
     """How a method's seeds are trained: everything but the seeds and their places."""
 
     episodes: int | None = None
-    """Training episodes per seed (None: the method's budget)."""
+    """Training episodes per seed (None: the method's budget under the profile; an override is
+    scaled as a profile's lever scales the budget, `_budget`)."""
     resume: bool = False
     """Continue each seed from its checkpoint, if it has one."""
     progress: bool = True
@@ -285,7 +286,7 @@ def train_group(method: str, runs: Sequence[SeedRun],
 
     entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0],
                             setup.profile)
-    episodes = entry.training.episodes if setup.episodes is None else setup.episodes
+    episodes = _budget(entry, setup.episodes)
     n_validation = _check_setup(setup, episodes, runs)
     torch.set_num_threads(1)
     command = setup.command or shlex.join(sys.argv)
@@ -319,6 +320,16 @@ def train_group(method: str, runs: Sequence[SeedRun],
                              schedule, actor, keeper, seed_env=_reseed_member)
         return [_finish_manifest(Path(run.out_dir), member_rows, command, start)
                 for run, member_rows in zip(runs, rows, strict=True)]
+
+
+def _budget(entry: registry.Method, override: int | None) -> int:
+    """Training episodes of ``entry`` (a method under a profile): its budget, or ``override``
+    scaled by that budget's ratio to the registry's own (a lever that doubles the sub-agents'
+    budget doubles an override too)."""
+    if override is None:
+        return entry.training.episodes
+    ratio = entry.training.episodes / registry.METHODS[entry.name].training.episodes
+    return max(1, round(override * ratio))
 
 
 def _reseed_member(envs, member: int, seed: int) -> None:

@@ -1,8 +1,8 @@
 """Argument checks of `usv_mujoco.world.orca.step`: shapes, types and ranges, one clear error each.
 
-Callers that build the arguments themselves every control step (the traffic, the planner) skip
-them (``check=False``); small arrays are checked in pure Python, which is much faster than
-numpy's reductions on a handful of values.
+Callers that build the arguments themselves may skip them (``check=False``; the traffic calls
+the compiled `orca.new_velocity` directly and checks nothing); small arrays are checked in pure
+Python, which is much faster than numpy's reductions on a handful of values.
 """
 
 from __future__ import annotations
