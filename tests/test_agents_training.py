@@ -120,14 +120,17 @@ def test_dqn_learns_the_corridor(tmp_path):
     assert header == "episode,return,steps,epsilon,success,wall_time_s"
 
 
+class Constant:
+    """A sub-agent that always prefers ``action``."""
+
+    def __init__(self, action: int) -> None:
+        self.q = np.eye(2)[action]
+
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        return np.tile(self.q, (len(obs), 1))
+
+
 def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
-    class Constant:
-        def __init__(self, action: int) -> None:
-            self.q = np.eye(2)[action]
-
-        def q_values(self, obs: np.ndarray) -> np.ndarray:
-            return np.tile(self.q, (len(obs), 1))
-
     main = DQNAgent(6, 2, CONFIG)
     ensemble = EnsembleAgent(main, [Constant(0), Constant(1)], [FlatView()] * 2, FlatView())
     train(
@@ -284,13 +287,6 @@ def test_counts_out_of_range_are_refused(tmp_path, kwargs, message):
 
 def test_a_held_ensemble_starts_every_episode_free(tmp_path):
     """`EpisodeHooks.begin_episode` frees the choice the last episode held."""
-
-    class Constant:
-        def __init__(self, action: int) -> None:
-            self.q = np.eye(2)[action]
-
-        def q_values(self, obs: np.ndarray) -> np.ndarray:
-            return np.tile(self.q, (len(obs), 1))
 
     ensemble = EnsembleAgent(DQNAgent(6, 2, CONFIG), [Constant(0), Constant(1)],
                              [FlatView()] * 2, FlatView(), min_control_steps=50)
