@@ -102,7 +102,7 @@ class EnsembleAgent:
         `ControlHold` applied, with ``min_control_steps`` > 1)."""
         proposals, q = self._proposals(observations)
         inputs = self._main_inputs(observations, proposals, q[0].shape[1])
-        k = self.hold.apply_batch(np.argmax(self.main.q_values(inputs), axis=1), slots)
+        k = self.hold.apply(np.argmax(self.main.q_values(inputs), axis=1), slots)
         return proposals[np.arange(len(k)), k], k
 
     def act(self, observation: Any) -> int:
@@ -143,15 +143,24 @@ class ControlHold:
         self._steps = np.zeros(0, dtype=np.int64)  # steps the held sub-agent has been in control
 
     def start(self, slots: np.ndarray) -> None:
-        """Slots ``slots`` start episodes: their next choice is free."""
+        """Slots ``slots`` start episodes: their next choice is free (nothing to keep with
+        ``min_steps`` = 1)."""
+        if self.min_steps == 1:
+            return
         slots = np.asarray(slots, dtype=np.int64)
         self._grow(slots)
         self._held[slots] = -1
 
-    def apply(self, wanted: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    def apply(self, wanted: np.ndarray, slots: np.ndarray | None) -> np.ndarray:
         """The executed choices (N,) for the main agent's ``wanted`` choices (N,) of slots
         ``slots`` (N,): a slot's held sub-agent while it has been in control fewer than
-        ``min_steps`` steps, else the wanted one."""
+        ``min_steps`` steps, else the wanted one. With ``min_steps`` = 1 that is ``wanted``
+        itself, whatever the slots (None: unknown, which only ``min_steps`` = 1 allows)."""
+        if self.min_steps == 1:
+            return wanted
+        if slots is None:
+            raise ValueError(f"a minimum time in control of {self.min_steps} steps needs the "
+                             f"environment (slot) of every row: pass slots")
         slots = np.asarray(slots, dtype=np.int64)
         self._grow(slots)
         held, steps = self._held[slots], self._steps[slots]
@@ -159,16 +168,6 @@ class ControlHold:
         self._steps[slots] = np.where(executed == held, steps + 1, 1)
         self._held[slots] = executed
         return executed
-
-    def apply_batch(self, wanted: np.ndarray, slots: np.ndarray | None) -> np.ndarray:
-        """`apply` for a batch whose slots may be unknown (None: each row is a choice of its
-        own, which only ``min_steps`` = 1 allows)."""
-        if slots is not None:
-            return self.apply(wanted, slots)
-        if self.min_steps > 1:
-            raise ValueError(f"a minimum time in control of {self.min_steps} steps needs the "
-                             f"environment (slot) of every row: pass slots")
-        return wanted
 
     def _grow(self, slots: np.ndarray) -> None:
         size = int(slots.max()) + 1 if len(slots) else 0
@@ -237,7 +236,7 @@ class StackedEnsemble:
         proposals, n_actions = self._proposals(observations, members, FORWARD_ROWS)
         rows = main_inputs(self.main_view, observations, proposals, n_actions,
                            self.sees_proposals)
-        chosen = self.hold.apply_batch(np.argmax(self.main.q_values(rows, members), axis=1),
+        chosen = self.hold.apply(np.argmax(self.main.q_values(rows, members), axis=1),
                                        slots)
         return proposals[np.arange(len(chosen)), chosen]
 

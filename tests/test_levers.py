@@ -33,9 +33,9 @@ def test_a_hold_of_one_step_executes_every_choice_and_bad_values_are_named():
     choices = np.array([0, 1, 1, 0, 1])
     assert [int(hold.apply(choices[i:i + 1], np.array([4]))[0]) for i in range(5)] == [
         0, 1, 1, 0, 1]
-    assert hold.apply_batch(choices, None) is choices
+    assert hold.apply(choices, None) is choices
     with pytest.raises(ValueError, match="needs the environment .slot. of every row"):
-        ControlHold(2).apply_batch(choices, None)
+        ControlHold(2).apply(choices, None)
     for bad in (0, 2.0, True):
         with pytest.raises(ValueError, match=rf"min_control_steps must be an integer >= 1, "
                                              rf"got {bad!r}"):
@@ -189,3 +189,17 @@ def test_a_budget_override_keeps_the_levers_ratio_and_lever_values_keep_their_ty
     for bad in (True, 3.0):
         with pytest.raises(ValueError, match=r"min_control_steps takes \[1, 3, 5\]"):
             DEFAULT.with_switch("min_control_steps", bad)
+
+
+def test_a_chosen_lever_is_tested_against_the_baselines_over_the_seeds():
+    def row(value, by_seed, lever="sub_agent_episodes"):
+        return {"switch": lever, "value": value, "lever": True, "seeds": ["0", "1"],
+                "success_rate": {"by_seed": dict(zip(("0", "1"), by_seed, strict=True))}}
+
+    rows = {"budget": row(1600, [0.9, 0.8]), "hold": row(3, [0.1, 0.1], "min_control_steps")}
+    per_seed = {"0": {"per_ddqn": {"success_rate": 0.7}}, "1": {"per_ddqn": {"success_rate": 0.9}}}
+    against = ablations.chosen_against(rows, {"sub_agent_episodes": 1600, "min_control_steps": 1},
+                                       per_seed, ["per_ddqn"])
+    assert list(against) == ["budget"]  # the hold's chosen value is its default: no row
+    assert against["budget"]["per_ddqn"]["mean_difference"] == pytest.approx(0.05)
+    assert against["budget"]["per_ddqn"]["seed_paired_p"] == 1.0  # 2 seeds: +0.2, -0.1

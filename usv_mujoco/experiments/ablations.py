@@ -195,6 +195,29 @@ def chosen_levers(rows: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
     return chosen
 
 
+def chosen_against(rows: dict[str, Any], chosen: dict[str, Any],
+                   per_seed: dict[str, dict[str, Any]],
+                   methods: Sequence[str]) -> dict[str, Any]:
+    """Each chosen lever value other than its default: its ensembles against each of
+    ``methods`` (``per_seed``: seed -> each method's metrics) over the training seeds, the mean
+    success difference and the exact sign-flip p, by the variant's name."""
+    defaults = registry.Levers()
+    out: dict[str, Any] = {}
+    for name, row in rows.items():
+        lever = row["switch"]
+        if not (row.get("lever") and chosen.get(lever) == row["value"]
+                and row["value"] != getattr(defaults, lever)):
+            continue
+        seeds = row["seeds"]
+        ours = [row["success_rate"]["by_seed"][s] for s in seeds]
+        out[name] = {}
+        for method in methods:
+            theirs = [per_seed[s][method]["success_rate"] for s in seeds]
+            out[name][method] = {"mean_difference": float(np.mean(np.subtract(ours, theirs))),
+                                 "seed_paired_p": paired_sign_flip(ours, theirs)}
+    return out
+
+
 def summarise_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """`statistics.seed_summary` over seeds of success, goal and collision rates and path."""
     out: dict[str, Any] = {"seeds": sorted(per_seed, key=int)}

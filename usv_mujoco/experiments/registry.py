@@ -274,12 +274,12 @@ class Profile:
 
     def with_switch(self, switch: str, value: Any) -> Profile:
         """This profile with one switch (or lever) set to ``value``."""
-        values = {**SWITCH_VALUES, **LEVER_VALUES}
-        if switch not in values:
+        if switch not in SETTING_VALUES:
             raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}, "
                              f"levers: {list(LEVER_VALUES)}")
-        if not any(value == v and type(value) is type(v) for v in values[switch]):
-            raise ValueError(f"{switch} takes {list(values[switch])}, got {value!r}")
+        values = SETTING_VALUES[switch]
+        if not any(value == v and type(value) is type(v) for v in values):
+            raise ValueError(f"{switch} takes {list(values)}, got {value!r}")
         name = f"{self.name} with {switch}={value}"
         if switch in _SCENE_SWITCHES:
             return dataclasses.replace(self, name=name,
@@ -315,7 +315,7 @@ class Profile:
                     scene_spec(entry.training.task, entry.readings))
 
         own = trained(self)
-        return tuple(switch for switch, values in {**SWITCH_VALUES, **LEVER_VALUES}.items()
+        return tuple(switch for switch, values in SETTING_VALUES.items()
                      if any(trained(self.with_switch(switch, v)) != own for v in values))
 
 
@@ -328,6 +328,8 @@ SWITCH_VALUES: dict[str, tuple[Any, ...]] = {
     "sees_proposals": (True, False),
 }
 """Every switch and the values it takes."""
+SETTING_VALUES = {**SWITCH_VALUES, **LEVER_VALUES}
+"""Every switch and lever, with the values it takes."""
 SWITCH_READINGS: dict[str, tuple[str, str]] = {
     "main_reward": (
         "+1.5 on reaching the goal: the printed case pays for being north of the three ships "

@@ -245,7 +245,8 @@ def _profile_lead(record: dict[str, Any], figure: str) -> list[str]:
               "Each point is one training seed of a method (crosses: the means): success "
               "against the mean path of its successful episodes.", ""]
     return [*lines, *_ablations(record.get("ablations", {}), name),
-            *_levers(record.get("levers_chosen", {}), name), ""]
+            *_levers(record.get("levers_chosen", {}), record.get("chosen_levers_against", {}),
+                     name), ""]
 
 
 def _results(config, reports, episodes) -> list[str]:
@@ -351,8 +352,9 @@ def _ablations(rows: dict[str, Any], profile: str) -> list[str]:
     return lines
 
 
-def _levers(chosen: dict[str, Any], profile: str) -> list[str]:
-    """Which value of each lever validation chose (the evaluation scenes choose nothing)."""
+def _levers(chosen: dict[str, Any], against: dict[str, Any], profile: str) -> list[str]:
+    """Which value of each lever validation chose (the evaluation scenes choose nothing), and
+    each chosen variant's ensemble against the baselines over the seeds."""
     if not chosen:
         return []
     picks = ", ".join(f"`{lever}={value}`" for lever, value in chosen.items())
@@ -370,6 +372,12 @@ def _levers(chosen: dict[str, Any], profile: str) -> list[str]:
                      f"baselines' {single} (the paper's {' + '.join(map(str, stack))} = "
                      f"{sum(stack)}), and validates every {budget // 16} episodes instead of "
                      f"{stack[0] // 16}: not a like-for-like comparison with the baselines.")
+    for name, tests in against.items():
+        lines.append(f"Against the baselines across seeds, `{name}`'s ensemble is "
+                     + "; ".join(f"{_VERDICTS[_verdict(t['seed_paired_p'], t['mean_difference'])]}"
+                                 f" {method} ({100 * t['mean_difference']:+.1f} points, "
+                                 f"p = {t['seed_paired_p']:.2g})"
+                                 for method, t in tests.items()) + ".")
     return ["", " ".join(lines), ""]
 
 

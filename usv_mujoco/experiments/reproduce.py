@@ -114,6 +114,7 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     variants = (ablations.evaluate_ablations(
         out, chosen, evaluation.Scenes(config.episodes, config.seed), config.workers, profile,
         pieces, shipped["success_rate"]["by_seed"], config.levers) if config.ablations else {})
+    levers = ablations.chosen_levers(variants, shipped)
     write_json(out / SEEDS_FILE, {
         "profile": profile.record(),
         "training_seeds": list(chosen),
@@ -125,7 +126,10 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         "selection": selection,
         "training": training,
         "ablations": {f"ensemble ({profile.name} profile)": shipped, **variants},
-        "levers_chosen": ablations.chosen_levers(variants, shipped),
+        "levers_chosen": levers,
+        "chosen_levers_against": ablations.chosen_against(
+            variants, levers, {str(s): per_seed[s]["methods"] for s in chosen},
+            [m for m in TRAINED_PAPER_METHODS if m != "ensemble"]),
         "switching": ablations.switching(out / "policies", config.episodes, config.seed,
                                          profile),
     })
