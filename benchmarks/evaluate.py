@@ -11,7 +11,7 @@ import argparse
 import json
 import time
 
-from usv_mujoco.experiments.evaluation import evaluate
+from usv_mujoco.experiments.runs.evaluation import evaluate
 
 
 def main() -> None:

@@ -25,7 +25,7 @@ from dm_env import specs
 from agents.dqn import DQNAgent
 from agents.group import DQNGroup
 from agents.replay import PrioritizedReplayBuffer, UniformReplayBuffer
-from usv_mujoco.experiments.registry import METHODS
+from usv_mujoco.experiments.methods.registry import METHODS
 
 BATCH = 256
 GROUP = 5

@@ -16,9 +16,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.registry import load_policy
-from usv_mujoco.experiments.replays import record_episode
-from usv_mujoco.experiments.rollout import run_episode
+from usv_mujoco.experiments.methods.registry import load_policy
+from usv_mujoco.experiments.runs.replays import record_episode
+from usv_mujoco.experiments.runs.rollout import run_episode
 from usv_mujoco.render import write_html
 from usv_mujoco.suite import constants
 

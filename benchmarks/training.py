@@ -3,7 +3,7 @@
 Run: ``python benchmarks/training.py`` (``--reference DIR`` also times the same one-seed job
 with the code checked out in DIR, e.g. ``git worktree add /tmp/ref 59fb970``).
 
-Each figure is one training job in a fresh process (``usv_mujoco.experiments.training``),
+Each figure is one training job in a fresh process (``usv_mujoco.experiments.runs.training``),
 timed inside it from the call to its return (so interpreter start-up and imports are left
 out, the kernels' one-time compilation too: a warm-up job runs first). A job trains ``--episodes``
 episodes of a method per seed on the paper's schedule, validating 16 times with the
@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 NEW = """
 import json, sys, time
 from pathlib import Path
-from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_group
+from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_group
 method, episodes, every, validation, out, *seeds = sys.argv[1:]
 runs = [SeedRun(int(s), Path(out) / f"seed-{s}") for s in seeds]
 setup = TrainingSetup(episodes=int(episodes), progress=False, checkpoint_every=0,
@@ -42,7 +42,7 @@ print(json.dumps({"wall_s": time.perf_counter() - start}))
 
 OLD = """
 import json, sys, time
-from usv_mujoco.experiments.training import train_method
+from usv_mujoco.experiments.runs.training import train_method
 method, episodes, every, validation, out, seed = sys.argv[1:]
 start = time.perf_counter()
 train_method(method, out, episodes=int(episodes), seed=int(seed), progress=False,
@@ -53,7 +53,7 @@ print(json.dumps({"wall_s": time.perf_counter() - start}))
 
 def job(code: str, source: Path, method: str, episodes: int, seeds: list[int]) -> float:
     """Wall seconds of one training job run by ``code`` with the package in ``source``."""
-    from usv_mujoco.experiments.registry import METHODS
+    from usv_mujoco.experiments.methods.registry import METHODS
 
     budget = METHODS[method].training.episodes
     every = max(1, episodes // 16)

@@ -19,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 from usv_mujoco.experiments import sweeps
-from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.sweeps.plots import axis_slice
 from usv_mujoco.experiments.sweeps.tables import MANEUVERING_METRICS
 from usv_mujoco.io import atomic_write_bytes

@@ -62,7 +62,7 @@ def _imports_torch(code: str) -> bool:
 
 
 @pytest.mark.parametrize("module", ["usv_mujoco", "usv_mujoco.suite", "usv_mujoco.vessel",
-                                    "usv_mujoco.render", "usv_mujoco.experiments.registry"])
+                                    "usv_mujoco.render", "usv_mujoco.experiments.methods.registry"])
 def test_physics_suite_and_registry_import_without_torch(module):
     assert not _imports_torch(f"import {module}")
 

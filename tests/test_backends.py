@@ -12,7 +12,7 @@ import time
 import psutil
 import pytest
 
-from usv_mujoco.experiments.backends import run_jobs
+from usv_mujoco.experiments.runs.backends import run_jobs
 
 SLEEP_S = 120.0
 """How long each job would run: far longer than any wait below, so a worker that is gone at
@@ -39,7 +39,7 @@ def _alive(processes: list[psutil.Process]) -> list[psutil.Process]:
 def test_workers_die_with_a_sigkilled_parent():
     code = textwrap.dedent(f"""
         import time
-        from usv_mujoco.experiments.backends import run_jobs
+        from usv_mujoco.experiments.runs.backends import run_jobs
         for _ in run_jobs(time.sleep, [({SLEEP_S},)] * 3, 2):
             pass
     """)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from usv_mujoco import cli
-from usv_mujoco.experiments import evaluation
+from usv_mujoco.experiments.runs import evaluation
 from usv_mujoco.io import locked_directory
 
 LINUX = sys.platform.startswith("linux")  # sysfs refuses new files and folders, even to root
@@ -132,7 +132,7 @@ def test_a_second_writer_of_sweep_or_reproduce_is_refused(tmp_path, capsys, comm
 
 
 def test_any_other_os_error_is_one_line(tmp_path, capsys, monkeypatch):
-    from usv_mujoco.experiments import training
+    from usv_mujoco.experiments.runs import training
 
     def unreadable(*args, **kwargs):
         raise PermissionError(13, "Permission denied", "/somewhere/policies")

@@ -7,9 +7,9 @@ import pytest
 
 from agents.training import episode_seed
 from usv_mujoco import cli
-from usv_mujoco.experiments.evaluation import evaluate, format_table, summarise
-from usv_mujoco.experiments.registry import load_policy, method
-from usv_mujoco.experiments.rollout import (
+from usv_mujoco.experiments.methods.registry import load_policy, method
+from usv_mujoco.experiments.runs.evaluation import evaluate, format_table, summarise
+from usv_mujoco.experiments.runs.rollout import (
     evaluation_seed,
     make_env,
     run_episode,
@@ -36,7 +36,7 @@ def test_wilson_interval_rejects_nonsense():
 
 
 def test_results_do_not_depend_on_worker_count_or_batch_size(monkeypatch):
-    from usv_mujoco.experiments import evaluation
+    from usv_mujoco.experiments.runs import evaluation
 
     one, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=1)
     reference = json.dumps(one, sort_keys=True)
@@ -137,7 +137,7 @@ def test_summary_and_table():
 
 def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
     """A goal reached after a collision counts in the first reading, not in the second."""
-    from usv_mujoco.experiments.evaluation import EpisodeResult
+    from usv_mujoco.experiments.runs.evaluation import EpisodeResult
 
     def episode(i, success, goal, collided, path):
         return EpisodeResult(episode=i, success=success, goal_reached=goal, collided=collided,
@@ -173,7 +173,7 @@ def test_paired_sign_flip_exact_p_values():
 
 
 def test_a_batch_records_the_ensembles_choices_as_a_single_environment_does():
-    from usv_mujoco.experiments.rollout import make_batch, run_episodes
+    from usv_mujoco.experiments.runs.rollout import make_batch, run_episodes
 
     policy = load_policy("ensemble")
     seeds = [evaluation_seed(4, i) for i in range(3)]

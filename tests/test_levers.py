@@ -11,8 +11,9 @@ import pytest
 from agents.ensemble import ControlHold, EnsembleAgent, StackedEnsemble
 from agents.networks import StackedQNetworks, build_q_network
 from agents.policy import SlotPolicy
-from usv_mujoco.experiments import ablations, registry
-from usv_mujoco.experiments.rollout import make_batch, run_episodes
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.paper import ablations
+from usv_mujoco.experiments.runs.rollout import make_batch, run_episodes
 
 DEFAULT = registry.PROFILES["default"]
 
@@ -144,7 +145,7 @@ def test_levers_are_recorded_once_moved_and_bear_on_what_they_change():
 
 def test_a_held_ensemble_loads_only_under_its_own_lever(tmp_path):
     from agents.saved_policy import PolicyLoadError
-    from usv_mujoco.experiments.loaders import default_policies_dir
+    from usv_mujoco.experiments.methods.loaders import default_policies_dir
     from usv_mujoco.io import copy_tree
 
     held = DEFAULT.with_switch("min_control_steps", 3)
@@ -179,7 +180,7 @@ def test_validation_alone_chooses_a_lever_and_a_tie_keeps_the_default():
 
 
 def test_a_budget_override_keeps_the_levers_ratio_and_lever_values_keep_their_type():
-    from usv_mujoco.experiments.training import _budget
+    from usv_mujoco.experiments.runs.training import _budget
 
     budget = DEFAULT.with_switch("sub_agent_episodes", 1600)
     assert _budget(registry.method("obstacle_avoidance", budget), None) == 1600

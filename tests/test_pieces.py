@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.runs.pieces import Pieces
 
 
 def _made(tmp_path, calls: list[str], text: str = "result"):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import suite
-from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.methods import registry
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
@@ -179,7 +179,7 @@ def test_the_readme_table_of_profiles_is_the_registrys():
 
 
 def test_paired_tests_pair_by_seed_and_by_scene():
-    from usv_mujoco.experiments.seeds import paired_tests
+    from usv_mujoco.experiments.runs.seeds import paired_tests
 
     def report(ens, base):
         return {"methods": {"ensemble": {"success_rate": sum(ens) / len(ens)},
@@ -196,7 +196,7 @@ def test_paired_tests_pair_by_seed_and_by_scene():
 
 
 def test_a_report_directory_keeps_its_profile(tmp_path):
-    from usv_mujoco.experiments.reproduce import ReproduceConfig, _check_out_profile
+    from usv_mujoco.experiments.paper.reproduce import ReproduceConfig, _check_out_profile
 
     _check_out_profile(ReproduceConfig(out=tmp_path, profile="paper"))
     _check_out_profile(ReproduceConfig(out=tmp_path, profile="paper"))
@@ -205,7 +205,7 @@ def test_a_report_directory_keeps_its_profile(tmp_path):
 
 
 def test_compare_needs_another_profiles_training_run(tmp_path):
-    from usv_mujoco.experiments.reproduce import ReproduceConfig, compared_record
+    from usv_mujoco.experiments.paper.reproduce import ReproduceConfig, compared_record
     from usv_mujoco.io import write_json
 
     config = ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other")
@@ -233,7 +233,7 @@ def test_the_exact_mcnemar_test_takes_thousands_of_discordant_pairs():
 
 
 def test_the_default_profiles_target_is_checked_on_all_three_counts():
-    from usv_mujoco.experiments.report import _target
+    from usv_mujoco.experiments.paper.report import _target
 
     def record(success, path):
         return {"training_seeds": [0, 1], "across_seeds": {"ensemble": {"mean": success}},

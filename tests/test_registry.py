@@ -8,9 +8,9 @@ import pytest
 
 from agents.saved_policy import PolicyLoadError
 from usv_mujoco import cli
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR, default_policies_dir
-from usv_mujoco.experiments.registry import METHODS, load_policy, paper_table
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import SUB_AGENTS_DIR, default_policies_dir
+from usv_mujoco.experiments.methods.registry import METHODS, load_policy, paper_table
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -73,7 +73,7 @@ def test_cli_choices_come_from_the_registry():
 
 
 def test_every_shipped_method_loads_and_acts():
-    from usv_mujoco.experiments.rollout import make_env
+    from usv_mujoco.experiments.runs.rollout import make_env
 
     for name, entry in METHODS.items():
         if entry.scene is None:

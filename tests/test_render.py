@@ -21,8 +21,8 @@ import umsgpack
 import zmq
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.registry import load_policy
-from usv_mujoco.experiments.replays import record_episode, replay_to_html
+from usv_mujoco.experiments.methods.registry import load_policy
+from usv_mujoco.experiments.runs.replays import record_episode, replay_to_html
 from usv_mujoco.render import EpisodeRecorder, Recording, html_from_npz, meshcat_html, write_html
 from usv_mujoco.suite import constants
 

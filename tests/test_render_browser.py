@@ -16,8 +16,8 @@ import pytest
 from PIL import Image
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.registry import load_policy
-from usv_mujoco.experiments.replays import record_episode
+from usv_mujoco.experiments.methods.registry import load_policy
+from usv_mujoco.experiments.runs.replays import record_episode
 from usv_mujoco.render import meshcat_html, write_html
 from usv_mujoco.suite import constants
 

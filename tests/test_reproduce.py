@@ -7,10 +7,12 @@ import shutil
 import pytest
 
 from usv_mujoco import cli
-from usv_mujoco.experiments import evaluation, registry, reproduce, seeds
-from usv_mujoco.experiments.loaders import default_policies_dir
-from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.registry import PAPER_METHODS, load_policy
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
+from usv_mujoco.experiments.methods.registry import PAPER_METHODS, load_policy
+from usv_mujoco.experiments.paper import reproduce
+from usv_mujoco.experiments.runs import evaluation, seeds
+from usv_mujoco.experiments.runs.pieces import Pieces
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -44,7 +46,7 @@ def test_reproduce_writes_a_complete_report_and_reuses_pieces(tmp_path):
 
 
 def test_shipped_policies_load_and_match_the_suite():
-    from usv_mujoco.experiments.registry import METHODS, load_policy
+    from usv_mujoco.experiments.methods.registry import METHODS, load_policy
 
     manifests = sorted(default_policies_dir().glob("*/manifest.json"))
     assert {m.parent.name for m in manifests} >= {
@@ -149,7 +151,7 @@ def test_training_flags_need_train(tmp_path, capsys):
 
 
 def test_the_reading_names_the_best_method_and_those_significantly_above_the_ensemble():
-    from usv_mujoco.experiments.report import _reading
+    from usv_mujoco.experiments.paper.report import _reading
 
     solved = {"ensemble": 80, "dueling_dqn": 100, "per_ddqn": 80, "astar_orca": 40,
               "linear_voting": 80, "rank_voting": 80}

@@ -9,10 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from usv_mujoco.experiments import registry, seeds
-from usv_mujoco.experiments.loaders import default_policies_dir
-from usv_mujoco.experiments.pieces import Pieces
-from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
+from usv_mujoco.experiments.methods.registry import load_policy
+from usv_mujoco.experiments.runs import seeds
+from usv_mujoco.experiments.runs.pieces import Pieces
 
 
 def test_waves_put_a_method_after_what_it_uses_and_long_budgets_first():
@@ -102,7 +103,7 @@ def test_ray_and_the_local_pool_train_the_same_policies(tmp_path):
 
 
 def test_ablation_summary_has_no_path_where_no_seed_succeeded():
-    from usv_mujoco.experiments.ablations import summarise_seeds
+    from usv_mujoco.experiments.paper.ablations import summarise_seeds
 
     row = {"success_rate": 0.0, "goal_rate": 0.0, "avoidance_rate": 1.0, "path_length_m": None,
            "path_length_successful_m": None}
@@ -203,7 +204,7 @@ def test_a_seeds_validation_success_of_the_wrong_shape_names_file_and_field(tmp_
 
 
 def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatch):
-    from usv_mujoco.experiments import ablations
+    from usv_mujoco.experiments.paper import ablations
 
     seen = []
 

@@ -388,7 +388,7 @@ def test_a_new_task_is_one_entry_of_the_task_table():
         "import gymnasium, usv_mujoco.gym\n"
         "assert usv_mujoco.gym.ENV_IDS['USV/CalmCrossing-v0'] == 'calm_crossing'\n"
         "gymnasium.make('USV/CalmCrossing-v0').reset(seed=0)\n"
-        "from usv_mujoco.experiments import evaluation\n"
+        "from usv_mujoco.experiments.runs import evaluation\n"
         "report, _ = evaluation.evaluate(['random'], episodes=1, seed=0, task='calm_crossing',\n"
         "                                workers=1)\n"
         "assert report['task'] == 'calm_crossing'\n"

@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from usv_mujoco import cli
-from usv_mujoco.experiments import registry, training
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs import training
 from usv_mujoco.experiments.sweeps import Axis, SweepSpec, axis_paths, expand, jobs, run_sweep
 from usv_mujoco.experiments.sweeps.plots import axis_slice
 from usv_mujoco.vessel.maneuvering import maneuvering_figures

@@ -14,8 +14,8 @@ import torch
 
 from agents.checkpoint import load_checkpoint
 from usv_mujoco import cli, suite
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.registry import load_policy
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.registry import load_policy
 from usv_mujoco.io import locked_directory
 
 
@@ -132,7 +132,7 @@ def test_a_kill_between_checkpoint_and_metrics_resumes_to_the_same_policy(
 SIGNAL_SCRIPT = """
 import os, sys
 from usv_mujoco import cli
-from usv_mujoco.experiments import training
+from usv_mujoco.experiments.runs import training
 
 episodes = []
 metrics = training.episode_info
@@ -276,7 +276,7 @@ def test_a_seed_trains_the_same_bits_in_any_group_of_the_same_size(tmp_path, gro
 
 
 def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path, group):
-    from usv_mujoco.experiments import evaluation
+    from usv_mujoco.experiments.runs import evaluation
 
     single = tmp_path / "single"
     assert cli.main([*GROUP, "--seed", "2", "--out", str(single)]) == 0

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from usv_mujoco.cli.common import SEED, check_args, comma_list
-from usv_mujoco.experiments.backends import default_workers
-from usv_mujoco.experiments.registry import METHODS, PAPER_METHODS, PROFILES
+from usv_mujoco.experiments.methods.registry import METHODS, PAPER_METHODS, PROFILES
+from usv_mujoco.experiments.runs.backends import default_workers
 
 
 def add_parser(commands) -> None:
@@ -33,8 +33,8 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.evaluation import PolicySource, evaluate, format_table
-    from usv_mujoco.experiments.rollout import evaluation_seed
+    from usv_mujoco.experiments.runs.evaluation import PolicySource, evaluate, format_table
+    from usv_mujoco.experiments.runs.rollout import evaluation_seed
     from usv_mujoco.io import check_target, make_dir, write_json
 
     check_args(args, seed=SEED, episodes=(1, None), workers=(1, None), replays=(0, None))
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, report)
     if replay_dir is not None:
-        from usv_mujoco.experiments.replays import replay_to_html
+        from usv_mujoco.experiments.runs.replays import replay_to_html
 
         for method in args.methods:
             for i in range(args.replays):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from usv_mujoco.cli.common import SEED, check_args
-from usv_mujoco.experiments.registry import METHODS
+from usv_mujoco.experiments.methods.registry import METHODS
 
 
 def add_parser(commands) -> None:
@@ -25,8 +25,8 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.replays import play_and_record
-    from usv_mujoco.experiments.rollout import evaluation_seed
+    from usv_mujoco.experiments.runs.replays import play_and_record
+    from usv_mujoco.experiments.runs.rollout import evaluation_seed
     from usv_mujoco.io import check_target
     from usv_mujoco.render import html_from_npz, write_html
 

@@ -7,9 +7,9 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args
-from usv_mujoco.experiments.backends import BACKENDS, default_workers
-from usv_mujoco.experiments.registry import PROFILES
-from usv_mujoco.experiments.seeds import DEFAULT_TRAINING_SEEDS
+from usv_mujoco.experiments.methods.registry import PROFILES
+from usv_mujoco.experiments.runs.backends import BACKENDS, default_workers
+from usv_mujoco.experiments.runs.seeds import DEFAULT_TRAINING_SEEDS
 
 
 def add_parser(commands) -> None:
@@ -53,8 +53,8 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.reproduce import ReproduceConfig, command_line
-    from usv_mujoco.experiments.reproduce import run as reproduce
+    from usv_mujoco.experiments.paper.reproduce import ReproduceConfig, command_line
+    from usv_mujoco.experiments.paper.reproduce import run as reproduce
 
     check_args(args, seed=SEED, episodes=(1, None), variant_episodes=(1, None),
                train_episodes=(1, None), validation_episodes=(1, None), workers=(1, None),

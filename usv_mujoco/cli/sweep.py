@@ -7,7 +7,7 @@ import shlex
 import sys
 
 from usv_mujoco.cli.common import SEED, check_args, comma_list
-from usv_mujoco.experiments.backends import BACKENDS
+from usv_mujoco.experiments.runs.backends import BACKENDS
 from usv_mujoco.experiments.sweeps.spec import STUDIES
 from usv_mujoco.vessel.params import VesselParams
 

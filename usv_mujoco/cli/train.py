@@ -9,7 +9,7 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import SEED, check_args
-from usv_mujoco.experiments.registry import PROFILES, TRAINABLE
+from usv_mujoco.experiments.methods.registry import PROFILES, TRAINABLE
 from usv_mujoco.suite.batch import is_seed
 
 
@@ -55,7 +55,7 @@ def seed_list(text: str) -> list[int]:
 
 def _runs(args: argparse.Namespace):
     """The seed runs the arguments ask for (`SeedRun`s)."""
-    from usv_mujoco.experiments.training import SeedRun
+    from usv_mujoco.experiments.runs.training import SeedRun
 
     policies = Path(args.policies) if args.policies else None
     if args.seeds is None:
@@ -66,7 +66,7 @@ def _runs(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.training import TrainingSetup, train_group
+    from usv_mujoco.experiments.runs.training import TrainingSetup, train_group
 
     check_args(args, seed=SEED, episodes=(1, None), checkpoint_every=(0, None),
                validation_episodes=(1, None))

@@ -3,7 +3,7 @@
 A leaf layer: it records what it is given (`EpisodeRecorder` reads a suite environment's
 physics as the caller steps it) and writes HTML; it never runs a policy. A replay is one HTML
 file that opens from disk in any browser, plays the episode once at real time and loads nothing
-from the network. To play and record a method's episode, see `usv_mujoco.experiments.replays`.
+from the network. To play and record a method's episode, see `usv_mujoco.experiments.runs.replays`.
 """
 
 from __future__ import annotations

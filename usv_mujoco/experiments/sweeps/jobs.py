@@ -15,13 +15,13 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.evaluation import PolicySource, evaluate
-from usv_mujoco.experiments.loaders import default_policies_dir
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
+from usv_mujoco.experiments.runs.evaluation import PolicySource, evaluate
+from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import mean_interval
 from usv_mujoco.experiments.sweeps.axes import Point
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
-from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.vessel.maneuvering import maneuvering_figures
 
 

@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.backends import BACKENDS, check_workers, run_on
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs.backends import BACKENDS, check_workers, run_on
 from usv_mujoco.experiments.sweeps.jobs import PointJob, policy_digests, run_point
 from usv_mujoco.experiments.sweeps.plots import plot_png
 from usv_mujoco.experiments.sweeps.spec import SweepSpec

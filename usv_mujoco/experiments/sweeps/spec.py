@@ -20,9 +20,9 @@ import dataclasses
 import json
 from typing import Any
 
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.evaluation import check_task
-from usv_mujoco.experiments.rollout import check_seed
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs.evaluation import check_task
+from usv_mujoco.experiments.runs.rollout import check_seed
 from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis, Point, axis_error, expand
 from usv_mujoco.vessel.params import VesselParams
 

@@ -7,7 +7,7 @@ import io
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from usv_mujoco.experiments.evaluation import RATE_METRICS
+from usv_mujoco.experiments.runs.evaluation import RATE_METRICS
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 
 MEAN_METRICS = ("path_length_m", "time_to_goal_s", "min_clearance_m")

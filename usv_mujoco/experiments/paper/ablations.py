@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.experiments import evaluation, registry
-from usv_mujoco.experiments.pieces import Pieces, policy_fingerprint
-from usv_mujoco.experiments.rollout import evaluation_seed, make_batch, run_episodes
-from usv_mujoco.experiments.seeds import Budget, Job, policy_files, seed_policies
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs import evaluation
+from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
+from usv_mujoco.experiments.runs.rollout import evaluation_seed, make_batch, run_episodes
+from usv_mujoco.experiments.runs.seeds import Budget, Job, policy_files, seed_policies
+from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import paired_sign_flip, seed_summary
-from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import copy_tree, read_json, write_json
 
 ENSEMBLE = "ensemble"

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from usv_mujoco.experiments import registry
+from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.statistics import mcnemar_exact
 from usv_mujoco.io import read_json
 

@@ -20,9 +20,14 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco import suite
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.backends import check_workers, run_jobs
-from usv_mujoco.experiments.rollout import check_seed, evaluation_seed, make_batch, run_episodes
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs.backends import check_workers, run_jobs
+from usv_mujoco.experiments.runs.rollout import (
+    check_seed,
+    evaluation_seed,
+    make_batch,
+    run_episodes,
+)
 from usv_mujoco.experiments.statistics import wilson_interval
 from usv_mujoco.suite.usv import task_spec
 from usv_mujoco.vessel.params import VesselParams

@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco import __version__
-from usv_mujoco.experiments import loaders, registry
-from usv_mujoco.experiments.rollout import (
+from usv_mujoco.experiments.methods import loaders, registry
+from usv_mujoco.experiments.runs.rollout import (
     check_seed,
     make_batch,
     reseed_env_random,

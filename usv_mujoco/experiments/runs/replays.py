@@ -5,8 +5,8 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.rollout import make_env, run_episode
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.runs.rollout import make_env, run_episode
 from usv_mujoco.io import check_target
 from usv_mujoco.render import EpisodeRecorder, Recording, write_html
 

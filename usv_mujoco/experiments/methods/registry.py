@@ -2,7 +2,7 @@
 
 Every entry point reads it: the CLI's choices, `evaluate`, `reproduce` (and its tables), sweeps
 and the paper-figures columns. Adding a method is one `Method` entry here plus its agent code;
-`usv_mujoco.experiments.loaders` holds the loaders the entries name.
+`usv_mujoco.experiments.methods.loaders` holds the loaders the entries name.
 
 | method             | trains in            | learner                          | paper budget |
 |--------------------|----------------------|----------------------------------|--------------|
@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.config import DQNConfig
-from usv_mujoco.experiments import loaders
+from usv_mujoco.experiments.methods import loaders
 from usv_mujoco.suite.scenes import (
     AVOIDANCE_STARTS,
     MAIN_REWARDS,

@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from usv_mujoco.experiments import registry
-from usv_mujoco.experiments.backends import run_on
-from usv_mujoco.experiments.loaders import SUB_AGENTS_DIR
-from usv_mujoco.experiments.pieces import Pieces
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import SUB_AGENTS_DIR
+from usv_mujoco.experiments.runs.backends import run_on
+from usv_mujoco.experiments.runs.pieces import Pieces
+from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import paired_sign_flip, pooled_mcnemar, seed_summary
-from usv_mujoco.experiments.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
 

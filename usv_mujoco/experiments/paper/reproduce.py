@@ -18,12 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from usv_mujoco import suite
-from usv_mujoco.experiments import ablations, evaluation, registry, seeds
-from usv_mujoco.experiments.backends import check_workers
-from usv_mujoco.experiments.loaders import default_policies_dir
-from usv_mujoco.experiments.pieces import Pieces, policy_fingerprint
-from usv_mujoco.experiments.report import ReportPieces, report_markdown
-from usv_mujoco.experiments.rollout import check_seed, evaluation_seed
+from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
+from usv_mujoco.experiments.paper import ablations
+from usv_mujoco.experiments.paper.report import ReportPieces, report_markdown
+from usv_mujoco.experiments.runs import evaluation, seeds
+from usv_mujoco.experiments.runs.backends import check_workers
+from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
+from usv_mujoco.experiments.runs.rollout import check_seed, evaluation_seed
 from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.io import (
     atomic_write_text,
@@ -174,7 +176,7 @@ def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
             with metrics.open() as f:
                 curves[method] = list(csv.DictReader(f))
     if curves:
-        from usv_mujoco.experiments.plots import learning_curves_figure
+        from usv_mujoco.experiments.paper.plots import learning_curves_figure
 
         learning_curves_figure(curves, out / "learning_curves.png")
 
@@ -218,8 +220,8 @@ def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
                "table4": out / "trajectories_table4.png"}
 
     def make() -> None:
-        from usv_mujoco.experiments.plots import trajectory_figure
-        from usv_mujoco.experiments.replays import play_and_record
+        from usv_mujoco.experiments.paper.plots import trajectory_figure
+        from usv_mujoco.experiments.runs.replays import play_and_record
 
         recordings = {
             method: [play_and_record(method, "path_planning", evaluation_seed(config.seed, i),
@@ -248,7 +250,7 @@ def _replays(config: ReproduceConfig, pieces: Pieces, policies: Path,
              for m in registry.PAPER_METHODS for i in range(config.replays)]
 
     def make() -> None:
-        from usv_mujoco.experiments.replays import replay_to_html
+        from usv_mujoco.experiments.runs.replays import replay_to_html
 
         (out / "replays").mkdir(exist_ok=True)
         for method in registry.PAPER_METHODS:
@@ -326,7 +328,7 @@ def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[dict[str, Any]
     """The across-seed records the report leads with, each with its success-against-path
     figure drawn into ``out``: this run's (or, without training, the shipped policies'
     training record and the shipped paper-profile record), then the compared run's."""
-    from usv_mujoco.experiments.plots import success_path_figure
+    from usv_mujoco.experiments.paper.plots import success_path_figure
 
     if config.train:
         records = [read_json(Path(config.out) / SEEDS_FILE)]
