@@ -398,14 +398,16 @@ class WindField:
                 self.mean_speed * math.sin(self.direction))
 
     def realize(self, rng: np.random.Generator) -> WindRealization:
-        """A seeded realization: in each of `gust_components` equal bins of `gust_band` one
-        frequency drawn uniformly (so the gusts never repeat: the frequencies share no
-        period), amplitude sqrt(2 S(f_i) df) of `norsok_wind_spectrum`, a uniform phase.
-        Draws, in order: the frequencies' offsets, then the phases."""
+        """A seeded realization: `gust_band` cut into `gust_components` bins of equal width
+        in log f (the spectrum falls over decades, so equal widths in f would leave its
+        energetic low end to one bin), in each one frequency drawn uniformly (the gusts
+        never repeat: the frequencies share no period), amplitude sqrt(2 S(f_i) df_i) of
+        `norsok_wind_spectrum` with df_i the bin's width, and a uniform phase. Draws, in
+        order: the frequencies' offsets, then the phases."""
         n = self.gust_components
-        low, high = self.gust_band
-        df = (high - low) / n if n else 0.0
-        freqs = low + (np.arange(n) + rng.random(n)) * df
+        edges = np.geomspace(*self.gust_band, n + 1)
+        widths = np.diff(edges)
+        freqs = edges[:-1] + rng.random(n) * widths
         phases = 2.0 * math.pi * rng.random(n)
-        amps = np.sqrt(2.0 * norsok_wind_spectrum(freqs, self.mean_speed) * df)
+        amps = np.sqrt(2.0 * norsok_wind_spectrum(freqs, self.mean_speed) * widths)
         return WindRealization(self.mean_velocity, freqs, amps, phases)

@@ -1,0 +1,401 @@
+"""Irregular seas and their loads on a small twin-hull craft (Fossen 2021, Sec. 10.2).
+
+- `SeaState`: a spectrum (`usv_mujoco.vessel.wave_spectra.wave_spectrum`'s kinds and
+  parameters), a main direction of travel, cos-2s spreading and N components;
+  `SeaState.realize` draws a `WaveField` from a seeded Generator.
+- `WaveField`: the sum of N deep-water Airy waves (Fossen 2021, Sec. 10.2.1; Faltinsen 1990,
+  Ch. 2): elevation, orbital velocity and acceleration anywhere, at any time, vectorised.
+- `wave_loads`: 3-DOF loads on a `WaveHull`, first-order (wave-frequency) and second-order
+  (mean and slowly varying drift); see its docstring for the model and its derivation.
+
+Directions as the package's: world x east, y north, angles counter-clockwise from +x; a wave's
+direction is where it travels.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from usv_mujoco.vessel.params import PAPER_SCALE, VesselParams
+from usv_mujoco.vessel.wave_spectra import GRAVITY_M_S2, spreading_function, wave_spectrum
+
+ENERGY_BAND = (0.001, 0.997)
+"""Default frequency band of a realization: from where 0.1 % of the spectrum's energy lies below
+to where 0.3 % lies above (so Hs loses under 0.2 %)."""
+_SEARCH_GRID = np.geomspace(1e-2, 1e2, 4000)
+"""Frequencies (rad/s) on which `SeaState.band` looks for the energy band."""
+
+
+@dataclasses.dataclass(frozen=True)
+class WaveField:
+    """One realization of a sea: N long-crested component waves,
+
+        eta(x, y, t) = sum_i a_i cos(theta_i),
+        theta_i = omega_i t - k_i (x cos beta_i + y sin beta_i) + phi_i,   k_i = omega_i^2 / g
+
+    (deep water; Fossen 2021, Sec. 10.2.1). Arrays of shape (N,)."""
+
+    omega: np.ndarray
+    """Frequencies omega_i (rad/s)."""
+    amplitude: np.ndarray
+    """Amplitudes a_i (m)."""
+    direction: np.ndarray
+    """Directions of travel beta_i (rad)."""
+    phase: np.ndarray
+    """Phases phi_i (rad)."""
+
+    def __post_init__(self) -> None:
+        arrays = [np.array(getattr(self, f), dtype=float).ravel()
+                  for f in ("omega", "amplitude", "direction", "phase")]
+        if len({a.size for a in arrays}) != 1 or not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ValueError("WaveField: omega, amplitude, direction and phase must be finite "
+                             "arrays of one length")
+        if np.any(arrays[0] <= 0) or np.any(arrays[1] < 0):
+            raise ValueError("WaveField: omega must be > 0 rad/s and amplitude >= 0 m")
+        for name, a in zip(("omega", "amplitude", "direction", "phase"), arrays, strict=True):
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
+    @classmethod
+    def regular(cls, amplitude: float, omega: float, direction: float = 0.0,
+                phase: float = 0.0) -> WaveField:
+        """One regular wave."""
+        return cls(np.array([omega]), np.array([amplitude]), np.array([direction]),
+                   np.array([phase]))
+
+    @property
+    def wavenumber(self) -> np.ndarray:
+        """k_i = omega_i^2 / g (rad/m), deep water's dispersion relation."""
+        return self.omega**2 / GRAVITY_M_S2
+
+    def theta(self, x, y, t) -> np.ndarray:
+        """Phases theta_i at points (x, y) (m) and times t (s), broadcast; shape (..., N)."""
+        x, y, t = (np.asarray(a, float)[..., None] for a in (x, y, t))
+        k = self.wavenumber
+        return (self.omega * t - k * (x * np.cos(self.direction) + y * np.sin(self.direction))
+                + self.phase)
+
+    def elevation(self, x, y, t) -> np.ndarray:
+        """Surface elevation eta (m) at (x, y, t), broadcast."""
+        return np.sum(self.amplitude * np.cos(self.theta(x, y, t)), axis=-1)
+
+    def depth_factor(self, draft: float) -> np.ndarray:
+        """Mean of exp(k z) over -draft <= z <= 0: (1 - exp(-k T)) / (k T), 1 at T = 0."""
+        if draft == 0.0:
+            return np.ones_like(self.omega)
+        kt = self.wavenumber * draft
+        return -np.expm1(-kt) / kt
+
+    def velocity(self, x, y, t, draft: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Horizontal orbital velocity (east, north) in m/s at (x, y, t), averaged over the
+        top ``draft`` metres: sum_i omega_i a_i e^(k_i z) cos(theta_i) (cos, sin)(beta_i)."""
+        speed = self.omega * self.amplitude * self.depth_factor(draft) * np.cos(
+            self.theta(x, y, t))
+        return (np.sum(speed * np.cos(self.direction), axis=-1),
+                np.sum(speed * np.sin(self.direction), axis=-1))
+
+    def acceleration(self, x, y, t, draft: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Horizontal orbital acceleration (east, north) in m/s^2 at (x, y, t), averaged over
+        the top ``draft`` metres: -sum_i omega_i^2 a_i e^(k_i z) sin(theta_i) (cos, sin)."""
+        accel = -self.omega**2 * self.amplitude * self.depth_factor(draft) * np.sin(
+            self.theta(x, y, t))
+        return (np.sum(accel * np.cos(self.direction), axis=-1),
+                np.sum(accel * np.sin(self.direction), axis=-1))
+
+
+@dataclasses.dataclass(frozen=True)
+class SeaState:
+    """A sea state: spectrum, main direction, spreading and number of components."""
+
+    spectrum_type: int
+    """MSS's spectrum number 1-8 (`usv_mujoco.vessel.wave_spectra.SPECTRUM_TYPES`)."""
+    parameters: tuple[float, ...]
+    """Its parameters, e.g. (Hs, T0) for 3 or (Hs, w0, gamma) for 7 (m, s, rad/s)."""
+    direction: float = 0.0
+    """Main direction of travel (rad, counter-clockwise from world +x, east)."""
+    spreading: int = 1
+    """Exponent s of the cos-2s spreading (MSS: 1); 0: long-crested waves."""
+    components: int = 64
+    """Number N of component waves (one direction each)."""
+    band: tuple[float, float] | None = None
+    """Frequency band (rad/s) the components share; None: `ENERGY_BAND` of the spectrum."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parameters", tuple(
+            float(p) for p in np.atleast_1d(np.asarray(self.parameters, float))))
+        wave_spectrum(self.spectrum_type, self.parameters, [1.0])  # checks kind and values
+        if not math.isfinite(float(self.direction)):
+            raise ValueError(f"SeaState.direction must be finite (rad), got "
+                             f"{self.direction!r}")
+        for name, low in (("components", 1), ("spreading", 0)):
+            n = getattr(self, name)
+            if isinstance(n, bool) or not isinstance(n, int) or n < low:
+                raise ValueError(f"SeaState.{name} must be an integer >= {low}, got {n!r}")
+        if self.band is not None:
+            low, high = (float(f) for f in self.band)
+            if not (math.isfinite(high) and 0 < low < high):
+                raise ValueError(f"SeaState.band must be (low, high) rad/s with 0 < low < "
+                                 f"high, got {self.band!r}")
+
+    def spectrum(self, w) -> np.ndarray:
+        """S(w) (m^2 s) of this sea state's spectrum."""
+        return wave_spectrum(self.spectrum_type, self.parameters, w)
+
+    def frequency_band(self) -> tuple[float, float]:
+        """`band`, or the one holding all but `ENERGY_BAND`'s tails of the spectrum (a calm
+        sea, which has none, gets the search grid's ends)."""
+        if self.band is not None:
+            return float(self.band[0]), float(self.band[1])
+        w = _SEARCH_GRID
+        S = self.spectrum(w)
+        energy = np.concatenate(([0.0], np.cumsum(0.5 * (S[1:] + S[:-1]) * np.diff(w))))
+        if energy[-1] <= 0:
+            return float(w[0]), float(w[-1])
+        share = energy / energy[-1]
+        return (float(np.interp(ENERGY_BAND[0], share, w)),
+                float(np.interp(ENERGY_BAND[1], share, w)))
+
+    def realize(self, rng: np.random.Generator) -> WaveField:
+        """A seeded realization.
+
+        The band is cut into N equal intervals of width dw; interval i holds one frequency
+        drawn uniformly within it (MSS's ``waveDirectionalSpectrum`` scheme), so the component
+        frequencies share no common period and the record never repeats (equally spaced ones
+        would repeat after 2 pi / dw). Amplitude a_i = sqrt(2 S(w_i) dw) (Fossen 2021,
+        Sec. 10.2.1); each component travels at the main direction plus an angle drawn from
+        the spreading function (`spreading_function`, by its inverse distribution), the
+        single-summation model that keeps N components for a short-crested sea; phases are
+        uniform in [0, 2 pi). Draws, in order: N frequency offsets, N directions, N phases.
+        """
+        low, high = self.frequency_band()
+        n = self.components
+        dw = (high - low) / n
+        omega = low + (np.arange(n) + rng.random(n)) * dw
+        spread = _spreading_angles(rng.random(n), self.spreading)
+        phase = 2.0 * math.pi * rng.random(n)
+        amplitude = np.sqrt(2.0 * self.spectrum(omega) * dw)
+        return WaveField(omega, amplitude, self.direction + spread, phase)
+
+
+def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:
+    """Angles whose distribution is M(mu) of `spreading_function` (0 for s = 0), from
+    uniform draws ``u``, by interpolating its cumulative distribution."""
+    if s == 0:
+        return np.zeros_like(u)
+    mu = np.linspace(-math.pi / 2, math.pi / 2, 2001)
+    M = spreading_function(mu, s)
+    cdf = np.concatenate(([0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(mu))))
+    return np.interp(u, cdf / cdf[-1], mu)
+
+
+@dataclasses.dataclass(frozen=True)
+class WaveHull:
+    """What the wave loads need of a twin-hull craft: its `VesselParams` (displacement = mass,
+    added mass, damping, length, draft, strips) and the pontoons' geometry."""
+
+    params: VesselParams
+    """The vessel (floating: its displaced water's mass is ``params.mass``)."""
+    pontoon_offset: float
+    """Distance of each pontoon's centre line from the hull's centre line (m)."""
+    pontoon_beam: float
+    """Beam of one pontoon (m): the width of a bow that reflects head waves."""
+
+    def __post_init__(self) -> None:
+        for name in ("pontoon_offset", "pontoon_beam"):
+            x = float(getattr(self, name))
+            if not (math.isfinite(x) and x > 0):
+                raise ValueError(f"WaveHull.{name} must be > 0 m, got {x!r}")
+
+    @classmethod
+    def preset(cls, name: str = "paper") -> WaveHull:
+        """``"otter"``: MSS ``otter.m``'s pontoons (y_pont 0.395 m, B_pont 0.25 m) on the
+        Otter preset; ``"paper"``: the same Froude-scaled by `PAPER_SCALE`."""
+        if name not in ("otter", "paper"):
+            raise ValueError(f"unknown wave hull preset {name!r}; valid presets: "
+                             f"['otter', 'paper']")
+        scale = PAPER_SCALE if name == "paper" else 1.0
+        return cls(VesselParams.preset(name), 0.395 / scale, 0.25 / scale)
+
+    @property
+    def strips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Body-frame points (x, y) of the pontoons' strips and their lengths (m): the
+        cross-flow points x_i of `VesselParams.crossflow_points` on each pontoon, with the
+        trapezoid rule's lengths split between the two (they sum to L)."""
+        x = np.asarray(self.params.crossflow_points)
+        w = np.full(x.size, self.params.hull_length / self.params.crossflow_strips)
+        w[[0, -1]] *= 0.5
+        y = self.pontoon_offset
+        return np.concatenate((x, x)), np.repeat([y, -y], x.size), 0.5 * np.concatenate((w, w))
+
+
+class WaveLoads(NamedTuple):
+    """Body-frame wave loads (X, Y, N) in N, N, N m, each of shape (3, ...)."""
+
+    first_order: np.ndarray
+    """Wave-frequency loads: Froude-Krylov and diffraction inertia plus the damping's change
+    with the orbital velocity."""
+    drift: np.ndarray
+    """Second-order loads: mean and slowly varying drift."""
+
+
+def wave_loads(field: WaveField, hull: WaveHull, pose, nu_r, t) -> WaveLoads:
+    """Wave loads on ``hull`` at ``pose`` = (x, y, psi) (m, m, rad) moving at ``nu_r`` =
+    (u_r, v_r, r), its body velocity through the (current's) water, at time ``t`` (s).
+
+    First order, from the long-wave (G. I. Taylor) approximation over strips (Faltinsen 1990,
+    Sec. 3.3; Morison et al. 1950): a section that is small against the wave length feels the
+    undisturbed flow's pressure gradient, rho A a_w (Froude-Krylov), plus the force that
+    accelerating water past it takes, A' a_w (diffraction, A' its added mass per length). On
+    each pontoon strip of length dl at (x_p, y_p), a_w the orbital acceleration averaged over
+    the draft T (exp(kz) -> (1 - exp(-kT)) / (kT)) at the strip's place in the world:
+
+        dX = (m + a_u) / L a_wx dl,   dY = (m + a_v) / L a_wy dl,   dN = x_p dY - y_p dX
+
+    (m = rho nabla, the hull floats; a_u, a_v its added masses, spread uniformly). The viscous
+    part: the hull's damping (`usv_mujoco.vessel.params`: linear, quadratic and the cross-flow
+    strips) acts on the velocity through the local water, as it does for a current, so the
+    waves change it by D(nu_r - nu_w)(nu_r - nu_w) - D(nu_r) nu_r, with nu_w the strip-averaged
+    orbital velocity (u_w, v_w, and r_w the slope of the transverse velocity along the hull)
+    and the cross-flow strips each at their own v_w(x_i). A free floating hull in long waves
+    thus moves with the water: (m + a) nu_dot = (m + a) a_w.
+
+    Second order: `drift_loads`. Zero amplitudes give exactly zero loads.
+    """
+    x, y, psi = (np.asarray(a, float) for a in pose)
+    nu_r = tuple(np.asarray(a, float) for a in nu_r)
+    t = np.asarray(t, float)
+    return WaveLoads(_first_order(field, hull, (x, y, psi), nu_r, t),
+                     drift_loads(field, hull, (x, y, psi), t))
+
+
+def _strip_kinematics(field: WaveField, hull: WaveHull, pose, t):
+    """Orbital velocity and acceleration in the body frame at every strip: four arrays of
+    shape (..., P) (u_w, v_w, a_x, a_y)."""
+    x, y, psi = pose
+    sx, sy, _ = hull.strips
+    c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
+    east = x[..., None] + c * sx - s * sy
+    north = y[..., None] + s * sx + c * sy
+    draft = hull.params.draft
+    ve, vn = field.velocity(east, north, t[..., None], draft)
+    ae, an = field.acceleration(east, north, t[..., None], draft)
+    return c * ve + s * vn, c * vn - s * ve, c * ae + s * an, c * an - s * ae
+
+
+def _first_order(field: WaveField, hull: WaveHull, pose, nu_r, t) -> np.ndarray:
+    """First-order loads of `wave_loads`, shape (3, ...)."""
+    p = hull.params
+    sx, sy, dl = hull.strips
+    u_w, v_w, a_x, a_y = _strip_kinematics(field, hull, pose, t)
+    length = p.hull_length
+    fx = (p.mass + p.added_mass[0]) / length * a_x * dl
+    fy = (p.mass + p.added_mass[1]) / length * a_y * dl
+    inertia = np.stack((fx.sum(-1), fy.sum(-1), (sx * fy - sy * fx).sum(-1)))
+    # Strip-averaged orbital velocity, and the slope of its transverse part along the hull.
+    u_mean = (u_w * dl).sum(-1) / length
+    v_mean = (v_w * dl).sum(-1) / length
+    r_mean = (sx * v_w * dl).sum(-1) / (sx * sx * dl).sum()
+    u, v, r = nu_r
+    d, q = p.linear_damping, p.quadratic_damping
+    damping = np.stack([_damping_change(d[i], q[i], vel, water)
+                        for i, (vel, water) in enumerate(((u, u_mean), (v, v_mean),
+                                                          (r, r_mean)))])
+    # Cross-flow strips at x_i: the transverse orbital velocity averaged over both pontoons.
+    n = sx.size // 2
+    v_strip = 0.5 * (v_w[..., :n] + v_w[..., n:])
+    xi = sx[:n]
+    w_calm = v[..., None] + xi * r[..., None]
+    w_wave = w_calm - v_strip
+    change = w_wave * np.abs(w_wave) - w_calm * np.abs(w_calm)
+    c = p.crossflow_gain
+    crossflow = np.stack((np.zeros_like(change[..., 0]), -c * change.sum(-1),
+                          -c * (xi * change).sum(-1)))
+    return inertia + damping + crossflow
+
+
+def _damping_change(linear: float, quadratic: float, velocity, water) -> np.ndarray:
+    """-(d + q |s - w|)(s - w) + (d + q |s|) s: the damping force's change when the water
+    moves at ``water`` under a body moving at ``velocity``; exactly 0 for ``water`` = 0."""
+    relative = velocity - water
+    return (-(linear + quadratic * np.abs(relative)) * relative
+            + (linear + quadratic * np.abs(velocity)) * velocity)
+
+
+def drift_loads(field: WaveField, hull: WaveHull, pose, t) -> np.ndarray:
+    """Second-order (mean and slowly varying) drift loads (X, Y, N), shape (3, ...).
+
+    Mean drift of one regular wave of amplitude a at angle beta_r to the bow: the waves that
+    the hull reflects push it along their direction of travel. Faltinsen's (1990, Sec. 5.5)
+    short-wave result, 1/2 rho g a^2 sin^2(angle of the waves to a wall) per unit length of
+    exposed waterline along its normal, taken for the pontoons' bows (width 2 B_p, normal x)
+    and the weather pontoon's side (length L, normal y), and scaled by R^2, the share of the
+    energy a vertical barrier of the hull's draft T reflects (Ursell 1947, deep water: R =
+    pi I1(kT) / sqrt(pi^2 I1(kT)^2 + K1(kT)^2), R -> 1 in short waves, ~ pi (kT)^2 / 2 in
+    long ones), so that long waves, which pass a shallow hull, push little:
+
+        F(a, beta_r) = 1/2 rho g a^2 R^2 (2 B_p cos(beta_r) |cos(beta_r)|,
+                                          L sin(beta_r) |sin(beta_r)|, 0)
+
+    (no mean yaw moment: the model's waterline is symmetric about midship). Slowly varying
+    drift by Newman's (1974) approximation with the geometric mean of the components' drift
+    coefficients, which sums in O(N): with A_i = a_i R_i exp(j theta_i) at the hull's origin
+    and g_i the bracket above,
+
+        F(t) = 1/2 rho g Re[(sum_i A_i g_i) conj(sum_i A_i)],
+
+    the mean drift of each component plus the difference-frequency beating of every pair
+    (the sum frequencies, which a hull this size follows, are left out as Newman does).
+    """
+    x, y, psi = (np.asarray(a, float) for a in pose)
+    p = hull.params
+    theta = field.theta(x, y, np.asarray(t, float))
+    k = field.wavenumber
+    envelope = field.amplitude * reflection_coefficient(k * p.draft) * np.exp(1j * theta)
+    beta_r = field.direction - np.asarray(psi, float)[..., None]
+    cos_b, sin_b = np.cos(beta_r), np.sin(beta_r)
+    gx = 2.0 * hull.pontoon_beam * cos_b * np.abs(cos_b)
+    gy = p.hull_length * sin_b * np.abs(sin_b)
+    total = np.conj(envelope.sum(-1))
+    scale = 0.5 * p.water_density * GRAVITY_M_S2
+    fx = scale * np.real((envelope * gx).sum(-1) * total)
+    fy = scale * np.real((envelope * gy).sum(-1) * total)
+    return np.stack((fx, fy, np.zeros_like(fx)))
+
+
+def reflection_coefficient(kd) -> np.ndarray:
+    """Ursell's (1947) reflection coefficient R(k d) of a thin fixed vertical barrier reaching
+    depth d below the surface in deep water: R = 1 / sqrt(1 + (K1(kd) / (pi I1(kd)))^2)."""
+    kd = np.minimum(np.asarray(kd, float), 50.0)  # R = 1 to double precision beyond
+    ratio = bessel_k1e(kd) * np.exp(-2.0 * kd) / (math.pi * bessel_i1e(kd))
+    return 1.0 / np.sqrt(1.0 + ratio * ratio)
+
+
+def bessel_i1e(x) -> np.ndarray:
+    """exp(-x) I1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.3-9.8.4 (error < 3e-7)."""
+    x = np.asarray(x, float)
+    t2 = (np.minimum(x, 3.75) / 3.75) ** 2
+    small = x * (0.5 + t2 * (0.87890594 + t2 * (0.51498869 + t2 * (0.15084934 + t2 * (
+        0.02658733 + t2 * (0.00301532 + t2 * 0.00032411)))))) * np.exp(-x)
+    y = 3.75 / np.maximum(x, 3.75)
+    large = (0.39894228 + y * (-0.03988024 + y * (-0.00362018 + y * (0.00163801 + y * (
+        -0.01031555 + y * (0.02282967 + y * (-0.02895312 + y * (0.01787654 + y * (
+            -0.00420059))))))))) / np.sqrt(np.maximum(x, 3.75))
+    return np.where(x < 3.75, small, large)
+
+
+def bessel_k1e(x) -> np.ndarray:
+    """exp(x) K1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.7-9.8.8 (error < 3e-7)."""
+    x = np.asarray(x, float)
+    xs = np.minimum(x, 2.0)
+    y = xs * xs / 4.0
+    small = (np.log(xs / 2.0) * bessel_i1e(xs) * np.exp(xs) + (1.0 / xs) * (1.0 + y * (
+        0.15443144 + y * (-0.67278579 + y * (-0.18156897 + y * (-0.01919402 + y * (
+            -0.00110404 + y * (-0.00004686)))))))) * np.exp(xs)
+    y = 2.0 / np.maximum(x, 2.0)
+    large = (1.25331414 + y * (0.23498619 + y * (-0.03655620 + y * (0.01504268 + y * (
+        -0.00780353 + y * (0.00325614 + y * (-0.00068245))))))) / np.sqrt(np.maximum(x, 2.0))
+    return np.where(x <= 2.0, small, large)
