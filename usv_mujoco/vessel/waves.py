@@ -165,11 +165,15 @@ class SeaState:
         The band is cut into N equal intervals of width dw; interval i holds one frequency
         drawn uniformly within it (MSS's ``waveDirectionalSpectrum`` scheme), so the component
         frequencies share no common period and the record never repeats (equally spaced ones
-        would repeat after 2 pi / dw). Amplitude a_i = sqrt(2 S(w_i) dw) (Fossen 2021,
-        Sec. 10.2.1); each component travels at the main direction plus an angle drawn from
-        the spreading function (`spreading_function`, by its inverse distribution), the
-        single-summation model that keeps N components for a short-crested sea; phases are
-        uniform in [0, 2 pi). Draws, in order: N frequency offsets, N directions, N phases.
+        would repeat after 2 pi / dw). Amplitude a_i = sqrt(2 E_i), E_i the spectrum's energy
+        in interval i (trapezoid rule on 16 sub-intervals): Fossen's (2021, Sec. 10.2.1) and
+        MSS's sqrt(2 S(w_i) dw) with S averaged over the interval, so that the components'
+        variance is the band's whatever the draw (a narrow peak sampled at one random point
+        per interval would make Hs itself random). Each component travels at the main
+        direction plus an angle drawn from the spreading function (`spreading_function`, by
+        its inverse distribution), the single-summation model that keeps N components for a
+        short-crested sea; phases are uniform in [0, 2 pi). Draws, in order: N frequency
+        offsets, N directions, N phases.
         """
         low, high = self.frequency_band()
         n = self.components
@@ -177,8 +181,16 @@ class SeaState:
         omega = low + (np.arange(n) + rng.random(n)) * dw
         spread = _spreading_angles(rng.random(n), self.spreading)
         phase = 2.0 * math.pi * rng.random(n)
-        amplitude = np.sqrt(2.0 * self.spectrum(omega) * dw)
-        return WaveField(omega, amplitude, self.direction + spread, phase)
+        return WaveField(omega, np.sqrt(2.0 * self._interval_energy(low, dw)),
+                         self.direction + spread, phase)
+
+    def _interval_energy(self, low: float, dw: float) -> np.ndarray:
+        """The spectrum's energy (m^2) in each of `components` intervals of width ``dw`` from
+        ``low``, by the trapezoid rule on 16 sub-intervals each."""
+        fine = low + dw / 16 * np.arange(16 * self.components + 1)
+        S = self.spectrum(fine)
+        trapezoids = 0.5 * (S[1:] + S[:-1]) * (dw / 16)
+        return trapezoids.reshape(self.components, 16).sum(axis=1)
 
 
 def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:

@@ -1,0 +1,252 @@
+"""Waves: MSS's spectra and directional spectrum against Octave, spreading, sea-state records,
+and the first- and second-order loads on the hull.
+
+The reference (tests/data/mss_reference.json, provenance in tests/data/README.md) is MSS's
+``waveSpectrum.m`` for every kind 1-8 and ``waveDirectionalSpectrum.m`` with its ``rand()``
+draws recorded, so they can be replayed here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usv_mujoco.vessel.wave_spectra import (
+    SPECTRUM_TYPES,
+    spreading_function,
+    wave_directional_spectrum,
+    wave_spectrum,
+)
+from usv_mujoco.vessel.waves import (
+    SeaState,
+    WaveField,
+    WaveHull,
+    bessel_i1e,
+    bessel_k1e,
+    drift_loads,
+    reflection_coefficient,
+    wave_loads,
+)
+
+REFERENCE = Path(__file__).resolve().parent / "data" / "mss_reference.json"
+RTOL = 1e-9
+"""The issue's tolerance against MSS."""
+HULL = WaveHull.preset("paper")
+AT_REST = (0.0, 0.0, 0.0)
+
+
+@cache
+def reference() -> dict:
+    return json.loads(REFERENCE.read_text())
+
+
+def _spectrum_id(case: dict) -> str:
+    return f"type{case['spectrum_type']}-{case['parameters']}"
+
+
+@pytest.mark.parametrize("case", reference()["wave_spectrum"], ids=_spectrum_id)
+def test_wave_spectrum_matches_mss(case):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # none of the reference cases is out of range
+        S = wave_spectrum(case["spectrum_type"], case["parameters"], case["w"])
+    np.testing.assert_allclose(S, case["S"], rtol=RTOL, atol=0)
+    assert np.count_nonzero(S) > 0.9 * S.size
+
+
+def test_reference_covers_every_spectrum_kind():
+    assert {c["spectrum_type"] for c in reference()["wave_spectrum"]} == set(SPECTRUM_TYPES)
+
+
+class _Replay:
+    """Hands out MSS's recorded ``rand()`` draws in the order they were made."""
+
+    def __init__(self, draws):
+        self._draws = list(draws)
+
+    def random(self, n):
+        out, self._draws = np.array(self._draws[:n]), self._draws[n:]
+        return out
+
+
+@pytest.mark.parametrize("case", reference()["wave_directional_spectrum"],
+                         ids=lambda c: c["spectrum"])
+def test_wave_directional_spectrum_matches_mss(case):
+    out = wave_directional_spectrum(case["spectrum"], case["parameters"],
+                                    case["num_freq_intervals"], case["omega_max"],
+                                    case["spreading"], case["num_directions"],
+                                    _Replay(case["uniforms"]))
+    for name in ("Omega", "S", "M", "mu"):
+        np.testing.assert_allclose(np.ravel(getattr(out, name)), case[name], rtol=RTOL, atol=0,
+                                   err_msg=name)
+    for name in ("S_M", "Amp"):
+        np.testing.assert_allclose(getattr(out, name).ravel(), case[name], rtol=RTOL, atol=0,
+                                   err_msg=name)
+
+
+@pytest.mark.parametrize("s", [1, 2, 3, 5, 10])
+def test_spreading_function_integrates_to_one(s):
+    mu = np.linspace(-math.pi / 2, math.pi / 2, 200001)
+    assert np.trapezoid(spreading_function(mu, s), mu) == pytest.approx(1.0, abs=1e-9)
+    assert spreading_function(np.array([-2.0, 2.0]), s).tolist() == [0.0, 0.0]
+
+
+def _binned_spectrum(eta: np.ndarray, dt: float, edges: np.ndarray) -> np.ndarray:
+    """The record's sample spectrum (m^2 s) averaged over each interval of ``edges``."""
+    n = eta.size
+    power = np.abs(np.fft.rfft(eta)) ** 2 * 2.0 / n**2  # one-sided: sum = variance
+    w = 2.0 * math.pi * np.fft.rfftfreq(n, dt)
+    energy = np.histogram(w, bins=edges, weights=power)[0]
+    return energy / np.diff(edges)
+
+
+@pytest.mark.parametrize(("kind", "parameters"), [
+    (3, (0.1, 1.2)), (7, (0.1, 5.0, 3.3)), (8, (0.1, 3.0)), (8, (2.0, 0.4)), (5, (2.0, 6.0))])
+def test_a_long_record_has_its_target_spectrum(kind, parameters):
+    sea = SeaState(kind, parameters, direction=0.4, spreading=1, components=120)
+    field = sea.realize(np.random.default_rng(11))
+    low, high = sea.frequency_band()
+    dt = 0.2 * math.pi / high
+    t = np.arange(2**16) * dt
+    eta = field.elevation(1.5, -2.0, t)
+    w = np.linspace(low, high, 100001)
+    target = sea.spectrum(w)
+    hs_target = 4.0 * math.sqrt(np.trapezoid(sea.spectrum(np.linspace(1e-3, 60.0, 200001)),
+                                             np.linspace(1e-3, 60.0, 200001)))
+    assert 4.0 * eta.std() == pytest.approx(hs_target, rel=0.03)
+    if kind in (3, 5, 7, 8):
+        assert hs_target == pytest.approx(parameters[0], rel=0.03)
+    # The sample spectrum band-averaged over 40 bins of the band (3 components each), the
+    # usual smoothing of a periodogram: its shape and peak against the target's.
+    edges = np.linspace(low, high, 41)
+    sample = _binned_spectrum(eta, dt, edges)
+    expected = np.array([np.trapezoid(sea.spectrum(np.linspace(a, b, 201)),
+                                      np.linspace(a, b, 201)) / (b - a)
+                         for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    assert np.linalg.norm(sample - expected) < 0.05 * np.linalg.norm(expected)
+    target_peak = np.searchsorted(edges, w[np.argmax(target)]) - 1
+    assert abs(int(np.argmax(sample)) - target_peak) <= 1
+
+
+def test_the_record_does_not_repeat_within_an_episode():
+    sea = SeaState(3, (0.1, 1.2), components=64)
+    low, high = sea.frequency_band()
+    period = 2.0 * math.pi / ((high - low) / sea.components)
+    field = sea.realize(np.random.default_rng(5))
+    t = np.arange(0.0, 5.0 * period, 0.01)
+    a, b = field.elevation(0.0, 0.0, t), field.elevation(0.0, 0.0, t + period)
+    # Equally spaced frequencies would repeat exactly after this period (correlation 1).
+    assert abs(np.corrcoef(a, b)[0, 1]) < 0.3
+
+
+def test_realizations_are_seeded_and_vectorised():
+    sea = SeaState(7, (0.1, 5.0, 3.3), direction=1.0, components=32)
+    a, b = sea.realize(np.random.default_rng(2)), sea.realize(np.random.default_rng(2))
+    np.testing.assert_array_equal(a.phase, b.phase)
+    assert not np.array_equal(a.phase, sea.realize(np.random.default_rng(3)).phase)
+    x, y = np.meshgrid(np.linspace(-5, 5, 4), np.linspace(-3, 3, 3))
+    grid = a.elevation(x, y, 7.5)
+    assert grid.shape == (3, 4)
+    one = sum(amp * math.cos(w * 7.5 - w * w / 9.81 * (x[1, 2] * math.cos(d) + y[1, 2]
+                                                        * math.sin(d)) + p)
+              for amp, w, d, p in zip(a.amplitude, a.omega, a.direction, a.phase, strict=True))
+    assert grid[1, 2] == pytest.approx(one, rel=1e-12)
+    long_crested = SeaState(7, (0.1, 5.0, 3.3), direction=1.0, spreading=0).realize(
+        np.random.default_rng(2))
+    assert np.all(long_crested.direction == 1.0)
+
+
+def test_a_calm_sea_and_zero_amplitudes_give_exactly_zero_loads():
+    calm = SeaState(3, (0.0, 1.2)).realize(np.random.default_rng(0))
+    assert np.all(calm.amplitude == 0.0)
+    pose = (np.array([0.0, 3.0]), np.array([1.0, -2.0]), np.array([0.3, -2.0]))
+    nu = (np.array([1.0, -0.2]), np.array([0.1, 0.3]), np.array([0.2, -0.1]))
+    loads = wave_loads(calm, HULL, pose, nu, np.array([0.0, 12.5]))
+    assert np.all(loads.first_order == 0.0) and np.all(loads.drift == 0.0)
+    assert np.all(calm.elevation(pose[0], pose[1], 4.0) == 0.0)
+
+
+def test_first_order_load_in_long_waves_is_the_taylor_inertia_force():
+    p = HULL.params
+    wave_length = 40.0 * p.hull_length
+    omega = math.sqrt(9.81 * 2.0 * math.pi / wave_length)
+    field = WaveField.regular(0.05, omega, direction=math.pi / 2, phase=0.3)
+    for t in (0.0, 0.7, 1.9):
+        loads = wave_loads(field, HULL, (0.0, 0.0, 0.0), AT_REST, t)
+        _, a_north = field.acceleration(0.0, 0.0, t, p.draft)
+        v_east, v_north = field.velocity(0.0, 0.0, t, p.draft)
+        inertia = (p.mass + p.added_mass[1]) * a_north
+        # Beam sea: the sway load is the inertia force plus the damping of the water's motion.
+        damping = p.linear_damping[1] * v_north + p.quadratic_damping[1] * abs(
+            v_north) * v_north + p.crossflow_gain * (p.crossflow_strips + 1) * abs(
+            v_north) * v_north
+        assert loads.first_order[1] == pytest.approx(inertia + damping, rel=0.01, abs=1e-4)
+        assert abs(loads.first_order[0]) < 1e-9 and abs(loads.first_order[2]) < 0.01
+
+
+@pytest.mark.parametrize("heading", np.linspace(0.0, 2.0 * math.pi, 9)[:-1])
+def test_mean_drift_points_along_the_waves_travel_and_scales_with_amplitude_squared(heading):
+    travel = 0.8
+    small = WaveField.regular(0.02, 6.0, direction=travel)
+    large = WaveField.regular(0.04, 6.0, direction=travel)
+    f_small = drift_loads(small, HULL, (0.3, -0.4, heading), 1.3)
+    f_large = drift_loads(large, HULL, (0.3, -0.4, heading), 1.3)
+    np.testing.assert_allclose(f_large, 4.0 * f_small, rtol=1e-12, atol=0)
+    c, s = math.cos(heading), math.sin(heading)
+    east, north = c * f_small[0] - s * f_small[1], s * f_small[0] + c * f_small[1]
+    along = east * math.cos(travel) + north * math.sin(travel)
+    across = -east * math.sin(travel) + north * math.cos(travel)
+    assert along > 0 and f_small[2] == 0.0
+    if round(4 * ((travel - heading) / (2 * math.pi)) % 1.0, 9) in (0.0, 0.25, 0.5, 0.75):
+        assert abs(across) < 1e-12 * along
+
+
+def test_irregular_drift_averages_to_the_sum_of_the_components_mean_drift():
+    sea = SeaState(7, (0.1, 5.0, 3.3), direction=2.0, spreading=1, components=48)
+    field = sea.realize(np.random.default_rng(4))
+    t = np.arange(0.0, 4000.0, 0.05)
+    drift = drift_loads(field, HULL, (0.0, 0.0, 0.5), t)
+    mean = sum(drift_loads(WaveField.regular(a, w, d), HULL, AT_REST[:2] + (0.5,), 0.0)
+               for a, w, d in zip(field.amplitude, field.omega, field.direction, strict=True))
+    np.testing.assert_allclose(drift[:2].mean(axis=1), mean[:2], rtol=0.05,
+                               atol=0.02 * np.abs(mean[:2]).max())
+    main = np.argmax(np.abs(mean[:2]))
+    assert drift[main].std() > 0.1 * abs(mean[main])  # and it varies slowly about it
+
+
+def test_bessel_functions_and_ursells_reflection():
+    special = pytest.importorskip("scipy.special")
+    x = np.geomspace(1e-3, 60.0, 500)
+    np.testing.assert_allclose(bessel_i1e(x), special.i1e(x), rtol=1e-6)
+    np.testing.assert_allclose(bessel_k1e(x), special.k1e(x), rtol=1e-6)
+    r = reflection_coefficient(x)
+    exact = math.pi * special.i1(x[:300]) / np.hypot(math.pi * special.i1(x[:300]),
+                                                     special.k1(x[:300]))
+    np.testing.assert_allclose(r[:300], exact, rtol=1e-6)
+    assert np.all(np.diff(r) >= 0) and r[-1] == 1.0 and r[0] == pytest.approx(
+        math.pi * 1e-6 / 2, rel=1e-3)
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda: wave_spectrum(9, [1.0, 1.0], [0.5]), "got 9"),
+    (lambda: wave_spectrum(3, [-1.0, 8.0], [0.5]), "Hs must be >= 0, got -1.0"),
+    (lambda: wave_spectrum(3, [float("nan"), 8.0], [0.5]), "nan"),
+    (lambda: wave_spectrum(7, [1.0, 0.8], [0.5]), "['Hs', 'w0', 'gamma']"),
+    (lambda: wave_spectrum(3, [1.0, 8.0], [0.5, -0.1]), "-0.1"),
+    (lambda: SeaState(3, (-0.5, 8.0)), "-0.5"),
+    (lambda: SeaState(3, (0.5, 8.0), components=0), "components must be an integer >= 1, "
+                                                     "got 0"),
+    (lambda: SeaState(3, (0.5, 8.0), direction=float("nan")), "nan"),
+    (lambda: SeaState(12, (0.5, 8.0)), "got 12"),
+    (lambda: spreading_function(0.1, 0), "got 0"),
+    (lambda: wave_directional_spectrum("JONSWAP", [3.0, 1.5, 3.3], 100, 4.0), "1.75"),
+])
+def test_bad_settings_are_one_clear_error(call, fragment):
+    with pytest.raises(ValueError) as err:
+        call()
+    assert fragment in str(err.value)
