@@ -189,6 +189,34 @@ def test_first_order_load_in_long_waves_is_the_taylor_inertia_force():
         assert abs(loads.first_order[0]) < 1e-9 and abs(loads.first_order[2]) < 0.01
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("travel", [0.0, math.pi / 2, 2.5])
+def test_a_free_hull_in_long_waves_moves_with_the_water(travel):
+    """The hull's own 3-DOF equations (`step_body_velocity`) under the first-order loads: in
+    waves 40 hull lengths long its velocity over ground follows the orbital velocity at its
+    place (amplitude and phase) within 3 %, the long-wave model's error (k L)^2 ~ 2 % plus the
+    sway-yaw coupling of its CG 0.08 m off the origin."""
+    from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, step_body_velocity
+
+    p = HULL.params
+    coeffs = HydroCoefficients.from_params(p)
+    omega = math.sqrt(9.81 * 2.0 * math.pi / (40.0 * p.hull_length))
+    field = WaveField.regular(0.05, omega, direction=travel, phase=0.4)
+    dt, x, y, psi, nu = 0.02, 0.0, 0.0, 0.0, AT_REST
+    errors, speeds = [], []
+    for k in range(1500):
+        tau = wave_loads(field, HULL, (x, y, psi), nu, (k + 0.5) * dt).first_order
+        nu = step_body_velocity(coeffs, nu, psi, tuple(tau), None, dt)
+        c, s = math.cos(psi), math.sin(psi)
+        east, north = c * nu[0] - s * nu[1], s * nu[0] + c * nu[1]
+        x, y, psi = x + dt * east, y + dt * north, psi + dt * nu[2]
+        if k >= 750:  # after the start-up transient (the hull starts at rest, the water not)
+            water = field.velocity(x, y, (k + 1) * dt, p.draft)
+            errors.append(math.hypot(east - water[0], north - water[1]))
+            speeds.append(math.hypot(*water))
+    assert max(errors) < 0.03 * max(speeds)
+
+
 @pytest.mark.parametrize("heading", np.linspace(0.0, 2.0 * math.pi, 9)[:-1])
 def test_mean_drift_points_along_the_waves_travel_and_scales_with_amplitude_squared(heading):
     travel = 0.8

@@ -15,6 +15,7 @@ direction is where it travels.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -30,7 +31,7 @@ _SEARCH_GRID = np.geomspace(1e-2, 1e2, 4000)
 """Frequencies (rad/s) on which `SeaState.band` looks for the energy band."""
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class WaveField:
     """One realization of a sea: N long-crested component waves,
 
@@ -232,7 +233,7 @@ class WaveHull:
         scale = PAPER_SCALE if name == "paper" else 1.0
         return cls(VesselParams.preset(name), 0.395 / scale, 0.25 / scale)
 
-    @property
+    @functools.cached_property
     def strips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Body-frame points (x, y) of the pontoons' strips and their lengths (m): the
         cross-flow points x_i of `VesselParams.crossflow_points` on each pontoon, with the
@@ -241,7 +242,11 @@ class WaveHull:
         w = np.full(x.size, self.params.hull_length / self.params.crossflow_strips)
         w[[0, -1]] *= 0.5
         y = self.pontoon_offset
-        return np.concatenate((x, x)), np.repeat([y, -y], x.size), 0.5 * np.concatenate((w, w))
+        points = (np.concatenate((x, x)), np.repeat([y, -y], x.size),
+                  0.5 * np.concatenate((w, w)))
+        for a in points:
+            a.flags.writeable = False
+        return points
 
 
 class WaveLoads(NamedTuple):

@@ -336,7 +336,7 @@ def norsok_wind_spectrum(f, mean_speed: float, height: float = 10.0) -> np.ndarr
     return 320.0 * (u0 / 10.0) ** 2 * (z / 10.0) ** 0.45 / (1.0 + x**n) ** (5.0 / (3.0 * n))
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class WindRealization:
     """One realization of a `WindField`: the mean wind plus a sum of gust harmonics."""
 
