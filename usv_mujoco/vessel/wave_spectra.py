@@ -2,7 +2,7 @@
 
 `wave_spectrum` is MSS's ``LIBRARY/environment/waveSpectrum.m`` (with ``torsetSpectrum.m`` for
 kind 8) and `wave_directional_spectrum` its ``waveDirectionalSpectrum.m``, so a MATLAB script
-ports line by line; `spreading_function` is the cos-2s spreading of Fossen (2021, Sec. 10.2.1)
+ports line by line; `spreading_function` is the cos-2s spreading of Fossen (2021, Sec. 10.2)
 that MSS uses with s = 1. Frequencies are in rad/s, S(w) in m^2 s.
 """
 
@@ -38,7 +38,7 @@ _EPSILON = 1e-4
 def wave_spectrum(spectrum_type: int, parameters, w) -> np.ndarray:
     """Wave spectrum S(w) (m^2 s) at frequencies ``w`` (rad/s), as MSS's ``waveSpectrum``.
 
-    ``spectrum_type`` and ``parameters`` as `SPECTRUM_TYPES` (Fossen 2021, Sec. 10.2.1;
+    ``spectrum_type`` and ``parameters`` as `SPECTRUM_TYPES` (Fossen 2021, Sec. 10.2;
     MSS's references: Lewis 1989, Lloyd 1998, Ochi 1998, DNV-RP-C205, Torsethaugen 1996):
 
     1. Bretschneider (A, B): S = A w^-5 exp(-B w^-4)
@@ -53,7 +53,9 @@ def wave_spectrum(spectrum_type: int, parameters, w) -> np.ndarray:
     8. Torsethaugen (Hs, w0): the two-peaked North Sea spectrum (`torsethaugen_spectrum`)
 
     with r = exp(-(w - w0)^2 / (2 (sigma w0)^2)), sigma = 0.07 below w0, 0.09 above. A first
-    frequency of 0 is replaced by 1e-4 rad/s, as MSS does.
+    frequency of 0 is replaced by 1e-4 rad/s, as MSS does. Unlike MSS, bad values are a
+    ValueError: Hs, A and gamma must be >= 0 (MSS would take a negative gamma to DNV's formula
+    and square a negative Hs), every other parameter > 0, and w finite and > 0 past w[0].
     """
     kind, p = _check_spectrum(spectrum_type, parameters)
     W = _check_frequencies(w)
@@ -242,7 +244,7 @@ def _agamma(n: float, m: float, gamma: float) -> float | complex:
 
 def spreading_function(mu, s: int = 1) -> np.ndarray:
     """Directional spreading M(mu) = 2^(2s-1) s! (s-1)! / (pi (2s-1)!) cos^(2s)(mu) for
-    |mu| <= pi / 2, else 0 (Fossen 2021, Sec. 10.2.1): the share of the wave energy travelling
+    |mu| <= pi / 2, else 0 (Fossen 2021, Sec. 10.2): the share of the wave energy travelling
     at angle mu to the main direction; it integrates to 1 over [-pi/2, pi/2]. MSS uses s = 1,
     M = (2 / pi) cos^2(mu)."""
     if isinstance(s, bool) or not isinstance(s, int | np.integer) or s < 1:

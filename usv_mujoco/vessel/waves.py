@@ -3,7 +3,7 @@
 - `SeaState`: a spectrum (`usv_mujoco.vessel.wave_spectra.wave_spectrum`'s kinds and
   parameters), a main direction of travel, cos-2s spreading and N components;
   `SeaState.realize` draws a `WaveField` from a seeded Generator.
-- `WaveField`: the sum of N deep-water Airy waves (Fossen 2021, Sec. 10.2.1; Faltinsen 1990,
+- `WaveField`: the sum of N deep-water Airy waves (Fossen 2021, Sec. 10.2; Faltinsen 1990,
   Ch. 2): elevation, orbital velocity and acceleration anywhere, at any time, vectorised.
 - `wave_loads`: 3-DOF loads on a `WaveHull`, first-order (wave-frequency) and second-order
   (mean and slowly varying drift); see its docstring for the model and its derivation.
@@ -38,7 +38,7 @@ class WaveField:
         eta(x, y, t) = sum_i a_i cos(theta_i),
         theta_i = omega_i t - k_i (x cos beta_i + y sin beta_i) + phi_i,   k_i = omega_i^2 / g
 
-    (deep water; Fossen 2021, Sec. 10.2.1). Arrays of shape (N,)."""
+    (deep water; Fossen 2021, Sec. 10.2). Arrays of shape (N,)."""
 
     omega: np.ndarray
     """Frequencies omega_i (rad/s)."""
@@ -167,7 +167,7 @@ class SeaState:
         drawn uniformly within it (MSS's ``waveDirectionalSpectrum`` scheme), so the component
         frequencies share no common period and the record never repeats (equally spaced ones
         would repeat after 2 pi / dw). Amplitude a_i = sqrt(2 E_i), E_i the spectrum's energy
-        in interval i (trapezoid rule on 16 sub-intervals): Fossen's (2021, Sec. 10.2.1) and
+        in interval i (trapezoid rule on 16 sub-intervals): Fossen's (2021, Sec. 10.2) and
         MSS's sqrt(2 S(w_i) dw) with S averaged over the interval, so that the components'
         variance is the band's whatever the draw (a narrow peak sampled at one random point
         per interval would make Hs itself random). Each component travels at the main
@@ -264,7 +264,7 @@ def wave_loads(field: WaveField, hull: WaveHull, pose, nu_r, t) -> WaveLoads:
     (u_r, v_r, r), its body velocity through the (current's) water, at time ``t`` (s).
 
     First order, from the long-wave (G. I. Taylor) approximation over strips (Faltinsen 1990,
-    Sec. 3.3; Morison et al. 1950): a section that is small against the wave length feels the
+    Ch. 3; Morison et al. 1950): a section that is small against the wave length feels the
     undisturbed flow's pressure gradient, rho A a_w (Froude-Krylov), plus the force that
     accelerating water past it takes, A' a_w (diffraction, A' its added mass per length). On
     each pontoon strip of length dl at (x_p, y_p), a_w the orbital acceleration averaged over
@@ -346,7 +346,7 @@ def drift_loads(field: WaveField, hull: WaveHull, pose, t) -> np.ndarray:
     """Second-order (mean and slowly varying) drift loads (X, Y, N), shape (3, ...).
 
     Mean drift of one regular wave of amplitude a at angle beta_r to the bow: the waves that
-    the hull reflects push it along their direction of travel. Faltinsen's (1990, Sec. 5.5)
+    the hull reflects push it along their direction of travel. Faltinsen's (1990, Ch. 5)
     short-wave result, 1/2 rho g a^2 sin^2(angle of the waves to a wall) per unit length of
     exposed waterline along its normal, taken for the pontoons' bows (width 2 B_p, normal x)
     and the weather pontoon's side (length L, normal y), and scaled by R^2, the share of the

@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from usv_mujoco.vessel.params import PAPER_SCALE
+
 AIR_DENSITY_KG_M3 = 1.224
 """Density of air (kg/m^3), MSS ``blendermann94.m``'s rho_a (air at 20 C)."""
 
@@ -223,8 +225,6 @@ class Windage:
         if name == "otter":
             return otter_windage()
         if name == "paper":
-            from usv_mujoco.vessel.params import PAPER_SCALE
-
             return otter_windage().froude_scaled(PAPER_SCALE)
         raise ValueError(f"unknown windage preset {name!r}; valid presets: ['otter', 'paper']")
 
@@ -319,7 +319,7 @@ episode) to 0.5 Hz (faster ones average out over a hull of a few metres)."""
 def norsok_wind_spectrum(f, mean_speed: float, height: float = 10.0) -> np.ndarray:
     """NORSOK N-003 (1999) / Froya wind spectrum S(f) (m^2/s^2 per Hz) of the along-wind gust
     at ``height`` z (m) for a 1-hour mean wind ``mean_speed`` U0 at 10 m (m/s); one of the
-    gust spectra of Fossen (2021, Sec. 10.1.1), also DNV-RP-C205 Sec. 2.3 and ISO 19901-1:
+    gust spectra Fossen (2021, Sec. 10.1) discusses, also in DNV-RP-C205 and ISO 19901-1:
 
         S(f) = 320 (U0 / 10)^2 (z / 10)^0.45 / (1 + x^n)^(5 / (3 n)),
         x = 172 f (z / 10)^(2/3) (U0 / 10)^(-3/4),   n = 0.468.
