@@ -161,6 +161,33 @@ def test_realizations_are_seeded_and_vectorised():
     assert np.all(long_crested.direction == 1.0)
 
 
+def test_orbital_velocity_and_acceleration_are_those_of_airy_waves():
+    field = SeaState(3, (0.1, 1.2), direction=-0.7, spreading=0, components=16).realize(
+        np.random.default_rng(8))
+    t, h = 3.2, 1e-5
+    ve, vn = field.velocity(0.4, 0.9, t)
+    ae, an = field.acceleration(0.4, 0.9, t)
+    ve2, vn2 = field.velocity(0.4, 0.9, t + h)
+    ve1, vn1 = field.velocity(0.4, 0.9, t - h)
+    assert (ae, an) == pytest.approx(((ve2 - ve1) / (2 * h), (vn2 - vn1) / (2 * h)), rel=1e-6)
+    # Long-crested deep-water waves: horizontal velocity omega a cos(theta) along the travel,
+    # in phase with the elevation (crests move with the waves).
+    one = WaveField.regular(0.03, 4.0, direction=-0.7, phase=0.2)
+    speed = np.hypot(*one.velocity(0.0, 0.0, 0.0))
+    assert speed == pytest.approx(4.0 * one.elevation(0.0, 0.0, 0.0), rel=1e-12)
+    assert np.arctan2(*one.velocity(0.0, 0.0, 0.0)[::-1]) == pytest.approx(-0.7)
+    # Averaged over a draft T, e^(kz) becomes (1 - e^(-kT)) / (kT).
+    k, draft = 16.0 / 9.81, 0.1
+    assert one.depth_factor(draft)[0] == pytest.approx((1 - math.exp(-k * draft)) / (k * draft))
+
+
+def test_jonswap_gamma_outside_its_range_takes_dnvs_formula_with_a_warning():
+    w = np.linspace(0.2, 3.0, 50)
+    with pytest.warns(UserWarning, match="gamma = 8.0"):
+        outside = wave_spectrum(7, [3.0, 0.8, 8.0], w)
+    np.testing.assert_array_equal(outside, wave_spectrum(7, [3.0, 0.8, 0.0], w))
+
+
 def test_a_calm_sea_and_zero_amplitudes_give_exactly_zero_loads():
     calm = SeaState(3, (0.0, 1.2)).realize(np.random.default_rng(0))
     assert np.all(calm.amplitude == 0.0)

@@ -164,6 +164,6 @@ def test_norsok_spectrum_and_a_seeded_gust_field():
     (lambda: norsok_wind_spectrum(0.1, -3.0), "-3.0"),
 ])
 def test_bad_settings_are_one_clear_error(call, fragment):
-    with pytest.raises(ValueError, match=None) as err:
+    with pytest.raises(ValueError) as err:
         call()
     assert fragment in str(err.value)
