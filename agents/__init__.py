@@ -5,6 +5,7 @@ Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), `
 ``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (the
 policy interface), ``saved_policy`` (saving and verified loading), ``group`` (several seeds'
 agents as one batched computation), ``ensemble`` (main agent choosing a sub-agent), ``voting``
-(voting baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loops: one
+(voting baselines), ``files`` (atomic writes, checked reads; standard library only),
+``checkpoint`` (checkpoint files), ``training`` (resumable episode loops: one
 learner, or a group).
 """

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.checkpoint import atomic_write_bytes
+from agents.files import atomic_write_bytes
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:

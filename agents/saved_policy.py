@@ -5,7 +5,7 @@ and ``manifest.json`` (how to rebuild the network plus whatever provenance the c
 observation spec, training command, seed, episodes, wall time, package version, final success).
 
 Loading verifies before it builds anything: both files are regular files, not links (read by
-`agents.checkpoint.read_file`), of at most `MAX_MANIFEST_BYTES` and `MAX_WEIGHTS_BYTES`; the
+`agents.files.read_bytes`), of at most `MAX_MANIFEST_BYTES` and `MAX_WEIGHTS_BYTES`; the
 manifest's fields have the right types and sizes; the weights archive expands to at most
 `MAX_WEIGHTS_BYTES` (a compressed zip bomb is refused unread); ``q_network.pt`` has the SHA-256
 digest the manifest records (``weights_sha256``: a flipped bit or a swapped file is refused,
@@ -30,13 +30,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from agents.checkpoint import (
-    atomic_write_bytes,
-    atomic_write_text,
-    describe_load_error,
-    read_file,
-)
+from agents.checkpoint import describe_load_error
 from agents.dqn import DQNAgent
+from agents.files import atomic_write_bytes, atomic_write_text, read_bytes
 from agents.networks import build_q_network, q_values
 from agents.policy import GreedyQPolicy, View
 
@@ -191,13 +187,13 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
 
 
 def _read(directory: Path, name: str, limit: int) -> bytes:
-    """The bytes of ``directory/name`` (`read_file`: a regular file of at most ``limit``)."""
+    """The bytes of ``directory/name`` (`read_bytes`: a regular file of at most ``limit``)."""
     try:
-        return read_file(directory / name, limit)
+        return read_bytes(directory / name, limit)
     except FileNotFoundError as exc:
         raise PolicyLoadError(directory, f"no {name}") from exc
     except ValueError as exc:
-        raise PolicyLoadError(directory, f"{name} {exc}") from None
+        raise PolicyLoadError(directory, str(exc)) from None
     except OSError as exc:
         raise PolicyLoadError(directory, f"cannot read {name} ({exc.strerror})") from exc
 

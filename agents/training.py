@@ -36,11 +36,11 @@ import torch
 
 from agents.checkpoint import (
     CheckpointError,
-    atomic_write_text,
     load_checkpoint,
     save_checkpoint,
 )
 from agents.curves import write_learning_curve
+from agents.files import atomic_write_text
 from agents.policy import FlatView
 
 CHECKPOINT = "checkpoint.pt"

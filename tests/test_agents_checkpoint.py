@@ -1,4 +1,4 @@
-"""Atomic writes and checkpoint loading errors."""
+"""Atomic writes (`agents.files`) and checkpoint loading errors."""
 
 from __future__ import annotations
 
@@ -8,12 +8,8 @@ import stat
 import pytest
 import torch
 
-from agents.checkpoint import (
-    CheckpointError,
-    atomic_write_text,
-    load_checkpoint,
-    save_checkpoint,
-)
+from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from agents.files import atomic_write_text
 
 
 def test_atomic_write_replaces_and_leaves_no_temp_files(tmp_path):
@@ -74,7 +70,7 @@ def test_a_refused_pickle_names_the_object_and_never_suggests_trusting_it(tmp_pa
 
 def test_a_target_that_is_not_a_regular_file_is_refused_and_kept(tmp_path):
     os.mkfifo(tmp_path / "pipe")
-    with pytest.raises(ValueError, match=r"cannot write .*pipe: it exists and is not a regular"):
+    with pytest.raises(ValueError, match=r"cannot write .*pipe: it is a named pipe, not a regular"):
         save_checkpoint(tmp_path / "pipe", {"step": torch.tensor(1)})
     assert stat.S_ISFIFO(os.lstat(tmp_path / "pipe").st_mode)
     assert os.listdir(tmp_path) == ["pipe"]

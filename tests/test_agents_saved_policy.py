@@ -188,7 +188,7 @@ def test_a_named_pipe_is_refused_without_opening_it(tmp_path, name):
     os.mkfifo(directory / name)
     timer = _unblock_after(directory / name)
     try:
-        with pytest.raises(PolicyLoadError, match=rf"pol: {name} is not a regular file"):
+        with pytest.raises(PolicyLoadError, match=rf"pol/{name}: it is a named pipe"):
             load_policy(directory)
     finally:
         timer.cancel()
@@ -200,12 +200,12 @@ def test_a_device_or_a_link_to_one_is_refused(tmp_path):
     weights = directory / "q_network.pt"
     weights.unlink()
     os.mknod(weights, 0o600 | stat.S_IFCHR, os.makedev(1, 3))  # a null device: reads nothing
-    with pytest.raises(PolicyLoadError, match="q_network.pt is not a regular file"):
+    with pytest.raises(PolicyLoadError, match="q_network.pt: it is a character device"):
         load_policy(directory)
     weights.unlink()
     os.mknod(tmp_path / "null", 0o600 | stat.S_IFCHR, os.makedev(1, 3))
     weights.symlink_to(tmp_path / "null")
-    with pytest.raises(PolicyLoadError, match="q_network.pt is a symbolic link"):
+    with pytest.raises(PolicyLoadError, match="q_network.pt: it is a symbolic link"):
         load_policy(directory)
 
 
@@ -214,7 +214,7 @@ def test_a_link_to_a_regular_file_is_refused(tmp_path):
     weights = directory / "q_network.pt"
     weights.rename(tmp_path / "elsewhere.pt")
     weights.symlink_to(tmp_path / "elsewhere.pt")
-    with pytest.raises(PolicyLoadError, match="q_network.pt is a symbolic link"):
+    with pytest.raises(PolicyLoadError, match="q_network.pt: it is a symbolic link"):
         load_policy(directory)
 
 

@@ -232,3 +232,15 @@ def test_tree_digests_change_with_any_file_and_refuse_links(tmp_path):
     (tmp_path / "a" / "linked").symlink_to(tmp_path / "a" / "sub")
     with pytest.raises(ValueError, match=r"cannot read .*linked: it is a symbolic link"):
         tree_sha256(tmp_path / "a")
+
+
+def test_a_write_makes_its_directory_or_names_what_is_in_the_way(tmp_path):
+    assert atomic_write_text(tmp_path / "a" / "b" / "out.json", "{}").read_text() == "{}"
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match=r"cannot create directory .*file/sub: .*file is not a "
+                                         r"directory"):
+        atomic_write_text(tmp_path / "file" / "sub" / "out.json", "{}")
+    with pytest.raises(FileNotFoundError, match=r"cannot write .*nowhere/out.json: directory "
+                                                r".*nowhere does not exist"):
+        check_target(tmp_path / "nowhere" / "out.json")  # a check creates nothing
+    assert not (tmp_path / "nowhere").exists()

@@ -1,23 +1,16 @@
-"""Files: atomic writes, output-path checks, locked output directories and JSON.
+"""Files: output directories, locks, digests and JSON, on `agents.files`' atomic primitives.
 
-A write goes to a temporary file in the target's directory, is flushed and fsynced, and is then
-``os.replace``-d over the target, so readers (and a run killed mid-write) only ever see the old
-or the new file. Bad targets fail before any work with one clear error naming the path:
-``FileNotFoundError`` for a missing directory, ``ValueError`` for a parent that is not a
-directory, a target that is a directory or another non-regular file (a device or named pipe
-would be replaced by the rename), or a place that cannot be written.
-
-Reads of the files a run keeps (`read_bytes`, `read_json`) open only regular files, never
-following a link, up to a size bound, and name the file in every error: a named pipe would
-block, a device or a sparse file would be read without end, a link may point anywhere.
+The primitives (atomic writes, output-path checks, checked reads of regular files) are
+`agents.files`', re-exported here so that the package's modules find every file helper in one
+place; see that module for their guarantees. This module adds what the simulator's runs need on
+top of them.
 
 A run that writes a whole directory (train, sweep, reproduce) holds its lock (`locked_directory`)
 so that a second run into the same directory fails at once instead of silently mixing its files
-with the first one's.
+with the first one's; while it holds it, temporary files of writes killed earlier are removed.
 
-`agents` keeps its own atomic writer and checked reader for checkpoints and policies: it is a
-library that never imports this package. Both name their temporary files alike, so
-`locked_directory` cleans up after either.
+JSON reads (`read_json`) go through `read_bytes` and name the file in every error;
+`json_field` checks one field of what was read.
 """
 
 from __future__ import annotations
@@ -27,19 +20,27 @@ import hashlib
 import json
 import math
 import os
-import re
-import secrets
 import shlex
 import stat
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
+
+from agents.files import (
+    TEMPORARY,
+    atomic_write,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_target,
+    file_kind,
+    make_dir,
+    open_regular,
+    read_bytes,
+)
 
 LOCK_NAME = ".usv-mujoco.lock"
 """The lock file `locked_directory` holds in a directory while a run writes it."""
-_TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{16}\.tmp$")
-"""Names of the atomic writers' temporary files: ``.<target>.<16 hex digits>.tmp``."""
 MAX_JSON_BYTES = 64 * 2**20
 """The largest JSON file `read_json` reads (a full reproduction's largest, the per-episode
 results, is a few MB)."""
@@ -49,112 +50,10 @@ class DirectoryInUseError(RuntimeError):
     """Another live process holds the lock of an output directory."""
 
 
-def file_kind(mode: int) -> str:
-    """What kind of file an ``st_mode`` describes, for errors (``"named pipe"``, ...)."""
-    kinds = ((stat.S_ISDIR, "directory"), (stat.S_ISLNK, "symbolic link"),
-             (stat.S_ISFIFO, "named pipe"), (stat.S_ISCHR, "character device"),
-             (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket"))
-    return next((name for test, name in kinds if test(mode)), "special file")
-
-
-def _check_place(path: Path) -> Path:
-    parent = path.parent
-    if not parent.exists():
-        raise FileNotFoundError(f"cannot write {path}: directory {parent} does not exist")
-    if not parent.is_dir():
-        raise ValueError(f"cannot write {path}: {parent} is not a directory")
-    with contextlib.suppress(FileNotFoundError):  # absent (or a dangling link): written anew
-        mode = path.stat().st_mode
-        if not stat.S_ISREG(mode):
-            raise ValueError(f"cannot write {path}: it is a {file_kind(mode)}, not a regular "
-                             f"file")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"cannot write {path}: directory {parent} is not writable")
-    return path
-
-
-def check_target(path: str | os.PathLike[str]) -> Path:
-    """``path`` as a `Path` if a file can be written there; raises a clear error otherwise.
-
-    Besides the permissions it creates (and removes) a probe file next to ``path``: that is the
-    only test a read-only file system, or a place even root cannot write, cannot pass.
-    """
-    path = _check_place(Path(path))
-    probe = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
-    try:
-        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
-    except OSError as err:
-        raise ValueError(f"cannot write {path}: {err.strerror}") from None
-    probe.unlink()
-    return path
-
-
-def make_dir(path: str | os.PathLike[str]) -> Path:
-    """Create directory ``path`` (and its parents) if needed; a clear ValueError otherwise."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"cannot use {path} as a directory: it is a file")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        blocker = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
-        reason = f"{blocker} is not a directory" if blocker else err.strerror
-        raise ValueError(f"cannot create directory {path}: {reason}") from None
-    return path
-
-
-def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
-    path = _check_place(Path(path))
-    tmp_path = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
-    try:
-        # os.open (unlike mkstemp, which forces 0600) lets the umask set the permissions.
-        fd = os.open(tmp_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0),
-                     0o666)
-        with os.fdopen(fd, "wb") as tmp:
-            write(tmp)
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        os.replace(tmp_path, path)
-    except BaseException as err:
-        tmp_path.unlink(missing_ok=True)
-        if isinstance(err, OSError) and err.filename is not None:
-            raise ValueError(f"cannot write {path}: {err.strerror}") from err
-        raise
-    if hasattr(os, "O_DIRECTORY"):  # make the rename itself durable (POSIX only)
-        dir_fd = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    return path
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Replace ``path`` with ``data`` atomically."""
-    return atomic_write(path, lambda f: f.write(data))
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Replace ``path`` with UTF-8 ``text`` atomically."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def read_bytes(path: str | os.PathLike[str], limit: int) -> bytes:
-    """The bytes of regular file ``path`` if it holds at most ``limit``; a ValueError naming it
-    otherwise (a link, a named pipe, a device, a file too large), FileNotFoundError if absent.
-    """
-    with _open_regular(path, limit) as file:
-        data = file.read(limit + 1)
-    if len(data) > limit:  # it grew since
-        raise ValueError(f"{path} holds more than {limit} bytes, the most accepted")
-    return data
-
-
 def file_sha256(path: str | os.PathLike[str]) -> str:
     """Hex SHA-256 of regular file ``path``, read in blocks (errors as `read_bytes`)."""
     digest = hashlib.sha256()
-    with _open_regular(path, None) as file:
+    with open_regular(path, None) as file:
         while block := file.read(2**20):
             digest.update(block)
     return digest.hexdigest()
@@ -173,35 +72,6 @@ def tree_sha256(directory: str | os.PathLike[str]) -> str:
             entry = f"{path.relative_to(directory).as_posix()}\0{file_sha256(path)}\n"
             digest.update(entry.encode())
     return digest.hexdigest()
-
-
-def _open_regular(path: str | os.PathLike[str], limit: int | None) -> IO[bytes]:
-    """``path`` opened for reading, checked to be a regular file (of at most ``limit`` bytes).
-
-    The type and size are checked before it is opened (opening a pipe blocks, reading a device
-    never ends) and again on the descriptor, which never follows a link.
-    """
-    path = Path(path)
-    _check_readable(path, os.lstat(path), limit)
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_BINARY", 0))
-    except OSError as err:
-        raise ValueError(f"cannot read {path}: {err.strerror}") from None
-    file = os.fdopen(fd, "rb")
-    try:
-        _check_readable(path, os.fstat(fd), limit)  # the file opened is the one checked
-    except ValueError:
-        file.close()
-        raise
-    return file
-
-
-def _check_readable(path: Path, status: os.stat_result, limit: int | None) -> None:
-    if not stat.S_ISREG(status.st_mode):
-        raise ValueError(f"cannot read {path}: it is a {file_kind(status.st_mode)}, not a "
-                         f"regular file")
-    if limit is not None and status.st_size > limit:
-        raise ValueError(f"{path} is {status.st_size} bytes, more than the {limit} accepted")
 
 
 def read_json(path: str | os.PathLike[str], limit: int = MAX_JSON_BYTES) -> Any:
@@ -293,7 +163,7 @@ def dumps(data: Any) -> str:
 
 
 def write_json(path: str | os.PathLike[str], data: Any) -> Path:
-    """Write ``data`` as indented JSON, atomically; the directory must exist."""
+    """Write ``data`` as indented JSON, atomically."""
     return atomic_write_text(path, dumps(data))
 
 
@@ -358,13 +228,19 @@ def _acquire(lock: Path) -> int:
 
 
 def _remove_temporaries(folder: Path) -> list[Path]:
-    """Delete the atomic writers' leftover temporary files in ``folder``; returns them.
+    """Delete the atomic writer's leftover temporary files in ``folder``; returns them.
 
     Only safe while no writer is at work there (the caller holds `locked_directory`).
     """
     if not folder.is_dir():
         return []
-    removed = [p for p in folder.iterdir() if _TEMPORARY.match(p.name) and p.is_file()]
+    removed = [p for p in folder.iterdir() if TEMPORARY.match(p.name) and p.is_file()]
     for leftover in removed:
         leftover.unlink(missing_ok=True)
     return removed
+
+
+__all__ = ["LOCK_NAME", "MAX_JSON_BYTES", "TEMPORARY", "DirectoryInUseError", "atomic_write",
+           "atomic_write_bytes", "atomic_write_text", "check_target", "copy_tree", "dumps",
+           "file_kind", "file_sha256", "is_number", "json_field", "json_safe", "locked_directory",
+           "make_dir", "open_regular", "read_bytes", "read_json", "tree_sha256", "write_json"]
