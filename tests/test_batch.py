@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import dm_env
 import numpy as np
 import pytest
@@ -250,3 +252,42 @@ def test_a_blow_up_raises_naming_the_environment_as_the_single_env_does(task_kwa
         single.step(2)
     with pytest.raises(control.PhysicsError, match=r"physics of environment 0 became invalid"):
         batch.step(np.array([2, 2, 2]))
+
+
+BAD_SEEDS = [-1, 2**32, 2**70, np.int64(-1), np.uint64(2**32), 1.5, 3.0, True, np.bool_(True),
+             "3", None]
+"""Values no seed may be: negative, past `SEED_MAX`, not integers, booleans."""
+
+
+@pytest.mark.parametrize("bad", BAD_SEEDS, ids=repr)
+def test_every_caller_refuses_the_same_bad_seeds_with_one_message(bad):
+    from usv_mujoco.experiments.runs import evaluation, rollout
+    from usv_mujoco.suite.batch import SEED_MAX, check_seed, check_seeds
+
+    def message(name):
+        return (rf"^{re.escape(name)} must be an integer from 0 to {SEED_MAX} \(2\*\*32 - 1\), "
+                rf"got {re.escape(repr(bad))}$")
+
+    assert rollout.check_seed is check_seed
+    for refuse, name in ((lambda: check_seed(bad), "seed"),
+                         (lambda: check_seed(bad, "--seed"), "--seed"),
+                         (lambda: check_seeds([0, bad], 2), "seeds[1]"),
+                         (lambda: suite.load_batch("usv", "path_planning", 2, seeds=[bad, 0]),
+                          "seeds[0]"),
+                         (lambda: evaluation.evaluate(["random"], episodes=1, seed=bad), "seed")):
+        with pytest.raises(ValueError, match=message(name)):
+            refuse()
+
+
+def test_the_seed_rule_takes_every_integer_type_up_to_seed_max():
+    from usv_mujoco.suite.batch import SEED_MAX, check_seed, check_seeds, is_seed
+
+    for good in (0, 7, SEED_MAX, np.int64(7), np.uint32(SEED_MAX)):
+        assert type(check_seed(good)) is int and check_seed(good) == good
+    assert check_seeds(SEED_MAX - 1, 2) == [SEED_MAX - 1, SEED_MAX]
+    with pytest.raises(ValueError, match=r"^seeds\[2\] must be an integer from 0"):
+        check_seeds(SEED_MAX - 1, 3)  # s, s + 1, s + 2: the last is past the rule
+    # Gymnasium's rule, the vector env's adapter over this one: no upper bound.
+    assert is_seed(2**70, high=None) and not is_seed(2**70)
+    assert [is_seed(s, high=None) for s in BAD_SEEDS] == [
+        False, True, True, False, True, False, False, False, False, False, False]

@@ -27,6 +27,7 @@ from usv_mujoco.envs.gym import DOMAIN, check_task_kwargs, task_seed
 from usv_mujoco.envs.info import vector_info
 from usv_mujoco.envs.spaces import FlatObservation, action_space
 from usv_mujoco.suite import constants
+from usv_mujoco.suite.batch import is_seed
 
 _FIRST = int(dm_env.StepType.FIRST)
 
@@ -158,11 +159,12 @@ class USVVectorEnv(VectorEnv):
     def _seeds(self, seed) -> list[int | None]:
         """Each environment's seed; the whole argument is checked before any is reseeded.
 
-        Integers are Python's or numpy's (as Gymnasium takes them), booleans are not.
+        Gymnasium's rule (`is_seed` without an upper bound: its seeding hashes any integer >= 0
+        down to the task's seed), so integers are Python's or numpy's, booleans are not.
         """
         if seed is None:
             return [None] * self.num_envs
-        if _is_seed(seed):
+        if is_seed(seed, high=None):
             return [int(seed) + i for i in range(self.num_envs)]
         accepted = (f"seed must be None, an integer >= 0 (environment i is seeded seed + i) or "
                     f"a list of integers >= 0 or None, one per environment: num_envs="
@@ -172,13 +174,8 @@ class USVVectorEnv(VectorEnv):
         seeds = list(seed)
         if len(seeds) != self.num_envs:
             raise ValueError(f"{accepted}, got {len(seeds)}")
-        bad = next((i for i, s in enumerate(seeds) if s is not None and not _is_seed(s)), None)
+        bad = next((i for i, s in enumerate(seeds)
+                    if s is not None and not is_seed(s, high=None)), None)
         if bad is not None:
             raise ValueError(f"{accepted}, got {seeds[bad]!r} for environment {bad}")
         return [None if s is None else int(s) for s in seeds]
-
-
-def _is_seed(value: Any) -> bool:
-    """Whether ``value`` is an integer >= 0 (Python's or numpy's, not a boolean)."""
-    return (isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-            and value >= 0)

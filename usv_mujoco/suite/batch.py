@@ -50,11 +50,22 @@ SEED_MAX = 2**32 - 1
 """Largest seed: every environment seeds numpy's ``RandomState``, which takes 0 .. 2**32 - 1."""
 
 
-def is_seed(value: object) -> bool:
-    """Whether ``value`` is a seed: an integer (Python's or numpy's, not a boolean) in
-    0 .. `SEED_MAX`."""
+def is_seed(value: object, high: int | None = SEED_MAX) -> bool:
+    """Whether ``value`` is a seed: an integer (Python's or numpy's, not a boolean) from 0 to
+    ``high`` (`SEED_MAX`; None: no bound, Gymnasium's rule, whose seeding hashes any size)."""
     return (isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
-            and 0 <= value <= SEED_MAX)
+            and 0 <= value and (high is None or value <= high))
+
+
+def check_seed(value: object, name: str = "seed") -> int:
+    """``value`` as an int if it is a seed (`is_seed`); else ValueError naming ``name``.
+
+    The package's one seed rule and message: every entry point that takes a seed checks it here.
+    """
+    if not is_seed(value):
+        raise ValueError(f"{name} must be an integer from 0 to {SEED_MAX} (2**32 - 1), got "
+                         f"{value!r}")
+    return int(value)
 
 
 def check_seeds(seeds, num_envs: int) -> list[int | None]:
@@ -73,10 +84,7 @@ def check_seeds(seeds, num_envs: int) -> list[int | None]:
     seeds = list(seeds)
     if len(seeds) != num_envs:
         raise ValueError(f"seeds must hold num_envs={num_envs} integers, got {len(seeds)}")
-    for seed in seeds:
-        if not is_seed(seed):
-            raise ValueError(f"every seed must be an integer in [0, 2**32), got {seed!r}")
-    return [int(seed) for seed in seeds]
+    return [check_seed(seed, f"seeds[{i}]") for i, seed in enumerate(seeds)]
 
 
 MAX_ENVS = 65536

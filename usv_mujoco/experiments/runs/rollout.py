@@ -18,15 +18,7 @@ import numpy as np
 
 from agents.policy import SlotPolicy
 from usv_mujoco import suite
-from usv_mujoco.suite.batch import SEED_MAX, is_seed
-
-
-def check_seed(seed: int, name: str = "seed") -> int:
-    """``seed`` if it is an integer in 0 .. `SEED_MAX`; else ValueError naming ``name``."""
-    if not is_seed(seed):
-        raise ValueError(f"{name} must be an integer from 0 to {SEED_MAX} (2**32 - 1), "
-                         f"got {seed!r}")
-    return seed
+from usv_mujoco.suite.batch import check_seed as check_seed  # the one seed rule, re-exported
 
 
 def evaluation_seed(seed: int, episode: int) -> int:
