@@ -54,7 +54,8 @@ of (port, starboard), and the first of its `HISTORY_SIZE` userdata entries."""
 
 BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                       mujoco.mjtWarning.mjWARN_BADQACC)
-"""MuJoCo's warnings for a state it had to reset (NaN, inf or huge values)."""
+"""MuJoCo's warnings for a state it had to reset (NaN, inf or huge values): the one table of
+an unstable simulation's signs, read by `simulate` and by every batch's stepping."""
 BAD_STATE_CODES = np.array([int(w) for w in BAD_STATE_WARNINGS])
 """`BAD_STATE_WARNINGS` as indices into MjData's warnings, for the kernels."""
 

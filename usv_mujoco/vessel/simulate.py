@@ -18,6 +18,7 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from usv_mujoco.vessel.coupling import (
+    BAD_STATE_WARNINGS,
     VesselDynamics,
     as_current,
     set_planar_state,
@@ -29,10 +30,6 @@ from usv_mujoco.vessel.params import VesselParams
 MAX_STEPS = 10_000_000
 """The most control steps one run samples: 72 bytes each (the state and time), 0.7 GB in all;
 at the default 0.1 s step, 11.6 days of simulated time."""
-_BLOW_UPS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                   mujoco.mjtWarning.mjWARN_BADQVEL,
-                                   mujoco.mjtWarning.mjWARN_BADQACC))
-"""MuJoCo's warnings of an unstable simulation (it resets the state when it raises them)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,7 +163,7 @@ def _run(dynamics: VesselDynamics, data: mujoco.MjData, commands: np.ndarray, n_
     control step of ``n_sub`` substeps; `PhysicsError` at the first blow-up."""
     samples = np.empty((len(commands) + 1, 8))
     samples[0] = dynamics.state()
-    blow_ups = [data.warning[w] for w in _BLOW_UPS]  # live views of MuJoCo's counters
+    blow_ups = [data.warning[w] for w in BAD_STATE_WARNINGS]  # live views of MuJoCo's counters
     for k, command in enumerate(commands):
         dynamics.command_thrust(*command.tolist())
         dynamics.step(n_sub)
@@ -179,7 +176,7 @@ def _run(dynamics: VesselDynamics, data: mujoco.MjData, commands: np.ndarray, n_
 
 def _blow_up(data: mujoco.MjData, t: float) -> str:
     """Why the simulation stopped at time ``t``, in one line."""
-    found = [mujoco.mjtWarning(w).name for w in _BLOW_UPS
+    found = [w.name for w in BAD_STATE_WARNINGS
              if data.warning[w].number] or ["non-finite state"]
     return (f"the dynamics blew up by t = {t:g} s ({', '.join(found)}: a non-finite or huge "
             f"position, velocity or acceleration, and MuJoCo reset the state); the vessel "
