@@ -1,7 +1,7 @@
 """The Gymnasium side's costs, each beside its same-run baseline.
 
 1. Import time, each module in a fresh interpreter, alternating, median of the repeats:
-   ``usv_mujoco.gym`` (registers the ids) and ``usv_mujoco.envs.gym`` (the environment class,
+   ``usv_mujoco.gym`` (registers the ids) and ``usv_mujoco.envs.gym_env`` (the environment class,
    the simulator with it) beside Gymnasium's own ``gymnasium.envs.mujoco`` and its
    ``ant_v5`` (those need ``pip install "gymnasium[mujoco]"``; skipped without).
 2. Vector steps per CPU second under random actions: ``make_vec`` native
@@ -23,7 +23,7 @@ import numpy as np
 
 import usv_mujoco.gym  # noqa: F401  (registers the ids)
 
-MODULES = ("usv_mujoco.gym", "usv_mujoco.envs.gym", "gymnasium.envs.mujoco",
+MODULES = ("usv_mujoco.gym", "usv_mujoco.envs.gym_env", "gymnasium.envs.mujoco",
            "gymnasium.envs.mujoco.ant_v5")
 _PROBE = ("import time; t = time.perf_counter(); import {0}; "
           "print(time.perf_counter() - t)")

@@ -22,7 +22,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import usv_mujoco.gym  # noqa: E402
 from usv_mujoco import suite  # noqa: E402
-from usv_mujoco.envs import gym as usv_gym  # noqa: E402
+from usv_mujoco.envs import gym_env as usv_gym  # noqa: E402
 from usv_mujoco.envs import info as usv_info  # noqa: E402
 from usv_mujoco.envs import registration, rendering  # noqa: E402
 from usv_mujoco.envs import spaces as usv_spaces  # noqa: E402
@@ -83,7 +83,7 @@ def run_to_goal(env, seed: int):
 
 # -- registration ----------------------------------------------------------------------------
 def test_one_id_per_suite_task_with_the_scenes_episode_length():
-    assert usv_mujoco.gym.ENV_IDS == usv_gym.ENV_IDS == IDS
+    assert usv_mujoco.gym.ENV_IDS == registration.ENV_IDS == IDS
     assert tuple(registration.TASKS) == suite.TASKS_BY_DOMAIN["usv"]
     assert registration.MAX_EPISODE_STEPS == round(
         constants.TIME_LIMIT_S / constants.CONTROL_TIMESTEP_S)
@@ -133,10 +133,10 @@ def test_registration_is_idempotent():
     assert not caught, [str(w.message) for w in caught]
 
 
-@pytest.mark.parametrize("module", ["usv_mujoco.gym", "usv_mujoco.envs.gym"])
+@pytest.mark.parametrize("module", ["usv_mujoco.gym", "usv_mujoco.envs.gym_env"])
 def test_import_without_gymnasium_names_the_extra(module, monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)
-    for name in (module, "usv_mujoco.envs.registration", "usv_mujoco.envs.gym"):
+    for name in (module, "usv_mujoco.envs.registration", "usv_mujoco.envs.gym_env"):
         monkeypatch.delitem(sys.modules, name, raising=False)
     with pytest.raises(ImportError, match=r"pip install usv-mujoco\[gymnasium\]"):
         importlib.import_module(module)

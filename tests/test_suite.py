@@ -371,13 +371,13 @@ def test_an_unknown_task_or_action_mode_has_no_spec():
 
 
 def test_a_new_task_is_one_entry_of_the_task_table():
-    """A throwaway task added to `suite.tasks.TASKS` alone (before anything reads it) is in the
+    """A throwaway task added to `suite.task_table.TASKS` alone (before anything reads it) is in the
     suite, among the Gymnasium ids and in evaluation."""
     import subprocess
     import sys
 
     script = (
-        "from usv_mujoco.suite import tasks\n"
+        "from usv_mujoco.suite import task_table as tasks\n"
         "tasks.TASKS['calm_crossing'] = tasks.TaskEntry('calm_crossing', 'path_planning',\n"
         "    ('beyond_paper', 'main'), 'A throwaway task.', {'max_random_current': 0.1})\n"
         "from usv_mujoco import suite\n"

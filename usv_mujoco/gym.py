@@ -14,12 +14,16 @@ The v0 ids give the raw observation (float64, the suite's own); each has a ``Sca
 discrete-action envs assume.
 
 Every spec has ``max_episode_steps=300`` (60 s of 0.2 s steps) and both entry points:
-`gymnasium.make` gives a `USVGymEnv` (`usv_mujoco.envs.gym`), `gymnasium.make_vec` a native
+`gymnasium.make` gives a `USVGymEnv` (`usv_mujoco.envs.gym_env`), `gymnasium.make_vec` a native
 `USVVectorEnv` (`usv_mujoco.envs.vector`). With nothing imported first, name the module in the
 id, ``gymnasium.make("usv_mujoco.gym:USV/PathPlanning-v0")``: Gymnasium imports it, which is
 how spawned worker processes (SB3's ``SubprocVecEnv``, ``AsyncVectorEnv``) find the ids
 (Gymnasium 1.0 dropped its entry-point plugin discovery). Importing this module loads
 gymnasium but not the simulator; the classes below load on first use.
+
+This module is the public import path and nothing more: the ids and their registration are
+`usv_mujoco.envs.registration`'s, the environments `usv_mujoco.envs.gym_env`'s and
+`usv_mujoco.envs.vector`'s.
 """
 
 from __future__ import annotations
@@ -36,12 +40,12 @@ from usv_mujoco.envs.registration import (
 )
 
 if TYPE_CHECKING:  # for readers and type checkers; at run time `__getattr__` loads them
-    from usv_mujoco.envs.gym import USVGymEnv
+    from usv_mujoco.envs.gym_env import USVGymEnv
     from usv_mujoco.envs.vector import USVVectorEnv
 
 register_envs()
 
-_LAZY = {"USVGymEnv": "usv_mujoco.envs.gym", "USVVectorEnv": "usv_mujoco.envs.vector"}
+_LAZY = {"USVGymEnv": "usv_mujoco.envs.gym_env", "USVVectorEnv": "usv_mujoco.envs.vector"}
 
 
 def __getattr__(name: str) -> Any:

@@ -1,7 +1,7 @@
 """The Gymnasium ids of the suite's tasks and their registration, without loading the suite.
 
 Registering only names the entry points (``module:Class`` strings) of the tasks of
-`usv_mujoco.suite.tasks`, so it imports gymnasium and nothing of the simulator; the suite
+`usv_mujoco.suite.task_table`, so it imports gymnasium and nothing of the simulator; the suite
 (MuJoCo, dm_control, the scenes) loads when an environment is made, as Gymnasium's own MuJoCo
 environments do.
 """
@@ -18,9 +18,9 @@ except ImportError as _err:  # tests/test_gym.py hides gymnasium to check this m
 # isort: split
 # The task table imports no simulator; MAX_EPISODE_STEPS is every spec's max_episode_steps, so
 # Gymnasium's TimeLimit ends the episodes.
-from usv_mujoco.suite.tasks import MAX_EPISODE_STEPS, TASKS
+from usv_mujoco.suite.task_table import MAX_EPISODE_STEPS, TASKS
 
-ENTRY_POINT = "usv_mujoco.envs.gym:USVGymEnv"
+ENTRY_POINT = "usv_mujoco.envs.gym_env:USVGymEnv"
 VECTOR_ENTRY_POINT = "usv_mujoco.envs.vector:USVVectorEnv"
 ID_SUFFIXES = {"raw": "", "scaled": "Scaled"}
 """Observation option -> the suffix of its ids' names, as Gymnasium names variants

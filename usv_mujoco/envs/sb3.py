@@ -36,7 +36,7 @@ from gymnasium import error as gym_error
 from gymnasium.utils import seeding
 
 from usv_mujoco import suite
-from usv_mujoco.envs.gym import DOMAIN, USVGymEnv, task_seed
+from usv_mujoco.envs.gym_env import DOMAIN, USVGymEnv, task_seed
 from usv_mujoco.envs.info import info_arrays
 from usv_mujoco.envs.spaces import FlatObservation, action_space
 from usv_mujoco.envs.vector import batch_task_kwargs
@@ -262,6 +262,7 @@ def resolve_spec(env_id: str, env_kwargs: dict[str, Any]) -> gymnasium.envs.regi
     valid = [*registration.ENV_IDS, *registration.SCALED_ENV_IDS]
     if name not in valid:
         raise ValueError(f"unknown env_id {env_id!r}; valid: {valid}")
+    registration.register_envs()  # a no-op once `usv_mujoco.gym` has been imported
     spec = gymnasium.spec(name)
     kwargs = dict(env_kwargs)
     steps = kwargs.pop("max_episode_steps", spec.max_episode_steps)

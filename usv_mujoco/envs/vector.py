@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from usv_mujoco import suite
-from usv_mujoco.envs.gym import DOMAIN, check_task_kwargs, task_seed
+from usv_mujoco.envs.gym_env import DOMAIN, check_task_kwargs, task_seed
 from usv_mujoco.envs.info import vector_info
 from usv_mujoco.envs.spaces import FlatObservation, action_space
 from usv_mujoco.suite import constants

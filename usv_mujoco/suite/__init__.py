@@ -2,7 +2,7 @@
 
 Mirrors `dm_control.suite`: domains are modules with a ``SUITE`` of tagged task factories;
 `load` builds a `dm_control.rl.control.Environment`, `load_batch` a `BatchEnvironment` of N of
-them stepped together. The task lists come from `usv_mujoco.suite.tasks` (no simulator is
+them stepped together. The task lists come from `usv_mujoco.suite.task_table` (no simulator is
 imported until an environment is made).
 """
 
@@ -16,7 +16,7 @@ warnings.filterwarnings("ignore", message=".*DISPLAY environment variable is mis
 
 from typing import TYPE_CHECKING, Any  # noqa: E402
 
-from usv_mujoco.suite import tasks as _tasks_table  # noqa: E402
+from usv_mujoco.suite import task_table  # noqa: E402
 
 if TYPE_CHECKING:
     from dm_control.rl import control
@@ -28,7 +28,7 @@ _DOMAIN_NAMES = ("usv",)
 
 
 def _tasks(tag: str | None) -> tuple[tuple[str, str], ...]:
-    return tuple(("usv", name) for name in _tasks_table.tagged(tag))
+    return tuple(("usv", name) for name in task_table.tagged(tag))
 
 
 _TAGS = {

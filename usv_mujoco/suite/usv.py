@@ -79,7 +79,7 @@ from usv_mujoco.suite.task import (
     check_time_limit,
     make_core,
 )
-from usv_mujoco.suite.tasks import MAX_EPISODE_STEPS, TASKS, TaskEntry, task_entry
+from usv_mujoco.suite.task_table import MAX_EPISODE_STEPS, TASKS, TaskEntry, task_entry
 
 SUITE = containers.TaggedTasks()
 

@@ -1,10 +1,11 @@
-"""A suite task as a Gymnasium environment: ``gymnasium.make("USV/PathPlanning-v0")``.
+"""The Gymnasium environment of a suite task: the class ``gymnasium.make("USV/PathPlanning-v0")``
+builds.
 
-`usv_mujoco.gym` registers one id per task (`usv_mujoco.envs.registration`); importing this
-module registers them too. Keyword arguments of `gymnasium.make` other than ``render_mode``,
-``width``, ``height`` and ``observation`` are the suite's task kwargs (``vessel``, ``current``,
-``sensor_noise_std``, ``terminate_on_collision``, ...; `GYM_TASK_KWARGS`). Needs the optional
-extra: ``pip install usv-mujoco[gymnasium]``.
+The ids and their registration are `usv_mujoco.envs.registration`'s, and importing
+`usv_mujoco.gym` registers them; this module is the environment alone. Keyword arguments of
+`gymnasium.make` other than ``render_mode``, ``width``, ``height`` and ``observation`` are the
+suite's task kwargs (``vessel``, ``current``, ``sensor_noise_std``, ``terminate_on_collision``,
+...; `GYM_TASK_KWARGS`). Needs the optional extra: ``pip install usv-mujoco[gymnasium]``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 # First: without gymnasium it raises the ImportError that names the extra to install.
-from usv_mujoco.envs.registration import ENV_IDS, env_id, register_envs
+import usv_mujoco.envs.registration  # noqa: F401
 
 # isort: split
 import gymnasium
@@ -228,6 +229,4 @@ class USVGymEnv(gymnasium.Env[np.ndarray, Any]):
         return single_info(self._env.task.core)
 
 
-register_envs()
-
-__all__ = ["CAMERA", "ENV_IDS", "GYM_TASK_KWARGS", "USVGymEnv", "env_id", "register_envs"]
+__all__ = ["CAMERA", "GYM_TASK_KWARGS", "USVGymEnv"]
