@@ -25,7 +25,8 @@ def main() -> None:
         reports[workers], _ = evaluate([args.method], episodes=args.episodes, seed=0,
                                        workers=workers)
         rates[workers] = args.episodes / (time.perf_counter() - start)
-    same = json.dumps(reports[1], sort_keys=True) == json.dumps(reports[2], sort_keys=True)
+    same = json.dumps(reports[1].to_json(), sort_keys=True) == json.dumps(
+        reports[2].to_json(), sort_keys=True)
     print(f"{args.method}, path_planning, {args.episodes} episodes (process start included)")
     print(f"1 worker  : {rates[1]:6.2f} episodes / s")
     print(f"2 workers : {rates[2]:6.2f} episodes / s   speed-up {rates[2] / rates[1]:.2f}x")

@@ -9,6 +9,7 @@ from agents.training import episode_seed
 from usv_mujoco import cli
 from usv_mujoco.experiments.methods.registry import load_policy, method
 from usv_mujoco.experiments.runs.evaluation import evaluate, format_table, summarise
+from usv_mujoco.experiments.runs.records import Evaluation
 from usv_mujoco.experiments.runs.rollout import (
     evaluation_seed,
     make_env,
@@ -39,11 +40,11 @@ def test_results_do_not_depend_on_worker_count_or_batch_size(monkeypatch):
     from usv_mujoco.experiments.runs import evaluation
 
     one, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=1)
-    reference = json.dumps(one, sort_keys=True)
+    reference = json.dumps(one.to_json(), sort_keys=True)
     for workers, num_envs in ((2, 64), (1, 1), (2, 3)):
         monkeypatch.setattr(evaluation, "NUM_ENVS", num_envs)
         other, _ = evaluate(["random", "astar_orca"], episodes=4, seed=5, workers=workers)
-        assert json.dumps(other, sort_keys=True) == reference, (workers, num_envs)
+        assert json.dumps(other.to_json(), sort_keys=True) == reference, (workers, num_envs)
 
 
 def test_a_batched_evaluation_plays_the_episodes_a_single_environment_plays():
@@ -73,6 +74,7 @@ def test_same_seed_same_json_and_different_seed_differs(tmp_path):
         lo, hi = metrics[f"{name}_ci"]
         assert lo <= metrics[name] <= hi
     assert {"path_length_m", "time_to_goal_s", "min_clearance_m", "episodes"} <= set(metrics)
+    assert Evaluation.from_json(a).to_json() == a  # the file reads back as the record it was
 
 
 def test_every_episode_meets_the_same_scene_for_every_method():
@@ -127,17 +129,16 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 
 
 def test_summary_and_table():
-    _, results = evaluate(["random"], episodes=2, seed=0, workers=1)
+    report, results = evaluate(["random"], episodes=2, seed=0, workers=1)
     summary = summarise(results["random"])
-    assert summary["episodes"] == 2
-    table = format_table({"task": "path_planning", "seed": 0, "episodes": 2,
-                          "methods": {"random": summary}})
+    assert summary.episodes == 2 and report.methods == {"random": summary}
+    table = format_table(report)
     assert "random" in table and "success" in table
 
 
 def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
     """A goal reached after a collision counts in the first reading, not in the second."""
-    from usv_mujoco.experiments.runs.evaluation import EpisodeResult
+    from usv_mujoco.experiments.runs.records import EpisodeResult
 
     def episode(i, success, goal, collided, path):
         return EpisodeResult(episode=i, success=success, goal_reached=goal, collided=collided,
@@ -147,9 +148,9 @@ def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
     summary = summarise([episode(0, True, True, False, 16.0),
                          episode(1, False, True, True, 20.0),
                          episode(2, False, False, True, 5.0)])
-    assert summary["path_length_m"] == 18.0 and summary["path_length_successful_m"] == 16.0
-    assert summary["path_length_successful_m_std"] is None
-    assert summarise([episode(0, False, False, True, 5.0)])["path_length_successful_m"] is None
+    assert summary.path_length_m == 18.0 and summary.path_length_successful_m == 16.0
+    assert summary.path_length_successful_m_std is None
+    assert summarise([episode(0, False, False, True, 5.0)]).path_length_successful_m is None
 
 
 def test_bootstrap_interval_covers_the_mean_and_is_reproducible():

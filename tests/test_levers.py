@@ -3,6 +3,7 @@ validation only."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -13,6 +14,7 @@ from agents.networks import StackedQNetworks, build_q_network
 from agents.policy import SlotPolicy
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.paper import ablations
+from usv_mujoco.experiments.paper.records import Move
 from usv_mujoco.experiments.runs.rollout import make_batch, run_episodes
 
 DEFAULT = registry.PROFILES["default"]
@@ -166,15 +168,13 @@ def test_a_held_ensemble_loads_only_under_its_own_lever(tmp_path):
 
 
 def test_validation_alone_chooses_a_lever_and_a_tie_keeps_the_default():
-    def row(value, validation, lever="min_control_steps"):
-        return {"switch": lever, "value": value, "lever": True,
-                "validation_success": {"mean": validation}, "success_rate": {"mean": 0.1}}
+    def row(value, validation, lever="min_control_steps", is_lever=True):
+        return _row({"0": 0.1}, validation, Move(lever, value, is_lever, 1.0))
 
-    base = {"validation_success": {"mean": 0.90}, "success_rate": {"mean": 0.99}}
+    base = _row({"0": 0.99}, 0.90)
     rows = {"a": row(3, 0.93), "b": row(5, 0.92),
             "c": row(1600, 0.90, "sub_agent_episodes"),
-            "d": {"switch": "observations", "value": "positions", "lever": False,
-                  "validation_success": {"mean": 0.99}}}
+            "d": row("positions", 0.99, "observations", is_lever=False)}
     assert ablations.chosen_levers(rows, base) == {"min_control_steps": 3,
                                                    "sub_agent_episodes": None}
 
@@ -194,13 +194,29 @@ def test_a_budget_override_keeps_the_levers_ratio_and_lever_values_keep_their_ty
 
 def test_a_chosen_lever_is_tested_against_the_baselines_over_the_seeds():
     def row(value, by_seed, lever="sub_agent_episodes"):
-        return {"switch": lever, "value": value, "lever": True, "seeds": ["0", "1"],
-                "success_rate": {"by_seed": dict(zip(("0", "1"), by_seed, strict=True))}}
+        return _row(dict(zip(("0", "1"), by_seed, strict=True)), 0.5,
+                    Move(lever, value, True, 1.0))
 
     rows = {"budget": row(1600, [0.9, 0.8]), "hold": row(3, [0.1, 0.1], "min_control_steps")}
-    per_seed = {"0": {"per_ddqn": {"success_rate": 0.7}}, "1": {"per_ddqn": {"success_rate": 0.9}}}
+    per_seed = {"0": {"per_ddqn": _metrics(0.7)}, "1": {"per_ddqn": _metrics(0.9)}}
     against = ablations.chosen_against(rows, {"sub_agent_episodes": 1600, "min_control_steps": 1},
                                        per_seed, ["per_ddqn"])
     assert list(against) == ["budget"]  # the hold's chosen value is its default: no row
-    assert against["budget"]["per_ddqn"]["mean_difference"] == pytest.approx(0.05)
-    assert against["budget"]["per_ddqn"]["seed_paired_p"] == 1.0  # 2 seeds: +0.2, -0.1
+    assert against["budget"]["per_ddqn"].mean_difference == pytest.approx(0.05)
+    assert against["budget"]["per_ddqn"].seed_paired_p == 1.0  # 2 seeds: +0.2, -0.1
+
+
+def _metrics(success):
+    """Metrics of one episode whose success rate reads ``success``."""
+    from usv_mujoco.experiments.runs.evaluation import summarise
+    from usv_mujoco.experiments.runs.records import EpisodeResult
+
+    one = summarise([EpisodeResult(0, True, True, False, 16.0, 10.0, 1.0, 100)])
+    return dataclasses.replace(one, success_rate=success)
+
+
+def _row(success_by_seed, validation, move=None):
+    """An ensemble's row over seeds with this success by seed and mean validation success."""
+    return ablations.summarise_seeds(
+        {s: _metrics(v) for s, v in success_by_seed.items()},
+        dict.fromkeys(success_by_seed, validation), move)

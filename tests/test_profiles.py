@@ -1,5 +1,6 @@
 """The profiles: each switch changes what it says, and policies keep to their own profile."""
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -9,6 +10,8 @@ import pytest
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.paper.records import Scenes
+from usv_mujoco.experiments.runs.records import Evaluation
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
@@ -182,17 +185,19 @@ def test_paired_tests_pair_by_seed_and_by_scene():
     from usv_mujoco.experiments.runs.seeds import paired_tests
 
     def report(ens, base):
-        return {"methods": {"ensemble": {"success_rate": sum(ens) / len(ens)},
-                            "per_ddqn": {"success_rate": sum(base) / len(base)}},
-                "successes": {"ensemble": ens, "per_ddqn": base}}
+        return Evaluation("path_planning", 0, 4, DEFAULT.summary(),
+                          {"ensemble": _metrics(success_rate=sum(ens) / len(ens)),
+                           "per_ddqn": _metrics(success_rate=sum(base) / len(base))},
+                          {"ensemble": ens, "per_ddqn": base})
 
-    per_seed = {s: report([1, 1, 1, 1], [1, 0, 0, 1]) for s in range(6)}
+    per_seed = {s: report((1, 1, 1, 1), (1, 0, 0, 1)) for s in range(6)}
     test = paired_tests(per_seed, "ensemble", ["ensemble", "per_ddqn"])["per_ddqn"]
-    assert test["mean_difference"] == pytest.approx(0.5)
-    assert test["seed_paired_p"] == pytest.approx(2 / 64)  # all six seeds agree in sign
-    assert test["scene_paired"]["ensemble_only"] == 12 and test["scene_paired"][
-        "per_ddqn_only"] == 0
-    assert test["scene_paired"]["p"] == pytest.approx(2 / 2**12)
+    assert test.mean_difference == pytest.approx(0.5)
+    assert test.seed_paired_p == pytest.approx(2 / 64)  # all six seeds agree in sign
+    assert (test.scene_paired.reference_only, test.scene_paired.method_only) == (12, 0)
+    assert test.scene_paired.p == pytest.approx(2 / 2**12)
+    assert test.to_json()["scene_paired"] == {"ensemble_only": 12, "per_ddqn_only": 0,
+                                              "p": test.scene_paired.p}
 
 
 def test_a_report_directory_keeps_its_profile(tmp_path):
@@ -211,10 +216,9 @@ def test_compare_needs_another_profiles_training_run(tmp_path):
     config = ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other")
     with pytest.raises(ValueError, match="no seeds.json there"):
         compared_record(config)
-    record = {"profile": PAPER.record(), "per_seed": {},
-              "evaluation": {"task": "path_planning", "episodes": 1000, "seed": 0}}
+    record = _seeds_record(PAPER.summary(), Scenes("path_planning", 1000, 0), 0.9, 16.0)
     (tmp_path / "other").mkdir()
-    write_json(tmp_path / "other" / "seeds.json", record)
+    write_json(tmp_path / "other" / "seeds.json", record.to_json())
     assert compared_record(config) == record
     with pytest.raises(ValueError, match="same profile 'paper'"):
         compared_record(ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other",
@@ -233,12 +237,10 @@ def test_the_exact_mcnemar_test_takes_thousands_of_discordant_pairs():
 
 
 def test_the_default_profiles_target_is_checked_on_all_three_counts():
-    from usv_mujoco.experiments.paper.report import _target
+    from usv_mujoco.experiments.paper.seeds_report import _target
 
     def record(success, path):
-        return {"training_seeds": [0, 1], "across_seeds": {"ensemble": {"mean": success}},
-                "per_seed": {s: {"ensemble": {"path_length_successful_m": path}}
-                             for s in ("0", "1")}}
+        return _seeds_record(DEFAULT.summary(), Scenes("path_planning", 2, 0), success, path)
 
     assert _target(record(0.975, 16.4), [])[-1].endswith("reached.")
     missed = _target(record(0.878, 16.92), ["dueling_dqn"])[-1]
@@ -246,3 +248,26 @@ def test_the_default_profiles_target_is_checked_on_all_three_counts():
                            "dueling_dqn).")
     assert "not reached (significantly below per_ddqn)" in _target(record(0.98, 16.0),
                                                                    ["per_ddqn"])[-1]
+
+
+def _metrics(**values):
+    """Metrics of one successful episode, with ``values`` in place of its own."""
+    from usv_mujoco.experiments.runs.evaluation import summarise
+    from usv_mujoco.experiments.runs.records import EpisodeResult
+
+    one = summarise([EpisodeResult(0, True, True, False, 16.0, 10.0, 1.0, 100)])
+    return dataclasses.replace(one, **values)
+
+
+def _seeds_record(profile, scenes, success, path):
+    """A two-seed training record whose ensemble has mean success ``success`` over the seeds
+    and successful path ``path`` (m) in each."""
+    from usv_mujoco.experiments.paper.records import SeedsRecord
+    from usv_mujoco.experiments.statistics import seed_summary
+
+    return SeedsRecord(
+        profile=profile, training_seeds=(0, 1), evaluation=scenes,
+        across_seeds={"ensemble": seed_summary({"0": success, "1": success})},
+        per_seed={s: {"ensemble": _metrics(success_rate=success, path_length_successful_m=path)}
+                  for s in ("0", "1")},
+        ensemble_against={}, selection={}, training={})

@@ -1,5 +1,6 @@
 """The main job: the report has both tables, its images exist, reruns reuse finished pieces."""
 
+import dataclasses
 import json
 import re
 import shutil
@@ -13,6 +14,7 @@ from usv_mujoco.experiments.methods.registry import PAPER_METHODS, load_policy
 from usv_mujoco.experiments.paper import reproduce
 from usv_mujoco.experiments.runs import evaluation, seeds
 from usv_mujoco.experiments.runs.pieces import Pieces
+from usv_mujoco.experiments.runs.records import EpisodeResult, Evaluation
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -155,17 +157,18 @@ def test_the_reading_names_the_best_method_and_those_significantly_above_the_ens
 
     solved = {"ensemble": 80, "dueling_dqn": 100, "per_ddqn": 80, "astar_orca": 40,
               "linear_voting": 80, "rank_voting": 80}
-    episodes = {m: [{"success": i < n} for i in range(100)] for m, n in solved.items()}
-    methods = {m: {"success_rate": n / 100, "success_rate_ci": (0.0, 1.0),
-                   "path_length_m": 16.0} for m, n in solved.items()}
-    reading = _reading({"methods": methods}, episodes)[0]
+    episodes = {m: [EpisodeResult(i, i < n, True, False, 16.0, 10.0, 1.0, 100)
+                    for i in range(100)] for m, n in solved.items()}
+    methods = {m: _metrics(success_rate=n / 100, success_rate_ci=(0.0, 1.0))
+               for m, n in solved.items()}
+    reading = _reading(_evaluation(methods), episodes)[0]
     assert "the most successful method is dueling_dqn (100.0%)" in reading
     assert "mean path 16.00 m" in reading
     assert "significantly below dueling_dqn, and significantly above astar_orca." in reading
     episodes["dueling_dqn"] = episodes["ensemble"]
     methods["dueling_dqn"] = methods["ensemble"]
     assert "No method is significantly above the ensemble" in _reading(
-        {"methods": methods}, episodes)[0]
+        _evaluation(methods), episodes)[0]
 
 
 def _seed_policies(out, seed=0):
@@ -187,7 +190,7 @@ def test_a_seeds_evaluation_is_redone_when_its_policies_are_swapped_or_damaged(t
     def fake_evaluate(methods, *, source, **kwargs):
         evaluated.append({m: json.loads((source.policies_dir / m / "manifest.json").read_text())[
             "method"] for m in reproduce.TRAINED_PAPER_METHODS if m in registry.TRAINABLE})
-        return {"methods": {m: {"success_rate": 0.5} for m in methods}}, {}
+        return _evaluation({m: _metrics(success_rate=0.5) for m in methods}), {}
 
     monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
     config = reproduce.ReproduceConfig(out=tmp_path, episodes=2, train=True, progress=False)
@@ -208,7 +211,7 @@ def test_a_damaged_evaluation_is_named_and_redone(tmp_path, monkeypatch, capsys)
 
     def fake_evaluate(methods, **kwargs):
         calls.append(methods)
-        return {"methods": {m: {"success_rate": 0.5} for m in methods}}, {}
+        return _evaluation({m: _metrics(success_rate=0.5) for m in methods}), {}
 
     monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
     config = reproduce.ReproduceConfig(out=tmp_path, episodes=2, train=True, progress=False)
@@ -216,7 +219,7 @@ def test_a_damaged_evaluation_is_named_and_redone(tmp_path, monkeypatch, capsys)
     report = tmp_path / "seeds" / "0" / "evaluation_path_planning.json"
     report.write_text('{"methods": {')  # cut short
     result = reproduce._evaluate_seed(config, Pieces(tmp_path / "pieces.json"), 0)
-    assert len(calls) == 2 and result["methods"]["ensemble"]["success_rate"] == 0.5
+    assert len(calls) == 2 and result.methods["ensemble"].success_rate == 0.5
     assert f"redoing piece 'evaluate_seed/0': its output {report} was changed" in \
         capsys.readouterr().err
 
@@ -240,3 +243,14 @@ def test_training_seeds_past_the_largest_seed_leave_no_output_directory(tmp_path
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pass the largest seed 4294967295" in err
     assert not out.exists()
+
+
+def _metrics(**values):
+    """Metrics of one successful episode, with ``values`` in place of its own."""
+    one = evaluation.summarise([EpisodeResult(0, True, True, False, 16.0, 10.0, 1.0, 100)])
+    return dataclasses.replace(one, **values)
+
+
+def _evaluation(methods):
+    """An evaluation of the default profile with these metrics by method."""
+    return Evaluation("path_planning", 0, 100, registry.PROFILES["default"].summary(), methods)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import shutil
@@ -14,6 +15,7 @@ from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.methods.registry import load_policy
 from usv_mujoco.experiments.runs import seeds
 from usv_mujoco.experiments.runs.pieces import Pieces
+from usv_mujoco.experiments.runs.records import TrainedSeed, TrainJob
 
 
 def test_waves_put_a_method_after_what_it_uses_and_long_budgets_first():
@@ -59,9 +61,9 @@ def test_each_method_ships_its_best_validated_seed_with_its_own_sub_agents(tmp_p
         2: {"obstacle_avoidance": 0.93, "ensemble": 0.94, "per_ddqn": 0.85},
     })
     selection = seeds.select_by_validation(tmp_path, (0, 1, 2))
-    assert selection["obstacle_avoidance"]["seed"] == 1
-    assert selection["ensemble"]["seed"] == 0  # a tie goes to the lowest seed
-    assert selection["per_ddqn"]["seed"] == 1
+    assert selection["obstacle_avoidance"].seed == 1
+    assert selection["ensemble"].seed == 0  # a tie goes to the lowest seed
+    assert selection["per_ddqn"].seed == 1
     shipped = tmp_path / "policies"
     ensemble = json.loads((shipped / "ensemble" / "manifest.json").read_text())
     assert ensemble["seed"] == 0 and ensemble["selection"]["validation_success"] == {
@@ -74,17 +76,21 @@ def test_each_method_ships_its_best_validated_seed_with_its_own_sub_agents(tmp_p
     assert ensemble["weights_sha256"] == hashlib.sha256(weights).hexdigest()
     assert load_policy("ensemble", shipped) is not None
     assert load_policy("linear_voting", shipped) is not None
-    assert json.loads((shipped / "selection.json").read_text()) == selection
+    assert json.loads((shipped / "selection.json").read_text()) == {
+        method: record.to_json() for method, record in selection.items()}
 
 
 def test_across_seeds_summarises_each_methods_success():
-    per_seed = {s: {"methods": {"ensemble": {"success_rate": v}}}
+    from usv_mujoco.experiments.runs.records import Evaluation
+
+    per_seed = {s: Evaluation("path_planning", 0, 1, registry.PROFILES["default"].summary(),
+                              {"ensemble": _metrics(success_rate=v)})
                 for s, v in ((0, 0.9), (1, 0.94), (2, 0.98))}
     row = seeds.across_seeds(per_seed, ["ensemble"])["ensemble"]
-    assert row["by_seed"] == {"0": 0.9, "1": 0.94, "2": 0.98}
-    assert row["mean"] == pytest.approx(0.94) and row["std"] == pytest.approx(0.04)
-    assert (row["min"], row["max"]) == (0.9, 0.98)
-    assert row["ci95"][0] <= 0.94 <= row["ci95"][1]
+    assert row.by_seed == {"0": 0.9, "1": 0.94, "2": 0.98}
+    assert row.mean == pytest.approx(0.94) and row.std == pytest.approx(0.04)
+    assert (row.min, row.max) == (0.9, 0.98)
+    assert row.ci95[0] <= 0.94 <= row.ci95[1]
 
 
 @pytest.mark.slow
@@ -104,17 +110,17 @@ def test_ray_and_the_local_pool_train_the_same_policies(tmp_path):
 
 def test_ablation_summary_has_no_path_where_no_seed_succeeded():
     from usv_mujoco.experiments.paper.ablations import summarise_seeds
+    from usv_mujoco.experiments.statistics import SeedSummary
 
-    row = {"success_rate": 0.0, "goal_rate": 0.0, "avoidance_rate": 1.0, "path_length_m": None,
-           "path_length_successful_m": None}
-    summary = summarise_seeds({"1": row, "0": {**row, "success_rate": 0.5,
-                                               "path_length_m": 16.0,
-                                               "path_length_successful_m": 16.0}})
-    assert summary["seeds"] == ["0", "1"]
-    assert summary["success_rate"]["mean"] == 0.25
-    assert summary["path_length_m"] == {"mean": 16.0, "std": None, "min": 16.0, "max": 16.0,
-                                        "ci95": None, "by_seed": {"1": None, "0": 16.0}}
-    assert summarise_seeds({"0": row})["path_length_m"]["mean"] is None
+    row = _metrics(success_rate=0.0, goal_rate=0.0, avoidance_rate=1.0, path_length_m=None,
+                   path_length_successful_m=None)
+    summary = summarise_seeds({"1": row, "0": dataclasses.replace(
+        row, success_rate=0.5, path_length_m=16.0, path_length_successful_m=16.0)})
+    assert summary.seeds == ("0", "1")
+    assert summary.success_rate.mean == 0.25
+    assert summary.path_length_m == SeedSummary(by_seed={"1": None, "0": 16.0}, mean=16.0,
+                                                std=None, min=16.0, max=16.0, ci95=None)
+    assert summarise_seeds({"0": row}).path_length_m.mean is None
 
 
 def _swap(a, b):
@@ -132,7 +138,8 @@ def test_training_pieces_whose_policies_were_swapped_are_redone(tmp_path, monkey
             policies_dir = seeds.seed_policies(Path(out), seed)
             shutil.rmtree(policies_dir / method, ignore_errors=True)
             shutil.copytree(default_policies_dir() / method, policies_dir / method)
-        return {"seeds": {str(s): {"seed": s} for s in training_seeds}, "wall_time_s": 0.0}
+        return TrainJob({str(s): TrainedSeed(s, 2, 0.5, 1, 0.5, 0.0) for s in training_seeds},
+                        0.0)
 
     monkeypatch.setattr(seeds, "train_job", fake_train_job)
     monkeypatch.setattr(seeds, "run_on", lambda backend, function, args, workers, address: [
@@ -164,11 +171,10 @@ def test_the_voting_rules_ship_one_seeds_sub_agents_not_each_ones_best(tmp_path)
         1: {"obstacle_avoidance": 0.95, "goal_approaching": 0.8},
     })
     selection = seeds.select_by_validation(tmp_path, (0, 1))
-    assert (selection["obstacle_avoidance"]["seed"], selection["goal_approaching"]["seed"]) == \
-        (1, 0)
+    assert (selection["obstacle_avoidance"].seed, selection["goal_approaching"].seed) == (1, 0)
     for method in ("linear_voting", "rank_voting"):
-        assert selection[method]["seed"] == 0
-        assert selection[method]["validation_success"] == {"0": 0.95, "1": 0.875}
+        assert selection[method].seed == 0
+        assert selection[method].validation_success == {"0": 0.95, "1": 0.875}
         shipped = tmp_path / "policies" / method
         for used in registry.METHODS[method].uses:
             kept = json.loads((shipped / "sub_agents" / used / "manifest.json").read_text())
@@ -227,3 +233,12 @@ def test_an_ablation_trains_on_its_seeds_current_sub_agents(tmp_path, monkeypatc
         ablations.ablation_job(registry.PROFILES["default"], "sees_proposals", (0,),
                                str(tmp_path), episodes, None, "")
     assert seen == [dict.fromkeys(registry.METHODS["ensemble"].uses, n) for n in (11, 22)]
+
+
+def _metrics(**values):
+    """Metrics of one successful episode, with ``values`` in place of its own."""
+    from usv_mujoco.experiments.runs.evaluation import summarise
+    from usv_mujoco.experiments.runs.records import EpisodeResult
+
+    one = summarise([EpisodeResult(0, True, True, False, 16.0, 10.0, 1.0, 100)])
+    return dataclasses.replace(one, **values)

@@ -391,7 +391,7 @@ def test_a_new_task_is_one_entry_of_the_task_table():
         "from usv_mujoco.experiments.runs import evaluation\n"
         "report, _ = evaluation.evaluate(['random'], episodes=1, seed=0, task='calm_crossing',\n"
         "                                workers=1)\n"
-        "assert report['task'] == 'calm_crossing'\n"
+        "assert report.task == 'calm_crossing'\n"
         "print('ok')\n"
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -252,6 +252,33 @@ def test_failing_point_is_stored_reported_and_retried(tmp_path, monkeypatch, cap
     assert [float(r["mass"]) for r in _rows(tmp_path / "results.csv")] == [5.0, 10.0, 20.0]
 
 
+def test_points_resume_through_pieces_and_a_changed_point_is_redone_saying_so(
+        tmp_path, monkeypatch, capsys):
+    spec = SweepSpec(("mass=0.5x,2x",), study="maneuvering")
+    run_sweep(spec, tmp_path, workers=1)
+    pieces = json.loads((tmp_path / "pieces.json").read_text())
+    assert sorted(pieces) == ["point/mass=20.0", "point/mass=5.0"]
+    assert pieces["point/mass=5.0"]["settings"] == spec.point_spec(spec.points()[0])
+    point = tmp_path / "points" / "mass=5.0.json"
+    point.write_text(point.read_text().replace('"status"', '"status" ', 1))  # same data, new bytes
+    calls = _counting(monkeypatch)
+    assert run_sweep(spec, tmp_path, workers=1).computed == ("mass=5.0",)
+    assert calls == [5.0]
+    assert f"redoing piece 'point/mass=5.0': its output {point} was changed" in \
+        capsys.readouterr().err
+
+
+def test_points_stored_before_sweeps_kept_pieces_are_reused_and_recorded(tmp_path, monkeypatch):
+    spec = SweepSpec(("mass=0.5x,2x",), study="maneuvering")
+    first = run_sweep(spec, tmp_path, workers=1)
+    (tmp_path / "pieces.json").unlink()
+    calls = _counting(monkeypatch)
+    again = run_sweep(spec, tmp_path, workers=1)
+    assert calls == [] and again.computed == () and again.records == first.records
+    assert sorted(json.loads((tmp_path / "pieces.json").read_text())) == [
+        "point/mass=20.0", "point/mass=5.0"]
+
+
 def test_a_different_sweep_in_the_same_directory_is_refused(tmp_path):
     run_sweep(SweepSpec(("mass=1x",), methods=("random",), episodes=1), tmp_path, workers=1)
     with pytest.raises(ValueError, match="different sweep.*episodes: stored 1, asked 2"):
@@ -312,6 +339,7 @@ def test_a_stored_point_of_the_wrong_shape_names_file_and_field(tmp_path, capsys
             "--workers", "1", "--quiet"]
     assert cli.main(argv) == 0
     path = tmp_path / "points" / "mass=10.0.json"
+    (tmp_path / "pieces.json").unlink()  # as a sweep stored it before sweeps kept pieces
     record = json.loads(path.read_text())
     record[field] = value
     if field == "status" and value is None:

@@ -294,8 +294,8 @@ def test_a_groups_seed_directory_loads_and_evaluates_like_a_single_run(tmp_path,
         report, _ = evaluation.evaluate(["goal_approaching"], episodes=4, seed=0,
                                         task="goal_approaching", workers=1,
                                         source=evaluation.PolicySource(policies))
-        reports.append(report["methods"]["goal_approaching"])
-    assert reports[0].keys() == reports[1].keys() and 0 <= reports[0]["success_rate"] <= 1
+        reports.append(report.methods["goal_approaching"])
+    assert 0 <= reports[0].success_rate <= 1
 
 
 @pytest.mark.parametrize("killed_after", [3, 9])

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(format_table(report))
     if args.json:
-        write_json(args.json, report)
+        write_json(args.json, report.to_json())
     if replay_dir is not None:
         from usv_mujoco.experiments.runs.replays import replay_to_html
 

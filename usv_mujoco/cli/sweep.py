@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
           f"{len(result.records) - len(result.computed)} stored; results in {result.csv_path}, "
           f"{result.json_path}" + (f", {result.plot_path}" if result.plot_path else ""))
     for point, record in zip(spec.points(), result.records, strict=True):
-        if record["status"] != "ok":
-            print(f"usv-mujoco sweep: point {point.label} failed: {record['error']}",
+        if not record.outcome.ok:
+            print(f"usv-mujoco sweep: point {point.label} failed: {record.outcome.error}",
                   file=sys.stderr)
     return 1 if result.failed else 0
 

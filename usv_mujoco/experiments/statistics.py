@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import numpy as np
 
 Z95 = 1.959963984540054
 """The two-sided 95% quantile of the standard normal."""
+Interval = tuple[float, float]
+"""A (low, high) interval; JSON holds it as a two-number list."""
 
 
 def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -44,13 +46,13 @@ def mcnemar_exact(first: Sequence[bool], second: Sequence[bool]) -> tuple[int, i
     return b, c, min(1.0, 2.0 * tail)
 
 
-def mean_interval(values: Sequence[float]) -> list[float] | None:
+def mean_interval(values: Sequence[float]) -> Interval | None:
     """Normal 95% interval of a mean (None below two values)."""
     if len(values) < 2:
         return None
     x = np.asarray(values, dtype=float)
     half = Z95 * float(x.std(ddof=1)) / math.sqrt(len(x))
-    return [float(x.mean()) - half, float(x.mean()) + half]
+    return float(x.mean()) - half, float(x.mean()) + half
 
 
 def bootstrap_mean_interval(values: Sequence[float], resamples: int = 10_000,
@@ -65,16 +67,51 @@ def bootstrap_mean_interval(values: Sequence[float], resamples: int = 10_000,
     return [float(np.quantile(means, 0.025)), float(np.quantile(means, 0.975))]
 
 
-def seed_summary(by_seed: Mapping[str, float | None]) -> dict[str, Any]:
+def interval_json(interval: Interval | None) -> list[float] | None:
+    """``interval`` as JSON data (a list, or null)."""
+    return None if interval is None else [interval[0], interval[1]]
+
+
+def interval_from_json(data: Sequence[float] | None) -> Interval | None:
+    """An interval from its JSON list (or null)."""
+    return None if data is None else (float(data[0]), float(data[1]))
+
+
+@dataclasses.dataclass(frozen=True)
+class SeedSummary:
     """A metric over training seeds: each seed's value and, over the seeds that have one (None:
     no value, e.g. a path with no successful episode), their mean, standard deviation, range and
     95% bootstrap interval of the mean (None where too few have one)."""
+
+    by_seed: dict[str, float | None]
+    """Each training seed's value, by seed (as text, the JSON key)."""
+    mean: float | None
+    std: float | None
+    min: float | None
+    max: float | None
+    ci95: Interval | None
+
+    def to_json(self) -> dict[str, object]:
+        """The summary as JSON data."""
+        return {"by_seed": dict(self.by_seed), "mean": self.mean, "std": self.std,
+                "min": self.min, "max": self.max, "ci95": interval_json(self.ci95)}
+
+    @classmethod
+    def from_json(cls, data: Mapping) -> SeedSummary:
+        """The summary `to_json` wrote."""
+        return cls(dict(data["by_seed"]), data["mean"], data["std"], data["min"], data["max"],
+                   interval_from_json(data["ci95"]))
+
+
+def seed_summary(by_seed: Mapping[str, float | None]) -> SeedSummary:
+    """`SeedSummary` of a metric's value by training seed."""
     values = [float(v) for v in by_seed.values() if v is not None]
-    return {"by_seed": dict(by_seed),
-            "mean": float(np.mean(values)) if values else None,
-            "std": float(np.std(values, ddof=1)) if len(values) > 1 else None,
-            "min": min(values) if values else None, "max": max(values) if values else None,
-            "ci95": bootstrap_mean_interval(values)}
+    ci95 = bootstrap_mean_interval(values)
+    return SeedSummary(by_seed=dict(by_seed),
+                       mean=float(np.mean(values)) if values else None,
+                       std=float(np.std(values, ddof=1)) if len(values) > 1 else None,
+                       min=min(values) if values else None, max=max(values) if values else None,
+                       ci95=None if ci95 is None else (ci95[0], ci95[1]))
 
 
 def paired_sign_flip(first: Sequence[float], second: Sequence[float]) -> float:

@@ -1,2 +1,3 @@
-"""The methods: the registry (every method, its profiles and levers) and the loaders that build
-a method's policy from its saved files."""
+"""The methods: the registry (every method and its profiles), ``switches`` (the switches and
+levers a profile sets, and why) and the loaders that build a method's policy from its saved
+files."""

@@ -29,15 +29,18 @@ from typing import Any
 
 from agents.config import DQNConfig
 from usv_mujoco.experiments.methods import loaders
-from usv_mujoco.suite.scenes import (
-    AVOIDANCE_STARTS,
-    MAIN_REWARDS,
-    OBSERVATION_READINGS,
-    READINGS,
-    Readings,
-    named,
-    scene_spec,
+from usv_mujoco.experiments.methods.switches import (
+    DEFAULT_LEVERS,
+    LEVER_VALUES,
+    SCENE_SWITCHES,
+    SETTING_VALUES,
+    SWITCH_READINGS,
+    SWITCH_VALUES,
+    Levers,
+    ProfileRecord,
+    Setting,
 )
+from usv_mujoco.suite.scenes import READINGS, Readings, named, scene_spec
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -213,33 +216,6 @@ def method(name: str, under: str | Profile | None = None) -> Method:
 
 
 @dataclasses.dataclass(frozen=True)
-class Levers:
-    """Settings of the ensemble that stay within the paper's method, where it prints none: what
-    `reproduce --levers` tries (`LEVER_VALUES`), choosing by validation success. Both profiles
-    keep these defaults; a profile's record lists only the levers moved from them, so a record
-    written before a lever existed reads as its default."""
-
-    min_control_steps: int = 1
-    """Control steps (0.2 s each) a sub-agent the main agent chooses keeps control at least;
-    1: the main agent re-chooses at every step (the paper gives no decision interval)."""
-    sub_agent_episodes: int | None = None
-    """Training episodes of each sub-agent (None: the paper's budget, the registry's)."""
-
-    def moved(self) -> dict[str, Any]:
-        """The levers not at their defaults, with their values."""
-        return {name: value for name, value in dataclasses.asdict(self).items()
-                if value != getattr(_DEFAULT_LEVERS, name)}
-
-
-_DEFAULT_LEVERS = Levers()
-LEVER_VALUES: dict[str, tuple[Any, ...]] = {
-    "min_control_steps": (1, 3, 5),
-    "sub_agent_episodes": (None, 1600),
-}
-"""Every lever and the values `reproduce --levers` tries (the default first)."""
-
-
-@dataclasses.dataclass(frozen=True)
 class Profile:
     """One reading of the paper's text wherever it needs one: the scenes' switches (`Readings`)
     and the methods', and the ensemble's `Levers`. `PROFILES` names the two the package ships;
@@ -254,25 +230,27 @@ class Profile:
     sees_proposals: bool
     """The ensemble's main agent also observes each sub-agent's greedy action; False: the
     state of eq. (5) only."""
-    levers: Levers = _DEFAULT_LEVERS
+    levers: Levers = DEFAULT_LEVERS
     """The ensemble's levers (both named profiles: the defaults)."""
 
-    def switches(self) -> dict[str, Any]:
+    def switches(self) -> dict[str, Setting]:
         """Every switch by name, with its value (what manifests record)."""
         return {**dataclasses.asdict(self.scenes), "dueling_double": self.dueling_double,
                 "sees_proposals": self.sees_proposals}
 
-    def settings(self) -> dict[str, Any]:
+    def settings(self) -> dict[str, Setting]:
         """Every switch and lever by name, with its value."""
         return {**self.switches(), **dataclasses.asdict(self.levers)}
 
-    def record(self) -> dict[str, Any]:
-        """The profile as a manifest records it: its switches, and the levers it moved."""
-        moved = self.levers.moved()
-        return {"name": self.name, "switches": self.switches(),
-                **({"levers": moved} if moved else {})}
+    def summary(self) -> ProfileRecord:
+        """The profile as results record it: its name, switches, and the levers it moved."""
+        return ProfileRecord(self.name, self.switches(), self.levers.moved())
 
-    def with_switch(self, switch: str, value: Any) -> Profile:
+    def record(self) -> dict[str, object]:
+        """The profile as a manifest records it (`ProfileRecord.to_json`)."""
+        return self.summary().to_json()
+
+    def with_switch(self, switch: str, value: Setting) -> Profile:
         """This profile with one switch (or lever) set to ``value``."""
         if switch not in SETTING_VALUES:
             raise ValueError(f"unknown switch {switch!r}; valid switches: {list(SWITCH_VALUES)}, "
@@ -281,7 +259,7 @@ class Profile:
         if not any(value == v and type(value) is type(v) for v in values):
             raise ValueError(f"{switch} takes {list(values)}, got {value!r}")
         name = f"{self.name} with {switch}={value}"
-        if switch in _SCENE_SWITCHES:
+        if switch in SCENE_SWITCHES:
             return dataclasses.replace(self, name=name,
                                        scenes=dataclasses.replace(self.scenes, **{switch: value}))
         if switch in LEVER_VALUES:
@@ -291,17 +269,16 @@ class Profile:
 
     def apply(self, entry: Method) -> Method:
         """The registry entry ``entry`` under this profile."""
-        changes: dict[str, Any] = {"readings": self.scenes}
         if entry.training is not None and entry.uses:
-            changes["sees_proposals"] = self.sees_proposals
-            changes["min_control_steps"] = self.levers.min_control_steps
+            entry = dataclasses.replace(entry, sees_proposals=self.sees_proposals,
+                                        min_control_steps=self.levers.min_control_steps)
         training = entry.training
         if training is not None and training.config.dueling:
             config = dataclasses.replace(training.config, double=self.dueling_double)
             training = dataclasses.replace(training, config=config)
         if training is not None and entry.name in SUB_AGENTS and self.levers.sub_agent_episodes:
             training = dataclasses.replace(training, episodes=self.levers.sub_agent_episodes)
-        return dataclasses.replace(entry, training=training, **changes)
+        return dataclasses.replace(entry, training=training, readings=self.scenes)
 
     def bearing_on(self, name: str) -> tuple[str, ...]:
         """The switches and levers that change how method ``name`` is trained (its config and
@@ -318,44 +295,6 @@ class Profile:
         return tuple(switch for switch, values in SETTING_VALUES.items()
                      if any(trained(self.with_switch(switch, v)) != own for v in values))
 
-
-_SCENE_SWITCHES = tuple(f.name for f in dataclasses.fields(Readings))
-SWITCH_VALUES: dict[str, tuple[Any, ...]] = {
-    "main_reward": MAIN_REWARDS,
-    "avoidance_start": AVOIDANCE_STARTS,
-    "observations": OBSERVATION_READINGS,
-    "dueling_double": (True, False),
-    "sees_proposals": (True, False),
-}
-"""Every switch and the values it takes."""
-SETTING_VALUES = {**SWITCH_VALUES, **LEVER_VALUES}
-"""Every switch and lever, with the values it takes."""
-SWITCH_READINGS: dict[str, tuple[str, str]] = {
-    "main_reward": (
-        "+1.5 on reaching the goal: the printed case pays for being north of the three ships "
-        "on every step, which a learner collects by loitering there instead of finishing",
-        "reading: +1.5 once, on the step the vessel first gets north of all three ships (eq. "
-        "(8) has no goal term; reaching the goal ends the episode with the progress term)"),
-    "avoidance_start": (
-        "y = -8 m, the main scene's start line, so the sub-agent trains where it is used",
-        "printed: start y drawn from [-8, -4] m (Section 4.1, scene (1))"),
-    "observations": (
-        "positions plus heading, body velocity and the goal's offset; obstacles relative to "
-        "the vessel: a vessel with inertia needs its motion, and relative positions let a "
-        "small network learn avoidance in a few hundred episodes",
-        "printed: positions only, eqs. (3)-(5) (own and obstacles' at t-2, t-1, t, the goal's "
-        "at t), in the world frame"),
-    "dueling_double": (
-        "the double-DQN target, like every DQN here, so the baselines differ only in the "
-        "network and the replay",
-        "printed: \"dueling DQN\", the plain DQN target"),
-    "sees_proposals": (
-        "the main agent also observes each sub-agent's greedy action (our addition): it can "
-        "tell when they agree",
-        "printed: the main agent observes the state of eq. (5) only"),
-}
-"""Per switch: what the default profile does and why, and what the paper profile does (printed
-text, or the reading where the text is not explicit)."""
 
 PROFILES: dict[str, Profile] = {
     "default": Profile("default", READINGS["default"], dueling_double=True, sees_proposals=True),

@@ -1,2 +1,3 @@
-"""The paper's main job: ``reproduce`` (training, evaluation, report), ``report`` (the
-markdown), ``ablations`` (one-switch variants and levers) and ``plots`` (its figures)."""
+"""The paper's main job: ``reproduce`` (training, evaluation, report), ``report`` and
+``seeds_report`` (the markdown), ``ablations`` (one-switch variants and levers), ``records``
+(a training run's records, ``seeds.json``) and ``plots`` (its figures)."""

@@ -15,20 +15,29 @@ after the main agent's last switch. The report tabulates both (`report.py`).
 from __future__ import annotations
 
 import shutil
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.switches import Setting
+from usv_mujoco.experiments.paper.records import (
+    SUMMARISED,
+    AblationJob,
+    AblationRow,
+    Move,
+    Switching,
+    ValidatedSeed,
+)
 from usv_mujoco.experiments.runs import evaluation
 from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
+from usv_mujoco.experiments.runs.records import Comparison, Evaluation, Metrics, read_record
 from usv_mujoco.experiments.runs.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.runs.seeds import Budget, Job, policy_files, seed_policies
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
-from usv_mujoco.experiments.statistics import paired_sign_flip, seed_summary
-from usv_mujoco.io import copy_tree, read_json, write_json
+from usv_mujoco.experiments.statistics import SeedSummary, paired_sign_flip, seed_summary
+from usv_mujoco.io import copy_tree, write_json
 
 ENSEMBLE = "ensemble"
 
@@ -85,7 +94,7 @@ def _policies(out: Path, switch: str, seed: int) -> Path:
 
 def ablation_job(base: registry.Profile, key: str, seeds: tuple[int, ...], out: str,
                  episodes: int | None, validation_episodes: int | None,
-                 command: str) -> dict[str, Any]:
+                 command: str) -> AblationJob:
     """Train the variant ``key`` of ``base`` (`variant_profiles`) for all ``seeds`` together:
     what it retrains in order, each seed's other sub-agents copied afresh from its own
     policies (a rerun after they were retrained uses the new ones); each seed's summary, the
@@ -108,10 +117,8 @@ def ablation_job(base: registry.Profile, key: str, seeds: tuple[int, ...], out: 
     for name in methods:
         manifests = train_into(name, runs[name], setup)
         wall += max(m["session_wall_time_s"] for m in manifests)
-    return {"retrained": list(methods),
-            "seeds": {str(m["seed"]): {k: m[k] for k in ("seed", "validation_success",
-                                                         "wall_time_s")} for m in manifests},
-            "wall_time_s": wall}
+    return AblationJob(methods, {str(m["seed"]): ValidatedSeed(
+        m["seed"], m["validation_success"], m["wall_time_s"]) for m in manifests}, wall)
 
 
 def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registry.Profile,
@@ -136,33 +143,29 @@ def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registr
 
 def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scenes,
                        workers: int | None, base: registry.Profile, pieces: Pieces,
-                       base_success: dict[str, float], levers: bool = False) -> dict[str, Any]:
+                       base_success: Mapping[str, float | None],
+                       levers: bool = False) -> dict[str, AblationRow]:
     """Each variant's ensembles on the evaluation ``scenes``, by the variant's name: per seed,
     mean and spread, their validation success (what a lever is chosen by) and the seed-paired
     sign-flip p against ``base_success`` (the base profile's ensemble, by seed)."""
-    rows: dict[str, Any] = {}
+    rows: dict[str, AblationRow] = {}
     for key, variant in variant_profiles(base, levers).items():
         per_seed = {str(s): _evaluate_variant(out, key, variant, s, scenes, workers, pieces)
                     for s in seeds}
-        trained = pieces.done[f"ablation/{key}"]["result"]["seeds"]
+        trained = AblationJob.from_json(pieces.result(f"ablation/{key}")).seeds
         ordered = sorted(per_seed, key=int)
         switch = _switch(key)
-        rows[variant.name] = {
-            "switch": switch, "value": variant.settings()[switch],
-            "lever": switch in registry.LEVER_VALUES,
-            **summarise_seeds(per_seed),
-            "validation_success": seed_summary({s: trained[s]["validation_success"]
-                                                for s in ordered}),
-            "seed_paired_p_vs_base": paired_sign_flip(
-                [per_seed[s]["success_rate"] for s in ordered],
-                [base_success[s] for s in ordered]),
-        }
+        move = Move(switch, variant.settings()[switch], switch in registry.LEVER_VALUES,
+                    paired_sign_flip([per_seed[s].success_rate for s in ordered],
+                                     [base_success[s] for s in ordered]))
+        rows[variant.name] = summarise_seeds(
+            per_seed, {s: trained[s].validation_success for s in ordered}, move)
     return rows
 
 
 def _evaluate_variant(out: Path, key: str, variant: registry.Profile, training_seed: int,
                       scenes: evaluation.Scenes, workers: int | None,
-                      pieces: Pieces) -> dict[str, Any]:
+                      pieces: Pieces) -> Metrics:
     """Variant ``key``'s ensemble of one training seed on the evaluation scenes (a piece,
     redone when its policies or the scenes change): its metrics."""
     policies = _policies(out, key, training_seed)
@@ -172,64 +175,68 @@ def _evaluate_variant(out: Path, key: str, variant: registry.Profile, training_s
         report, _ = evaluation.evaluate(
             [ENSEMBLE], episodes=scenes.episodes, seed=scenes.seed, workers=workers,
             source=evaluation.PolicySource(policies, under=variant))
-        write_json(path, report)
+        write_json(path, report.to_json())
 
     settings = {"episodes": scenes.episodes, "seed": scenes.seed, "profile": variant.record(),
                 "policies": policy_fingerprint(policies)}
     pieces.run(f"evaluate_ablation/{key}/{training_seed}", settings, [path], make,
                label=f"evaluate {variant.name}, seed {training_seed}")
-    return read_json(path)["methods"][ENSEMBLE]
+    return read_record(path, Evaluation.from_json).methods[ENSEMBLE]
 
 
-def chosen_levers(rows: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+def chosen_levers(rows: Mapping[str, AblationRow], base: AblationRow) -> dict[str, Setting]:
     """Per lever, the value with the best mean validation success among ``base`` (the
     profile's own ensemble, at every lever's default) and the rows of `evaluate_ablations`
     that move it: what validation alone chooses."""
     defaults = registry.Levers()
-    chosen: dict[str, Any] = {}
+    chosen: dict[str, Setting] = {}
     for lever in registry.LEVER_VALUES:
-        tried = {getattr(defaults, lever): base["validation_success"]["mean"],
-                 **{row["value"]: row["validation_success"]["mean"]
-                    for row in rows.values() if row.get("lever") and row["switch"] == lever}}
+        tried = {getattr(defaults, lever): base.validation_success.mean,
+                 **{row.move.value: row.validation_success.mean for row in rows.values()
+                    if row.move is not None and row.move.lever and row.move.switch == lever}}
         if len(tried) > 1:
             chosen[lever] = max(tried, key=lambda value: tried[value])
     return chosen
 
 
-def chosen_against(rows: dict[str, Any], chosen: dict[str, Any],
-                   per_seed: dict[str, dict[str, Any]],
-                   methods: Sequence[str]) -> dict[str, Any]:
+def chosen_against(rows: Mapping[str, AblationRow], chosen: Mapping[str, Setting],
+                   per_seed: Mapping[str, Mapping[str, Metrics]],
+                   methods: Sequence[str]) -> dict[str, dict[str, Comparison]]:
     """Each chosen lever value other than its default: its ensembles against each of
     ``methods`` (``per_seed``: seed -> each method's metrics) over the training seeds, the mean
     success difference and the exact sign-flip p, by the variant's name."""
     defaults = registry.Levers()
-    out: dict[str, Any] = {}
+    out: dict[str, dict[str, Comparison]] = {}
     for name, row in rows.items():
-        lever = row["switch"]
-        if not (row.get("lever") and chosen.get(lever) == row["value"]
-                and row["value"] != getattr(defaults, lever)):
+        move = row.move
+        if not (move is not None and move.lever and chosen.get(move.switch) == move.value
+                and move.value != getattr(defaults, move.switch)):
             continue
-        seeds = row["seeds"]
-        ours = [row["success_rate"]["by_seed"][s] for s in seeds]
+        ours = [row.success_rate.by_seed[s] for s in row.seeds]
         out[name] = {}
         for method in methods:
-            theirs = [per_seed[s][method]["success_rate"] for s in seeds]
-            out[name][method] = {"mean_difference": float(np.mean(np.subtract(ours, theirs))),
-                                 "seed_paired_p": paired_sign_flip(ours, theirs)}
+            theirs = [per_seed[s][method].success_rate for s in row.seeds]
+            out[name][method] = Comparison(
+                name, method, mean_difference=float(np.mean(np.subtract(ours, theirs))),
+                seed_paired_p=paired_sign_flip(ours, theirs))
     return out
 
 
-def summarise_seeds(per_seed: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """`statistics.seed_summary` over seeds of success, goal and collision rates and path."""
-    out: dict[str, Any] = {"seeds": sorted(per_seed, key=int)}
-    for metric in ("success_rate", "goal_rate", "avoidance_rate", "path_length_m",
-                   "path_length_successful_m"):
-        out[metric] = seed_summary({s: m[metric] for s, m in per_seed.items()})
-    return out
+def summarise_seeds(per_seed: Mapping[str, Metrics],
+                    validation: Mapping[str, float] | None = None,
+                    move: Move | None = None) -> AblationRow:
+    """An ensemble's row over seeds (``per_seed``: seed -> its metrics): `statistics.seed_summary`
+    of each `records.SUMMARISED` metric and of its ``validation`` success by seed, if given."""
+    summaries: dict[str, SeedSummary] = {
+        metric: seed_summary({s: getattr(m, metric) for s, m in per_seed.items()})
+        for metric in SUMMARISED}
+    return AblationRow(tuple(sorted(per_seed, key=int)), **summaries,
+                       validation_success=None if validation is None
+                       else seed_summary(validation), move=move)
 
 
 def switching(policies: Path, episodes: int, seed: int,
-              under: registry.Profile) -> dict[str, Any]:
+              under: registry.Profile) -> Switching:
     """For the ensemble in ``policies`` (under profile ``under``), over the evaluation scenes:
     the share of steps each sub-agent controls, the collisions by the sub-agent in control
     when they began, and how many began within two steps of the main agent's last switch."""
@@ -252,10 +259,5 @@ def switching(policies: Path, episodes: int, seed: int,
             start -= 1
         since.append(step - start)
     control = np.concatenate([np.asarray(episode.choices) for episode in played])
-    return {
-        "episodes": episodes,
-        "collisions_by_agent_in_control": by_agent,
-        "collisions_within_2_steps_of_a_switch": int(sum(s <= 2 for s in since)),
-        "share_of_steps_by_agent": {name: float(np.mean(control == k))
-                                    for k, name in enumerate(names)},
-    }
+    return Switching(episodes, by_agent, int(sum(s <= 2 for s in since)),
+                     {name: float(np.mean(control == k)) for k, name in enumerate(names)})

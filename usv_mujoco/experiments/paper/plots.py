@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from agents.curves import rolling_mean
+from usv_mujoco.experiments.runs.records import Metrics
 from usv_mujoco.io import atomic_write_bytes
 from usv_mujoco.suite import constants
 
@@ -117,7 +118,7 @@ def learning_curves_figure(
     return _save(fig, path)
 
 
-def success_path_figure(per_seed: Mapping[str, Mapping[str, Mapping[str, float | None]]],
+def success_path_figure(per_seed: Mapping[str, Mapping[str, Metrics]],
                         methods: Sequence[str], path: str | Path, title: str) -> Path:
     """Success against mean path length (successful episodes) of each method, one point per
     training seed (``per_seed``: seed -> method -> metrics), the methods' means as crosses."""
@@ -125,9 +126,8 @@ def success_path_figure(per_seed: Mapping[str, Mapping[str, Mapping[str, float |
     ax = fig.add_subplot()
     for k, method in enumerate(methods):
         colour = f"C{k}"
-        points = [(m[method]["path_length_successful_m"], 100 * m[method]["success_rate"])
-                  for m in per_seed.values()
-                  if m[method]["path_length_successful_m"] is not None]
+        points = [(m[method].path_length_successful_m, 100 * m[method].success_rate)
+                  for m in per_seed.values() if m[method].path_length_successful_m is not None]
         if not points:
             continue
         x, y = np.asarray(points).T

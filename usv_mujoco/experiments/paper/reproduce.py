@@ -15,18 +15,23 @@ import csv
 import dataclasses
 import shlex
 from pathlib import Path
-from typing import Any
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.paper import ablations
+from usv_mujoco.experiments.paper.records import REFERENCE, Scenes, SeedsRecord
 from usv_mujoco.experiments.paper.report import ReportPieces, report_markdown
 from usv_mujoco.experiments.runs import evaluation, seeds
 from usv_mujoco.experiments.runs.backends import check_workers
 from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
+from usv_mujoco.experiments.runs.records import (
+    EpisodeResult,
+    Evaluation,
+    read_record,
+    write_record,
+)
 from usv_mujoco.experiments.runs.rollout import check_seed, evaluation_seed
-from usv_mujoco.experiments.statistics import seed_summary
 from usv_mujoco.io import (
     atomic_write_text,
     json_field,
@@ -110,36 +115,35 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
     per_seed = {seed: _evaluate_seed(config, pieces, seed) for seed in chosen}
     selection = seeds.select_by_validation(out, chosen)
     shipped = ablations.summarise_seeds(
-        {str(seed): per_seed[seed]["methods"]["ensemble"] for seed in chosen})
-    shipped["validation_success"] = seed_summary(
-        {str(seed): training[f"{seed}/ensemble"]["validation_success"] for seed in chosen})
+        {str(seed): per_seed[seed].methods[REFERENCE] for seed in chosen},
+        {str(seed): training[f"{seed}/{REFERENCE}"].validation_success for seed in chosen})
     variants = (ablations.evaluate_ablations(
         out, chosen, evaluation.Scenes(config.episodes, config.seed), config.workers, profile,
-        pieces, shipped["success_rate"]["by_seed"], config.levers) if config.ablations else {})
+        pieces, shipped.success_rate.by_seed, config.levers) if config.ablations else {})
     levers = ablations.chosen_levers(variants, shipped)
-    write_json(out / SEEDS_FILE, {
-        "profile": profile.record(),
-        "training_seeds": list(chosen),
-        "evaluation": {"task": "path_planning", "episodes": config.episodes,
-                       "seed": config.seed},
-        "across_seeds": seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
-        "per_seed": {str(seed): per_seed[seed]["methods"] for seed in chosen},
-        "ensemble_against": seeds.paired_tests(per_seed, "ensemble", TRAINED_PAPER_METHODS),
-        "selection": selection,
-        "training": training,
-        "ablations": {f"ensemble ({profile.name} profile)": shipped, **variants},
-        "levers_chosen": levers,
-        "chosen_levers_against": ablations.chosen_against(
-            variants, levers, {str(s): per_seed[s]["methods"] for s in chosen},
-            [m for m in TRAINED_PAPER_METHODS if m != "ensemble"]),
-        "switching": ablations.switching(out / "policies", config.episodes, config.seed,
-                                         profile),
-    })
+    metrics = {str(seed): per_seed[seed].methods for seed in chosen}
+    write_record(out / SEEDS_FILE, SeedsRecord(
+        profile=profile.summary(),
+        training_seeds=tuple(chosen),
+        evaluation=Scenes("path_planning", config.episodes, config.seed),
+        across_seeds=seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
+        per_seed=metrics,
+        ensemble_against=seeds.paired_tests(per_seed, REFERENCE, TRAINED_PAPER_METHODS),
+        selection=selection,
+        training=training,
+        ablations={f"{REFERENCE} ({profile.name} profile)": shipped, **variants},
+        levers_chosen=levers,
+        chosen_levers_against=ablations.chosen_against(
+            variants, levers, metrics, [m for m in TRAINED_PAPER_METHODS if m != REFERENCE]),
+        switching=ablations.switching(out / "policies", config.episodes, config.seed,
+                                      profile),
+    ))
     return out / "policies"
 
 
-def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[str, Any]:
-    """The trained paper methods of one training seed on the main scene's evaluation scenes."""
+def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> Evaluation:
+    """The trained paper methods of one training seed on the main scene's evaluation scenes,
+    with each episode's success (for the scene-paired tests)."""
     out = Path(config.out)
     policies = seeds.seed_policies(out, seed)
     path = out / "seeds" / str(seed) / "evaluation_path_planning.json"
@@ -150,15 +154,14 @@ def _evaluate_seed(config: ReproduceConfig, pieces: Pieces, seed: int) -> dict[s
             workers=config.workers, progress=config.progress,
             source=evaluation.PolicySource(policies, under=config.profile),
         )
-        report["successes"] = {method: [int(r.success) for r in rows]
-                               for method, rows in results.items()}
-        write_json(path, report)
+        write_record(path, dataclasses.replace(report, successes={
+            method: tuple(int(r.success) for r in rows) for method, rows in results.items()}))
 
     settings = {"episodes": config.episodes, "seed": config.seed, "profile": config.profile,
                 "policies": policy_fingerprint(policies)}
     pieces.run(f"evaluate_seed/{seed}", settings, [path], make,
                label=f"evaluate seed {seed}'s policies ({config.episodes} episodes)")
-    return read_json(path)
+    return read_record(path, Evaluation.from_json)
 
 
 def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
@@ -182,10 +185,10 @@ def _learning_curves(config: ReproduceConfig, policies: Path) -> None:
 
 
 def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
-                  fingerprint: dict[str, Any]) -> dict[str, dict[str, Any]]:
+                  fingerprint: dict[str, str]) -> dict[str, Evaluation]:
     """Evaluate every paper method on the main scene and its variants; returns the reports."""
     out = Path(config.out)
-    reports: dict[str, dict[str, Any]] = {}
+    reports: dict[str, Evaluation] = {}
     methods = registry.PAPER_METHODS
     for task, episodes in (("path_planning", config.episodes),
                            *((v, min(config.variant_episodes, config.episodes))
@@ -199,21 +202,29 @@ def _evaluate_all(config: ReproduceConfig, pieces: Pieces, policies: Path,
                 workers=config.workers, progress=config.progress,
                 source=evaluation.PolicySource(policies, under=config.profile),
             )
-            write_json(path, report)
-            write_json(per_episode, {
-                method: [dataclasses.asdict(r) for r in rows] for method, rows in results.items()
-            })
+            write_record(path, report)
+            write_json(per_episode, episodes_json(results))
 
         settings = {"episodes": episodes, "seed": config.seed, "profile": config.profile,
                     "policies": fingerprint}
         pieces.run(f"evaluate/{task}", settings, [path, per_episode], make,
                    label=f"evaluate {task} ({episodes} episodes x {len(methods)} methods)")
-        reports[task] = read_json(path)
+        reports[task] = read_record(path, Evaluation.from_json)
     return reports
 
 
+def episodes_json(results: dict[str, list[EpisodeResult]]) -> dict[str, object]:
+    """Each method's per-episode results as JSON data (``episodes_<task>.json``)."""
+    return {method: [r.to_json() for r in rows] for method, rows in results.items()}
+
+
+def episodes_from_json(data: dict) -> dict[str, list[EpisodeResult]]:
+    """The per-episode results `episodes_json` wrote."""
+    return {method: [EpisodeResult.from_json(r) for r in rows] for method, rows in data.items()}
+
+
 def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
-             fingerprint: dict[str, Any]) -> dict[str, Path]:
+             fingerprint: dict[str, str]) -> dict[str, Path]:
     """Trajectories of the same scenes for the methods of each of the paper's tables."""
     out = Path(config.out)
     figures = {"table3": out / "trajectories_table3.png",
@@ -243,7 +254,7 @@ def _figures(config: ReproduceConfig, pieces: Pieces, policies: Path,
 
 
 def _replays(config: ReproduceConfig, pieces: Pieces, policies: Path,
-             fingerprint: dict[str, Any]) -> list[Path]:
+             fingerprint: dict[str, str]) -> list[Path]:
     """HTML replays of the first ``config.replays`` episodes of every paper method."""
     out = Path(config.out)
     paths = [out / "replays" / f"{m}_episode{i}.html"
@@ -309,12 +320,13 @@ def _run(config: ReproduceConfig) -> Path:
     reports = _evaluate_all(config, pieces, policies, fingerprint)
     figures = _figures(config, pieces, policies, fingerprint)
     replay_paths = _replays(config, pieces, policies, fingerprint)
-    episodes = read_json(out / "episodes_path_planning.json")
+    episodes = read_record(out / "episodes_path_planning.json", episodes_from_json)
     trained = out / SEEDS_FILE if config.train else policies / SEEDS_FILE
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(config, ReportPieces(
         reports, episodes, pieces.walls, figures, replay_paths, policies, out,
-        read_json(trained) if trained.exists() else None, _leads(config, policies),
+        read_record(trained, SeedsRecord.from_json) if trained.exists() else None,
+        _leads(config, policies),
     )))
     return report_path
 
@@ -324,48 +336,51 @@ COMPARED_SEEDS_FILE = "seeds_paper.json"
 ``reproduce --train --profile paper`` run), so the main job's report leads with both profiles."""
 
 
-def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[dict[str, Any], str]]:
+def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[SeedsRecord, str]]:
     """The across-seed records the report leads with, each with its success-against-path
     figure drawn into ``out``: this run's (or, without training, the shipped policies'
     training record and the shipped paper-profile record), then the compared run's."""
     from usv_mujoco.experiments.paper.plots import success_path_figure
 
     if config.train:
-        records = [read_json(Path(config.out) / SEEDS_FILE)]
+        records = [read_record(Path(config.out) / SEEDS_FILE, SeedsRecord.from_json)]
     else:
         found = [policies / SEEDS_FILE, policies / COMPARED_SEEDS_FILE]
-        records = [r for r in (read_json(p) for p in found if p.is_file()) if "per_seed" in r]
+        records = [read_record(p, SeedsRecord.from_json) for p in found
+                   if p.is_file() and "per_seed" in read_json(p)]
     if config.compare is not None:
         records.append(compared_record(config))
     leads = []
     for record in records:
-        name = record["profile"]["name"]
+        name = record.profile.name
         figure = f"success_vs_path_{name}.png"
-        success_path_figure(record["per_seed"], list(record["across_seeds"]),
+        success_path_figure(record.per_seed, list(record.across_seeds),
                             Path(config.out) / figure,
                             f"Profile {name}: each training seed on the evaluation scenes")
         leads.append((record, figure))
     return leads
 
 
-def compared_record(config: ReproduceConfig) -> dict[str, Any]:
+def compared_record(config: ReproduceConfig) -> SeedsRecord:
     """The compared run's across-seed record; ValueError unless it is a training run under
     another profile, on the same evaluation scenes."""
     path = Path(config.compare) / SEEDS_FILE
     if not path.is_file():
         raise ValueError(f"--compare {config.compare}: no {SEEDS_FILE} there (give the --out "
                          f"of a reproduce --train run)")
-    record = read_json(path)
-    if "per_seed" not in record or "profile" not in record:
+    data = read_json(path)
+    if "per_seed" not in data or "profile" not in data:
         raise ValueError(f"--compare {config.compare}: {SEEDS_FILE} predates profiles; rerun "
                          f"that reproduction to update it")
-    if record["profile"]["name"] == config.profile:
+    record = read_record(path, SeedsRecord.from_json)
+    if record.profile.name == config.profile:
         raise ValueError(f"--compare {config.compare} is a run under the same profile "
                          f"{config.profile!r}; compare with the other one")
-    wanted = {"task": "path_planning", "episodes": config.episodes, "seed": config.seed}
-    if record["evaluation"] != wanted:
-        raise ValueError(f"--compare {config.compare} was evaluated on {record['evaluation']}, "
-                         f"not on this run's scenes {wanted}")
+    wanted = Scenes("path_planning", config.episodes, config.seed)
+    if record.evaluation != wanted:
+        raise ValueError(f"--compare {config.compare} was evaluated on "
+                         f"{record.evaluation.to_json()}, not on this run's scenes "
+                         f"{wanted.to_json()}")
     return record
 
 

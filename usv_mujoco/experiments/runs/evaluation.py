@@ -22,6 +22,7 @@ import numpy as np
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.runs.backends import check_workers, run_jobs
+from usv_mujoco.experiments.runs.records import EpisodeResult, Evaluation, Metrics
 from usv_mujoco.experiments.runs.rollout import (
     check_seed,
     evaluation_seed,
@@ -36,24 +37,6 @@ NUM_ENVS = 64
 """Environments of each job's batch (its model's size, whatever the job's episode count, so
 that results are the same bits for any number of workers): one policy call per step scores
 them all."""
-RATE_METRICS = ("success_rate", "goal_rate", "avoidance_rate")
-"""Rates every summary reports, each with a Wilson 95% interval."""
-
-
-@dataclasses.dataclass(frozen=True)
-class EpisodeResult:
-    """Outcome of one episode of one method."""
-
-    episode: int
-    success: bool
-    """The task's own success: path planning (goal, no collision) in the main scenes,
-    avoidance or goal reaching in the sub-target scenes."""
-    goal_reached: bool
-    collided: bool
-    path_length_m: float
-    time_to_goal_s: float
-    min_clearance_m: float
-    steps: int
 
 
 def task_names() -> list[str]:
@@ -146,7 +129,7 @@ def _evaluate_chunk(method: str, task: str, seed: int, episodes: Sequence[int],
     return results
 
 
-def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
+def summarise(results: Sequence[EpisodeResult]) -> Metrics:
     """The metrics of one method over its episodes, with Wilson 95% intervals for rates."""
     n = len(results)
     counts = {
@@ -154,25 +137,28 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "goal_rate": sum(r.goal_reached for r in results),
         "avoidance_rate": sum(not r.collided for r in results),
     }
-    summary: dict[str, Any] = {"episodes": n}
+    rates = {}
     for name, count in counts.items():
-        summary[name] = count / n
-        summary[f"{name}_ci"] = list(wilson_interval(count, n))
+        rates[name] = count / n
+        rates[f"{name}_ci"] = wilson_interval(count, n)
     reached = [r for r in results if r.goal_reached]
     times = np.array([r.time_to_goal_s for r in reached])
     clearances = np.array([r.min_clearance_m for r in results])
     # Two readings of the paper's Table 3 "path length": over the episodes that reach the goal
     # (a collision on the way included), and over the successful ones only.
+    paths = {}
     for key, episodes in (("path_length_m", reached),
                           ("path_length_successful_m", [r for r in results if r.success])):
         lengths = np.array([r.path_length_m for r in episodes])
-        summary[key] = float(lengths.mean()) if len(lengths) else None
-        summary[f"{key}_std"] = float(lengths.std(ddof=1)) if len(lengths) > 1 else None
-    summary["time_to_goal_s"] = float(times.mean()) if len(times) else None
+        paths[key] = float(lengths.mean()) if len(lengths) else None
+        paths[f"{key}_std"] = float(lengths.std(ddof=1)) if len(lengths) > 1 else None
     finite = clearances[np.isfinite(clearances)]
-    summary["min_clearance_m"] = float(finite.mean()) if len(finite) else None
-    summary["min_clearance_m_min"] = float(finite.min()) if len(finite) else None
-    return summary
+    return Metrics(
+        episodes=n, **rates, **paths,
+        time_to_goal_s=float(times.mean()) if len(times) else None,
+        min_clearance_m=float(finite.mean()) if len(finite) else None,
+        min_clearance_m_min=float(finite.min()) if len(finite) else None,
+    )
 
 
 def evaluate(
@@ -185,7 +171,7 @@ def evaluate(
     source: PolicySource = PolicySource(),
     progress: bool = False,
     task_kwargs: dict[str, Any] | None = None,
-) -> tuple[dict[str, Any], dict[str, list[EpisodeResult]]]:
+) -> tuple[Evaluation, dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 
     ``task_kwargs`` go to the suite (e.g. ``vessel``, ``current``), for robustness studies;
@@ -193,8 +179,8 @@ def evaluate(
     (`rollout.run_episodes`). The saved policies (``source``) must have been trained on the
     task's vessel, or on ``source.policy_vessel`` where a robustness study says so, and under
     the profile ``source.under`` (default: the default profile) unless
-    ``source.allow_other_profile``. Returns the report ``{"task", "seed", "episodes",
-    "profile", "methods": {name: metrics}}`` and the per-episode results of each method.
+    ``source.allow_other_profile``. Returns the `Evaluation` and the per-episode results of
+    each method.
     """
     methods = registry.check_methods(methods)
     chosen = registry.profile(source.under)
@@ -227,36 +213,31 @@ def evaluate(
             bar.update(len(results))
     for method in methods:
         per_method[method].sort(key=lambda r: r.episode)
-    report = {
-        "task": task,
-        "seed": seed,
-        "episodes": episodes,
-        "profile": chosen.record(),
-        "methods": {method: summarise(per_method[method]) for method in methods},
-    }
+    report = Evaluation(task=task, seed=seed, episodes=episodes, profile=chosen.summary(),
+                        methods={method: summarise(per_method[method]) for method in methods})
     return report, per_method
 
 
-def format_table(report: dict[str, Any]) -> str:
+def format_table(report: Evaluation) -> str:
     """A plain-text table of the report with the paper's figures beside ours."""
     header = (
         f"{'method':14s} {'success':>16s} {'goal':>16s} {'no collision':>16s} "
         f"{'path m':>14s} {'clearance m':>11s}"
     )
-    lines = [f"task {report['task']}, {report['episodes']} episodes, seed {report['seed']}",
+    lines = [f"task {report.task}, {report.episodes} episodes, seed {report.seed}",
              "ours (paper) — rates in %, path length over goal-reaching episodes (collided ones "
              "included; the report also gives it over successful ones)", header]
-    for name, m in report["methods"].items():
+    for name, m in report.methods.items():
         paper = registry.METHODS[name].paper if name in registry.METHODS else None
 
         def rate(metric: str, paper=paper, m=m) -> str:
             theirs = f"({100 * getattr(paper, metric):3.0f})" if paper else "     "
-            return f"{100 * m[metric]:5.1f} {theirs}"
+            return f"{100 * getattr(m, metric):5.1f} {theirs}"
 
-        length = "-" if m["path_length_m"] is None else f"{m['path_length_m']:5.2f}"
+        length = "-" if m.path_length_m is None else f"{m.path_length_m:5.2f}"
         if paper:
             length += f" ({paper.path_length_m:5.2f})"
-        clearance = "-" if m["min_clearance_m"] is None else f"{m['min_clearance_m']:.2f}"
+        clearance = "-" if m.min_clearance_m is None else f"{m.min_clearance_m:.2f}"
         lines.append(
             f"{name:14s} {rate('success_rate'):>16s} {rate('goal_rate'):>16s} "
             f"{rate('avoidance_rate'):>16s} {length:>14s} {clearance:>11s}"

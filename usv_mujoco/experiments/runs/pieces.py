@@ -10,11 +10,12 @@ rerun.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,59 +28,97 @@ from usv_mujoco.io import (
     tree_sha256,
 )
 
+Settings = dict[str, Any]
+"""What a piece's result depends on, as JSON data: compared with the settings stored in the
+file, so it stays the file's data."""
+Result = object
+"""A piece's result as JSON data (None for a piece whose results are its output files): a
+caller turns it into its record (e.g. `records.TrainJob.from_json`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Piece:
+    """One finished piece as ``pieces.json`` records it."""
+
+    settings: Settings
+    """The settings that made it."""
+    wall_s: float
+    """Its wall time (s)."""
+    result: Result
+    """Its result, as JSON data."""
+    outputs: dict[str, str] | None
+    """SHA-256 of each output file by its path relative to the record's folder (None: recorded
+    without them, so it is redone)."""
+
+    def to_json(self) -> dict[str, object]:
+        """The piece as JSON data (the outputs only where recorded)."""
+        return {"settings": self.settings, "wall_s": self.wall_s, "result": self.result,
+                **({} if self.outputs is None else {"outputs": self.outputs})}
+
+    @classmethod
+    def from_json(cls, data: Mapping) -> Piece:
+        """The piece `to_json` wrote."""
+        return cls(data["settings"], data["wall_s"], data.get("result"), data.get("outputs"))
+
 
 class Pieces:
     """Finished pieces of a run, keyed by name, with the settings that made them."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.done: dict[str, Any] = _load(path) if path.exists() else {}
+        self.done: dict[str, Piece] = _load(path) if path.exists() else {}
         self.walls: dict[str, tuple[float, bool]] = {}
         """Wall time (s) and whether it was reused, of every piece run or reused so far."""
 
-    def run(self, name: str, settings: dict[str, Any], outputs: Sequence[Path],
-            make: Callable[[], Any], label: str | None = None) -> Any:
+    def run(self, name: str, settings: Settings, outputs: Sequence[Path],
+            make: Callable[[], Result], label: str | None = None) -> Result:
         """The result of piece ``name``; reruns it if its settings or outputs changed.
 
         ``label`` names the piece in `walls` (default: ``name``).
         """
         if self.finished(name, settings, outputs, label):
-            return self.done[name].get("result")
+            return self.done[name].result
         start = time.perf_counter()
         result = make()
         self.record(name, settings, result, time.perf_counter() - start, outputs, label)
         return result
 
-    def finished(self, name: str, settings: dict[str, Any], outputs: Sequence[Path],
+    def result(self, name: str) -> Result:
+        """The stored result of the finished piece ``name``."""
+        return self.done[name].result
+
+    def finished(self, name: str, settings: Settings, outputs: Sequence[Path],
                  label: str | None = None) -> bool:
         """Whether piece ``name`` is done with these settings and made exactly these outputs
         (then it counts as reused in `walls`); says on stderr why a done piece is redone."""
         entry = self.done.get(name)
-        if entry is None or entry["settings"] != settings:
+        if entry is None or entry.settings != settings:
             return False
         problem = self._changed_output(entry, outputs)
         if problem:
             print(f"{self.path}: redoing piece {name!r}: {problem}", file=sys.stderr)
             return False
-        self.walls[label or name] = (entry["wall_s"], True)
+        self.walls[label or name] = (entry.wall_s, True)
         return True
 
-    def record(self, name: str, settings: dict[str, Any], result: Any, wall_s: float,
+    def record(self, name: str, settings: Settings, result: Result, wall_s: float,
                outputs: Sequence[Path], label: str | None = None) -> None:
         """Record piece ``name`` as finished with the digests of its ``outputs`` (pieces made
         elsewhere, e.g. by worker jobs, too)."""
-        self.done[name] = {"settings": settings, "wall_s": wall_s, "result": result,
-                           "outputs": {self._key(p): file_sha256(p) for p in outputs}}
-        atomic_write_text(self.path, json.dumps(self.done, indent=2, sort_keys=True))
+        self.done[name] = Piece(settings, wall_s, result,
+                                {self._key(p): file_sha256(p) for p in outputs})
+        atomic_write_text(self.path, json.dumps(
+            {piece: entry.to_json() for piece, entry in self.done.items()}, indent=2,
+            sort_keys=True))
         self.walls[label or name] = (wall_s, False)
 
     def _key(self, output: Path) -> str:
         """An output's name in the record: its path relative to the record's folder."""
         return Path(os.path.relpath(output, self.path.parent)).as_posix()
 
-    def _changed_output(self, entry: dict[str, Any], outputs: Sequence[Path]) -> str | None:
+    def _changed_output(self, entry: Piece, outputs: Sequence[Path]) -> str | None:
         """Why the outputs are not those the piece made, or None when they are."""
-        made = entry.get("outputs")
+        made = entry.outputs
         if made is None:
             return "it was recorded without the digests of its outputs"
         for output in outputs:
@@ -104,7 +143,7 @@ def policy_fingerprint(policies: Path) -> dict[str, str]:
             for manifest in sorted(Path(policies).glob("*/manifest.json"))}
 
 
-def _load(path: Path) -> dict[str, Any]:
+def _load(path: Path) -> dict[str, Piece]:
     """The record in ``path``, checked field by field: a ValueError names the file, the piece
     and the field that is not of the shape `Pieces.record` writes."""
     done = read_json(path)
@@ -119,4 +158,4 @@ def _load(path: Path) -> dict[str, Any]:
         if "outputs" in entry:
             json_field(where, entry, "outputs", lambda v: isinstance(v, dict) and all(
                 isinstance(d, str) for d in v.values()), "a JSON object of digests by file")
-    return done
+    return {name: Piece.from_json(entry) for name, entry in done.items()}

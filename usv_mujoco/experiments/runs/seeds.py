@@ -21,16 +21,29 @@ import json
 import shutil
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.loaders import SUB_AGENTS_DIR
 from usv_mujoco.experiments.runs.backends import run_on
-from usv_mujoco.experiments.runs.pieces import Pieces
+from usv_mujoco.experiments.runs.pieces import Pieces, Settings
+from usv_mujoco.experiments.runs.records import (
+    Comparison,
+    Evaluation,
+    ScenePaired,
+    Selection,
+    TrainedSeed,
+    TrainJob,
+)
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
-from usv_mujoco.experiments.statistics import paired_sign_flip, pooled_mcnemar, seed_summary
+from usv_mujoco.experiments.statistics import (
+    SeedSummary,
+    paired_sign_flip,
+    pooled_mcnemar,
+    seed_summary,
+)
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
 from usv_mujoco.suite.batch import SEED_MAX
 
@@ -82,19 +95,17 @@ def waves() -> tuple[tuple[str, ...], ...]:
 
 def train_job(method: str, seeds: tuple[int, ...], out: str, episodes: int | None,
               validation_episodes: int | None, command: str,
-              profile: registry.Profile) -> dict[str, Any]:
+              profile: registry.Profile) -> TrainJob:
     """Train one method under ``profile`` for all ``seeds`` together (resuming their
-    checkpoints), each seed on its own sub-agents; a summary of each seed's manifest by seed,
-    and the job's wall time."""
+    checkpoints), each seed on its own sub-agents; each seed's figures and the job's wall
+    time."""
     runs = [SeedRun(seed, _run_dir(Path(out), seed, method), seed_policies(Path(out), seed))
             for seed in seeds]
     manifests = train_into(method, runs, TrainingSetup(
         episodes=episodes, resume=True, progress=False, command=command,
         validation_episodes=validation_episodes, profile=profile))
-    fields = ("seed", "episodes", "validation_success", "validation_episode",
-              "final_training_success", "wall_time_s")
-    return {"seeds": {str(m["seed"]): {k: m[k] for k in fields} for m in manifests},
-            "wall_time_s": max(m["session_wall_time_s"] for m in manifests)}
+    return TrainJob({str(m["seed"]): TrainedSeed.from_json(m) for m in manifests},
+                    max(m["session_wall_time_s"] for m in manifests))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,12 +135,12 @@ class Backend:
 def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, budget: Budget = Budget(),
                 backend: Backend = Backend(),
                 profile: registry.Profile = registry.PROFILES["default"],
-                beside_last_wave: Sequence[Job] = ()) -> dict[str, Any]:
+                beside_last_wave: Sequence[Job] = ()) -> dict[str, TrainedSeed]:
     """Train every trainable method under ``profile`` for all the seeds, one job per method
-    (the jobs not yet done); returns each seed's summary by ``"<seed>/<method>"``.
+    (the jobs not yet done); returns each seed's figures by ``"<seed>/<method>"``.
     ``beside_last_wave`` are more jobs run with the last wave (they may use every method but
     its own)."""
-    summaries: dict[str, Any] = {}
+    summaries: dict[str, TrainedSeed] = {}
     episodes, validation_episodes = budget.episodes, budget.validation_episodes
     settings = {"episodes": episodes, "validation_episodes": validation_episodes,
                 "seeds": list(seeds), "profile": profile.record()}
@@ -146,9 +157,18 @@ def train_seeds(out: Path, seeds: Sequence[int], pieces: Pieces, budget: Budget 
                                  budget.command, profile)))
         run_pieces(pieces, backend, jobs)
         for method in wave:
-            for seed, summary in pieces.done[f"train/{method}"]["result"]["seeds"].items():
-                summaries[f"{seed}/{method}"] = summary
+            for seed, trained in TrainJob.from_json(
+                    pieces.result(f"train/{method}")).seeds.items():
+                summaries[f"{seed}/{method}"] = trained
     return summaries
+
+
+class JobResult(Protocol):
+    """What a job returns: a record with its wall time, stored as its piece's result."""
+
+    wall_time_s: float
+
+    def to_json(self) -> dict[str, object]: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,20 +176,21 @@ class Job:
     """A piece of work for a backend: ``function(*args)``, recorded as piece ``name``."""
 
     name: str
-    settings: dict[str, Any]
+    settings: Settings
     label: str
     outputs: list[Path]
-    function: Callable[..., dict[str, Any]]
+    function: Callable[..., JobResult]
     args: tuple
 
 
-def _call(function: Callable[..., dict[str, Any]], args: tuple) -> dict[str, Any]:
+def _call(function: Callable[..., JobResult], args: tuple) -> JobResult:
     return function(*args)
 
 
-def run_pieces(pieces: Pieces, backend: Backend, jobs: Sequence[Job]) -> dict[str, Any]:
-    """Run every job on ``backend`` and record each finished one as a piece, its wall time the
-    result's ``wall_time_s``; returns the results by piece name. A job's exception is raised."""
+def run_pieces(pieces: Pieces, backend: Backend, jobs: Sequence[Job]) -> dict[str, JobResult]:
+    """Run every job on ``backend`` and record each finished one as a piece (its result's
+    JSON), its wall time the result's ``wall_time_s``; returns the results by piece name. A
+    job's exception is raised."""
     by_call = {(job.function, job.args): job for job in jobs}
     results = {}
     for call, result in run_on(backend.name, _call, list(by_call), backend.workers,
@@ -177,19 +198,19 @@ def run_pieces(pieces: Pieces, backend: Backend, jobs: Sequence[Job]) -> dict[st
         if isinstance(result, BaseException):
             raise result
         job = by_call[call]
-        pieces.record(job.name, job.settings, result, float(result["wall_time_s"]),
+        pieces.record(job.name, job.settings, result.to_json(), float(result.wall_time_s),
                       job.outputs, job.label)
         results[job.name] = result
     return results
 
 
-def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
+def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Selection]:
     """Ship each trainable method's best-validated seed into ``out/policies``, and for each
     untrained method over sub-agents (the voting rules) one seed's sub-agents, those of the seed
     with the best mean validation success of them (sub-agents of different seeds never vote
     together); returns, per method, the chosen seed and every seed's validation success."""
     target = Path(out) / "policies"
-    selection: dict[str, Any] = {}
+    selection: dict[str, Selection] = {}
     for method in registry.METHODS:
         entry = registry.METHODS[method]
         if entry.training is None and not entry.uses:
@@ -198,16 +219,18 @@ def select_by_validation(out: Path, seeds: Sequence[int]) -> dict[str, Any]:
         scores = {seed: sum(validation_success(seed_policies(out, seed) / name)
                             for name in scored) / len(scored) for seed in seeds}
         best = max(seeds, key=lambda seed: (scores[seed], -seed))
-        record = {"by": "validation_success" if entry.training is not None else
-                  f"mean validation_success of {', '.join(entry.uses)}", "seed": best,
-                  "validation_success": {str(seed): scores[seed] for seed in seeds}}
+        record = Selection("validation_success" if entry.training is not None else
+                           f"mean validation_success of {', '.join(entry.uses)}", best,
+                           {str(seed): scores[seed] for seed in seeds})
         _install(seed_policies(out, best), method, target, record)
         selection[method] = record
-    atomic_write_text(target / "selection.json", json.dumps(selection, indent=2) + "\n")
+    atomic_write_text(target / "selection.json",
+                      json.dumps({m: s.to_json() for m, s in selection.items()}, indent=2)
+                      + "\n")
     return selection
 
 
-def _install(source: Path, method: str, target: Path, record: dict[str, Any]) -> None:
+def _install(source: Path, method: str, target: Path, record: Selection) -> None:
     """Copy ``source/method`` (with the sub-agents it was trained with, those of ``source``, in
     place of any it carries; an untrained method: only those and a manifest naming them) to
     ``target/method``."""
@@ -222,7 +245,7 @@ def _install(source: Path, method: str, target: Path, record: dict[str, Any]) ->
         manifest = {"method": method, "sub_agents": list(entry.uses)}
     for used in entry.uses:
         copy_tree(source / used, staging / SUB_AGENTS_DIR / used)
-    manifest[SELECTION] = record
+    manifest[SELECTION] = record.to_json()
     atomic_write_text(staging / "manifest.json", json.dumps(manifest, indent=2, sort_keys=True)
                       + "\n")
     shutil.rmtree(target / method, ignore_errors=True)
@@ -236,38 +259,36 @@ def validation_success(directory: Path) -> float:
                       lambda v: is_number(v) and 0 <= v <= 1, "a number from 0 to 1")
 
 
-def across_seeds(per_seed: dict[int, dict[str, Any]], methods: Sequence[str],
-                 metric: str = "success_rate") -> dict[str, Any]:
+def across_seeds(per_seed: dict[int, Evaluation], methods: Sequence[str],
+                 metric: str = "success_rate") -> dict[str, SeedSummary]:
     """Per method: ``metric`` on the evaluation scenes for every seed (``per_seed``: seed ->
-    evaluation report), its mean, standard deviation, range and 95% bootstrap interval."""
-    return {method: seed_summary({str(seed): per_seed[seed]["methods"][method][metric]
+    evaluation), its mean, standard deviation, range and 95% bootstrap interval."""
+    return {method: seed_summary({str(seed): getattr(per_seed[seed].methods[method], metric)
                                   for seed in sorted(per_seed)}) for method in methods}
 
 
-def paired_tests(per_seed: dict[int, dict[str, Any]], reference: str,
-                 methods: Sequence[str]) -> dict[str, Any]:
+def paired_tests(per_seed: dict[int, Evaluation], reference: str,
+                 methods: Sequence[str]) -> dict[str, Comparison]:
     """``reference`` against each other method of ``methods`` over the training seeds
-    (``per_seed``: seed -> evaluation report with per-episode ``successes``): the exact
-    sign-flip p of the per-seed success differences (seed-paired), and the exact McNemar
-    test over every (seed, scene) pair (scene-paired, pooled over seeds)."""
+    (``per_seed``: seed -> evaluation with per-episode ``successes``): the exact sign-flip p
+    of the per-seed success differences (seed-paired), and the exact McNemar test over every
+    (seed, scene) pair (scene-paired, pooled over seeds)."""
     seeds = sorted(per_seed)
 
     def success(method: str) -> list[float]:
-        return [per_seed[s]["methods"][method]["success_rate"] for s in seeds]
+        return [per_seed[s].methods[method].success_rate for s in seeds]
 
-    def outcomes(method: str) -> dict[str, list[int]]:
-        return {str(s): per_seed[s]["successes"][method] for s in seeds}
+    def outcomes(method: str) -> dict[str, tuple[int, ...]]:
+        return {str(s): per_seed[s].successes[method] for s in seeds}
 
     out = {}
     for method in methods:
         if method == reference:
             continue
         only_ours, only_theirs, p = pooled_mcnemar(outcomes(reference), outcomes(method))
-        out[method] = {
-            "mean_difference": float(np.mean(np.subtract(success(reference),
-                                                         success(method)))),
-            "seed_paired_p": paired_sign_flip(success(reference), success(method)),
-            "scene_paired": {f"{reference}_only": only_ours, f"{method}_only": only_theirs,
-                             "p": p},
-        }
+        out[method] = Comparison(
+            reference, method,
+            mean_difference=float(np.mean(np.subtract(success(reference), success(method)))),
+            seed_paired_p=paired_sign_flip(success(reference), success(method)),
+            scene_paired=ScenePaired(only_ours, only_theirs, p))
     return out

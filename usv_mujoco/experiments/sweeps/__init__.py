@@ -1,8 +1,9 @@
 """Parameter sweeps: robustness of the methods to model error, and maneuvering figures.
 
 Modules: ``axes`` (parsing axes into points), ``spec`` (`SweepSpec`), ``jobs`` (computing one
-point), ``run`` (`run_sweep`: stored points, backends, outputs), ``tables`` (tidy rows, CSV),
-``plots`` (the figure). The command is ``usv-mujoco sweep`` (`usv_mujoco.cli.sweep`).
+point), ``run`` (`run_sweep`: resuming through pieces, backends, outputs), ``records`` (a
+point and its result as records, JSON only in its file), ``tables`` (tidy rows, CSV), ``plots``
+(the figure). The command is ``usv-mujoco sweep`` (`usv_mujoco.cli.sweep`).
 """
 
 from usv_mujoco.experiments.sweeps.axes import Axis, Point, axis_paths, expand

@@ -21,6 +21,7 @@ from usv_mujoco.experiments.runs.evaluation import PolicySource, evaluate
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import mean_interval
 from usv_mujoco.experiments.sweeps.axes import Point
+from usv_mujoco.experiments.sweeps.records import MethodAtPoint, Outcome, Robustness
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 from usv_mujoco.vessel.maneuvering import maneuvering_figures
 
@@ -37,26 +38,21 @@ class PointJob:
     """Where the point's retrained policies go."""
 
 
-def run_point(job: PointJob) -> dict[str, Any]:
+def run_point(job: PointJob) -> Outcome:
     """Compute one point: its status, result or error, and wall time.
 
     Never raises for a failing point: the error is returned, so the other points go on.
     """
     start = time.perf_counter()
-    record: dict[str, Any] = {}
     try:
         if job.spec.study == "maneuvering":
-            figures = maneuvering_figures(job.point.vessel(job.spec.base))
-            result: dict[str, Any] = dataclasses.asdict(figures)
+            result = maneuvering_figures(job.point.vessel(job.spec.base))
         else:
             result = _robustness(job)
     except Exception as exc:  # a failing point is reported with its error; the others go on
-        record.update(status="failed", error=f"{type(exc).__name__}: {exc}",
-                      traceback=traceback.format_exc())
-    else:
-        record.update(status="ok", result=result)
-    record["wall_time_s"] = time.perf_counter() - start
-    return record
+        return Outcome("failed", time.perf_counter() - start,
+                       error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    return Outcome("ok", time.perf_counter() - start, result)
 
 
 def _task_kwargs(spec: SweepSpec, point: Point) -> dict[str, Any]:
@@ -67,16 +63,15 @@ def _task_kwargs(spec: SweepSpec, point: Point) -> dict[str, Any]:
     return kwargs
 
 
-def _robustness(job: PointJob) -> dict[str, Any]:
+def _robustness(job: PointJob) -> Robustness:
     spec, point = job.spec, job.point
     kwargs = _task_kwargs(spec, point)
-    result: dict[str, Any] = {"methods": {}}
-    policies = spec.policies_dir
+    methods: dict[str, MethodAtPoint] = {}
+    policies, retrain_wall = spec.policies_dir, None
     if spec.retrain:
         start = time.perf_counter()
         policies = str(_retrain(spec, kwargs, Path(job.point_dir)))
-        result["retrain_wall_time_s"] = time.perf_counter() - start
-        result["policies_dir"] = policies
+        retrain_wall = time.perf_counter() - start
     for method in spec.methods:  # one evaluation per method, to time each
         start = time.perf_counter()
         report, episodes = evaluate([method], episodes=spec.episodes, seed=spec.seed,
@@ -84,17 +79,16 @@ def _robustness(job: PointJob) -> dict[str, Any]:
                                     source=PolicySource(
                                         policies,
                                         policy_vessel=None if spec.retrain else spec.base))
-        summary = report["methods"][method]
         runs = episodes[method]
         reached = [r for r in runs if r.goal_reached]
-        summary["path_length_m_ci"] = mean_interval([r.path_length_m for r in reached])
-        summary["time_to_goal_s_ci"] = mean_interval([r.time_to_goal_s for r in reached])
-        summary["min_clearance_m_ci"] = mean_interval(
-            [r.min_clearance_m for r in runs if math.isfinite(r.min_clearance_m)]
-        )
-        summary["wall_time_s"] = time.perf_counter() - start
-        result["methods"][method] = summary
-    return result
+        methods[method] = MethodAtPoint(
+            report.methods[method],
+            path_length_m_ci=mean_interval([r.path_length_m for r in reached]),
+            time_to_goal_s_ci=mean_interval([r.time_to_goal_s for r in reached]),
+            min_clearance_m_ci=mean_interval(
+                [r.min_clearance_m for r in runs if math.isfinite(r.min_clearance_m)]),
+            wall_time_s=time.perf_counter() - start)
+    return Robustness(methods, retrain_wall, policies if spec.retrain else None)
 
 
 def _retrain(spec: SweepSpec, task_kwargs: dict[str, Any], point_dir: Path) -> Path:

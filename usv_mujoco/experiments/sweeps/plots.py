@@ -5,20 +5,20 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from usv_mujoco.experiments.statistics import Z95, wilson_interval
 from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
+from usv_mujoco.experiments.sweeps.tables import Row
 
 _REL_TOL = 1e-9
 
 
 def axis_slice(
-    rows: Sequence[dict[str, Any]], axes: Sequence[Axis], axis: Axis
-) -> tuple[list[dict[str, Any]], list[str]]:
+    rows: Sequence[Row], axes: Sequence[Axis], axis: Axis
+) -> tuple[list[Row], list[str]]:
     """Rows to plot against ``axis``, and the other paths averaged over.
 
     Another axis is held at its base value where some point has it there (always so one at a
@@ -36,7 +36,7 @@ def axis_slice(
     return kept, averaged
 
 
-def _pooled_rate(rows: Sequence[dict[str, Any]], name: str) -> tuple[float, float, float]:
+def _pooled_rate(rows: Sequence[Row], name: str) -> tuple[float, float, float]:
     """Pooled rate and Wilson interval of rows (same episodes, summed counts)."""
     n = sum(int(r["episodes"]) for r in rows)
     k = sum(round(r[name] * r["episodes"]) for r in rows)
@@ -44,7 +44,7 @@ def _pooled_rate(rows: Sequence[dict[str, Any]], name: str) -> tuple[float, floa
     return k / n, low, high
 
 
-def _pooled_path_length(rows: Sequence[dict[str, Any]]) -> tuple[float, float, float] | None:
+def _pooled_path_length(rows: Sequence[Row]) -> tuple[float, float, float] | None:
     """Mean path length over goal-reaching episodes of rows, with a normal 95% interval."""
     groups = [(round(r["goal_rate"] * r["episodes"]), r["path_length_m"],
                r["path_length_m_std"] or 0.0) for r in rows if r["path_length_m"] is not None]
@@ -65,8 +65,8 @@ def _axis_label(axis: Axis) -> str:
     return f"{axis.path} (base {axis.base:.4g})"
 
 
-def _curve(kept: Sequence[dict[str, Any]], path: str, metric: str,
-           method: str) -> tuple[list[Any], list[tuple[float, float, float]]]:
+def _curve(kept: Sequence[Row], path: str, metric: str,
+           method: str) -> tuple[list[float], list[tuple[float, float, float]]]:
     """The points of one line: each value of axis ``path`` with (value, low, high) of
     ``metric`` (a method's pooled rate or path with its 95% band; without a method, the mean
     of the finite values and no band); values where nothing is finite are left out."""
@@ -86,7 +86,7 @@ def _curve(kept: Sequence[dict[str, Any]], path: str, metric: str,
     return xs, values
 
 
-def plot_png(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> bytes:
+def plot_png(spec: SweepSpec, rows: Sequence[Row]) -> bytes:
     """PNG of every figure vs every axis: success rate and path length per method (Wilson /
     normal 95% bands) for robustness, the four figures for maneuvering."""
     from matplotlib.figure import Figure

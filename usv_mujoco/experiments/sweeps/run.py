@@ -1,8 +1,12 @@
 """Running a sweep: the points not yet stored, on a backend, then the CSV, JSON and plot.
 
-Finished points are stored one JSON per point in ``DIR/points/`` as they complete; a rerun skips
-stored points whose spec matches and refuses to mix in points of a different sweep. A failing
-point is stored with its error and reported at the end; the other points go on.
+Finished points are stored one JSON per point in ``DIR/points/`` as they complete, each a piece
+of ``DIR/pieces.json`` (`pieces.Pieces`: its spec and the digest of its file); a rerun skips
+points done with the same spec whose file is unchanged, redoes a missing or changed one, and
+refuses to mix in points of a different sweep. A failing point is stored with its error and
+reported at the end (and computed again by a rerun); the other points go on. A directory of
+points stored before sweeps kept pieces resumes too: its computed points are recorded as
+pieces on the first rerun.
 ``DIR/results.csv`` (tidy), ``results.json`` and ``results.png`` cover the sweep's points.
 """
 
@@ -11,12 +15,15 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Any
 
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.runs.backends import BACKENDS, check_workers, run_on
+from usv_mujoco.experiments.runs.pieces import Pieces, Settings
+from usv_mujoco.experiments.runs.records import read_record
+from usv_mujoco.experiments.sweeps.axes import Point
 from usv_mujoco.experiments.sweeps.jobs import PointJob, policy_digests, run_point
 from usv_mujoco.experiments.sweeps.plots import plot_png
+from usv_mujoco.experiments.sweeps.records import STATUSES, Outcome, SweepPoint
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 from usv_mujoco.experiments.sweeps.tables import csv_text, result_rows
 from usv_mujoco.io import (
@@ -29,6 +36,9 @@ from usv_mujoco.io import (
     read_json,
 )
 
+PIECES_FILE = "pieces.json"
+"""The sweep's record of finished points (`pieces.Pieces`), in its output directory."""
+
 
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
@@ -36,7 +46,7 @@ class SweepResult:
 
     spec: SweepSpec
     """The sweep."""
-    records: tuple[dict[str, Any], ...]
+    records: tuple[SweepPoint, ...]
     """Point records in point order (stored ones and new ones)."""
     computed: tuple[str, ...]
     """Names of the points computed by this run (the others were stored)."""
@@ -48,9 +58,9 @@ class SweepResult:
     """The plot (None when no point succeeded)."""
 
     @property
-    def failed(self) -> tuple[dict[str, Any], ...]:
+    def failed(self) -> tuple[SweepPoint, ...]:
         """Records of the failing points."""
-        return tuple(r for r in self.records if r["status"] != "ok")
+        return tuple(r for r in self.records if not r.outcome.ok)
 
 
 def run_sweep(
@@ -84,17 +94,18 @@ def run_sweep(
 def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
                 ray_address: str | None, progress: bool) -> SweepResult:
     points_dir = make_dir(out_dir / "points")
+    pieces = Pieces(out_dir / PIECES_FILE)
     digests = policy_digests(spec)
     expected = {}
     for point in spec.points():
         expected[point.name] = spec.point_spec(point)
         if digests:
             expected[point.name]["policy_sha256"] = digests
-    records: dict[str, dict[str, Any]] = {}
+    records: dict[str, SweepPoint] = {}
     jobs = []
     for point in spec.points():
-        stored = _stored_record(points_dir / f"{point.name}.json", expected[point.name])
-        if stored is not None and stored["status"] == "ok":
+        stored = _resume(pieces, points_dir / f"{point.name}.json", point, expected[point.name])
+        if stored is not None:
             records[point.name] = stored
         else:
             jobs.append(PointJob(spec, point, str(points_dir / point.name)))
@@ -103,20 +114,21 @@ def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
 
     bar = tqdm(total=len(jobs), disable=not progress, unit="point", desc=f"sweep {spec.study}")
 
-    def on_done(job: PointJob, outcome: dict[str, Any]) -> None:
-        name = job.point.name
-        record = {"name": name, "values": dict(job.point.values), "spec": expected[name],
-                  **outcome}
-        atomic_write_text(points_dir / f"{name}.json", dumps(record))
-        records[name] = json.loads(dumps(record))  # as a rerun reads it back
+    def on_done(job: PointJob, outcome: Outcome) -> None:
+        name, path = job.point.name, points_dir / f"{job.point.name}.json"
+        text = dumps(SweepPoint(name, job.point.values, expected[name], outcome).to_json())
+        atomic_write_text(path, text)
+        records[name] = SweepPoint.from_json(json.loads(text))  # as a rerun reads it back
+        if outcome.ok:
+            pieces.record(_piece(job.point), expected[name], None, outcome.wall_time_s, [path],
+                          job.point.label)
         bar.update(1)
 
     try:
         for (job,), outcome in run_on(backend, run_point, [(job,) for job in jobs], workers,
                                       ray_address):
             if isinstance(outcome, BaseException):  # the worker died: report, keep the others
-                outcome = {"status": "failed", "error": f"{type(outcome).__name__}: {outcome}",
-                           "wall_time_s": None}
+                outcome = Outcome("failed", None, error=f"{type(outcome).__name__}: {outcome}")
             on_done(job, outcome)
     finally:
         bar.close()
@@ -126,7 +138,7 @@ def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
     atomic_write_text(json_path, dumps({
         "spec": {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec) if f.init},
         "axes": [dataclasses.asdict(a) for a in spec.resolved_axes],
-        "points": list(ordered),
+        "points": [point.to_json() for point in ordered],
     }))
     rows = result_rows(spec, ordered)
     plot_path: Path | None = out_dir / "results.png"
@@ -139,18 +151,31 @@ def _run_points(spec: SweepSpec, out_dir: Path, backend: str, workers: int,
                        plot_path)
 
 
-def _stored_record(path: Path, expected: dict[str, Any]) -> dict[str, Any] | None:
-    """The stored record of a point, None when absent; ValueError if another sweep wrote it,
-    or naming the field that is not of the shape a point record has."""
-    if not path.exists():
+def _piece(point: Point) -> str:
+    """The piece name of a point."""
+    return f"point/{point.name}"
+
+
+def _resume(pieces: Pieces, path: Path, point: Point, expected: Settings) -> SweepPoint | None:
+    """The stored point ``path`` if it is done under ``expected`` (`Pieces.finished`), else None:
+    compute it. A point another sweep stored raises ValueError; a computed point stored
+    without a piece (by a sweep before sweeps kept pieces) is recorded as one and reused."""
+    done = pieces.done.get(_piece(point))
+    if done is not None:
+        _check_same_sweep(path, done.settings, expected)
+        if pieces.finished(_piece(point), expected, [path], point.label):
+            return _stored_point(path, expected)
         return None
-    record = read_json(path)
-    stored = json_field(path, record, "spec", lambda v: isinstance(v, dict), "a JSON object")
-    status = json_field(path, record, "status", lambda v: v in ("ok", "failed"),
-                        "'ok' or 'failed'")
-    if status == "ok":
-        json_field(path, record, "result", lambda v: isinstance(v, dict),
-                   "a JSON object (the point's result)")
+    stored = _stored_point(path, expected)
+    if stored is None or not stored.outcome.ok:
+        return None
+    pieces.record(_piece(point), expected, None, stored.outcome.wall_time_s or 0.0, [path],
+                  point.label)
+    return stored
+
+
+def _check_same_sweep(path: Path, stored: Settings, expected: Settings) -> None:
+    """ValueError naming what differs if a point was stored under another sweep's spec."""
     if stored != expected:
         keys = sorted(k for k in set(stored) | set(expected) if stored.get(k) != expected.get(k))
         differences = "; ".join(
@@ -158,7 +183,21 @@ def _stored_record(path: Path, expected: dict[str, Any]) -> dict[str, Any] | Non
         )
         raise ValueError(f"{path} belongs to a different sweep ({differences}); use another "
                          "output directory or remove the file")
-    return record
+
+
+def _stored_point(path: Path, expected: Settings) -> SweepPoint | None:
+    """The stored point ``path``, None when absent; ValueError if another sweep wrote it, or
+    naming the field that is not of the shape a point record has."""
+    if not path.exists():
+        return None
+    data = read_json(path)
+    stored = json_field(path, data, "spec", lambda v: isinstance(v, dict), "a JSON object")
+    status = json_field(path, data, "status", lambda v: v in STATUSES, "'ok' or 'failed'")
+    if status == "ok":
+        json_field(path, data, "result", lambda v: isinstance(v, dict),
+                   "a JSON object (the point's result)")
+    _check_same_sweep(path, stored, expected)
+    return read_record(path, SweepPoint.from_json)
 
 
 # -- tables ----------------------------------------------------------------------------------------

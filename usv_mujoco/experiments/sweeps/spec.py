@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from typing import Any
 
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.runs.evaluation import check_task
+from usv_mujoco.experiments.runs.pieces import Settings
 from usv_mujoco.experiments.runs.rollout import check_seed
 from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis, Point, axis_error, expand
 from usv_mujoco.vessel.params import VesselParams
@@ -105,9 +105,9 @@ class SweepSpec:
         """The sweep's points, in order."""
         return expand(self.resolved_axes, self.one_at_a_time)
 
-    def point_spec(self, point: Point) -> dict[str, Any]:
+    def point_spec(self, point: Point) -> Settings:
         """What a point's result depends on, as JSON data (stored and compared on resume)."""
-        spec: dict[str, Any] = {
+        spec: Settings = {
             "study": self.study,
             "preset": self.preset,
             "values": dict(point.values),

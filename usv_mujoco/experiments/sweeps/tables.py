@@ -5,52 +5,51 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Iterable, Sequence
-from typing import Any
 
-from usv_mujoco.experiments.runs.evaluation import RATE_METRICS
+from usv_mujoco.experiments.runs.records import RATE_METRICS
+from usv_mujoco.experiments.sweeps.records import MEAN_METRICS, Robustness, SweepPoint
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
 
-MEAN_METRICS = ("path_length_m", "time_to_goal_s", "min_clearance_m")
-"""Evaluation metrics that are means over episodes; they get a normal 95% interval."""
+Row = dict[str, float | int | str | None]
+"""A tidy row: the swept values and one figure per column (a CSV row)."""
 MANEUVERING_METRICS = (
     "top_speed_m_s", "turning_diameter_m", "stopping_distance_m", "zigzag_overshoot_deg"
 )
 """Columns of the maneuvering study, in CSV order."""
 
 
-def result_rows(spec: SweepSpec, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def result_rows(spec: SweepSpec, records: Iterable[SweepPoint]) -> list[Row]:
     """Tidy rows of the successful points: one per point (maneuvering) or point x method.
 
     Swept paths hold absolute values; every rate and mean has ``_ci_low`` and ``_ci_high``.
     """
     rows = []
     for record in records:
-        if record["status"] != "ok":
+        if not record.outcome.ok:
             continue
-        values = dict(record["values"])
-        result = record["result"]
-        if spec.study == "maneuvering":
-            rows.append({**values, **{m: result[m] for m in MANEUVERING_METRICS},
-                         "wall_time_s": record["wall_time_s"]})
+        values = dict(record.values)
+        result = record.outcome.result
+        if not isinstance(result, Robustness):
+            rows.append({**values, **{m: getattr(result, m) for m in MANEUVERING_METRICS},
+                         "wall_time_s": record.outcome.wall_time_s})
             continue
         for method in spec.methods:
-            m = result["methods"][method]
-            row: dict[str, Any] = {**values, "method": method, "episodes": m["episodes"]}
+            m = result.methods[method]
+            row: Row = {**values, "method": method, "episodes": m.metrics.episodes}
             for name in RATE_METRICS + MEAN_METRICS:
-                row[name] = m[name]
-                low_high = m[f"{name}_ci"] or (None, None)
-                row[f"{name}_ci_low"], row[f"{name}_ci_high"] = low_high
+                row[name] = m.value(name)
+                row[f"{name}_ci_low"], row[f"{name}_ci_high"] = m.interval(name) or (None, None)
                 if name == "path_length_m":
-                    row["path_length_m_std"] = m["path_length_m_std"]
-            row["min_clearance_m_min"] = m["min_clearance_m_min"]
-            row["wall_time_s"] = m["wall_time_s"]
+                    row["path_length_m_std"] = m.metrics.path_length_m_std
+            row["min_clearance_m_min"] = m.metrics.min_clearance_m_min
+            row["wall_time_s"] = m.wall_time_s
             if spec.retrain:
-                row["retrain_wall_time_s"] = result["retrain_wall_time_s"]
+                row["retrain_wall_time_s"] = result.retrain_wall_time_s
             rows.append(row)
     return rows
 
 
-def csv_text(spec: SweepSpec, records: Sequence[dict[str, Any]]) -> str:
+def csv_text(spec: SweepSpec, records: Sequence[SweepPoint]) -> str:
     rows = result_rows(spec, records)
     paths = [a.path for a in spec.resolved_axes]
     if spec.study == "maneuvering":
@@ -73,7 +72,7 @@ def csv_text(spec: SweepSpec, records: Sequence[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def format_table(spec: SweepSpec, records: Sequence[dict[str, Any]]) -> str:
+def format_table(spec: SweepSpec, records: Sequence[SweepPoint]) -> str:
     """A plain-text table of a sweep's records, one line per point (and method)."""
     paths = [a.path for a in spec.resolved_axes]
     width = max(12, *(len(p) for p in paths))
