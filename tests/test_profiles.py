@@ -10,8 +10,7 @@ import pytest
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
-from usv_mujoco.experiments.paper.records import Scenes
-from usv_mujoco.experiments.runs.records import Evaluation
+from usv_mujoco.experiments.runs.records import Evaluation, Scenes
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
@@ -216,7 +215,7 @@ def test_compare_needs_another_profiles_training_run(tmp_path):
     config = ReproduceConfig(out=tmp_path / "r", compare=tmp_path / "other")
     with pytest.raises(ValueError, match="no seeds.json there"):
         compared_record(config)
-    record = _seeds_record(PAPER.summary(), Scenes("path_planning", 1000, 0), 0.9, 16.0)
+    record = _seeds_record(PAPER.summary(), Scenes(1000, 0), 0.9, 16.0)
     (tmp_path / "other").mkdir()
     write_json(tmp_path / "other" / "seeds.json", record.to_json())
     assert compared_record(config) == record
@@ -240,7 +239,7 @@ def test_the_default_profiles_target_is_checked_on_all_three_counts():
     from usv_mujoco.experiments.paper.seeds_report import _target
 
     def record(success, path):
-        return _seeds_record(DEFAULT.summary(), Scenes("path_planning", 2, 0), success, path)
+        return _seeds_record(DEFAULT.summary(), Scenes(2, 0), success, path)
 
     assert _target(record(0.975, 16.4), [])[-1].endswith("reached.")
     missed = _target(record(0.878, 16.92), ["dueling_dqn"])[-1]

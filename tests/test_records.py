@@ -31,7 +31,7 @@ def _records():
     robustness = sweeps.Robustness({"random": sweeps.MethodAtPoint(
         METRICS, (16.0, 18.0), None, (0.1, 1.2), 2.5)}, 3.0, "/tmp/policies")
     seeds = paper.SeedsRecord(
-        profile=PROFILE, training_seeds=(0, 1), evaluation=paper.Scenes("path_planning", 3, 0),
+        profile=PROFILE, training_seeds=(0, 1), evaluation=runs.Scenes(3, 0),
         across_seeds={"ensemble": SUMMARY}, per_seed={"0": {"ensemble": METRICS}},
         ensemble_against={"per_ddqn": COMPARISON},
         selection={"ensemble": runs.Selection("validation_success", 1, {"0": 0.5, "1": 0.75})},

@@ -32,7 +32,7 @@ from usv_mujoco.experiments.paper.records import (
 )
 from usv_mujoco.experiments.runs import evaluation
 from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
-from usv_mujoco.experiments.runs.records import Comparison, Evaluation, Metrics, read_record
+from usv_mujoco.experiments.runs.records import Comparison, Evaluation, Metrics, Scenes, read_record
 from usv_mujoco.experiments.runs.rollout import evaluation_seed, make_batch, run_episodes
 from usv_mujoco.experiments.runs.seeds import Budget, Job, policy_files, seed_policies
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
@@ -141,7 +141,7 @@ def ablation_jobs(out: Path, seeds: Sequence[int], pieces: Pieces, base: registr
     return jobs
 
 
-def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scenes,
+def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: Scenes,
                        workers: int | None, base: registry.Profile, pieces: Pieces,
                        base_success: Mapping[str, float | None],
                        levers: bool = False) -> dict[str, AblationRow]:
@@ -164,7 +164,7 @@ def evaluate_ablations(out: Path, seeds: Sequence[int], scenes: evaluation.Scene
 
 
 def _evaluate_variant(out: Path, key: str, variant: registry.Profile, training_seed: int,
-                      scenes: evaluation.Scenes, workers: int | None,
+                      scenes: Scenes, workers: int | None,
                       pieces: Pieces) -> Metrics:
     """Variant ``key``'s ensemble of one training seed on the evaluation scenes (a piece,
     redone when its policies or the scenes change): its metrics."""

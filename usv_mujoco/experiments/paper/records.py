@@ -16,31 +16,18 @@ import dataclasses
 from collections.abc import Mapping
 
 from usv_mujoco.experiments.methods.switches import ProfileRecord, Setting
-from usv_mujoco.experiments.runs.records import Comparison, Metrics, Selection, TrainedSeed
+from usv_mujoco.experiments.runs.records import (
+    Comparison,
+    Metrics,
+    Scenes,
+    Selection,
+    TrainedSeed,
+)
 from usv_mujoco.experiments.statistics import SeedSummary
 
 SUMMARISED = ("success_rate", "goal_rate", "avoidance_rate", "path_length_m",
               "path_length_successful_m")
 """The metrics an `AblationRow` summarises over the seeds."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Scenes:
-    """The evaluation scenes a training run's policies were evaluated on."""
-
-    task: str
-    episodes: int
-    seed: int
-    """The evaluation seed."""
-
-    def to_json(self) -> dict[str, object]:
-        """The scenes as JSON data."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping) -> Scenes:
-        """The scenes `to_json` wrote."""
-        return cls(data["task"], data["episodes"], data["seed"])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,7 +20,7 @@ from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.paper import ablations
-from usv_mujoco.experiments.paper.records import REFERENCE, Scenes, SeedsRecord
+from usv_mujoco.experiments.paper.records import REFERENCE, SeedsRecord
 from usv_mujoco.experiments.paper.report import ReportPieces, report_markdown
 from usv_mujoco.experiments.runs import evaluation, seeds
 from usv_mujoco.experiments.runs.backends import check_workers
@@ -28,6 +28,7 @@ from usv_mujoco.experiments.runs.pieces import Pieces, policy_fingerprint
 from usv_mujoco.experiments.runs.records import (
     EpisodeResult,
     Evaluation,
+    Scenes,
     read_record,
     write_record,
 )
@@ -118,14 +119,14 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         {str(seed): per_seed[seed].methods[REFERENCE] for seed in chosen},
         {str(seed): training[f"{seed}/{REFERENCE}"].validation_success for seed in chosen})
     variants = (ablations.evaluate_ablations(
-        out, chosen, evaluation.Scenes(config.episodes, config.seed), config.workers, profile,
+        out, chosen, Scenes(config.episodes, config.seed), config.workers, profile,
         pieces, shipped.success_rate.by_seed, config.levers) if config.ablations else {})
     levers = ablations.chosen_levers(variants, shipped)
     metrics = {str(seed): per_seed[seed].methods for seed in chosen}
     write_record(out / SEEDS_FILE, SeedsRecord(
         profile=profile.summary(),
         training_seeds=tuple(chosen),
-        evaluation=Scenes("path_planning", config.episodes, config.seed),
+        evaluation=Scenes(config.episodes, config.seed, "path_planning"),
         across_seeds=seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
         per_seed=metrics,
         ensemble_against=seeds.paired_tests(per_seed, REFERENCE, TRAINED_PAPER_METHODS),
@@ -376,7 +377,7 @@ def compared_record(config: ReproduceConfig) -> SeedsRecord:
     if record.profile.name == config.profile:
         raise ValueError(f"--compare {config.compare} is a run under the same profile "
                          f"{config.profile!r}; compare with the other one")
-    wanted = Scenes("path_planning", config.episodes, config.seed)
+    wanted = Scenes(config.episodes, config.seed, "path_planning")
     if record.evaluation != wanted:
         raise ValueError(f"--compare {config.compare} was evaluated on "
                          f"{record.evaluation.to_json()}, not on this run's scenes "

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -68,17 +68,6 @@ def check_fits(methods: Sequence[str], task: str, under: registry.Profile | None
 
 
 @dataclasses.dataclass(frozen=True)
-class Scenes:
-    """The evaluation scenes of a task: episode i meets the scene `evaluation_seed` (seed, i)
-    draws."""
-
-    episodes: int
-    """How many."""
-    seed: int
-    """The evaluation seed."""
-
-
-@dataclasses.dataclass(frozen=True)
 class PolicySource:
     """Where evaluated policies come from, and what they must agree with."""
 
@@ -101,7 +90,7 @@ class PolicySource:
 
 
 def _evaluate_chunk(method: str, task: str, seed: int, episodes: Sequence[int],
-                    source: PolicySource, task_kwargs: dict[str, Any],
+                    source: PolicySource, task_kwargs: Mapping[str, Any],
                     num_envs: int) -> list[EpisodeResult]:
     import torch
 
@@ -170,7 +159,7 @@ def evaluate(
     workers: int | None = None,
     source: PolicySource = PolicySource(),
     progress: bool = False,
-    task_kwargs: dict[str, Any] | None = None,
+    task_kwargs: Mapping[str, Any] | None = None,
 ) -> tuple[Evaluation, dict[str, list[EpisodeResult]]]:
     """Evaluate ``methods`` on the same ``episodes`` seeded episodes of ``task``.
 

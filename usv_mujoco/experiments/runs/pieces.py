@@ -17,7 +17,6 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 from usv_mujoco.io import (
     atomic_write_text,
@@ -28,9 +27,10 @@ from usv_mujoco.io import (
     tree_sha256,
 )
 
-Settings = dict[str, Any]
-"""What a piece's result depends on, as JSON data: compared with the settings stored in the
-file, so it stays the file's data."""
+Settings = dict[str, object]
+"""What a piece's result depends on (episodes, seeds, the profile's record, the digests of
+the policies it used), as JSON data: it is compared as it is with the settings stored in
+``pieces.json``."""
 Result = object
 """A piece's result as JSON data (None for a piece whose results are its output files): a
 caller turns it into its record (e.g. `records.TrainJob.from_json`)."""

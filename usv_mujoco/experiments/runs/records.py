@@ -3,6 +3,7 @@
 Inside the package results travel as these records; they become JSON data only where a file
 is written or read (`read_record`, `write_record`), in the schema the shipped files hold:
 
+- `Scenes`: the evaluation scenes of a task;
 - `EpisodeResult`: one episode of one method (``episodes_<task>.json``);
 - `Metrics` and `Evaluation`: a method's summary over its episodes, and an evaluation of
   several (``usv-mujoco evaluate --json``, ``evaluation_<task>.json``);
@@ -42,6 +43,27 @@ def read_record(path: str | os.PathLike[str], from_json: Callable[[Mapping], R])
 def write_record(path: str | os.PathLike[str], record) -> None:
     """Write ``record.to_json()`` to ``path`` as indented, key-sorted JSON, atomically."""
     write_json(path, record.to_json())
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenes:
+    """The evaluation scenes of a task: episode i meets the scene `rollout.evaluation_seed`
+    (seed, i) draws."""
+
+    episodes: int
+    """How many."""
+    seed: int
+    """The evaluation seed."""
+    task: str = "path_planning"
+
+    def to_json(self) -> dict[str, object]:
+        """The scenes as JSON data."""
+        return {"task": self.task, "episodes": self.episodes, "seed": self.seed}
+
+    @classmethod
+    def from_json(cls, data: Mapping) -> Scenes:
+        """The scenes `to_json` wrote."""
+        return cls(data["episodes"], data["seed"], data["task"])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,6 +12,7 @@ import math
 import shutil
 import time
 import traceback
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -55,12 +56,11 @@ def run_point(job: PointJob) -> Outcome:
     return Outcome("ok", time.perf_counter() - start, result)
 
 
-def _task_kwargs(spec: SweepSpec, point: Point) -> dict[str, Any]:
-    kwargs: dict[str, Any] = {"vessel": point.vessel(spec.base)}
+def _task_kwargs(spec: SweepSpec, point: Point) -> Mapping[str, Any]:
+    """The suite's task arguments at ``point``: its vessel, and its current where swept."""
     current = point.current()
-    if current is not None:
-        kwargs["current"] = current
-    return kwargs
+    return {"vessel": point.vessel(spec.base),
+            **({} if current is None else {"current": current})}
 
 
 def _robustness(job: PointJob) -> Robustness:
@@ -91,7 +91,7 @@ def _robustness(job: PointJob) -> Robustness:
     return Robustness(methods, retrain_wall, policies if spec.retrain else None)
 
 
-def _retrain(spec: SweepSpec, task_kwargs: dict[str, Any], point_dir: Path) -> Path:
+def _retrain(spec: SweepSpec, task_kwargs: Mapping[str, Any], point_dir: Path) -> Path:
     """Train the needed methods at the point from scratch; returns its policies directory."""
     shutil.rmtree(point_dir, ignore_errors=True)  # no best policy left over from a failed try
     policies = point_dir / "policies"
