@@ -322,6 +322,29 @@ def locked_directory(path: str | os.PathLike[str], subdirs: Sequence[str] = ()) 
         os.close(fd)
 
 
+def check_free(path: str | os.PathLike[str]) -> None:
+    """Raise `DirectoryInUseError` if a run holds directory ``path``'s lock now; creates
+    nothing, so a command that locks several directories can check them all before it makes
+    any (`locked_directory` still takes each lock: a run that starts in between is refused
+    there)."""
+    import fcntl
+
+    lock = Path(path) / LOCK_NAME
+    try:
+        fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:  # absent, or not a file `_acquire` would take: it says why
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+        raise DirectoryInUseError(
+            f"{lock.parent} is in use by another run ({holder or 'pid unknown: starting'});"
+            " wait for it to finish or use another output directory") from None
+    finally:
+        os.close(fd)
+
+
 def _acquire(lock: Path) -> int:
     """A descriptor of the file at ``lock``, exclusively flocked; DirectoryInUseError if held.
 

@@ -1,33 +1,48 @@
 """The ``usv-mujoco`` command: train, evaluate, reproduce, replay, sweep.
 
-One module per subcommand; each adds its parser and runs it, importing the experiments it
-needs only when it runs (``usv-mujoco --help`` loads no torch). Errors from bad input
-(``ValueError``, missing files, bad checkpoints or policies, an output directory in use, a
-place that cannot be read or written) become one line on stderr and exit status 2, without a
-traceback. SIGINT and SIGTERM stop a command the same way: what it saved is kept, one line on
-stderr says what that is and how to continue, and the exit status is 128 + the signal number
-(130, 143).
+One module per subcommand; each adds its parser (a description, an example, help on every
+option, the defaults shown) and runs it, importing the experiments it needs only when it runs
+(``usv-mujoco --help`` loads no torch). Errors from bad input (``ValueError``, missing files,
+bad checkpoints or policies, an output directory in use, a place that cannot be read or
+written, a full disk) become one line on stderr and exit status 2, without a traceback; so do
+the parser's own errors. SIGINT and SIGTERM stop a command the same way: what it saved is
+kept, one line on stderr says what that is and how to continue, and the exit status is
+128 + the signal number (130, 143).
 """
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 from collections.abc import Sequence
 
 from agents.checkpoint import CheckpointError
 from usv_mujoco.cli import evaluate, replay, reproduce, sweep, train
-from usv_mujoco.cli.common import interrupts_raise, signal_of
+from usv_mujoco.cli.common import (
+    Parser,
+    example,
+    file_written,
+    interrupts_raise,
+    os_error_in,
+    signal_of,
+)
 from usv_mujoco.io import DirectoryInUseError
 
 SUBCOMMANDS = (train, evaluate, reproduce, replay, sweep)
+DESCRIPTION = """\
+A MuJoCo simulator and RL suite for unmanned surface vessel path planning: train the paper's
+methods, evaluate them on the same seeded scenes, reproduce the paper's tables and figures,
+write HTML replays, and sweep the vessel's parameters.
+
+Bad input is one line on stderr and exit status 2, checked before any work is done.
+'usv-mujoco COMMAND --help' describes each command."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog="usv-mujoco", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True)
+    parser = Parser(prog="usv-mujoco", description=DESCRIPTION, epilog=example(
+        "usv-mujoco evaluate --episodes 100", "usv-mujoco reproduce --out report"))
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.add_parser(commands)
     return parser
@@ -46,12 +61,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             DirectoryInUseError) as exc:
         print(f"{prefix}: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # a place that cannot be read or written
-        where = f": {exc.filename}" if exc.filename else ""
-        print(f"{prefix}: error: {exc.strerror or exc}{where}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt as exc:
         signum = signal_of(exc)
         print(f"{prefix}: interrupted by {signal.Signals(signum).name}; "
               f"{args.interrupted(args, exc)}", file=sys.stderr)
         return 128 + signum
+    except Exception as exc:
+        cause = os_error_in(exc)  # a place that cannot be read or written, a full disk
+        if cause is None:
+            raise
+        where = cause.filename or file_written(exc)
+        print(f"{prefix}: error: {cause.strerror or cause}{f': {where}' if where else ''}",
+              file=sys.stderr)
+        return 2

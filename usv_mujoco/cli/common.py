@@ -5,22 +5,84 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import threading
+import traceback
 from collections.abc import Iterator
+from pathlib import Path
 
-from usv_mujoco.suite.batch import SEED_MAX
+from usv_mujoco.suite.batch import MAX_ENVS, SEED_MAX, is_seed
 
 SEED = (0, SEED_MAX)
 """The range of every ``--seed``."""
+EPISODES_MAX = 10**6
+"""The most episodes any count flag asks for (a thousand times the paper's evaluation): a
+larger count would not finish, and its per-episode records would not fit in memory."""
+EPISODES = (1, EPISODES_MAX)
+"""The range of every episode count."""
+WORKERS = (1, 1024)
+"""The range of every ``--workers``."""
+SEEDS_MAX = MAX_ENVS
+"""The most seeds trained together: one batch holds one environment per seed."""
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter,
+                    argparse.ArgumentDefaultsHelpFormatter):
+    """Descriptions and examples as written (line breaks kept), and each option's default after
+    its help where the help does not already say it (None and False are not shown: the help
+    says what leaving the option out means, nor an empty list)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (default is None or default is False or default == [] or default == argparse.SUPPRESS
+                or "default" in text):
+            return text
+        return super()._get_help_string(action)
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (exit status 2), like every other
+    refusal of the command (``--help`` gives the usage), with `HelpFormatter` help."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def example(*commands: str) -> str:
+    """A subcommand's epilog: its example command lines."""
+    return "example:\n" + "\n".join(f"  {command}" for command in commands)
 
 
 def comma_list(text: str) -> list[str]:
-    """A comma-separated list of names (at least one)."""
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError("give at least one name")
+    """A comma-separated list of names (at least one, none empty)."""
+    names = [name.strip() for name in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"give comma-separated names with none empty, "
+                                         f"got {text!r}")
     return names
+
+
+def seed_list(text: str) -> list[int]:
+    """Comma-separated distinct seeds (at least one, none empty), each 0 to 2**32 - 1, at most
+    `SEEDS_MAX` of them."""
+    items = [item.strip() for item in text.split(",")]
+    accepted = (f"give comma-separated distinct integers from 0 to {SEED_MAX}, at most "
+                f"{SEEDS_MAX} of them, got {text!r}")
+    try:
+        seeds = [int(item) for item in items]
+    except ValueError:
+        empty = next((i for i, item in enumerate(items) if not item), None)
+        where = "" if empty is None else f" (item {empty + 1} is empty)"
+        raise argparse.ArgumentTypeError(f"{accepted}{where}") from None
+    if len(set(seeds)) != len(seeds) or len(seeds) > SEEDS_MAX or not all(map(is_seed, seeds)):
+        raise argparse.ArgumentTypeError(accepted)
+    return seeds
 
 
 def check_args(args: argparse.Namespace, **ranges: tuple[int, int | None]) -> None:
@@ -77,3 +139,92 @@ def interrupts_raise() -> Iterator[None]:
     finally:
         for number, old in previous.items():
             signal.signal(number, old)
+
+
+def os_error_in(exc: BaseException) -> OSError | None:
+    """The OSError behind ``exc``: itself, or the first in its chain (a writer such as
+    ``torch.save`` turns a full disk's OSError into a RuntimeError of its own)."""
+    while exc is not None:
+        if isinstance(exc, OSError):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def file_written(exc: BaseException) -> str | None:
+    """The file an atomic writer (a function ``atomic_write(path, ...)``) was writing when
+    ``exc`` or an exception in its chain was raised: that frame's ``path``; None if no writer
+    was at work. An OSError from ``write`` or ``fsync`` names no file; this finds it."""
+    while exc is not None:
+        for frame, _ in traceback.walk_tb(exc.__traceback__):
+            if frame.f_code.co_name == "atomic_write" and "path" in frame.f_locals:
+                return os.fspath(frame.f_locals["path"])
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def add_profile_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--profile``, ``--lever`` and ``--any-profile``: what a command's policies must have
+    been trained under (``what``: what the profile also sets, for the help)."""
+    from usv_mujoco.experiments.methods.registry import LEVER_VALUES, PROFILES
+
+    levers = "; ".join(f"{name}: {', '.join(map(str, values))}"
+                       for name, values in LEVER_VALUES.items())
+    parser.add_argument("--profile", choices=list(PROFILES), default="default",
+                        help=f"the readings of the paper {what} and the policies were trained "
+                             f"under")
+    parser.add_argument("--lever", action="append", default=[], metavar="NAME=VALUE",
+                        help=f"a lever of the ensemble moved from its default, repeatable, as "
+                             f"the policies were trained with (reproduce --levers); values: "
+                             f"{levers}")
+    parser.add_argument("--any-profile", action="store_true",
+                        help="load policies trained under another profile's switches (a "
+                             "deliberate cross-profile study); their levers must still match")
+
+
+def chosen_profile(args: argparse.Namespace):
+    """The profile ``--profile`` names with each ``--lever`` moved (`registry.Profile`)."""
+    from usv_mujoco.experiments.methods.registry import LEVER_VALUES, PROFILES
+
+    chosen = PROFILES[args.profile]
+    for text in args.lever:
+        name, sep, value = text.partition("=")
+        if not sep or name not in LEVER_VALUES:
+            raise ValueError(f"--lever takes NAME=VALUE with NAME one of {list(LEVER_VALUES)}, "
+                             f"got {text!r}")
+        try:
+            parsed = None if value.strip().lower() == "none" else int(value)
+        except ValueError:
+            raise ValueError(f"--lever {name} takes {list(LEVER_VALUES[name])}, got "
+                             f"{value!r}") from None
+        chosen = chosen.with_switch(name, parsed)
+    return chosen
+
+
+def policy_sources(policies: str | None) -> list[tuple[int | None, str | None]]:
+    """(seed, policies) for each set of policies ``--policies`` names: itself (seed None),
+    or each seed's run of a group's directory (``train --seeds``)."""
+    from usv_mujoco.experiments.methods.loaders import group_runs
+
+    if policies is None:
+        return [(None, None)]
+    runs = group_runs(Path(policies))
+    return [(seed, str(path)) for seed, path in runs.items()] or [(None, policies)]
+
+
+def per_seed(path: str, seed: int | None) -> str:
+    """Output ``path`` for a group's seed ``seed``: ``name.seed-<s>.ext`` (None: ``path``)."""
+    if seed is None:
+        return path
+    target = Path(path)
+    return str(target.with_name(f"{target.stem}.seed-{seed}{target.suffix}"))
+
+
+def check_policies(methods, sources: list[tuple[int | None, str | None]], profile,
+                   allow_other_profile: bool = False) -> None:
+    """Load every method's policy from every source once: a bad one fails before any work."""
+    from usv_mujoco.experiments.methods.registry import load_policy
+
+    for _, policies in sources:
+        for method in methods:
+            load_policy(method, policies, under=profile, allow_other_profile=allow_other_profile)

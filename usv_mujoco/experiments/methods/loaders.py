@@ -9,12 +9,14 @@ only here, when a learned policy is loaded.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from usv_mujoco.io import read_json
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.scenes import Readings
@@ -35,6 +37,17 @@ PROFILE = "profile"
 SUB_AGENT_DIGESTS = "sub_agent_sha256"
 """Manifest field of a method with sub-agents: the weights digest of each one it was trained
 with, by method name; loading it with any other sub-agent is refused."""
+RUN_POLICY = "policy"
+"""A training run (``usv-mujoco train``) keeps its best-validated policy in this folder of its
+run directory."""
+GROUP_SEED = re.compile(r"^seed-(\d+)$")
+"""Folders of a group of seeds trained together (``train --seeds``): ``seed-<s>``, a run each."""
+LAYOUTS = ("a folder per method (the shipped policies, reproduce --train's), a training run's "
+           "directory (train --seed: its policy/ is read), a group's seed-<s>/ (one seed), or "
+           "a group's directory (train --seeds: every seed's run, one after the other)")
+"""The policies directories every command reads (for help texts)."""
+OTHER_PROFILE = "was trained under profile"
+"""How a profile mismatch's message starts (after the policy's directory)."""
 
 
 class MethodEntry(Protocol):
@@ -62,6 +75,43 @@ def default_policies_dir() -> Path:
     return assets_dir() / "policies"
 
 
+def run_policy(directory: Path) -> Path | None:
+    """The policy a training run's directory holds (``directory/policy/``, or ``directory``
+    itself when it is a policy's folder); None when it holds neither."""
+    for candidate in (directory / RUN_POLICY, directory):
+        if (candidate / "manifest.json").is_file():
+            return candidate
+    return None
+
+
+def method_dir(policies_dir: Path, name: str) -> Path:
+    """The folder of method ``name``'s saved policy under ``policies_dir``: its own folder
+    (``policies_dir/<name>/``), else a training run's policy when that is ``name``'s."""
+    from agents.saved_policy import PolicyLoadError
+
+    own = policies_dir / name
+    run = None if own.is_dir() else run_policy(policies_dir)
+    if run is None:
+        return own  # loading it says what is missing
+    trained = read_json(run / "manifest.json").get("method")
+    if trained != name:
+        raise PolicyLoadError(policies_dir, f"is a training run of {trained!r}, not of "
+                                            f"{name!r}: give {name}'s run or a folder per method")
+    return run
+
+
+def group_runs(directory: Path) -> dict[int, Path]:
+    """The seed runs of a group's directory (``train --seeds``), by seed: each ``seed-<s>/``
+    that holds a run's policy; empty when ``directory`` is no group (it holds a policy or a
+    folder per method instead)."""
+    if not directory.is_dir() or run_policy(directory) is not None:
+        return {}
+    runs = {int(match[1]): path for path in directory.iterdir()
+            if (match := GROUP_SEED.match(path.name)) and path.is_dir()
+            and run_policy(path) is not None}
+    return dict(sorted(runs.items()))
+
+
 @dataclasses.dataclass(frozen=True)
 class LoadContext:
     """What a loader may use besides the method's own entry."""
@@ -81,6 +131,8 @@ class LoadContext:
     entries. A saved policy must agree with it on every switch that bears on its training."""
     unrecorded_profile: Any
     """The profile of a manifest that records none (written before profiles: the default)."""
+    profiles: tuple[Any, ...] = ()
+    """The named profiles (`registry.PROFILES`), to tell a policy's own."""
     allow_other_profile: bool = False
     """Load policies trained under another profile (a deliberate cross-profile study)."""
 
@@ -94,7 +146,7 @@ def load_q(method: MethodEntry, context: LoadContext) -> tuple[Any, ObservationV
         if context.policies_dir.exists():
             raise ValueError(f"policies directory {context.policies_dir} is not a directory")
         raise FileNotFoundError(f"policies directory {context.policies_dir} does not exist")
-    directory = context.policies_dir / method.name
+    directory = method_dir(context.policies_dir, method.name)
     view = scene_view(method.scene, method.readings)
     q = load_q_function(directory)
     manifest = q.manifest
@@ -156,12 +208,11 @@ def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParam
 
 def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
                    context: LoadContext) -> None:
-    """Raise PolicyLoadError unless the manifest's profile agrees with the context's on every
-    switch that bears on method ``name`` (or other profiles are allowed)."""
+    """Raise PolicyLoadError unless the manifest's profile record is well formed and agrees
+    with the context's on every switch and lever that bears on method ``name``; with
+    ``allow_other_profile`` the switches may differ, the levers (how the policy acts) not."""
     from agents.saved_policy import PolicyLoadError
 
-    if context.allow_other_profile:
-        return
     trained = manifest.get(PROFILE, context.unrecorded_profile.record())
     switches = trained.get("switches") if isinstance(trained, dict) else None
     levers = trained.get("levers", {}) if isinstance(trained, dict) else None
@@ -169,18 +220,49 @@ def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
         raise PolicyLoadError(directory, f"manifest.json's {PROFILE!r} must be a record with "
                                          f"the profile's name, switches and any levers moved, "
                                          f"got {trained!r}")
+    _check_levers(directory, levers, context.unrecorded_profile.levers)
     # A lever the record does not list is at its default (levers are recorded once moved).
-    switches = {**switches, **dataclasses.asdict(context.unrecorded_profile.levers), **levers}
+    levers = {**dataclasses.asdict(context.unrecorded_profile.levers), **levers}
+    settings = {**switches, **levers}
     wanted = context.profile.settings()
-    differ = [s for s in context.profile.bearing_on(name) if switches.get(s) != wanted[s]]
-    if differ:
-        theirs = ", ".join(f"{s}={switches.get(s)!r}" for s in differ)
-        ours = ", ".join(f"{s}={wanted[s]!r}" for s in differ)
-        raise PolicyLoadError(
-            directory, f"was trained under profile {trained.get('name')!r} ({theirs}), not "
-                       f"under the evaluation's {context.profile.name!r} ({ours}): evaluate it "
-                       f"under its own profile (--profile), or allow other profiles "
-                       f"(--any-profile)")
+    differ = [s for s in context.profile.bearing_on(name) if settings.get(s) != wanted[s]
+              and not (context.allow_other_profile and s not in levers)]
+    if not differ:
+        return
+    theirs = ", ".join(f"{s}={settings.get(s)!r}" for s in differ)
+    ours = ", ".join(f"{s}={wanted[s]!r}" for s in differ)
+    raise PolicyLoadError(
+        directory, f"{OTHER_PROFILE} {trained.get('name')!r} ({theirs}), not under the "
+                   f"evaluation's {context.profile.name!r} ({ours}): evaluate it under "
+                   f"{_own_flags(switches, levers, context)}")
+
+
+def _check_levers(directory: Path, levers: dict[str, Any], defaults: Any) -> None:
+    """Raise PolicyLoadError unless every recorded lever is one of ``defaults``' fields with a
+    value of its type (a positive count)."""
+    from agents.saved_policy import PolicyLoadError
+
+    known = {f.name for f in dataclasses.fields(defaults)}
+    for lever, value in levers.items():
+        if lever not in known:
+            raise PolicyLoadError(directory, f"manifest.json's {PROFILE!r} records an unknown "
+                                             f"lever {lever!r}; valid levers: {sorted(known)}")
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise PolicyLoadError(directory, f"manifest.json's {PROFILE!r} records lever "
+                                             f"{lever}={value!r}; it must be an integer >= 1")
+
+
+def _own_flags(switches: dict[str, Any], levers: dict[str, Any], context: LoadContext) -> str:
+    """The options that evaluate a policy under the switches and levers it was trained with."""
+    named = [p.name for p in context.profiles if p.switches() == switches]
+    flags = [f"--profile {named[0]}"] if named else ["--any-profile"]
+    defaults = dataclasses.asdict(context.unrecorded_profile.levers)
+    flags += [f"--lever {lever}={value}" for lever, value in levers.items()
+              if value != defaults[lever]]
+    own = "its own profile" if named else "another profile's switches"
+    if named and not context.allow_other_profile:
+        return f"{own} ({' '.join(flags)}), or allow other profiles (--any-profile)"
+    return f"{own} ({' '.join(flags)})"
 
 
 def _vessel_name(identity: dict[str, Any]) -> str:
@@ -192,10 +274,14 @@ def _vessel_name(identity: dict[str, Any]) -> str:
 def sub_agents(method: MethodEntry,
                context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
     """The Q-functions of the methods ``method`` uses, with their views: from its own
-    `SUB_AGENTS_DIR` if it has one, else the policies directory's."""
-    own = context.policies_dir / method.name / SUB_AGENTS_DIR
+    `SUB_AGENTS_DIR` if it has one, else the policies directory's (a training run's: the
+    shipped policies, which ``train`` reads by default; their digests are pinned)."""
+    folder = method_dir(context.policies_dir, method.name)
+    own = folder / SUB_AGENTS_DIR
     if own.is_dir():
         context = dataclasses.replace(context, policies_dir=own)
+    elif folder != context.policies_dir / method.name:
+        context = dataclasses.replace(context, policies_dir=default_policies_dir())
     loaded = [load_q(context.methods[name], context) for name in method.uses]
     return [q for q, _ in loaded], [view for _, view in loaded]
 
@@ -225,7 +311,7 @@ def _check_pins(method: MethodEntry, context: LoadContext, manifest: dict[str, A
     """Raise PolicyLoadError unless ``subs`` are the sub-agents the manifest pins."""
     from agents.saved_policy import DIGEST, PolicyLoadError
 
-    directory = context.policies_dir / method.name
+    directory = method_dir(context.policies_dir, method.name)
     pins = manifest.get(SUB_AGENT_DIGESTS)
     if not isinstance(pins, dict):
         raise PolicyLoadError(directory, f"manifest.json has no {SUB_AGENT_DIGESTS} pinning "

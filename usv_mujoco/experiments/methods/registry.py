@@ -438,5 +438,6 @@ def load_context(policies_dir: str | os.PathLike[str] | None, seed: int, vessel:
         policy_vessel=policy_vessel,
         profile=under,
         unrecorded_profile=PROFILES["default"],
+        profiles=tuple(PROFILES.values()),
         allow_other_profile=allow_other_profile,
     )

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from usv_mujoco.experiments.methods import registry
-from usv_mujoco.experiments.methods.loaders import default_policies_dir
+from usv_mujoco.experiments.methods.loaders import default_policies_dir, method_dir
 from usv_mujoco.experiments.runs.evaluation import PolicySource, evaluate
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import mean_interval
@@ -121,7 +121,7 @@ def policy_digests(spec: SweepSpec) -> dict[str, str]:
     digests = {}
     for method in registry.trained_policies(spec.methods):
         digest = hashlib.sha256()
-        for path in sorted(p for p in (root / method).iterdir() if p.is_file()):
+        for path in sorted(p for p in method_dir(root, method).iterdir() if p.is_file()):
             digest.update(path.name.encode() + b"\0" + path.read_bytes())
         digests[method] = digest.hexdigest()
     return digests
