@@ -53,16 +53,16 @@ def test_seeds_out_of_range_name_the_flag_and_its_range(tmp_path, capsys, comman
 @pytest.mark.parametrize(
     ("command", "flag", "value", "bound"),
     [
-        ("train", "--checkpoint-every", "-5", ">= 0"),
-        ("train", "--episodes", "0", ">= 1"),
-        ("train", "--validation-episodes", "0", ">= 1"),
-        ("evaluate", "--replays", "-1", ">= 0"),
-        ("evaluate", "--workers", "0", ">= 1"),
-        ("reproduce", "--replays", "-1", ">= 0"),
-        ("reproduce", "--variant-episodes", "0", ">= 1"),
-        ("reproduce", "--train-episodes", "0", ">= 1"),
-        ("sweep", "--retrain-episodes", "0", ">= 1"),
-        ("replay", "--episode", "-1", ">= 0"),
+        ("train", "--checkpoint-every", "-5", "from 0 to 1000000"),
+        ("train", "--episodes", "0", "from 1 to 1000000"),
+        ("train", "--validation-episodes", "0", "from 1 to 1000000"),
+        ("evaluate", "--replays", "-1", "from 0 to 1"),
+        ("evaluate", "--workers", "0", "from 1 to 1024"),
+        ("reproduce", "--replays", "-1", "from 0 to 1"),
+        ("reproduce", "--variant-episodes", "0", "from 1 to 1000000"),
+        ("reproduce", "--train-episodes", "0", "from 1 to 1000000"),
+        ("sweep", "--retrain-episodes", "0", "from 1 to 1000000"),
+        ("replay", "--episode", "-1", "from 0 to 999999"),
     ],
 )
 def test_counts_out_of_range_name_the_flag(tmp_path, capsys, command, flag, value, bound):

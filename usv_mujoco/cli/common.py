@@ -228,3 +228,30 @@ def check_policies(methods, sources: list[tuple[int | None, str | None]], profil
     for _, policies in sources:
         for method in methods:
             load_policy(method, policies, under=profile, allow_other_profile=allow_other_profile)
+
+
+def note_other_levers(command: str, methods, sources: list[tuple[int | None, str | None]],
+                      profile) -> None:
+    """With ``--any-profile``: one line on stderr per loaded policy trained with other levers
+    than ``profile``'s, which it then acts with (``--lever`` sets them)."""
+    import dataclasses
+    import sys
+
+    from usv_mujoco.experiments.methods import loaders, registry
+    from usv_mujoco.io import read_json
+
+    wanted = dataclasses.asdict(profile.levers)
+    for _, policies in sources:
+        root = Path(policies) if policies else loaders.default_policies_dir()
+        for method in methods:
+            if registry.METHODS[method].training is None:
+                continue
+            folder = loaders.method_dir(root, method)
+            record = read_json(folder / "manifest.json").get(loaders.PROFILE, {})
+            levers = {**dataclasses.asdict(registry.Levers()), **record.get("levers", {})}
+            differ = [f"{k}={levers[k]!r}" for k in wanted if levers[k] != wanted[k]]
+            if differ:
+                ours = ", ".join(f"{k}={wanted[k]!r}" for k in wanted)
+                print(f"usv-mujoco {command}: note: {folder} was trained with "
+                      f"{', '.join(differ)}; it acts here with {ours} (--lever sets them)",
+                      file=sys.stderr)

@@ -14,6 +14,7 @@ from usv_mujoco.cli.common import (
     chosen_profile,
     comma_list,
     example,
+    note_other_levers,
     per_seed,
     policy_sources,
 )
@@ -73,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
             check_target(per_seed(args.json, seed))  # fail before the evaluation, not after it
     if len(sources) > 1:  # every seed's policies load, before the first seed is evaluated
         check_policies(args.methods, sources, profile, args.any_profile)
+    if args.any_profile:
+        note_other_levers("evaluate", args.methods, sources, profile)
     replay_dir = make_dir(args.replay_dir) if args.replays else None
     for seed, policies in sources:
         if seed is not None:

@@ -12,6 +12,7 @@ from usv_mujoco.cli.common import (
     check_policies,
     chosen_profile,
     example,
+    note_other_levers,
     per_seed,
     policy_sources,
 )
@@ -82,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
             if target:
                 check_target(per_seed(target, seed))
     check_policies([args.method], sources, profile, args.any_profile)
+    if args.any_profile:
+        note_other_levers("replay", [args.method], sources, profile)
     for seed, policies in sources:
         recording = play_and_record(args.method, args.task,
                                     evaluation_seed(args.seed, args.episode), policies,

@@ -144,7 +144,7 @@ def check_points(spec) -> None:
         try:
             with _mujoco_warnings_silenced():
                 simulate(vessel, (vessel.max_thrust_forward, -vessel.max_thrust_reverse), 2.0,
-                         initial_velocity=(base.top_speed(), 0.0, 0.0),
+                         initial_velocity=(base.top_speed, 0.0, 0.0),
                          current=point.current() or (0.0, 0.0))
         except PhysicsError as err:
             raise ValueError(f"sweep point {point.label}: the vessel's physics blows up in a "

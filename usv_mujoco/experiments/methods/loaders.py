@@ -209,8 +209,8 @@ def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParam
 def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
                    context: LoadContext) -> None:
     """Raise PolicyLoadError unless the manifest's profile record is well formed and agrees
-    with the context's on every switch and lever that bears on method ``name``; with
-    ``allow_other_profile`` the switches may differ, the levers (how the policy acts) not."""
+    with the context's on every switch and lever that bears on method ``name`` (with
+    ``allow_other_profile`` they may differ: the policy acts under the context's levers)."""
     from agents.saved_policy import PolicyLoadError
 
     trained = manifest.get(PROFILE, context.unrecorded_profile.record())
@@ -225,9 +225,8 @@ def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
     levers = {**dataclasses.asdict(context.unrecorded_profile.levers), **levers}
     settings = {**switches, **levers}
     wanted = context.profile.settings()
-    differ = [s for s in context.profile.bearing_on(name) if settings.get(s) != wanted[s]
-              and not (context.allow_other_profile and s not in levers)]
-    if not differ:
+    differ = [s for s in context.profile.bearing_on(name) if settings.get(s) != wanted[s]]
+    if not differ or context.allow_other_profile:
         return
     theirs = ", ".join(f"{s}={settings.get(s)!r}" for s in differ)
     ours = ", ".join(f"{s}={wanted[s]!r}" for s in differ)
@@ -255,14 +254,14 @@ def _check_levers(directory: Path, levers: dict[str, Any], defaults: Any) -> Non
 def _own_flags(switches: dict[str, Any], levers: dict[str, Any], context: LoadContext) -> str:
     """The options that evaluate a policy under the switches and levers it was trained with."""
     named = [p.name for p in context.profiles if p.switches() == switches]
-    flags = [f"--profile {named[0]}"] if named else ["--any-profile"]
     defaults = dataclasses.asdict(context.unrecorded_profile.levers)
-    flags += [f"--lever {lever}={value}" for lever, value in levers.items()
-              if value != defaults[lever]]
-    own = "its own profile" if named else "another profile's switches"
-    if named and not context.allow_other_profile:
-        return f"{own} ({' '.join(flags)}), or allow other profiles (--any-profile)"
-    return f"{own} ({' '.join(flags)})"
+    moved = [f"--lever {lever}={value}" for lever, value in levers.items()
+             if value != defaults[lever]]
+    if named:
+        return (f"its own profile ({' '.join([f'--profile {named[0]}', *moved])}), or allow "
+                f"other profiles (--any-profile)")
+    return (f"another profile ({' '.join(['--any-profile', *moved])}): no named profile has "
+            f"its switches")
 
 
 def _vessel_name(identity: dict[str, Any]) -> str:
