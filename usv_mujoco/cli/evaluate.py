@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         for seed, _ in sources:
             check_target(per_seed(args.json, seed))  # fail before the evaluation, not after it
-    if len(sources) > 1:  # every seed's policies load, before the first seed is evaluated
+    if len(sources) > 1 or args.any_profile:  # every policy loads before any is evaluated
         check_policies(args.methods, sources, profile, args.any_profile)
     if args.any_profile:
         note_other_levers("evaluate", args.methods, sources, profile)

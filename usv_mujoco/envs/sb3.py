@@ -158,8 +158,11 @@ class BatchVecEnv(VecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         """Step every environment; restart those that are done, SB3's way."""
-        if self._needs_reset or self._actions is None:
+        if self._needs_reset:
             raise gym_error.ResetNeeded("call reset() before step()")
+        if self._actions is None:
+            raise ValueError("call step_async(actions) before each step_wait() (or step(), "
+                             "which calls both)")
         given, self._actions = self._actions, None
         actions = (given[:, 0] if self._course and given.shape == (self.num_envs, 1)
                    else given)
@@ -193,6 +196,16 @@ class BatchVecEnv(VecEnv):
             self.reset_infos[i] = restarted[i]
         if self._twin is not None and self.render_env in ids:
             self._twin.reset()
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Seed environment i with ``seed + i`` at the next `reset` (None: a random ``seed``),
+        as SB3's ``VecEnv.seed`` does; a seed that is not an integer >= 0 (Python's or
+        numpy's, not a boolean) is refused now, not at that reset."""
+        if seed is not None and (isinstance(seed, bool | np.bool_)
+                                 or not isinstance(seed, int | np.integer) or seed < 0):
+            raise ValueError(f"seed must be None or an integer >= 0 (environment i is seeded "
+                             f"seed + i), got {seed!r}")
+        return super().seed(None if seed is None else int(seed))
 
     def close(self) -> None:
         if self._twin is not None:
@@ -242,7 +255,20 @@ class BatchVecEnv(VecEnv):
         return [False for _ in self._indices(indices)]
 
     def _indices(self, indices: int | Iterable[int] | None) -> list[int]:
-        ids = list(self._get_indices(indices))
+        """The environment indices ``indices`` names: None (all), an index, or an iterable of
+        indices (integers, not booleans); ValueError naming the accepted ones otherwise."""
+        def is_index(value: Any) -> bool:
+            return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+        accepted = (f"indices must be None (every environment), an index or a list of indices "
+                    f"in 0..{self.num_envs - 1}")
+        if indices is not None and not is_index(indices):
+            if isinstance(indices, str | bytes) or not isinstance(indices, Iterable):
+                raise ValueError(f"{accepted}, got {indices!r}")
+            indices = list(indices)
+            if not all(map(is_index, indices)):
+                raise ValueError(f"{accepted}, got {indices!r}")
+        ids = [int(i) for i in self._get_indices(indices)]
         bad = [i for i in ids if not 0 <= i < self.num_envs]
         if bad:
             raise ValueError(f"indices {bad} out of range; valid: 0..{self.num_envs - 1}")
