@@ -241,3 +241,26 @@ def test_make_batch_vec_env_is_make_vec_env_on_the_batch(tmp_path):
     lines = (tmp_path / "monitor.csv").read_text().splitlines()
     assert '"env_id": "USV/GoalApproaching-v0"' in lines[0]
     assert lines[1] == "r,l,t,is_success" and len(lines) == 2 + N
+
+
+def test_bad_indices_step_wait_out_of_turn_and_bad_seeds_are_refused_at_once():
+    """Issue 33, item 12: each one ValueError naming what is accepted, the state unchanged."""
+    env = BatchVecEnv("USV/PathPlanning-v0", 2)
+    for indices in ("a", 1.5, [0, "b"], [True], True):
+        with pytest.raises(ValueError, match="indices must be None"):
+            env.get_attr("render_mode", indices=indices)
+    assert env.get_attr("render_mode", indices=np.int64(1)) == [None]
+    with pytest.raises(ResetNeeded, match="call reset"):
+        env.step_wait()
+    env.reset()
+    with pytest.raises(ValueError, match="call step_async"):
+        env.step_wait()  # no step_async first
+    env.step_async(np.zeros(2, dtype=np.int64))
+    env.step_wait()
+    with pytest.raises(ValueError, match="call step_async"):
+        env.step_wait()  # twice
+    for seed in (1.5, -1, True, "3"):
+        with pytest.raises(ValueError, match="seed must be None or an integer >= 0"):
+            env.seed(seed)
+    assert env.seed(np.int64(4)) == [4, 5]
+    env.close()

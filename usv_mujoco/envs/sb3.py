@@ -262,7 +262,9 @@ class BatchVecEnv(VecEnv):
 
         accepted = (f"indices must be None (every environment), an index or a list of indices "
                     f"in 0..{self.num_envs - 1}")
-        if indices is not None and not is_index(indices):
+        if is_index(indices):
+            indices = int(indices)
+        elif indices is not None:
             if isinstance(indices, str | bytes) or not isinstance(indices, Iterable):
                 raise ValueError(f"{accepted}, got {indices!r}")
             indices = list(indices)
