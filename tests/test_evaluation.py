@@ -117,7 +117,7 @@ def test_method_that_does_not_fit_the_task_is_refused():
     [
         (["--methods", "ensemble,magic"], "unknown method 'magic'; valid methods"),
         (["--methods", "random", "--task", "swimming"], "unknown task 'swimming'; valid tasks"),
-        (["--methods", "random", "--episodes", "0"], "episodes must be >= 1"),
+        (["--methods", "random", "--episodes", "0"], "--episodes must be from 1 to"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):

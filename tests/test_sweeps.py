@@ -291,6 +291,7 @@ def test_a_point_whose_physics_blows_up_is_stored_as_failed_with_the_reason(tmp_
                                                                           monkeypatch):
     (tmp_path / "cwd").mkdir()
     monkeypatch.chdir(tmp_path / "cwd")  # where MuJoCo logs its warning (MUJOCO_LOG.TXT)
+    monkeypatch.setattr(cli.sweep, "check_points", lambda spec: None)  # a blow-up it misses
     argv = ("--study", "maneuvering", "--axis", "yaw_inertia=1e308", "--out", str(tmp_path),
             "--workers", "1")
     assert cli.sweep.run(_sweep_args(*argv)) == 1
