@@ -35,27 +35,48 @@ def _parser_refused(capsys, argv) -> str:
     return err
 
 
+def _full_disk(monkeypatch, name: str = "") -> None:
+    """Files opened for writing from a descriptor (the atomic writers' temporary files) whose
+    path holds ``name`` fail their writes with ENOSPC, as on a full disk."""
+    real_fdopen = os.fdopen
+
+    class Full:
+        def __init__(self, file) -> None:
+            self._file = file
+
+        def write(self, data) -> int:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        def __getattr__(self, name):
+            return getattr(self._file, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc) -> None:
+            self._file.close()
+
+    def fdopen(fd, mode="r", *args, **kwargs):
+        file = real_fdopen(fd, mode, *args, **kwargs)
+        full = "w" in mode and name in os.readlink(f"/proc/self/fd/{fd}")
+        return Full(file) if full else file
+
+    monkeypatch.setattr(os, "fdopen", fdopen)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="finds files by /proc")
 def test_a_full_disk_while_checkpointing_names_the_file(tmp_path, capsys, monkeypatch):
-    """Item 2: torch.save turns ENOSPC into a RuntimeError; the CLI still names the file."""
-    import agents.checkpoint
-
-    def full(fd):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(agents.checkpoint.os, "fsync", full)
+    """Item 2: ``torch.save`` turns the write's ENOSPC into a RuntimeError of its own, and the
+    OSError names no file; the CLI still says what and where, in one line."""
+    _full_disk(monkeypatch, ".checkpoint.pt.")
     out = tmp_path / "run"
     err = _refused(capsys, [*TINY, "--out", str(out)])
-    assert err.startswith(f"usv-mujoco train: error: No space left on device: {out}/")
+    assert err == f"usv-mujoco train: error: No space left on device: {out}/checkpoint.pt\n"
     assert not list(out.rglob("*.tmp"))
 
 
 def test_a_full_disk_while_writing_json_names_the_file(tmp_path, capsys, monkeypatch):
-    import usv_mujoco.io
-
-    def full(fd):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(usv_mujoco.io.os, "fsync", full)
+    _full_disk(monkeypatch)
     target = tmp_path / "eval.json"
     err = _refused(capsys, ["evaluate", "--methods", "random", "--episodes", "1", "--workers",
                             "1", "--quiet", "--json", str(target)])
