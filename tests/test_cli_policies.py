@@ -73,3 +73,13 @@ def test_the_policies_help_names_the_layouts(capsys):
         text = " ".join(capsys.readouterr().out.split())
         assert "a training run's directory (train --seed" in text
         assert "a group's directory (train --seeds" in text
+
+
+def test_an_ensembles_run_reads_the_sub_agents_it_was_trained_with(tmp_path, capsys):
+    """A training run holds no sub-agents: they are the shipped ones ``train`` read."""
+    run = tmp_path / "ensemble"
+    assert cli.main(["train", "--method", "ensemble", "--episodes", "2", "--quiet",
+                     "--validation-episodes", "1", "--seed", "0", "--out", str(run)]) == 0
+    assert cli.main(["evaluate", "--methods", "ensemble", "--episodes", "2", "--workers", "1",
+                     "--quiet", "--policies", str(run)]) == 0
+    assert "ensemble " in capsys.readouterr().out

@@ -273,14 +273,16 @@ def _vessel_name(identity: dict[str, Any]) -> str:
 def sub_agents(method: MethodEntry,
                context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
     """The Q-functions of the methods ``method`` uses, with their views: from its own
-    `SUB_AGENTS_DIR` if it has one, else the policies directory's (a training run's: the
-    shipped policies, which ``train`` reads by default; their digests are pinned)."""
+    `SUB_AGENTS_DIR` if it has one, else the policies directory's; a training run without
+    one reads those of the shipped policies, as ``train`` does by default (the digests its
+    manifest pins refuse any others)."""
     folder = method_dir(context.policies_dir, method.name)
     own = folder / SUB_AGENTS_DIR
     if own.is_dir():
         context = dataclasses.replace(context, policies_dir=own)
-    elif folder != context.policies_dir / method.name:
-        context = dataclasses.replace(context, policies_dir=default_policies_dir())
+    elif folder != context.policies_dir / method.name:  # a training run's policy
+        return sub_agents(method, dataclasses.replace(context,
+                                                      policies_dir=default_policies_dir()))
     loaded = [load_q(context.methods[name], context) for name in method.uses]
     return [q for q, _ in loaded], [view for _, view in loaded]
 
