@@ -30,8 +30,8 @@ SEEDS_MAX = MAX_ENVS
 class HelpFormatter(argparse.RawDescriptionHelpFormatter,
                     argparse.ArgumentDefaultsHelpFormatter):
     """Descriptions and examples as written (line breaks kept), and each option's default after
-    its help where the help does not already say it (None and False are not shown: the help
-    says what leaving the option out means, nor an empty list)."""
+    its help where the help does not already say it (a default of None, False or an empty list
+    is not shown: there the help says what leaving the option out means)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
@@ -178,8 +178,9 @@ def add_profile_options(parser: argparse.ArgumentParser, what: str) -> None:
                              f"the policies were trained with (reproduce --levers); values: "
                              f"{levers}")
     parser.add_argument("--any-profile", action="store_true",
-                        help="load policies trained under another profile's switches (a "
-                             "deliberate cross-profile study); their levers must still match")
+                        help="load policies trained under another profile or other levers "
+                             "(a deliberate cross-profile study); they act with this command's "
+                             "levers, and a line on stderr says where those differ")
 
 
 def chosen_profile(args: argparse.Namespace):
@@ -197,7 +198,10 @@ def chosen_profile(args: argparse.Namespace):
         except ValueError:
             raise ValueError(f"--lever {name} takes {list(LEVER_VALUES[name])}, got "
                              f"{value!r}") from None
-        chosen = chosen.with_switch(name, parsed)
+        try:
+            chosen = chosen.with_switch(name, parsed)
+        except ValueError as err:
+            raise ValueError(f"--lever {err}") from None
     return chosen
 
 
