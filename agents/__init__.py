@@ -5,6 +5,7 @@ Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), `
 ``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (the
 policy interface), ``saved_policy`` (saving and verified loading), ``group`` (several seeds'
 agents as one batched computation), ``ensemble`` (main agent choosing a sub-agent), ``voting``
-(voting baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loops: one
-learner, or a group).
+(voting baselines), ``checkpoint`` (atomic files), ``episodes`` (the one episode engine every
+episode is played by), ``training`` (resumable training of a group of learners, one or more,
+through it).
 """

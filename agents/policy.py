@@ -1,14 +1,25 @@
 """The policy interface every method shares: Q-functions, views, policies, and acting greedily.
 
+Every episode is played through one protocol, `EpisodePolicy`: told which episodes start in
+which slots of a batch, it acts for a batch of observations and their slots
+(`agents.episodes.play`). Methods implement what suits them (`Policy`: one observation;
+`BatchPolicy`: a batch, stateless; `SlotPolicy`: a batch with state per slot; several networks
+that act by owner), and `episode_policy` adapts each to the protocol, so no caller chooses
+between call styles.
+
 Saving and loading trained Q-policies is `agents.saved_policy`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any, Protocol, runtime_checkable
+import copy
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from agents.episodes import Episode
 
 
 @runtime_checkable
@@ -47,6 +58,106 @@ class SlotPolicy(Protocol):
     (``act_batch(observations, ..., slots=)``)."""
 
     def start_slots(self, slots: np.ndarray) -> None: ...
+
+
+@runtime_checkable
+class EpisodeSeeded(Protocol):
+    """A stochastic policy that restarts its random stream for every scene (its seed)."""
+
+    def seed_episode(self, seed: int) -> None: ...
+
+
+@runtime_checkable
+class EpisodePolicy(Protocol):
+    """What the episode engine acts through (`agents.episodes.play`)."""
+
+    def start_slots(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        """Slots ``slots`` of the batch start ``episodes`` (one each)."""
+        ...
+
+    def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
+        """The actions (N,) for observations (a batch of N) played in slots ``slots`` (N,)."""
+        ...
+
+
+def episode_policy(policy: Any, by_owner: bool = False) -> EpisodePolicy:
+    """``policy`` as an `EpisodePolicy`: itself if it is one; ``by_owner``: a policy of
+    several networks, ``act_batch(observations, owners, [slots=])`` (`ByOwner`); one with
+    ``act_batch`` acts on the batch (`Batched`); any other through one copy per slot
+    (`PerSlot`)."""
+    if isinstance(policy, EpisodePolicy):
+        return policy
+    if by_owner:
+        return ByOwner(policy)
+    return Batched(policy) if hasattr(policy, "act_batch") else PerSlot(policy)
+
+
+class Batched:
+    """A `BatchPolicy` or `SlotPolicy` as an `EpisodePolicy`: one call per step for every
+    slot (a `SlotPolicy` is told the slots)."""
+
+    def __init__(self, policy: BatchPolicy) -> None:
+        self.policy = policy
+        self.by_slot = isinstance(policy, SlotPolicy)
+
+    def start_slots(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        if self.by_slot:
+            self.policy.start_slots(slots)
+
+    def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
+        if self.by_slot:
+            return self.policy.act_batch(observations, slots=slots)
+        return self.policy.act_batch(observations)
+
+
+class ByOwner:
+    """Several networks' policy as an `EpisodePolicy`: each row acts with the network of its
+    episode's owner (`agents.group.StackedGreedy`, `agents.ensemble.StackedEnsemble`)."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self.by_slot = isinstance(policy, SlotPolicy)
+        self.owners = np.zeros(0, dtype=np.int64)
+
+    def start_slots(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        size = int(slots.max()) + 1
+        if size > len(self.owners):
+            self.owners = np.concatenate([self.owners, np.zeros(size - len(self.owners),
+                                                                dtype=np.int64)])
+        self.owners[slots] = [episode.owner for episode in episodes]
+        if self.by_slot:
+            self.policy.start_slots(slots)
+
+    def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
+        where = {"slots": slots} if self.by_slot else {}
+        return self.policy.act_batch(observations, self.owners[slots], **where)
+
+
+class PerSlot:
+    """A single-observation `Policy` as an `EpisodePolicy`: one copy per slot, reset (and
+    seeded, if `EpisodeSeeded`) when its slot starts an episode."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+        self.copies: dict[int, Policy] = {}
+
+    def start_slots(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        for slot, episode in zip(slots.tolist(), episodes, strict=True):
+            own = self.copies.setdefault(slot, copy.deepcopy(self.policy))
+            own.reset()
+            if isinstance(own, EpisodeSeeded):
+                own.seed_episode(episode.seed)
+
+    def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
+        return np.asarray([self.copies[slot].act(_row(observations, i))
+                           for i, slot in enumerate(slots.tolist())])
+
+
+def _row(observations: Any, i: int) -> Any:
+    """Observation ``i`` of a batch (an array's row, or each entry's)."""
+    if isinstance(observations, Mapping):
+        return {key: value[i] for key, value in observations.items()}
+    return observations[i]
 
 
 @runtime_checkable

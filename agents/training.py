@@ -1,19 +1,29 @@
-"""A generic, resumable episode loop for a learner on a ``dm_env.Environment``.
+"""Training: several learners (one method's training seeds, or one) trained together on a batch.
 
-`train` plays one learner on one environment; `train_group` several learners (one method's
-training seeds) on a batch. Outputs in ``out_dir``: ``metrics.csv`` (one row per episode),
-``checkpoint.pt`` (everything needed to continue) and, at the end, ``learning_curve.png``.
-Every file is written atomically.
-The checkpoint is the one record of progress: it holds the learner, the metrics rows and the
-caller's ``extra_state`` in one file, so no kill can leave them out of step. ``metrics.csv`` is
+`train_group` trains member k of a group in environment k of a batch, through the episode
+engine (`agents.episodes.play`): the members' learning is the engine's plan (each member's next
+episode), its policy (the learners acting, exploring) and its hooks (learning from each
+transition, recording each episode). A single run is a group of one. How the members see their
+environments and what they record is a `GroupActor` and a `GroupRecorder`.
+
+Outputs in each member's directory: ``metrics.csv`` (one row per episode), ``checkpoint.pt``
+(everything needed to continue) and, at the end, ``learning_curve.png``. Every file is written
+atomically. The checkpoint is the one record of progress: it holds the learner, the metrics rows
+and the recorder's state in one file, so no kill can leave them out of step. ``metrics.csv`` is
 a view of its rows, rewritten after each checkpoint and again on resume.
 
 Exact resumption: a run of n episodes and a run of k episodes resumed to n write the same
 ``metrics.csv`` apart from the ``wall_time_s`` column. This needs every random source to be
 restored: the learner's state (including its RNGs and replay buffer), the torch RNG, and the
-environment's randomness, which ``dm_env`` has no API for. Pass ``seed_env`` to reseed the
-environment before every episode from ``(seed, episode)``; without it resumption is exact only
-for environments whose episodes do not depend on earlier ones.
+environment's randomness, which ``dm_env`` has no API for: ``seed_env`` reseeds a member's
+environment before each of its episodes from ``(seed, episode)``.
+A checkpoint is only ever taken at a member's episode end. SIGINT and SIGTERM (while their
+handlers are Python's, in the main thread) therefore stop a group gently: no member starts
+another episode, every member finishes the one it plays, all are checkpointed, and then the
+signal's own handler runs (the CLI's, or Python's KeyboardInterrupt), raising
+`TrainingInterrupted`; the resumed group equals the uninterrupted one. A second signal, or a
+KeyboardInterrupt raised some other way, stops at once and saves nothing: the periodic
+checkpoints stand, and resume exactly too.
 
 ``tqdm`` is imported inside the function that uses it, and ``matplotlib`` only by
 `agents.curves` when a curve is drawn, so the rest of the library imports with torch, numpy and
@@ -24,6 +34,8 @@ from __future__ import annotations
 
 import csv
 import io
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -41,15 +53,13 @@ from agents.checkpoint import (
     save_checkpoint,
 )
 from agents.curves import write_learning_curve
-from agents.policy import FlatView
+from agents.episodes import Episode, Hooks, play
 
 CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
 LEARNING_CURVE = "learning_curve.png"
 WALL_TIME_COLUMNS = ("wall_time_s",)
 """Columns of metrics.csv that legitimately differ between otherwise identical runs."""
-FLAT = FlatView()
-"""The default view: the observation (an array or a mapping of arrays) as one flat vector."""
 _FORMAT = "agents.training/2"
 _CHECKPOINT_KEYS = ("format", "seed", "learner", "metrics", "elapsed_s", "torch_rng", "extra")
 
@@ -62,22 +72,10 @@ class Stateful(Protocol):
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
 
-class Learner(Stateful, Protocol):
-    """What ``train`` needs from a learner (``DQNAgent`` implements it)."""
-
-    @property
-    def epsilon(self) -> float: ...
-
-    def act(self, obs: np.ndarray, explore: bool = False) -> int: ...
-
-    def observe(
-        self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, discount: float
-    ) -> float | None: ...
-
-
 class TrainingInterrupted(KeyboardInterrupt):
-    """A run was interrupted and checkpointed: ``checkpoint`` holds its ``episodes`` episodes
-    (a group's: the checkpoints in ``checkpoint``, at least ``episodes`` episodes each)."""
+    """A group was interrupted by a signal and checkpointed at its members' episode ends:
+    ``checkpoint`` is the checkpoint of a group of one, else the folder of the members'
+    directories; ``episodes`` the fewest episodes a member's checkpoint holds."""
 
     def __init__(self, checkpoint: Path, episodes: int) -> None:
         super().__init__(f"checkpoint {checkpoint} saved after {episodes} episodes")
@@ -92,106 +90,22 @@ def episode_seed(seed: int, episode: int) -> int:
 
 @dataclass(frozen=True)
 class Schedule:
-    """How long a run (`train`) or each member of a group (`train_group`) trains, and how it
-    keeps its records."""
+    """How long each member of a group trains, and how it keeps its records."""
 
     episodes: int
-    """Episodes of the run or of every member, counting those of a resumed checkpoint."""
+    """Episodes of every member, counting those of a resumed checkpoint."""
     checkpoint_every: int = 10
-    """Checkpoint a run or member every this many of its episodes (0: at the end and on
-    interrupt)."""
+    """Checkpoint a member every this many of its episodes (0: at the end and on a signal)."""
     resume: bool = False
-    """Continue from the checkpoint (each member from its own), if there is one; without it an
-    existing checkpoint is an error."""
+    """Continue each member from its checkpoint, if it has one; without it an existing
+    checkpoint is an error."""
     progress: bool = True
-    """Show one tqdm bar over all the episodes (a group's: every member's)."""
+    """Show one tqdm bar over every member's episodes."""
     rolling_window: int = 100
     """Episodes in the rolling success / return shown and plotted."""
 
 
-@dataclass(frozen=True)
-class EpisodeHooks:
-    """How `train` sees, plays and records its environment's episodes."""
-
-    flatten: Callable[[Any], np.ndarray] = FLAT
-    """Raw observation -> the learner's flat float32 observation."""
-    act: Callable[[Any], tuple[int, int]] | None = None
-    """``raw observation -> (env_action, learner_action)`` replacing
-    ``learner.act(flatten(obs), explore=True)``; e.g. ``EnsembleAgent.explore_act``, which
-    executes a sub-agent's action while the learner learns the sub-agent index."""
-    episode_info: Callable[[dm_env.Environment], Mapping[str, Any]] | None = None
-    """``env -> {name: scalar}`` after each episode: extra metric columns (a ``success``
-    entry drives the rolling success shown and plotted)."""
-    seed_env: Callable[[dm_env.Environment, int], None] | None = None
-    """``(env, episode_seed)`` before each reset, for exact resumption."""
-    begin_episode: Callable[[], None] | None = None
-    """Called before each episode: e.g. ``EnsembleAgent.reset``, which frees a choice held
-    from the last episode (`agents.ensemble.ControlHold`)."""
-
-
-def train(
-    env: dm_env.Environment,
-    learner: Learner,
-    schedule: Schedule,
-    *,
-    out_dir: str | Path,
-    hooks: EpisodeHooks = EpisodeHooks(),
-    extra_state: Stateful | None = None,
-    seed: int = 0,
-) -> list[dict[str, Any]]:
-    """Train ``learner`` on ``env`` until ``schedule.episodes`` episodes are done (counting a
-    resumed checkpoint's); returns all metrics rows, written with the checkpoint and the
-    learning curve to ``out_dir``. ``hooks`` say how observations reach the learner and what
-    each episode records; ``extra_state`` is checkpointed with the learner and restored on
-    resume, so it always describes the same episodes (e.g. the best-policy record a validating
-    ``episode_info`` keeps); ``seed`` is the run's, for ``hooks.seed_env`` (a checkpoint
-    resumes only a run of the same seed). Without ``schedule.resume`` an existing checkpoint
-    is an error rather than silently overwritten.
-
-    On KeyboardInterrupt the state is checkpointed and `TrainingInterrupted` raised. That
-    checkpoint keeps what the learner learned during the unfinished episode, which is rerun on
-    resume, so the continued run is not bit-identical to an uninterrupted one (resuming from a
-    periodic or the final checkpoint is).
-
-    Raises:
-      CheckpointError: the checkpoint is unreadable or belongs to another learner or seed.
-      FileExistsError: ``out_dir`` holds a checkpoint and ``schedule.resume`` is False.
-      ValueError: a count out of range, or fewer episodes than the checkpoint holds.
-    """
-    out_dir, episodes = Path(out_dir), schedule.episodes
-    rows, elapsed = _start(out_dir, learner, extra_state, seed, schedule.resume, episodes,
-                           schedule.checkpoint_every)
-    clock_zero = time.perf_counter() - elapsed
-
-    def save() -> None:
-        _save(out_dir, seed, learner, extra_state, rows, time.perf_counter() - clock_zero)
-
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=episodes, initial=len(rows), disable=not schedule.progress, unit="episode")
-    try:
-        while len(rows) < episodes:
-            if hooks.seed_env is not None:
-                hooks.seed_env(env, episode_seed(seed, len(rows)))
-            row = {"episode": len(rows), **_run_episode(env, learner, hooks)}
-            row["wall_time_s"] = time.perf_counter() - clock_zero
-            rows.append(row)
-            bar.update(1)
-            bar.set_postfix(_postfix(rows, schedule.rolling_window), refresh=False)
-            every = schedule.checkpoint_every
-            if every and len(rows) % every == 0 and len(rows) < episodes:
-                save()
-        save()
-    except KeyboardInterrupt as interrupt:
-        save()
-        raise TrainingInterrupted(out_dir / CHECKPOINT, len(rows)) from interrupt
-    finally:
-        bar.close()
-    write_learning_curve(out_dir / LEARNING_CURVE, rows, schedule.rolling_window)
-    return rows
-
-
-def _save(out_dir: Path, seed: int, learner: Learner, extra_state: Stateful | None,
+def _save(out_dir: Path, seed: int, learner: Stateful, extra_state: Stateful | None,
           rows: list[dict[str, Any]], elapsed_s: float) -> None:
     """Checkpoint everything needed to continue, then the metrics of the same episodes."""
     save_checkpoint(
@@ -209,32 +123,6 @@ def _save(out_dir: Path, seed: int, learner: Learner, extra_state: Stateful | No
     _write_metrics(out_dir / METRICS, rows)
 
 
-def _run_episode(env: dm_env.Environment, learner: Learner,
-                 hooks: EpisodeHooks) -> dict[str, Any]:
-    """Play and learn from one episode; its metrics (with ``hooks.episode_info``'s)."""
-    if hooks.begin_episode is not None:
-        hooks.begin_episode()
-    timestep = env.reset()
-    obs = hooks.flatten(timestep.observation)
-    episode_return, steps = 0.0, 0
-    while not timestep.last():
-        if hooks.act is None:
-            env_action = learner_action = learner.act(obs, explore=True)
-        else:
-            env_action, learner_action = hooks.act(timestep.observation)
-        timestep = env.step(env_action)
-        next_obs = hooks.flatten(timestep.observation)
-        reward = float(timestep.reward)
-        learner.observe(obs, learner_action, reward, next_obs, float(timestep.discount))
-        obs = next_obs
-        episode_return += reward
-        steps += 1
-    row = {"return": episode_return, "steps": steps, "epsilon": learner.epsilon}
-    if hooks.episode_info is not None:
-        row.update({k: _python_scalar(v) for k, v in hooks.episode_info(env).items()})
-    return row
-
-
 def check_counts(**counts: tuple[Any, int]) -> None:
     """Raise ValueError unless every ``name=(value, low)`` is an integer >= low."""
     for name, (value, low) in counts.items():
@@ -242,7 +130,7 @@ def check_counts(**counts: tuple[Any, int]) -> None:
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
 
 
-def _start(out_dir: Path, learner: Learner, extra_state: Stateful | None, seed: int,
+def _start(out_dir: Path, learner: Stateful, extra_state: Stateful | None, seed: int,
            resume: bool, episodes: int,
            checkpoint_every: int) -> tuple[list[dict[str, Any]], float]:
     """(rows, elapsed seconds) to continue from: the checkpoint's, or a fresh start."""
@@ -260,7 +148,7 @@ def _start(out_dir: Path, learner: Learner, extra_state: Stateful | None, seed: 
     return rows, elapsed
 
 
-def _restore(path: Path, learner: Learner, extra_state: Stateful | None,
+def _restore(path: Path, learner: Stateful, extra_state: Stateful | None,
              seed: int) -> tuple[list[dict[str, Any]], float]:
     state = load_checkpoint(path, required_keys=("format",))
     if state["format"] != _FORMAT:
@@ -309,11 +197,11 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
     atomic_write_text(path, text.getvalue())
 
 
-# -- a group: several learners (one method's training seeds) trained together ------------------
+# -- a group: several learners (one method's training seeds, or one) trained together --------
 
 @dataclass(frozen=True)
 class Member:
-    """One member of a group: its run seed and its training directory (today's layout)."""
+    """One member of a group: its run seed and its training directory."""
 
     seed: int
     out_dir: Path
@@ -399,13 +287,21 @@ def train_group(
     """Train every member for ``schedule.episodes`` episodes, member k in environment k of the
     batch ``envs``; returns each member's metrics rows.
 
-    ``envs`` is a batch of ``len(members)`` environments (``reset(env_ids)``, ``step(actions,
-    env_ids)`` with dm_env step types per environment). Each member plays its own episodes:
-    before each, ``seed_env(envs, k, episode_seed(seed_k, episode))`` reseeds its environment,
-    which is reset at once, so every member takes one environment step per batch step and
-    learns on its own schedule. Each member's directory gets what `train` writes for one run
+    ``envs`` is a batch of ``len(members)`` environments (`agents.episodes`). Each member plays
+    its own episodes: before each, ``seed_env(envs, k, episode_seed(seed_k, episode))`` reseeds
+    its environment, which is reset at once, so every member takes one environment step per
+    batch step and learns on its own schedule. Each member's directory gets a complete run
     (checkpoint, metrics.csv, learning curve), and a member's rows are those of its seed alone
     (`GroupLearner`), whatever the others do; so is its resumption from its own checkpoint.
+    Without ``schedule.resume`` an existing checkpoint is an error rather than overwritten.
+
+    Raises:
+      CheckpointError: a checkpoint is unreadable or belongs to another learner or seed.
+      FileExistsError: a member's directory holds a checkpoint and ``schedule.resume`` is
+        False.
+      TrainingInterrupted: SIGINT or SIGTERM arrived; every member was checkpointed at an
+        episode end (see the module's docstring).
+      ValueError: a count out of range, or fewer episodes than a checkpoint holds.
     """
     if len(learners) != len(members):
         raise ValueError(f"{len(learners)} learners for {len(members)} members")
@@ -414,23 +310,18 @@ def train_group(
 
     bar = tqdm(total=len(members) * schedule.episodes, initial=sum(map(len, records.rows)),
                disable=not schedule.progress, unit="episode")
-    loop = _GroupLoop(envs, learners, actor, len(members))
+    signals = _GentleSignals()
+    trainer = _Trainer(envs, learners, actor, records, seed_env, signals, bar)
     try:
-        loop.begin(records.unfinished(range(len(members))), records.rows, members, seed_env)
-        while loop.active.any():
-            for i in loop.step():
-                records.add_episode(i, loop.episode_metrics(i), envs)
-                bar.update(1)
-                bar.set_postfix(_postfix(records.rows[i], schedule.rolling_window),
-                                refresh=False)
-            _fill_late(records.rows, recorder, final=False)
-            records.checkpoint(loop.ended)
-            loop.active[loop.ended] = False
-            loop.begin(records.unfinished(loop.ended), records.rows, members, seed_env)
-        _fill_late(records.rows, recorder, final=True)
-        records.save_all()
+        with signals:
+            play(envs, trainer, trainer, (trainer,), trainer.reseed)
+            if signals.caught is None:
+                _fill_late(records.rows, recorder, final=True)
+            records.save_all()
+            signals.deliver()
     except KeyboardInterrupt as interrupt:
-        records.save_all()
+        if not signals.delivered:
+            raise  # not at the members' episode ends: their periodic checkpoints stand
         place = (members[0].out_dir / CHECKPOINT if len(members) == 1
                  else _common_parent(members))
         raise TrainingInterrupted(place, min(map(len, records.rows))) from interrupt
@@ -488,63 +379,126 @@ class _GroupRecords:
             self.save(i)
 
 
-class _GroupLoop:
-    """The members' environments and learners, one batch step at a time."""
+class _Trainer(Hooks):
+    """The members' learning as the engine sees it: member k plays in slot k. Its plan gives
+    each member its next episode (none once it has played them all, or a signal came); as a
+    policy the learners act, exploring, on the actor's inputs; as hooks they learn from every
+    transition, and each ended episode becomes a row (and, when due, a checkpoint)."""
 
-    def __init__(self, envs: Any, learners: GroupLearner, actor: GroupActor, k: int) -> None:
-        self.envs, self.learners, self.actor = envs, learners, actor
-        self.active = np.zeros(k, dtype=bool)
-        self.ended = np.zeros(0, dtype=np.int64)
-        self.inputs: np.ndarray | None = None
-        self.options: np.ndarray | None = None
+    def __init__(self, envs: Any, learners: GroupLearner, actor: GroupActor,
+                 records: _GroupRecords, seed_env: Callable[[Any, int, int], None] | None,
+                 signals: _GentleSignals, bar: Any) -> None:
+        self.envs, self.learners, self.actor, self.records = envs, learners, actor, records
+        self.seed_env, self.signals, self.bar = seed_env, signals, bar
+        k = len(records.members)
+        self.inputs: np.ndarray | None = None  # each member's latest learner input
+        self.options: np.ndarray | None = None  # the environment action of each learner action
+        self.taken = np.zeros(0, dtype=np.int64)  # the learner actions of the last step
         self.returns = np.zeros(k)
-        self.steps = np.zeros(k, dtype=np.int64)
 
-    def begin(self, ids, rows: list[list[dict[str, Any]]], members: Sequence[Member],
-              seed_env: Callable[[Any, int, int], None] | None) -> None:
-        """Reseed and reset environments ``ids`` for their members' next episodes."""
-        ids = np.asarray(ids, dtype=np.int64)
-        if not len(ids):
-            return
-        if seed_env is not None:
-            for i in ids:
-                seed_env(self.envs, int(i), episode_seed(members[i].seed, len(rows[i])))
-        self.actor.start_slots(ids)
-        inputs, options = self.actor.inputs(self.envs.reset(ids).observation, ids)
-        self._store(ids, inputs, options)
-        self.returns[ids], self.steps[ids], self.active[ids] = 0.0, 0, True
+    # -- the plan ----------------------------------------------------------------------------
+    def next_episode(self, slot: int) -> Episode | None:
+        done = len(self.records.rows[slot])
+        if self.signals.caught is not None or done >= self.records.schedule.episodes:
+            return None
+        return Episode(episode_seed(self.records.members[slot].seed, done), slot, done)
 
-    def step(self) -> np.ndarray:
-        """One environment step of every active member, learning from it; the members whose
-        episodes ended (also kept as ``ended``)."""
-        ids = np.flatnonzero(self.active)
-        obs = self.inputs[ids]
-        actions = self.actor.held(self.learners.act(obs, ids, explore=True), ids)
-        executed = actions if self.options is None else self.options[ids, actions]
-        timestep = self.envs.step(executed, env_ids=ids)
-        next_inputs, options = self.actor.inputs(timestep.observation, ids)
+    def reseed(self, slot: int, episode: Episode) -> None:
+        if self.seed_env is not None:
+            self.seed_env(self.envs, slot, episode.seed)
+
+    # -- the policy --------------------------------------------------------------------------
+    def start_slots(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        self.actor.start_slots(slots)
+
+    def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
+        self.taken = self.actor.held(self.learners.act(self.inputs[slots], slots, explore=True),
+                                     slots)
+        return self.taken if self.options is None else self.options[slots, self.taken]
+
+    # -- the hooks ---------------------------------------------------------------------------
+    def started(self, slots: np.ndarray, episodes: Sequence[Episode],
+                timestep: dm_env.TimeStep) -> None:
+        self._keep(slots, *self.actor.inputs(timestep.observation, slots))
+        self.returns[slots] = 0.0
+
+    def stepped(self, slots: np.ndarray, actions: np.ndarray,
+                timestep: dm_env.TimeStep) -> None:
+        next_inputs, options = self.actor.inputs(timestep.observation, slots)
         rewards = np.asarray(timestep.reward, dtype=np.float64)
-        self.learners.observe(ids, obs, actions, rewards, next_inputs,
+        self.learners.observe(slots, self.inputs[slots], self.taken, rewards, next_inputs,
                               np.asarray(timestep.discount, dtype=np.float64))
-        self._store(ids, next_inputs, options)
-        self.returns[ids] += rewards
-        self.steps[ids] += 1
-        self.ended = ids[np.asarray(timestep.step_type) == int(dm_env.StepType.LAST)]
-        return self.ended
+        self._keep(slots, next_inputs, options)
+        self.returns[slots] += rewards
 
-    def episode_metrics(self, i: int) -> dict[str, Any]:
-        return {"return": float(self.returns[i]), "steps": int(self.steps[i]),
-                "epsilon": self.learners.epsilon(i)}
+    def ended(self, slot: int, episode: Episode, steps: int) -> None:
+        metrics = {"return": float(self.returns[slot]), "steps": steps,
+                   "epsilon": self.learners.epsilon(slot)}
+        self.records.add_episode(slot, metrics, self.envs)
+        self.bar.update(1)
+        self.bar.set_postfix(_postfix(self.records.rows[slot],
+                                      self.records.schedule.rolling_window), refresh=False)
 
-    def _store(self, ids: np.ndarray, inputs: np.ndarray, options: np.ndarray | None) -> None:
-        k = len(self.active)
+    def after_step(self, ended: np.ndarray) -> None:
+        if self.signals.caught is None:  # stopping: the validations wait for the resumed run
+            _fill_late(self.records.rows, self.records.recorder, final=False)
+        self.records.checkpoint(ended)
+
+    def _keep(self, slots: np.ndarray, inputs: np.ndarray, options: np.ndarray | None) -> None:
+        k = len(self.returns)
         if self.inputs is None:
             self.inputs = np.zeros((k, inputs.shape[1]), dtype=np.float32)
             if options is not None:
                 self.options = np.zeros((k, options.shape[1]), dtype=np.int64)
-        self.inputs[ids] = inputs
+        self.inputs[slots] = inputs
         if options is not None:
-            self.options[ids] = options
+            self.options[slots] = options
+
+
+class _GentleSignals:
+    """While training: SIGINT and SIGTERM, where Python handles them, ask the group to stop at
+    its members' episode ends (`caught`); `deliver` then runs the signal's own handler. A
+    second signal runs it at once. Outside the main thread (no signals reach it) a no-op."""
+
+    _SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.caught: tuple[int, Any] | None = None
+        self.delivered = False
+        self._previous: dict[int, Callable[[int, Any], Any]] = {}
+
+    def __enter__(self) -> _GentleSignals:
+        if threading.current_thread() is threading.main_thread():
+            for number in self._SIGNALS:
+                handler = signal.getsignal(number)
+                if callable(handler):
+                    self._previous[number] = handler
+                    signal.signal(number, self._note)
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self._restore()
+
+    def _note(self, signum: int, frame: Any) -> None:
+        if self.caught is not None:
+            self._restore()
+            signal.getsignal(signum)(signum, frame)
+        self.caught = (signum, frame)
+
+    def deliver(self) -> None:
+        """Run the caught signal's own handler (it raises, e.g. KeyboardInterrupt)."""
+        if self.caught is None:
+            return
+        self._restore()
+        self.delivered = True
+        signum, frame = self.caught
+        signal.getsignal(signum)(signum, frame)
+        raise KeyboardInterrupt(signal.Signals(signum).name)  # its handler let the run go on
+
+    def _restore(self) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous = {}
 
 
 def _fill_late(rows: list[list[dict[str, Any]]], recorder: GroupRecorder | None,

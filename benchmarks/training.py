@@ -30,13 +30,13 @@ ROOT = Path(__file__).resolve().parents[1]
 NEW = """
 import json, sys, time
 from pathlib import Path
-from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_group
+from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_method
 method, episodes, every, validation, out, *seeds = sys.argv[1:]
 runs = [SeedRun(int(s), Path(out) / f"seed-{s}") for s in seeds]
 setup = TrainingSetup(episodes=int(episodes), progress=False, checkpoint_every=0,
                       validate_every=int(every), validation_episodes=int(validation))
 start = time.perf_counter()
-train_group(method, runs, setup)
+train_method(method, runs, setup)
 print(json.dumps({"wall_s": time.perf_counter() - start}))
 """
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import os
+import signal
 
 import dm_env
 import numpy as np
@@ -146,7 +148,8 @@ class Corridors:
 
     length, limit = 6, 12
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, signal_at: int | None = None) -> None:
+        self.num_envs, self.signal_at, self.steps = n, signal_at, 0
         self.random = [np.random.RandomState(0) for _ in range(n)]
         self.position, self.t = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
 
@@ -159,6 +162,9 @@ class Corridors:
                                self._observation(ids))
 
     def step(self, actions, env_ids) -> dm_env.TimeStep:
+        self.steps += 1
+        if self.steps == self.signal_at:  # this process gets SIGTERM in batch step signal_at
+            os.kill(os.getpid(), signal.SIGTERM)
         ids = np.asarray(env_ids)
         moved = self.position[ids] + np.where(np.asarray(actions) == 1, 1, -1)
         self.position[ids] = np.clip(moved, 0, self.length - 1)
@@ -176,11 +182,11 @@ def _reseed(envs: Corridors, member: int, seed: int) -> None:
     envs.random[member].seed(seed % 2**32)
 
 
-def _train(tmp_path, seeds, episodes, resume=False, every=3):
+def _train(tmp_path, seeds, episodes, resume=False, every=3, signal_at=None):
     group = DQNGroup(6, 2, [dataclasses.replace(CONFIG, seed=s, learning_starts=40,
                                                 epsilon_decay_steps=300) for s in seeds])
     members = [Member(s, tmp_path / f"seed-{s}") for s in seeds]
-    return train_group(Corridors(len(seeds)), group, members,
+    return train_group(Corridors(len(seeds), signal_at), group, members,
                        Schedule(episodes, checkpoint_every=every, resume=resume, progress=False),
                        ViewActor(FlatView()), seed_env=_reseed)
 
@@ -211,26 +217,36 @@ def test_a_resumed_group_continues_as_if_never_stopped(tmp_path):
             _rows(tmp_path / "parts" / f"seed-{seed}")
 
 
-def test_an_interrupted_group_checkpoints_every_member(tmp_path, monkeypatch):
-    step = training_module._GroupLoop.step
-    calls = []
+@pytest.fixture
+def sigterm_raises():
+    """SIGTERM raises KeyboardInterrupt here (as the CLI's handler raises its Interrupted)."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
 
-    def interrupted(self):
-        calls.append(1)
-        if len(calls) == 120:
-            raise KeyboardInterrupt
-        return step(self)
+    previous = signal.signal(signal.SIGTERM, handler)
+    yield handler
+    signal.signal(signal.SIGTERM, previous)
 
-    monkeypatch.setattr(training_module._GroupLoop, "step", interrupted)
+
+@pytest.mark.parametrize("signal_at", [45, 120])
+def test_a_signalled_group_stops_at_its_members_episode_ends_and_resumes_exactly(
+        tmp_path, sigterm_raises, signal_at):
+    _train(tmp_path / "whole", (2, 3), 24)
     with pytest.raises(TrainingInterrupted) as stopped:
-        _train(tmp_path, (2, 3), 24)
-    monkeypatch.undo()
-    assert stopped.value.checkpoint == tmp_path.resolve()
-    done = [len(load_checkpoint(tmp_path / f"seed-{s}" / "checkpoint.pt")["metrics"])
-            for s in (2, 3)]
-    assert stopped.value.episodes == min(done) and all(0 < n < 24 for n in done)
-    rows = _train(tmp_path, (2, 3), 24, resume=True)
-    assert [len(r) for r in rows] == [24, 24]
+        _train(tmp_path / "cut", (2, 3), 24, signal_at=signal_at)
+    assert stopped.value.checkpoint == (tmp_path / "cut").resolve()
+    assert signal.getsignal(signal.SIGTERM) is sigterm_raises  # given back
+    for seed in (2, 3):
+        state = load_checkpoint(tmp_path / "cut" / f"seed-{seed}" / "checkpoint.pt")
+        rows = state["metrics"]
+        assert 0 < len(rows) < 24 and state["learner"]["counters"]["env_steps"] == sum(
+            r["steps"] for r in rows)  # at an episode end: no unfinished episode in it
+    done = [len(_rows(tmp_path / "cut" / f"seed-{s}")) for s in (2, 3)]
+    assert stopped.value.episodes == min(done)
+    _train(tmp_path / "cut", (2, 3), 24, resume=True)
+    for seed in (2, 3):
+        assert _rows(tmp_path / "cut" / f"seed-{seed}") == \
+            _rows(tmp_path / "whole" / f"seed-{seed}")
 
 
 class _HeldActor(ViewActor):

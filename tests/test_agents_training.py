@@ -1,78 +1,100 @@
-"""The generic training loop on a toy corridor: learning, exact resumption, damaged checkpoints."""
+"""Training on a toy corridor (a single run is a group of one): learning, exact resumption,
+signals, damaged checkpoints."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import os
 import re
+import signal
 
 import dm_env
 import numpy as np
 import pytest
 import torch
-from dm_env import specs
 
 from agents import training as training_module
 from agents.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from agents.curves import rolling_mean
-from agents.dqn import DQNAgent, DQNConfig
-from agents.ensemble import EnsembleAgent
+from agents.dqn import DQNConfig
+from agents.ensemble import StackedEnsemble
+from agents.group import DQNGroup, ViewActor
 from agents.policy import FlatView
 from agents.training import (
     WALL_TIME_COLUMNS,
-    EpisodeHooks,
+    Member,
     Schedule,
     TrainingInterrupted,
-    train,
+    train_group,
 )
 
 
-class Corridor(dm_env.Environment):
-    """Cells 0..length-1, start uniformly in {0, 1, 2}; action 1 steps right, 0 left.
+class Corridors:
+    """A batch of corridors, cells 0..length-1, each start uniform in {0, 1, 2}; action 1 steps
+    right, 0 left. Reaching the last cell ends the episode with reward +1 (discount 0); every
+    other step costs 0.01; after ``time_limit`` steps the episode is truncated (discount 1).
+    ``signal_at``: this process gets SIGINT at that step of the batch (counting every slot's)."""
 
-    Reaching the last cell ends the episode with reward +1 (discount 0); every other step
-    costs 0.01; after ``time_limit`` steps the episode is truncated (discount 1).
-    """
-
-    def __init__(self, length: int = 6, time_limit: int = 20, interrupt_at: int | None = None):
-        self.length, self.time_limit, self.interrupt_at = length, time_limit, interrupt_at
-        self.rng = np.random.default_rng(12345)
+    def __init__(self, n: int = 1, length: int = 6, time_limit: int = 20,
+                 signal_at: int | None = None) -> None:
+        self.num_envs, self.length, self.time_limit, self.signal_at = n, length, time_limit, \
+            signal_at
+        self.rng = [np.random.default_rng(12345) for _ in range(n)]
+        self.position, self.t = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
+        self.reached = np.zeros(n, dtype=bool)
         self.total_steps = 0
-        self.reached = False
 
-    def reset(self) -> dm_env.TimeStep:
-        self.position, self.t, self.reached = int(self.rng.integers(0, 3)), 0, False
-        return dm_env.restart(self._observation())
+    def reset(self, env_ids) -> dm_env.TimeStep:
+        ids = np.asarray(env_ids)
+        self.position[ids] = [self.rng[i].integers(0, 3) for i in ids]
+        self.t[ids], self.reached[ids] = 0, False
+        n = len(ids)
+        return dm_env.TimeStep(np.zeros(n, dtype=int), np.zeros(n), np.ones(n),
+                               self._observation(ids))
 
-    def step(self, action: int) -> dm_env.TimeStep:
-        self.total_steps += 1
-        if self.total_steps == self.interrupt_at:
-            raise KeyboardInterrupt
-        self.position = min(max(self.position + (1 if action == 1 else -1), 0), self.length - 1)
-        self.t += 1
-        if self.position == self.length - 1:
-            self.reached = True
-            return dm_env.termination(1.0, self._observation())
-        if self.t >= self.time_limit:
-            return dm_env.truncation(-0.01, self._observation())
-        return dm_env.transition(-0.01, self._observation())
+    def step(self, actions, env_ids) -> dm_env.TimeStep:
+        ids = np.asarray(env_ids)
+        self.total_steps += len(ids)
+        if self.signal_at is not None and self.total_steps - len(ids) < self.signal_at \
+                <= self.total_steps:
+            os.kill(os.getpid(), signal.SIGINT)
+        moved = self.position[ids] + np.where(np.asarray(actions) == 1, 1, -1)
+        self.position[ids] = np.clip(moved, 0, self.length - 1)
+        self.t[ids] += 1
+        reached = self.position[ids] == self.length - 1
+        self.reached[ids] = reached
+        last = reached | (self.t[ids] >= self.time_limit)
+        return dm_env.TimeStep(np.where(last, 2, 1), np.where(reached, 1.0, -0.01),
+                               np.where(reached, 0.0, 1.0), self._observation(ids))
 
-    def _observation(self) -> dict[str, np.ndarray]:
-        return {"position": np.eye(self.length, dtype=np.float32)[self.position]}
-
-    def observation_spec(self) -> dict[str, specs.Array]:
-        return {"position": specs.Array((self.length,), np.float32, "position")}
-
-    def action_spec(self) -> specs.DiscreteArray:
-        return specs.DiscreteArray(2)
-
-
-def seed_corridor(env: Corridor, seed: int) -> None:
-    env.rng = np.random.default_rng(seed)
+    def _observation(self, ids) -> dict[str, np.ndarray]:
+        return {"position": np.eye(self.length, dtype=np.float32)[self.position[ids]]}
 
 
-def success(env: Corridor) -> dict[str, bool]:
-    return {"success": env.reached}
+def seed_corridor(envs: Corridors, member: int, seed: int) -> None:
+    envs.rng[member] = np.random.default_rng(seed)
+
+
+class Success:
+    """A recorder: each episode's success, and (as a validating recorder would) a count of the
+    episodes it saw, kept in the checkpoint."""
+
+    def __init__(self, members: int = 1) -> None:
+        self.seen = [0] * members
+
+    def episode_end(self, member: int, envs: Corridors) -> dict[str, bool]:
+        self.seen[member] += 1
+        return {"success": bool(envs.reached[member])}
+
+    def late_columns(self, final: bool) -> list:
+        return []
+
+    def state_dict(self, member: int) -> dict[str, int]:
+        return {"seen": self.seen[member]}
+
+    def load_state_dict(self, member: int, state: dict[str, int]) -> None:
+        self.seen[member] = state["seen"]
 
 
 CONFIG = DQNConfig(
@@ -90,12 +112,13 @@ def _single_thread():
     torch.set_num_threads(threads)
 
 
-def _run(out_dir, episodes, *, resume=False, env=None, config=CONFIG):
-    return train(
-        env or Corridor(), DQNAgent(6, 2, config),
-        Schedule(episodes, checkpoint_every=2, resume=resume, progress=False), out_dir=out_dir,
-        hooks=EpisodeHooks(episode_info=success, seed_env=seed_corridor), seed=5,
-    )  # fmt: skip
+def _train(out_dir, episodes, *, resume=False, envs=None, config=CONFIG, seed=5,
+           recorder=None, actor=None, learner=None, every=2):
+    return train_group(
+        envs or Corridors(), learner or DQNGroup(6, 2, [config]), [Member(seed, out_dir)],
+        Schedule(episodes, checkpoint_every=every, resume=resume, progress=False),
+        actor or ViewActor(FlatView()), recorder or Success(), seed_env=seed_corridor,
+    )[0]
 
 
 def _metrics_without_wall_time(path) -> list[dict[str, str]]:
@@ -105,15 +128,15 @@ def _metrics_without_wall_time(path) -> list[dict[str, str]]:
         ]
 
 
+def _greedy(group: DQNGroup, inputs: np.ndarray) -> list[int]:
+    return group.act(inputs, np.zeros(len(inputs), dtype=np.int64)).tolist()
+
+
 def test_dqn_learns_the_corridor(tmp_path):
-    env, agent = Corridor(), DQNAgent(6, 2, CONFIG)
-    rows = train(
-        env, agent, Schedule(45, progress=False), out_dir=tmp_path,
-        hooks=EpisodeHooks(episode_info=success, seed_env=seed_corridor),
-    )  # fmt: skip
-    assert agent.counters.env_steps < 800  # "a few hundred steps"
-    greedy = [agent.act(np.eye(6, dtype=np.float32)[p]) for p in range(5)]
-    assert greedy == [1, 1, 1, 1, 1]
+    group = DQNGroup(6, 2, [CONFIG])
+    rows = _train(tmp_path, 60, learner=group, every=0)
+    assert group.state_dict(0)["counters"]["env_steps"] < 800  # "a few hundred steps"
+    assert _greedy(group, np.eye(6, dtype=np.float32)[:5]) == [1, 1, 1, 1, 1]
     assert all(r["success"] for r in rows[-10:])
     assert (tmp_path / "metrics.csv").is_file() and (tmp_path / "learning_curve.png").is_file()
     header = (tmp_path / "metrics.csv").read_text().splitlines()[0]
@@ -121,61 +144,85 @@ def test_dqn_learns_the_corridor(tmp_path):
 
 
 class Constant:
-    """A sub-agent that always prefers ``action``."""
+    """Stacked sub-agents that always prefer ``action``."""
 
     def __init__(self, action: int) -> None:
         self.q = np.eye(2)[action]
 
-    def q_values(self, obs: np.ndarray) -> np.ndarray:
+    def q_values(self, obs: np.ndarray, members: np.ndarray, block_rows: int) -> np.ndarray:
         return np.tile(self.q, (len(obs), 1))
 
 
-def test_ensemble_main_agent_learns_which_sub_agent_to_follow(tmp_path):
-    main = DQNAgent(6, 2, CONFIG)
-    ensemble = EnsembleAgent(main, [Constant(0), Constant(1)], [FlatView()] * 2, FlatView())
-    train(
-        Corridor(), main, Schedule(45, progress=False), out_dir=tmp_path,
-        hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act,
-                           episode_info=success, seed_env=seed_corridor,
-                           begin_episode=ensemble.reset),
-    )  # fmt: skip
-    obs = {"position": np.eye(6, dtype=np.float32)[2]}
-    assert ensemble.choose(obs) == (1, 1)  # follows the sub-agent that goes right
+def _ensemble(min_control_steps: int = 1) -> StackedEnsemble:
+    return StackedEnsemble([Constant(0), Constant(1)], [FlatView()] * 2, FlatView(), False,
+                           min_control_steps=min_control_steps)
+
+
+def test_an_ensembles_main_agent_learns_which_sub_agent_to_follow(tmp_path):
+    group, actor = DQNGroup(6, 2, [CONFIG]), _ensemble()
+    _train(tmp_path, 60, learner=group, actor=actor, every=0)
+    inputs, proposals = actor.inputs({"position": np.eye(6, dtype=np.float32)[[2]]},
+                                     np.zeros(1, dtype=np.int64))
+    assert proposals.tolist() == [[0, 1]] and _greedy(group, inputs) == [1]  # goes right
 
 
 def test_resumed_run_equals_uninterrupted(tmp_path):
     config = dataclasses.replace(CONFIG, learning_starts=16)
-    full = _run(tmp_path / "full", 8, config=config)
-    _run(tmp_path / "split", 3, config=config)
-    resumed = _run(tmp_path / "split", 8, resume=True, config=config)
+    full = _train(tmp_path / "full", 8, config=config)
+    _train(tmp_path / "split", 3, config=config)
+    resumed = _train(tmp_path / "split", 8, resume=True, config=config)
     assert [r["return"] for r in full] == [r["return"] for r in resumed]
     expected = _metrics_without_wall_time(tmp_path / "full" / "metrics.csv")
     assert _metrics_without_wall_time(tmp_path / "split" / "metrics.csv") == expected
     assert len(expected) == 8 and sum(r["steps"] for r in full) > 16  # updates did happen
-    for name in ("full", "split"):  # identical learner state at the end, too
-        state = load_checkpoint(tmp_path / name / "checkpoint.pt")
-        assert (
-            state["learner"]["counters"]
-            == load_checkpoint(tmp_path / "full" / "checkpoint.pt")["learner"]["counters"]
-        )
+    states = [load_checkpoint(tmp_path / name / "checkpoint.pt") for name in ("full", "split")]
+    assert states[0]["learner"]["counters"] == states[1]["learner"]["counters"]
+    assert states[0]["extra"] == states[1]["extra"] == {"seen": 8}
 
 
-def test_keyboard_interrupt_checkpoints_and_reraises(tmp_path):
+def test_a_signal_stops_at_the_episode_end_and_resumes_exactly(tmp_path):
+    """SIGINT mid-episode: the episode is finished, then checkpointed, so nothing of it is
+    played twice."""
+    full = _train(tmp_path / "full", 12)
     with pytest.raises(TrainingInterrupted) as info:
-        _run(tmp_path, 50, env=Corridor(interrupt_at=70))
-    state = load_checkpoint(tmp_path / "checkpoint.pt")
+        _train(tmp_path / "cut", 12, envs=Corridors(signal_at=70))
+    state = load_checkpoint(tmp_path / "cut" / "checkpoint.pt")
     done = len(state["metrics"])
-    assert (info.value.checkpoint, info.value.episodes) == (tmp_path / "checkpoint.pt", done)
-    assert done >= 1 and state["learner"]["counters"]["env_steps"] == 69
-    assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == done
-    rows = _run(tmp_path, done + 2, resume=True)
-    assert [r["episode"] for r in rows] == list(range(done + 2))
+    assert (info.value.checkpoint, info.value.episodes) == (tmp_path / "cut" / "checkpoint.pt",
+                                                            done)
+    assert 0 < done < 12
+    assert state["learner"]["counters"]["env_steps"] == sum(r["steps"] for r in full[:done]) \
+        >= 70
+    assert len(_metrics_without_wall_time(tmp_path / "cut" / "metrics.csv")) == done
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # given back
+    _train(tmp_path / "cut", 12, resume=True)
+    assert _metrics_without_wall_time(tmp_path / "cut" / "metrics.csv") == \
+        _metrics_without_wall_time(tmp_path / "full" / "metrics.csv")
+
+
+def test_a_keyboard_interrupt_not_by_signal_saves_nothing_new(tmp_path, monkeypatch):
+    """Raised anywhere in a step, it may leave a learner half-updated: the periodic checkpoint
+    stands."""
+    observe = DQNGroup.observe
+    calls = []
+
+    def interrupted(self, *args):
+        calls.append(1)
+        if len(calls) == 70:
+            raise KeyboardInterrupt
+        observe(self, *args)
+
+    monkeypatch.setattr(DQNGroup, "observe", interrupted)
+    with pytest.raises(KeyboardInterrupt) as info:
+        _train(tmp_path, 12, every=3)
+    assert not isinstance(info.value, TrainingInterrupted)
+    assert len(load_checkpoint(tmp_path / "checkpoint.pt")["metrics"]) % 3 == 0
 
 
 def test_existing_checkpoint_needs_resume(tmp_path):
-    _run(tmp_path, 1)
+    _train(tmp_path, 1)
     with pytest.raises(FileExistsError, match="resume=True"):
-        _run(tmp_path, 2)
+        _train(tmp_path, 2)
 
 
 @pytest.mark.parametrize(
@@ -190,54 +237,36 @@ def test_existing_checkpoint_needs_resume(tmp_path):
     ],
 )
 def test_damaged_checkpoint_raises_checkpoint_error_naming_file(tmp_path, damage, message):
-    _run(tmp_path, 2)
+    _train(tmp_path, 2)
     path = tmp_path / "checkpoint.pt"
     damage(path)
     with pytest.raises(CheckpointError, match=message) as info:
         if path.exists():
-            _run(tmp_path, 4, resume=True)
+            _train(tmp_path, 4, resume=True)
         else:
             load_checkpoint(path)
     assert str(path) in str(info.value)
 
 
 def test_checkpoint_of_another_learner_or_seed(tmp_path):
-    _run(tmp_path, 2)
+    _train(tmp_path, 2)
     other = dataclasses.replace(CONFIG, hidden_sizes=(8, 8))
     with pytest.raises(CheckpointError, match="does not match this learner") as info:
-        _run(tmp_path, 4, resume=True, config=other)
+        _train(tmp_path, 4, resume=True, config=other)
     assert str(tmp_path / "checkpoint.pt") in str(info.value)
     with pytest.raises(CheckpointError, match="seed 5, not 6"):
-        train(Corridor(), DQNAgent(6, 2, CONFIG), Schedule(4, resume=True, progress=False),
-              out_dir=tmp_path, seed=6)  # fmt: skip
+        _train(tmp_path, 4, resume=True, seed=6)
 
 
 def test_rolling_mean():
     np.testing.assert_allclose(rolling_mean(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
 
 
-class Counter:
-    """Extra state for `train`: counts the episodes it saw, like a validating callback."""
-
-    def __init__(self) -> None:
-        self.seen = 0
-
-    def __call__(self, env: Corridor) -> dict[str, bool]:
-        self.seen += 1
-        return success(env)
-
-    def state_dict(self) -> dict[str, int]:
-        return {"seen": self.seen}
-
-    def load_state_dict(self, state: dict[str, int]) -> None:
-        self.seen = state["seen"]
-
-
 class Killed(BaseException):
     """Stands for SIGKILL: nothing catches it."""
 
 
-def test_extra_state_is_checkpointed_with_the_learner(tmp_path, monkeypatch):
+def test_the_recorders_state_is_checkpointed_with_the_learner(tmp_path, monkeypatch):
     write_metrics = training_module._write_metrics
 
     def killed_after_the_checkpoint(path, rows):
@@ -245,30 +274,22 @@ def test_extra_state_is_checkpointed_with_the_learner(tmp_path, monkeypatch):
             raise Killed
         write_metrics(path, rows)
 
-    def run(episodes: int, counter: Counter, resume: bool = False) -> list[dict]:
-        return train(Corridor(), DQNAgent(6, 2, CONFIG),
-                     Schedule(episodes, checkpoint_every=2, resume=resume, progress=False),
-                     out_dir=tmp_path, extra_state=counter, seed=5,
-                     hooks=EpisodeHooks(episode_info=counter, seed_env=seed_corridor))
-
     monkeypatch.setattr(training_module, "_write_metrics", killed_after_the_checkpoint)
     with pytest.raises(Killed):
-        run(8, Counter())
+        _train(tmp_path, 8)
     monkeypatch.undo()
     assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == 2  # behind the checkpoint
-    counter = Counter()
-    rows = run(4, counter, resume=True)
-    assert len(rows) == 4 and counter.seen == 4  # restored with the checkpoint's 4 episodes
+    recorder = Success()
+    rows = _train(tmp_path, 4, resume=True, recorder=recorder)
+    assert len(rows) == 4 and recorder.seen == [4]  # restored with the checkpoint's 4 episodes
     assert len(_metrics_without_wall_time(tmp_path / "metrics.csv")) == 4  # and rewritten
-    with pytest.raises(CheckpointError, match="holds extra state, unlike this run"):
-        _run(tmp_path, 6, resume=True)
 
 
 def test_fewer_episodes_than_the_checkpoint_holds_are_refused(tmp_path):
-    _run(tmp_path, 4)
+    _train(tmp_path, 4)
     with pytest.raises(ValueError, match=r"asked for 2 episodes, but the checkpoint .* already "
                                          r"holds 4; ask for at least 4"):
-        _run(tmp_path, 2, resume=True)
+        _train(tmp_path, 2, resume=True)
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -280,25 +301,26 @@ def test_counts_out_of_range_are_refused(tmp_path, kwargs, message):
     arguments = {"episodes": 2, **kwargs}
     episodes = arguments.pop("episodes")
     with pytest.raises(ValueError, match=re.escape(message)):
-        train(Corridor(), DQNAgent(6, 2, CONFIG),
-              Schedule(episodes, progress=False, **arguments), out_dir=tmp_path)
+        train_group(Corridors(), DQNGroup(6, 2, [CONFIG]), [Member(0, tmp_path)],
+                    Schedule(episodes, progress=False, **arguments), ViewActor(FlatView()))
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_held_ensemble_starts_every_episode_free(tmp_path):
-    """`EpisodeHooks.begin_episode` frees the choice the last episode held."""
+    """The actor's `start_slots` frees the choice the last episode held."""
+    group = DQNGroup(6, 2, [CONFIG])
+    credited: list[int] = []
+    observe = group.observe
 
-    ensemble = EnsembleAgent(DQNAgent(6, 2, CONFIG), [Constant(0), Constant(1)],
-                             [FlatView()] * 2, FlatView(), min_control_steps=50)
-    firsts = []
+    def recording(members, obs, actions, *rest):
+        credited.extend(actions.tolist())
+        observe(members, obs, actions, *rest)
 
-    def act(observation):
-        step = ensemble.explore_act(observation)
-        if ensemble.hold._steps[0] == 1:  # the first step of a new choice
-            firsts.append(step[1])
-        return step
-
-    train(Corridor(), ensemble.main, Schedule(6, progress=False), out_dir=tmp_path,
-          hooks=EpisodeHooks(flatten=ensemble.main_input, act=act, seed_env=seed_corridor,
-                             begin_episode=ensemble.reset))
-    assert len(firsts) == 6  # one free choice per episode, held for the whole episode
+    group.observe = recording
+    rows = _train(tmp_path, 12, learner=group, actor=_ensemble(min_control_steps=50))
+    episodes, at = [], 0
+    for row in rows:
+        episodes.append(credited[at:at + row["steps"]])
+        at += row["steps"]
+    assert all(len(set(episode)) == 1 for episode in episodes)  # held for the whole episode
+    assert len({episode[0] for episode in episodes}) == 2  # yet chosen afresh in each

@@ -137,7 +137,7 @@ def test_any_other_os_error_is_one_line(tmp_path, capsys, monkeypatch):
     def unreadable(*args, **kwargs):
         raise PermissionError(13, "Permission denied", "/somewhere/policies")
 
-    monkeypatch.setattr(training, "train_group", unreadable)
+    monkeypatch.setattr(training, "train_method", unreadable)
     err = _one_line_error(capsys, cli.main(_commands(tmp_path / "out")["train"]))
     assert err == "usv-mujoco train: error: Permission denied: /somewhere/policies\n"
 

@@ -345,3 +345,106 @@ def test_seeds_read_their_own_sub_agents_where_every_seed_has_a_folder(tmp_path)
     (tmp_path / "p" / "seed-4").mkdir()
     assert runs(tmp_path / "p") == [(s, tmp_path / "out" / f"seed-{s}",
                                      tmp_path / "p" / f"seed-{s}") for s in (3, 4)]
+
+
+# -- a signal resumes exactly (issue 33, item 1) -------------------------------------------------
+SIGNAL_AT_SCRIPT = """
+import os, sys
+from usv_mujoco import cli
+from usv_mujoco.experiments.runs import training
+from usv_mujoco.suite.batch import BatchEnvironment
+
+kind, count = os.environ["SIGNAL_AT"].split(":")
+seen = {"episode": 0, "step": 0}
+
+def signal_at(what):
+    seen[what] += 1
+    if what == kind and seen[what] == int(count):
+        os.kill(os.getpid(), int(os.environ["SIGNUM"]))
+
+metrics, step = training.episode_info, BatchEnvironment.step
+
+def metrics_then_signal(flags):
+    signal_at("episode")
+    return metrics(flags)
+
+def step_then_signal(self, *args, **kwargs):
+    signal_at("step")
+    return step(self, *args, **kwargs)
+
+training.episode_info = metrics_then_signal
+BatchEnvironment.step = step_then_signal
+sys.exit(cli.main(sys.argv[1:]))
+"""
+"""Trains with the command line given, sending itself SIGNUM at SIGNAL_AT: ``episode:k`` in the
+k-th episode's end (of whichever seed: the others are mid-episode), ``step:k`` in the k-th batch
+step (training or validation: every seed mid-episode)."""
+VOLATILE = ("wall_time_s", "session_wall_time_s", "training_command")
+"""Manifest entries that an interrupted and resumed run may change (the command gains
+--resume)."""
+
+
+def _run_record(out: Path) -> dict:
+    """Everything a run leaves but wall times and the command: metrics, policy weights and
+    manifest, and the checkpoint's learner counters, buffer size and best-policy record."""
+    manifest = json.loads((out / "policy" / "manifest.json").read_text())
+    state = load_checkpoint(out / "checkpoint.pt")
+    best = state["extra"]["best"]
+    return {
+        "metrics": _metrics(out),
+        "weights": (out / "policy" / "q_network.pt").read_bytes(),
+        "manifest": {k: v for k, v in manifest.items() if k not in VOLATILE},
+        "counters": state["learner"]["counters"],
+        "buffer_size": state["learner"]["buffer"]["size"],
+        "best": (best["manifest"]["validation_episode"], best["manifest"]["validation_success"],
+                 [w.tolist() for w in best["weights"].values()]),
+        "pending": state["extra"]["pending"],
+    }
+
+
+def _interrupted_then_resumed(argv: list[str], signum: int, at: str) -> None:
+    run = subprocess.run([sys.executable, "-c", SIGNAL_AT_SCRIPT, *argv], capture_output=True,
+                         text=True, timeout=300,
+                         env={**os.environ, "SIGNUM": str(int(signum)), "SIGNAL_AT": at})
+    assert run.returncode == 128 + signum, run.stderr
+    assert cli.main([*argv, "--resume"]) == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("signum", "at"), [(signal.SIGINT, "episode:3"),
+                                            (signal.SIGTERM, "episode:8"),
+                                            (signal.SIGINT, "step:150"),
+                                            (signal.SIGTERM, "step:400")])
+def test_a_group_resumed_after_a_signal_equals_the_uninterrupted_group(tmp_path, group,
+                                                                       signum, at):
+    out = tmp_path / "run"
+    _interrupted_then_resumed([*GROUP, "--seeds", "2,5", "--out", str(out)], signum, at)
+    for seed in (2, 5):
+        assert _run_record(out / f"seed-{seed}") == _run_record(group / f"seed-{seed}"), seed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("signum", "at"), [(signal.SIGINT, "episode:3"),
+                                            (signal.SIGTERM, "step:100")])
+def test_a_single_run_resumed_after_a_signal_equals_the_uninterrupted_run(
+        tmp_path, uninterrupted, signum, at):
+    out = tmp_path / "run"
+    _interrupted_then_resumed([*GA, "--out", str(out)], signum, at)
+    assert _run_record(out) == _run_record(uninterrupted)
+
+
+ENSEMBLE_GROUP = ["train", "--method", "ensemble", "--episodes", "6", "--quiet",
+                  "--checkpoint-every", "2", "--validation-episodes", "2", "--seeds", "2,5"]
+"""A short group of the ensemble over the shipped sub-agents (its actor holds state per seed)."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("signum", "at"), [(signal.SIGINT, "episode:3"),
+                                            (signal.SIGTERM, "step:500")])
+def test_an_ensemble_group_resumed_after_a_signal_equals_the_uninterrupted_group(
+        tmp_path, signum, at):
+    whole, out = tmp_path / "whole", tmp_path / "run"
+    assert cli.main([*ENSEMBLE_GROUP, "--out", str(whole)]) == 0
+    _interrupted_then_resumed([*ENSEMBLE_GROUP, "--out", str(out)], signum, at)
+    for seed in (2, 5):
+        assert _run_record(out / f"seed-{seed}") == _run_record(whole / f"seed-{seed}"), seed

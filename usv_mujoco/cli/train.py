@@ -66,7 +66,7 @@ def _runs(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from usv_mujoco.experiments.runs.training import TrainingSetup, train_group
+    from usv_mujoco.experiments.runs.training import TrainingSetup, train_method
 
     check_args(args, seed=SEED, episodes=(1, None), checkpoint_every=(0, None),
                validation_episodes=(1, None))
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         if checkpoint.exists() and not args.resume:
             raise FileExistsError(f"{checkpoint} exists: pass --resume to continue that run, or "
                                   "use another --out")
-    manifests = train_group(args.method, runs, TrainingSetup(
+    manifests = train_method(args.method, runs, TrainingSetup(
         episodes=args.episodes, resume=args.resume, progress=not args.quiet,
         checkpoint_every=args.checkpoint_every, validation_episodes=args.validation_episodes,
         command=shlex.join(["usv-mujoco", *args.argv]), profile=PROFILES[args.profile],

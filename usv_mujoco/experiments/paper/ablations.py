@@ -6,7 +6,7 @@ profile's value, for every switch that bears on the ensemble or its sub-agents; 
 afterwards by validation success only (`chosen_levers`). For every
 training seed a variant retrains what the switch bears on (a sub-agent, then the ensemble on
 it; or the ensemble alone) with the same budget, the other sub-agent copied from that seed's
-own policies, all seeds of a variant together (`training.train_group`); then the ensembles
+own policies, all seeds of a variant together (`training.train_method`); then the ensembles
 are evaluated on the main scene's evaluation scenes like the methods. `switching` measures,
 for an ensemble, which sub-agent was in control when a collision began and how many steps
 after the main agent's last switch. The report tabulates both (`report.py`).

@@ -1,7 +1,7 @@
 """Training every method over several seeds, and choosing each method's policy by validation.
 
 `train_seeds` trains each trainable method for all the training seeds together, one job per
-method (`training.train_group`), the methods as independent jobs on a local process pool or as
+method (`training.train_method`), the methods as independent jobs on a local process pool or as
 Ray tasks (`backends.run_on`) in their dependency waves: seed s trains the whole stack into
 ``out/seeds/<s>/`` (its ensemble on seed s's own sub-agents). Each seed resumes from its own
 checkpoint and a job is recorded as a finished piece when it ends, so an interrupted run

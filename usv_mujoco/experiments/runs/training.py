@@ -1,7 +1,8 @@
 """Training a method of the registry, one or several training seeds together, keeping the best
 policy of each.
 
-The seeds of one method train as one group (`agents.training.train_group`): their
+The seeds of one method train as one group (`train_method`, over
+`agents.training.train_group` and its episode engine; one seed is a group of one): their
 environments are one batch, their networks one batched computation (`agents.group.DQNGroup`),
 and each seed's directory is a complete single run (checkpoint, metrics.csv, policy/). DQN's
 greedy performance wanders during training, so every budget/16 episodes each seed's greedy
@@ -269,7 +270,7 @@ def _check_setup(setup: TrainingSetup, episodes: int, runs: Sequence[SeedRun]) -
     return n_validation
 
 
-def train_group(method: str, runs: Sequence[SeedRun],
+def train_method(method: str, runs: Sequence[SeedRun],
                 setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
     """Train ``method`` once per seed of ``runs``, all together; each seed's best-validated
     policy lands in its ``out_dir/policy``. Returns each seed's manifest.
@@ -281,8 +282,7 @@ def train_group(method: str, runs: Sequence[SeedRun],
     import torch
 
     from agents.group import DQNGroup, ViewActor
-    from agents.training import Member, Schedule
-    from agents.training import train_group as train_members
+    from agents.training import Member, Schedule, train_group
 
     entry = registry.method(registry.check_methods([method], registry.TRAINABLE)[0],
                             setup.profile)
@@ -316,7 +316,7 @@ def train_group(method: str, runs: Sequence[SeedRun],
     with contextlib.ExitStack() as locks:
         for run in runs:
             locks.enter_context(locked_directory(run.out_dir, subdirs=("policy",)))
-        rows = train_members(envs, learner, [Member(r.seed, Path(r.out_dir)) for r in runs],
+        rows = train_group(envs, learner, [Member(r.seed, Path(r.out_dir)) for r in runs],
                              schedule, actor, keeper, seed_env=_reseed_member)
         return [_finish_manifest(Path(run.out_dir), member_rows, command, start)
                 for run, member_rows in zip(runs, rows, strict=True)]
@@ -372,12 +372,12 @@ def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[st
 
 def train_into(method: str, runs: Sequence[SeedRun],
                setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
-    """`train_group`, then install each seed's policy into its ``policies_dir``.
+    """`train_method`, then install each seed's policy into its ``policies_dir``.
 
     The policies a method uses are read from the same ``policies_dir``, so training a
     method's dependencies first into the same directories trains a whole stack per seed.
     """
-    manifests = train_group(method, runs, setup)
+    manifests = train_method(method, runs, setup)
     for run in runs:
         target = Path(run.policies_dir) / method
         shutil.rmtree(target, ignore_errors=True)
