@@ -2,8 +2,9 @@
 
 The episode: the random method in ``usv/path_planning``, the first scene seed whose episode
 runs to the 60 s time limit (300 control steps), collisions not ending it. Both sides run the
-same actions on the same, already built environment, in the same run; prints both times
-(medians over repeats), their ratio and the HTML size. Run: ``python benchmarks/replay.py``.
+same actions on the same, already built environment (as its batch of one), in the same run;
+prints both times (medians over repeats), their ratio and the HTML size.
+Run: ``python benchmarks/replay.py``.
 """
 
 from __future__ import annotations
@@ -15,10 +16,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from usv_mujoco import suite
 from usv_mujoco.experiments.methods.registry import load_policy
 from usv_mujoco.experiments.runs.replays import record_episode
-from usv_mujoco.experiments.runs.rollout import run_episode
+from usv_mujoco.experiments.runs.rollout import make_env, run_episodes
 from usv_mujoco.render import write_html
 from usv_mujoco.suite import constants
 
@@ -29,8 +29,8 @@ FULL_STEPS = round(constants.TIME_LIMIT_S / constants.CONTROL_TIMESTEP_S)
 def full_length_seed(env, tries: int = 200) -> int:
     """First seed whose random episode (policy seeded alike) lasts the whole time limit."""
     for seed in range(tries):
-        _, steps, _ = run_episode(env, load_policy("random", seed=seed), seed)
-        if steps == FULL_STEPS:
+        played, = run_episodes(env.batch, load_policy("random", seed=seed), [seed])
+        if played.steps == FULL_STEPS:
             return seed
     raise RuntimeError(f"no random episode of {FULL_STEPS} steps in seeds 0..{tries - 1}")
 
@@ -48,12 +48,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3, help="runs of each, median reported")
     args = parser.parse_args()
-    env = suite.load("usv", TASK, task_kwargs={"random": 0, "terminate_on_collision": False})
+    env = make_env(TASK, terminate_on_collision=False)
     seed = full_length_seed(env)
     out = Path(tempfile.mkdtemp(prefix="usv-replay-bench-")) / "replay.html"
 
     def simulate() -> None:
-        run_episode(env, load_policy("random", seed=seed), seed)
+        run_episodes(env.batch, load_policy("random", seed=seed), [seed])
 
     def replay() -> None:
         recording = record_episode(env, load_policy("random", seed=seed), seed, method="random")
@@ -64,7 +64,7 @@ def main() -> None:
     recording = record_episode(env, load_policy("random", seed=seed), seed, method="random")
     html_s = median_seconds(lambda: write_html(recording, out), args.repeats)
     print(f"episode      : {TASK}, random method, seed {seed}, {FULL_STEPS} steps (60 s)")
-    print(f"simulate     : {simulate_s:7.3f} s   (run_episode, same run)")
+    print(f"simulate     : {simulate_s:7.3f} s   (run_episodes, same run)")
     print(f"write replay : {replay_s:7.3f} s   (record_episode + write_html)")
     print(f"  of which   : {html_s:7.3f} s   write_html (draw the scene, export the page)")
     print(f"ratio        : {replay_s / simulate_s:7.1f}x")

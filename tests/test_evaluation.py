@@ -6,16 +6,42 @@ import numpy as np
 import pytest
 
 from agents.training import episode_seed
-from usv_mujoco import cli
+from usv_mujoco import cli, suite
 from usv_mujoco.experiments.methods.registry import load_policy, method
 from usv_mujoco.experiments.runs.evaluation import evaluate, format_table, summarise
-from usv_mujoco.experiments.runs.rollout import (
-    evaluation_seed,
-    make_env,
-    run_episode,
-    validation_seed,
-)
+from usv_mujoco.experiments.runs.rollout import evaluation_seed, validation_seed
 from usv_mujoco.experiments.statistics import mcnemar_exact, wilson_interval
+
+
+def _single_env(name: str):
+    """A single environment (`suite.load`) of the evaluation's path planning, for method
+    ``name``."""
+    mode = method(name).action_mode
+    return suite.load("usv", "path_planning", task_kwargs={
+        "random": 0, "terminate_on_collision": False,
+        **({} if mode == "discrete" else {"action_mode": mode})})
+
+
+def _single_episode(env, policy, seed: int, choose: bool = False, on_step=None):
+    """An oracle apart from the episode engine: one episode of a single environment from the
+    scene ``seed`` draws, observation by observation (``policy.choose`` with ``choose``);
+    returns (flags, steps, choices). ``on_step(timestep)`` after the reset and each step."""
+    env.task.random.seed(seed)
+    policy.reset()
+    if hasattr(policy, "seed_episode"):
+        policy.seed_episode(seed)
+    timestep, steps, choices = env.reset(), 0, []
+    while True:
+        if on_step is not None:
+            on_step(timestep)
+        if timestep.last():
+            return env.task.flags, steps, choices
+        if choose:
+            action, choice = policy.choose(timestep.observation)
+            choices.append(choice)
+        else:
+            action = policy.act(timestep.observation)
+        timestep, steps = env.step(action), steps + 1
 
 
 @pytest.mark.parametrize(
@@ -49,11 +75,10 @@ def test_results_do_not_depend_on_worker_count_or_batch_size(monkeypatch):
 def test_a_batched_evaluation_plays_the_episodes_a_single_environment_plays():
     _, results = evaluate(["random", "astar_orca"], episodes=3, seed=2, workers=1)
     for name in ("random", "astar_orca"):
-        env = make_env("path_planning", 0, method(name).action_mode,
-                       terminate_on_collision=False)
+        env = _single_env(name)
         for result in results[name]:
-            flags, steps, _ = run_episode(env, load_policy(name, seed=2),
-                                          evaluation_seed(2, result.episode))
+            flags, steps, _ = _single_episode(env, load_policy(name, seed=2),
+                                              evaluation_seed(2, result.episode))
             assert (steps, flags.success, flags.collided, flags.goal_reached) == (
                 result.steps, result.success, result.collided, result.goal_reached)
             assert flags.path_length_m == pytest.approx(result.path_length_m, abs=1e-9)
@@ -81,11 +106,10 @@ def test_every_episode_meets_the_same_scene_for_every_method():
     for i in range(3):
         starts = []
         for name in ("random", "astar_orca"):
-            env = make_env("path_planning", 0, method(name).action_mode,
-                           terminate_on_collision=False)
+            env = _single_env(name)
             first = []
-            run_episode(env, load_policy(name), evaluation_seed(1, i),
-                        on_step=lambda env, ts, first=first: first.append(ts.observation))
+            _single_episode(env, load_policy(name), evaluation_seed(1, i),
+                            on_step=lambda ts, first=first: first.append(ts.observation))
             starts.append(first[0])
             assert env.task.traffic is not None
         for key in starts[0]:
@@ -179,10 +203,10 @@ def test_a_batch_records_the_ensembles_choices_as_a_single_environment_does():
     seeds = [evaluation_seed(4, i) for i in range(3)]
     played = run_episodes(make_batch("path_planning", 2, terminate_on_collision=False), policy,
                           seeds, choices=True)
-    env = make_env("path_planning", 0, terminate_on_collision=False)
+    env = _single_env("ensemble")
     for episode, seed in zip(played, seeds, strict=True):
-        single_flags, single_steps, single_choices = run_episode(
-            env, policy, seed, decide=lambda obs: policy.choose(obs))
+        single_flags, single_steps, single_choices = _single_episode(env, policy, seed,
+                                                                     choose=True)
         assert (episode.steps, list(episode.choices)) == (single_steps, single_choices)
         assert len(episode.choices) == episode.steps
         assert (episode.collision_step is not None) == single_flags.collided == \

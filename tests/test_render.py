@@ -32,20 +32,21 @@ def _env(task: str = "path_planning"):
 
 
 class StubEnsemble:
-    """Chooses a sub-agent per step like the ensemble: blocks of 10 CA, then 10 TA."""
+    """Chooses a sub-agent per step like the ensemble: blocks of 10 CA, then 10 TA (each slot
+    counting its own episode's steps)."""
 
     def __init__(self) -> None:
-        self.steps = 0
+        self.steps: dict[int, int] = {}
 
-    def reset(self) -> None:
-        self.steps = 0
+    def start_slots(self, slots) -> None:
+        self.steps.update(dict.fromkeys(slots.tolist(), 0))
 
-    def choose(self, observation) -> tuple[int, int]:
-        self.steps += 1
-        return 2, ((self.steps - 1) // 10) % 2  # north, and the sub-agent
-
-    def act(self, observation) -> int:
-        return self.choose(observation)[0]
+    def choose_batch(self, observations, slots) -> tuple[np.ndarray, np.ndarray]:
+        picks = []
+        for slot in slots.tolist():
+            self.steps[slot] += 1
+            picks.append(((self.steps[slot] - 1) // 10) % 2)
+        return np.full(len(slots), 2), np.array(picks)  # north, and the sub-agent
 
 
 def synthetic(steps: int = 300, choices: bool = True) -> Recording:

@@ -161,10 +161,10 @@ def test_a_signal_checkpoints_and_says_how_to_resume(tmp_path, signum, status):
     run = _signalled(argv, signum)
     resume = shlex.join(["usv-mujoco", *argv, "--resume"])
     assert run.stderr == (f"usv-mujoco train: interrupted by {signal.Signals(signum).name}; "
-                          f"checkpoint saved: {out / 'checkpoint.pt'} (2 episodes done); "
-                          f"resume with: {resume}\n")
+                          f"checkpoint saved: {out / 'checkpoint.pt'} (3 episodes done); "
+                          f"resume with: {resume}\n")  # the third episode is finished
     assert run.returncode == status
-    assert len(load_checkpoint(out / "checkpoint.pt")["metrics"]) == 2
+    assert len(load_checkpoint(out / "checkpoint.pt")["metrics"]) == 3
     assert cli.main(shlex.split(resume)[1:]) == 0
     assert len(_metrics(out)) == 1 + 16
 
@@ -179,7 +179,7 @@ def test_a_signal_checkpoints_every_seed_of_a_group(tmp_path):
     assert run.stderr == (f"usv-mujoco train: interrupted by SIGTERM; checkpoints saved in "
                           f"{out}/seed-*/ (at least {min(done)} episodes each); resume with: "
                           f"{resume}\n")
-    assert sum(done) == 2  # the third episode, of either seed, was cut short
+    assert sum(done) == 4  # the third episode's seed stopped, the other finished its own
     assert cli.main(shlex.split(resume)[1:]) == 0
     assert all(len(_metrics(out / f"seed-{s}")) == 1 + 12 for s in (4, 6))
 

@@ -129,6 +129,12 @@ class USVEnvironment(control.Environment):
         return dm_env.TimeStep(_STEP_TYPES[last], float(timestep.reward[0]),
                                float(timestep.discount[0]), self._observation(timestep))
 
+    @property
+    def batch(self) -> BatchEnvironment:
+        """This environment as the batch of one it is (the same state and arena): what the
+        episode engine plays (`agents.episodes.play`)."""
+        return self._batch
+
     def action_spec(self) -> specs.BoundedArray:
         return self._batch.action_spec()
 
