@@ -83,7 +83,7 @@ def play(batch: Any, policy: EpisodePolicy, plan: EpisodePlan,
     run = _Run(batch, policy, hooks)
     run.start(np.arange(batch.num_envs), plan, reseed)
     while run.live.any():
-        ended = run.step()
+        ended = run.advance()
         for slot in ended:
             for hook in hooks:
                 hook.ended(int(slot), run.episodes[slot], int(run.steps[slot]))
@@ -126,7 +126,7 @@ class _Run:
         for hook in self.hooks:
             hook.started(ids, episodes, timestep)
 
-    def step(self) -> np.ndarray:
+    def advance(self) -> np.ndarray:
         """One step of every live slot; the slots whose episodes ended."""
         live = np.flatnonzero(self.live)
         actions = np.asarray(self.policy.act_slots(self._observations(live), live))
