@@ -334,7 +334,8 @@ def train_group(
 
 
 class _GroupRecords:
-    """Each member's metrics rows, clock and checkpoint (started or resumed as `train`'s)."""
+    """Each member's metrics rows, clock and checkpoint (started fresh, or resumed from its
+    checkpoint)."""
 
     def __init__(self, members: Sequence[Member], learners: GroupLearner,
                  recorder: GroupRecorder | None, schedule: Schedule) -> None:

@@ -34,10 +34,11 @@ class Corridors:
     """A batch of corridors, cells 0..length-1, each start uniform in {0, 1, 2}; action 1 steps
     right, 0 left. Reaching the last cell ends the episode with reward +1 (discount 0); every
     other step costs 0.01; after ``time_limit`` steps the episode is truncated (discount 1).
-    ``signal_at``: this process gets SIGINT at that step of the batch (counting every slot's)."""
+    ``signal_at``: this process gets SIGINT at these steps of the batch (counting every
+    slot's)."""
 
     def __init__(self, n: int = 1, length: int = 6, time_limit: int = 20,
-                 signal_at: int | None = None) -> None:
+                 signal_at: tuple[int, ...] = ()) -> None:
         self.num_envs, self.length, self.time_limit, self.signal_at = n, length, time_limit, \
             signal_at
         self.rng = [np.random.default_rng(12345) for _ in range(n)]
@@ -56,8 +57,7 @@ class Corridors:
     def step(self, actions, env_ids) -> dm_env.TimeStep:
         ids = np.asarray(env_ids)
         self.total_steps += len(ids)
-        if self.signal_at is not None and self.total_steps - len(ids) < self.signal_at \
-                <= self.total_steps:
+        if any(self.total_steps - len(ids) < at <= self.total_steps for at in self.signal_at):
             os.kill(os.getpid(), signal.SIGINT)
         moved = self.position[ids] + np.where(np.asarray(actions) == 1, 1, -1)
         self.position[ids] = np.clip(moved, 0, self.length - 1)
@@ -185,7 +185,7 @@ def test_a_signal_stops_at_the_episode_end_and_resumes_exactly(tmp_path):
     played twice."""
     full = _train(tmp_path / "full", 12)
     with pytest.raises(TrainingInterrupted) as info:
-        _train(tmp_path / "cut", 12, envs=Corridors(signal_at=70))
+        _train(tmp_path / "cut", 12, envs=Corridors(signal_at=(70,)))
     state = load_checkpoint(tmp_path / "cut" / "checkpoint.pt")
     done = len(state["metrics"])
     assert (info.value.checkpoint, info.value.episodes) == (tmp_path / "cut" / "checkpoint.pt",
@@ -198,6 +198,14 @@ def test_a_signal_stops_at_the_episode_end_and_resumes_exactly(tmp_path):
     _train(tmp_path / "cut", 12, resume=True)
     assert _metrics_without_wall_time(tmp_path / "cut" / "metrics.csv") == \
         _metrics_without_wall_time(tmp_path / "full" / "metrics.csv")
+
+
+def test_a_second_signal_stops_at_once_and_saves_nothing_new(tmp_path):
+    with pytest.raises(KeyboardInterrupt) as info:
+        _train(tmp_path, 12, envs=Corridors(signal_at=(70, 72)), every=3)
+    assert not isinstance(info.value, TrainingInterrupted)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert len(load_checkpoint(tmp_path / "checkpoint.pt")["metrics"]) % 3 == 0  # periodic
 
 
 def test_a_keyboard_interrupt_not_by_signal_saves_nothing_new(tmp_path, monkeypatch):

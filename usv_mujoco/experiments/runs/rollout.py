@@ -1,9 +1,10 @@
 """Playing episodes: the scene seeds, the environments methods act in, and `run_episodes`.
 
 Every episode a method plays (evaluation, validation, a replay, a sweep point) is played by
-`run_episodes` over a batch of `suite.load_batch` (a replay's is a batch of one), through the
-one episode engine, `agents.episodes.play`; training plays through the same engine
-(`agents.training.train_group`). What a caller keeps of the episodes is a hook on the engine.
+`run_episodes` over a batch of `suite.load_batch` (a replay's: a single environment as the
+batch of one it is, `USVEnvironment.batch`), through the one episode engine,
+`agents.episodes.play`; training plays through the same engine (`agents.training.train_group`).
+What a caller keeps of the episodes is a hook on the engine (`agents.episodes.Hooks`).
 
 Three seed streams keep the scenes apart: training episode k of a run seeded S meets the scene
 `agents.training.episode_seed` (S, k) draws, validation episode k `validation_seed` (S, k), and
