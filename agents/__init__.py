@@ -6,6 +6,6 @@ Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), `
 policy interface), ``saved_policy`` (saving and verified loading), ``group`` (several seeds'
 agents as one batched computation), ``ensemble`` (main agent choosing a sub-agent), ``voting``
 (voting baselines), ``files`` (atomic writes, checked reads; standard library only),
-``checkpoint`` (checkpoint files), ``training`` (resumable episode loops: one
-learner, or a group).
+``checkpoint`` (checkpoint files), ``episodes`` (the one episode engine every episode is played
+by), ``training`` (resumable training of a group of learners, one or more, through it).
 """

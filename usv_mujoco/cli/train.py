@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     from usv_mujoco.experiments.runs.training import (
         VALIDATION_EPISODES,
         TrainingSetup,
-        train_group,
+        train_method,
     )
     from usv_mujoco.io import check_free
 
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     validation = args.validation_episodes or VALIDATION_EPISODES
     if args.resume:
         _check_resume(args, runs, validation)
-    manifests = train_group(args.method, runs, TrainingSetup(
+    manifests = train_method(args.method, runs, TrainingSetup(
         episodes=args.episodes, resume=args.resume, progress=not args.quiet,
         checkpoint_every=args.checkpoint_every, validation_episodes=args.validation_episodes,
         command=shlex.join(["usv-mujoco", *args.argv]), profile=PROFILES[args.profile],

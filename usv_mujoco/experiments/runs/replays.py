@@ -1,29 +1,52 @@
-"""Playing a method's episode and recording it, for trajectory figures and HTML replays."""
+"""Playing a method's episode and recording it, for trajectory figures and HTML replays.
+
+A replay is an episode of `rollout.run_episodes`, played in a single environment (whose arena
+has the visuals a recording reads) as the batch of one it is, and filmed by a hook.
+"""
 
 from __future__ import annotations
 
 import os
 from typing import Any
 
+import numpy as np
+
+from agents.episodes import Hooks
 from usv_mujoco.experiments.methods import registry
-from usv_mujoco.experiments.runs.rollout import make_env, run_episode
+from usv_mujoco.experiments.runs.rollout import make_env, run_episodes
 from usv_mujoco.io import check_target
 from usv_mujoco.render import EpisodeRecorder, Recording, write_html
 
 
+class _Filmed(Hooks):
+    """Films a single environment after its reset and after every step."""
+
+    def __init__(self, env: Any) -> None:
+        self.env, self.recorder = env, EpisodeRecorder(env)
+
+    def started(self, slots: np.ndarray, episodes, timestep) -> None:
+        self.recorder(self.env)
+
+    def stepped(self, slots: np.ndarray, actions: np.ndarray, timestep) -> None:
+        self.recorder(self.env)
+
+
 def record_episode(env: Any, policy: Any, seed: int, method: str = "",
                    task: str | None = None) -> Recording:
-    """Play one episode of ``policy`` (of registry method ``method``) from scene ``seed``.
+    """Play one episode of ``policy`` (of registry method ``method``) from scene ``seed`` in
+    ``env``, a single environment (`rollout.make_env`), and record it; the environment is
+    reset first, so the recording's clock starts at 0, and is left at the episode's end.
 
     The recording carries the sub-agent chosen at each step when the method chooses between
     sub-agents (the ensemble).
     """
     names = registry.METHODS[method].choice_names if method in registry.METHODS else ()
-    recorder = EpisodeRecorder(env)
-    flags, _, choices = run_episode(env, policy, seed, on_step=recorder,
-                                    decide=policy.choose if names else None)
-    return recorder.recording(env, seed=seed, flags=flags.as_dict(), method=method, task=task,
-                              choices=choices if names else None, choice_names=names)
+    env.reset()
+    film = _Filmed(env)
+    played, = run_episodes(env.batch, policy, [seed], choices=bool(names), hooks=(film,))
+    return film.recorder.recording(env, seed=seed, flags=played.flags.as_dict(), method=method,
+                                   task=task, choices=list(played.choices) if names else None,
+                                   choice_names=names)
 
 
 def play_and_record(method: str, task: str, seed: int,
