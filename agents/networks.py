@@ -144,6 +144,16 @@ class StackedQNetworks:
         return {name: p[member].detach().clone() for name, p in zip(self.names, self.params,
                                                                     strict=True)}
 
+    def bind(self, network: nn.Module, member: int) -> None:
+        """Make ``network``'s parameters (it has the template's architecture) views of network
+        ``member``'s stacked rows, keeping their ``requires_grad``: the module then reads and
+        writes this stack's weights, and an optimiser of its parameters steps them."""
+        for name, p in zip(self.names, self.params, strict=True):
+            owner, _, leaf = name.rpartition(".")
+            module = network.get_submodule(owner)
+            grad = getattr(module, leaf).requires_grad
+            setattr(module, leaf, nn.Parameter(p.detach()[member], requires_grad=grad))
+
     def load_state_dict(self, member: int, state: dict[str, torch.Tensor]) -> None:
         """Set network ``member``'s parameters from a ``state_dict`` of the template's shape."""
         with torch.no_grad():
