@@ -6,6 +6,11 @@ greedy action on *its* view. `EnsembleAgent.choose` returns the pair, so callers
 which sub-agent acted. The main agent learns from transitions
 ``(main_obs, k, reward, next_main_obs)``; the sub-agents stay frozen.
 
+One ensemble serves every use: acting from saved policies (one network per sub-agent and for
+the main agent), training several seeds' main agents (`inputs` and `held`, a group's
+``GroupActor``) and validating them (``act_batch(observations, members)``) over stacked
+networks, network k of each stack member k's (`StackedEnsemble` builds that one).
+
 A minimum time in control (`ControlHold`) keeps a sub-agent the main agent switches to in
 control for a few steps; batched callers then say which environment (slot) each row is and
 when a slot starts an episode (`agents.policy.SlotPolicy`).
@@ -24,35 +29,49 @@ from typing import Any
 
 import numpy as np
 
-from agents.dqn import DQNAgent
 from agents.networks import FORWARD_ROWS, StackedQNetworks
 from agents.policy import QFunction, View
+
+Scorer = QFunction | StackedQNetworks
+"""A sub-agent or main agent: one Q-function (``q_values(rows)``) or stacked networks, one per
+group member (``q_values(rows, members, block_rows)``)."""
+
+
+def _scores(q: Scorer, rows: np.ndarray, members: np.ndarray | None,
+            block_rows: int) -> np.ndarray:
+    """``q``'s values (N, A) of ``rows`` (N, D): one Q-function's own (``members`` None), or
+    row i by network ``members[i]`` of a stack, in blocks of ``block_rows`` rows."""
+    return q.q_values(rows) if members is None else q.q_values(rows, members, block_rows)
 
 
 class EnsembleAgent:
     """Main DQN selecting which frozen sub-agent to follow at each step.
 
-    With ``sees_proposals`` the main agent observes, beside its own view, each sub-agent's
-    greedy action on this observation (one-hot): what following it would do now. Every
-    sub-agent then scores every observation; the main agent's input is `main_input`. With
-    ``min_control_steps`` > 1 a chosen sub-agent keeps control that many steps at least
-    (`ControlHold`; one slot for `choose`, reset by `reset`).
+    ``main`` is a learner or saved Q-function (`choose` explores through its ``act``), stacked
+    main networks (acting for group members, ``members=``), or None: a group's training actor,
+    whose learners choose. With ``sees_proposals`` the main agent observes, beside its own
+    view, each sub-agent's greedy action on this observation (one-hot): what following it
+    would do now. Every sub-agent then scores every observation; the main agent's input is
+    `main_input`. With ``min_control_steps`` > 1 a chosen sub-agent keeps control that many
+    steps at least (`ControlHold`, per slot: an environment of a batch, or in training a
+    member's; one slot for `choose`, reset by `reset`).
     """
 
     def __init__(
         self,
-        main: DQNAgent,
-        sub_agents: Sequence[QFunction],
+        main: Any,
+        sub_agents: Sequence[Scorer],
         sub_views: Sequence[View],
         main_view: View,
         sees_proposals: bool = False,
         min_control_steps: int = 1,
     ) -> None:
-        if not len(sub_agents) == len(sub_views) == main.n_actions:
+        n_actions = getattr(main, "n_actions", len(sub_agents))
+        if not len(sub_agents) == len(sub_views) == n_actions:
             raise ValueError(
                 f"need one view per sub-agent and main.n_actions == number of sub-agents; got "
                 f"{len(sub_agents)} sub-agents, {len(sub_views)} views, "
-                f"main.n_actions={main.n_actions}"
+                f"main.n_actions={n_actions}"
             )
         self.main = main
         self.sub_agents = list(sub_agents)
@@ -65,15 +84,19 @@ class EnsembleAgent:
         """Entries `main_input` adds to the main view for sub-agents of ``n_actions`` actions."""
         return proposal_size(len(self.sub_agents), n_actions, self.sees_proposals)
 
-    def _proposals(self, observations: Any) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Each sub-agent's greedy action on a batch (E, n_subs), and their Q values."""
-        q = [agent.q_values(view.batch(observations))
+    def _proposals(self, observations: Any, members: np.ndarray | None = None,
+                   block_rows: int = FORWARD_ROWS) -> tuple[np.ndarray, int]:
+        """Each row's sub-agents' greedy actions (N, n_subs), and their number of actions."""
+        q = [_scores(agent, view.batch(observations), members, block_rows)
              for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
-        return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q
+        return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q[0].shape[1]
 
-    def _main_inputs(self, observations: Any, proposals: np.ndarray, n_actions: int):
+    def _main_inputs(self, observations: Any, members: np.ndarray | None = None,
+                     block_rows: int = FORWARD_ROWS) -> tuple[np.ndarray, np.ndarray]:
+        """The main agent's inputs (N, D) of a batch and the sub-agents' proposals (N, n_subs)."""
+        proposals, n_actions = self._proposals(observations, members, block_rows)
         return main_inputs(self.main_view, observations, proposals, n_actions,
-                           self.sees_proposals)
+                           self.sees_proposals), proposals
 
     def main_input(self, observation: Any) -> np.ndarray:
         """What the main agent observes of one observation (its learner's flat input)."""
@@ -81,49 +104,75 @@ class EnsembleAgent:
 
     def main_inputs(self, observations: Any) -> np.ndarray:
         """`main_input` of a batch of observations (E, D)."""
-        proposals, q = self._proposals(observations)
-        return self._main_inputs(observations, proposals, q[0].shape[1])
+        return self._main_inputs(observations)[0]
 
     def choose(self, observation: Any, explore: bool = False) -> tuple[int, int]:
         """``(action, k)``: sub-agent k in control (the main agent's choice, or the one its
         `ControlHold` keeps) and k's greedy action. `choose` and `reset` play slot 0: batched
         calls on the same object (``choose_batch(slots=...)``) must not use it meanwhile."""
-        batch = _one(observation)
-        proposals, q = self._proposals(batch)
-        wanted = self.main.act(self._main_inputs(batch, proposals, q[0].shape[1])[0],
-                               explore=explore)
+        inputs, proposals = self._main_inputs(_one(observation))
+        wanted = self.main.act(inputs[0], explore=explore)
         k = int(self.hold.apply(np.array([wanted]), _ONE_SLOT)[0])
         return int(proposals[0, k]), k
 
-    def choose_batch(self, observations: Any,
-                     slots: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def choose_batch(self, observations: Any, slots: np.ndarray | None = None,
+                     members: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """`choose` (greedy) of a batch: actions (E,) and chosen sub-agents (E,). Row i is
         `choose` of observation i, played in environment ``slots[i]`` (needed, and its
-        `ControlHold` applied, with ``min_control_steps`` > 1)."""
-        proposals, q = self._proposals(observations)
-        inputs = self._main_inputs(observations, proposals, q[0].shape[1])
-        k = self.hold.apply(np.argmax(self.main.q_values(inputs), axis=1), slots)
+        `ControlHold` applied, with ``min_control_steps`` > 1) by group member ``members[i]``
+        (stacked networks; in blocks of `FORWARD_ROWS` rows, whatever the rows)."""
+        if self.main is None:
+            raise ValueError("acting needs the main networks (main=...)")
+        inputs, proposals = self._main_inputs(observations, members)
+        wanted = np.argmax(_scores(self.main, inputs, members, FORWARD_ROWS), axis=1)
+        k = self.hold.apply(wanted, slots)
         return proposals[np.arange(len(k)), k], k
 
     def act(self, observation: Any) -> int:
         """The greedy main agent's choice, executed: the chosen sub-agent's greedy action."""
         return self.choose(observation)[0]
 
-    def act_batch(self, observations: Any, slots: np.ndarray | None = None) -> np.ndarray:
-        """`act` of a batch of observations: actions (E,) (``slots``: as `choose_batch`)."""
-        return self.choose_batch(observations, slots)[0]
+    def act_batch(self, observations: Any, members: np.ndarray | None = None,
+                  slots: np.ndarray | None = None) -> np.ndarray:
+        """`act` of a batch of observations: actions (E,) (``members``, ``slots``: as
+        `choose_batch`)."""
+        return self.choose_batch(observations, slots, members)[0]
 
     def explore_act(self, observation: Any) -> tuple[int, int]:
         """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""
         return self.choose(observation, explore=True)
 
+    def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A group's training step (`agents.training.GroupActor`): each row's main input
+        (N, D) and its sub-agents' greedy actions (N, n_subs), the environment action each
+        choice stands for, for one row per member (blocks of one row)."""
+        return self._main_inputs(observations, members, block_rows=1)
+
+    def held(self, choices: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """The choices executed in training for the learners' ``choices`` of members
+        ``members`` (each in its own environment): what the learners are credited with."""
+        return self.hold.apply(choices, members)
+
     def start_slots(self, slots: np.ndarray) -> None:
-        """Environments ``slots`` of a batch start episodes: their next choice is free."""
+        """Environments (training: members) ``slots`` of a batch start episodes: their next
+        choice is free."""
         self.hold.start(slots)
 
     def reset(self) -> None:
         """A new episode of `choose`: its first choice is free."""
         self.hold.start(_ONE_SLOT)
+
+
+class StackedEnsemble(EnsembleAgent):
+    """`EnsembleAgent` of several group members, each over its own frozen sub-agents:
+    ``sub_agents[j]`` stacks sub-agent j of every member and ``main`` (None for a training
+    actor) the main networks, network k member k's."""
+
+    def __init__(self, sub_agents: Sequence[StackedQNetworks], sub_views: Sequence[View],
+                 main_view: View, sees_proposals: bool,
+                 main: StackedQNetworks | None = None, min_control_steps: int = 1) -> None:
+        super().__init__(main, sub_agents, sub_views, main_view, sees_proposals,
+                         min_control_steps)
 
 
 _ONE_SLOT = np.zeros(1, dtype=np.int64)
@@ -192,68 +241,6 @@ def main_inputs(main_view: View, observations: Any, proposals: np.ndarray, n_act
         return rows
     onehot = np.eye(n_actions, dtype=np.float32)[proposals].reshape(len(rows), -1)
     return np.concatenate([rows, onehot], axis=1)
-
-
-class StackedEnsemble:
-    """Ensembles of several group members, each over its own frozen sub-agents.
-
-    ``sub_agents[j]`` stacks sub-agent j of every member (network k is member k's); row i of a
-    batch is member ``members[i]``'s. As a ``GroupActor`` it gives each member's main inputs
-    and its sub-agents' proposals (the environment action each choice stands for); with
-    ``main`` (stacked main networks, network k member k's) it acts greedily for validation.
-    Its `ControlHold` (``min_control_steps``) holds the choices per slot: in training the
-    members' environments (`held`), in validation the batch's (``act_batch``'s ``slots``).
-    """
-
-    def __init__(self, sub_agents: Sequence[StackedQNetworks], sub_views: Sequence[View],
-                 main_view: View, sees_proposals: bool,
-                 main: StackedQNetworks | None = None, min_control_steps: int = 1) -> None:
-        if len(sub_agents) != len(sub_views):
-            raise ValueError(f"need one view per sub-agent; got {len(sub_agents)} sub-agents, "
-                             f"{len(sub_views)} views")
-        self.sub_agents, self.sub_views = list(sub_agents), list(sub_views)
-        self.main_view, self.sees_proposals, self.main = main_view, sees_proposals, main
-        self.hold = ControlHold(min_control_steps)
-
-    def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each row's main input (N, D) and its sub-agents' greedy actions (N, n_subs), for one
-        row per member (a training step: blocks of one row)."""
-        proposals, n_actions = self._proposals(observations, members, block_rows=1)
-        return main_inputs(self.main_view, observations, proposals, n_actions,
-                           self.sees_proposals), proposals
-
-    def held(self, choices: np.ndarray, members: np.ndarray) -> np.ndarray:
-        """The choices executed in training for the learners' ``choices`` of members
-        ``members`` (each in its own environment): what the learners are credited with."""
-        return self.hold.apply(choices, members)
-
-    def act_batch(self, observations: Any, members: np.ndarray,
-                  slots: np.ndarray | None = None) -> np.ndarray:
-        """The greedy main networks' choices, executed: (N,) actions (blocks of
-        `FORWARD_ROWS` rows, whatever the rows); ``slots``: as `EnsembleAgent.choose_batch`."""
-        if self.main is None:
-            raise ValueError("acting needs the main networks (main=...)")
-        proposals, n_actions = self._proposals(observations, members, FORWARD_ROWS)
-        rows = main_inputs(self.main_view, observations, proposals, n_actions,
-                           self.sees_proposals)
-        chosen = self.hold.apply(np.argmax(self.main.q_values(rows, members), axis=1),
-                                       slots)
-        return proposals[np.arange(len(chosen)), chosen]
-
-    def _proposals(self, observations: Any, members: np.ndarray,
-                   block_rows: int) -> tuple[np.ndarray, int]:
-        """Each row's sub-agents' greedy actions (N, n_subs), and their number of actions."""
-        q = [agent.q_values(view.batch(observations), members, block_rows)
-             for agent, view in zip(self.sub_agents, self.sub_views, strict=True)]
-        return np.stack([np.argmax(values, axis=1) for values in q], axis=1), q[0].shape[1]
-
-    def start_slots(self, slots: np.ndarray) -> None:
-        """Environments (training: members) ``slots`` start episodes: their next choice is
-        free."""
-        self.hold.start(slots)
-
-    def reset(self) -> None:
-        """Nothing beyond the slots' holds (`start_slots`)."""
 
 
 def _one(observation: Any) -> Any:

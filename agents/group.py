@@ -12,7 +12,7 @@ import torch
 from agents.config import DQNConfig
 from agents.dqn import DQNGroup
 from agents.networks import StackedQNetworks, build_q_network
-from agents.policy import View
+from agents.policy import GreedyQPolicy, View
 
 __all__ = ["DQNGroup", "StackedGreedy", "ViewActor", "stack_weights"]
 
@@ -35,18 +35,10 @@ class ViewActor:
         return actions
 
 
-class StackedGreedy:
-    """Greedy policies of several Q-networks over one view: observation row i acts with network
-    ``members[i]`` (a validation of several networks in one batch of episodes)."""
-
-    def __init__(self, networks: StackedQNetworks, view: View) -> None:
-        self.networks, self.view = networks, view
-
-    def act_batch(self, observations: Any, members: np.ndarray) -> np.ndarray:
-        return np.argmax(self.networks.q_values(self.view.batch(observations), members), axis=1)
-
-    def reset(self) -> None:
-        """Stateless: nothing to reset."""
+class StackedGreedy(GreedyQPolicy):
+    """`GreedyQPolicy` over stacked networks (`StackedQNetworks`): in
+    ``act_batch(observations, members)`` observation row i acts with network ``members[i]`` (a
+    validation of several networks in one batch of episodes)."""
 
 
 def stack_weights(weights: Sequence[dict[str, torch.Tensor]], obs_dim: int, n_actions: int,

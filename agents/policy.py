@@ -85,9 +85,14 @@ class GreedyQPolicy:
     def act(self, observation: Any) -> int:
         return int(np.argmax(self.q_function.q_values(self.view(observation))))
 
-    def act_batch(self, observations: Any) -> np.ndarray:
-        """Greedy actions (E,) of a batch of observations."""
-        return np.argmax(self.q_function.q_values(self.view.batch(observations)), axis=1)
+    def act_batch(self, observations: Any, members: np.ndarray | None = None) -> np.ndarray:
+        """Greedy actions (E,) of a batch of observations; with ``members`` the Q-function is
+        stacked networks (`agents.networks.StackedQNetworks`) and row i acts with network
+        ``members[i]``."""
+        rows = self.view.batch(observations)
+        q = (self.q_function.q_values(rows) if members is None
+             else self.q_function.q_values(rows, members))
+        return np.argmax(q, axis=1)
 
     def reset(self) -> None:
         """Stateless: nothing to reset."""
