@@ -74,25 +74,73 @@ def test_members_out_of_step_are_masked_out_of_an_update_not_left_out():
     assert _equal_states(*runs)
 
 
-def test_a_group_of_one_does_what_a_single_agent_does():
-    """Batched products, per-network norms and Adam with per-network step sizes: the same
-    arithmetic as `DQNAgent`, to rounding (the products and the norm's reduction order may
-    round differently)."""
+def _equal_adam(a: dict, b: dict) -> bool:
+    adam, other = a["optimizer"]["state"], b["optimizer"]["state"]
+    return set(adam) == set(other) and all(
+        torch.equal(adam[j][key], other[j][key]) for j in adam
+        for key in ("step", "exp_avg", "exp_avg_sq"))
+
+
+def test_a_group_of_one_is_the_single_agent_bit_for_bit():
+    """`DQNAgent` fed one transition at a time and a `DQNGroup` of one fed the same rows end
+    in the same bits: weights, target, Adam state, counters, exploration and replay."""
     agent = DQNAgent(OBS, ACTIONS, _configs((3,))[0])
     group = DQNGroup(OBS, ACTIONS, _configs((3,)))
     rng = np.random.default_rng(0)
     obs = rng.normal(size=OBS).astype(np.float32)
     for _ in range(500):
-        action, nxt = int(rng.integers(ACTIONS)), rng.normal(size=OBS).astype(np.float32)
+        action = agent.act(obs, explore=True)
+        assert group.act(obs[None], np.array([0]), explore=True).tolist() == [action]
+        nxt = rng.normal(size=OBS).astype(np.float32)
         reward = float(obs[0] * (action == 1))
-        agent.observe(obs, action, reward, nxt, 1.0)
-        group.observe(np.array([0]), obs[None], np.array([action]), np.array([reward]),
-                      nxt[None], np.ones(1))
+        loss = agent.observe(obs, action, reward, nxt, 1.0)
+        losses = group.observe(np.array([0]), obs[None], np.array([action]),
+                               np.array([reward]), nxt[None], np.ones(1))
+        assert (loss is None and np.isnan(losses[0])) or loss == losses[0]
         obs = nxt
     mine, single = group.state_dict(0), agent.state_dict()
     assert mine["counters"] == single["counters"] and mine["counters"]["updates"] > 150
-    for name, value in single["online"].items():
-        torch.testing.assert_close(mine["online"][name], value, rtol=1e-5, atol=1e-6)
+    assert _equal_states(mine, single) and _equal_adam(mine, single)
+    assert all(torch.equal(mine["buffer"][k], single["buffer"][k])
+               for k in ("obs", "actions", "rewards", "priorities"))
+
+
+def test_a_member_not_due_keeps_its_weights_and_adam_state():
+    """Masked out of an update: no weight, moment or step count of member 1 moves, while
+    member 0 takes its Adam step."""
+    group = DQNGroup(OBS, ACTIONS, _configs((1, 2)))
+    _feed(group, 300, (1, 2))
+    before = [group.state_dict(k) for k in range(2)]
+    group.update(np.array([True, False]))
+    after = [group.state_dict(k) for k in range(2)]
+    assert _equal_states(before[1], after[1]) and _equal_adam(before[1], after[1])
+    assert not torch.equal(before[0]["online"]["0.weight"], after[0]["online"]["0.weight"])
+    assert after[0]["optimizer"]["state"][0]["step"] == before[0]["optimizer"]["state"][0][
+        "step"] + 1
+
+
+def test_a_checkpoint_of_a_torch_adam_agent_loads():
+    """A state whose optimizer entry is a plain ``torch.optim.Adam`` over the network's
+    parameters (what agents saved before the group stepped them) restores weights, moments and
+    step counts, and comes back out the same."""
+    config = _configs((4,))[0]
+    torch.manual_seed(0)
+    network = build_q_network(OBS, ACTIONS, config.hidden_sizes, config.dueling)
+    adam = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
+    for _ in range(3):
+        for p in network.parameters():
+            p.grad = torch.randn_like(p)
+        adam.step()
+    state = DQNAgent(OBS, ACTIONS, config).state_dict()
+    state.update(online=network.state_dict(), target=network.state_dict(),
+                 optimizer=adam.state_dict())
+    agent = DQNAgent(OBS, ACTIONS, config)
+    agent.load_state_dict(state)
+    again = agent.state_dict()
+    assert _equal_states(state, again) and _equal_adam(state, again)
+    assert again["optimizer"]["state"][0]["step"] == 3
+    _feed(agent.group, 150, (4,))  # and it trains on from there
+    assert agent.counters.updates > 0
 
 
 def test_a_members_state_is_a_single_agents_and_comes_back_unchanged():
@@ -104,11 +152,7 @@ def test_a_members_state_is_a_single_agents_and_comes_back_unchanged():
     fresh = DQNGroup(OBS, ACTIONS, _configs((5, 2)))
     fresh.load_state_dict(1, agent.state_dict())
     again = fresh.state_dict(1)
-    assert _equal_states(state, again)
-    adam, adam_again = state["optimizer"]["state"], again["optimizer"]["state"]
-    assert set(adam) == set(adam_again) and all(
-        torch.equal(adam[j][key], adam_again[j][key]) for j in adam
-        for key in ("step", "exp_avg", "exp_avg_sq"))
+    assert _equal_states(state, again) and _equal_adam(state, again)
 
 
 def test_configs_of_one_group_may_differ_only_in_their_seed():
