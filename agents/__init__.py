@@ -2,9 +2,10 @@
 and its ensembles.
 
 Modules, in reading order: ``replay`` (sum tree, prioritised/uniform buffers), ``networks``,
-``config`` (the DQN's hyperparameters), ``dqn`` (agent, double-DQN target), ``policy`` (the
-policy interface), ``saved_policy`` (saving and verified loading), ``group`` (several seeds'
-agents as one batched computation), ``ensemble`` (main agent choosing a sub-agent), ``voting``
+``config`` (the DQN's hyperparameters), ``dqn`` (the learner: one seed's or several seeds'
+agents as one batched computation, double-DQN target), ``policy`` (the policy interface),
+``saved_policy`` (saving and verified loading), ``group`` (what a group acts and validates
+with), ``ensemble`` (main agent choosing a sub-agent), ``voting``
 (voting baselines), ``checkpoint`` (atomic files), ``training`` (resumable episode loops: one
 learner, or a group).
 """

@@ -68,9 +68,11 @@ class Counters:
 class DQNGroup:
     """Epsilon-greedy double-DQN learners, one per config, stepped and updated together.
 
-    The configs must agree on everything but ``seed`` (one architecture, one schedule). Member
-    k is ``members[k]``, a `DQNAgent` whose ``online`` and ``target`` modules read and write
-    the group's stacked weights and whose ``state_dict`` is a single agent's.
+    The configs must agree on everything but ``seed`` (one architecture, one schedule). The
+    weights are ``online`` and ``target`` (`StackedQNetworks`, network k member k's);
+    ``networks[k]`` and ``target_networks[k]`` are member k's as modules whose parameters are
+    views of those rows. Member k is ``members[k]``, a `DQNAgent` whose ``state_dict`` is a
+    single agent's.
     """
 
     def __init__(self, obs_dim: int, n_actions: int, configs: Sequence[DQNConfig]) -> None:
@@ -87,13 +89,9 @@ class DQNGroup:
             self._rngs.append(np.random.default_rng(seeds[0]))  # exploration
             self.buffers.append(_buffer(config, obs_dim, np.random.default_rng(seeds[1])))
             self.counters.append(Counters())
-            with torch.random.fork_rng(devices=[]):  # seed the init, leave global state alone
-                torch.manual_seed(config.seed)
-                online.append(build_q_network(obs_dim, n_actions, config.hidden_sizes,
-                                              config.dueling))
-                target.append(build_q_network(obs_dim, n_actions, config.hidden_sizes,
-                                              config.dueling))
-            target[-1].load_state_dict(online[-1].state_dict())
+            for nets, net in zip((online, target), _networks(config, obs_dim, n_actions),
+                                 strict=True):
+                nets.append(net)
         self.online, self.target = StackedQNetworks(online), StackedQNetworks(target)
         for k, (net, copy) in enumerate(zip(online, target, strict=True)):
             self.online.bind(net, k)
@@ -104,6 +102,9 @@ class DQNGroup:
         self._sizes = [p[0].numel() for p in self.online.params]
         self._flat = torch.zeros(len(configs), sum(self._sizes))
         self._flat_params = [nn.Parameter(row) for row in self._flat]  # views of the flat weights
+        self._flat_parts = [part.view_as(p) for p, part in  # each stacked tensor's part of it
+                            zip(self.online.params, self._flat.split(self._sizes, dim=1),
+                                strict=True)]
         self.optimizer = torch.optim.Adam(self._flat_params, lr=self.config.learning_rate,
                                           foreach=True)  # one call steps every member
         self.members = [DQNAgent.member_of(self, k) for k in range(len(configs))]
@@ -214,12 +215,12 @@ class DQNGroup:
         grads = torch.cat([p.grad.flatten(1) for p in params], dim=1)
         scale = (self.config.max_grad_norm / (grads.norm(dim=1) + 1e-6)).clamp(max=1.0)
         grads.mul_(scale[:, None])
-        torch.cat([p.detach().flatten(1) for p in params], dim=1, out=self._flat)
+        torch.cat([p.flatten(1) for p in params], dim=1, out=self._flat)
         for row, grad, is_due in zip(self._flat_params, grads, due, strict=True):
             row.grad = grad if is_due else None
         self.optimizer.step()
-        for p, part in zip(params, self._flat.split(self._sizes, dim=1), strict=True):
-            p.detach().copy_(part.view_as(p))
+        for p, part in zip(params, self._flat_parts, strict=True):
+            p.copy_(part)
 
     # -- checkpointing ---------------------------------------------------------------------
     def state_dict(self, member: int, include_buffer: bool = True) -> dict[str, Any]:
@@ -290,6 +291,17 @@ class DQNGroup:
                 **{key: torch.cat([entry[key].flatten() for entry in entries])
                    for key in ("exp_avg", "exp_avg_sq")}}
         self.optimizer.load_state_dict(full)
+
+
+def _networks(config: DQNConfig, obs_dim: int, n_actions: int) -> tuple[nn.Module, nn.Module]:
+    """A member's online network, initialised from the torch seed ``config.seed`` (leaving the
+    global torch RNG as it was), and its target, a copy."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(config.seed)
+        online = build_q_network(obs_dim, n_actions, config.hidden_sizes, config.dueling)
+        target = build_q_network(obs_dim, n_actions, config.hidden_sizes, config.dueling)
+    target.load_state_dict(online.state_dict())
+    return online, target
 
 
 def _buffer(config: DQNConfig, obs_dim: int,
