@@ -15,11 +15,10 @@ A minimum time in control (`ControlHold`) keeps a sub-agent the main agent switc
 control for a few steps; batched callers then say which environment (slot) each row is and
 when a slot starts an episode (`agents.policy.SlotPolicy`).
 
-Training with ``agents.training.train``::
+Training K seeds' main agents together with ``agents.training.train_group``, the ensemble
+over their stacked networks as the group's actor::
 
-    train(env, ensemble.main, Schedule(episodes), out_dir=...,
-          hooks=EpisodeHooks(flatten=ensemble.main_input, act=ensemble.explore_act,
-                             begin_episode=ensemble.reset))
+    train_group(envs, main_agents, members, Schedule(episodes), actor=ensemble)
 """
 
 from __future__ import annotations
@@ -137,10 +136,6 @@ class EnsembleAgent:
         """`act` of a batch of observations: actions (E,) (``members``, ``slots``: as
         `choose_batch`)."""
         return self.choose_batch(observations, slots, members)[0]
-
-    def explore_act(self, observation: Any) -> tuple[int, int]:
-        """Epsilon-greedy step for training: ``(env_action, k)``, k being what the main learns."""
-        return self.choose(observation, explore=True)
 
     def inputs(self, observations: Any, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A group's training step (`agents.training.GroupActor`): each row's main input

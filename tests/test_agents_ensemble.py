@@ -69,16 +69,6 @@ def test_main_choice_selects_sub_agent_and_its_greedy_action():
     assert ensemble.act(_obs(+1.0)) == 2 and ensemble.act(_obs(-1.0)) == 0
 
 
-def test_explore_act_returns_env_action_and_learner_action():
-    ensemble, _, _ = _ensemble()
-    seen = set()
-    for _ in range(100):  # epsilon = 1 at step 0: both sub-agents get chosen
-        env_action, k = ensemble.explore_act(_obs(+1.0))
-        assert env_action == (2, 0)[k]
-        seen.add(k)
-    assert seen == {0, 1}
-
-
 def test_is_a_policy_and_checks_sizes():
     ensemble, ca, ta = _ensemble()
     assert isinstance(ensemble, Policy)
