@@ -9,8 +9,10 @@ import pytest
 from usv_mujoco import VesselParams
 from usv_mujoco.suite.physics import make_physics
 from usv_mujoco.vessel.coupling import (
+    CouplingHistory,
     DataArrays,
     Forcing,
+    JointState,
     VesselDynamics,
     apply_forces,
     set_planar_state,
@@ -18,7 +20,7 @@ from usv_mujoco.vessel.coupling import (
 )
 from usv_mujoco.vessel.hydrodynamics import step_body_velocity
 from usv_mujoco.vessel.model import build_model
-from usv_mujoco.vessel.thrusters import midpoint_forces
+from usv_mujoco.vessel.thrusters import ThrusterStates, midpoint_forces
 
 
 @pytest.mark.parametrize("preset", ["paper", "otter"])
@@ -60,7 +62,7 @@ def test_one_mj_step_lands_on_the_hydrodynamic_step():
     law, dt = dynamics.thrusters, float(model.opt.timestep)
     half = law.half_decay(dt)
     act, ctrl = data.act.tolist(), data.ctrl.tolist()
-    surge, moment = midpoint_forces(law.record[0], act[0], act[1], ctrl[0], ctrl[1], half)
+    surge, moment = midpoint_forces(law.record[0], ThrusterStates(*act, *ctrl), half)
     # Right after the state was set, the midpoint estimate is the velocity itself.
     expected = step_body_velocity(dynamics.coefficients, (u, v, r), 0.7, (surge, 0.0, moment),
                                   (0.2, -0.1), dt, midpoint=(u, v, r))
@@ -98,9 +100,10 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
             assert data.qfrc_applied[v].tolist() == [0.0] * 3
             np.testing.assert_array_equal(data.userdata[h], history[h])
             continue
-        *alone, u, v_, r = substep_force(hull, law, dt, half, (data.qpos[q[2]], *data.qvel[v]),
-                                         (*data.act[a], *data.ctrl[a]), tuple(currents[i]),
-                                         tuple(history[h]))
+        *alone, u, v_, r = substep_force(
+            hull, law, dt, half, JointState(data.qpos[q[2]], *data.qvel[v]),
+            ThrusterStates(*data.act[a], *data.ctrl[a]), tuple(currents[i]),
+            CouplingHistory(*history[h]))
         assert data.qfrc_applied[v].tolist() == alone
         assert data.userdata[h].tolist() == [1.0, u, v_, r]
 

@@ -119,17 +119,20 @@ def load_batch(
     num_envs: int,
     seeds=None,
     task_kwargs: dict | None = None,
+    threads: int | None = None,
 ) -> BatchEnvironment:
     """``num_envs`` environments of ``domain_name``/``task_name`` stepped together.
 
     Environment i behaves as ``load(domain_name, task_name, task_kwargs={"random": seeds[i],
     ...})`` (see `usv_mujoco.suite.batch`). ``seeds``: N integers, one integer s (s, s + 1,
-    ...), or None; ``task_kwargs``: those of `load` but ``random``.
+    ...), or None; ``task_kwargs``: those of `load` but ``random``; ``threads``: how many
+    sub-batches step concurrently, an integer in [1, num_envs] (None: the cores this process
+    may use, at most ``num_envs``); every value gives the same results.
     """
     domain = _domain(domain_name, task_name)
     kwargs = dict(task_kwargs or {})
     _check_kwargs(kwargs, domain.BATCH_TASK_KWARGS, "task_kwargs for a batch")
-    return domain.load_batch(task_name, num_envs, seeds, **kwargs)
+    return domain.load_batch(task_name, num_envs, seeds, threads, **kwargs)
 
 
 __all__ = [

@@ -23,6 +23,11 @@ starts chooses that episode's scene.
 ``step(actions, env_ids)`` steps only the environments ``env_ids`` (EnvPool's convention):
 the others stay exactly as they are, and the returned arrays are those of ``env_ids``.
 
+Threads: the N environments are split into T consecutive sub-batches, each its own MuJoCo
+model and data (``physics[k]``), stepped concurrently by the compiled kernels, which run
+without Python's lock (MuJoCo's ``mj_step`` included). An environment's numbers do not depend
+on the split, so every T gives the same bits.
+
 A batch pickles and deep-copies into a twin that goes on exactly as the original would.
 """
 
@@ -31,12 +36,14 @@ from __future__ import annotations
 import collections
 import math
 import numbers
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import dm_env
 import numpy as np
 
-from usv_mujoco.suite.core import SceneCore
+from usv_mujoco.suite.core import SceneCore, parts
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics
@@ -83,18 +90,51 @@ MAX_ENVS = 65536
 """The most environments one batch holds (one MuJoCo model of 65,536 arenas is about 1 GB)."""
 
 
-class BatchEnvironment:
-    """N environments of one task in one MuJoCo model, stepped with one call."""
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # no affinity on this platform (macOS, Windows)
+        return os.cpu_count() or 1
 
-    def __init__(self, core: SceneCore, physics: ArenaPhysics,
+
+def check_threads(threads, num_envs: int) -> int:
+    """The threads T of a batch of ``num_envs``: ``threads`` (an integer in [1, num_envs]), or
+    None for `available_cores` at most ``num_envs``; ValueError naming a bad value."""
+    if threads is None:
+        return min(available_cores(), num_envs)
+    if isinstance(threads, bool | np.bool_) or not isinstance(threads, numbers.Integral) or not (
+            1 <= threads <= num_envs):
+        raise ValueError(f"threads must be None or an integer in [1, num_envs={num_envs}], got "
+                         f"{threads!r}")
+    return int(threads)
+
+
+def split(num_envs: int, threads: int) -> list[int]:
+    """The sizes of the T consecutive sub-batches of ``num_envs`` environments (the first
+    num_envs % T one larger)."""
+    size, larger = divmod(num_envs, threads)
+    return [size + (k < larger) for k in range(threads)]
+
+
+class BatchEnvironment:
+    """N environments of one task in T MuJoCo models, stepped with one call on T threads."""
+
+    def __init__(self, core: SceneCore, physics: Sequence[ArenaPhysics],
                  random: Sequence[np.random.RandomState], *, action_mode: str,
                  time_limit_s: float, control_timestep_s: float) -> None:
-        self.core, self.physics = core, physics
+        self.core = core
+        self.physics = tuple(physics)
+        """The physics of each sub-batch: consecutive environments, T in all."""
+        self._parts = parts(self.physics)
         self.num_envs = core.envs
+        self.threads = len(self.physics)
+        """T: the sub-batches stepped concurrently."""
         self.random = tuple(random)
         """Each environment's random state: the scenes it draws, its sensor noise."""
         self.action_mode = action_mode
-        physics_timestep = float(physics.model.ptr.opt.timestep)
+        self._pool: ThreadPoolExecutor | None = None
+        physics_timestep = float(self.physics[0].model.ptr.opt.timestep)
         self.n_sub_steps = int(round(control_timestep_s / physics_timestep))
         if abs(self.n_sub_steps * physics_timestep - control_timestep_s) > 1e-9:
             raise ValueError(f"control timestep {control_timestep_s} s is not a multiple of the "
@@ -134,7 +174,8 @@ class BatchEnvironment:
             wanted = self.core.courses.copy()
             wanted[ids] = courses
         if active is self._everyone or active.any():
-            self.core.step(wanted, self.physics, self.n_sub_steps, self.random, active)
+            self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
+                           self._threads())
         state = self.core.state
         terminal = state["terminal"][ids]  # False, and 0 steps, where an episode just began
         limit = state["steps"][ids] >= self._step_limit
@@ -153,7 +194,14 @@ class BatchEnvironment:
         return self._observation_spec
 
     def close(self) -> None:
-        """Nothing to release: the model lives in this process."""
+        """Stop the threads (a later step starts them anew); the models live in this
+        process."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_pool": None}
 
 
     # -- per-environment records ---------------------------------------------------------------
@@ -166,9 +214,15 @@ class BatchEnvironment:
         return self.core.reward_terms(env)
 
     # -- internals -----------------------------------------------------------------------------
+    def _threads(self) -> ThreadPoolExecutor | None:
+        """The threads that step sub-batches 1 .. T - 1 (the caller's steps the first)."""
+        if self._pool is None and self.threads > 1:
+            self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="usv-batch")
+        return self._pool
+
     def _reset(self, envs: np.ndarray) -> None:
         if len(envs):
-            self.core.reset(envs, [self.random[i] for i in envs], self.physics)
+            self.core.reset(envs, [self.random[i] for i in envs], self._parts)
             self._reset_next[envs] = False
 
     def _observation(self, ids: np.ndarray) -> collections.OrderedDict:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import collections
 import math
 from collections.abc import Sequence
+from concurrent.futures import Executor
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -23,15 +25,22 @@ from numba import njit
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.physics import ArenaPhysics, place_vessel, raise_unstable, substeps
+from usv_mujoco.suite.physics import (
+    STABLE,
+    UNSTABLE,
+    ArenaPhysics,
+    place_vessel,
+    raise_unstable,
+    substeps,
+)
 from usv_mujoco.suite.scenes import Objective, SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
 from usv_mujoco.vessel.coupling import to_body
-from usv_mujoco.vessel.native import announce_compilation
+from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_record
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
-from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig, move_crowd
+from usv_mujoco.world.traffic import CrowdArrays, ObstacleTraffic, TrafficConfig, move_crowd
 
 TRAFFIC = TrafficConfig(
     radius_m=constants.OBSTACLE_RADIUS_M,
@@ -47,6 +56,10 @@ TRAFFIC = TrafficConfig(
 
 TERMS = ("collision", "success", "near_miss", "progress")
 """The reward's cases, in the order they take precedence."""
+COLLISION, SUCCESS, NEAR_MISS, PROGRESS = range(len(TERMS))
+"""The reward cases' codes: their indices in `TERMS` (an `ENV` record's ``case``)."""
+NO_CASE = -1
+"""An `ENV` record's ``case`` before its episode's first step."""
 N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
 _START_HEADING_RAD = constants.USV_START_HEADING_RAD
 _OBSTACLE_RADIUS_M = constants.OBSTACLE_RADIUS_M
@@ -140,13 +153,13 @@ def _score(sc, env, x: float, y: float, nearest: float, contact: bool,
     else:
         gain = sc.progress_gain * (env.previous_goal_distance - distance) - sc.step_cost
     if collision:
-        case, reward = 0, sc.collision
+        case, reward = COLLISION, sc.collision
     elif bonus:
-        case, reward = 1, sc.success
+        case, reward = SUCCESS, sc.success
     elif near_miss:
-        case, reward = 2, sc.near_miss
+        case, reward = NEAR_MISS, sc.near_miss
     else:
-        case, reward = 3, gain
+        case, reward = PROGRESS, gain
     for k in range(len(env.terms)):
         env.terms[k] = 0.0
     env.terms[case] = reward
@@ -196,17 +209,61 @@ def _after_physics(sc, tracker, env, vessel_state, contact: bool, positions, sen
     _observe_env(env, observation)
 
 
-@njit(cache=True)
-def control_step(records, physics, crowd, sensing, nstep, env, courses, active) -> int:
-    """One control step of the ``active`` environments: each one's course (rad) to the
-    autopilot and its obstacles' traffic, ``nstep`` physics substeps, then sensing, flags and
-    rewards. ``records``: the (1,) `SCENE`, `PILOT`, `TRAFFIC` and `TRACKER` arrays;
-    ``physics``: `KernelPhysics`; ``crowd``: the traffic's positions, velocities, ends, paths,
-    lengths and progress; ``sensing``: the tracks, this step's sensor noise and the
-    observations. Returns `substeps`' status (-2: the physics stayed valid)."""
-    sc, pilot, traffic, tracker = records[0][0], records[1][0], records[2][0], records[3][0]
-    positions, velocities, ends, paths, lengths, progress = crowd
-    tracks, noise, observations = sensing
+class SceneRecords(NamedTuple):
+    """The scene's constant records for the kernels, each a (1,) array."""
+
+    scene: np.ndarray
+    """The `SCENE` record."""
+    pilot: np.ndarray
+    """The autopilot's `PILOT` record."""
+    traffic: np.ndarray
+    """The obstacle traffic's `TRAFFIC` record."""
+    tracker: np.ndarray
+    """The sensor's `TRACKER` record."""
+
+
+class SceneArrays(NamedTuple):
+    """The arrays of E environments the kernels read and write (slices of `SceneCore`'s)."""
+
+    env: np.ndarray
+    """Each environment's `ENV` record (E,)."""
+    observations: np.ndarray
+    """Each environment's `OBSERVATION` (E,)."""
+    tracks: np.ndarray
+    """The obstacles' tracks (E, n, 2) (`usv_mujoco.world.sensing.TRACK`)."""
+    noise: np.ndarray
+    """This step's sensor noise (E, n, 2) (m)."""
+    crowds: CrowdArrays
+    """The obstacle traffic (E crowds)."""
+
+
+class EpisodeDraws(NamedTuple):
+    """New episodes' scenes, drawn for k environments (`SceneCore.reset`)."""
+
+    envs: np.ndarray
+    """The environments (k,) (indices into the `SceneArrays` the kernel takes)."""
+    x: np.ndarray
+    """The vessels' start x (k,) (m)."""
+    y: np.ndarray
+    """Their start y (k,) (m)."""
+    goals: np.ndarray
+    """The goal centres (k, 2) (m)."""
+    starts: np.ndarray
+    """The obstacles' starts (k, n, 2) (m)."""
+    waters: np.ndarray
+    """The currents (k, 2) (east, north) (m/s)."""
+    seen: np.ndarray
+    """The obstacles' first sensed positions (k, n, 2) (m)."""
+
+
+@njit(cache=True, nogil=True)
+def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int, courses,
+                 active) -> int:
+    """One control step of the ``active`` environments of ``arrays``: each one's course (rad)
+    to the autopilot and its obstacles' traffic, ``nstep`` physics substeps of ``physics``
+    (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status."""
+    sc, pilot, traffic = records.scene[0], records.pilot[0], records.traffic[0]
+    env, crowds = arrays.env, arrays.crowds
     thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots
     qpos, qvel, ctrl = physics.data.qpos, physics.data.qvel, physics.data.ctrl
     for i in range(len(env)):
@@ -220,31 +277,29 @@ def control_step(records, physics, crowd, sensing, nstep, env, courses, active) 
         ctrl[vessel.actuator[0]] = state_command(thrusters, port)
         ctrl[vessel.actuator[1]] = state_command(thrusters, stbd)
         if sc.has_obstacles:
-            move_crowd(traffic, positions[i], velocities[i], ends[i], paths[i], lengths[i],
-                       progress[i], sc.control_timestep)
-            physics.obstacle_velocities[i] = velocities[i]
+            move_crowd(traffic, crowds, i, sc.control_timestep)
+            physics.obstacle_velocities[i] = crowds.velocities[i]
     status = substeps(physics, nstep, active)
-    if status != -2:
+    if status != STABLE:
         return status
+    tracker = records.tracker[0]
     for i in range(len(env)):
         if active[i]:
             _after_physics(sc, tracker, env[i], _vessel_state(vessels[i], qpos, qvel),
-                           physics.contacts[i], positions[i], (tracks[i], noise[i]),
-                           observations[i])
+                           physics.contacts[i], crowds.positions[i],
+                           (arrays.tracks[i], arrays.noise[i]), arrays.observations[i])
     return status
 
 
-@njit(cache=True)
-def begin_episodes(records, physics, state, draws) -> None:
-    """Start episodes in environments ``envs`` (whose `ENV` records are zero) from their
-    ``draws`` (envs, x, y, goals, starts, waters, seen): the vessel at rest at (x, y) bow
-    north, the goal centres (k, 2), the obstacles' starts (k, n, 2) and their first sensed
-    positions ``seen``, the currents ``waters`` (k, 2). ``records``: the (1,) `SCENE` and
-    `TRACKER` arrays; ``physics``: `KernelPhysics`; ``state``: the `ENV` records, the
-    observations and the tracks."""
-    sc, tracker = records[0][0], records[1][0]
-    env, observations, tracks = state
-    envs, x, y, goals, starts, waters, seen = draws
+@njit(cache=True, nogil=True)
+def begin_episodes(records: SceneRecords, physics, arrays: SceneArrays,
+                   draws: EpisodeDraws) -> None:
+    """Start episodes in environments ``draws.envs`` (whose `ENV` records are zero): the vessel
+    at rest at (x, y) bow north, the goals, the obstacles at their starts with their first
+    sensed positions, the currents. ``physics``: `KernelPhysics`."""
+    sc, tracker = records.scene[0], records.tracker[0]
+    env, observations, tracks = arrays.env, arrays.observations, arrays.tracks
+    envs, x, y, goals, starts = draws.envs, draws.x, draws.y, draws.goals, draws.starts
     slots, mocap_pos, currents = physics.slots, physics.mocap_pos, physics.forcing.currents
     for j in range(len(envs)):
         i, slot, record = envs[j], slots[envs[j]], env[envs[j]]
@@ -258,14 +313,14 @@ def begin_episodes(records, physics, state, draws) -> None:
             row = slot.obstacle_mocap[k]
             mocap_pos[row, 0], mocap_pos[row, 1] = starts[j, k, 0], starts[j, k, 1]
             for t in range(3):
-                record.obstacle_history[k, t, 0] = seen[j, k, 0]
-                record.obstacle_history[k, t, 1] = seen[j, k, 1]
+                record.obstacle_history[k, t, 0] = draws.seen[j, k, 0]
+                record.obstacle_history[k, t, 1] = draws.seen[j, k, 1]
             nearest = min(nearest, math.hypot(starts[j, k, 0] - x[j], starts[j, k, 1] - y[j]))
-        currents[i, 0], currents[i, 1] = waters[j, 0], waters[j, 1]
+        currents[i, 0], currents[i, 1] = draws.waters[j, 0], draws.waters[j, 1]
         physics.obstacle_velocities[i] = 0.0
         physics.contacts[i] = False
         if tracker.kalman:
-            start_tracks(tracker, tracks[i], seen[j])
+            start_tracks(tracker, tracks[i], draws.seen[j])
         record.course = record.heading = _START_HEADING_RAD
         for t in range(3):
             record.own_history[t, 0], record.own_history[t, 1] = x[j], y[j]
@@ -273,7 +328,7 @@ def begin_episodes(records, physics, state, draws) -> None:
         record.previous_y = y[j]
         record.previous_goal_distance = goal_distance(x[j], y[j], goals[j, 0], goals[j, 1])
         record.time_to_goal_s = math.nan
-        record.case = -1
+        record.case = NO_CASE
         record.min_clearance_m = (nearest - sc.hull_radius - _OBSTACLE_RADIUS_M
                                   if sc.has_obstacles else math.inf)
         _observe_env(record, observations[i])
@@ -283,15 +338,34 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
                  ) -> np.ndarray:
     """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
     rewards = spec.rewards
-    record = np.zeros(1, SCENE)
-    record[0] = (spec.has_obstacles, spec.has_goal, spec.objective is Objective.PASS_OBSTACLES,
-                 rewards.collision, rewards.success, rewards.near_miss, rewards.progress_gain,
-                 rewards.step_cost, vessel.hull_radius + constants.OBSTACLE_RADIUS_M,
-                 vessel.hull_radius, constants.NEAR_MISS_MARGIN_M, constants.ARENA_HALF_SIZE_M,
-                 constants.CONTROL_TIMESTEP_S, constants.CRUISE_SPEED_M_S, terminate_on_collision,
-                 rewards.bonus_on_passing)
-    record.flags.writeable = False
-    return record
+    return kernel_record(
+        SCENE, has_obstacles=spec.has_obstacles, has_goal=spec.has_goal,
+        pass_obstacles=spec.objective is Objective.PASS_OBSTACLES,
+        collision=rewards.collision, success=rewards.success, near_miss=rewards.near_miss,
+        progress_gain=rewards.progress_gain, step_cost=rewards.step_cost,
+        contact_distance=vessel.hull_radius + constants.OBSTACLE_RADIUS_M,
+        hull_radius=vessel.hull_radius, near_miss_margin=constants.NEAR_MISS_MARGIN_M,
+        arena_half_size=constants.ARENA_HALF_SIZE_M,
+        control_timestep=constants.CONTROL_TIMESTEP_S, cruise_speed=constants.CRUISE_SPEED_M_S,
+        terminate_on_collision=terminate_on_collision,
+        bonus_on_passing=rewards.bonus_on_passing)
+
+
+class Part(NamedTuple):
+    """A sub-batch: the physics of environments ``first`` .. ``stop - 1`` of a scene."""
+
+    physics: ArenaPhysics
+    first: int
+    stop: int
+
+
+def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
+    """The `Part` of each of ``physics``, which hold consecutive environments in order."""
+    bounds, first = [], 0
+    for part in physics:
+        bounds.append(Part(part, first, first + part.envs))
+        first += part.envs
+    return tuple(bounds)
 
 
 class SceneCore:
@@ -310,12 +384,21 @@ class SceneCore:
         self.state = np.zeros(envs, ENV)
         """Each environment's `ENV` record."""
         self.state["course"] = constants.USV_START_HEADING_RAD
-        self.state["case"] = -1
+        self.state["case"] = NO_CASE
         self.observations = np.zeros(envs, OBSERVATION)
         """Each environment's latest observation, every entry (`OBSERVATION`)."""
-        self._scene = scene_record(spec, vessel, terminate_on_collision)
+        self._records = SceneRecords(scene_record(spec, vessel, terminate_on_collision),
+                                     pilot_record(vessel), self.traffic.record,
+                                     self.sensor.record)
+        self._kernels: dict[tuple[str, int], Specialized] = {}
+        """Each kernel's `Specialized` call for each part of the physics."""
+        self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
+        """`arrays` of each part, with the paths array they were made with."""
         announce_compilation(control_step)
-        self._pilot = pilot_record(vessel)
+
+    def __getstate__(self) -> dict:
+        # The kept views would copy into arrays of their own, apart from the copied state.
+        return {**self.__dict__, "_views": {}, "_kernels": {}}
 
     # -- what other layers read (views into `state`) --------------------------------------------
     @property
@@ -355,8 +438,9 @@ class SceneCore:
 
     # -- episodes ------------------------------------------------------------------------------
     def reset(self, envs: Sequence[int], randoms: Sequence[np.random.RandomState],
-              physics: ArenaPhysics) -> None:
-        """Start new episodes in ``envs``, each drawn from its own random state."""
+              physics: Sequence[Part]) -> None:
+        """Start new episodes in ``envs``, each drawn from its own random state; ``physics``:
+        the `parts` of the E environments' physics."""
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
         x, y, goals, starts, ends, waters = (np.array(col) for col in zip(*draws, strict=True))
@@ -364,9 +448,31 @@ class SceneCore:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
         self.state[envs] = _FRESH
-        begin_episodes((self._scene, self.sensor.record), physics.kernel_arguments(),
-                       (self.state, self.observations, self.sensor.tracks),
-                       (envs, x, y, goals, starts, waters, seen))
+        for k, (part, first, stop) in enumerate(physics):
+            mine = (envs >= first) & (envs < stop)
+            if mine.any():
+                self._kernel(begin_episodes, k)(
+                    self._records, part.kernel_arguments(), self.arrays(first, stop),
+                    EpisodeDraws(envs[mine] - first, x[mine], y[mine], goals[mine],
+                                 starts[mine], waters[mine], seen[mine]))
+
+    def arrays(self, start: int, stop: int) -> SceneArrays:
+        """The kernels' views of environments ``start`` .. ``stop - 1`` (kept between calls:
+        slicing records costs microseconds; made anew when the traffic's paths grew)."""
+        paths, views = self._views.get((start, stop), (None, None))
+        if paths is not self.traffic.paths:
+            part = slice(start, stop)
+            views = SceneArrays(self.state[part], self.observations[part],
+                                self.sensor.tracks[part], self.sensor.noise[part],
+                                CrowdArrays(*(array[part] for array in self.traffic.arrays())))
+            self._views[(start, stop)] = (self.traffic.paths, views)
+        return views
+
+    def _kernel(self, kernel, part: int) -> Specialized:
+        key = (kernel.__name__, part)
+        if key not in self._kernels:
+            self._kernels[key] = Specialized(kernel)
+        return self._kernels[key]
 
     def _draw(self, random: np.random.RandomState):
         """One episode's scene, drawn in the single environment's order."""
@@ -379,9 +485,9 @@ class SceneCore:
         if spec.has_obstacles:
             half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
             starts = (np.asarray(constants.OBSTACLE_START_CENTRES_M)
-                      + random.uniform(-half, half, (3, 2)))
+                      + random.uniform(-half, half, (N_OBSTACLES, 2)))
             ends = (np.asarray(constants.OBSTACLE_END_CENTRES_M)
-                    + random.uniform(-half, half, (3, 2)))
+                    + random.uniform(-half, half, (N_OBSTACLES, 2)))
         else:
             starts = ends = np.asarray(constants.OBSTACLE_PARKING_M)
         if self.max_random_current > 0:
@@ -393,20 +499,27 @@ class SceneCore:
         return x, y, goal, starts, ends, current
 
     # -- stepping ------------------------------------------------------------------------------
-    def step(self, courses: np.ndarray, physics: ArenaPhysics, nstep: int,
-             randoms: Sequence, active: np.ndarray) -> None:
+    def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
+             randoms: Sequence, active: np.ndarray, pool: Executor | None = None) -> None:
         """One control step of the ``active`` (E,) environments towards ``courses`` (E,) (rad):
-        autopilot, traffic, ``nstep`` physics substeps, sensing and scoring; raises
-        `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid."""
-        noise = self.sensor.draw_noise(randoms, active)
-        t = self.traffic
-        status = control_step(
-            (self._scene, self._pilot, t.record, self.sensor.record), physics.kernel_arguments(),
-            t.arrays(),
-            (self.sensor.tracks, noise, self.observations), int(nstep), self.state, courses,
-            active)
-        if status != -2:
-            raise_unstable(status)
+        autopilot, traffic, ``nstep`` physics substeps, sensing and scoring. ``physics``: the
+        `parts` of the environments' physics, stepped concurrently in ``pool`` (the first on
+        this thread) when given. Raises
+        `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
+        """
+        self.sensor.draw_noise(randoms, active)
+        calls = [(self._kernel(control_step, k), self._records, part.kernel_arguments(),
+                  self.arrays(first, stop), int(nstep), courses[first:stop], active[first:stop])
+                 for k, (part, first, stop) in enumerate(physics)]
+        if pool is None or len(calls) == 1:
+            statuses = [kernel(*arguments) for kernel, *arguments in calls]
+        else:
+            running = [pool.submit(*call) for call in calls[1:]]
+            kernel, *arguments = calls[0]
+            statuses = [kernel(*arguments), *(future.result() for future in running)]
+        for (_, first, _), status in zip(physics, statuses, strict=True):
+            if status != STABLE:
+                raise_unstable(status if status == UNSTABLE else first + status)
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""

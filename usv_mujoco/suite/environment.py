@@ -104,7 +104,7 @@ class USVEnvironment(control.Environment):
         super().__init__(physics, task, time_limit=time_limit,
                          control_timestep=constants.CONTROL_TIMESTEP_S,
                          flat_observation=flat_observation)
-        self._batch = BatchEnvironment(task.core, physics, (task.random,),
+        self._batch = BatchEnvironment(task.core, (physics,), (task.random,),
                                        action_mode=task.action_mode, time_limit_s=time_limit,
                                        control_timestep_s=constants.CONTROL_TIMESTEP_S)
 

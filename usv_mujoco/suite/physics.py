@@ -50,10 +50,13 @@ from usv_mujoco.vessel.thrusters import ThrusterLaw, state_command
 HULL_MATERIAL = "usv_hull"
 """The hull's material, which ``visualize_reward`` colours."""
 _KEPT = ("vessel_params", "currents", "obstacle_velocities", "contact_in_last_step",
-         "legacy_step", "_hull_rgba")
+         "_hull_rgba")
 """`Physics` attributes that are not derived from MuJoCo's data, kept by copies."""
-_UNSTABLE = -1
-"""`substeps` status: MuJoCo had to reset a bad state, in no environment in particular."""
+STABLE = -2
+"""`substeps` status: the physics of every environment stayed valid."""
+UNSTABLE = -1
+"""`substeps` status: MuJoCo had to reset a bad state, in no environment in particular (a
+status >= 0 names the environment whose force blew up)."""
 
 
 class KernelPhysics(NamedTuple):
@@ -90,6 +93,8 @@ class ArenaPhysics(Protocol):
     """Velocities (E, n, 2) the obstacles glide at during the present control step (m/s)."""
     contact_in_last_step: np.ndarray
     """Whether a hull touched an obstacle during the last control step (E,)."""
+    envs: int
+    """Number of arenas E."""
 
     def kernel_arguments(self) -> KernelPhysics:
         """What the kernels (`substeps`) take: views of MjData and of the arrays above."""
@@ -108,18 +113,21 @@ def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: b
     return physics
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def substeps(physics, nstep, active) -> int:
     """``nstep`` MuJoCo steps of the ``active`` environments of ``physics`` (`KernelPhysics`):
     hydrodynamic forces before each, obstacles glided and contacts counted after each. The
-    others stay exactly as they were. Returns -2, or the environment whose state MuJoCo had to
-    reset (-1: none in particular)."""
+    others stay exactly as they were. Returns `STABLE`, or the environment whose state blew up
+    (`UNSTABLE`: none in particular)."""
     forcing, data, slots = physics.forcing, physics.data, physics.slots
     vessels, qpos, qvel, act = forcing.slots, data.qpos, data.qvel, data.act
     mocap_pos, warmstart = physics.mocap_pos, physics.warmstart
     obstacle_velocities, contacts = physics.obstacle_velocities, physics.contacts
     envs = len(slots)
-    frozen = np.empty((envs, 11))
+    # What MuJoCo's step changes of a vessel that does not step, put back after it.
+    frozen_qpos, frozen_qvel, frozen_warmstart = (np.empty((envs, 3)), np.empty((envs, 3)),
+                                                  np.empty((envs, 3)))
+    frozen_act = np.empty((envs, 2))
     starts = np.empty(obstacle_velocities.shape)
     for i in range(envs):
         slot, vessel = slots[i], vessels[i]
@@ -129,10 +137,11 @@ def substeps(physics, nstep, active) -> int:
                 starts[i, k, axis] = mocap_pos[slot.obstacle_mocap[k], axis]
         if not active[i]:
             for k in range(3):
-                frozen[i, k] = qpos[vessel.qpos[k]]
-                frozen[i, 3 + k] = qvel[vessel.dof[k]]
-                frozen[i, 6 + k] = warmstart[vessel.dof[k]]
-            frozen[i, 9], frozen[i, 10] = act[vessel.actuator[0]], act[vessel.actuator[1]]
+                frozen_qpos[i, k] = qpos[vessel.qpos[k]]
+                frozen_qvel[i, k] = qvel[vessel.dof[k]]
+                frozen_warmstart[i, k] = warmstart[vessel.dof[k]]
+            for k in range(2):
+                frozen_act[i, k] = act[vessel.actuator[k]]
     before = bad_state_count(data.warnings, physics.bad)
     for step in range(nstep):
         blown = apply_forces(forcing, data, active)
@@ -140,7 +149,7 @@ def substeps(physics, nstep, active) -> int:
             return blown
         mj_step(physics.model_address, physics.data_address)
         if bad_state_count(data.warnings, physics.bad) != before:
-            return _UNSTABLE
+            return UNSTABLE
         glide = forcing.dt * (step + 1)
         for i in range(envs):
             slot = slots[i]
@@ -156,11 +165,12 @@ def substeps(physics, nstep, active) -> int:
         if not active[i]:
             vessel = vessels[i]
             for k in range(3):
-                qpos[vessel.qpos[k]] = frozen[i, k]
-                qvel[vessel.dof[k]] = frozen[i, 3 + k]
-                warmstart[vessel.dof[k]] = frozen[i, 6 + k]
-            act[vessel.actuator[0]], act[vessel.actuator[1]] = frozen[i, 9], frozen[i, 10]
-    return -2
+                qpos[vessel.qpos[k]] = frozen_qpos[i, k]
+                qvel[vessel.dof[k]] = frozen_qvel[i, k]
+                warmstart[vessel.dof[k]] = frozen_warmstart[i, k]
+            for k in range(2):
+                act[vessel.actuator[k]] = frozen_act[i, k]
+    return STABLE
 
 
 @njit(cache=True)
@@ -189,8 +199,9 @@ def _place_vessels(physics, envs, x, y, psi) -> None:
 
 
 def raise_unstable(status: int) -> None:
-    """`control.PhysicsError` for a `substeps` status other than -2, naming the environment."""
-    where = "an environment" if status == _UNSTABLE else f"environment {status}"
+    """`control.PhysicsError` for a `substeps` status other than `STABLE`, naming the
+    environment."""
+    where = "an environment" if status == UNSTABLE else f"environment {status}"
     raise control.PhysicsError(
         f"the physics of {where} became invalid (NaN, inf or huge values in its forces or "
         f"state); check the vessel's parameters and the current")
@@ -272,7 +283,7 @@ class Physics(mujoco.Physics):
         hydrodynamic forcing, obstacles moved, contacts noted; the others stay as they are."""
         active = np.ones(self.envs, bool) if active is None else active
         status = substeps(self.kernel_arguments(), int(nstep), active)
-        if status != -2:
+        if status != STABLE:
             raise_unstable(status)
         mj.mj_kinematics(self.model.ptr, self.data.ptr)  # body poses at the new state
 

@@ -66,7 +66,7 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from usv_mujoco.suite import constants
-from usv_mujoco.suite.batch import BatchEnvironment, check_seeds
+from usv_mujoco.suite.batch import BatchEnvironment, check_seeds, check_threads, split
 from usv_mujoco.suite.environment import USVEnvironment, environment_settings
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.physics import make_physics
@@ -149,19 +149,24 @@ def _environment(task_name: str, random=None, environment_kwargs: dict | None = 
                           flat_observation=free.flat_observation)
 
 
-def load_batch(task_name: str, num_envs: int, seeds=None, **kwargs) -> BatchEnvironment:
+def load_batch(task_name: str, num_envs: int, seeds=None, threads=None,
+               **kwargs) -> BatchEnvironment:
     """``num_envs`` environments of ``task_name`` in one `BatchEnvironment`.
 
     ``seeds``: one integer per environment (as a single environment's ``random``), an integer
-    s for s, s + 1, ..., or None for fresh entropy; ``kwargs``: `BATCH_TASK_KWARGS`.
+    s for s, s + 1, ..., or None for fresh entropy; ``threads``: the sub-batches stepped
+    concurrently (`check_threads`; None: the cores this process may use, at most
+    ``num_envs``); ``kwargs``: `BATCH_TASK_KWARGS`.
     """
     seeds = check_seeds(seeds, num_envs)
+    threads = check_threads(threads, num_envs)
     entry = task_entry(task_name)
     kwargs = {**entry.defaults, **kwargs}
     time_limit = check_time_limit(kwargs.pop("time_limit", constants.TIME_LIMIT_S))
     settings = TaskSettings(**kwargs)
     core = make_core(entry.scene, settings, num_envs)
-    physics = make_physics(settings.vessel, num_envs, core.spec.has_obstacles)
+    physics = [make_physics(settings.vessel, size, core.spec.has_obstacles)
+               for size in split(num_envs, threads)]
     return BatchEnvironment(core, physics, [np.random.RandomState(s) for s in seeds],
                             action_mode=settings.action_mode,
                             time_limit_s=time_limit,

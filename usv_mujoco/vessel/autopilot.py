@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from usv_mujoco.vessel.native import kernel_record
 from usv_mujoco.vessel.params import VesselParams
 
 
@@ -72,17 +73,16 @@ def pilot_record(params: VesselParams, gains: AutopilotGains | None = None) -> n
     g = gains or AutopilotGains()
     full_moment = params.thruster_lever_arm * (params.max_thrust_forward
                                                + params.max_thrust_reverse)
-    record = np.zeros(1, PILOT)
-    record[0] = (g.heading_bandwidth_rad_s, g.heading_damping_ratio, g.speed_time_constant_s,
-                 g.speed_integral_time_s,
-                 g.max_yaw_rate_fraction * params.steady_yaw_rate(full_moment),
-                 g.crab_filter_time_s, g.crab_min_speed_m_s, g.max_crab_rad,
-                 params.mass_matrix[0][0], params.mass_matrix[2][2], params.linear_damping[0],
-                 params.quadratic_damping[0], params.linear_damping[2],
-                 params.yaw_quadratic_damping, params.max_thrust_forward,
-                 params.max_thrust_reverse, params.thruster_lever_arm)
-    record.flags.writeable = False
-    return record
+    return kernel_record(
+        PILOT, bandwidth=g.heading_bandwidth_rad_s, damping_ratio=g.heading_damping_ratio,
+        speed_time_constant=g.speed_time_constant_s, integral_time=g.speed_integral_time_s,
+        max_yaw_rate=g.max_yaw_rate_fraction * params.steady_yaw_rate(full_moment),
+        crab_filter_time=g.crab_filter_time_s, crab_min_speed=g.crab_min_speed_m_s,
+        max_crab=g.max_crab_rad, m11=params.mass_matrix[0][0], m33=params.mass_matrix[2][2],
+        d_u=params.linear_damping[0], q_u=params.quadratic_damping[0],
+        d_r=params.linear_damping[2], q_r_turn=params.yaw_quadratic_damping,
+        max_thrust_forward=params.max_thrust_forward,
+        max_thrust_reverse=params.max_thrust_reverse, lever_arm=params.thruster_lever_arm)
 
 
 @njit(cache=True)

@@ -45,7 +45,14 @@ from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, midpoint_step
 from usv_mujoco.vessel.model import HISTORY_SIZE, VesselIndices
 from usv_mujoco.vessel.native import address, announce_compilation, mj_step
 from usv_mujoco.vessel.params import VesselParams
-from usv_mujoco.vessel.thrusters import ThrusterLaw, midpoint_forces, state_command, thrust
+from usv_mujoco.vessel.thrusters import (
+    ThrusterLaw,
+    ThrusterStates,
+    half_decay,
+    midpoint_forces,
+    state_command,
+    thrust,
+)
 
 SLOT = np.dtype([("qpos", "i8", 3), ("dof", "i8", 3), ("actuator", "i8", 2),
                  ("history", "i8")])
@@ -101,32 +108,51 @@ class DataArrays(NamedTuple):
                    data.warning.number)
 
 
+class JointState(NamedTuple):
+    """A vessel's heading and joint velocities at the start of a substep."""
+
+    psi: float
+    """Heading (rad)."""
+    xd: float
+    """World-frame x velocity of the body origin (m/s)."""
+    yd: float
+    """World-frame y velocity (m/s)."""
+    r: float
+    """Yaw rate (rad/s)."""
+
+
+class CouplingHistory(NamedTuple):
+    """What the coupling kept of the previous substep (a vessel's `HISTORY_SIZE` userdata)."""
+
+    valid: float
+    """1 if the previous substep led here, 0 right after the state was set."""
+    u: float
+    """Its surge velocity (m/s)."""
+    v: float
+    """Its sway velocity (m/s)."""
+    r: float
+    """Its yaw rate (rad/s)."""
+
+
 @njit(cache=True)
-def substep_force(hull, thrusters, dt: float, half_decay: float,
-                  joints: tuple[float, float, float, float],
-                  thruster_states: tuple[float, float, float, float],
-                  current: tuple[float, float], history: tuple[float, float, float, float]):
+def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
+                  thruster_states: ThrusterStates, current: tuple[float, float],
+                  history: CouplingHistory):
     """Generalized force (x N, y N, yaw N m) for the next ``mj_step`` of ``dt`` seconds, and the
     body velocity (u, v, r) now, which is the next substep's history.
 
-    ``joints`` (psi, xd, yd, r): heading and joint velocities now; ``thruster_states``: the
-    thrusters' lagged states and commands (port, starboard, port, starboard); ``current``
-    (east, north) in m/s; ``history`` (valid, u, v, r) of the previous substep, valid 1 if it
-    led here, else 0. The midpoint velocity is extrapolated from the previous substep's,
-    nu* = nu + (nu - nu_before) / 2 (second order, free); right after the state was set it is
-    nu itself.
+    ``decay``: the thrusters' `half_decay` over ``dt``; ``current`` (east, north) in m/s. The
+    midpoint velocity is extrapolated from the previous substep's, nu* = nu + (nu - nu_before)
+    / 2 (second order, free); right after the state was set it is nu itself.
     """
-    psi, xd, yd, r = joints
-    history_valid, u_before, v_before, r_before = history
+    psi, xd, yd, r = joints.psi, joints.xd, joints.yd, joints.r
     c, s = math.cos(psi), math.sin(psi)
     u, v = to_body(c, s, xd, yd)
-    half = 0.5 * history_valid
-    u_mid = u + half * (u - u_before)
-    v_mid = v + half * (v - v_before)
-    r_mid = r + half * (r - r_before)
-    state_port, state_stbd, command_port, command_stbd = thruster_states
-    surge, moment = midpoint_forces(thrusters, state_port, state_stbd, command_port,
-                                    command_stbd, half_decay)
+    half = 0.5 * history.valid
+    u_mid = u + half * (u - history.u)
+    v_mid = v + half * (v - history.v)
+    r_mid = r + half * (r - history.r)
+    surge, moment = midpoint_forces(thrusters, thruster_states, decay)
     u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, (surge, 0.0, moment), current, dt,
                                (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
@@ -152,7 +178,7 @@ def apply_forces(forcing, data, active) -> int:
     dt, slots = forcing.dt, forcing.slots
     qpos, qvel, act, ctrl = data.qpos, data.qvel, data.act, data.ctrl
     qfrc, userdata = data.qfrc_applied, data.userdata
-    half_decay = math.exp(-0.5 * dt / thrusters.time_constant)
+    decay = half_decay(thrusters.time_constant, dt)
     blown = -1
     for i in range(len(slots)):
         slot = slots[i]
@@ -162,12 +188,13 @@ def apply_forces(forcing, data, active) -> int:
             continue
         h = slot.history
         fx, fy, fr, u, v, r = substep_force(
-            hull, thrusters, dt, half_decay,
-            (qpos[slot.qpos[2]], qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]),
-            (act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
-             ctrl[slot.actuator[1]]),
+            hull, thrusters, dt, decay,
+            JointState(qpos[slot.qpos[2]], qvel[slot.dof[0]], qvel[slot.dof[1]],
+                       qvel[slot.dof[2]]),
+            ThrusterStates(act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
+                           ctrl[slot.actuator[1]]),
             (forcing.currents[i, 0], forcing.currents[i, 1]),
-            (userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]))
+            CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]))
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
         if blown < 0 and not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fr)):
@@ -340,6 +367,6 @@ def as_current(value: object) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-__all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "DataArrays", "Forcing", "VesselDynamics",
-           "apply_forces",
+__all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "CouplingHistory", "DataArrays", "Forcing",
+           "JointState", "VesselDynamics", "apply_forces",
            "as_current", "set_planar_state", "step_vessels", "substep_force", "warning_counts"]

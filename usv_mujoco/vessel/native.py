@@ -22,6 +22,7 @@ from pathlib import Path
 
 import llvmlite.binding as llvm
 import mujoco
+import numpy as np
 from numba import types
 
 _PATTERNS = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
@@ -96,3 +97,44 @@ def announce_compilation(kernel) -> None:
     if index is not None and not Path(index).exists():
         print(f"usv-mujoco: compiling the simulator's kernels for this machine (once, 15 to 30 "
               f"s; numba caches them in {Path(index).parent})", file=sys.stderr)
+
+
+def kernel_record(dtype: np.dtype, **fields) -> np.ndarray:
+    """A read-only (1,) record of ``dtype`` for the kernels, filled by field name; ValueError
+    naming the fields missing or unknown."""
+    names = set(dtype.names)
+    missing, unknown = sorted(names - set(fields)), sorted(set(fields) - names)
+    if missing or unknown:
+        raise ValueError(f"a record of {list(dtype.names)} needs every field once; missing "
+                         f"{missing}, unknown {unknown}")
+    record = np.zeros(1, dtype)
+    for name, value in fields.items():
+        record[name] = value
+    record.flags.writeable = False
+    return record
+
+
+class Specialized:
+    """A compiled kernel called straight through the specialization its first call chose.
+
+    numba types every argument on every call (nested records and arrays cost tens of
+    microseconds); a caller whose arguments keep their types from call to call (the same
+    records and arrays, or new ones of the same dtype, dimensions and layout) skips that by
+    holding one of these per call site. Copies start untyped (a copy's arrays may differ in
+    whether they are writeable, which is part of their type).
+    """
+
+    def __init__(self, kernel) -> None:
+        self.kernel = kernel
+        self._entry = None
+
+    def __call__(self, *args):
+        if self._entry is not None:
+            return self._entry(*args)
+        result = self.kernel(*args)
+        signature = tuple(self.kernel.typeof_pyval(arg) for arg in args)
+        self._entry = self.kernel.overloads[signature].entry_point
+        return result
+
+    def __reduce__(self):
+        return Specialized, (self.kernel,)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -71,8 +72,24 @@ class ThrusterLaw:
         return record
 
     def half_decay(self, dt: float) -> float:
-        """e^(-dt / 2T): how much of the state's distance to its command is left after dt/2."""
-        return math.exp(-0.5 * dt / self.time_constant_s)
+        """`half_decay` of this law's lag over a substep of ``dt`` seconds."""
+        return half_decay(self.time_constant_s, dt)
+
+
+class ThrusterStates(NamedTuple):
+    """Both thrusters' lagged states and state commands at the start of a substep."""
+
+    state_port: float
+    state_stbd: float
+    command_port: float
+    command_stbd: float
+
+
+@njit(cache=True)
+def half_decay(time_constant: float, dt: float) -> float:
+    """e^(-dt / 2T): how much of a state's distance to its command is left after dt/2 under a
+    lag of ``time_constant`` T (s)."""
+    return math.exp(-0.5 * dt / time_constant)
 
 
 @njit(cache=True)
@@ -98,14 +115,13 @@ def state_command(thrusters, thrust_n: float) -> float:
 
 
 @njit(cache=True)
-def midpoint_forces(thrusters, state_port: float, state_stbd: float, command_port: float,
-                    command_stbd: float, half_decay: float) -> tuple[float, float]:
+def midpoint_forces(thrusters, states: ThrusterStates, decay: float) -> tuple[float, float]:
     """Surge force (N) and yaw moment (N m, counter-clockwise) of the thrusters in the middle of
-    a substep that starts at their states under their commands (clipped to the state's range
-    first, as MuJoCo does); ``half_decay`` is `ThrusterLaw.half_decay` of the substep."""
+    a substep that starts at their ``states`` under their commands (clipped to the state's range
+    first, as MuJoCo does); ``decay`` is the substep's `half_decay`."""
     lo, hi = thrusters.state_min, thrusters.state_max
-    port = min(max(command_port, lo), hi)
-    stbd = min(max(command_stbd, lo), hi)
-    t_port = thrust(thrusters, port + (state_port - port) * half_decay)
-    t_stbd = thrust(thrusters, stbd + (state_stbd - stbd) * half_decay)
+    port = min(max(states.command_port, lo), hi)
+    stbd = min(max(states.command_stbd, lo), hi)
+    t_port = thrust(thrusters, port + (states.state_port - port) * decay)
+    t_stbd = thrust(thrusters, stbd + (states.state_stbd - stbd) * decay)
     return t_port + t_stbd, thrusters.lever_arm * (t_stbd - t_port)

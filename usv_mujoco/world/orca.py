@@ -21,14 +21,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from usv_mujoco.world.orca_arguments import validate
+from usv_mujoco.world.orca_arguments import Agents, StepSettings, validate
 
-__all__ = ["RVO2_EPSILON", "Crowds", "OrcaSettings", "new_velocity", "step", "workspace"]
+__all__ = ["RVO2_EPSILON", "Agents", "Crowds", "OrcaSettings", "StepSettings", "Workspace",
+           "new_velocity", "step", "workspace"]
 
 RVO2_EPSILON = 0.00001
 """Parallel-line threshold of RVO2 (``RVO_EPSILON``)."""
@@ -40,11 +42,23 @@ def det(ax: float, ay: float, bx: float, by: float) -> float:
     return ax * by - ay * bx
 
 
+class Workspace(NamedTuple):
+    """Scratch arrays for `new_velocity` in a crowd of n (`workspace`)."""
+
+    found: np.ndarray
+    """Neighbour indices (n,)."""
+    dist: np.ndarray
+    """Their squared distances (n,)."""
+    lines: np.ndarray
+    """ORCA lines (n, 4)."""
+    result: np.ndarray
+    """The new velocity (2,)."""
+
+
 @njit(cache=True)
-def workspace(n: int):
-    """Scratch arrays for `new_velocity` in a crowd of ``n``: neighbour indices and squared
-    distances (n,), ORCA lines (n, 4) and the result (2,)."""
-    return np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 4)), np.empty(2)
+def workspace(n: int) -> Workspace:
+    """A `Workspace` for a crowd of ``n``."""
+    return Workspace(np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 4)), np.empty(2))
 
 
 @njit(cache=True)
@@ -224,19 +238,18 @@ def linear_program3(lines, begin_line: int, radius: float, result) -> None:
 
 
 @njit(cache=True)
-def new_velocity(crowd, agent: int, settings, scratch) -> tuple[float, float]:
-    """RVO2's new velocity of ``agent`` in a ``crowd`` ((n, 2) positions, velocities, (n,)
-    radii, largest speeds, (n, 2) preferred velocities) under ``settings`` (time step s, time
-    horizon s, neighbour distance m, most neighbours, responsibility); ``scratch``: the
+def new_velocity(crowd: Agents, agent: int, settings: StepSettings,
+                 scratch: Workspace) -> tuple[float, float]:
+    """RVO2's new velocity of ``agent`` in a ``crowd`` under ``settings``; ``scratch``: the
     crowd's `workspace`."""
-    positions, velocities, radii, max_speeds, pref_velocities = crowd
-    time_step, time_horizon, neighbor_dist, max_neighbors, responsibility = settings
-    found, dist, buffer, result = scratch
-    others = neighbours(positions, agent, neighbor_dist, max_neighbors, found, dist)
-    lines = orca_lines(positions, velocities, radii, agent, others, (time_horizon, time_step),
-                       responsibility, buffer)
-    speed = max_speeds[agent]
-    pref_x, pref_y = pref_velocities[agent, 0], pref_velocities[agent, 1]
+    positions, result = crowd.positions, scratch.result
+    others = neighbours(positions, agent, settings.neighbor_dist, settings.max_neighbors,
+                        scratch.found, scratch.dist)
+    lines = orca_lines(positions, crowd.velocities, crowd.radii, agent, others,
+                       (settings.time_horizon, settings.time_step), settings.responsibility,
+                       scratch.lines)
+    speed = crowd.max_speeds[agent]
+    pref_x, pref_y = crowd.pref_velocities[agent, 0], crowd.pref_velocities[agent, 1]
     line_fail = linear_program2(lines, speed, pref_x, pref_y, False, result)
     if line_fail < len(lines):
         linear_program3(lines, line_fail, speed, result)
@@ -244,19 +257,20 @@ def new_velocity(crowd, agent: int, settings, scratch) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _step_crowds(crowds, settings, agents, new_velocities) -> None:
-    """`new_velocity` of ``agents`` in each crowd: ``crowds`` the B crowds' (positions,
-    velocities, radii, max_speeds, pref_velocities), ``settings`` (time step, horizons (B, n),
-    neighbour distance, most neighbours, responsibilities (B, n))."""
-    positions, velocities, radii, max_speeds, pref_velocities = crowds
-    time_step, horizons, neighbor_dist, max_neighbors, shares = settings
-    scratch = workspace(positions.shape[1])
-    for b in range(positions.shape[0]):
-        crowd = (positions[b], velocities[b], radii[b], max_speeds[b], pref_velocities[b])
+def _step_crowds(crowds: Agents, settings: StepSettings, agents, new_velocities) -> None:
+    """`new_velocity` of ``agents`` in each of the B ``crowds`` (arrays with a leading B
+    axis), under ``settings`` whose horizons and responsibilities are (B, n)."""
+    scratch = workspace(crowds.positions.shape[1])
+    for b in range(crowds.positions.shape[0]):
+        crowd = Agents(crowds.positions[b], crowds.velocities[b], crowds.radii[b],
+                       crowds.max_speeds[b], crowds.pref_velocities[b])
         for k in range(len(agents)):
             agent = agents[k]
-            vx, vy = new_velocity(crowd, agent, (time_step, horizons[b, agent], neighbor_dist,
-                                                 max_neighbors, shares[b, agent]), scratch)
+            vx, vy = new_velocity(
+                crowd, agent,
+                StepSettings(settings.time_step, settings.time_horizon[b, agent],
+                             settings.neighbor_dist, settings.max_neighbors,
+                             settings.responsibility[b, agent]), scratch)
             new_velocities[b, k, 0], new_velocities[b, k, 1] = vx, vy
 
 
@@ -311,25 +325,26 @@ def step(crowds: Crowds, settings: OrcaSettings,
     NaN/inf or out of range; the message names the argument.
     """
     if check:
-        (pos, vel, rad, vmax, pref), (dt, tau, ndist, k_max, resp), agents = validate(
-            crowds, settings, agents)
+        given, checked, agents = validate(crowds, settings, agents)
     else:
-        pos, vel, pref = (np.asarray(a, dtype=np.float64) for a in (
-            crowds.positions, crowds.velocities, crowds.pref_velocities))
-        rad, vmax = (np.asarray(a, np.float64) for a in (crowds.radii, crowds.max_speeds))
-        dt, ndist, k_max = (float(settings.time_step), float(settings.neighbor_dist),
-                            int(settings.max_neighbors))
-        tau, resp = settings.time_horizon, settings.responsibilities
+        given = Agents(*(np.asarray(a, np.float64) for a in (
+            crowds.positions, crowds.velocities, crowds.radii, crowds.max_speeds,
+            crowds.pref_velocities)))
+        checked = StepSettings(float(settings.time_step), settings.time_horizon,
+                               float(settings.neighbor_dist), int(settings.max_neighbors),
+                               settings.responsibilities)
         if agents is not None:
             agents = ((int(agents),) if isinstance(agents, numbers.Integral)
                       else tuple(int(a) for a in agents))
-    b, n = pos.shape[0], pos.shape[1]
-    crowd = (b, n)
-    chosen = np.arange(n) if agents is None else np.asarray(agents, dtype=np.int64)
-    new_vel = np.empty((b, len(chosen), 2))
+    crowd = given.positions.shape[:2]  # (B, n)
+    chosen = np.arange(crowd[1]) if agents is None else np.asarray(agents, dtype=np.int64)
+    new_vel = np.empty((crowd[0], len(chosen), 2))
+    shares = 0.5 if checked.responsibility is None else checked.responsibility
     _step_crowds(
-        (pos, vel, np.broadcast_to(rad, crowd), np.broadcast_to(vmax, crowd), pref),
-        (dt, np.broadcast_to(np.asarray(tau, np.float64), crowd), ndist, k_max,
-         np.broadcast_to(np.asarray(0.5 if resp is None else resp, np.float64), crowd)),
+        given._replace(radii=np.broadcast_to(given.radii, crowd),
+                       max_speeds=np.broadcast_to(given.max_speeds, crowd)),
+        checked._replace(
+            time_horizon=np.broadcast_to(np.asarray(checked.time_horizon, np.float64), crowd),
+            responsibility=np.broadcast_to(np.asarray(shares, np.float64), crowd)),
         chosen, new_vel)
-    return new_vel, pos[:, chosen] + new_vel * dt
+    return new_vel, given.positions[:, chosen] + new_vel * checked.time_step

@@ -9,9 +9,38 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+
+class Agents(NamedTuple):
+    """A crowd's agents for the kernels: (n, 2) positions (m), velocities (m/s), (n,) radii
+    (m), largest speeds (m/s) and (n, 2) preferred velocities (m/s); or B crowds' (each with a
+    leading B axis)."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    radii: np.ndarray
+    max_speeds: np.ndarray
+    pref_velocities: np.ndarray
+
+
+class StepSettings(NamedTuple):
+    """RVO2's settings of one agent's step for the kernels; for B crowds, ``time_horizon`` and
+    ``responsibility`` hold (B, n) arrays (None: 0.5 each) and the kernels read each agent's."""
+
+    time_step: float
+    """Step length (s)."""
+    time_horizon: float
+    """ORCA time horizon (s)."""
+    neighbor_dist: float
+    """Only agents closer than this are neighbours (m)."""
+    max_neighbors: int
+    """At most this many neighbours."""
+    responsibility: float
+    """The share of each avoidance the agent takes (RVO2: 0.5)."""
 
 
 def _arr(name: str, value: ArrayLike, desc: str) -> np.ndarray:
@@ -96,9 +125,9 @@ def _integer(name: str, value: object) -> int:
 
 def validate(crowds, settings, agents):
     """The checked arrays and numbers of `orca.step`'s ``crowds`` (`orca.Crowds`),
-    ``settings`` (`orca.OrcaSettings`) and ``agents``: (positions, velocities, radii,
-    max_speeds, pref_velocities), (time_step, time_horizon, neighbor_dist, max_neighbors,
-    responsibilities) and the agents' indices (None: all)."""
+    ``settings`` (`orca.OrcaSettings`) and ``agents``: the `Agents` of the B crowds, their
+    `StepSettings` (``time_horizon`` as given, ``responsibility`` the responsibilities or None)
+    and the agents' indices (None: all)."""
     pos = _arr("positions", crowds.positions, "(B, n, 2)")
     if pos.ndim != 3 or pos.shape[2] != 2:
         raise ValueError(f"positions must have shape (B, n, 2), got shape {pos.shape}")
@@ -125,7 +154,7 @@ def validate(crowds, settings, agents):
         shares = _per_agent("responsibilities", shares, b, n, 0.0, True, maximum=1.0)
     if agents is not None:
         agents = _agents(agents, n)
-    return (pos, vel, rad, vmax, pref), (dt, tau, ndist, k, shares), agents
+    return Agents(pos, vel, rad, vmax, pref), StepSettings(dt, tau, ndist, k, shares), agents
 
 
 def _agents(agents: object, n: int) -> tuple[int, ...]:

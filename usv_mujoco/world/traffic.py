@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from usv_mujoco.world.orca import new_velocity, workspace
+from usv_mujoco.world.orca import Agents, StepSettings, new_velocity, workspace
 from usv_mujoco.world.routes import astar_routes
 
 
@@ -51,6 +51,8 @@ ARRIVAL_TIME_S = 1.0
 """Obstacles slow down so as to reach their destination in this time once close to it (s)."""
 _AT_END_M = 1e-3
 """An obstacle this close to its destination has arrived (m)."""
+RECIPROCAL = 0.5
+"""The share of each avoidance an obstacle takes: half, reciprocal ORCA (RVO2's)."""
 
 
 TRAFFIC = np.dtype([("radius", "f8"), ("cruise_speed", "f8"), ("lookahead", "f8"),
@@ -97,24 +99,25 @@ def pursuit_velocity(traffic, position, end, path, length: int, progress,
 
 
 @njit(cache=True)
-def move_crowd(traffic, positions, velocities, ends, paths, lengths, progress,
-               time_step: float) -> None:
-    """One step of ``time_step`` seconds of one crowd ((n, 2) positions, velocities and ends,
-    (n, P, 2) paths): each obstacle's preferred velocity, ORCA among them, then positions +=
-    velocities * time_step (as ORCA assumes)."""
+def move_crowd(traffic, crowds, e: int, time_step: float) -> None:
+    """One step of ``time_step`` seconds of crowd ``e`` of ``crowds`` (`CrowdArrays`): each
+    obstacle's preferred velocity, ORCA among them, then positions += velocities * time_step
+    (as ORCA assumes)."""
+    positions, velocities = crowds.positions[e], crowds.velocities[e]
+    ends, paths, lengths, progress = (crowds.ends[e], crowds.paths[e], crowds.lengths[e],
+                                      crowds.progress[e])
     n = len(positions)
-    crowd = np.empty((4, n, 2))  # preferred and chosen velocities, radii and speeds
-    preferred, chosen = crowd[0], crowd[1]
-    radii, speeds = crowd[2, :, 0], crowd[3, :, 0]
-    radii[:], speeds[:] = traffic.radius, traffic.cruise_speed
+    preferred, chosen = np.empty((n, 2)), np.empty((n, 2))
+    radii, speeds = np.full(n, traffic.radius), np.full(n, traffic.cruise_speed)
     for k in range(n):
         preferred[k, 0], preferred[k, 1] = pursuit_velocity(
             traffic, positions[k], ends[k], paths[k], lengths[k], progress, k)
+    crowd = Agents(positions, velocities, radii, speeds, preferred)
+    settings = StepSettings(time_step, traffic.time_horizon, traffic.neighbor_dist, n - 1,
+                            RECIPROCAL)
     scratch = workspace(n)
     for k in range(n):
-        chosen[k, 0], chosen[k, 1] = new_velocity(
-            (positions, velocities, radii, speeds, preferred), k,
-            (time_step, traffic.time_horizon, traffic.neighbor_dist, n - 1, 0.5), scratch)
+        chosen[k, 0], chosen[k, 1] = new_velocity(crowd, k, settings, scratch)
     for k in range(n):
         velocities[k, 0], velocities[k, 1] = chosen[k, 0], chosen[k, 1]
         positions[k, 0] += chosen[k, 0] * time_step
@@ -135,11 +138,9 @@ class CrowdArrays(NamedTuple):
 
 @njit(cache=True)
 def _move_crowds(traffic, crowds, time_step, active) -> None:
-    positions, velocities, ends, paths, lengths, progress = crowds
-    for e in range(len(positions)):
+    for e in range(len(crowds.positions)):
         if active[e]:
-            move_crowd(traffic, positions[e], velocities[e], ends[e], paths[e], lengths[e],
-                       progress[e], time_step)
+            move_crowd(traffic, crowds, e, time_step)
 
 
 @njit(cache=True)
@@ -147,20 +148,19 @@ def _start_crowds(crowds, envs, starts, ends, inner, counts) -> None:
     """Lay each new obstacle's path (its start, its ``counts`` grid waypoints from ``inner``,
     its end, padded with the end) and put it at rest at its start, in ``crowds``
     (`CrowdArrays`)."""
-    positions, velocities, destinations, paths, lengths, progress = crowds
     row = used = 0
     for j in range(len(envs)):
         e = envs[j]
         for k in range(starts.shape[1]):
-            path, count = paths[e, k], counts[row]
+            path, count = crowds.paths[e, k], counts[row]
             path[0] = starts[j, k]
             path[1:count + 1] = inner[used:used + count]
             path[count + 1:] = ends[j, k]
-            lengths[e, k] = count + 2
-            progress[e, k] = 0
-            positions[e, k] = starts[j, k]
-            velocities[e, k] = 0.0
-            destinations[e, k] = ends[j, k]
+            crowds.lengths[e, k] = count + 2
+            crowds.progress[e, k] = 0
+            crowds.positions[e, k] = starts[j, k]
+            crowds.velocities[e, k] = 0.0
+            crowds.ends[e, k] = ends[j, k]
             row, used = row + 1, used + count
 
 
