@@ -29,10 +29,11 @@ def _assert_entry_matches(batch_step, i, single_step):
                                    atol=TOLERANCE, err_msg=key)
 
 
-def _run_side_by_side(task, seeds, steps, action_seed=0, **kwargs):
-    """Steps a batch and its single environments with the same random actions; returns the
-    number of episode ends seen in each environment."""
-    batch = suite.load_batch("usv", task, len(seeds), seeds=seeds, task_kwargs=kwargs)
+def _run_side_by_side(task, seeds, steps, action_seed=0, threads=None, **kwargs):
+    """Steps a batch (on ``threads``) and its single environments with the same random
+    actions; returns the number of episode ends seen in each environment."""
+    batch = suite.load_batch("usv", task, len(seeds), seeds=seeds, task_kwargs=kwargs,
+                             threads=threads)
     singles = _singles(task, seeds, **kwargs)
     first = batch.reset()
     for i, env in enumerate(singles):
@@ -56,10 +57,11 @@ def _run_side_by_side(task, seeds, steps, action_seed=0, **kwargs):
 
 
 @pytest.mark.parametrize("task", TASKS)
-@pytest.mark.parametrize("num_envs", [1, 3])
-def test_every_task_matches_its_single_environments_across_episode_ends(task, num_envs):
+@pytest.mark.parametrize(("num_envs", "threads"), [(1, 1), (3, 1), (3, 2), (3, 3)])
+def test_every_task_matches_its_single_environments_across_episode_ends(task, num_envs,
+                                                                          threads):
     seeds = [11 * i + 5 for i in range(num_envs)]
-    ends, _ = _run_side_by_side(task, seeds, steps=120, time_limit=8.0)
+    ends, _ = _run_side_by_side(task, seeds, steps=120, threads=threads, time_limit=8.0)
     assert (ends >= 2).all()  # several episodes each, ended by the limit or by the scene
 
 

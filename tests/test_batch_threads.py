@@ -1,0 +1,98 @@
+"""A batch on T threads: the same bits for every T, one clear error for a bad T."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import re
+
+import numpy as np
+import pytest
+
+from usv_mujoco import suite
+from usv_mujoco.suite.batch import available_cores, split
+
+TASKS = [task for _, task in suite.ALL_TASKS]
+SEEDS = [7, 19, 3, 44, 12]
+
+
+def _play(batch, steps: int = 90, action_seed: int = 1) -> list:
+    """Everything a batch returns under random actions, some steps on a subset of its
+    environments, and its scene state at the end."""
+    rng = np.random.default_rng(action_seed)
+    seen = [batch.reset()]
+    for k in range(steps):
+        ids = np.array([0, 3, 4]) if k % 4 == 3 else None
+        actions = rng.integers(0, 5, batch.num_envs if ids is None else len(ids))
+        seen.append(batch.step(actions, env_ids=ids))
+    return [*seen, batch.core.state.tobytes(), batch.core.observations.tobytes()]
+
+
+def _assert_same(a: list, b: list) -> None:
+    for x, y in zip(a[:-2], b[:-2], strict=True):
+        for field in ("step_type", "reward", "discount"):
+            np.testing.assert_array_equal(getattr(x, field), getattr(y, field))
+        for key, value in x.observation.items():
+            np.testing.assert_array_equal(value, y.observation[key], err_msg=key)
+    assert a[-2:] == b[-2:]
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_every_task_gives_the_same_bits_on_one_two_and_three_threads(task):
+    runs = {t: _play(suite.load_batch("usv", task, len(SEEDS), seeds=SEEDS, threads=t,
+                                      task_kwargs={"time_limit": 6.0}))
+            for t in (1, 2, 3)}
+    ends = sum(int((step.step_type == 2).sum()) for step in runs[1][:-2])
+    assert ends >= len(SEEDS)  # episode ends and restarts are part of what is compared
+    _assert_same(runs[1], runs[2])
+    _assert_same(runs[1], runs[3])
+
+
+def test_a_split_batch_matches_the_batches_of_its_parts():
+    whole = suite.load_batch("usv", "path_planning", 5, seeds=SEEDS, threads=2)
+    head = suite.load_batch("usv", "path_planning", 3, seeds=SEEDS[:3], threads=1)
+    tail = suite.load_batch("usv", "path_planning", 2, seeds=SEEDS[3:], threads=1)
+    rng = np.random.default_rng(4)
+    for step in range(40):
+        actions = rng.integers(0, 5, 5)
+        run = [b.step(a) if step else b.reset() for b, a in
+               ((whole, actions), (head, actions[:3]), (tail, actions[3:]))]
+        for key, value in run[0].observation.items():
+            np.testing.assert_array_equal(value, np.concatenate(
+                [run[1].observation[key], run[2].observation[key]]))
+        np.testing.assert_array_equal(run[0].reward, np.concatenate([run[1].reward,
+                                                                     run[2].reward]))
+
+
+def test_the_sub_batches_hold_consecutive_environments():
+    batch = suite.load_batch("usv", "path_planning", 5, seeds=0, threads=3)
+    assert batch.threads == 3
+    assert [physics.envs for physics in batch.physics] == split(5, 3) == [2, 2, 1]
+
+
+def test_by_default_a_batch_runs_on_the_cores_it_may_use_at_most_one_per_environment():
+    assert suite.load_batch("usv", "goal_approaching", 1, seeds=0).threads == 1
+    batch = suite.load_batch("usv", "goal_approaching", 64, seeds=0)
+    assert batch.threads == min(available_cores(), 64)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 4, 1.5, 2.0, True, "2", [2]])
+def test_a_bad_thread_count_is_refused_naming_it(threads):
+    message = f"threads must be None or an integer in [1, num_envs=3], got {threads!r}"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        suite.load_batch("usv", "path_planning", 3, seeds=0, threads=threads)
+
+
+@pytest.mark.parametrize("twin", [pickle.loads, copy.deepcopy])
+def test_a_threaded_batch_copies_into_a_twin_that_goes_on_alike(twin):
+    batch = suite.load_batch("usv", "path_planning_noisy", 4, seeds=2, threads=2)
+    batch.reset()
+    for action in range(12):
+        batch.step(np.full(4, action % 5))
+    other = twin(pickle.dumps(batch) if twin is pickle.loads else batch)
+    batch.close()  # a closed batch starts its threads anew
+    for action in range(30):
+        a, b = batch.step(np.full(4, action % 5)), other.step(np.full(4, action % 5))
+        np.testing.assert_array_equal(a.reward, b.reward)
+        for key, value in a.observation.items():
+            np.testing.assert_array_equal(value, b.observation[key])
