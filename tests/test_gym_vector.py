@@ -258,3 +258,15 @@ def test_the_cleanrl_style_dqn_example_trains_on_the_batch_on_a_tiny_budget():
                       r"(\d+\.\d)% on 4 episodes seeded 1000000\.\.", out.stdout)
     assert match, out.stdout + out.stderr
     assert float(match.group(1)) in (0.0, 25.0, 50.0, 75.0, 100.0)
+
+
+def test_threads_pass_through_to_the_batch_and_change_no_number():
+    one, three = make_vec(threads=1), make_vec(threads=3)
+    assert (one.unwrapped.batch.threads, three.unwrapped.batch.threads) == (1, 3)
+    a, _ = one.reset(seed=5)
+    b, _ = three.reset(seed=5)
+    for step in range(20):
+        np.testing.assert_array_equal(a, b)
+        actions = np.full(N, step % 5)
+        a, *_ = one.step(actions)
+        b, *_ = three.step(actions)

@@ -241,3 +241,15 @@ def test_make_batch_vec_env_is_make_vec_env_on_the_batch(tmp_path):
     lines = (tmp_path / "monitor.csv").read_text().splitlines()
     assert '"env_id": "USV/GoalApproaching-v0"' in lines[0]
     assert lines[1] == "r,l,t,is_success" and len(lines) == 2 + N
+
+
+def test_threads_pass_through_env_kwargs_and_change_no_number():
+    one = make_batch_vec_env("USV/PathPlanning-v0", n_envs=4, seed=3, env_kwargs={"threads": 1})
+    two = make_batch_vec_env("USV/PathPlanning-v0", n_envs=4, seed=3, env_kwargs={"threads": 2})
+    assert (one.venv._batch.threads, two.venv._batch.threads) == (1, 2)
+    a, b = one.reset(), two.reset()
+    for step in range(20):
+        np.testing.assert_array_equal(a, b)
+        actions = np.full(4, step % 5)
+        a, *_ = one.step(actions)
+        b, *_ = two.step(actions)

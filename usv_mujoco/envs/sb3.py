@@ -52,7 +52,8 @@ LAYOUT_METHODS = ("observation_shapes", "observation_slices", "unflatten_observa
 class BatchVecEnv(VecEnv):
     """N environments of a ``USV/...`` id as one SB3 ``VecEnv``, stepped in one batch call.
 
-    ``BatchVecEnv(env_id, num_envs, *, render_env=0, **env_kwargs)``: ``env_id`` is any of the
+    ``BatchVecEnv(env_id, num_envs, *, render_env=0, threads=None, **env_kwargs)``
+    (``threads``: the batch's, `usv_mujoco.suite.load_batch`): ``env_id`` is any of the
     registered ids (module-qualified too, ``"usv_mujoco.gym:USV/PathPlanning-v0"``); the
     ``env_kwargs`` are `gymnasium.make`'s for that id (``observation``, ``max_episode_steps``,
     ``render_mode``, ``width``, ``height``, the task kwargs). Sub-environment i behaves as
@@ -92,7 +93,7 @@ class BatchVecEnv(VecEnv):
     """
 
     def __init__(self, env_id: str, num_envs: int, *, render_env: int = 0,
-                 **env_kwargs: Any) -> None:
+                 threads: int | None = None, **env_kwargs: Any) -> None:
         self.spec = resolve_spec(env_id, env_kwargs)
         kwargs = dict(self.spec.kwargs)
         self.task_name: str = kwargs.pop("task_name")
@@ -102,7 +103,8 @@ class BatchVecEnv(VecEnv):
         self.observation: str = kwargs.pop("observation", "raw")
         self._batch = suite.load_batch(DOMAIN, self.task_name, num_envs,
                                        task_kwargs=batch_task_kwargs(kwargs,
-                                                                     self.max_episode_steps))
+                                                                     self.max_episode_steps),
+                                       threads=threads)
         self._flat = FlatObservation(self.observation, self._batch.observation_spec(),
                                      self._batch.core.spec)
         self._twin = self._render_twin(render_env, num_envs, width, height, kwargs)

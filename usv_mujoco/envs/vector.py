@@ -51,8 +51,9 @@ class USVVectorEnv(VectorEnv):
     """N environments of a suite task stepped together (`usv_mujoco.suite.load_batch`).
 
     ``USVVectorEnv(task_name, num_envs, *, max_episode_steps=300, observation="raw",
-    render_mode=None, **task_kwargs)``; `gymnasium.make_vec` passes the spec's
-    ``max_episode_steps`` and its own keyword arguments.
+    render_mode=None, threads=None, **task_kwargs)``; `gymnasium.make_vec` passes the spec's
+    ``max_episode_steps`` and its own keyword arguments. ``threads``: the batch's (the
+    sub-batches stepped concurrently; None: the cores this process may use).
 
     | item             | description                                                          |
     |------------------|----------------------------------------------------------------------|
@@ -84,6 +85,7 @@ class USVVectorEnv(VectorEnv):
         max_episode_steps: int | None = registration.MAX_EPISODE_STEPS,
         observation: str = "raw",
         render_mode: str | None = None,
+        threads: int | None = None,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None:
@@ -93,7 +95,8 @@ class USVVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self._batch = suite.load_batch(DOMAIN, task_name, num_envs,
                                        task_kwargs=batch_task_kwargs(task_kwargs,
-                                                                     max_episode_steps))
+                                                                     max_episode_steps),
+                                       threads=threads)
         self.num_envs = self._batch.num_envs
         core = self._batch.core
         self._flat = FlatObservation(observation, self._batch.observation_spec(), core.spec)
