@@ -1,14 +1,17 @@
 """Batched environment steps per second against the single environment and dm_control's point mass.
 
 Every rate is environment steps per wall second under uniformly random actions, episode ends
-and restarts included: ``usv/path_planning`` as ``suite.load_batch`` at N = 1, 16, 64, 256
-(one ``step`` call advances N environments), the single ``suite.load`` environment, and
-dm_control's ``point_mass/easy``, all measured in the same run, alternating, median of the
-repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step`` of the same
-N-vessel model, 5 substeps per environment step, as environment steps per second. Targets:
-single environment >= 1x point_mass, N = 64 >= 10x, N = 256 >= 20x.
-Run: ``python benchmarks/batched_step.py [--readme]`` (``--readme`` writes the table into the
-README's speed section).
+and restarts included: ``usv/path_planning`` as ``suite.load_batch`` at N = 1, 16, 64, 256 on
+one thread and at N = 64, 256 on each of ``--threads`` (one ``step`` call advances N
+environments, split into T sub-batches stepped concurrently), the single ``suite.load``
+environment, and dm_control's ``point_mass/easy``, all measured in the same run, alternating,
+median of the repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step``
+of the same N-vessel model on one thread, 5 substeps per environment step, as environment
+steps per second. Targets: single environment >= 1.5x point_mass; with 1 thread, N = 256 at
+>= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x and N = 256 >= 1.8x the same batch
+on 1 thread (2 free cores needed).
+Run: ``python benchmarks/batched_step.py [--threads 1 2] [--readme]`` (``--readme`` writes the
+table into the README's speed section).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from readme_table import write_table
 from usv_mujoco import suite
 
 SIZES = (1, 16, 64, 256)
+THREADED_SIZES = (64, 256)
+"""The batch sizes also measured on more than one thread."""
 
 
 def single_rate(env, seconds: float, seed: int = 0) -> float:
@@ -60,7 +65,8 @@ def physics_limit(batch, seconds: float) -> float:
     env step applies, vessels left moving under thrust would speed up without bound (MuJoCo
     then warns and resets), and the figure would depend on where the last benchmark left them."""
     batch.reset()
-    model, data = batch.physics.model.ptr, batch.physics.data.ptr
+    (physics,) = batch.physics  # one thread: the whole batch in one model
+    model, data = physics.model.ptr, physics.data.ptr
     data.qvel[:], data.ctrl[:], data.act[:] = 0.0, 0.0, 0.0
     calls, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
@@ -69,39 +75,58 @@ def physics_limit(batch, seconds: float) -> float:
     return calls * batch.num_envs / (time.perf_counter() - start)
 
 
+def table(median: dict[tuple[str, int, int], float], threads: list[int]) -> list[str]:
+    """The README's table of the medians: rates by (kind, N, T)."""
+    base, pm = median[("single", 1, 1)], median[("point_mass", 1, 1)]
+    lines = ["| environment | threads | env steps / s | x single env | x point_mass | physics "
+             "limit (bare mj_step, 1 thread) | share of limit | x 1 thread |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|",
+             f"| dm_control `point_mass/easy` | 1 | {pm:,.0f} | {pm / base:.2f} | 1.00 | | | |",
+             f"| usv single env | 1 | {base:,.0f} | 1.00 | {base / pm:.2f} | | | |"]
+    for n in SIZES:
+        limit, alone = median[("limit", n, 1)], median[("batch", n, 1)]
+        for t in threads:
+            if ("batch", n, t) in median:
+                rate = median[("batch", n, t)]
+                lines.append(f"| usv batch N = {n} | {t} | {rate:,.0f} | {rate / base:.2f} | "
+                             f"{rate / pm:.2f} | {limit:,.0f} | {rate / limit:.0%} | "
+                             f"{rate / alone:.2f} |")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=3.0, help="wall seconds per run")
     parser.add_argument("--repeats", type=int, default=3, help="alternating runs of each")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                        help="thread counts of the N = 64 and 256 batches (1 always runs)")
     parser.add_argument("--readme", action="store_true", help="write the table into README")
     args = parser.parse_args()
+    threads = sorted({1, *args.threads})
     single = suite.load("usv", "path_planning", task_kwargs={"random": 0})
     point_mass = dm_suite.load("point_mass", "easy", task_kwargs={"random": 0})
-    batches = {n: suite.load_batch("usv", "path_planning", n, seeds=0) for n in SIZES}
-    rates: dict[str, list[float]] = {"single": [], "point_mass": [],
-                                     **{f"N={n}": [] for n in SIZES},
-                                     **{f"limit N={n}": [] for n in SIZES}}
+    batches = {(n, t): suite.load_batch("usv", "path_planning", n, seeds=0, threads=t)
+               for n in SIZES for t in threads if t == 1 or n in THREADED_SIZES}
+    rates: dict[tuple[str, int, int], list[float]] = {("single", 1, 1): [],
+                                                      ("point_mass", 1, 1): []}
     for _ in range(args.repeats):  # alternate so that machine drift hits all alike
-        rates["single"].append(single_rate(single, args.seconds))
-        rates["point_mass"].append(single_rate(point_mass, args.seconds))
-        for n, batch in batches.items():
-            rates[f"N={n}"].append(batch_rate(batch, args.seconds))
-    for n, batch in batches.items():  # after the episodes: the same model, stepped bare
-        rates[f"limit N={n}"].append(physics_limit(batch, args.seconds))
-    median = {name: float(np.median(values)) for name, values in rates.items()}
-    base, pm = median["single"], median["point_mass"]
-    lines = ["| environment | env steps / s | x single env | x point_mass | physics limit "
-             "(bare mj_step) | share of limit |",
-             "|---|---:|---:|---:|---:|---:|",
-             f"| dm_control `point_mass/easy` | {pm:,.0f} | {pm / base:.2f} | 1.00 | | |",
-             f"| usv single env | {base:,.0f} | 1.00 | {base / pm:.2f} | | |"]
-    for n in SIZES:
-        rate, limit = median[f"N={n}"], median[f"limit N={n}"]
-        lines.append(f"| usv batch N = {n} | {rate:,.0f} | {rate / base:.2f} | {rate / pm:.2f} "
-                     f"| {limit:,.0f} | {rate / limit:.0%} |")
+        rates[("single", 1, 1)].append(single_rate(single, args.seconds))
+        rates[("point_mass", 1, 1)].append(single_rate(point_mass, args.seconds))
+        for (n, t), batch in batches.items():
+            rates.setdefault(("batch", n, t), []).append(batch_rate(batch, args.seconds))
+    for n in SIZES:  # after the episodes: the same model, stepped bare
+        rates[("limit", n, 1)] = [physics_limit(batches[(n, 1)], args.seconds)]
+    median = {key: float(np.median(values)) for key, values in rates.items()}
+    lines = table(median, threads)
     print("\n".join(lines))
-    print(f"targets: single >= 1x point_mass ({base / pm:.2f}x), N=64 >= 10x "
-          f"({median['N=64'] / pm:.1f}x), N=256 >= 20x ({median['N=256'] / pm:.1f}x)")
+    base, pm = median[("single", 1, 1)], median[("point_mass", 1, 1)]
+    share = median[("batch", 256, 1)] / median[("limit", 256, 1)]
+    print(f"targets: single >= 1.5x point_mass ({base / pm:.2f}x); 1 thread N=256 >= 75% of the "
+          f"physics limit ({share:.0%})")
+    if 2 in threads:
+        for n, goal in ((64, 1.6), (256, 1.8)):
+            gain = median[("batch", n, 2)] / median[("batch", n, 1)]
+            print(f"targets: 2 threads N={n} >= {goal}x 1 thread ({gain:.2f}x)")
     if args.readme:
         write_table("speed-table", lines)
 
