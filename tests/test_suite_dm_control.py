@@ -199,8 +199,8 @@ def test_a_batch_copies_into_a_twin():
     expected = [batch.step(a) for a in actions]
     assert sum(int((ts.step_type == dm_env.StepType.LAST).sum()) for ts in expected) >= 3
     for twin in twins:
-        assert all(copy.data is not part.data
-                   for copy, part in zip(twin.physics, batch.physics, strict=True))
+        assert all(mine.data is not part.data
+                   for mine, part in zip(twin.physics, batch.physics, strict=True))
         for a, want in zip(actions, expected, strict=True):
             got = twin.step(a)
             np.testing.assert_array_equal(got.reward, want.reward)
