@@ -1,7 +1,7 @@
 """Cost of the hydrodynamic step: `simulate` against a bare `mujoco.mj_step` loop.
 
 Prints simulated seconds per wall second for both on the same compiled model, and their ratio
-(target: the full step costs at most 2x the bare one). Run: ``python benchmarks/physics.py``.
+(target: the full step costs at most 1.5x the bare one). Run: ``python benchmarks/physics.py``.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def main() -> None:
     full = max(simulate_rate(params, args.seconds) for _ in range(args.repeats))
     print(f"bare mujoco.mj_step loop : {bare:10.0f} simulated s / wall s")
     print(f"simulate (hydrodynamics) : {full:10.0f} simulated s / wall s")
-    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 2x)")
+    print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 1.5x)")
     print("profile, microseconds per 0.01 s substep:")
     for name, us in profile(params).items():
         print(f"  {name:52s} {us:6.2f}")

@@ -1,7 +1,8 @@
 """SB3 PPO's collected environment steps per second: the batch adapter against SB3's own VecEnvs.
 
 At N = 16 and 64 environments of ``USV/PathPlanning-v0``, in the same run, alternating, median
-of the repeats: `usv_mujoco.envs.sb3.make_batch_vec_env` (one batch call steps all N) against
+of the repeats: `usv_mujoco.envs.sb3.make_batch_vec_env` (one batch call steps all N) on one
+thread and on ``--threads`` (the batch split into sub-batches stepped concurrently) against
 ``make_vec_env`` with ``DummyVecEnv`` and with ``SubprocVecEnv`` (``start_method="fork"``,
 one worker process per environment) of single environments. Every rate is environment steps
 per wall second of ``PPO.learn``, one rollout per call, its update included.
@@ -9,8 +10,9 @@ per wall second of ``PPO.learn``, one rollout per call, its update included.
 Environment-bound settings, so that the figure is the environment's and SB3's per-step cost,
 not the learner's: ``n_steps`` 16 per environment, a tiny network (one hidden layer of 16
 units for policy and value), one epoch of one minibatch per rollout, torch on one thread,
-CPU. Target at N = 64: the adapter >= 5x the faster of the two.
-Run: ``python benchmarks/sb3.py [--seconds 3] [--repeats 3]``.
+CPU. Targets at N = 64: the adapter >= 5x the faster of the two; on 2 threads >= 1.6x itself on
+one (2 free cores needed).
+Run: ``python benchmarks/sb3.py [--seconds 3] [--repeats 3] [--threads 2]``.
 """
 
 from __future__ import annotations
@@ -29,14 +31,16 @@ from usv_mujoco.envs.sb3 import make_batch_vec_env
 
 ENV_ID = "usv_mujoco.gym:USV/PathPlanning-v0"
 SIZES = (16, 64)
-KINDS = ("adapter", "dummy", "subproc")
+KINDS = ("adapter", "threaded", "dummy", "subproc")
+"""The batch adapter on one thread and on ``--threads``, and make_vec_env's two VecEnvs."""
 N_STEPS = 16
 
 
-def make_env(kind: str, n: int, seed: int = 0) -> VecEnv:
-    """N environments of `ENV_ID` as ``kind``: the batch adapter or make_vec_env's VecEnvs."""
-    if kind == "adapter":
-        return make_batch_vec_env(ENV_ID, n_envs=n, seed=seed)
+def make_env(kind: str, n: int, seed: int = 0, threads: int = 2) -> VecEnv:
+    """N environments of `ENV_ID` as ``kind`` (`KINDS`)."""
+    if kind in ("adapter", "threaded"):
+        return make_batch_vec_env(ENV_ID, n_envs=n, seed=seed, env_kwargs={
+            "threads": min(threads if kind == "threaded" else 1, n)})
     vec_env_cls = DummyVecEnv if kind == "dummy" else SubprocVecEnv
     vec_env_kwargs = {"start_method": "fork"} if kind == "subproc" else None
     return make_vec_env(ENV_ID, n_envs=n, seed=seed, vec_env_cls=vec_env_cls,
@@ -66,10 +70,12 @@ def main() -> None:
                         help="wall seconds per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="alternating runs of each")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--threads", type=int, default=2, help="the threaded adapter's")
     parser.add_argument("--readme", action="store_true", help="write the table into README")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    envs = {(kind, n): make_env(kind, n) for n in args.sizes for kind in KINDS}
+    envs = {(kind, n): make_env(kind, n, threads=args.threads) for n in args.sizes
+            for kind in KINDS}
     models = {key: ppo(env) for key, env in envs.items()}
     rates: dict[tuple[str, int], list[float]] = {key: [] for key in envs}
     try:
@@ -81,28 +87,33 @@ def main() -> None:
             env.close()
     median = {key: statistics.median(values) for key, values in rates.items()}
     print(f"SB3 PPO on {ENV_ID.split(':')[1]}, env steps / s (median of {args.repeats}):")
-    print(f"{'N':>4s} {'adapter':>9s} {'Dummy':>9s} {'Subproc':>9s} {'x Dummy':>8s} "
-          f"{'x Subproc':>10s} {'x faster':>9s}")
+    threaded = f"{args.threads} thr"
+    print(f"{'N':>4s} {'adapter':>9s} {threaded:>9s} {'Dummy':>9s} {'Subproc':>9s} "
+          f"{'x Dummy':>8s} {'x Subproc':>10s} {'x faster':>9s} {'x 1 thr':>8s}")
     for n in args.sizes:
-        adapter, dummy, subproc = (median[(kind, n)] for kind in KINDS)
-        print(f"{n:4d} {adapter:9.0f} {dummy:9.0f} {subproc:9.0f} {adapter / dummy:8.2f} "
-              f"{adapter / subproc:10.2f} {adapter / max(dummy, subproc):9.2f}")
+        adapter, more, dummy, subproc = (median[(kind, n)] for kind in KINDS)
+        print(f"{n:4d} {adapter:9.0f} {more:9.0f} {dummy:9.0f} {subproc:9.0f} "
+              f"{adapter / dummy:8.2f} {adapter / subproc:10.2f} "
+              f"{adapter / max(dummy, subproc):9.2f} {more / adapter:8.2f}")
     if 64 in args.sizes:
         best = max(median[("dummy", 64)], median[("subproc", 64)])
         ratio = median[("adapter", 64)] / best
+        gain = median[("threaded", 64)] / median[("adapter", 64)]
         print(f"target at N=64: adapter >= 5x the faster of DummyVecEnv and SubprocVecEnv "
-              f"({ratio:.2f}x: {'met' if ratio >= 5 else 'not met'})")
+              f"({ratio:.2f}x: {'met' if ratio >= 5 else 'not met'}); on {args.threads} "
+              f"threads >= 1.6x one ({gain:.2f}x: {'met' if gain >= 1.6 else 'not met'})")
     spread = {key: (min(v), max(v)) for key, v in rates.items()}
     print("range over the repeats: " + ", ".join(
         f"{kind} N={n} {lo:.0f}-{hi:.0f}" for (kind, n), (lo, hi) in spread.items()))
     if args.readme:
-        lines = ["| N | adapter | `DummyVecEnv` | `SubprocVecEnv` | x Dummy | x Subproc | "
-                 "x the faster |", "|---|---:|---:|---:|---:|---:|---:|"]
+        lines = [f"| N | adapter | adapter, {args.threads} threads | `DummyVecEnv` | "
+                 "`SubprocVecEnv` | x Dummy | x Subproc | x the faster | threads x 1 thread |",
+                 "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for n in args.sizes:
-            adapter, dummy, subproc = (median[(kind, n)] for kind in KINDS)
-            lines.append(f"| {n} | {adapter:,.0f} | {dummy:,.0f} | {subproc:,.0f} | "
-                         f"{adapter / dummy:.2f} | {adapter / subproc:.2f} | "
-                         f"{adapter / max(dummy, subproc):.2f} |")
+            adapter, more, dummy, subproc = (median[(kind, n)] for kind in KINDS)
+            lines.append(f"| {n} | {adapter:,.0f} | {more:,.0f} | {dummy:,.0f} | "
+                         f"{subproc:,.0f} | {adapter / dummy:.2f} | {adapter / subproc:.2f} | "
+                         f"{adapter / max(dummy, subproc):.2f} | {more / adapter:.2f} |")
         write_table("sb3-table", lines)
 
 

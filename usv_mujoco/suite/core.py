@@ -40,7 +40,13 @@ from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_r
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
-from usv_mujoco.world.traffic import CrowdArrays, ObstacleTraffic, TrafficConfig, move_crowd
+from usv_mujoco.world.traffic import (
+    CrowdArrays,
+    ObstacleTraffic,
+    TrafficConfig,
+    crowd_scratch,
+    move_crowd,
+)
 
 TRAFFIC = TrafficConfig(
     radius_m=constants.OBSTACLE_RADIUS_M,
@@ -266,6 +272,7 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
     env, crowds = arrays.env, arrays.crowds
     thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots
     qpos, qvel, ctrl = physics.data.qpos, physics.data.qvel, physics.data.ctrl
+    scratch = crowd_scratch(traffic, crowds.positions.shape[1])
     for i in range(len(env)):
         if not active[i]:
             continue
@@ -277,7 +284,7 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
         ctrl[vessel.actuator[0]] = state_command(thrusters, port)
         ctrl[vessel.actuator[1]] = state_command(thrusters, stbd)
         if sc.has_obstacles:
-            move_crowd(traffic, crowds, i, sc.control_timestep)
+            move_crowd(traffic, crowds, i, sc.control_timestep, scratch)
             physics.obstacle_velocities[i] = crowds.velocities[i]
     status = substeps(physics, nstep, active)
     if status != STABLE:

@@ -227,6 +227,17 @@ def step_vessels(model_address: int, data_address: int, forcing, data, bad,
     return True
 
 
+class VesselKernel(NamedTuple):
+    """What the compiled kernels take of one vessel's `VesselDynamics`."""
+
+    model_address: int
+    data_address: int
+    forcing: Forcing
+    data: DataArrays
+    slots: np.ndarray
+    """The vessel's `SLOT` as a (1,) array."""
+
+
 def vessel_slots(index: VesselIndices) -> np.ndarray:
     """The `SLOT` (shape (1,)) of the vessel at ``index``."""
     slots = np.zeros(1, SLOT)
@@ -308,13 +319,18 @@ class VesselDynamics:
         self.data.act[self.index.actuators] = (state_command(law, float(port)),
                                                state_command(law, float(starboard)))
 
+    def kernel_arguments(self) -> VesselKernel:
+        """What the compiled kernels take: views of MjData and of the forcing's arrays."""
+        forcing = Forcing(self.coefficients.record, self._thrusters, self._dt, self._slots,
+                          self._currents)
+        return VesselKernel(*self._addresses, forcing, DataArrays.of(self.data), self._slots)
+
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics substeps with hydrodynamic forcing at every one (a state
         MuJoCo has to reset stops the run; `warning_counts` tells)."""
-        forcing = Forcing(self.coefficients.record, self._thrusters, self._dt, self._slots,
-                          self._currents)
-        step_vessels(*self._addresses, forcing, DataArrays.of(self.data), BAD_STATE_CODES,
-                     int(nstep))
+        vessel = self.kernel_arguments()
+        step_vessels(vessel.model_address, vessel.data_address, vessel.forcing, vessel.data,
+                     BAD_STATE_CODES, int(nstep))
 
 
 def check_model(model: mujoco.MjModel) -> None:
@@ -368,5 +384,5 @@ def as_current(value: object) -> tuple[float, float]:
 
 
 __all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "CouplingHistory", "DataArrays", "Forcing",
-           "JointState", "VesselDynamics", "apply_forces",
+           "JointState", "VesselDynamics", "VesselKernel", "apply_forces",
            "as_current", "set_planar_state", "step_vessels", "substep_force", "warning_counts"]

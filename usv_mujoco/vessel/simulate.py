@@ -16,23 +16,25 @@ import math
 import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
+from numba import njit
 
 from usv_mujoco.vessel.coupling import (
+    BAD_STATE_CODES,
     VesselDynamics,
     as_current,
+    bad_state_count,
     set_planar_state,
+    step_vessels,
+    to_body,
     warning_counts,
 )
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.thrusters import state_command, thrust
 
 MAX_STEPS = 10_000_000
 """The most control steps one run samples: 72 bytes each (the state and time), 0.7 GB in all;
 at the default 0.1 s step, 11.6 days of simulated time."""
-_BLOW_UPS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                   mujoco.mjtWarning.mjWARN_BADQVEL,
-                                   mujoco.mjtWarning.mjWARN_BADQACC))
-"""MuJoCo's warnings of an unstable simulation (it resets the state when it raises them)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,21 +167,53 @@ def _run(dynamics: VesselDynamics, data: mujoco.MjData, commands: np.ndarray, n_
     """The state rows (n_steps + 1, 8) of `VesselDynamics.state` under one thrust command per
     control step of ``n_sub`` substeps; `PhysicsError` at the first blow-up."""
     samples = np.empty((len(commands) + 1, 8))
-    samples[0] = dynamics.state()
-    blow_ups = [data.warning[w] for w in _BLOW_UPS]  # live views of MuJoCo's counters
-    for k, command in enumerate(commands):
-        dynamics.command_thrust(*command.tolist())
-        dynamics.step(n_sub)
-        samples[k + 1] = row = dynamics.state()
-        # A sum that is not finite: a non-finite value, or one near the largest float.
-        if any(w.number for w in blow_ups) or not math.isfinite(sum(row)):
-            raise PhysicsError(_blow_up(data, (k + 1) * control_timestep))
+    blown = _run_commands(dynamics.kernel_arguments(), BAD_STATE_CODES,
+                          np.ascontiguousarray(commands, dtype=float), int(n_sub), samples)
+    if blown >= 0:
+        raise PhysicsError(_blow_up(data, (blown + 1) * control_timestep))
     return samples
+
+
+@njit(cache=True)
+def _state_row(vessel, row) -> None:
+    """`VesselDynamics.state` of ``vessel`` (a `VesselKernel`) into ``row`` (8,)."""
+    slot, data = vessel.slots[0], vessel.data
+    thrusters = vessel.forcing.thrusters[0]
+    psi = data.qpos[slot.qpos[2]]
+    u, v = to_body(math.cos(psi), math.sin(psi), data.qvel[slot.dof[0]], data.qvel[slot.dof[1]])
+    row[0], row[1], row[2] = data.qpos[slot.qpos[0]], data.qpos[slot.qpos[1]], psi
+    row[3], row[4], row[5] = u, v, data.qvel[slot.dof[2]]
+    row[6] = thrust(thrusters, data.act[slot.actuator[0]])
+    row[7] = thrust(thrusters, data.act[slot.actuator[1]])
+
+
+@njit(cache=True, nogil=True)
+def _run_commands(vessel, bad, commands, n_sub: int, samples) -> int:
+    """The whole run in compiled code: ``samples`` (n_steps + 1, 8) of the state after each
+    control step of ``n_sub`` substeps under ``commands`` (n_steps, 2) (``vessel``: a
+    `VesselKernel`, ``bad``: `BAD_STATE_CODES`). Returns the control step after which the
+    dynamics had blown up (MuJoCo reset a bad state, or a non-finite state), or -1."""
+    slot, data = vessel.slots[0], vessel.data
+    thrusters = vessel.forcing.thrusters[0]
+    _state_row(vessel, samples[0])
+    for k in range(len(commands)):
+        for side in range(2):
+            data.ctrl[slot.actuator[side]] = state_command(thrusters, commands[k, side])
+        step_vessels(vessel.model_address, vessel.data_address, vessel.forcing, data, bad,
+                     n_sub)
+        row = samples[k + 1]
+        _state_row(vessel, row)
+        total = 0.0  # not finite: a non-finite value, or one near the largest float
+        for value in row:
+            total += value
+        if bad_state_count(data.warnings, bad) > 0 or not math.isfinite(total):
+            return k
+    return -1
 
 
 def _blow_up(data: mujoco.MjData, t: float) -> str:
     """Why the simulation stopped at time ``t``, in one line."""
-    found = [mujoco.mjtWarning(w).name for w in _BLOW_UPS
+    found = [mujoco.mjtWarning(w).name for w in BAD_STATE_CODES
              if data.warning[w].number] or ["non-finite state"]
     return (f"the dynamics blew up by t = {t:g} s ({', '.join(found)}: a non-finite or huge "
             f"position, velocity or acceleration, and MuJoCo reset the state); the vessel "

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from usv_mujoco.world.orca import Agents, StepSettings, new_velocity, workspace
+from usv_mujoco.world.orca import Agents, StepSettings, Workspace, new_velocity, workspace
 from usv_mujoco.world.routes import astar_routes
 
 
@@ -98,26 +98,47 @@ def pursuit_velocity(traffic, position, end, path, length: int, progress,
     return to_x * scale, to_y * scale
 
 
+class CrowdScratch(NamedTuple):
+    """Working arrays of `move_crowd` for crowds of n obstacles (`crowd_scratch`), made once
+    per batch step rather than once per crowd."""
+
+    preferred: np.ndarray
+    """Preferred velocities (n, 2) (m/s)."""
+    chosen: np.ndarray
+    """ORCA's velocities (n, 2) (m/s)."""
+    radii: np.ndarray
+    """ORCA radii (n,) (m)."""
+    speeds: np.ndarray
+    """Largest speeds (n,) (m/s)."""
+    orca: Workspace
+    """ORCA's own `Workspace`."""
+
+
 @njit(cache=True)
-def move_crowd(traffic, crowds, e: int, time_step: float) -> None:
+def crowd_scratch(traffic, n: int) -> CrowdScratch:
+    """A `CrowdScratch` for crowds of ``n`` under ``traffic`` (a `TRAFFIC` record)."""
+    return CrowdScratch(np.empty((n, 2)), np.empty((n, 2)), np.full(n, traffic.radius),
+                        np.full(n, traffic.cruise_speed), workspace(n))
+
+
+@njit(cache=True)
+def move_crowd(traffic, crowds, e: int, time_step: float, scratch: CrowdScratch) -> None:
     """One step of ``time_step`` seconds of crowd ``e`` of ``crowds`` (`CrowdArrays`): each
     obstacle's preferred velocity, ORCA among them, then positions += velocities * time_step
     (as ORCA assumes)."""
     positions, velocities = crowds.positions[e], crowds.velocities[e]
     ends, paths, lengths, progress = (crowds.ends[e], crowds.paths[e], crowds.lengths[e],
                                       crowds.progress[e])
+    preferred, chosen = scratch.preferred, scratch.chosen
     n = len(positions)
-    preferred, chosen = np.empty((n, 2)), np.empty((n, 2))
-    radii, speeds = np.full(n, traffic.radius), np.full(n, traffic.cruise_speed)
     for k in range(n):
         preferred[k, 0], preferred[k, 1] = pursuit_velocity(
             traffic, positions[k], ends[k], paths[k], lengths[k], progress, k)
-    crowd = Agents(positions, velocities, radii, speeds, preferred)
+    crowd = Agents(positions, velocities, scratch.radii, scratch.speeds, preferred)
     settings = StepSettings(time_step, traffic.time_horizon, traffic.neighbor_dist, n - 1,
                             RECIPROCAL)
-    scratch = workspace(n)
     for k in range(n):
-        chosen[k, 0], chosen[k, 1] = new_velocity(crowd, k, settings, scratch)
+        chosen[k, 0], chosen[k, 1] = new_velocity(crowd, k, settings, scratch.orca)
     for k in range(n):
         velocities[k, 0], velocities[k, 1] = chosen[k, 0], chosen[k, 1]
         positions[k, 0] += chosen[k, 0] * time_step
@@ -138,9 +159,10 @@ class CrowdArrays(NamedTuple):
 
 @njit(cache=True)
 def _move_crowds(traffic, crowds, time_step, active) -> None:
+    scratch = crowd_scratch(traffic, crowds.positions.shape[1])
     for e in range(len(crowds.positions)):
         if active[e]:
-            move_crowd(traffic, crowds, e, time_step)
+            move_crowd(traffic, crowds, e, time_step, scratch)
 
 
 @njit(cache=True)
