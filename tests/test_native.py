@@ -1,10 +1,13 @@
 """MuJoCo's mj_step for the kernels, and the kernel cache kept in step with the sources."""
 
+import pickle
+
 import mujoco
 import numpy as np
+import pytest
 from numba import njit
 
-from usv_mujoco.vessel.native import address, mj_step, refresh_cache
+from usv_mujoco.vessel.native import Specialized, address, kernel_record, mj_step, refresh_cache
 
 
 @njit
@@ -40,3 +43,35 @@ def test_an_edited_kernel_module_drops_the_cached_kernels(tmp_path):
     (tmp_path / "world" / "kernels.py").write_text("x = 22\n")  # a callee in another module
     refresh_cache(tmp_path)
     assert not index.exists()
+
+
+_PAIR = np.dtype([("gain", "f8"), ("offset", "f8")])
+
+
+@njit(cache=False)
+def _affine(record, values) -> float:
+    total = 0.0
+    for value in values:
+        total += record[0].gain * value + record[0].offset
+    return total
+
+
+def test_a_kernel_record_is_filled_by_name_and_read_only():
+    record = kernel_record(_PAIR, offset=1.5, gain=2.0)
+    assert record.shape == (1,) and record[0]["gain"] == 2.0 and record[0]["offset"] == 1.5
+    assert not record.flags.writeable
+    with pytest.raises(ValueError, match=r"missing \['gain', 'offset'\], unknown \['gian'\]"):
+        kernel_record(_PAIR, gian=2.0)
+    with pytest.raises(ValueError, match=r"missing \['offset'\], unknown \[\]"):
+        kernel_record(_PAIR, gain=2.0)
+
+
+def test_a_specialized_kernel_gives_the_kernels_results_and_copies_untyped():
+    call = Specialized(_affine)
+    record, values = kernel_record(_PAIR, gain=3.0, offset=-1.0), np.arange(4.0)
+    assert call(record, values) == _affine(record, values) == 14.0  # the first call types
+    assert call(record, values + 1.0) == _affine(record, values + 1.0)  # the held entry
+    twin = pickle.loads(pickle.dumps(call))
+    writable = np.zeros(1, _PAIR)  # another type (writeable): the twin types anew
+    writable[0] = (1.0, 0.0)
+    assert twin(writable, values) == 6.0

@@ -375,6 +375,12 @@ def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
     return tuple(bounds)
 
 
+def _within(draws: EpisodeDraws, first: int, stop: int) -> EpisodeDraws:
+    """The ``draws`` of environments ``first`` .. ``stop - 1``, numbered from ``first``."""
+    mine = (draws.envs >= first) & (draws.envs < stop)
+    return EpisodeDraws(draws.envs[mine] - first, *(column[mine] for column in draws[1:]))
+
+
 class SceneCore:
     """Draws, steps and scores one scene in E environments."""
 
@@ -397,7 +403,7 @@ class SceneCore:
         self._records = SceneRecords(scene_record(spec, vessel, terminate_on_collision),
                                      pilot_record(vessel), self.traffic.record,
                                      self.sensor.record)
-        self._kernels: dict[tuple[str, int], Specialized] = {}
+        self._kernels: dict[tuple[object, int], Specialized] = {}
         """Each kernel's `Specialized` call for each part of the physics."""
         self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
         """`arrays` of each part, with the paths array they were made with."""
@@ -455,13 +461,12 @@ class SceneCore:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
         self.state[envs] = _FRESH
+        draws = EpisodeDraws(envs, x, y, goals, starts, waters, seen)
         for k, (part, first, stop) in enumerate(physics):
-            mine = (envs >= first) & (envs < stop)
-            if mine.any():
-                self._kernel(begin_episodes, k)(
-                    self._records, part.kernel_arguments(), self.arrays(first, stop),
-                    EpisodeDraws(envs[mine] - first, x[mine], y[mine], goals[mine],
-                                 starts[mine], waters[mine], seen[mine]))
+            mine = draws if len(physics) == 1 else _within(draws, first, stop)
+            if len(mine.envs):
+                self._kernel(begin_episodes, k)(self._records, part.kernel_arguments(),
+                                                self.arrays(first, stop), mine)
 
     def arrays(self, start: int, stop: int) -> SceneArrays:
         """The kernels' views of environments ``start`` .. ``stop - 1`` (kept between calls:
@@ -476,7 +481,7 @@ class SceneCore:
         return views
 
     def _kernel(self, kernel, part: int) -> Specialized:
-        key = (kernel.__name__, part)
+        key = (kernel, part)
         if key not in self._kernels:
             self._kernels[key] = Specialized(kernel)
         return self._kernels[key]
