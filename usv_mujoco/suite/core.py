@@ -2,10 +2,14 @@
 
 One implementation for the single environment (E = 1) and a batch: the scene draws (Python,
 from each environment's ``numpy.random.RandomState`` in a single environment's order), and one
-call of the compiled `control_step` per control step, which for every active environment runs
-the autopilot, the obstacle traffic, the physics substeps (`usv_mujoco.suite.physics`),
-sensing, the episode's flags and the reward. Environment i's numbers do not depend on the
-others. Each environment's state is one record of `ENV` in `SceneCore.state`.
+call of the compiled `control_step` per control step and sub-batch (`Part`: consecutive
+environments in a MuJoCo model of their own; the calls run concurrently on threads, without
+Python's lock), which for every active environment runs the autopilot, the obstacle traffic,
+the physics substeps (`usv_mujoco.suite.physics`), sensing, the episode's flags and the
+reward. Environment i's numbers do not depend on the others, nor on the split. Each
+environment's state is one record of `ENV` in `SceneCore.state`; the kernels take named
+records (`SceneRecords`, `SceneArrays`, `EpisodeDraws`) through `Specialized` calls, which
+skip numba's typing of them on every call.
 
 Masks: ``active`` (E,) marks the environments that step; the others (just reset, or left out
 of the step) stay exactly as they are: no noise drawn, autopilot and tracks kept.
