@@ -264,3 +264,15 @@ def test_bad_indices_step_wait_out_of_turn_and_bad_seeds_are_refused_at_once():
             env.seed(seed)
     assert env.seed(np.int64(4)) == [4, 5]
     env.close()
+
+
+def test_threads_pass_through_env_kwargs_and_change_no_number():
+    one = make_batch_vec_env("USV/PathPlanning-v0", n_envs=4, seed=3, env_kwargs={"threads": 1})
+    two = make_batch_vec_env("USV/PathPlanning-v0", n_envs=4, seed=3, env_kwargs={"threads": 2})
+    assert (one.venv._batch.threads, two.venv._batch.threads) == (1, 2)
+    a, b = one.reset(), two.reset()
+    for step in range(20):
+        np.testing.assert_array_equal(a, b)
+        actions = np.full(4, step % 5)
+        a, *_ = one.step(actions)
+        b, *_ = two.step(actions)
