@@ -1,0 +1,112 @@
+"""Write the manual's generated tables into its pages: ``python docs/generate.py``.
+
+A table named ``NAME`` lies between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` in the
+README or a page under ``docs/``. Tables of facts the code holds (`BLOCKS`) are written here
+from the functions that own them; the speed tables (`MEASURED`) are written by their
+benchmarks (``python benchmarks/<name>.py --readme``, `benchmarks.readme_table`), since they
+are measurements. ``--check`` writes nothing and exits 1 naming every stale table;
+``tests/test_docs.py`` runs the same check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+_BLOCK = re.compile(r"<!-- ([\w-]+):start -->\n(.*?)<!-- \1:end -->", re.S)
+
+
+def _blocks() -> dict[str, Callable[[], str]]:
+    from usv_mujoco.experiments.methods import registry
+    from usv_mujoco.suite import tables
+
+    return {
+        "profiles": registry.profile_table,
+        "tasks": tables.task_table,
+        "actions": tables.action_table,
+        "observations": tables.observation_table,
+        "observations-paper": lambda: tables.observation_table("paper"),
+        "layout": tables.layout_table,
+        "layout-paper": lambda: tables.layout_table("paper"),
+        "rewards": tables.reward_table,
+        "rewards-paper": lambda: tables.reward_table("paper"),
+    }
+
+
+MEASURED = ("speed-table", "startup-table", "sb3-table")
+"""The benchmarks' tables: each benchmark's ``--readme`` writes its table wherever it lies."""
+
+
+def pages(root: Path = ROOT) -> list[Path]:
+    """The files that may hold tables: the README and every page of the manual."""
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+
+
+def found(text: str) -> dict[str, str]:
+    """Each table of ``text``: its name and its lines (without the markers)."""
+    return {name: body for name, body in _BLOCK.findall(text)}
+
+
+def replace(text: str, name: str, table: str) -> str:
+    """``text`` with table ``name``'s lines replaced by ``table``."""
+    return re.sub(rf"(<!-- {name}:start -->\n).*?(<!-- {name}:end -->)",
+                  lambda match: match[1] + table.rstrip("\n") + "\n" + match[2], text, flags=re.S)
+
+
+def stale(root: Path = ROOT) -> list[str]:
+    """What differs from what the code writes: ``page: table`` for each stale or unknown
+    table, and each measured table whose copies disagree."""
+    blocks, problems, measured = _blocks(), [], {}
+    for page in pages(root):
+        for name, body in found(page.read_text()).items():
+            where = f"{page.relative_to(root)}: {name}"
+            if name in MEASURED:
+                measured.setdefault(name, set()).add(body)
+            elif name not in blocks:
+                problems.append(f"{where} (unknown; known: {[*blocks, *MEASURED]})")
+            elif body != blocks[name]().rstrip("\n") + "\n":
+                problems.append(where)
+    problems += [f"{name}: its copies differ" for name, bodies in measured.items()
+                 if len(bodies) > 1]
+    return problems
+
+
+def write(root: Path = ROOT) -> list[Path]:
+    """Write every code-generated table into the pages that hold it; the pages changed."""
+    from usv_mujoco.io import atomic_write_text
+
+    blocks, changed = _blocks(), []
+    for page in pages(root):
+        text = page.read_text()
+        updated = text
+        for name in found(text):
+            if name in blocks:
+                updated = replace(updated, name, blocks[name]())
+        if updated != text:
+            atomic_write_text(page, updated)
+            changed.append(page)
+    return changed
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing; exit 1 naming each stale table")
+    args = parser.parse_args(argv)
+    if args.check:
+        problems = stale()
+        for problem in problems:
+            print(f"stale: {problem}", file=sys.stderr)
+        return 1 if problems else 0
+    for page in write():
+        print(f"wrote {page.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    sys.exit(main())
