@@ -2,9 +2,9 @@
 
 A table named ``NAME`` lies between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` in the
 README or a page under ``docs/``. Tables of facts the code holds (`BLOCKS`) are written here
-from the functions that own them; the speed tables (`MEASURED`) are written by their
-benchmarks (``python benchmarks/<name>.py --readme``, `benchmarks.readme_table`), since they
-are measurements. ``--check`` writes nothing and exits 1 naming every stale table;
+from the functions that own them; tables of measurements (`MEASURED`) are written by their
+benchmarks (``python benchmarks/<name>.py --readme``, `benchmarks.readme_table`) or copied
+from a run's report, and every copy must agree. ``--check`` writes nothing and exits 1 naming every stale table;
 ``tests/test_docs.py`` runs the same check.
 """
 
@@ -20,12 +20,24 @@ ROOT = Path(__file__).resolve().parents[1]
 _BLOCK = re.compile(r"<!-- ([\w-]+):start -->\n(.*?)<!-- \1:end -->", re.S)
 
 
+def id_table() -> str:
+    """The Gymnasium ids of the suite's tasks (`usv_mujoco.envs.registration`)."""
+    from usv_mujoco.envs.registration import env_id
+    from usv_mujoco.suite.tasks import TASKS
+
+    lines = ["| id | float32 twin | suite task | what it is |", "|---|---|---|---|"]
+    lines += [f"| `{env_id(name)}` | `{env_id(name, 'scaled')}` | `{name}` | {entry.summary} |"
+              for name, entry in TASKS.items()]
+    return "\n".join(lines)
+
+
 def _blocks() -> dict[str, Callable[[], str]]:
     from usv_mujoco.experiments.methods import registry
     from usv_mujoco.suite import tables
 
     return {
         "profiles": registry.profile_table,
+        "ids": id_table,
         "tasks": tables.task_table,
         "actions": tables.action_table,
         "observations": tables.observation_table,
@@ -37,8 +49,10 @@ def _blocks() -> dict[str, Callable[[], str]]:
     }
 
 
-MEASURED = ("speed-table", "startup-table", "sb3-table")
-"""The benchmarks' tables: each benchmark's ``--readme`` writes its table wherever it lies."""
+MEASURED = ("speed-table", "startup-table", "sb3-table", "results-table", "shipped-table")
+"""Tables of measurements: the benchmarks' (each benchmark's ``--readme`` writes its table
+wherever it lies) and the results of a run's report (its figures copied from ``report.md``).
+A table that lies in several pages must read the same in each."""
 
 
 def pages(root: Path = ROOT) -> list[Path]:
