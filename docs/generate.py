@@ -4,8 +4,8 @@ A table named ``NAME`` lies between ``<!-- NAME:start -->`` and ``<!-- NAME:end 
 README or a page under ``docs/``. Tables of facts the code holds (`BLOCKS`) are written here
 from the functions that own them; tables of measurements (`MEASURED`) are written by their
 benchmarks (``python benchmarks/<name>.py --readme``, `benchmarks.readme_table`) or copied
-from a run's report, and every copy must agree. ``--check`` writes nothing and exits 1 naming every stale table;
-``tests/test_docs.py`` runs the same check.
+from a run's report, and every copy must agree. ``--check`` writes nothing and exits 1
+naming every stale table; ``tests/test_docs.py`` runs the same check.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PROFILES_PAGE = Path(__file__).resolve().parents[1] / "docs" / "concepts" / "profiles.md"
 PAPER = registry.PROFILES["paper"]
 DEFAULT = registry.PROFILES["default"]
 
@@ -171,8 +171,8 @@ def test_the_gymnasium_ids_take_a_profile():
     paper.close()
 
 
-def test_the_readme_table_of_profiles_is_the_registrys():
-    text = README.read_text()
+def test_the_manuals_table_of_profiles_is_the_registrys():
+    text = PROFILES_PAGE.read_text()
     assert registry.profile_table() in text
     for switch in registry.SWITCH_VALUES:
         assert re.search(rf"^\| `{switch}` \|", text, re.M)

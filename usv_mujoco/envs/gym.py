@@ -60,44 +60,35 @@ class USVGymEnv(gymnasium.Env[np.ndarray, Any]):
     ``USVGymEnv(task_name, render_mode=None, *, width=480, height=480, observation="raw",
     **task_kwargs)`` wraps ``usv_mujoco.suite.load("usv", task_name, task_kwargs=...)``
     without the suite's own time limit: `gymnasium.make` adds ``TimeLimit`` with the spec's
-    ``max_episode_steps`` (300 steps = 60 s).
+    ``max_episode_steps`` (the scenes' time limit in control steps).
 
     | item              | description                                                         |
     |-------------------|---------------------------------------------------------------------|
-    | Action space      | ``Discrete(5)``: course 45 k degrees from east (0 east, 2 north,    |
-    |                   | 4 west) at 1 m/s for one 0.2 s step; others raise ValueError.       |
-    |                   | ``action_mode="course"``: ``Box(-pi, pi, (1,))``, a course in rad   |
+    | Action space      | ``Discrete(n)`` over the suite's courses (`action_space`), each     |
+    |                   | held at the cruise speed for one control step; others raise         |
+    |                   | ValueError. ``action_mode="course"``: ``Box(-pi, pi, (1,))``, rad   |
     | Observation space | ``observation="raw"`` (default): ``Box(float64)``, the suite's      |
-    |                   | entries flattened in the order below, world frame, metres, the      |
-    |                   | specs' bounds (+-12 m positions, +-1 heading, +-5 velocity, +-24 m  |
-    |                   | goal offset). ``observation="scaled"``: ``Box(float32)``, the same  |
-    |                   | layout as the package's learners see it: positions / 10 m, obstacle |
-    |                   | positions relative to the vessel (bounds +-1.2, +-2.4 relative)     |
-    | Reward            | the suite's: collision -2 (OA) or -1.5, success +1.5, near miss     |
-    |                   | -0.5, else progress (OA 0.3 dy - 0.015, GA 0.2 dd - 0.005, main     |
-    |                   | 0.5 dd - 0.005)                                                     |
+    |                   | entries flattened in their order, world frame, metres, bounded by   |
+    |                   | the suite's specs. ``observation="scaled"``: ``Box(float32)``, the  |
+    |                   | same layout as the package's learners see it (positions scaled by   |
+    |                   | the arena's half size, obstacles relative to the vessel;            |
+    |                   | `usv_mujoco.envs.spaces`)                                           |
+    | Reward            | the suite's (`usv_mujoco.suite.scenes.Rewards`): collision, success,|
+    |                   | near miss, else progress, the first that applies                    |
     | Terminated        | the task ended the episode: success, collision (with                |
     |                   | ``terminate_on_collision``, the default) or leaving the arena       |
-    | Truncated         | ``TimeLimit``: ``max_episode_steps`` steps (default 300 = 60 s)     |
-    |                   | were taken; also on that step when the task ended it too            |
+    | Truncated         | ``TimeLimit``: the spec's ``max_episode_steps`` steps were taken;   |
+    |                   | also on that step when the task ended it too                        |
     | Info              | flat numbers, the same keys on every step (`usv_mujoco.envs.info`): |
     |                   | ``is_success`` (bool), collided, goal_reached, steps, time_s,       |
     |                   | path_length_m, min_clearance_m, ..., reward_collision, ...          |
     | Render modes      | ``"rgb_array"``: (height, width, 3) uint8 from the ``top`` camera   |
 
-    Observation layout (`observation_slices` gives it for any task; raw and scaled alike):
-
-    | key                | shape     | path_planning* | obstacle_avoidance | goal_approaching |
-    |--------------------|-----------|----------------|--------------------|------------------|
-    | usv_positions      | (3, 2)    | 0:6            | 0:6                | 0:6              |
-    | heading            | (2,)      | 6:8            | 6:8                | 6:8              |
-    | body_velocity      | (3,)      | 8:11           | 8:11               | 8:11             |
-    | obstacle_positions | (3, 3, 2) | 11:29          | 11:29              | -                |
-    | goal_offset        | (2,)      | 29:31          | -                  | 11:13            |
-
-    ``usv_positions`` is (x, y) at t-2, t-1, t; ``obstacle_positions[i, j]`` is obstacle i's
-    (x, y) at t-2+j, i.e. flat index 11 + 6 i + 2 j + (0 for x, 1 for y). The observation is a
-    flat Box, so SB3's ``MlpPolicy`` fits it (``MultiInputPolicy`` wants a Dict space).
+    `observation_slices` gives the flat layout of any task (raw and scaled alike). The bounds,
+    the layout of every scene and the reward of every case are tables generated from the
+    suite by `usv_mujoco.suite.tables` (the manual's "Scenes, tasks and rewards",
+    ``docs/concepts/scenes.md``). The observation is a flat Box, so SB3's ``MlpPolicy`` fits it
+    (``MultiInputPolicy`` wants a Dict space).
 
     ``reset(seed=s)`` reseeds the task's RandomState from ``s``: the same seed and actions give
     the same episode; unseeded resets continue the stream. The environment pickles and

@@ -4,55 +4,32 @@ A USV with Fossen 3-DOF dynamics starts at the bottom of a 20 m x 20 m arena; a 
 lies at the top and three obstacle vessels cross from top to bottom along A* paths, avoiding
 each other with ORCA but not the USV. All scene constants live in `usv_mujoco.suite.constants`.
 
-Tasks (``usv_mujoco.suite.load("usv", name)``; the three main-scene tasks carry dm_control's
-``benchmarking`` tag, the two sub-target scenes are training aids):
+Tasks: ``usv_mujoco.suite.load("usv", name)`` for each entry of `usv_mujoco.suite.tasks.TASKS`
+(the three main-scene tasks carry dm_control's ``benchmarking`` tag, the two sub-target scenes
+are training aids). What each scene observes, rewards and calls success is its
+`usv_mujoco.suite.scenes.SceneSpec`; the tables of the tasks, actions, observations and rewards
+are written from those modules by `usv_mujoco.suite.tables` (the manual's "Scenes, tasks and
+rewards", ``docs/concepts/scenes.md``), so no number is repeated here.
 
-| task                    | obstacles | goal | reward | success                              |
-|-------------------------|-----------|------|--------|--------------------------------------|
-| obstacle_avoidance      | 3         | no   | (6)    | y above every obstacle's, no contact |
-| goal_approaching        | none      | yes  | (7)    | touches the goal rectangle           |
-| path_planning           | 3         | yes  | (8)    | goal reached, never collided         |
-| path_planning_current   | 3         | yes  | (8)    | as above; current up to 0.3 m/s      |
-| path_planning_noisy     | 3         | yes  | (8)    | as above; obstacle noise 0.2 m, KF   |
-
-Action space (``action_mode``): ``"discrete"`` (default, the paper's) is ``DiscreteArray(5)``;
-action k asks the autopilot for course 45 k degrees from +x (0 east, 90 north towards the
-goal, 180 west) at the 1 m/s cruise speed, held for one 0.2 s control step (5 physics substeps
-of 0.04 s). Anything that is not an integer in [0, 4] raises ValueError and leaves the
-environment as it was. ``"course"`` is a ``BoundedArray(())`` of float64 in [-pi, pi]: any
+Action space (``action_mode``): ``"discrete"`` (default, the paper's) is a ``DiscreteArray``
+over the courses of `usv_mujoco.suite.constants.ACTION_COURSES_RAD`, each held at the cruise
+speed for one control step; anything that is not an integer index raises ValueError and leaves
+the environment as it was. ``"course"`` is a ``BoundedArray(())`` of float64 in [-pi, pi]: any
 course over ground in radians for the autopilot, for planners such as A* + ORCA.
 
-Observations (``OrderedDict``, float64, world frame, metres; each scene has a subset):
+Observations (``OrderedDict``, float64, world frame, metres; each scene has a subset, its
+`SceneSpec.observations`): the entries of `usv_mujoco.suite.observations.ENTRIES`, clipped to
+their specs' bounds. Obstacle positions are the true ones, or noisy (``sensor_noise_std``) and
+optionally Kalman tracked (``tracker="kalman"``).
 
-| key                  | shape     | content                                            | scenes   |
-|----------------------|-----------|----------------------------------------------------|----------|
-| usv_positions        | (3, 2)    | own (x, y) at t-2, t-1, t (paper eq. 3-5)          | all      |
-| heading              | (2,)      | (cos psi, sin psi) of the hull                     | all      |
-| body_velocity        | (3,)      | surge u (m/s), sway v (m/s), yaw rate r (rad/s)    | all      |
-| obstacle_positions   | (3, 3, 2) | per obstacle, (x, y) at t-2, t-1, t as sensed      | OA, main |
-| goal_offset          | (2,)      | goal centre minus own position at t                | GA, main |
-
-Obstacle positions are the true ones, or noisy (``sensor_noise_std``) and optionally Kalman
-tracked (``tracker="kalman"``). The goal enters relative to the vessel: the paper's goal
-position at t, with the own position at t already in the observation, carries the same
-information. Entries are clipped to the specs' bounds.
-
-Rewards (d = centre distance to the nearest obstacle, 1 m = sum of radii; in the last column
-d is the distance from the vessel's centre to the goal rectangle, the paper's dist); the first
-case that applies counts:
-
-| scene (eq.) | collision d <= 1 | success | near miss 1 < d < 1.05 | otherwise               |
-|-------------|------------------|---------|------------------------|-------------------------|
-| OA (6)      | -2               | +1.5    | -0.5                   | 0.3 (y - y_prev) - 0.015  |
-| GA (7)      | n/a (edge: -1.5) | +1.5    | n/a                    | 0.2 (d_prev - d) - 0.005  |
-| main (8)    | -1.5             | +1.5    | -0.5                   | 0.5 (d_prev - d) - 0.005  |
-
-A collision is penalised on the step it begins. Leaving the arena counts as a collision with
-its edge (penalty, episode ends; our addition). Episodes end (discount 0) on success, on
-collision when ``terminate_on_collision`` (default True; False records the collision and goes
-on, as the paper's evaluation counts goal reaching and collisions separately), or on leaving
-the arena; they are truncated after 60 s (discount 1). ``task.reward_terms`` holds the last
-step's reward broken down and ``task.flags`` the episode's success flags and path statistics.
+Rewards (`usv_mujoco.suite.scenes.Rewards`, the paper's eqs. (6)-(8)): the first case that
+applies counts, collision, success, near miss, else progress. A collision is penalised on the
+step it begins. Leaving the arena counts as a collision with its edge (penalty, episode ends;
+our addition). Episodes end (discount 0) on success, on collision when
+``terminate_on_collision`` (default True; False records the collision and goes on, as the
+paper's evaluation counts goal reaching and collisions separately), or on leaving the arena;
+they are truncated at the time limit (discount 1). ``task.reward_terms`` holds the last step's
+reward broken down and ``task.flags`` the episode's success flags and path statistics.
 """
 
 from __future__ import annotations

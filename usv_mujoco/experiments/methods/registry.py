@@ -370,7 +370,7 @@ def profile(value: str | Profile | None) -> Profile:
 
 
 def profile_table() -> str:
-    """The README's table of the switches: each one's value and reason in either profile."""
+    """The manual's table of the switches: each one's value and reason in either profile."""
     default, paper = PROFILES["default"].switches(), PROFILES["paper"].switches()
     lines = ["| switch | `default` | `paper` |", "|---|---|---|"]
     for switch, (why, printed) in SWITCH_READINGS.items():
