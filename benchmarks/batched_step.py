@@ -8,7 +8,7 @@ repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step``
 N-vessel model, 5 substeps per environment step, as environment steps per second. Targets:
 single environment >= 1x point_mass, N = 64 >= 10x, N = 256 >= 20x.
 Run: ``python benchmarks/batched_step.py [--readme]`` (``--readme`` writes the table into the
-README's speed section).
+README's speed section and the manual's batches guide).
 """
 
 from __future__ import annotations

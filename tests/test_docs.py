@@ -4,7 +4,6 @@ examples run, and its API reference covers every module found on disk."""
 from __future__ import annotations
 
 import importlib.util
-import os
 import re
 import sys
 from pathlib import Path
@@ -93,4 +92,5 @@ def test_the_readme_is_a_front_page_with_ci_s_commands():
     assert len(text.splitlines()) <= 200
     assert "pip install \".[dev]\" && pytest -n logical" in text
     assert "pip install . && usv-mujoco reproduce --out report" in text
-    assert os.path.exists(ROOT / "mkdocs.yml")
+    for link in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
+        assert "://" in link or (ROOT / link).is_file(), link

@@ -1,8 +1,9 @@
 """usv-mujoco: a physics-faithful MuJoCo simulator and RL suite for USV path planning.
 
 Layers, top down (imports only point down; `lint-imports` checks it): ``cli``, ``experiments``,
-``planners`` / ``render`` / ``envs``, ``suite``, ``world`` / ``vessel``, ``io``. The README's
-"Where things are" section says which file to open for each kind of change.
+``planners`` / ``render`` / ``envs``, ``suite``, ``world`` / ``vessel``, ``io``. The manual's
+"Extending" page (``docs/development/extending.md``) says which file to open for each kind of
+change.
 """
 
 from typing import Any
