@@ -11,7 +11,7 @@ steps per second. Targets: single environment >= 1.5x point_mass; with 1 thread,
 >= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x and N = 256 >= 1.8x the same batch
 on 1 thread (2 free cores needed).
 Run: ``python benchmarks/batched_step.py [--threads 1 2] [--readme]`` (``--readme`` writes the
-table into the README's speed section).
+table into the README's speed section and the manual's batches guide).
 """
 
 from __future__ import annotations
