@@ -23,7 +23,7 @@ _BLOCK = re.compile(r"<!-- ([\w-]+):start -->\n(.*?)<!-- \1:end -->", re.S)
 def id_table() -> str:
     """The Gymnasium ids of the suite's tasks (`usv_mujoco.envs.registration`)."""
     from usv_mujoco.envs.registration import env_id
-    from usv_mujoco.suite.tasks import TASKS
+    from usv_mujoco.suite.task_table import TASKS
 
     lines = ["| id | float32 twin | suite task | what it is |", "|---|---|---|---|"]
     lines += [f"| `{env_id(name)}` | `{env_id(name, 'scaled')}` | `{name}` | {entry.summary} |"

@@ -15,7 +15,7 @@ import numpy as np
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import ENTRIES
 from usv_mujoco.suite.scenes import SCENES, Objective, Readings, SceneSpec, scene_spec
-from usv_mujoco.suite.tasks import MAX_EPISODE_STEPS, TASKS
+from usv_mujoco.suite.task_table import MAX_EPISODE_STEPS, TASKS
 from usv_mujoco.suite.views import spec_view
 from usv_mujoco.vessel.params import VesselParams
 

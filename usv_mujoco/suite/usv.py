@@ -4,7 +4,7 @@ A USV with Fossen 3-DOF dynamics starts at the bottom of a 20 m x 20 m arena; a 
 lies at the top and three obstacle vessels cross from top to bottom along A* paths, avoiding
 each other with ORCA but not the USV. All scene constants live in `usv_mujoco.suite.constants`.
 
-Tasks: ``usv_mujoco.suite.load("usv", name)`` for each entry of `usv_mujoco.suite.tasks.TASKS`
+Tasks: ``usv_mujoco.suite.load("usv", name)`` for each entry of `usv_mujoco.suite.task_table.TASKS`
 (the three main-scene tasks carry dm_control's ``benchmarking`` tag, the two sub-target scenes
 are training aids). What each scene observes, rewards and calls success is its
 `usv_mujoco.suite.scenes.SceneSpec`; the tables of the tasks, actions, observations and rewards
