@@ -28,6 +28,7 @@ from usv_mujoco.experiments.runs.rollout import (
     evaluation_seed,
     make_batch,
     run_episodes,
+    threads_per_worker,
 )
 from usv_mujoco.experiments.statistics import wilson_interval
 from usv_mujoco.suite.usv import task_spec
@@ -91,13 +92,13 @@ class PolicySource:
 
 def _evaluate_chunk(method: str, task: str, seed: int, episodes: Sequence[int],
                     source: PolicySource, task_kwargs: Mapping[str, Any],
-                    num_envs: int) -> list[EpisodeResult]:
+                    num_envs: int, threads: int) -> list[EpisodeResult]:
     import torch
 
     torch.set_num_threads(1)
     chosen = registry.profile(source.under)
     entry = registry.method(method, chosen)
-    batch = make_batch(task, num_envs, entry.action_mode,
+    batch = make_batch(task, num_envs, entry.action_mode, threads,
                        **{**task_kwargs, "terminate_on_collision": False,
                           "profile": chosen.scenes})
     policy = source.load(method, seed, task_kwargs.get("vessel"))
@@ -186,7 +187,7 @@ def evaluate(
     chunk = max(1, math.ceil(episodes / max(1, 2 * workers // max(1, len(methods)))))
     jobs = [
         (method, task, seed, list(range(start, min(start + chunk, episodes))), source,
-         task_kwargs, NUM_ENVS)
+         task_kwargs, NUM_ENVS, threads_per_worker(workers, NUM_ENVS))
         for method in methods
         for start in range(0, episodes, chunk)
     ]

@@ -23,6 +23,7 @@ import numpy as np
 from agents.episodes import Episode, Hooks, play
 from agents.policy import episode_policy
 from usv_mujoco import suite
+from usv_mujoco.suite.batch import available_cores
 from usv_mujoco.suite.batch import check_seed as check_seed  # the one seed rule, re-exported
 
 
@@ -44,12 +45,22 @@ def make_env(task: str, seed: int = 0, action_mode: str = "discrete", **task_kwa
     return suite.load("usv", task, task_kwargs=kwargs)
 
 
-def make_batch(task: str, num_envs: int, action_mode: str = "discrete", **task_kwargs: Any):
-    """A batch of ``num_envs`` suite environments of the usv domain (seeded per episode)."""
+def make_batch(task: str, num_envs: int, action_mode: str = "discrete", threads: int = 1,
+               **task_kwargs: Any):
+    """A batch of ``num_envs`` suite environments of the usv domain (seeded per episode),
+    stepped on ``threads`` threads (`suite.load_batch`; the same bits for any count). One by
+    default: where the experiments run several jobs at once, their worker processes already
+    use the cores (`threads_per_worker`)."""
     kwargs = dict(task_kwargs)
     if action_mode != "discrete":
         kwargs["action_mode"] = action_mode
-    return suite.load_batch("usv", task, num_envs, task_kwargs=kwargs)
+    return suite.load_batch("usv", task, num_envs, threads=threads, task_kwargs=kwargs)
+
+
+def threads_per_worker(workers: int, num_envs: int) -> int:
+    """The threads each of ``workers`` processes' batches of ``num_envs`` may use so that
+    workers x threads stay within the cores this process may use (at least one)."""
+    return max(1, min(num_envs, available_cores() // workers))
 
 
 @dataclasses.dataclass(frozen=True)
