@@ -93,8 +93,22 @@ def check_target(path: str | os.PathLike[str]) -> Path:
     return path
 
 
+def os_error_in(exc: BaseException | None) -> OSError | None:
+    """The OSError behind ``exc``: itself, or the first in its chain (a writer such as
+    ``torch.save`` turns a full disk's OSError into a RuntimeError of its own)."""
+    while exc is not None:
+        if isinstance(exc, OSError):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``.
+
+    On failure the temporary file is removed; an OSError behind the failure (also one a writer
+    wrapped in its own exception) becomes a ValueError naming ``path``, or, where the OS named
+    no file (a full disk at write or fsync), an OSError whose ``filename`` is ``path``."""
     path = Path(path)
     make_dir(path.parent)
     _check_writable(path)
@@ -110,9 +124,13 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
         os.replace(tmp_path, path)
     except BaseException as err:
         tmp_path.unlink(missing_ok=True)
-        if isinstance(err, OSError) and err.filename is not None:
-            raise ValueError(f"cannot write {path}: {err.strerror}") from err
-        raise
+        cause = os_error_in(err)
+        if cause is None:
+            raise
+        if cause.filename is not None:
+            raise ValueError(f"cannot write {path}: {cause.strerror}") from err
+        # A write or fsync that failed (a full disk) names no file: name the one being written.
+        raise OSError(cause.errno, cause.strerror, os.fspath(path)) from err
     if hasattr(os, "O_DIRECTORY"):  # make the rename itself durable (POSIX only)
         dir_fd = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
         try:

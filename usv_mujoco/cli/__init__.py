@@ -17,13 +17,12 @@ import sys
 from collections.abc import Sequence
 
 from agents.checkpoint import CheckpointError
+from agents.files import os_error_in
 from usv_mujoco.cli import evaluate, replay, reproduce, sweep, train
 from usv_mujoco.cli.common import (
     Parser,
     example,
-    file_written,
     interrupts_raise,
-    os_error_in,
     signal_of,
 )
 from usv_mujoco.io import DirectoryInUseError
@@ -70,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         cause = os_error_in(exc)  # a place that cannot be read or written, a full disk
         if cause is None:
             raise
-        where = cause.filename or file_written(exc)
+        where = cause.filename
         print(f"{prefix}: error: {cause.strerror or cause}{f': {where}' if where else ''}",
               file=sys.stderr)
         return 2

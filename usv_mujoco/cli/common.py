@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 import signal
 import threading
-import traceback
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -139,28 +137,6 @@ def interrupts_raise() -> Iterator[None]:
     finally:
         for number, old in previous.items():
             signal.signal(number, old)
-
-
-def os_error_in(exc: BaseException) -> OSError | None:
-    """The OSError behind ``exc``: itself, or the first in its chain (a writer such as
-    ``torch.save`` turns a full disk's OSError into a RuntimeError of its own)."""
-    while exc is not None:
-        if isinstance(exc, OSError):
-            return exc
-        exc = exc.__cause__ or exc.__context__
-    return None
-
-
-def file_written(exc: BaseException) -> str | None:
-    """The file an atomic writer (a function ``atomic_write(path, ...)``) was writing when
-    ``exc`` or an exception in its chain was raised: that frame's ``path``; None if no writer
-    was at work. An OSError from ``write`` or ``fsync`` names no file; this finds it."""
-    while exc is not None:
-        for frame, _ in traceback.walk_tb(exc.__traceback__):
-            if frame.f_code.co_name == "atomic_write" and "path" in frame.f_locals:
-                return os.fspath(frame.f_locals["path"])
-        exc = exc.__cause__ or exc.__context__
-    return None
 
 
 def add_profile_options(parser: argparse.ArgumentParser, what: str) -> None:
