@@ -49,6 +49,10 @@ LAYOUTS = ("a folder per method (the shipped policies, reproduce --train's), a t
 OTHER_PROFILE = "was trained under profile"
 """How a profile mismatch's message starts (after the policy's directory)."""
 
+Manifest = dict[str, Any]
+"""A policy's ``manifest.json`` as JSON reads it: its fields are checked one by one where they
+are used, and it is written back to the file as it is."""
+
 
 class MethodEntry(Protocol):
     """What a loader reads of its method's registry entry (`registry.Method`, which names the
@@ -176,7 +180,7 @@ def load_q(method: MethodEntry, context: LoadContext) -> tuple[Any, ObservationV
     return q, view
 
 
-def _sees(directory: Path, manifest: dict[str, Any], method: MethodEntry) -> bool:
+def _sees(directory: Path, manifest: Manifest, method: MethodEntry) -> bool:
     """Whether a method's main agent sees its sub-agents' proposals (False without them)."""
     from agents.saved_policy import PolicyLoadError
 
@@ -190,7 +194,7 @@ def _sees(directory: Path, manifest: dict[str, Any], method: MethodEntry) -> boo
     return sees
 
 
-def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParams) -> None:
+def _check_vessel(directory: Path, manifest: Manifest, vessel: VesselParams) -> None:
     """Raise PolicyLoadError unless the manifest's vessel is ``vessel``."""
     from agents.saved_policy import PolicyLoadError
 
@@ -206,7 +210,7 @@ def _check_vessel(directory: Path, manifest: dict[str, Any], vessel: VesselParam
                        f"vessel (a robustness study passes the vessel it was trained on)")
 
 
-def _check_profile(directory: Path, manifest: dict[str, Any], name: str,
+def _check_profile(directory: Path, manifest: Manifest, name: str,
                    context: LoadContext) -> None:
     """Raise PolicyLoadError unless the manifest's profile record is well formed and agrees
     with the context's on every switch and lever that bears on method ``name`` (with
@@ -307,7 +311,7 @@ def ensemble(method: MethodEntry, context: LoadContext):
                          method.min_control_steps)
 
 
-def _check_pins(method: MethodEntry, context: LoadContext, manifest: dict[str, Any],
+def _check_pins(method: MethodEntry, context: LoadContext, manifest: Manifest,
                 subs: list[Any]) -> None:
     """Raise PolicyLoadError unless ``subs`` are the sub-agents the manifest pins."""
     from agents.saved_policy import DIGEST, PolicyLoadError

@@ -149,7 +149,7 @@ class _ValidationKeeper:
     """
 
     def __init__(self, learner: Any, validate: _Validator, every: int, total: int,
-                 manifests: Sequence[dict[str, Any]], runs: Sequence[SeedRun]) -> None:
+                 manifests: Sequence[loaders.Manifest], runs: Sequence[SeedRun]) -> None:
         self.learner, self.validate, self.every, self.total = learner, validate, every, total
         self.manifests, self.runs = manifests, runs
         self.records: list[dict[str, Any]] = [{"episode": 0, "best": None, "pending": []}
@@ -222,7 +222,7 @@ class _ValidationKeeper:
 
 def _manifest(entry: registry.Method, episodes: int, seed: int, command: str,
               sub_digests: dict[str, str], vessel: VesselParams,
-              profile: registry.Profile) -> dict[str, Any]:
+              profile: registry.Profile) -> loaders.Manifest:
     manifest = {
         "method": entry.name,
         "task": entry.training.task,
@@ -271,7 +271,7 @@ def _check_setup(setup: TrainingSetup, episodes: int, runs: Sequence[SeedRun]) -
 
 
 def train_method(method: str, runs: Sequence[SeedRun],
-                setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
+                setup: TrainingSetup = TrainingSetup()) -> list[loaders.Manifest]:
     """Train ``method`` once per seed of ``runs``, all together; each seed's best-validated
     policy lands in its ``out_dir/policy``. Returns each seed's manifest.
 
@@ -353,7 +353,7 @@ def _load_sub_agents(entry: registry.Method, runs: Sequence[SeedRun], vessel: Ve
     return subs, digests
 
 
-def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[str, Any]:
+def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> loaders.Manifest:
     """Add the run's totals to the best policy's manifest; returns the manifest."""
     recent = rows[-100:]
     final = read_json(out_dir / "policy" / "manifest.json")
@@ -371,7 +371,7 @@ def _finish_manifest(out_dir: Path, rows, command: str, start: float) -> dict[st
 
 
 def train_into(method: str, runs: Sequence[SeedRun],
-               setup: TrainingSetup = TrainingSetup()) -> list[dict[str, Any]]:
+               setup: TrainingSetup = TrainingSetup()) -> list[loaders.Manifest]:
     """`train_method`, then install each seed's policy into its ``policies_dir``.
 
     The policies a method uses are read from the same ``policies_dir``, so training a
