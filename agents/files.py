@@ -130,7 +130,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
         if cause.filename is not None:
             raise ValueError(f"cannot write {path}: {cause.strerror}") from err
         # A write or fsync that failed (a full disk) names no file: name the one being written.
-        raise OSError(cause.errno, cause.strerror, os.fspath(path)) from err
+        raise OSError(cause.errno, cause.strerror or str(cause), os.fspath(path)) from err
     if hasattr(os, "O_DIRECTORY"):  # make the rename itself durable (POSIX only)
         dir_fd = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
         try:
