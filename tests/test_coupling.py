@@ -91,8 +91,8 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
     history = data.userdata.copy()
     forcing = physics.kernel_arguments().forcing
     hull, law, dt = forcing.hulls[0], forcing.thrusters[0], forcing.dt
-    apply_forces(Forcing(forcing.hulls, forcing.thrusters, dt, index.slots()["vessel"], currents),
-                 DataArrays.of(data), active)
+    apply_forces(Forcing(forcing.hulls, forcing.thrusters, dt, index.slots()["vessel"], currents,
+                         forcing.weather), DataArrays.of(data), active)
     half = math.exp(-0.5 * dt / law["time_constant"])
     for i in range(6):
         q, v, a, h = index.qpos[i], index.dof[i], index.actuators[i], index.history[i]
@@ -101,9 +101,9 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
             np.testing.assert_array_equal(data.userdata[h], history[h])
             continue
         *alone, u, v_, r = substep_force(
-            hull, law, dt, half, JointState(data.qpos[q[2]], *data.qvel[v]),
+            hull, law, dt, half, JointState(*data.qpos[q], *data.qvel[v]),
             ThrusterStates(*data.act[a], *data.ctrl[a]), tuple(currents[i]),
-            CouplingHistory(*history[h]))
+            CouplingHistory(*history[h]), forcing.weather, i)
         assert data.qfrc_applied[v].tolist() == alone
         assert data.userdata[h].tolist() == [1.0, u, v_, r]
 

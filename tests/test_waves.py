@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.wave_spectra import (
     SPECTRUM_TYPES,
     spreading_function,
@@ -26,7 +27,6 @@ from usv_mujoco.vessel.wave_spectra import (
 from usv_mujoco.vessel.waves import (
     SeaState,
     WaveField,
-    WaveHull,
     bessel_i1e,
     bessel_k1e,
     drift_loads,
@@ -37,7 +37,7 @@ from usv_mujoco.vessel.waves import (
 REFERENCE = Path(__file__).resolve().parent / "data" / "mss_reference.json"
 RTOL = 1e-9
 """The issue's tolerance against MSS."""
-HULL = WaveHull.preset("paper")
+HULL = VesselParams.preset("paper")
 AT_REST = (0.0, 0.0, 0.0)
 
 
@@ -199,7 +199,7 @@ def test_a_calm_sea_and_zero_amplitudes_give_exactly_zero_loads():
 
 
 def test_first_order_load_in_long_waves_is_the_taylor_inertia_force():
-    p = HULL.params
+    p = HULL
     wave_length = 40.0 * p.hull_length
     omega = math.sqrt(9.81 * 2.0 * math.pi / wave_length)
     field = WaveField.regular(0.05, omega, direction=math.pi / 2, phase=0.3)
@@ -225,7 +225,7 @@ def test_a_free_hull_in_long_waves_moves_with_the_water(travel):
     sway-yaw coupling of its CG 0.08 m off the origin."""
     from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, step_body_velocity
 
-    p = HULL.params
+    p = HULL
     coeffs = HydroCoefficients.from_params(p)
     omega = math.sqrt(9.81 * 2.0 * math.pi / (40.0 * p.hull_length))
     field = WaveField.regular(0.05, omega, direction=travel, phase=0.4)

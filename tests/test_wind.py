@@ -15,14 +15,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usv_mujoco.vessel.wind import (
+from usv_mujoco.vessel.exposure import (
     AIR_DENSITY_KG_M3,
     BLENDERMANN_TYPES,
     BlendermannCoefficients,
     Windage,
+    blendermann_type,
+)
+from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.wind import (
     WindField,
     blendermann94,
-    blendermann_type,
     norsok_wind_spectrum,
     relative_wind,
     wind_loads,
@@ -96,7 +99,7 @@ def test_steady_beam_wind_on_a_hull_at_rest_gives_blendermanns_sway_force_and_ya
 
 
 def test_loads_come_from_the_relative_wind():
-    windage = Windage.preset("paper")
+    windage = VesselParams.preset("paper").windage
     # A hull at 1.5 m/s in still air meets a 1.5 m/s head wind: pure drag, CX = -CDl_bow.
     X, Y, N = wind_loads(windage, (0.0, 0.0), 0.7, 1.5, 0.0)
     drag = 0.5 * AIR_DENSITY_KG_M3 * 1.5**2 * windage.frontal_area * windage.coefficients.CDl_bow
@@ -109,7 +112,7 @@ def test_loads_come_from_the_relative_wind():
 
 
 def test_loads_broadcast_over_environments_and_mirror_in_gamma():
-    windage = Windage.preset("otter")
+    windage = VesselParams.preset("otter").windage
     psi = np.linspace(-math.pi, math.pi, 13)
     loads = wind_loads(windage, (6.0, 0.0), psi, 0.0, 0.0)
     assert loads.shape == (3, 13)
@@ -119,7 +122,7 @@ def test_loads_broadcast_over_environments_and_mirror_in_gamma():
 
 
 def test_otter_windage_is_traced_and_froude_scaled_for_the_paper_boat():
-    otter, paper = Windage.preset("otter"), Windage.preset("paper")
+    otter, paper = VesselParams.preset("otter").windage, VesselParams.preset("paper").windage
     # Pontoons 2.0 x 0.13 and 2 x 0.25 x 0.13, housing 1.10 / 1.08 x 0.19, frame 0.70 / 0.50
     # x 0.55 at solidity 0.3 (otter_windage's docstring).
     assert otter.lateral_area == pytest.approx(0.26 + 0.209 + 0.1155, rel=1e-12)

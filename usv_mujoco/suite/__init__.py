@@ -97,7 +97,8 @@ def load(
     ``max_random_current`` (m/s), ``sensor_noise_std`` (m), ``tracker`` (``"none"`` or
     ``"kalman"``), ``terminate_on_collision``, ``action_mode``, ``time_limit`` (s),
     ``profile`` (``"default"``, ``"paper"`` or `usv_mujoco.suite.scenes.Readings`: the
-    scenes' readings of the paper's text).
+    scenes' readings of the paper's text), ``wind`` (`usv_mujoco.vessel.wind.WindField`),
+    ``waves`` (`usv_mujoco.vessel.waves.SeaState`).
     ``environment_kwargs``: ``time_limit`` (s), ``control_timestep`` (the scenes' 0.2 s only),
     ``n_sub_steps`` (physics steps per control step), ``flat_observation`` (see
     `usv_mujoco.suite.environment`). ``visualize_reward``: rendered frames colour the hull by

@@ -43,6 +43,8 @@ from usv_mujoco.vessel.coupling import to_body
 from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_record
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
+from usv_mujoco.vessel.waves import SeaState
+from usv_mujoco.vessel.wind import WindField
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import (
     CrowdArrays,
@@ -390,8 +392,11 @@ class SceneCore:
 
     def __init__(self, spec: SceneSpec, vessel: VesselParams, envs: int, *,
                  fixed_current: tuple[float, float] | None, max_random_current: float,
-                 sensor_noise_std: float, tracker: str, terminate_on_collision: bool) -> None:
+                 sensor_noise_std: float, tracker: str, terminate_on_collision: bool,
+                 wind: WindField | None = None, sea: SeaState | None = None) -> None:
         self.spec, self.vessel, self.envs = spec, vessel, envs
+        self.wind, self.sea = wind, sea
+        """The wind and the sea each episode draws a realization of (None: none)."""
         self.fixed_current = fixed_current
         self.max_random_current = max_random_current
         self.terminate_on_collision = terminate_on_collision
@@ -460,7 +465,9 @@ class SceneCore:
         the `parts` of the E environments' physics."""
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
-        x, y, goals, starts, ends, waters = (np.array(col) for col in zip(*draws, strict=True))
+        weathers = [draw[-1] for draw in draws]
+        x, y, goals, starts, ends, waters = (np.array(col) for col in
+                                             zip(*(draw[:-1] for draw in draws), strict=True))
         if self.spec.has_obstacles:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
@@ -468,6 +475,9 @@ class SceneCore:
         draws = EpisodeDraws(envs, x, y, goals, starts, waters, seen)
         for k, (part, first, stop) in enumerate(physics):
             mine = draws if len(physics) == 1 else _within(draws, first, stop)
+            if self.wind is not None or self.sea is not None:
+                part.set_weather(mine.envs, [weathers[j] for j, env in enumerate(envs)
+                                             if first <= env < stop])
             if len(mine.envs):
                 self._kernel(begin_episodes, k)(self._records, part.kernel_arguments(),
                                                 self.arrays(first, stop), mine)
@@ -512,7 +522,21 @@ class SceneCore:
             current = (speed * math.cos(angle), speed * math.sin(angle))
         else:
             current = self.fixed_current or (0.0, 0.0)
-        return x, y, goal, starts, ends, current
+        return x, y, goal, starts, ends, current, self._draw_weather(random)
+
+    def _draw_weather(self, random: np.random.RandomState):
+        """One episode's wind and sea (`ArenaPhysics.set_weather`'s rows), from a Generator
+        seeded by one draw of ``random`` after the scene's (None in calm weather, which draws
+        nothing)."""
+        if self.wind is None and self.sea is None:
+            return None
+        rng = np.random.default_rng(random.randint(0, 2**32, size=4, dtype=np.uint64))
+        wind, gusts = (0.0, 0.0), None
+        if self.wind is not None:
+            realization = self.wind.realize(rng)
+            wind, gusts = realization.mean_velocity, realization.gust_rows()
+        waves = None if self.sea is None else self.sea.realize(rng).rows(self.vessel.draft)
+        return wind, gusts, waves
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,

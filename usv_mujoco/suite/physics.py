@@ -46,11 +46,12 @@ from usv_mujoco.vessel.coupling import (
 from usv_mujoco.vessel.native import address, mj_step
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import ThrusterLaw, state_command
+from usv_mujoco.vessel.weather import WeatherArrays
 
 HULL_MATERIAL = "usv_hull"
 """The hull's material, which ``visualize_reward`` colours."""
-_KEPT = ("vessel_params", "currents", "obstacle_velocities", "contact_in_last_step",
-         "_hull_rgba")
+_KEPT = ("vessel_params", "currents", "weather", "obstacle_velocities",
+         "contact_in_last_step", "_hull_rgba")
 """`Physics` attributes that are not derived from MuJoCo's data, kept by copies."""
 STABLE = -2
 """`substeps` status: the physics of every environment stayed valid."""
@@ -89,6 +90,8 @@ class ArenaPhysics(Protocol):
     vessel_params: VesselParams
     currents: np.ndarray
     """World-frame current (E, 2) over each vessel (m/s)."""
+    weather: WeatherArrays
+    """The wind and the sea over each vessel (calm unless `set_weather` set them)."""
     obstacle_velocities: np.ndarray
     """Velocities (E, n, 2) the obstacles glide at during the present control step (m/s)."""
     contact_in_last_step: np.ndarray
@@ -98,6 +101,10 @@ class ArenaPhysics(Protocol):
 
     def kernel_arguments(self) -> KernelPhysics:
         """What the kernels (`substeps`) take: views of MjData and of the arrays above."""
+
+    def set_weather(self, envs, weathers) -> None:
+        """Start environments ``envs``' wind and sea anew: for each, the arguments of
+        `WeatherArrays.set` after the vessel's index (mean wind, gust rows, wave rows)."""
 
 
 def make_physics(vessel: VesselParams, envs: int | None = None, has_obstacles: bool = True,
@@ -218,6 +225,7 @@ class Physics(mujoco.Physics):
         self._prefixed = envs
         count = 1 if envs is None else envs
         self.currents = np.zeros((count, 2))
+        self.weather = WeatherArrays(vessel, count)
         self.obstacle_velocities = np.zeros((count, len(OBSTACLE_BODIES), 2))
         self.contact_in_last_step = np.zeros(count, dtype=bool)
         if envs is None:
@@ -242,7 +250,8 @@ class Physics(mujoco.Physics):
         return twin
 
     def _restore(self, kept: dict) -> None:
-        self.__dict__.update({name: np.array(value) if isinstance(value, np.ndarray) else value
+        self.__dict__.update({name: np.array(value) if isinstance(value, np.ndarray)
+                              else value.copy() if isinstance(value, WeatherArrays) else value
                               for name, value in kept.items()})
         self._bind()
 
@@ -255,7 +264,7 @@ class Physics(mujoco.Physics):
         self._thrusters = ThrusterLaw.of(self.vessel_params).record
         self._bound_data = data
         forcing = Forcing(self._hull, self._thrusters, float(model.opt.timestep),
-                          self._slots["vessel"], self.currents)
+                          self._slots["vessel"], self.currents, self.weather.record())
         self._arguments = KernelPhysics(
             address(model), address(data), forcing, DataArrays.of(data), data.qacc_warmstart,
             data.mocap_pos, data.sensordata, BAD_STATE_CODES, self._slots,
@@ -271,6 +280,14 @@ class Physics(mujoco.Physics):
         if self._bound_data is not self.data.ptr:
             self._bind()
         return self._arguments
+
+    def set_weather(self, envs, weathers) -> None:
+        """`ArenaPhysics.set_weather`."""
+        for env, weather in zip(envs, weathers, strict=True):
+            self.weather.set(int(env), *weather)
+        arguments = self.kernel_arguments()
+        self._arguments = arguments._replace(
+            forcing=arguments.forcing._replace(weather=self.weather.record()))
 
     def set_hull_rgba(self, rgba) -> None:
         """Colour the hull's material with ``rgba`` (4 numbers in [0, 1]), or back to its own

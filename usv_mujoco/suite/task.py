@@ -27,6 +27,8 @@ from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.scenes import Readings, readings, scene_spec
 from usv_mujoco.vessel.coupling import as_current
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.waves import SeaState
+from usv_mujoco.vessel.wind import WindField
 
 ACTION_MODES = ("discrete", "course")
 """``discrete``: one of the five course indices (the paper's action space); ``course``: any
@@ -56,6 +58,11 @@ class TaskSettings:
     profile: str | Readings | None = None
     """The scenes' readings of the paper's text (a profile's name or `Readings`; None: the
     default's); held as `Readings`."""
+    wind: WindField | None = None
+    """The wind each episode draws gusts of (`usv_mujoco.vessel.wind.WindField`), or None."""
+    waves: SeaState | None = None
+    """The sea state each episode draws waves of (`usv_mujoco.vessel.waves.SeaState`), or
+    None."""
 
     def __post_init__(self) -> None:
         vessel = self.vessel or VesselParams.preset("paper")
@@ -67,6 +74,14 @@ class TaskSettings:
         max_random_current = float(self.max_random_current)
         if not (math.isfinite(max_random_current) and max_random_current >= 0):
             raise ValueError(f"max_random_current must be >= 0 (m/s), got {max_random_current}")
+        for name, kind in (("wind", WindField), ("waves", SeaState)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise ValueError(f"{name} must be None or a {kind.__name__}, got {value!r}")
+        if self.wind is not None and vessel.windage is None:
+            raise ValueError("wind needs a vessel with windage: VesselParams.windage is None")
+        if self.waves is not None and vessel.pontoons is None:
+            raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is None")
         if self.current is not None and max_random_current > 0:
             raise ValueError("give either a fixed current or max_random_current, not both")
         checked = {"vessel": vessel, "max_random_current": max_random_current,
@@ -87,6 +102,7 @@ def make_core(scene_name: str, settings: TaskSettings, envs: int) -> SceneCore:
         max_random_current=settings.max_random_current,
         sensor_noise_std=settings.sensor_noise_std, tracker=settings.tracker,
         terminate_on_collision=settings.terminate_on_collision,
+        wind=settings.wind, sea=settings.waves,
     )
 
 

@@ -71,10 +71,13 @@ TASK_KWARGS = (
     "time_limit",
     "action_mode",
     "profile",
+    "wind",
+    "waves",
     "environment_kwargs",
 )
 """Keyword arguments every task factory accepts (``profile``: ``"default"``, ``"paper"`` or a
-`usv_mujoco.suite.scenes.Readings`; the scenes' readings of the paper's text)."""
+`usv_mujoco.suite.scenes.Readings`; the scenes' readings of the paper's text; ``wind``: a
+`usv_mujoco.vessel.wind.WindField`, ``waves``: a `usv_mujoco.vessel.waves.SeaState`)."""
 BATCH_TASK_KWARGS = tuple(k for k in TASK_KWARGS if k not in ("random", "environment_kwargs"))
 """Keyword arguments `load_batch` accepts (its environments are seeded by ``seeds``)."""
 

@@ -53,6 +53,7 @@ from usv_mujoco.vessel.thrusters import (
     state_command,
     thrust,
 )
+from usv_mujoco.vessel.weather import Weather, WeatherArrays, weather_loads
 
 SLOT = np.dtype([("qpos", "i8", 3), ("dof", "i8", 3), ("actuator", "i8", 2),
                  ("history", "i8")])
@@ -88,6 +89,8 @@ class Forcing(NamedTuple):
     """Each vessel's `SLOT` (E,)."""
     currents: np.ndarray
     """Each vessel's world-frame current (east, north) in m/s (E, 2)."""
+    weather: Weather
+    """The wind and the sea over each vessel, and its clock."""
 
 
 class DataArrays(NamedTuple):
@@ -110,8 +113,12 @@ class DataArrays(NamedTuple):
 
 
 class JointState(NamedTuple):
-    """A vessel's heading and joint velocities at the start of a substep."""
+    """A vessel's pose and joint velocities at the start of a substep."""
 
+    x: float
+    """East position of the body origin (m)."""
+    y: float
+    """North position (m)."""
     psi: float
     """Heading (rad)."""
     xd: float
@@ -138,13 +145,16 @@ class CouplingHistory(NamedTuple):
 @njit(cache=True)
 def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
                   thruster_states: ThrusterStates, current: tuple[float, float],
-                  history: CouplingHistory):
+                  history: CouplingHistory, weather: Weather, vessel: int):
     """Generalized force (x N, y N, yaw N m) for the next ``mj_step`` of ``dt`` seconds, and the
     body velocity (u, v, r) now, which is the next substep's history.
 
-    ``decay``: the thrusters' `half_decay` over ``dt``; ``current`` (east, north) in m/s. The
-    midpoint velocity is extrapolated from the previous substep's, nu* = nu + (nu - nu_before)
-    / 2 (second order, free); right after the state was set it is nu itself.
+    ``decay``: the thrusters' `half_decay` over ``dt``; ``current`` (east, north) in m/s;
+    ``weather``'s wind and waves over vessel number ``vessel`` add their loads at the midpoint
+    (when it blows at all; else nothing is added, so a calm run is the same bits as one
+    without weather). The midpoint velocity is extrapolated from the previous substep's, nu* =
+    nu + (nu - nu_before) / 2 (second order, free); right after the state was set it is nu
+    itself.
     """
     psi, xd, yd, r = joints.psi, joints.xd, joints.yd, joints.r
     c, s = math.cos(psi), math.sin(psi)
@@ -154,8 +164,10 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     v_mid = v + half * (v - history.v)
     r_mid = r + half * (r - history.r)
     surge, moment = midpoint_forces(thrusters, thruster_states, decay)
-    u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, (surge, 0.0, moment), current, dt,
-                               (u_mid, v_mid, r_mid))
+    tau = (surge, 0.0, moment)
+    if weather.blowing:
+        tau = _with_weather(weather, vessel, dt, joints, (u_mid, v_mid, r_mid), current, tau)
+    u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, tau, current, dt, (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
     psi1 = psi + dt * r1
     c1, s1 = math.cos(psi1), math.sin(psi1)
@@ -170,16 +182,32 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
 
 
 @njit(cache=True)
+def _with_weather(weather, vessel: int, dt: float, joints: JointState, nu_mid, current, tau):
+    """``tau`` plus the wind and wave loads at the substep's midpoint: the pose moved on by
+    half a step at the midpoint velocity, the current in the body frame there."""
+    u_mid, v_mid, r_mid = nu_mid
+    psi = joints.psi + 0.5 * dt * r_mid
+    c, s = math.cos(psi), math.sin(psi)
+    x = joints.x + 0.5 * dt * (c * u_mid - s * v_mid)
+    y = joints.y + 0.5 * dt * (s * u_mid + c * v_mid)
+    u_c, v_c = to_body(c, s, current[0], current[1])
+    fx, fy, fn = weather_loads(weather, vessel, dt, (x, y, psi), nu_mid, (u_c, v_c))
+    return tau[0] + fx, tau[1] + fy, tau[2] + fn
+
+
+@njit(cache=True)
 def apply_forces(forcing, data, active) -> int:
     """Write each ``active`` vessel's hydrodynamic force for the next ``mj_step`` into
     ``qfrc_applied`` and its velocity now into its history (``forcing``: a `Forcing`,
-    ``data``: `DataArrays`); the others get no force and keep their history. Returns the first
-    vessel whose force is not finite (its state blew up), or -1."""
+    ``data``: `DataArrays`) and advance its weather clock; the others get no force and keep
+    their history and clock. Returns the first vessel whose force is not finite (its state blew
+    up), or -1."""
     hull, thrusters = forcing.hulls[0], forcing.thrusters[0]
     dt, slots = forcing.dt, forcing.slots
     qpos, qvel, act, ctrl = data.qpos, data.qvel, data.act, data.ctrl
     qfrc, userdata = data.qfrc_applied, data.userdata
     decay = half_decay(thrusters.time_constant, dt)
+    weather = forcing.weather
     blown = -1
     for i in range(len(slots)):
         slot = slots[i]
@@ -190,12 +218,14 @@ def apply_forces(forcing, data, active) -> int:
         h = slot.history
         fx, fy, fr, u, v, r = substep_force(
             hull, thrusters, dt, decay,
-            JointState(qpos[slot.qpos[2]], qvel[slot.dof[0]], qvel[slot.dof[1]],
-                       qvel[slot.dof[2]]),
+            JointState(qpos[slot.qpos[0]], qpos[slot.qpos[1]], qpos[slot.qpos[2]],
+                       qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]),
             ThrusterStates(act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
                            ctrl[slot.actuator[1]]),
             (forcing.currents[i, 0], forcing.currents[i, 1]),
-            CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]))
+            CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]),
+            weather, i)
+        weather.steps[i] += 1
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
         if blown < 0 and not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fr)):
@@ -275,6 +305,8 @@ class VesselDynamics:
         self._slots = vessel_slots(self.index)
         self._currents = np.zeros((1, 2))
         self.current = current
+        self.weather = WeatherArrays(params, 1)
+        """The wind and the sea over the vessel (`WeatherArrays.set` its vessel 0)."""
         self._dt = float(model.opt.timestep)
         self._addresses = address(model), address(data)
         announce_compilation(step_vessels)
@@ -323,7 +355,7 @@ class VesselDynamics:
     def kernel_arguments(self) -> VesselKernel:
         """What the compiled kernels take: views of MjData and of the forcing's arrays."""
         forcing = Forcing(self.coefficients.record, self._thrusters, self._dt, self._slots,
-                          self._currents)
+                          self._currents, self.weather.record())
         return VesselKernel(*self._addresses, forcing, DataArrays.of(self.data), self._slots)
 
     def step(self, nstep: int = 1) -> None:

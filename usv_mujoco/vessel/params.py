@@ -30,6 +30,14 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from usv_mujoco.vessel.exposure import (
+    OTTER_LENGTH_M,
+    Pontoons,
+    Windage,
+    otter_pontoons,
+    otter_windage,
+)
+
 GRAVITY_M_S2 = 9.81
 """Standard gravity (m/s^2), as used by Fossen's Otter model."""
 
@@ -46,6 +54,8 @@ _NON_NEGATIVE = ("max_thrust_reverse", "crossflow_drag_coefficient")
 _SIGNED = ("cg_x", "added_mass_sway_yaw")
 _SCALARS = _POSITIVE + _NON_NEGATIVE + _SIGNED
 """Every float field: the scalar paths a sweep may vary."""
+EXPOSURE = ("windage", "pontoons")
+"""The fields only wind and waves act on."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,6 +103,12 @@ class VesselParams:
     """(k_forward, k_reverse) in N s^2/rad^2: each thruster's propeller speed n lags its command
     and its thrust is k_forward n|n| (n > 0) or k_reverse n|n| (n <= 0), as in Fossen's Otter;
     None: the thrust itself lags."""
+    windage: Windage | None = None
+    """What the wind acts on (`usv_mujoco.vessel.exposure.Windage`); None: the wind does not
+    act on this vessel."""
+    pontoons: Pontoons | None = None
+    """The twin hull's pontoons the wave loads integrate over; None: the waves do not act on
+    this vessel."""
 
     def __post_init__(self) -> None:
         for name in _TRIPLES:
@@ -118,6 +134,11 @@ class VesselParams:
                                  f"numbers > 0 (k_forward, k_reverse), got "
                                  f"{self.propeller_coefficients!r}")
             object.__setattr__(self, "propeller_coefficients", pair)
+        for name, kind in (("windage", Windage), ("pontoons", Pontoons)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise ValueError(f"VesselParams.{name} must be None or a {kind.__name__}, got "
+                                 f"{value!r}")
         (_, _, _), (_, m22, m23), (_, _, m33) = self.mass_matrix
         if m22 * m33 <= m23 * m23:
             raise ValueError(f"VesselParams: the mass matrix M_RB + M_A is not positive "
@@ -142,8 +163,13 @@ class VesselParams:
 
     def identity(self) -> dict[str, Any]:
         """What names this vessel in a saved policy's manifest: the preset it equals (None if
-        it equals none) and the SHA-256 of all its parameters."""
-        text = json.dumps(dataclasses.asdict(self), sort_keys=True, allow_nan=False)
+        it equals none) and the SHA-256 of its parameters but `EXPOSURE` (what only wind and
+        waves act on, which a policy's task settings name; so the digest of a calm-water
+        vessel is the same with or without them)."""
+        fields = dataclasses.asdict(self)
+        for name in EXPOSURE:
+            del fields[name]
+        text = json.dumps(fields, sort_keys=True, allow_nan=False)
         preset = next((name for name in sorted(_PRESETS) if _PRESETS[name]() == self), None)
         return {"preset": preset, "sha256": hashlib.sha256(text.encode()).hexdigest()}
 
@@ -333,6 +359,8 @@ def otter() -> VesselParams:
       = 0.19512 m (two pontoons of beam 0.25 m, block coefficient 0.4, displacing 80 kg);
       C_D = Hoerner(B_pontoon / 2T = 0.6406) = 1.00418; water density 1026 kg/m^3
       (``gnc.crossFlowDrag``'s own); 20 intervals, 21 points.
+    - windage and pontoons: `usv_mujoco.vessel.exposure.otter_windage` (traced from the
+      Otter's published dimensions and MSS's photograph) and ``otter.m``'s pontoons.
     - thrusters: lever arm 0.395 m (``y_pont``); propeller-speed lag T_n = 0.1 s; thrust
       k_pos n|n| with k_pos = 0.02216 / 2, k_neg = 0.01289 / 2 N s^2/rad^2; limits 24.4 g / 2
       = 119.682 N forward and 13.6 g / 2 = 66.708 N reverse per propeller. Hull radius L / 2.
@@ -365,10 +393,12 @@ def otter() -> VesselParams:
         crossflow_strips=20,
         water_density=1026.0,
         propeller_coefficients=(0.02216 / 2.0, 0.01289 / 2.0),
+        windage=otter_windage(),
+        pontoons=otter_pontoons(),
     )
 
 
-_OTTER_LENGTH_M = 2.0
+_OTTER_LENGTH_M = OTTER_LENGTH_M
 _OTTER_TIME_CONSTANT_S = 1.0
 """PVS's sway and yaw time constants, which set its linear damping."""
 
@@ -395,7 +425,8 @@ def froude_scale(params: VesselParams, scale: float) -> VesselParams:
     lambda^3, moments of inertia with lambda^5. Hence linear damping scales with lambda^2.5
     (surge, sway) and lambda^4.5 (yaw), quadratic damping with lambda^2 and lambda^5, the
     sway-yaw added mass with lambda^4 and the propeller coefficients (T = k n^2, n ~
-    lambda^-0.5) with lambda^4; C_D, the strips and the density do not change.
+    lambda^-0.5) with lambda^4; C_D, the strips and the density do not change. The windage's
+    areas scale with lambda^2, its lengths and the pontoons' with lambda.
     """
     lam = float(scale)
     if not (math.isfinite(lam) and lam > 0):
@@ -413,6 +444,9 @@ def froude_scale(params: VesselParams, scale: float) -> VesselParams:
     if params.propeller_coefficients is not None:
         changes["propeller_coefficients"] = tuple(k / lam**4 for k in
                                                   params.propeller_coefficients)
+    for name in EXPOSURE:
+        if getattr(params, name) is not None:
+            changes[name] = getattr(params, name).froude_scaled(lam)
     return dataclasses.replace(params, **changes)
 
 

@@ -32,6 +32,8 @@ from usv_mujoco.vessel.coupling import (
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command, thrust
+from usv_mujoco.vessel.waves import SeaState, WaveField
+from usv_mujoco.vessel.wind import WindField, WindRealization
 
 MAX_STEPS = 10_000_000
 """The most control steps one run samples: 72 bytes each (the state and time), 0.7 GB in all;
@@ -108,6 +110,9 @@ def simulate(
     current: tuple[float, float] = (0.0, 0.0),
     physics_timestep: float | None = None,
     initial_thrust: tuple[float, float] = (0.0, 0.0),
+    wind: WindField | WindRealization | None = None,
+    waves: SeaState | WaveField | None = None,
+    seed: int = 0,
 ) -> Trajectory:
     """Simulate ``duration`` seconds with the body origin starting at the origin, heading east.
 
@@ -115,9 +120,12 @@ def simulate(
     with one command per control step; commands are saturated and lagged by the thrusters.
     ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s) and ``initial_thrust``
     the thrusters' steady thrust (N) at t = 0 (default: at rest); ``current`` the uniform
-    world-frame current (m/s). ``physics_timestep`` defaults to the MJCF's (0.01 s) and must
-    divide the control timestep. Raises ValueError for bad arguments or more than `MAX_STEPS`
-    control steps, and `PhysicsError` if the dynamics blow up.
+    world-frame current (m/s). ``wind``: a `WindField` (its gusts drawn from ``seed``) or one
+    realization of it; ``waves``: a `SeaState` (its components drawn from ``seed``, after the
+    wind's) or a `WaveField`; both start at t = 0 (None: none). ``physics_timestep`` defaults
+    to the MJCF's (0.01 s) and must divide the control timestep. Raises ValueError for bad
+    arguments or more than `MAX_STEPS` control steps, and `PhysicsError` if the dynamics
+    blow up.
     """
     if not isinstance(params, VesselParams):
         raise ValueError(f"params must be a VesselParams, got {type(params).__name__}")
@@ -130,6 +138,7 @@ def simulate(
     thrust0 = _finite_vector("initial_thrust", initial_thrust, 2, "(T_port, T_stbd) in N")
     data = mujoco.MjData(model)
     dynamics = VesselDynamics(model, data, params, as_current(current))
+    _set_weather(dynamics, params, wind, waves, seed)
     set_planar_state(data, dynamics.index, (0.0, 0.0, 0.0), tuple(nu0))
     dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)
@@ -147,6 +156,30 @@ def simulate(
         warnings=warning_counts(data),
         cg_x=dynamics.coefficients.cg_x,
     )
+
+
+def _set_weather(dynamics: VesselDynamics, params: VesselParams, wind, waves, seed) -> None:
+    """Put ``wind`` and ``waves`` (realized from ``seed`` where they are fields) over the
+    vessel of ``dynamics``."""
+    if wind is None and waves is None:
+        return
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise ValueError(f"seed must be an integer, got {seed!r}")
+    rng = np.random.default_rng(seed)
+    mean, gusts = (0.0, 0.0), None
+    if isinstance(wind, WindField):
+        wind = wind.realize(rng)
+    if isinstance(wind, WindRealization):
+        mean, gusts = wind.mean_velocity, wind.gust_rows()
+    elif wind is not None:
+        raise ValueError(f"wind must be None, a WindField or a WindRealization, got {wind!r}")
+    if isinstance(waves, SeaState):
+        waves = waves.realize(rng)
+    if isinstance(waves, WaveField):
+        waves = waves.rows(params.draft)
+    elif waves is not None:
+        raise ValueError(f"waves must be None, a SeaState or a WaveField, got {waves!r}")
+    dynamics.weather.set(0, mean, gusts, waves)
 
 
 def _control_steps(duration: float, control_timestep: float) -> tuple[int, float]:

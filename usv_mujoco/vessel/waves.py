@@ -5,8 +5,10 @@
   `SeaState.realize` draws a `WaveField` from a seeded Generator.
 - `WaveField`: the sum of N deep-water Airy waves (Fossen 2021, Sec. 10.2; Faltinsen 1990,
   Ch. 2): elevation, orbital velocity and acceleration anywhere, at any time, vectorised.
-- `wave_loads`: 3-DOF loads on a `WaveHull`, first-order (wave-frequency) and second-order
-  (mean and slowly varying drift); see its docstring for the model and its derivation.
+- `wave_loads`: 3-DOF loads on a twin hull (a `VesselParams` with `Pontoons`), first-order
+  (wave-frequency) and second-order (mean and slowly varying drift); see its docstring for
+  the model and its derivation. They compute in `usv_mujoco.vessel.weather`'s kernels, which
+  the step runs.
 
 Directions as the package's: world x east, y north, angles counter-clockwise from +x; a wave's
 direction is where it travels.
@@ -15,14 +17,14 @@ direction is where it travels.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from usv_mujoco.vessel.params import PAPER_SCALE, VesselParams
+from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.wave_spectra import GRAVITY_M_S2, spreading_function, wave_spectrum
+from usv_mujoco.vessel.weather import WAVE, broadcast_call, wave_hull_record, wave_load_many
 
 ENERGY_BAND = (0.001, 0.997)
 """Default frequency band of a realization: from where 0.1 % of the spectrum's energy lies below
@@ -90,6 +92,18 @@ class WaveField:
             return np.ones_like(self.omega)
         kt = self.wavenumber * draft
         return -np.expm1(-kt) / kt
+
+    def rows(self, draft: float) -> np.ndarray:
+        """The components as `usv_mujoco.vessel.weather.WAVE` rows for a hull of ``draft``
+        (m), for the kernels."""
+        rows = np.zeros(len(self.omega), WAVE)
+        depth = self.depth_factor(draft)
+        rows["omega"], rows["k"], rows["phase"] = self.omega, self.wavenumber, self.phase
+        rows["velocity"] = self.omega * self.amplitude * depth
+        rows["acceleration"] = self.omega**2 * self.amplitude * depth
+        rows["drift"] = self.amplitude * reflection_coefficient(self.wavenumber * draft)
+        rows["cos"], rows["sin"] = np.cos(self.direction), np.sin(self.direction)
+        return rows
 
     def velocity(self, x, y, t, draft: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Horizontal orbital velocity (east, north) in m/s at (x, y, t), averaged over the
@@ -205,50 +219,6 @@ def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:
     return np.interp(u, cdf / cdf[-1], mu)
 
 
-@dataclasses.dataclass(frozen=True)
-class WaveHull:
-    """What the wave loads need of a twin-hull craft: its `VesselParams` (displacement = mass,
-    added mass, damping, length, draft, strips) and the pontoons' geometry."""
-
-    params: VesselParams
-    """The vessel (floating: its displaced water's mass is ``params.mass``)."""
-    pontoon_offset: float
-    """Distance of each pontoon's centre line from the hull's centre line (m)."""
-    pontoon_beam: float
-    """Beam of one pontoon (m): the width of a bow that reflects head waves."""
-
-    def __post_init__(self) -> None:
-        for name in ("pontoon_offset", "pontoon_beam"):
-            x = float(getattr(self, name))
-            if not (math.isfinite(x) and x > 0):
-                raise ValueError(f"WaveHull.{name} must be > 0 m, got {x!r}")
-
-    @classmethod
-    def preset(cls, name: str = "paper") -> WaveHull:
-        """``"otter"``: MSS ``otter.m``'s pontoons (y_pont 0.395 m, B_pont 0.25 m) on the
-        Otter preset; ``"paper"``: the same Froude-scaled by `PAPER_SCALE`."""
-        if name not in ("otter", "paper"):
-            raise ValueError(f"unknown wave hull preset {name!r}; valid presets: "
-                             f"['otter', 'paper']")
-        scale = PAPER_SCALE if name == "paper" else 1.0
-        return cls(VesselParams.preset(name), 0.395 / scale, 0.25 / scale)
-
-    @functools.cached_property
-    def strips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Body-frame points (x, y) of the pontoons' strips and their lengths (m): the
-        cross-flow points x_i of `VesselParams.crossflow_points` on each pontoon, with the
-        trapezoid rule's lengths split between the two (they sum to L)."""
-        x = np.asarray(self.params.crossflow_points)
-        w = np.full(x.size, self.params.hull_length / self.params.crossflow_strips)
-        w[[0, -1]] *= 0.5
-        y = self.pontoon_offset
-        points = (np.concatenate((x, x)), np.repeat([y, -y], x.size),
-                  0.5 * np.concatenate((w, w)))
-        for a in points:
-            a.flags.writeable = False
-        return points
-
-
 class WaveLoads(NamedTuple):
     """Body-frame wave loads (X, Y, N) in N, N, N m, each of shape (3, ...)."""
 
@@ -259,90 +229,44 @@ class WaveLoads(NamedTuple):
     """Second-order loads: mean and slowly varying drift."""
 
 
-def wave_loads(field: WaveField, hull: WaveHull, pose, nu_r, t) -> WaveLoads:
-    """Wave loads on ``hull`` at ``pose`` = (x, y, psi) (m, m, rad) moving at ``nu_r`` =
-    (u_r, v_r, r), its body velocity through the (current's) water, at time ``t`` (s).
+def wave_loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> WaveLoads:
+    """Wave loads on the twin hull of ``params`` (its `Pontoons`) at ``pose`` = (x, y, psi)
+    (m, m, rad) moving at ``nu_r`` = (u_r, v_r, r), its body velocity through the (current's)
+    water, at time ``t`` (s); arrays broadcast. What the step adds every substep
+    (`usv_mujoco.vessel.weather.wave_load`).
 
-    First order, from the long-wave (G. I. Taylor) approximation over strips (Faltinsen 1990,
-    Ch. 3; Morison et al. 1950): a section that is small against the wave length feels the
+    The hull: two pontoon lines at y = +-y_p, each of the hull's length L, over which the
+    floating hull's mass m = rho nabla and its added masses a_u, a_v are spread uniformly
+    (the waterline the strips of the cross-flow drag run along). Means over them, < >.
+
+    First order, from the long-wave (G. I. Taylor) approximation (Faltinsen 1990, Ch. 3;
+    Morison et al. 1950): a section that is small against the wave length feels the
     undisturbed flow's pressure gradient, rho A a_w (Froude-Krylov), plus the force that
-    accelerating water past it takes, A' a_w (diffraction, A' its added mass per length). On
-    each pontoon strip of length dl at (x_p, y_p), a_w the orbital acceleration averaged over
-    the draft T (exp(kz) -> (1 - exp(-kT)) / (kT)) at the strip's place in the world:
+    accelerating water past it takes, A' a_w (diffraction, A' its added mass per length), with
+    a_w the orbital acceleration averaged over the draft T (exp(kz) -> (1 - exp(-kT)) / (kT)):
 
-        dX = (m + a_u) / L a_wx dl,   dY = (m + a_v) / L a_wy dl,   dN = x_p dY - y_p dX
+        X = (m + a_u) <a_wx>,   Y = (m + a_v) <a_wy>,
+        N = (m + a_v) <x a_wy> - (m + a_u) <y a_wx>.
 
-    (m = rho nabla, the hull floats; a_u, a_v its added masses, spread uniformly). The viscous
-    part: the hull's damping (`usv_mujoco.vessel.params`: linear, quadratic and the cross-flow
-    strips) acts on the velocity through the local water, as it does for a current, so the
-    waves change it by D(nu_r - nu_w)(nu_r - nu_w) - D(nu_r) nu_r, with nu_w the strip-averaged
-    orbital velocity (u_w, v_w, and r_w the slope of the transverse velocity along the hull)
-    and the cross-flow strips each at their own v_w(x_i). A free floating hull in long waves
-    thus moves with the water: (m + a) nu_dot = (m + a) a_w.
+    For one component of phase theta0 at the origin, travelling at (cb, sb) in the body frame,
+    with p = k cb L / 2 and q = k sb y_p, the means are closed forms: <e^(i theta)> = sinc(p)
+    cos(q) e^(i theta0), <x e^(i theta)> = -i (L / 2) j1(p) cos(q) e^(i theta0) and <y e^(i
+    theta)> = -i y_p sinc(p) sin(q) e^(i theta0), j1(p) = (sin p - p cos p) / p^2; so a
+    component short against the hull averages out. The viscous part: the hull's damping
+    (`usv_mujoco.vessel.params`: linear, quadratic and the cross-flow strips) acts on the
+    velocity through the local water, as it does for a current, taking the water's motion
+    over the hull as rigid, (u_w, v_w, r_w) = (<u_w>, <v_w>, <x v_w> / <x^2>): the waves
+    change the damping by D(nu_r - nu_w)(nu_r - nu_w) - D(nu_r) nu_r, and the cross-flow strip
+    at x_i meets v_r + x_i r - (v_w + x_i r_w). A free floating hull in long waves thus moves
+    with the water: (m + a) nu_dot = (m + a) a_w.
 
     Second order: `drift_loads`. Zero amplitudes give exactly zero loads.
     """
-    x, y, psi = (np.asarray(a, float) for a in pose)
-    nu_r = tuple(np.asarray(a, float) for a in nu_r)
-    t = np.asarray(t, float)
-    return WaveLoads(_first_order(field, hull, (x, y, psi), nu_r, t),
-                     drift_loads(field, hull, (x, y, psi), t))
+    out = _loads(field, params, pose, nu_r, t)
+    return WaveLoads(out[:3], out[3:])
 
 
-def _strip_kinematics(field: WaveField, hull: WaveHull, pose, t):
-    """Orbital velocity and acceleration in the body frame at every strip: four arrays of
-    shape (..., P) (u_w, v_w, a_x, a_y)."""
-    x, y, psi = pose
-    sx, sy, _ = hull.strips
-    c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
-    east = x[..., None] + c * sx - s * sy
-    north = y[..., None] + s * sx + c * sy
-    draft = hull.params.draft
-    ve, vn = field.velocity(east, north, t[..., None], draft)
-    ae, an = field.acceleration(east, north, t[..., None], draft)
-    return c * ve + s * vn, c * vn - s * ve, c * ae + s * an, c * an - s * ae
-
-
-def _first_order(field: WaveField, hull: WaveHull, pose, nu_r, t) -> np.ndarray:
-    """First-order loads of `wave_loads`, shape (3, ...)."""
-    p = hull.params
-    sx, sy, dl = hull.strips
-    u_w, v_w, a_x, a_y = _strip_kinematics(field, hull, pose, t)
-    length = p.hull_length
-    fx = (p.mass + p.added_mass[0]) / length * a_x * dl
-    fy = (p.mass + p.added_mass[1]) / length * a_y * dl
-    inertia = np.stack((fx.sum(-1), fy.sum(-1), (sx * fy - sy * fx).sum(-1)))
-    # Strip-averaged orbital velocity, and the slope of its transverse part along the hull.
-    u_mean = (u_w * dl).sum(-1) / length
-    v_mean = (v_w * dl).sum(-1) / length
-    r_mean = (sx * v_w * dl).sum(-1) / (sx * sx * dl).sum()
-    u, v, r = nu_r
-    d, q = p.linear_damping, p.quadratic_damping
-    damping = np.stack([_damping_change(d[i], q[i], vel, water)
-                        for i, (vel, water) in enumerate(((u, u_mean), (v, v_mean),
-                                                          (r, r_mean)))])
-    # Cross-flow strips at x_i: the transverse orbital velocity averaged over both pontoons.
-    n = sx.size // 2
-    v_strip = 0.5 * (v_w[..., :n] + v_w[..., n:])
-    xi = sx[:n]
-    w_calm = v[..., None] + xi * r[..., None]
-    w_wave = w_calm - v_strip
-    change = w_wave * np.abs(w_wave) - w_calm * np.abs(w_calm)
-    c = p.crossflow_gain
-    crossflow = np.stack((np.zeros_like(change[..., 0]), -c * change.sum(-1),
-                          -c * (xi * change).sum(-1)))
-    return inertia + damping + crossflow
-
-
-def _damping_change(linear: float, quadratic: float, velocity, water) -> np.ndarray:
-    """-(d + q |s - w|)(s - w) + (d + q |s|) s: the damping force's change when the water
-    moves at ``water`` under a body moving at ``velocity``; exactly 0 for ``water`` = 0."""
-    relative = velocity - water
-    return (-(linear + quadratic * np.abs(relative)) * relative
-            + (linear + quadratic * np.abs(velocity)) * velocity)
-
-
-def drift_loads(field: WaveField, hull: WaveHull, pose, t) -> np.ndarray:
+def drift_loads(field: WaveField, params: VesselParams, pose, t) -> np.ndarray:
     """Second-order (mean and slowly varying) drift loads (X, Y, N), shape (3, ...).
 
     Mean drift of one regular wave of amplitude a at angle beta_r to the bow: the waves that
@@ -367,20 +291,23 @@ def drift_loads(field: WaveField, hull: WaveHull, pose, t) -> np.ndarray:
     the mean drift of each component plus the difference-frequency beating of every pair
     (the sum frequencies, which a hull this size follows, are left out as Newman does).
     """
-    x, y, psi = (np.asarray(a, float) for a in pose)
-    p = hull.params
-    theta = field.theta(x, y, np.asarray(t, float))
-    k = field.wavenumber
-    envelope = field.amplitude * reflection_coefficient(k * p.draft) * np.exp(1j * theta)
-    beta_r = field.direction - np.asarray(psi, float)[..., None]
-    cos_b, sin_b = np.cos(beta_r), np.sin(beta_r)
-    gx = 2.0 * hull.pontoon_beam * cos_b * np.abs(cos_b)
-    gy = p.hull_length * sin_b * np.abs(sin_b)
-    total = np.conj(envelope.sum(-1))
-    scale = 0.5 * p.water_density * GRAVITY_M_S2
-    fx = scale * np.real((envelope * gx).sum(-1) * total)
-    fy = scale * np.real((envelope * gy).sum(-1) * total)
-    return np.stack((fx, fy, np.zeros_like(fx)))
+    zero = np.zeros(())
+    return _loads(field, params, pose, (zero, zero, zero), t)[3:]
+
+
+def _loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> np.ndarray:
+    """`usv_mujoco.vessel.weather.wave_load` over the broadcast of the arguments, (6, ...)."""
+    if params.pontoons is None:
+        raise ValueError("wave loads need a vessel with pontoons: VesselParams.pontoons is "
+                         "None")
+    waves = field.rows(params.draft)
+    x, y, psi = pose
+    u_r, v_r, r = nu_r
+
+    def kernel(h, *args):
+        wave_load_many(h, waves, *args)
+
+    return broadcast_call(kernel, 6, wave_hull_record(params), t, x, y, psi, u_r, v_r, r)
 
 
 def reflection_coefficient(kd) -> np.ndarray:
