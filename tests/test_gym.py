@@ -35,6 +35,9 @@ IDS = {
     "USV/PathPlanning-v0": "path_planning",
     "USV/PathPlanningCurrent-v0": "path_planning_current",
     "USV/PathPlanningNoisy-v0": "path_planning_noisy",
+    "USV/PathPlanningWind-v0": "path_planning_wind",
+    "USV/PathPlanningWaves-v0": "path_planning_waves",
+    "USV/PathPlanningStorm-v0": "path_planning_storm",
 }
 SCALED_IDS = {gym_id.replace("-v0", "Scaled-v0"): task for gym_id, task in IDS.items()}
 

@@ -47,7 +47,8 @@ for _task in TASKS:
 def test_registry_and_tags():
     assert set(TASKS) >= {
         "obstacle_avoidance", "goal_approaching", "path_planning",
-        "path_planning_current", "path_planning_noisy",
+        "path_planning_current", "path_planning_noisy", "path_planning_wind",
+        "path_planning_waves", "path_planning_storm",
     }
     assert {t for _, t in suite.PAPER} == {
         "obstacle_avoidance", "goal_approaching", "path_planning"

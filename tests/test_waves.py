@@ -27,12 +27,10 @@ from usv_mujoco.vessel.wave_spectra import (
 from usv_mujoco.vessel.waves import (
     SeaState,
     WaveField,
-    bessel_i1e,
-    bessel_k1e,
     drift_loads,
-    reflection_coefficient,
     wave_loads,
 )
+from usv_mujoco.vessel.weather import bessel_i1e, bessel_k1e, reflection_coefficient
 
 REFERENCE = Path(__file__).resolve().parent / "data" / "mss_reference.json"
 RTOL = 1e-9

@@ -164,7 +164,9 @@ def test_each_environment_of_a_batch_draws_its_own_weather_from_its_seed():
     (lambda: simulate(PAPER.replace(windage=None), (0, 0), 1.0, wind=WindField(3.0)),
      "VesselParams.windage is None"),
     (lambda: suite.load("usv", "path_planning", task_kwargs={"wind": {"speed": 3}}),
-     "wind must be None or a WindField"),
+     "unknown WindField fields ['speed']"),
+    (lambda: suite.load("usv", "path_planning", task_kwargs={"waves": 3}),
+     "waves must be None, a SeaState or a mapping"),
     (lambda: suite.load("usv", "path_planning", task_kwargs={
         "vessel": PAPER.replace(pontoons=None), "waves": CALM_SEA}),
      "VesselParams.pontoons is None"),

@@ -7,6 +7,9 @@
 | ``USV/PathPlanning-v0``        | path_planning         |
 | ``USV/PathPlanningCurrent-v0`` | path_planning_current |
 | ``USV/PathPlanningNoisy-v0``   | path_planning_noisy   |
+| ``USV/PathPlanningWind-v0``    | path_planning_wind    |
+| ``USV/PathPlanningWaves-v0``   | path_planning_waves   |
+| ``USV/PathPlanningStorm-v0``   | path_planning_storm   |
 
 The v0 ids give the raw observation (float64, the suite's own); each has a ``Scaled`` twin,
 ``USV/PathPlanningScaled-v0`` and so on (`SCALED_ENV_IDS`), registered with

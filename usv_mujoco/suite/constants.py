@@ -68,6 +68,26 @@ MAX_CURRENT_M_S = 0.3
 """Largest current speed drawn per episode in the current variant (m/s)."""
 NOISY_SENSOR_STD_M = 0.2
 """Standard deviation of obstacle position noise in the noisy variant (m)."""
+WIND_SPEED_M_S = 5.0
+"""Mean wind of the wind variant (m/s, 10-minute mean with NORSOK gusts), blowing east across
+the northbound crossing: 7.1 m/s at the Otter's scale (Froude, x sqrt 2), Beaufort 4
+("moderate breeze", 5.5-7.9 m/s)."""
+STORM_WIND_SPEED_M_S = 7.0
+"""Mean wind of the storm variant (m/s): 9.9 m/s at the Otter's scale, Beaufort 5 ("fresh
+breeze", 8.0-10.7 m/s)."""
+WEATHER_DIRECTION_RAD = 0.0
+"""Where the variants' wind blows and their waves travel (rad, east: abeam of the crossing)."""
+SEA_STATE_2 = (0.15, 2.96, 3.3)
+"""JONSWAP (Hs m, w0 rad/s, gamma) of the waves variant: WMO sea state 2 ("smooth", Hs
+0.1-0.5 m) at the Otter's scale, Hs 0.3 m, Tp 3.0 s, Froude-scaled by 2 to Hs 0.15 m,
+Tp 2.12 s."""
+SEA_STATE_3 = (0.375, 2.22, 3.3)
+"""JONSWAP (Hs m, w0 rad/s, gamma) of the storm variant: WMO sea state 3 ("slight", Hs
+0.5-1.25 m) at the Otter's scale, Hs 0.75 m, Tp 4.0 s, Froude-scaled by 2 to Hs 0.375 m,
+Tp 2.83 s."""
+WEATHER_COMPONENTS = 16
+"""Gust harmonics and component waves each variant's episodes draw (frequencies jittered
+within their bins: the record does not repeat within an episode)."""
 
 OBSTACLE_ORCA_TIME_HORIZON_S = 2.0
 """ORCA time horizon among obstacles (s)."""

@@ -15,6 +15,7 @@ import collections
 import dataclasses
 import math
 import numbers
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -58,11 +59,12 @@ class TaskSettings:
     profile: str | Readings | None = None
     """The scenes' readings of the paper's text (a profile's name or `Readings`; None: the
     default's); held as `Readings`."""
-    wind: WindField | None = None
-    """The wind each episode draws gusts of (`usv_mujoco.vessel.wind.WindField`), or None."""
-    waves: SeaState | None = None
-    """The sea state each episode draws waves of (`usv_mujoco.vessel.waves.SeaState`), or
-    None."""
+    wind: WindField | Mapping | None = None
+    """The wind each episode draws gusts of (`usv_mujoco.vessel.wind.WindField` or a mapping
+    of its fields), or None; held as a `WindField`."""
+    waves: SeaState | Mapping | None = None
+    """The sea state each episode draws waves of (`usv_mujoco.vessel.waves.SeaState` or a
+    mapping of its fields), or None; held as a `SeaState`."""
 
     def __post_init__(self) -> None:
         vessel = self.vessel or VesselParams.preset("paper")
@@ -75,9 +77,7 @@ class TaskSettings:
         if not (math.isfinite(max_random_current) and max_random_current >= 0):
             raise ValueError(f"max_random_current must be >= 0 (m/s), got {max_random_current}")
         for name, kind in (("wind", WindField), ("waves", SeaState)):
-            value = getattr(self, name)
-            if value is not None and not isinstance(value, kind):
-                raise ValueError(f"{name} must be None or a {kind.__name__}, got {value!r}")
+            object.__setattr__(self, name, _weather_setting(name, kind, getattr(self, name)))
         if self.wind is not None and vessel.windage is None:
             raise ValueError("wind needs a vessel with windage: VesselParams.windage is None")
         if self.waves is not None and vessel.pontoons is None:
@@ -91,6 +91,22 @@ class TaskSettings:
                    "profile": readings(self.profile)}
         for name, value in checked.items():
             object.__setattr__(self, name, value)
+
+
+def _weather_setting(name: str, kind: type, value: Any):
+    """``value`` as a ``kind`` (a `WindField` or `SeaState`): None, one already, or a mapping
+    of its fields (the task table's plain form); else ValueError naming it."""
+    if value is None or isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        fields = {f.name for f in dataclasses.fields(kind)}
+        unknown = sorted(set(value) - fields)
+        if unknown:
+            raise ValueError(f"{name}: unknown {kind.__name__} fields {unknown}; valid: "
+                             f"{sorted(fields)}")
+        return kind(**value)
+    raise ValueError(f"{name} must be None, a {kind.__name__} or a mapping of its fields, got "
+                     f"{value!r}")
 
 
 def make_core(scene_name: str, settings: TaskSettings, envs: int) -> SceneCore:

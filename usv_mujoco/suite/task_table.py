@@ -35,6 +35,20 @@ class TaskEntry:
     """Task arguments it defaults differently from the scene's own (`usv.TASK_KWARGS`)."""
 
 
+def _wind(speed: float) -> Mapping[str, Any]:
+    """The variants' wind settings (`usv_mujoco.vessel.wind.WindField`'s fields)."""
+    return MappingProxyType({"mean_speed": speed, "direction": constants.WEATHER_DIRECTION_RAD,
+                             "gust_components": constants.WEATHER_COMPONENTS})
+
+
+def _sea(jonswap: tuple[float, float, float]) -> Mapping[str, Any]:
+    """The variants' sea settings (`usv_mujoco.vessel.waves.SeaState`'s fields): JONSWAP,
+    MSS's cos-2s spreading with s = 1."""
+    return MappingProxyType({"spectrum_type": 7, "parameters": jonswap,
+                             "direction": constants.WEATHER_DIRECTION_RAD, "spreading": 1,
+                             "components": constants.WEATHER_COMPONENTS})
+
+
 _ENTRIES = (
     TaskEntry("obstacle_avoidance", "obstacle_avoidance", ("paper", "sub_target"),
               "The paper's dynamic obstacle avoidance sub-target scene."),
@@ -49,6 +63,16 @@ _ENTRIES = (
               "The main scene with noisy obstacle sensing (0.2 m) behind a Kalman tracker.",
               MappingProxyType({"sensor_noise_std": constants.NOISY_SENSOR_STD_M,
                                 "tracker": "kalman"})),
+    TaskEntry("path_planning_wind", "path_planning", ("beyond_paper", "main", "benchmarking"),
+              "The main scene in a gusty beam wind (5 m/s, Beaufort 4 at the Otter's scale).",
+              MappingProxyType({"wind": _wind(constants.WIND_SPEED_M_S)})),
+    TaskEntry("path_planning_waves", "path_planning", ("beyond_paper", "main", "benchmarking"),
+              "The main scene in beam waves of WMO sea state 2 (Hs 0.15 m, Tp 2.1 s).",
+              MappingProxyType({"waves": _sea(constants.SEA_STATE_2)})),
+    TaskEntry("path_planning_storm", "path_planning", ("beyond_paper", "main", "benchmarking"),
+              "The main scene in a 7 m/s gusty wind and waves of WMO sea state 3 (Hs 0.375 m).",
+              MappingProxyType({"wind": _wind(constants.STORM_WIND_SPEED_M_S),
+                                "waves": _sea(constants.SEA_STATE_3)})),
 )
 
 TASKS: dict[str, TaskEntry] = {entry.name: entry for entry in _ENTRIES}

@@ -17,6 +17,7 @@ direction is where it travels.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -24,7 +25,13 @@ import numpy as np
 
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.wave_spectra import GRAVITY_M_S2, spreading_function, wave_spectrum
-from usv_mujoco.vessel.weather import WAVE, broadcast_call, wave_hull_record, wave_load_many
+from usv_mujoco.vessel.weather import (
+    WAVE,
+    broadcast_call,
+    reflection_coefficient,
+    wave_hull_record,
+    wave_load_many,
+)
 
 ENERGY_BAND = (0.001, 0.997)
 """Default frequency band of a realization: from where 0.1 % of the spectrum's energy lies below
@@ -190,22 +197,26 @@ class SeaState:
         short-crested sea; phases are uniform in [0, 2 pi). Draws, in order: N frequency
         offsets, N directions, N phases.
         """
-        low, high = self.frequency_band()
+        low, dw, amplitudes = self._intervals
         n = self.components
-        dw = (high - low) / n
         omega = low + (np.arange(n) + rng.random(n)) * dw
         spread = _spreading_angles(rng.random(n), self.spreading)
         phase = 2.0 * math.pi * rng.random(n)
-        return WaveField(omega, np.sqrt(2.0 * self._interval_energy(low, dw)),
-                         self.direction + spread, phase)
+        return WaveField(omega, amplitudes, self.direction + spread, phase)
 
-    def _interval_energy(self, low: float, dw: float) -> np.ndarray:
-        """The spectrum's energy (m^2) in each of `components` intervals of width ``dw`` from
-        ``low``, by the trapezoid rule on 16 sub-intervals each."""
+    @functools.cached_property
+    def _intervals(self) -> tuple[float, float, np.ndarray]:
+        """The band's low end and interval width dw (rad/s), and each interval's amplitude
+        sqrt(2 E_i) (m), E_i the spectrum's energy in it by the trapezoid rule on 16
+        sub-intervals: what every realization shares, computed once."""
+        low, high = self.frequency_band()
+        dw = (high - low) / self.components
         fine = low + dw / 16 * np.arange(16 * self.components + 1)
         S = self.spectrum(fine)
         trapezoids = 0.5 * (S[1:] + S[:-1]) * (dw / 16)
-        return trapezoids.reshape(self.components, 16).sum(axis=1)
+        amplitudes = np.sqrt(2.0 * trapezoids.reshape(self.components, 16).sum(axis=1))
+        amplitudes.flags.writeable = False
+        return low, dw, amplitudes
 
 
 def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:
@@ -213,10 +224,17 @@ def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:
     uniform draws ``u``, by interpolating its cumulative distribution."""
     if s == 0:
         return np.zeros_like(u)
+    return np.interp(u, *_spreading_distribution(s))
+
+
+@functools.cache
+def _spreading_distribution(s: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cumulative distribution of `spreading_function` with exponent ``s`` on a grid of
+    angles mu: (its values in [0, 1], mu)."""
     mu = np.linspace(-math.pi / 2, math.pi / 2, 2001)
     M = spreading_function(mu, s)
     cdf = np.concatenate(([0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(mu))))
-    return np.interp(u, cdf / cdf[-1], mu)
+    return cdf / cdf[-1], mu
 
 
 class WaveLoads(NamedTuple):
@@ -300,7 +318,7 @@ def _loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> np.ndarray:
     if params.pontoons is None:
         raise ValueError("wave loads need a vessel with pontoons: VesselParams.pontoons is "
                          "None")
-    waves = field.rows(params.draft)
+    waves = field.rows(params.draft)[None]
     x, y, psi = pose
     u_r, v_r, r = nu_r
 
@@ -308,38 +326,3 @@ def _loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> np.ndarray:
         wave_load_many(h, waves, *args)
 
     return broadcast_call(kernel, 6, wave_hull_record(params), t, x, y, psi, u_r, v_r, r)
-
-
-def reflection_coefficient(kd) -> np.ndarray:
-    """Ursell's (1947) reflection coefficient R(k d) of a thin fixed vertical barrier reaching
-    depth d below the surface in deep water: R = 1 / sqrt(1 + (K1(kd) / (pi I1(kd)))^2)."""
-    kd = np.minimum(np.asarray(kd, float), 50.0)  # R = 1 to double precision beyond
-    ratio = bessel_k1e(kd) * np.exp(-2.0 * kd) / (math.pi * bessel_i1e(kd))
-    return 1.0 / np.sqrt(1.0 + ratio * ratio)
-
-
-def bessel_i1e(x) -> np.ndarray:
-    """exp(-x) I1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.3-9.8.4 (error < 3e-7)."""
-    x = np.asarray(x, float)
-    t2 = (np.minimum(x, 3.75) / 3.75) ** 2
-    small = x * (0.5 + t2 * (0.87890594 + t2 * (0.51498869 + t2 * (0.15084934 + t2 * (
-        0.02658733 + t2 * (0.00301532 + t2 * 0.00032411)))))) * np.exp(-x)
-    y = 3.75 / np.maximum(x, 3.75)
-    large = (0.39894228 + y * (-0.03988024 + y * (-0.00362018 + y * (0.00163801 + y * (
-        -0.01031555 + y * (0.02282967 + y * (-0.02895312 + y * (0.01787654 + y * (
-            -0.00420059))))))))) / np.sqrt(np.maximum(x, 3.75))
-    return np.where(x < 3.75, small, large)
-
-
-def bessel_k1e(x) -> np.ndarray:
-    """exp(x) K1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.7-9.8.8 (error < 3e-7)."""
-    x = np.asarray(x, float)
-    xs = np.minimum(x, 2.0)
-    y = xs * xs / 4.0
-    small = (np.log(xs / 2.0) * bessel_i1e(xs) * np.exp(xs) + (1.0 / xs) * (1.0 + y * (
-        0.15443144 + y * (-0.67278579 + y * (-0.18156897 + y * (-0.01919402 + y * (
-            -0.00110404 + y * (-0.00004686)))))))) * np.exp(xs)
-    y = 2.0 / np.maximum(x, 2.0)
-    large = (1.25331414 + y * (0.23498619 + y * (-0.03655620 + y * (0.01504268 + y * (
-        -0.00780353 + y * (0.00325614 + y * (-0.00068245))))))) / np.sqrt(np.maximum(x, 2.0))
-    return np.where(x <= 2.0, small, large)

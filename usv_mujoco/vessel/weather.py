@@ -19,7 +19,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 
 from usv_mujoco.vessel.exposure import AIR_DENSITY_KG_M3, Windage
 from usv_mujoco.vessel.native import kernel_record
@@ -54,6 +54,44 @@ WAVE = np.dtype([
 averaged orbital velocity and acceleration amplitudes omega a D and omega^2 a D (m/s, m/s^2,
 D = (1 - exp(-k T)) / (k T)), the reflected amplitude a R(k T) (m, Ursell's R), the cosine
 and sine of its direction of travel, and its phase (rad)."""
+
+
+@vectorize(["float64(float64)"], cache=True)
+def bessel_i1e(x):
+    """exp(-x) I1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.3-9.8.4 (error < 3e-7); a
+    ufunc."""
+    if x < 3.75:
+        t2 = (x / 3.75) ** 2
+        return x * (0.5 + t2 * (0.87890594 + t2 * (0.51498869 + t2 * (0.15084934 + t2 * (
+            0.02658733 + t2 * (0.00301532 + t2 * 0.00032411)))))) * math.exp(-x)
+    y = 3.75 / x
+    return (0.39894228 + y * (-0.03988024 + y * (-0.00362018 + y * (0.00163801 + y * (
+        -0.01031555 + y * (0.02282967 + y * (-0.02895312 + y * (0.01787654 + y * (
+            -0.00420059))))))))) / math.sqrt(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def bessel_k1e(x):
+    """exp(x) K1(x) for x > 0, Abramowitz & Stegun (1964) 9.8.7-9.8.8 (error < 3e-7); a
+    ufunc."""
+    if x <= 2.0:
+        y = x * x / 4.0
+        return (math.log(x / 2.0) * bessel_i1e(x) * math.exp(x) + (1.0 / x) * (1.0 + y * (
+            0.15443144 + y * (-0.67278579 + y * (-0.18156897 + y * (-0.01919402 + y * (
+                -0.00110404 + y * (-0.00004686)))))))) * math.exp(x)
+    y = 2.0 / x
+    return (1.25331414 + y * (0.23498619 + y * (-0.03655620 + y * (0.01504268 + y * (
+        -0.00780353 + y * (0.00325614 + y * (-0.00068245))))))) / math.sqrt(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def reflection_coefficient(kd):
+    """Ursell's (1947) reflection coefficient R(k d) of a thin fixed vertical barrier reaching
+    depth d below the surface in deep water: R = 1 / sqrt(1 + (K1(kd) / (pi I1(kd)))^2); a
+    ufunc."""
+    kd = min(kd, 50.0)  # R = 1 to double precision beyond
+    ratio = bessel_k1e(kd) * math.exp(-2.0 * kd) / (math.pi * bessel_i1e(kd))
+    return 1.0 / math.sqrt(1.0 + ratio * ratio)
 
 
 @njit(cache=True)
@@ -92,23 +130,67 @@ def wind_load(w, east: float, north: float, c: float, s: float, u: float, v: flo
 
 
 @njit(cache=True)
-def gust_speed(gusts, t: float) -> float:
-    """Sum of the gust harmonics ``gusts`` (`GUST` records) at time ``t`` (s), m/s."""
+def gust_speed(gusts, row: int, t: float) -> float:
+    """Sum of the gust harmonics ``gusts[row]`` (`GUST` records) at time ``t`` (s), m/s."""
     total = 0.0
-    for g in gusts:
+    for j in range(gusts.shape[1]):
+        g = gusts[row, j]
         total += g.amplitude * math.cos(g.omega * t + g.phase)
     return total
 
 
+_SERIES_RANGE = 3.0
+"""Below this |argument| (rad) `_sinc_and_j1` and `_cos_and_sin` sum their Taylor series (to
+within 1e-14, four times cheaper than the library's sine and cosine), above it they call
+them."""
+_SINC = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(13))
+_J1 = tuple((-1) ** n * 2 * (n + 1) / math.factorial(2 * n + 3) for n in range(12))
+_COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(13))
+
+
+@njit(cache=True)
+def _sinc_series(x2: float) -> float:
+    """sin(x) / x from x^2, `_SINC` by Horner's rule (written out: the compiler keeps the
+    coefficients in registers)."""
+    return (_SINC[0] + x2 * (_SINC[1] + x2 * (_SINC[2] + x2 * (_SINC[3] + x2 * (
+        _SINC[4] + x2 * (_SINC[5] + x2 * (_SINC[6] + x2 * (_SINC[7] + x2 * (_SINC[8] + x2 * (
+        _SINC[9] + x2 * (_SINC[10] + x2 * (_SINC[11] + x2 * (_SINC[12])))))))))))))
+
+
+@njit(cache=True)
+def _j1_series(x2: float) -> float:
+    """j1(x) / x from x^2, `_J1` by Horner's rule."""
+    return (_J1[0] + x2 * (_J1[1] + x2 * (_J1[2] + x2 * (_J1[3] + x2 * (_J1[4] + x2 * (
+        _J1[5] + x2 * (_J1[6] + x2 * (_J1[7] + x2 * (_J1[8] + x2 * (_J1[9] + x2 * (
+        _J1[10] + x2 * (_J1[11]))))))))))))
+
+
+@njit(cache=True)
+def _cos_series(x2: float) -> float:
+    """cos(x) from x^2, `_COS` by Horner's rule."""
+    return (_COS[0] + x2 * (_COS[1] + x2 * (_COS[2] + x2 * (_COS[3] + x2 * (_COS[4] + x2 * (
+        _COS[5] + x2 * (_COS[6] + x2 * (_COS[7] + x2 * (_COS[8] + x2 * (_COS[9] + x2 * (
+        _COS[10] + x2 * (_COS[11] + x2 * (_COS[12])))))))))))))
+
+
 @njit(cache=True)
 def _sinc_and_j1(p: float) -> tuple[float, float]:
-    """sin(p) / p and (sin p - p cos p) / p^2 (the means over a hull of cos and x sin of a
-    wave along it), by their series near 0, where the quotients lose digits."""
-    if abs(p) < 1e-2:
+    """sin(p) / p and j1(p) = (sin p - p cos p) / p^2: the means over a hull of cos and of
+    x sin of a wave along it."""
+    if abs(p) < _SERIES_RANGE:
         p2 = p * p
-        return 1.0 - p2 / 6.0 + p2 * p2 / 120.0, p * (1.0 / 3.0 - p2 / 30.0 + p2 * p2 / 840.0)
+        return _sinc_series(p2), p * _j1_series(p2)
     sp, cp = math.sin(p), math.cos(p)
     return sp / p, (sp - p * cp) / (p * p)
+
+
+@njit(cache=True)
+def _cos_and_sin(q: float) -> tuple[float, float]:
+    """cos(q) and sin(q)."""
+    if abs(q) < _SERIES_RANGE:
+        q2 = q * q
+        return _cos_series(q2), q * _sinc_series(q2)
+    return math.cos(q), math.sin(q)
 
 
 @njit(cache=True)
@@ -121,12 +203,12 @@ def _damping_change(linear: float, quadratic: float, velocity: float, water: flo
 
 
 @njit(cache=True)
-def wave_load(h, waves, t: float, pose: tuple[float, float, float],
+def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
               nu_r: tuple[float, float, float]):
     """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``pose`` (x, y, psi) moving
     at ``nu_r`` (u_r, v_r, r) through the (current's) water at time ``t`` (s), summed over
-    the component waves ``waves`` (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first order and
-    drift (N, N, N m), in the body frame.
+    the component waves ``waves[row]`` (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first
+    order and drift (N, N, N m), in the body frame.
 
     Per component, with theta0 its phase at the origin, (cb, sb) its direction of travel in
     the body frame and p = k cb L / 2, q = k sb y_p, the means over the two pontoon lines
@@ -141,14 +223,14 @@ def wave_load(h, waves, t: float, pose: tuple[float, float, float],
     u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
     a_x = a_y = xa_y = ya_x = 0.0  # acceleration means <a_x>, <a_y>, <x a_y>, <y a_x>
     total_re = total_im = gx_re = gx_im = gy_re = gy_im = 0.0
-    for w in waves:
+    for j in range(waves.shape[1]):
+        w = waves[row, j]
         theta = w.omega * t - w.k * (x * w.cos + y * w.sin) + w.phase
         ct, st = math.cos(theta), math.sin(theta)
         cb = w.cos * c + w.sin * s
         sb = w.sin * c - w.cos * s
         sinc, j1 = _sinc_and_j1(w.k * cb * half)
-        q = w.k * sb * y_p
-        cq, sq = math.cos(q), math.sin(q)
+        cq, sq = _cos_and_sin(w.k * sb * y_p)
         mean_cos, mean_sin = sinc * cq * ct, sinc * cq * st
         x_cos, x_sin = half * j1 * cq * st, -half * j1 * cq * ct
         y_sin = -y_p * sinc * sq * ct
@@ -210,9 +292,10 @@ def wind_load_many(w, east, north, psi, u, v, out) -> None:
 
 @njit(cache=True)
 def wave_load_many(h, waves, t, x, y, psi, u_r, v_r, r, out) -> None:
-    """`wave_load` at each of the (n,) entries of the arguments into ``out`` (6, n)."""
+    """`wave_load` of the waves ``waves`` (1, N) at each of the (n,) entries of the arguments
+    into ``out`` (6, n)."""
     for j in range(len(t)):
-        values = wave_load(h, waves, t[j], (x[j], y[j], psi[j]), (u_r[j], v_r[j], r[j]))
+        values = wave_load(h, waves, 0, t[j], (x[j], y[j], psi[j]), (u_r[j], v_r[j], r[j]))
         for k in range(6):
             out[k, j] = values[k]
 
@@ -259,18 +342,16 @@ def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
     t = (weather.steps[i] + 0.5) * dt
     fx = fy = fn = 0.0
     east, north = weather.winds[i, 0], weather.winds[i, 1]
-    gusts = weather.gusts[i]
-    if len(gusts) > 0:
+    if weather.gusts.shape[1] > 0:
         mean = math.hypot(east, north)
         if mean > 0.0:
-            scale = (mean + gust_speed(gusts, t)) / mean
+            scale = (mean + gust_speed(weather.gusts, i, t)) / mean
             east, north = scale * east, scale * north
     if east != 0.0 or north != 0.0:
         fx, fy, fn = wind_load(weather.windage[0], east, north, math.cos(psi), math.sin(psi),
                                u, v)
-    waves = weather.waves[i]
-    if len(waves) > 0:
-        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], waves, t, pose,
+    if weather.waves.shape[1] > 0:
+        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, pose,
                                            (u - current[0], v - current[1], r))
         fx += x1 + x2
         fy += y1 + y2
