@@ -7,9 +7,11 @@ environments, split into T sub-batches stepped concurrently), the single ``suite
 environment, and dm_control's ``point_mass/easy``, all measured in the same run, alternating,
 median of the repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step``
 of the same N-vessel model on one thread, 5 substeps per environment step, as environment
-steps per second. Targets: single environment >= 1.5x point_mass; with 1 thread, N = 256 at
->= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x and N = 256 >= 1.8x the same batch
-on 1 thread (2 free cores needed).
+steps per second. And N = 64 on one thread in wind and in waves (``path_planning_wind``,
+``path_planning_waves``: 16 gusts or component waves), against calm water's. Targets: single
+environment >= 1.5x point_mass; with 1 thread, N = 256 at >= 75% of its physics limit; with
+2 threads, N = 64 >= 1.6x and N = 256 >= 1.8x the same batch on 1 thread (2 free cores
+needed); wind and waves each >= 60% of calm water's N = 64.
 Run: ``python benchmarks/batched_step.py [--threads 1 2] [--readme]`` (``--readme`` writes the
 table into the README's speed section and the manual's batches guide).
 """
@@ -29,6 +31,10 @@ from usv_mujoco import suite
 SIZES = (1, 16, 64, 256)
 THREADED_SIZES = (64, 256)
 """The batch sizes also measured on more than one thread."""
+WEATHER = {"wind": "path_planning_wind", "waves": "path_planning_waves"}
+"""The weather rows: the variant tasks (their default 16 gusts or component waves) at N = 64
+on one thread, against calm water's ``path_planning`` there."""
+WEATHER_SIZE = 64
 
 
 def single_rate(env, seconds: float, seed: int = 0) -> float:
@@ -83,6 +89,12 @@ def table(median: dict[tuple[str, int, int], float], threads: list[int]) -> list
              "|---|---:|---:|---:|---:|---:|---:|---:|",
              f"| dm_control `point_mass/easy` | 1 | {pm:,.0f} | {pm / base:.2f} | 1.00 | | | |",
              f"| usv single env | 1 | {base:,.0f} | 1.00 | {base / pm:.2f} | | | |"]
+    calm = median[("batch", WEATHER_SIZE, 1)]
+    for kind in WEATHER:
+        rate = median[(kind, WEATHER_SIZE, 1)]
+        lines.append(f"| usv batch N = {WEATHER_SIZE}, {kind} ({WEATHER[kind]}) | 1 | "
+                     f"{rate:,.0f} | {rate / base:.2f} | {rate / pm:.2f} | | "
+                     f"{rate / calm:.0%} of calm water | |")
     for n in SIZES:
         limit, alone = median[("limit", n, 1)], median[("batch", n, 1)]
         for t in threads:
@@ -107,6 +119,8 @@ def main() -> None:
     point_mass = dm_suite.load("point_mass", "easy", task_kwargs={"random": 0})
     batches = {(n, t): suite.load_batch("usv", "path_planning", n, seeds=0, threads=t)
                for n in SIZES for t in threads if t == 1 or n in THREADED_SIZES}
+    weather = {kind: suite.load_batch("usv", task, WEATHER_SIZE, seeds=0, threads=1)
+               for kind, task in WEATHER.items()}
     rates: dict[tuple[str, int, int], list[float]] = {("single", 1, 1): [],
                                                       ("point_mass", 1, 1): []}
     for _ in range(args.repeats):  # alternate so that machine drift hits all alike
@@ -114,6 +128,9 @@ def main() -> None:
         rates[("point_mass", 1, 1)].append(single_rate(point_mass, args.seconds))
         for (n, t), batch in batches.items():
             rates.setdefault(("batch", n, t), []).append(batch_rate(batch, args.seconds))
+        for kind, batch in weather.items():
+            rates.setdefault((kind, WEATHER_SIZE, 1), []).append(
+                batch_rate(batch, args.seconds))
     for n in SIZES:  # after the episodes: the same model, stepped bare
         rates[("limit", n, 1)] = [physics_limit(batches[(n, 1)], args.seconds)]
     median = {key: float(np.median(values)) for key, values in rates.items()}
@@ -123,6 +140,10 @@ def main() -> None:
     share = median[("batch", 256, 1)] / median[("limit", 256, 1)]
     print(f"targets: single >= 1.5x point_mass ({base / pm:.2f}x); 1 thread N=256 >= 75% of the "
           f"physics limit ({share:.0%})")
+    for kind in WEATHER:
+        share = median[(kind, WEATHER_SIZE, 1)] / median[("batch", WEATHER_SIZE, 1)]
+        print(f"targets: N={WEATHER_SIZE} with {kind} >= 60% of calm water's steps/s "
+              f"({share:.0%})")
     if 2 in threads:
         for n, goal in ((64, 1.6), (256, 1.8)):
             gain = median[("batch", n, 2)] / median[("batch", n, 1)]

@@ -197,13 +197,16 @@ def _results(config, reports, episodes) -> list[str]:
         "",
         *_findings(main, episodes),
         "",
-        "### Beyond the paper: ocean current and noisy sensing",
+        "### Beyond the paper: ocean current, noisy sensing, wind and waves",
         "",
         _variant_table({t: reports[t] for t in variants}),
         "",
         "`path_planning_current`: a uniform current of up to 0.3 m/s drawn per episode; "
         "`path_planning_noisy`: obstacle positions observed with 0.2 m noise through a "
-        "Kalman tracker. The policies were trained without either.",
+        "Kalman tracker; `path_planning_wind`: a 5 m/s beam wind with NORSOK gusts; "
+        "`path_planning_waves`: beam waves of WMO sea state 2 (JONSWAP, Hs 0.15 m); "
+        "`path_planning_storm`: a 7 m/s wind and waves of sea state 3 (Hs 0.375 m). The "
+        "policies were trained in calm water without any of them.",
         "",
     ]
 

@@ -48,7 +48,8 @@ TRAINED_PAPER_METHODS = tuple(m for m in registry.PAPER_METHODS
                               if registry.trained_policies([m]))
 """The paper's methods that depend on training (all but the A* + ORCA planner)."""
 VARIANTS = tuple(task for _, task in suite.BEYOND_PAPER)
-"""The beyond-the-paper variants of the main scene: ocean current, noisy sensing."""
+"""The beyond-the-paper variants of the main scene: ocean current, noisy sensing, wind,
+waves and both."""
 TRAJECTORY_SCENES = 3
 """Episodes drawn per method in the trajectory figures (the paper shows 3 and 4)."""
 
