@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import sys
 
 import pytest
@@ -349,3 +350,28 @@ def test_a_stored_point_of_the_wrong_shape_names_file_and_field(tmp_path, capsys
     capsys.readouterr()
     assert cli.main(argv) == 2
     assert capsys.readouterr().err == f"usv-mujoco sweep: error: {path}: {message}\n"
+
+
+def test_weather_axes_give_the_points_a_wind_or_a_sea_and_leave_the_vessel():
+    from usv_mujoco.vessel.waves import SeaState
+    from usv_mujoco.vessel.wind import WindField
+
+    base = VesselParams.preset("paper")
+    axes = [Axis.parse("wind_speed=0,4", base), Axis.parse("wave_height=0.1", base),
+            Axis.parse("wave_direction=90", base)]
+    points = expand(axes)
+    assert [p.label for p in points] == [
+        "wind_speed=0.0 wave_height=0.1 wave_direction=90.0",
+        "wind_speed=4.0 wave_height=0.1 wave_direction=90.0"]
+    weather = points[1].weather()
+    assert weather["wind"] == WindField(4.0, 0.0, gust_components=16)
+    sea = weather["waves"]
+    assert isinstance(sea, SeaState) and sea.parameters[0] == 0.1
+    assert sea.direction == pytest.approx(math.pi / 2) and sea.parameters[1] == pytest.approx(
+        2 * math.pi / 2.83, rel=1e-3)
+    assert points[1].vessel(base) == base
+    for text, message in (("wind_speed=2x", "absolute values, not multipliers"),
+                          ("wave_period=0", "peak period must be > 0 s"),
+                          ("wind_speed=-1", "must be finite and >= 0")):
+        with pytest.raises(ValueError, match=message):
+            Axis.parse(text, base)

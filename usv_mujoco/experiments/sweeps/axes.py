@@ -12,6 +12,13 @@ tidy CSV holds one absolute value per swept column.
 The current flows east (+x, from the west). The scenes' route runs south to north, so this is
 a cross-current: it sets the vessel sideways, towards the obstacles' lanes, and the autopilot
 has to crab; a current along the route would only change the speed over ground.
+
+The weather axes (`WEATHER_AXES`): ``wind_speed`` (m/s, a `WindField` with the variants'
+gusts), ``wind_direction`` (deg, where it blows, counter-clockwise from east; base 0: abeam
+of the route), and a JONSWAP sea (`SeaState`, gamma 3.3, cos-2s spreading s = 1):
+``wave_height`` (Hs, m), ``wave_period`` (Tp, s; base 2.83 s, the storm variant's) and
+``wave_direction`` (deg, where the waves travel; base 0). A point with any wind axis has a
+wind, one with any wave axis a sea; each episode draws its gusts and phases from its seed.
 """
 
 from __future__ import annotations
@@ -22,18 +29,28 @@ import itertools
 import math
 from collections.abc import Sequence
 
+from usv_mujoco.suite import constants
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.waves import SeaState
+from usv_mujoco.vessel.wind import WindField
 
 CURRENT = "current"
 """Axis path of the current speed (m/s)."""
 CURRENT_DIRECTION = (1.0, 0.0)
 """Unit vector (east, north) of the current: flowing east, across the south-to-north route."""
+WIND_SPEED, WIND_DIRECTION = "wind_speed", "wind_direction"
+WAVE_HEIGHT, WAVE_PERIOD, WAVE_DIRECTION = "wave_height", "wave_period", "wave_direction"
+WEATHER_AXES = {WIND_SPEED: 0.0, WIND_DIRECTION: 0.0, WAVE_HEIGHT: 0.0,
+                WAVE_PERIOD: 2.0 * math.pi / constants.SEA_STATE_3[1], WAVE_DIRECTION: 0.0}
+"""The weather axis paths and their base values (m/s, deg, m, s, deg)."""
+ENVIRONMENT_AXES = (CURRENT, *WEATHER_AXES)
+"""Axes that set the water and the air, not the vessel: absolute values only."""
 _MAX_NAME = 120
 
 
 def axis_paths() -> tuple[str, ...]:
-    """Every path an axis may sweep: VesselParams scalars, triple components, ``current``."""
-    return (*(p for p in VesselParams.paths() if p not in _triple_names()), CURRENT)
+    """Every path an axis may sweep: VesselParams scalars, triple components, `ENVIRONMENT_AXES`."""
+    return (*(p for p in VesselParams.paths() if p not in _triple_names()), *ENVIRONMENT_AXES)
 
 
 def _triple_names() -> frozenset[str]:
@@ -73,7 +90,8 @@ class Axis:
             )
         if path not in axis_paths():
             raise axis_error(f"unknown axis path {path!r}")
-        base_value = 0.0 if path == CURRENT else float(base.get(path))
+        base_value = (0.0 if path == CURRENT else WEATHER_AXES[path] if path in WEATHER_AXES
+                      else float(base.get(path)))
         tokens = [t.strip() for t in listed.split(",")]
         if not listed.strip() or any(not t for t in tokens):
             raise axis_error(f"axis {path} has an empty value in {listed!r}")
@@ -91,13 +109,15 @@ def _axis_value(path: str, token: str, base_value: float, base: VesselParams) ->
         raise axis_error(f"axis {path}: {token!r} is neither a number nor a multiplier") from None
     if not math.isfinite(number) or number < 0:
         raise axis_error(f"axis {path}: {token!r} must be finite and >= 0")
-    if relative and path == CURRENT:
-        raise axis_error(f"axis {path}: give current speeds in m/s, not multipliers ({token!r})")
+    if relative and path in ENVIRONMENT_AXES:
+        raise axis_error(f"axis {path}: give absolute values, not multipliers ({token!r})")
+    if path == WAVE_PERIOD and number == 0:
+        raise axis_error(f"axis {path}: the peak period must be > 0 s, got {token!r}")
     if relative and base_value == 0.0:
         raise axis_error(f"axis {path}: the base value is 0, so {token!r} would be 0; give "
                           "absolute values")
     value = number * base_value if relative else number
-    if path != CURRENT:
+    if path not in ENVIRONMENT_AXES:
         try:
             base.replace({path: value})
         except ValueError as err:
@@ -128,7 +148,7 @@ class Point:
 
     def vessel(self, base: VesselParams) -> VesselParams:
         """The base vessel with this point's parameters."""
-        return base.replace({p: v for p, v in self.values if p != CURRENT})
+        return base.replace({p: v for p, v in self.values if p not in ENVIRONMENT_AXES})
 
     def current(self) -> tuple[float, float] | None:
         """The (east, north) current in m/s, or None when the current is not swept."""
@@ -136,6 +156,23 @@ class Point:
         if not speeds:
             return None
         return (speeds[0] * CURRENT_DIRECTION[0], speeds[0] * CURRENT_DIRECTION[1])
+
+
+    def weather(self) -> dict[str, WindField | SeaState]:
+        """The task's ``wind`` and ``waves`` at this point: a wind where a wind axis is swept,
+        a sea where a wave axis is (the others at their base values)."""
+        values = {**WEATHER_AXES, **{p: v for p, v in self.values if p in WEATHER_AXES}}
+        swept = {p for p, _ in self.values}
+        out: dict[str, WindField | SeaState] = {}
+        if swept & {WIND_SPEED, WIND_DIRECTION}:
+            out["wind"] = WindField(values[WIND_SPEED], math.radians(values[WIND_DIRECTION]),
+                                    gust_components=constants.WEATHER_COMPONENTS)
+        if swept & {WAVE_HEIGHT, WAVE_PERIOD, WAVE_DIRECTION}:
+            out["waves"] = SeaState(
+                7, (values[WAVE_HEIGHT], 2.0 * math.pi / values[WAVE_PERIOD], 3.3),
+                direction=math.radians(values[WAVE_DIRECTION]), spreading=1,
+                components=constants.WEATHER_COMPONENTS)
+        return out
 
 
 def expand(axes: Sequence[Axis], one_at_a_time: bool = False) -> list[Point]:

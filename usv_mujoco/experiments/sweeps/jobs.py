@@ -57,10 +57,11 @@ def run_point(job: PointJob) -> Outcome:
 
 
 def _task_kwargs(spec: SweepSpec, point: Point) -> Mapping[str, Any]:
-    """The suite's task arguments at ``point``: its vessel, and its current where swept."""
+    """The suite's task arguments at ``point``: its vessel, and its current, wind and waves
+    where swept."""
     current = point.current()
     return {"vessel": point.vessel(spec.base),
-            **({} if current is None else {"current": current})}
+            **({} if current is None else {"current": current}), **point.weather()}
 
 
 def _robustness(job: PointJob) -> Robustness:

@@ -59,9 +59,21 @@ def _pooled_path_length(rows: Sequence[Row]) -> tuple[float, float, float] | Non
     return mean, mean - half, mean + half
 
 
+WEATHER_LABELS = {
+    "wind_speed": "mean wind speed (m/s, NORSOK gusts)",
+    "wind_direction": "wind direction (deg, where it blows, from east)",
+    "wave_height": "significant wave height Hs (m, JONSWAP)",
+    "wave_period": "peak period Tp (s, JONSWAP)",
+    "wave_direction": "wave direction (deg, where they travel, from east)",
+}
+"""Axis labels of the weather axes (`usv_mujoco.experiments.sweeps.axes.WEATHER_AXES`)."""
+
+
 def _axis_label(axis: Axis) -> str:
     if axis.path == CURRENT:
         return "current speed (m/s, flowing east, across the route)"
+    if axis.path in WEATHER_LABELS:
+        return WEATHER_LABELS[axis.path]
     return f"{axis.path} (base {axis.base:.4g})"
 
 

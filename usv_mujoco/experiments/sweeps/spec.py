@@ -23,7 +23,15 @@ from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.runs.evaluation import check_task
 from usv_mujoco.experiments.runs.pieces import Settings
 from usv_mujoco.experiments.runs.rollout import check_seed
-from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis, Point, axis_error, expand
+from usv_mujoco.experiments.sweeps.axes import (
+    CURRENT,
+    WEATHER_AXES,
+    Axis,
+    Point,
+    axis_error,
+    expand,
+)
+from usv_mujoco.suite.task_table import task_entry
 from usv_mujoco.vessel.params import VesselParams
 
 STUDIES = ("robustness", "maneuvering")
@@ -80,6 +88,9 @@ class SweepSpec:
                     "the maneuvering study takes no current axis: in a uniform current the "
                     "motion through the water is the same, and trials are measured through it"
                 )
+            if set(paths) & set(WEATHER_AXES):
+                raise ValueError("the maneuvering study takes no weather axis (its trials are "
+                                 "in calm water); valid there: vessel paths")
             if self.retrain:
                 raise ValueError("retrain applies to the robustness study only")
             return
@@ -90,6 +101,11 @@ class SweepSpec:
         if CURRENT in paths and self.task == "path_planning_current":
             raise ValueError("a current axis needs a task without a random current, e.g. "
                              "path_planning (path_planning_current draws its own)")
+        weather = sorted(set(paths) & set(WEATHER_AXES))
+        own = sorted(task_entry(self.task).defaults.keys() & {"wind", "waves"})
+        if weather and own:
+            raise ValueError(f"weather axes {weather} need a task without weather of its own, "
+                             f"e.g. path_planning ({self.task} has its own {own})")
         if self.retrain and self.policies_dir is not None:
             raise ValueError("retrain trains its own policies under DIR/points/<point>/; "
                              "drop --policies")
@@ -116,6 +132,9 @@ class SweepSpec:
         current = point.current()
         if current is not None:
             spec["current_m_s"] = list(current)
+        weather = point.weather()
+        if weather:
+            spec["weather"] = {name: dataclasses.asdict(value) for name, value in weather.items()}
         if self.study == "robustness":
             spec.update(
                 methods=list(self.methods), episodes=self.episodes, seed=self.seed,
