@@ -150,27 +150,36 @@ _COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(13))
 
 @njit(cache=True)
 def _sinc_series(x2: float) -> float:
-    """sin(x) / x from x^2, `_SINC` by Horner's rule (written out: the compiler keeps the
-    coefficients in registers)."""
-    return (_SINC[0] + x2 * (_SINC[1] + x2 * (_SINC[2] + x2 * (_SINC[3] + x2 * (
-        _SINC[4] + x2 * (_SINC[5] + x2 * (_SINC[6] + x2 * (_SINC[7] + x2 * (_SINC[8] + x2 * (
-        _SINC[9] + x2 * (_SINC[10] + x2 * (_SINC[11] + x2 * (_SINC[12])))))))))))))
+    """sin(x) / x from x^2, `_SINC` by Estrin's scheme (its products are independent of one
+    another, so they overlap in the processor instead of waiting in a chain)."""
+    x4 = x2 * x2
+    x8 = x4 * x4
+    x16 = x8 * x8
+    return ((((_SINC[0] + _SINC[1] * x2) + x4 * (_SINC[2] + _SINC[3] * x2)) + x8 * ((_SINC[4] +
+        _SINC[5] * x2) + x4 * (_SINC[6] + _SINC[7] * x2))) + x16 * (((_SINC[8] +
+        _SINC[9] * x2) + x4 * (_SINC[10] + _SINC[11] * x2)) + x8 * _SINC[12]))
 
 
 @njit(cache=True)
 def _j1_series(x2: float) -> float:
-    """j1(x) / x from x^2, `_J1` by Horner's rule."""
-    return (_J1[0] + x2 * (_J1[1] + x2 * (_J1[2] + x2 * (_J1[3] + x2 * (_J1[4] + x2 * (
-        _J1[5] + x2 * (_J1[6] + x2 * (_J1[7] + x2 * (_J1[8] + x2 * (_J1[9] + x2 * (
-        _J1[10] + x2 * (_J1[11]))))))))))))
+    """j1(x) / x from x^2, `_J1` by Estrin's scheme."""
+    x4 = x2 * x2
+    x8 = x4 * x4
+    x16 = x8 * x8
+    return ((((_J1[0] + _J1[1] * x2) + x4 * (_J1[2] + _J1[3] * x2)) + x8 * ((_J1[4] +
+        _J1[5] * x2) + x4 * (_J1[6] + _J1[7] * x2))) + x16 * ((_J1[8] + _J1[9] * x2) +
+        x4 * (_J1[10] + _J1[11] * x2)))
 
 
 @njit(cache=True)
 def _cos_series(x2: float) -> float:
-    """cos(x) from x^2, `_COS` by Horner's rule."""
-    return (_COS[0] + x2 * (_COS[1] + x2 * (_COS[2] + x2 * (_COS[3] + x2 * (_COS[4] + x2 * (
-        _COS[5] + x2 * (_COS[6] + x2 * (_COS[7] + x2 * (_COS[8] + x2 * (_COS[9] + x2 * (
-        _COS[10] + x2 * (_COS[11] + x2 * (_COS[12])))))))))))))
+    """cos(x) from x^2, `_COS` by Estrin's scheme."""
+    x4 = x2 * x2
+    x8 = x4 * x4
+    x16 = x8 * x8
+    return ((((_COS[0] + _COS[1] * x2) + x4 * (_COS[2] + _COS[3] * x2)) + x8 * ((_COS[4] +
+        _COS[5] * x2) + x4 * (_COS[6] + _COS[7] * x2))) + x16 * (((_COS[8] + _COS[9] * x2) +
+        x4 * (_COS[10] + _COS[11] * x2)) + x8 * _COS[12]))
 
 
 @njit(cache=True)
