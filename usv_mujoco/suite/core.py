@@ -525,17 +525,15 @@ class SceneCore:
         return x, y, goal, starts, ends, current, self._draw_weather(random)
 
     def _draw_weather(self, random: np.random.RandomState):
-        """One episode's wind and sea (`ArenaPhysics.set_weather`'s rows), from a Generator
-        seeded by one draw of ``random`` after the scene's (None in calm weather, which draws
-        nothing)."""
+        """One episode's wind and sea (`ArenaPhysics.set_weather`'s rows), drawn from
+        ``random`` after the scene (None in calm weather, which draws nothing)."""
         if self.wind is None and self.sea is None:
             return None
-        rng = np.random.default_rng(random.randint(0, 2**32, size=4, dtype=np.uint64))
         wind, gusts = (0.0, 0.0), None
         if self.wind is not None:
-            realization = self.wind.realize(rng)
+            realization = self.wind.realize(random)
             wind, gusts = realization.mean_velocity, realization.gust_rows()
-        waves = None if self.sea is None else self.sea.realize(rng).rows(self.vessel.draft)
+        waves = None if self.sea is None else self.sea.realize(random).rows(self.vessel.draft)
         return wind, gusts, waves
 
     # -- stepping ------------------------------------------------------------------------------

@@ -181,7 +181,7 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     return force_x, force_y, moment_z, u, v, r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _with_weather(weather, vessel: int, dt: float, joints: JointState, nu_mid, current, tau):
     """``tau`` plus the wind and wave loads at the substep's midpoint: the pose moved on by
     half a step at the midpoint velocity, the current in the body frame there."""

@@ -61,10 +61,10 @@ class WaveField:
     def __post_init__(self) -> None:
         arrays = [np.array(getattr(self, f), dtype=float).ravel()
                   for f in ("omega", "amplitude", "direction", "phase")]
-        if len({a.size for a in arrays}) != 1 or not all(np.all(np.isfinite(a)) for a in arrays):
+        if len({a.size for a in arrays}) != 1 or not np.isfinite(np.concatenate(arrays)).all():
             raise ValueError("WaveField: omega, amplitude, direction and phase must be finite "
                              "arrays of one length")
-        if np.any(arrays[0] <= 0) or np.any(arrays[1] < 0):
+        if (arrays[0] <= 0).any() or (arrays[1] < 0).any():
             raise ValueError("WaveField: omega must be > 0 rad/s and amplitude >= 0 m")
         for name, a in zip(("omega", "amplitude", "direction", "phase"), arrays, strict=True):
             a.flags.writeable = False
@@ -181,7 +181,7 @@ class SeaState:
         return (float(np.interp(ENERGY_BAND[0], share, w)),
                 float(np.interp(ENERGY_BAND[1], share, w)))
 
-    def realize(self, rng: np.random.Generator) -> WaveField:
+    def realize(self, rng: np.random.Generator | np.random.RandomState) -> WaveField:
         """A seeded realization.
 
         The band is cut into N equal intervals of width dw; interval i holds one frequency

@@ -340,7 +340,7 @@ class Weather(NamedTuple):
     """Whether any vessel feels wind or waves (False: the forcing adds nothing, not even 0)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
                   nu: tuple[float, float, float], current: tuple[float, float]):
     """Wind and wave loads (X, Y, N) on vessel ``i`` of ``weather`` in the middle of its next

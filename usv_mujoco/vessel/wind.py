@@ -227,7 +227,7 @@ class WindField:
         return (self.mean_speed * math.cos(self.direction),
                 self.mean_speed * math.sin(self.direction))
 
-    def realize(self, rng: np.random.Generator) -> WindRealization:
+    def realize(self, rng: np.random.Generator | np.random.RandomState) -> WindRealization:
         """A seeded realization: `gust_band` cut into `gust_components` bins of equal width
         in log f (the spectrum falls over decades, so equal widths in f would leave its
         energetic low end to one bin), in each one frequency drawn uniformly (the gusts
