@@ -177,3 +177,16 @@ def test_bad_weather_settings_are_one_clear_error(call, fragment):
     with pytest.raises(ValueError) as err:
         call()
     assert fragment in str(err.value)
+
+
+def test_a_straight_run_in_a_beam_wind_drifts_and_loses_speed_the_more_the_stronger_it_is():
+    """Course north at full speed, wind blowing east (from port): the autopilot crabs the bow
+    into it (negative drift angle) and the wind's drag costs speed over ground."""
+    from usv_mujoco.vessel.maneuvering import straight_run
+
+    calm = straight_run(PAPER)
+    assert calm.speed_loss == 0.0 and abs(calm.drift_angle_deg) < 0.05
+    assert calm.speed_m_s == pytest.approx(PAPER.top_speed, rel=0.01)
+    runs = [straight_run(PAPER, WindField(speed, 0.0, gust_components=16)) for speed in (3, 7)]
+    assert 0 > runs[0].drift_angle_deg > runs[1].drift_angle_deg
+    assert 0 < runs[0].speed_loss < runs[1].speed_loss < 0.5

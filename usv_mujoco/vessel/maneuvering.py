@@ -1,4 +1,5 @@
-"""Standard maneuvering trials on calm water: top speed, turning circle, crash stop, zig-zag.
+"""Standard maneuvering trials on calm water: top speed, turning circle, crash stop, zig-zag;
+and a course-keeping straight run in wind (`straight_run`: drift angle and speed loss).
 
 Each figure is simulated with `simulate` from the vessel's own top speed, so a changed
 coefficient moves the figures a naval architect would look at first. Used by the maneuvering
@@ -11,9 +12,13 @@ import dataclasses
 import math
 from collections.abc import Callable
 
+import mujoco
 import numpy as np
 
+from usv_mujoco.vessel.autopilot import Autopilot
+from usv_mujoco.vessel.coupling import VesselDynamics, set_planar_state
 from usv_mujoco.vessel.measures import kasa_diameter
+from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import Trajectory, simulate
 
@@ -141,3 +146,57 @@ def _zigzag_overshoot(
     return math.degrees(float(deviation[peak])) - ZIGZAG_SWITCH_DEG
 
 
+
+
+@dataclasses.dataclass(frozen=True)
+class StraightRun:
+    """A course-keeping straight run at full speed: what a wind does to it."""
+
+    drift_angle_deg: float
+    """Mean drift (sideslip) angle atan2(v, u) of the velocity over ground in the body frame
+    over the run's second half (deg, positive towards port): in a wind from port it is
+    negative, the autopilot crabbing the bow into the wind to keep the course."""
+    speed_m_s: float
+    """Mean speed over ground over the run's second half (m/s)."""
+    speed_loss: float
+    """1 - speed / the same run's in calm air (-)."""
+
+
+STRAIGHT_RUN_S = 60.0
+"""Duration of `straight_run` (s): the second half is past the start-up."""
+
+
+def straight_run(params: VesselParams, wind=None, course: float = math.pi / 2,
+                 seed: int = 0) -> StraightRun:
+    """A straight run on ``course`` (rad, world; default north, the scenes' route) commanded at
+    the vessel's top speed through the suite's autopilot (`usv_mujoco.vessel.autopilot`, which
+    keeps the course over ground by crabbing), for `STRAIGHT_RUN_S` seconds at the scenes'
+    0.2 s control step, in ``wind`` (a `usv_mujoco.vessel.wind.WindField`, its gusts from
+    ``seed``; None: calm), against the same run in calm air."""
+    calm = _course_keeping(params, None, course, seed)
+    run = calm if wind is None else _course_keeping(params, wind, course, seed)
+    return StraightRun(run[0], run[1], 1.0 - run[1] / calm[1])
+
+
+def _course_keeping(params: VesselParams, wind, course: float, seed: int):
+    """(drift angle deg, speed m/s) over the second half of one `straight_run`."""
+    dt, n_sub = 0.2, 5
+    model = build_model(params, physics_timestep=dt / n_sub)
+    data = mujoco.MjData(model)
+    dynamics = VesselDynamics(model, data, params)
+    if wind is not None:
+        realization = wind.realize(np.random.default_rng(seed))
+        dynamics.weather.set(0, realization.mean_velocity, realization.gust_rows())
+    set_planar_state(data, dynamics.index, (0.0, 0.0, course))
+    mujoco.mj_forward(model, data)
+    pilot, speed = Autopilot(params), params.top_speed
+    drifts, speeds = [], []
+    steps = round(STRAIGHT_RUN_S / dt)
+    for k in range(steps):
+        x, y, psi, u, v, r, *_ = dynamics.state()
+        dynamics.command_thrust(*pilot.command(course, speed, psi, (u, v, r), dt))
+        dynamics.step(n_sub)
+        if k >= steps // 2:
+            drifts.append(math.atan2(v, u))
+            speeds.append(math.hypot(u, v))
+    return math.degrees(float(np.mean(drifts))), float(np.mean(speeds))
