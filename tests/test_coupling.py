@@ -13,6 +13,7 @@ from usv_mujoco.vessel.coupling import (
     DataArrays,
     Forcing,
     JointState,
+    Surroundings,
     VesselDynamics,
     apply_forces,
     set_planar_state,
@@ -102,8 +103,8 @@ def test_each_vessel_of_a_batch_model_gets_the_force_it_gets_alone():
             continue
         *alone, u, v_, r = substep_force(
             hull, law, dt, half, JointState(*data.qpos[q], *data.qvel[v]),
-            ThrusterStates(*data.act[a], *data.ctrl[a]), tuple(currents[i]),
-            CouplingHistory(*history[h]), forcing.weather, i)
+            ThrusterStates(*data.act[a], *data.ctrl[a]), CouplingHistory(*history[h]),
+            Surroundings(tuple(currents[i]), forcing.weather, i))
         assert data.qfrc_applied[v].tolist() == alone
         assert data.userdata[h].tolist() == [1.0, u, v_, r]
 

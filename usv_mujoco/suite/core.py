@@ -387,18 +387,27 @@ def _within(draws: EpisodeDraws, first: int, stop: int) -> EpisodeDraws:
     return EpisodeDraws(draws.envs[mine] - first, *(column[mine] for column in draws[1:]))
 
 
+class Surroundings(NamedTuple):
+    """The water and the air each episode draws its own of."""
+
+    fixed_current: tuple[float, float] | None
+    """A fixed uniform current (east, north) in m/s, or None."""
+    max_random_current: float
+    """Or a current drawn per episode up to this speed (m/s); 0: none."""
+    wind: WindField | None = None
+    """The wind each episode draws gusts of, or None."""
+    sea: SeaState | None = None
+    """The sea state each episode draws waves of, or None."""
+
+
 class SceneCore:
     """Draws, steps and scores one scene in E environments."""
 
     def __init__(self, spec: SceneSpec, vessel: VesselParams, envs: int, *,
-                 fixed_current: tuple[float, float] | None, max_random_current: float,
-                 sensor_noise_std: float, tracker: str, terminate_on_collision: bool,
-                 wind: WindField | None = None, sea: SeaState | None = None) -> None:
+                 surroundings: Surroundings, sensor_noise_std: float, tracker: str,
+                 terminate_on_collision: bool) -> None:
         self.spec, self.vessel, self.envs = spec, vessel, envs
-        self.wind, self.sea = wind, sea
-        """The wind and the sea each episode draws a realization of (None: none)."""
-        self.fixed_current = fixed_current
-        self.max_random_current = max_random_current
+        self.fixed_current, self.max_random_current, self.wind, self.sea = surroundings
         self.terminate_on_collision = terminate_on_collision
         self.sensor = ObstacleSensor(sensor_noise_std, tracker, constants.CONTROL_TIMESTEP_S, envs,
                                      N_OBSTACLES)

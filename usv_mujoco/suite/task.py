@@ -22,7 +22,7 @@ import numpy as np
 from dm_env import specs
 
 from usv_mujoco.suite import constants
-from usv_mujoco.suite.core import SceneCore
+from usv_mujoco.suite.core import SceneCore, Surroundings
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.scenes import Readings, readings, scene_spec
@@ -114,11 +114,10 @@ def make_core(scene_name: str, settings: TaskSettings, envs: int) -> SceneCore:
     current = settings.current
     return SceneCore(
         scene_spec(scene_name, settings.profile), settings.vessel, envs,
-        fixed_current=None if current is None else as_current(current),
-        max_random_current=settings.max_random_current,
+        surroundings=Surroundings(None if current is None else as_current(current),
+                                  settings.max_random_current, settings.wind, settings.waves),
         sensor_noise_std=settings.sensor_noise_std, tracker=settings.tracker,
         terminate_on_collision=settings.terminate_on_collision,
-        wind=settings.wind, sea=settings.waves,
     )
 
 

@@ -129,6 +129,17 @@ class JointState(NamedTuple):
     """Yaw rate (rad/s)."""
 
 
+class Surroundings(NamedTuple):
+    """The water and the air around one vessel for one substep."""
+
+    current: tuple[float, float]
+    """The world-frame current (east, north), m/s."""
+    weather: Weather
+    """The wind and the sea over the model's vessels."""
+    vessel: int
+    """Which of them this one is."""
+
+
 class CouplingHistory(NamedTuple):
     """What the coupling kept of the previous substep (a vessel's `HISTORY_SIZE` userdata)."""
 
@@ -144,17 +155,17 @@ class CouplingHistory(NamedTuple):
 
 @njit(cache=True)
 def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
-                  thruster_states: ThrusterStates, current: tuple[float, float],
-                  history: CouplingHistory, weather: Weather, vessel: int):
+                  thruster_states: ThrusterStates, history: CouplingHistory,
+                  surroundings: Surroundings):
     """Generalized force (x N, y N, yaw N m) for the next ``mj_step`` of ``dt`` seconds, and the
     body velocity (u, v, r) now, which is the next substep's history.
 
-    ``decay``: the thrusters' `half_decay` over ``dt``; ``current`` (east, north) in m/s;
-    ``weather``'s wind and waves over vessel number ``vessel`` add their loads at the midpoint
-    (when it blows at all; else nothing is added, so a calm run is the same bits as one
-    without weather). The midpoint velocity is extrapolated from the previous substep's, nu* =
-    nu + (nu - nu_before) / 2 (second order, free); right after the state was set it is nu
-    itself.
+    ``decay``: the thrusters' `half_decay` over ``dt``; ``surroundings``: the current (east,
+    north) in m/s, and the weather whose wind and waves over this vessel add their loads at
+    the midpoint (when it blows at all; else nothing is added, so a calm run is the same bits
+    as one without weather). The midpoint velocity is extrapolated from the previous
+    substep's, nu* = nu + (nu - nu_before) / 2 (second order, free); right after the state
+    was set it is nu itself.
     """
     psi, xd, yd, r = joints.psi, joints.xd, joints.yd, joints.r
     c, s = math.cos(psi), math.sin(psi)
@@ -165,8 +176,9 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     r_mid = r + half * (r - history.r)
     surge, moment = midpoint_forces(thrusters, thruster_states, decay)
     tau = (surge, 0.0, moment)
-    if weather.blowing:
-        tau = _with_weather(weather, vessel, dt, joints, (u_mid, v_mid, r_mid), current, tau)
+    current = surroundings.current
+    if surroundings.weather.blowing:
+        tau = _with_weather(surroundings, dt, joints, (u_mid, v_mid, r_mid), tau)
     u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, tau, current, dt, (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
     psi1 = psi + dt * r1
@@ -182,7 +194,7 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
 
 
 @njit(cache=True, inline="always")
-def _with_weather(weather, vessel: int, dt: float, joints: JointState, nu_mid, current, tau):
+def _with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_mid, tau):
     """``tau`` plus the wind and wave loads at the substep's midpoint: the pose moved on by
     half a step at the midpoint velocity, the current in the body frame there."""
     u_mid, v_mid, r_mid = nu_mid
@@ -190,8 +202,9 @@ def _with_weather(weather, vessel: int, dt: float, joints: JointState, nu_mid, c
     c, s = math.cos(psi), math.sin(psi)
     x = joints.x + 0.5 * dt * (c * u_mid - s * v_mid)
     y = joints.y + 0.5 * dt * (s * u_mid + c * v_mid)
-    u_c, v_c = to_body(c, s, current[0], current[1])
-    fx, fy, fn = weather_loads(weather, vessel, dt, (x, y, psi), nu_mid, (u_c, v_c))
+    u_c, v_c = to_body(c, s, surroundings.current[0], surroundings.current[1])
+    fx, fy, fn = weather_loads(surroundings.weather, surroundings.vessel, dt, (x, y, psi),
+                               nu_mid, (u_c, v_c))
     return tau[0] + fx, tau[1] + fy, tau[2] + fn
 
 
@@ -222,9 +235,8 @@ def apply_forces(forcing, data, active) -> int:
                        qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]),
             ThrusterStates(act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
                            ctrl[slot.actuator[1]]),
-            (forcing.currents[i, 0], forcing.currents[i, 1]),
             CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]),
-            weather, i)
+            Surroundings((forcing.currents[i, 0], forcing.currents[i, 1]), weather, i))
         weather.steps[i] += 1
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
@@ -417,5 +429,5 @@ def as_current(value: object) -> tuple[float, float]:
 
 
 __all__ = ["BAD_STATE_CODES", "HISTORY_SIZE", "SLOT", "CouplingHistory", "DataArrays", "Forcing",
-           "JointState", "VesselDynamics", "VesselKernel", "apply_forces",
+           "JointState", "Surroundings", "VesselDynamics", "VesselKernel", "apply_forces",
            "as_current", "set_planar_state", "step_vessels", "substep_force", "warning_counts"]

@@ -359,8 +359,7 @@ def otter() -> VesselParams:
       = 0.19512 m (two pontoons of beam 0.25 m, block coefficient 0.4, displacing 80 kg);
       C_D = Hoerner(B_pontoon / 2T = 0.6406) = 1.00418; water density 1026 kg/m^3
       (``gnc.crossFlowDrag``'s own); 20 intervals, 21 points.
-    - windage and pontoons: `usv_mujoco.vessel.exposure.otter_windage` (traced from the
-      Otter's published dimensions and MSS's photograph) and ``otter.m``'s pontoons.
+    - windage and pontoons: `usv_mujoco.vessel.exposure`'s ``otter_windage``, ``otter_pontoons``.
     - thrusters: lever arm 0.395 m (``y_pont``); propeller-speed lag T_n = 0.1 s; thrust
       k_pos n|n| with k_pos = 0.02216 / 2, k_neg = 0.01289 / 2 N s^2/rad^2; limits 24.4 g / 2
       = 119.682 N forward and 13.6 g / 2 = 66.708 N reverse per propeller. Hull radius L / 2.

@@ -35,6 +35,8 @@ from usv_mujoco.vessel.thrusters import state_command, thrust
 from usv_mujoco.vessel.waves import SeaState, WaveField
 from usv_mujoco.vessel.wind import WindField, WindRealization
 
+CONDITIONS = {"initial_thrust": (0.0, 0.0), "wind": None, "waves": None, "seed": 0}
+"""`simulate`'s keyword-only conditions and their defaults."""
 MAX_STEPS = 10_000_000
 """The most control steps one run samples: 72 bytes each (the state and time), 0.7 GB in all;
 at the default 0.1 s step, 11.6 days of simulated time."""
@@ -109,24 +111,27 @@ def simulate(
     initial_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
     current: tuple[float, float] = (0.0, 0.0),
     physics_timestep: float | None = None,
-    initial_thrust: tuple[float, float] = (0.0, 0.0),
-    wind: WindField | WindRealization | None = None,
-    waves: SeaState | WaveField | None = None,
-    seed: int = 0,
+    **conditions,
 ) -> Trajectory:
     """Simulate ``duration`` seconds with the body origin starting at the origin, heading east.
 
     ``thrust`` is a constant (T_port, T_stbd) command in N or an array of shape (n_steps, 2)
     with one command per control step; commands are saturated and lagged by the thrusters.
-    ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s) and ``initial_thrust``
-    the thrusters' steady thrust (N) at t = 0 (default: at rest); ``current`` the uniform
-    world-frame current (m/s). ``wind``: a `WindField` (its gusts drawn from ``seed``) or one
-    realization of it; ``waves``: a `SeaState` (its components drawn from ``seed``, after the
-    wind's) or a `WaveField`; both start at t = 0 (None: none). ``physics_timestep`` defaults
-    to the MJCF's (0.01 s) and must divide the control timestep. Raises ValueError for bad
-    arguments or more than `MAX_STEPS` control steps, and `PhysicsError` if the dynamics
-    blow up.
+    ``initial_velocity`` is the body velocity (u m/s, v m/s, r rad/s) at t = 0; ``current``
+    the uniform world-frame current (m/s). ``physics_timestep`` defaults to the MJCF's
+    (0.01 s) and must divide the control timestep. ``conditions``, keyword only (`CONDITIONS`):
+    ``initial_thrust`` the thrusters' steady thrust (N) at t = 0 (default (0, 0): at rest);
+    ``wind`` a `WindField` (its gusts drawn from ``seed``) or one realization of it;
+    ``waves`` a `SeaState` (its components drawn from ``seed``, after the wind's) or a
+    `WaveField`; both start at t = 0 (default None: none); ``seed`` (default 0). Raises
+    ValueError for bad arguments or more than `MAX_STEPS` control steps, and `PhysicsError`
+    if the dynamics blow up.
     """
+    unknown = sorted(set(conditions) - set(CONDITIONS))
+    if unknown:
+        raise ValueError(f"simulate got unknown keyword arguments {unknown}; valid: "
+                         f"{list(CONDITIONS)} besides the named parameters")
+    conditions = {**CONDITIONS, **conditions}
     if not isinstance(params, VesselParams):
         raise ValueError(f"params must be a VesselParams, got {type(params).__name__}")
     n_steps, control_timestep = _control_steps(duration, control_timestep)
@@ -135,10 +140,11 @@ def simulate(
                          float(model.opt.timestep))
     commands = _thrust_commands(thrust, n_steps)
     nu0 = _finite_vector("initial_velocity", initial_velocity, 3, "(u, v, r)")
-    thrust0 = _finite_vector("initial_thrust", initial_thrust, 2, "(T_port, T_stbd) in N")
+    thrust0 = _finite_vector("initial_thrust", conditions["initial_thrust"], 2,
+                             "(T_port, T_stbd) in N")
     data = mujoco.MjData(model)
     dynamics = VesselDynamics(model, data, params, as_current(current))
-    _set_weather(dynamics, params, wind, waves, seed)
+    _set_weather(dynamics, params, conditions["wind"], conditions["waves"], conditions["seed"])
     set_planar_state(data, dynamics.index, (0.0, 0.0, 0.0), tuple(nu0))
     dynamics.set_thrust_state(*thrust0)
     mujoco.mj_forward(model, data)

@@ -322,7 +322,7 @@ def _loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> np.ndarray:
     x, y, psi = pose
     u_r, v_r, r = nu_r
 
-    def kernel(h, *args):
-        wave_load_many(h, waves, *args)
+    def kernel(h, columns, out):
+        wave_load_many(h, waves, columns, out)
 
     return broadcast_call(kernel, 6, wave_hull_record(params), t, x, y, psi, u_r, v_r, r)

@@ -225,8 +225,7 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
     = -(L / 2) j1(p) cos(q) cos(theta0), <y sin theta> = -y_p sinc(p) sin(q) cos(theta0) and
     their like, which give the inertia loads and the water's rigid-body motion (u_w, v_w, r_w)
     that the damping acts on (`usv_mujoco.vessel.waves`)."""
-    x, y, psi = pose
-    u_r, v_r, r = nu_r
+    (x, y, psi), (u_r, v_r, r) = pose, nu_r
     c, s = math.cos(psi), math.sin(psi)
     half, y_p = h.half_length, h.pontoon_offset
     u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
@@ -251,14 +250,10 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
         xa_y -= w.acceleration * sb * x_sin
         ya_x -= w.acceleration * cb * y_sin
         re, im = w.drift * ct, w.drift * st
-        total_re += re
-        total_im += im
-        gx = h.bow_width * cb * abs(cb)
-        gy = 2.0 * half * sb * abs(sb)
-        gx_re += gx * re
-        gx_im += gx * im
-        gy_re += gy * re
-        gy_im += gy * im
+        gx, gy = h.bow_width * cb * abs(cb), 2.0 * half * sb * abs(sb)
+        total_re, total_im = total_re + re, total_im + im
+        gx_re, gx_im = gx_re + gx * re, gx_im + gx * im
+        gy_re, gy_im = gy_re + gy * re, gy_im + gy * im
     r_w = xv_w / (half * half / 3.0)  # <x v> / <x^2>, <x^2> = L^2 / 12
     x1 = h.inertia_surge * a_x + _damping_change(h.d_u, h.q_u, u_r, u_w)
     y1 = h.inertia_sway * a_y + _damping_change(h.d_v, h.q_v, v_r, v_w)
@@ -280,44 +275,46 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
 
 
 @njit(cache=True)
-def blendermann_many(w, gamma, speed, out) -> None:
-    """`blendermann` at each of the angles ``gamma`` and speeds ``speed`` (n,) into ``out``
-    (7, n)."""
-    for j in range(len(gamma)):
-        values = blendermann(w, gamma[j], speed[j])
+def blendermann_many(w, columns, out) -> None:
+    """`blendermann` at each of the angles and speeds ``columns`` (2, n) into ``out`` (7, n)."""
+    for j in range(columns.shape[1]):
+        values = blendermann(w, columns[0, j], columns[1, j])
         for k in range(7):
             out[k, j] = values[k]
 
 
 @njit(cache=True)
-def wind_load_many(w, east, north, psi, u, v, out) -> None:
-    """`wind_load` at each of the (n,) entries of the arguments into ``out`` (3, n)."""
-    for j in range(len(psi)):
-        values = wind_load(w, east[j], north[j], math.cos(psi[j]), math.sin(psi[j]), u[j],
-                           v[j])
+def wind_load_many(w, columns, out) -> None:
+    """`wind_load` at each of the (east, north, psi, u, v) ``columns`` (5, n) into ``out``
+    (3, n)."""
+    for j in range(columns.shape[1]):
+        east, north, psi, u, v = (columns[0, j], columns[1, j], columns[2, j], columns[3, j],
+                                  columns[4, j])
+        values = wind_load(w, east, north, math.cos(psi), math.sin(psi), u, v)
         for k in range(3):
             out[k, j] = values[k]
 
 
 @njit(cache=True)
-def wave_load_many(h, waves, t, x, y, psi, u_r, v_r, r, out) -> None:
-    """`wave_load` of the waves ``waves`` (1, N) at each of the (n,) entries of the arguments
-    into ``out`` (6, n)."""
-    for j in range(len(t)):
-        values = wave_load(h, waves, 0, t[j], (x[j], y[j], psi[j]), (u_r[j], v_r[j], r[j]))
+def wave_load_many(h, waves, columns, out) -> None:
+    """`wave_load` of the waves ``waves`` (1, N) at each of the (t, x, y, psi, u_r, v_r, r)
+    ``columns`` (7, n) into ``out`` (6, n)."""
+    for j in range(columns.shape[1]):
+        c = columns[:, j]
+        values = wave_load(h, waves, 0, c[0], (c[1], c[2], c[3]), (c[4], c[5], c[6]))
         for k in range(6):
             out[k, j] = values[k]
 
 
 def broadcast_call(kernel, rows: int, record, *args) -> np.ndarray:
-    """``kernel(record[0], *flat args, out)`` over the broadcast of ``args`` (arrays or
-    numbers), ``record`` a (1,) kernel record: the (rows, *shape) results; the analysis
-    functions' way into the kernels."""
+    """``kernel(record[0], columns, out)`` over the broadcast of ``args`` (arrays or numbers)
+    stacked as ``columns`` (len(args), n), ``record`` a (1,) kernel record: the (rows,
+    *shape) results; the analysis functions' way into the kernels."""
     arrays = np.broadcast_arrays(*(np.asarray(a, float) for a in args))
     shape = arrays[0].shape
-    flat = [np.ascontiguousarray(a.ravel()) for a in arrays]
-    out = np.empty((rows, flat[0].size))
-    kernel(record[0], *flat, out)
+    columns = np.ascontiguousarray(np.stack([a.ravel() for a in arrays]))
+    out = np.empty((rows, columns.shape[1]))
+    kernel(record[0], columns, out)
     return out.reshape((rows, *shape))
 
 
