@@ -125,8 +125,9 @@ def test_without_visualize_reward_the_hull_keeps_its_colour():
 
 
 def test_benchmarking_tag_is_the_main_scene_and_its_variants():
-    assert suite.BENCHMARKING == (("usv", "path_planning"), ("usv", "path_planning_current"),
-                                  ("usv", "path_planning_noisy"))
+    assert suite.BENCHMARKING == tuple(("usv", t) for t in (
+        "path_planning", "path_planning_current", "path_planning_noisy", "path_planning_wind",
+        "path_planning_waves", "path_planning_storm"))
     assert set(suite.BENCHMARKING) | set(suite.EXTRA) == set(suite.ALL_TASKS)
     assert not set(suite.BENCHMARKING) & set(suite.EXTRA)
 
