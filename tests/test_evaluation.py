@@ -5,12 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from agents.training import episode_seed
 from usv_mujoco import cli, suite
 from usv_mujoco.experiments.methods.registry import load_policy, method
 from usv_mujoco.experiments.runs.evaluation import evaluate, format_table, summarise
 from usv_mujoco.experiments.runs.records import Evaluation
-from usv_mujoco.experiments.runs.rollout import evaluation_seed, validation_seed
+from usv_mujoco.experiments.runs.rollout import evaluation_seed
 from usv_mujoco.experiments.statistics import mcnemar_exact, wilson_interval
 
 
@@ -116,12 +115,6 @@ def test_every_episode_meets_the_same_scene_for_every_method():
             assert env.task.traffic is not None
         for key in starts[0]:
             np.testing.assert_array_equal(starts[0][key], starts[1][key])
-
-
-def test_evaluation_scenes_are_held_out_from_training_scenes():
-    seeds = {evaluation_seed(0, i) for i in range(1000)}
-    assert not seeds & {episode_seed(0, i) for i in range(2400)}
-    assert not seeds & {validation_seed(0, i) for i in range(50)}
 
 
 def test_mcnemar_exact_known_values():

@@ -8,8 +8,14 @@ What a caller keeps of the episodes is a hook on the engine (`agents.episodes.Ho
 
 Three seed streams keep the scenes apart: training episode k of a run seeded S meets the scene
 `agents.training.episode_seed` (S, k) draws, validation episode k `validation_seed` (S, k), and
-evaluation episode k `evaluation_seed` (S, k). Validation and evaluation scenes are therefore
-held out from training, and from each other.
+evaluation episode k `evaluation_seed` (S, k). Each draws from its own keys
+(`numpy.random.SeedSequence` inputs): ``[S, tag, k]`` with the stream's tag
+(`VALIDATION_STREAM`, `EVALUATION_STREAM`), and for training ``[S, k]`` below
+`agents.training.PLAIN_KEY_EPISODES` (smaller than either tag, so after numpy's zero padding
+the second words differ) or a key with a spawn key past it (longer than any of these).
+No two streams share a key, for any seed and any number of episodes, so validation and
+evaluation scenes are held out from training and from each other. (A scene seed is 32 bits:
+distinct keys draw the same seed by chance, about once in 2^32 pairs.)
 """
 
 from __future__ import annotations
@@ -22,19 +28,35 @@ import numpy as np
 
 from agents.episodes import Episode, Hooks, play
 from agents.policy import episode_policy
+from agents.training import SeedKey
 from usv_mujoco import suite
 from usv_mujoco.suite.batch import available_cores
 from usv_mujoco.suite.batch import check_seed as check_seed  # the one seed rule, re-exported
 
+VALIDATION_STREAM = 0x5EED
+"""The tag of the validation stream's keys ``[seed, tag, episode]``."""
+EVALUATION_STREAM = 0xE7A1
+"""The tag of the evaluation stream's keys ``[seed, tag, episode]``."""
+
+
+def evaluation_key(seed: int, episode: int) -> SeedKey:
+    """The key of evaluation episode ``episode`` of an evaluation seeded ``seed``."""
+    return SeedKey((seed, EVALUATION_STREAM, episode))
+
+
+def validation_key(seed: int, episode: int) -> SeedKey:
+    """The key of validation episode ``episode`` of a training run seeded ``seed``."""
+    return SeedKey((seed, VALIDATION_STREAM, episode))
+
 
 def evaluation_seed(seed: int, episode: int) -> int:
     """Scene seed of evaluation episode ``episode`` of an evaluation seeded ``seed``."""
-    return int(np.random.SeedSequence([seed, 0xE7A1, episode]).generate_state(1)[0])
+    return evaluation_key(seed, episode).seed()
 
 
 def validation_seed(seed: int, episode: int) -> int:
     """Scene seed of validation episode ``episode`` of a training run seeded ``seed``."""
-    return int(np.random.SeedSequence([seed, 0x5EED, episode]).generate_state(1)[0])
+    return validation_key(seed, episode).seed()
 
 
 def make_env(task: str, seed: int = 0, action_mode: str = "discrete", **task_kwargs: Any):
