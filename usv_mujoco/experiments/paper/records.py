@@ -165,6 +165,9 @@ class SeedsRecord:
     """Each chosen lever variant's ensemble against each baseline, by variant and method."""
     switching: Switching | None = None
     """The shipped ensemble's switching."""
+    outcomes: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
+    """Each seed's per-scene outcomes of each trained method (`seeds.Outcomes`): what the
+    scene-paired tests are computed from (empty in a record made before they were kept)."""
 
     def to_json(self) -> dict[str, object]:
         """The record as JSON data, in ``seeds.json``'s schema."""
@@ -183,6 +186,7 @@ class SeedsRecord:
             "chosen_levers_against": {n: {m: c.to_json() for m, c in tests.items()}
                                       for n, tests in self.chosen_levers_against.items()},
             "switching": None if self.switching is None else self.switching.to_json(),
+            "outcomes": {s: dict(methods) for s, methods in self.outcomes.items()},
         }
 
     @classmethod
@@ -207,4 +211,5 @@ class SeedsRecord:
                 n: {m: Comparison.from_json(c, n, m) for m, c in tests.items()}
                 for n, tests in data.get("chosen_levers_against", {}).items()},
             switching=None if switching is None else Switching.from_json(switching),
+            outcomes={s: dict(methods) for s, methods in data.get("outcomes", {}).items()},
         )

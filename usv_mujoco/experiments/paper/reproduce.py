@@ -123,13 +123,17 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
         pieces, shipped.success_rate.by_seed, config.levers) if config.ablations else {})
     levers = ablations.chosen_levers(variants, shipped)
     metrics = {str(seed): per_seed[seed].methods for seed in chosen}
+    outcomes = {str(seed): {m: seeds.outcome_text(per_seed[seed].successes[m])
+                            for m in TRAINED_PAPER_METHODS} for seed in chosen}
     write_record(out / SEEDS_FILE, SeedsRecord(
         profile=profile.summary(),
         training_seeds=tuple(chosen),
         evaluation=Scenes(config.episodes, config.seed, "path_planning"),
         across_seeds=seeds.across_seeds(per_seed, TRAINED_PAPER_METHODS),
         per_seed=metrics,
-        ensemble_against=seeds.paired_tests(per_seed, REFERENCE, TRAINED_PAPER_METHODS),
+        ensemble_against=seeds.paired_tests(
+            {s: {m: x.success_rate for m, x in methods.items()} for s, methods in metrics.items()},
+            outcomes, REFERENCE, TRAINED_PAPER_METHODS),
         selection=selection,
         training=training,
         ablations={f"{REFERENCE} ({profile.name} profile)": shipped, **variants},
@@ -138,6 +142,7 @@ def _train_all(config: ReproduceConfig, pieces: Pieces) -> Path:
             variants, levers, metrics, [m for m in TRAINED_PAPER_METHODS if m != REFERENCE]),
         switching=ablations.switching(out / "policies", config.episodes, config.seed,
                                       profile),
+        outcomes=outcomes,
     ))
     return out / "policies"
 

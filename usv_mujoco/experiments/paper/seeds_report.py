@@ -7,10 +7,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
+
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.switches import Setting
-from usv_mujoco.experiments.paper.records import AblationRow, SeedsRecord, Switching
+from usv_mujoco.experiments.paper.records import REFERENCE, AblationRow, SeedsRecord, Switching
 from usv_mujoco.experiments.runs.records import Comparison, Selection
+from usv_mujoco.experiments.statistics import leave_one_seed_out, scene_clustered
 
 _VERDICTS = {"better": "significantly better than", "equal": "not significantly different from",
              "worse": "significantly worse than"}
@@ -55,10 +58,73 @@ def _mean_path(record: SeedsRecord, method: str) -> float | None:
     return sum(paths) / len(paths) if paths else None
 
 
+def _success_by_seed(record: SeedsRecord, method: str) -> dict[str, float]:
+    return {str(s): record.per_seed[str(s)][method].success_rate for s in record.training_seeds}
+
+
+def _outcome_table(record: SeedsRecord, method: str, without: str | None = None) -> np.ndarray:
+    """``method``'s per-scene outcomes, a row per training seed (but ``without``)."""
+    return np.asarray([[int(c) for c in record.outcomes[str(s)][method]]
+                       for s in record.training_seeds if str(s) != without])
+
+
+def spread_line(record: SeedsRecord) -> str:
+    """Which method's success spreads most over the seeds, and where the ensemble ranks."""
+    stds = sorted(((row.std, method) for method, row in record.across_seeds.items()
+                   if row.std is not None), reverse=True)
+    if len(stds) < 2:
+        return ""
+    rank = [method for _, method in stds].index(REFERENCE) + 1 if any(
+        m == REFERENCE for _, m in stds) else None
+    line = (f"Spread over the seeds (standard deviation of success): widest {stds[0][1]} "
+            f"({100 * stds[0][0]:.1f} points), narrowest {stds[-1][1]} "
+            f"({100 * stds[-1][0]:.1f})")
+    if rank is not None:
+        line += (f"; the ensemble's {100 * stds[rank - 1][0]:.1f} is the "
+                 f"{_ORDINALS[rank - 1]} widest of {len(stds)}")
+    return line + "."
+
+
+_ORDINALS = ("1st", "2nd", "3rd", "4th", "5th", "6th", "7th", "8th", "9th")
+
+
+def leave_one_out_line(record: SeedsRecord, method: str) -> str:
+    """The ensemble against ``method`` once without each seed: the range of the seed-paired
+    difference, and each seed without which a verdict (seed-paired, or scene-paired where the
+    record keeps the outcomes) changes."""
+    test = record.ensemble_against[method]
+    left = leave_one_seed_out(_success_by_seed(record, REFERENCE),
+                              _success_by_seed(record, method))
+    low, high = min(left, key=lambda x: x.mean_difference), max(left,
+                                                                key=lambda x: x.mean_difference)
+    verdict = _verdict(test.seed_paired_p, test.mean_difference)
+    flips = [x.seed for x in left if _verdict(x.seed_paired_p, x.mean_difference) != verdict]
+    line = (f"Without one seed, {method}: the difference runs from "
+            f"{100 * low.mean_difference:+.1f} (without seed {low.seed}) to "
+            f"{100 * high.mean_difference:+.1f} points (without seed {high.seed}); the "
+            f"seed-paired verdict ({_VERDICTS[verdict]}) "
+            + (f"changes without seed {', '.join(flips)}" if flips else "holds without any one")
+            + " (7 seeds: p >= 2/128)")
+    if test.scene_paired is not None:
+        scene = test.scene_paired.clustered
+        verdict = _verdict(scene.p, scene.mean_difference)
+        changed = []
+        for seed in map(str, record.training_seeds):
+            other = scene_clustered(_outcome_table(record, REFERENCE, seed),
+                                    _outcome_table(record, method, seed))
+            if _verdict(other.p, other.mean_difference) != verdict:
+                changed.append(f"seed {seed} ({100 * other.mean_difference:+.1f} points, "
+                               f"p = {other.p:.2g})")
+        line += ("; the scene-paired verdict on these policies "
+                 + (f"changes without {', '.join(changed)}" if changed else
+                    "holds without any one"))
+    return line + "."
+
+
 def profile_lead(record: SeedsRecord, figure: str) -> list[str]:
     """Is the ensemble's advantage real under this record's profile: each method's mean over
-    seeds with its interval, the seed- and scene-paired tests, the trade-off figure and what
-    each switch did."""
+    seeds with its interval, the seed- and scene-paired tests, each without one seed, the
+    trade-off figure and what each switch did."""
     name, seeds = record.profile.name, record.training_seeds
     evaluation = record.evaluation
     lines = [
@@ -66,7 +132,7 @@ def profile_lead(record: SeedsRecord, figure: str) -> list[str]:
         "seeds", "",
         f"Success on the {evaluation.episodes} evaluation scenes of {evaluation.task} "
         f"(evaluation seed {evaluation.seed}): per method the mean over the training seeds "
-        f"{seeds[0]}-{seeds[-1]}, a 95% bootstrap interval of that mean, the spread, and the "
+        f"{seeds[0]}-{seeds[-1]}, a 95% t interval of that mean, the spread, and the "
         "mean path of successful episodes.", "",
         "| method | mean success % | 95% interval % | std | range % | path m, successful |",
         "|---|---|---|---|---|---|",
@@ -78,21 +144,32 @@ def profile_lead(record: SeedsRecord, figure: str) -> list[str]:
         std = "-" if row.std is None else f"{100 * row.std:.1f}"
         lines.append(f"| {method} | {100 * row.mean:.1f} | [{100 * lo:.1f}, {100 * hi:.1f}] "
                      f"| {std} | {100 * row.min:.1f}-{100 * row.max:.1f} | {path} |")
-    lines += ["", "The ensemble against each baseline: seed-paired (exact sign-flip test of the "
-                  "per-seed differences; it asks whether the training method is better) and "
-                  "scene-paired (exact McNemar over every (seed, scene) pair; it asks whether "
-                  "these trained policies are), verdict by the seed-paired test at 5%:", "",
-              "| baseline | mean difference, points | seed-paired p | scene-paired: ensemble "
-              "only / baseline only, p | verdict |", "|---|---|---|---|---|"]
+    lines += ["", spread_line(record)]
+    lines += ["", "The ensemble against each baseline. Seed-paired: the exact sign-flip test of "
+                  "the per-seed differences (is the training method better, on these scenes?). "
+                  "Scene-paired, every seed on the same scenes: with the seeds as given and "
+                  "each scene's outcomes over the seeds one draw (are these trained policies "
+                  "better?), and with seeds and scenes both drawn at random (two-way; is the "
+                  "training method better, on any scenes?), t tests over the seeds x scenes "
+                  "table (`statistics`). Verdict by the seed-paired test at 5%:", "",
+              "| baseline | mean difference, points | seed-paired p | scene-paired, these "
+              "policies: ensemble only / baseline only, p | two-way, seeds and scenes: 95% "
+              "interval, p | verdict |", "|---|---|---|---|---|---|"]
     verdicts: dict[str, list[str]] = {}
     for method, test in record.ensemble_against.items():
-        scene = test.scene_paired
         verdict = _verdict(test.seed_paired_p, test.mean_difference)
         verdicts.setdefault(verdict, []).append(method)
+        scene, crossed = "not in this record", "not in this record"
+        if test.scene_paired is not None:
+            paired = test.scene_paired
+            scene = f"{paired.reference_only} / {paired.method_only}, {paired.clustered.p:.2g}"
+            lo, hi = paired.crossed.ci95
+            crossed = f"[{100 * lo:+.1f}, {100 * hi:+.1f}], {paired.crossed.p:.2g}"
         lines.append(
             f"| {method} | {100 * test.mean_difference:+.1f} | {test.seed_paired_p:.3g} "
-            f"| {scene.reference_only} / {scene.method_only}, {scene.p:.2g} "
-            f"| ensemble {_VERDICTS[verdict]} {method} |")
+            f"| {scene} | {crossed} | ensemble {_VERDICTS[verdict]} {method} |")
+    lines += ["", *(f"- {leave_one_out_line(record, method)}"
+                    for method in record.ensemble_against)]
     if verdicts:
         lines += ["", f"**Answer (profile `{name}`).** Across training seeds the ensemble is "
                   + "; ".join(f"{text} {', '.join(verdicts[key])}"
@@ -116,7 +193,7 @@ def across_seeds_section(record: SeedsRecord, this_run: bool) -> list[str]:
         f"Each trained method was trained with {len(seeds)} seeds ({source}); success on the "
         f"{evaluation.episodes} evaluation scenes of {evaluation.task} (evaluation seed "
         f"{evaluation.seed}) per training seed, their mean ± standard deviation and a 95% "
-        "bootstrap interval across seeds. The shipped policy of each method is its seed with "
+        "t interval across seeds. The shipped policy of each method is its seed with "
         "the best greedy validation success (validation scenes, never these).", "",
         "| method | " + " | ".join(f"seed {s} %" for s in seeds)
         + " | mean ± std % | 95% interval % | shipped seed |",

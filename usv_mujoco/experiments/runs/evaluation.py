@@ -27,10 +27,12 @@ from usv_mujoco.experiments.runs.rollout import (
     check_seed,
     evaluation_seed,
     make_batch,
+    reseed_env_random,
     run_episodes,
     threads_per_worker,
 )
 from usv_mujoco.experiments.statistics import wilson_interval
+from usv_mujoco.suite import constants
 from usv_mujoco.suite.usv import task_spec
 from usv_mujoco.vessel.params import VesselParams
 
@@ -233,3 +235,24 @@ def format_table(report: Evaluation) -> str:
             f"{rate('avoidance_rate'):>16s} {length:>14s} {clearance:>11s}"
         )
     return "\n".join(lines)
+
+
+def straight_line_m(episodes: int = 1000, seed: int = 0, task: str = "path_planning",
+                    profile: str = "default") -> float:
+    """The shortest path the evaluation scenes allow, averaged over them (m): from each
+    scene's start straight to where the hull first touches the goal rectangle (the goal's
+    distance from the start less the hull radius). No planner's mean path can be shorter."""
+    check_seed(seed)
+    batch = make_batch(task, NUM_ENVS, profile=registry.profile(profile).scenes)
+    radius = batch.core.vessel.hull_radius
+    total = 0.0
+    for first in range(0, episodes, NUM_ENVS):
+        ids = np.arange(min(NUM_ENVS, episodes - first))
+        for k in ids:
+            reseed_env_random(batch.random[k], evaluation_seed(seed, first + int(k)))
+        batch.reset(ids)
+        start, goal = batch.core.own_history[ids, -1], batch.core.goals[ids]
+        gap = np.maximum(np.abs(start - goal) - 0.5 * np.asarray(constants.GOAL_SIZE_M), 0.0)
+        total += float(np.maximum(np.hypot(gap[:, 0], gap[:, 1]) - radius, 0.0).sum())
+    batch.close()
+    return total / episodes

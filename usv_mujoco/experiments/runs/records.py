@@ -20,7 +20,12 @@ from collections.abc import Callable, Mapping
 from typing import TypeVar
 
 from usv_mujoco.experiments.methods.switches import ProfileRecord
-from usv_mujoco.experiments.statistics import Interval, interval_from_json, interval_json
+from usv_mujoco.experiments.statistics import (
+    Interval,
+    PairedDifference,
+    interval_from_json,
+    interval_json,
+)
 from usv_mujoco.io import read_json, write_json
 
 R = TypeVar("R")
@@ -166,13 +171,16 @@ class Evaluation:
 
 @dataclasses.dataclass(frozen=True)
 class ScenePaired:
-    """Exact McNemar test over every (training seed, scene) pair of two methods."""
+    """Two methods over every (training seed, scene) pair, every seed on the same scenes."""
 
     reference_only: int
     """Pairs only the reference solved."""
     method_only: int
     """Pairs only the other method solved."""
-    p: float
+    clustered: PairedDifference
+    """Are these trained policies better (`statistics.scene_clustered`)."""
+    crossed: PairedDifference
+    """Is the training method better, over seeds and scenes (`statistics.crossed_difference`)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,7 +194,7 @@ class Comparison:
     seed_paired_p: float
     """Exact sign-flip p of the per-seed differences."""
     scene_paired: ScenePaired | None = None
-    """The scene-paired test, where the per-episode outcomes were kept."""
+    """The scene-paired tests, where the per-episode outcomes were kept."""
 
     def to_json(self) -> dict[str, object]:
         """The comparison as JSON data (the scene-paired counts keyed by each method's name;
@@ -196,16 +204,21 @@ class Comparison:
         if self.scene_paired is not None:
             data["scene_paired"] = {f"{self.reference}_only": self.scene_paired.reference_only,
                                     f"{self.method}_only": self.scene_paired.method_only,
-                                    "p": self.scene_paired.p}
+                                    "clustered": self.scene_paired.clustered.to_json(),
+                                    "crossed": self.scene_paired.crossed.to_json()}
         return data
 
     @classmethod
     def from_json(cls, data: Mapping, reference: str, method: str) -> Comparison:
-        """The comparison of ``reference`` against ``method`` that `to_json` wrote."""
+        """The comparison of ``reference`` against ``method`` that `to_json` wrote (an older
+        record's scene-paired McNemar pooled over seeds x scenes, a test that no longer
+        stands, reads as none)."""
         scene = data.get("scene_paired")
-        return cls(reference, method, data["mean_difference"], data["seed_paired_p"],
-                   None if scene is None else ScenePaired(scene[f"{reference}_only"],
-                                                          scene[f"{method}_only"], scene["p"]))
+        scene = None if scene is None or "clustered" not in scene else ScenePaired(
+            scene[f"{reference}_only"], scene[f"{method}_only"],
+            PairedDifference.from_json(scene["clustered"]),
+            PairedDifference.from_json(scene["crossed"]))
+        return cls(reference, method, data["mean_difference"], data["seed_paired_p"], scene)
 
 
 @dataclasses.dataclass(frozen=True)

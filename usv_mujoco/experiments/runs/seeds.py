@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Protocol
 
@@ -40,8 +40,9 @@ from usv_mujoco.experiments.runs.records import (
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import (
     SeedSummary,
+    crossed_difference,
     paired_sign_flip,
-    pooled_mcnemar,
+    scene_clustered,
     seed_summary,
 )
 from usv_mujoco.io import atomic_write_text, copy_tree, is_number, json_field, read_json
@@ -262,33 +263,48 @@ def validation_success(directory: Path) -> float:
 def across_seeds(per_seed: dict[int, Evaluation], methods: Sequence[str],
                  metric: str = "success_rate") -> dict[str, SeedSummary]:
     """Per method: ``metric`` on the evaluation scenes for every seed (``per_seed``: seed ->
-    evaluation), its mean, standard deviation, range and 95% bootstrap interval."""
+    evaluation), its mean, standard deviation, range and 95% t interval."""
     return {method: seed_summary({str(seed): getattr(per_seed[seed].methods[method], metric)
                                   for seed in sorted(per_seed)}) for method in methods}
 
 
-def paired_tests(per_seed: dict[int, Evaluation], reference: str,
-                 methods: Sequence[str]) -> dict[str, Comparison]:
+Outcomes = Mapping[str, Mapping[str, str]]
+"""Per training seed (as text) and method, each evaluation scene's outcome as one character
+(``1`` solved, ``0`` not): how a `SeedsRecord` keeps them."""
+
+
+def outcome_text(successes: Sequence[int]) -> str:
+    """Per-episode successes (1 or 0) as `Outcomes` text."""
+    return "".join("1" if s else "0" for s in successes)
+
+
+def paired_tests(success: Mapping[str, Mapping[str, float]], outcomes: Outcomes,
+                 reference: str, methods: Sequence[str]) -> dict[str, Comparison]:
     """``reference`` against each other method of ``methods`` over the training seeds
-    (``per_seed``: seed -> evaluation with per-episode ``successes``): the exact sign-flip p
-    of the per-seed success differences (seed-paired), and the exact McNemar test over every
-    (seed, scene) pair (scene-paired, pooled over seeds)."""
-    seeds = sorted(per_seed)
+    (``success``: seed -> method -> success rate on the evaluation scenes): the mean
+    difference and the exact sign-flip p of the per-seed differences (seed-paired); where
+    ``outcomes`` holds every seed's per-scene outcomes, the scene-paired tests over the seeds x
+    scenes table (`statistics.scene_clustered`, `statistics.crossed_difference`)."""
+    seeds = sorted(success, key=int)
 
-    def success(method: str) -> list[float]:
-        return [per_seed[s].methods[method].success_rate for s in seeds]
+    def rates(method: str) -> list[float]:
+        return [success[s][method] for s in seeds]
 
-    def outcomes(method: str) -> dict[str, tuple[int, ...]]:
-        return {str(s): per_seed[s].successes[method] for s in seeds}
+    def table(method: str) -> list[list[int]]:
+        return [[int(c) for c in outcomes[s][method]] for s in seeds]
 
     out = {}
     for method in methods:
         if method == reference:
             continue
-        only_ours, only_theirs, p = pooled_mcnemar(outcomes(reference), outcomes(method))
+        scene = None
+        if outcomes and all(s in outcomes for s in seeds):
+            ours, theirs = np.asarray(table(reference)), np.asarray(table(method))
+            scene = ScenePaired(int((ours > theirs).sum()), int((theirs > ours).sum()),
+                                scene_clustered(ours, theirs), crossed_difference(ours, theirs))
         out[method] = Comparison(
             reference, method,
-            mean_difference=float(np.mean(np.subtract(success(reference), success(method)))),
-            seed_paired_p=paired_sign_flip(success(reference), success(method)),
-            scene_paired=ScenePaired(only_ours, only_theirs, p))
+            mean_difference=float(np.mean(np.subtract(rates(reference), rates(method)))),
+            seed_paired_p=paired_sign_flip(rates(reference), rates(method)),
+            scene_paired=scene)
     return out
