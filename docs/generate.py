@@ -2,9 +2,10 @@
 
 A table named ``NAME`` lies between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` in the
 README or a page under ``docs/``. Tables of facts the code holds (`BLOCKS`) are written here
-from the functions that own them; tables of measurements (`MEASURED`) are written by their
-benchmarks (``python benchmarks/<name>.py --readme``, `benchmarks.readme_table`) or copied
-from a run's report, and every copy must agree. ``--check`` writes nothing and exits 1
+from the functions that own them, the results among them from the records shipped beside the
+policies (`usv_mujoco.experiments.paper.results_tables`); tables of measurements (`MEASURED`)
+are written by their benchmarks (``python benchmarks/<name>.py --readme``,
+`benchmarks.readme_table`), and every copy must agree. ``--check`` writes nothing and exits 1
 naming every stale table; ``tests/test_docs.py`` runs the same check.
 """
 
@@ -32,10 +33,19 @@ def id_table() -> str:
 
 
 def _blocks() -> dict[str, Callable[[], str]]:
+    import functools
+
     from usv_mujoco.experiments.methods import registry
+    from usv_mujoco.experiments.paper import results_tables as results
     from usv_mujoco.suite import tables
 
+    shipped = functools.cache(results.shipped)
     return {
+        "results-table": lambda: results.seeds_table(shipped()),
+        "shipped-table": lambda: results.shipped_table(shipped()),
+        "readings-effect-table": lambda: results.readings_effect_table(shipped()),
+        "levers-table": lambda: results.levers_table(shipped()),
+        "results-findings": lambda: results.findings(shipped()),
         "profiles": registry.profile_table,
         "ids": id_table,
         "tasks": tables.task_table,
@@ -49,10 +59,10 @@ def _blocks() -> dict[str, Callable[[], str]]:
     }
 
 
-MEASURED = ("speed-table", "startup-table", "sb3-table", "results-table", "shipped-table")
+MEASURED = ("speed-table", "startup-table", "sb3-table")
 """Tables of measurements: the benchmarks' (each benchmark's ``--readme`` writes its table
-wherever it lies) and the results of a run's report (its figures copied from ``report.md``).
-A table that lies in several pages must read the same in each."""
+wherever it lies). A table that lies in several pages must read the same in each. The results
+tables are `BLOCKS`, written from the shipped records (`results_tables`)."""
 
 
 def pages(root: Path = ROOT) -> list[Path]:
