@@ -170,16 +170,6 @@ def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
     assert summarise([episode(0, False, False, True, 5.0)]).path_length_successful_m is None
 
 
-def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
-    from usv_mujoco.experiments.statistics import bootstrap_mean_interval
-
-    values = [0.90, 0.93, 0.95, 0.91, 0.97]
-    lo, hi = bootstrap_mean_interval(values)
-    assert lo < np.mean(values) < hi and hi - lo < 0.07
-    assert bootstrap_mean_interval(values) == [lo, hi]
-    assert bootstrap_mean_interval([0.9]) is None
-
-
 def test_paired_sign_flip_exact_p_values():
     from usv_mujoco.experiments.statistics import paired_sign_flip
 

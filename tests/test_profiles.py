@@ -10,7 +10,7 @@ import pytest
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
-from usv_mujoco.experiments.runs.records import Evaluation, Scenes
+from usv_mujoco.experiments.runs.records import Scenes
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
@@ -181,22 +181,23 @@ def test_the_manuals_table_of_profiles_is_the_registrys():
 
 
 def test_paired_tests_pair_by_seed_and_by_scene():
-    from usv_mujoco.experiments.runs.seeds import paired_tests
+    from usv_mujoco.experiments.runs.seeds import outcome_text, paired_tests
+    from usv_mujoco.experiments.statistics import crossed_difference, scene_clustered
 
-    def report(ens, base):
-        return Evaluation("path_planning", 0, 4, DEFAULT.summary(),
-                          {"ensemble": _metrics(success_rate=sum(ens) / len(ens)),
-                           "per_ddqn": _metrics(success_rate=sum(base) / len(base))},
-                          {"ensemble": ens, "per_ddqn": base})
-
-    per_seed = {s: report((1, 1, 1, 1), (1, 0, 0, 1)) for s in range(6)}
-    test = paired_tests(per_seed, "ensemble", ["ensemble", "per_ddqn"])["per_ddqn"]
+    ours, theirs = (1, 1, 1, 1), (1, 0, 0, 1)
+    seeds = [str(s) for s in range(6)]
+    success = {s: {"ensemble": 1.0, "per_ddqn": 0.5} for s in seeds}
+    outcomes = {s: {"ensemble": outcome_text(ours), "per_ddqn": outcome_text(theirs)}
+                for s in seeds}
+    test = paired_tests(success, outcomes, "ensemble", ["ensemble", "per_ddqn"])["per_ddqn"]
     assert test.mean_difference == pytest.approx(0.5)
     assert test.seed_paired_p == pytest.approx(2 / 64)  # all six seeds agree in sign
     assert (test.scene_paired.reference_only, test.scene_paired.method_only) == (12, 0)
-    assert test.scene_paired.p == pytest.approx(2 / 2**12)
-    assert test.to_json()["scene_paired"] == {"ensemble_only": 12, "per_ddqn_only": 0,
-                                              "p": test.scene_paired.p}
+    assert test.scene_paired.clustered == scene_clustered([ours] * 6, [theirs] * 6)
+    assert test.scene_paired.crossed == crossed_difference([ours] * 6, [theirs] * 6)
+    assert test.scene_paired.clustered.mean_difference == pytest.approx(0.5)
+    assert test.to_json()["scene_paired"]["ensemble_only"] == 12
+    assert paired_tests(success, {}, "ensemble", ["per_ddqn"])["per_ddqn"].scene_paired is None
 
 
 def test_a_report_directory_keeps_its_profile(tmp_path):

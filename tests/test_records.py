@@ -11,7 +11,7 @@ from usv_mujoco.experiments.paper import records as paper
 from usv_mujoco.experiments.runs import records as runs
 from usv_mujoco.experiments.runs.evaluation import summarise
 from usv_mujoco.experiments.runs.pieces import Piece
-from usv_mujoco.experiments.statistics import SeedSummary, seed_summary
+from usv_mujoco.experiments.statistics import PairedDifference, SeedSummary, seed_summary
 from usv_mujoco.experiments.sweeps import records as sweeps
 from usv_mujoco.io import dumps
 from usv_mujoco.vessel.maneuvering import ManeuveringFigures
@@ -24,7 +24,9 @@ SUMMARY = seed_summary({"0": 0.9, "1": 0.8, "2": None})
 PROFILE = registry.PROFILES["default"].with_switch("min_control_steps", 3).summary()
 ROW = paper.AblationRow(("0", "1"), *(SUMMARY,) * 5, validation_success=SUMMARY,
                         move=paper.Move("min_control_steps", 3, True, 0.5))
-COMPARISON = runs.Comparison("ensemble", "per_ddqn", 0.1, 0.03, runs.ScenePaired(12, 3, 0.02))
+COMPARISON = runs.Comparison("ensemble", "per_ddqn", 0.1, 0.03, runs.ScenePaired(
+    12, 3, PairedDifference(0.01, (0.0, 0.02), 0.04, 999.0),
+    PairedDifference(0.01, (-0.03, 0.05), 0.6, 7.5)))
 
 def _records():
     """One of every result record, with the JSON reader that reads it back."""
@@ -40,7 +42,8 @@ def _records():
                    "default with min_control_steps=3": ROW},
         levers_chosen={"min_control_steps": 3, "sub_agent_episodes": None},
         chosen_levers_against={"v": {"per_ddqn": runs.Comparison("v", "per_ddqn", -0.2, 1.0)}},
-        switching=paper.Switching(3, {"CA": 1, "TA": 0}, 1, {"CA": 0.25, "TA": 0.75}))
+        switching=paper.Switching(3, {"CA": 1, "TA": 0}, 1, {"CA": 0.25, "TA": 0.75}),
+        outcomes={"0": {"ensemble": "101"}})
     figures = ManeuveringFigures(1.5, 4.0, 3.0, None)
     return [
         (EPISODES[0], runs.EpisodeResult.from_json),
@@ -78,17 +81,22 @@ def test_every_record_round_trips_through_its_json_file_text(record, from_json):
 
 @pytest.mark.parametrize("name", ["seeds.json", "seeds_paper.json"])
 def test_the_shipped_seed_records_load_and_write_back_what_they_hold(name):
+    """A shipped record reads and writes back as it is, and its tests and intervals are what
+    the package makes of its own data: the per-seed success (and, where kept, the per-scene
+    outcomes)."""
+    from usv_mujoco.experiments.runs.seeds import paired_tests
+
     data = json.loads((default_policies_dir() / name).read_text())
     record = paper.SeedsRecord.from_json(data)
     assert record.profile.name == data["profile"]["name"]
-    assert record.ensemble_against["per_ddqn"].scene_paired is not None
-    # an older record lacks the levers' records (they read as empty) and says of no variant
-    # that it moves a lever (it moves a switch): migrated so on load
-    for row in data["ablations"].values():
-        if "switch" in row:
-            row.setdefault("lever", False)
-    assert json.loads(dumps(record.to_json())) == {"levers_chosen": {},
-                                                   "chosen_levers_against": {}, **data}
+    assert json.loads(dumps(record.to_json())) == data
+    success = {s: {m: x.success_rate for m, x in methods.items()}
+               for s, methods in record.per_seed.items()}
+    assert record.ensemble_against == paired_tests(success, record.outcomes, paper.REFERENCE,
+                                                   list(record.across_seeds))
+    assert all(row == seed_summary(row.by_seed) for row in record.across_seeds.values())
+    assert all(sorted(seeds) == list(map(str, record.training_seeds))
+               for seeds in (record.per_seed, record.outcomes) if seeds)
 
 
 def test_the_shipped_selection_and_each_manifests_selection_load():

@@ -136,6 +136,10 @@ def test_reproduce_trains_every_method_over_seeds_and_ships_the_best_validated(t
     assert (out / "success_vs_path_default.png").read_bytes()[:8] == PNG
     assert set(record["ensemble_against"]) == {"rank_voting", "linear_voting", "per_ddqn",
                                                "dueling_dqn"}
+    assert {len(text) for methods in record["outcomes"].values()
+            for text in methods.values()} == {2}  # each seed's outcome on each of 2 scenes
+    assert set(record["ensemble_against"]["per_ddqn"]["scene_paired"]) == {
+        "ensemble_only", "per_ddqn_only", "clustered", "crossed"}
     assert (out / "learning_curves.png").read_bytes()[:8] == PNG
     pieces = json.loads((out / "pieces.json").read_text())
     assert {f"train/{m}" for m in registry.TRAINABLE} <= set(pieces)  # each: both seeds

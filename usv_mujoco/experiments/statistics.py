@@ -1,18 +1,19 @@
 """Statistics of the reports: binomial intervals, paired tests, intervals of means.
 
 Over training seeds there are few values (8): a mean's interval is Student's t interval
-(`t_interval`), not a percentile bootstrap, which at n = 8 covers about 89% for a nominal 95%
-(its resampled means spread by ``sqrt((n-1)/n)`` of the standard error, cut at the normal's
-1.96 where t with 7 degrees of freedom needs 2.36; ``tests/test_statistics.py`` simulates
-both). Two methods evaluated per seed on the same scenes give a seeds x scenes table of paired
-outcomes whose scenes are shared by every seed: `crossed_difference` takes both seeds and scenes
-as drawn at random (a two-way random-effects analysis, the subjects x items analysis of
-psycholinguistics), `scene_clustered` the seeds as given and each scene's row of outcomes as
-one draw. Pooling the seeds x scenes pairs into one McNemar test (as this module once did)
-counts a scene once per seed as if the seeds met different scenes, so its p-values come out
-far too small wherever a scene is hard or easy for both methods alike; a McNemar test per seed
-combined over seeds (Fisher, Stouffer) would assume the same independence of the seeds' tests,
-so neither is used.
+(`t_interval`), not a percentile bootstrap. At n = 8 the bootstrap's resampled means spread by
+``sqrt((n-1)/n)`` of the standard error and are cut near the normal's 1.96 where t with 7
+degrees of freedom needs 2.36, so a nominal 95% covers about 88%; the t interval covers 95%
+for normal values and 93% for rates skewed against 1 like the seeds'
+(``tests/test_statistics.py`` simulates both). Two methods evaluated per seed on the same
+scenes give a seeds x scenes table of paired outcomes whose scenes are shared by every seed:
+`crossed_difference` takes both seeds and scenes as drawn at random (a two-way random-effects
+analysis, the subjects x items analysis of psycholinguistics), `scene_clustered` the seeds as
+given and each scene's row of outcomes as one draw. A McNemar test pooled over the seeds x
+scenes pairs counts a scene once per seed as if the seeds met different scenes, so its
+p-values come out far too small wherever a scene suits one method for every seed, or one
+seed's training luck decides; a McNemar test per seed combined over seeds (Fisher, Stouffer)
+would assume the same independence of the seeds' tests, so neither is used.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ def student_t_quantile(level: float, df: float) -> float:
     low, high = 0.0, 1.0
     while student_t_two_sided_p(high, df) > 1.0 - level:
         high *= 2.0
-    for _ in range(200):
+    while high - low > 1e-14 * high:
         middle = (low + high) / 2.0
         low, high = (middle, high) if student_t_two_sided_p(middle, df) > 1.0 - level else (
             low, middle)

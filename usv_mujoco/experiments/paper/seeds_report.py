@@ -168,8 +168,9 @@ def profile_lead(record: SeedsRecord, figure: str) -> list[str]:
         lines.append(
             f"| {method} | {100 * test.mean_difference:+.1f} | {test.seed_paired_p:.3g} "
             f"| {scene} | {crossed} | ensemble {_VERDICTS[verdict]} {method} |")
-    lines += ["", *(f"- {leave_one_out_line(record, method)}"
-                    for method in record.ensemble_against)]
+    if len(seeds) >= 3:  # a seed left out leaves two or more
+        lines += ["", *(f"- {leave_one_out_line(record, method)}"
+                        for method in record.ensemble_against)]
     if verdicts:
         lines += ["", f"**Answer (profile `{name}`).** Across training seeds the ensemble is "
                   + "; ".join(f"{text} {', '.join(verdicts[key])}"
