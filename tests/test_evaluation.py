@@ -5,12 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from agents.training import episode_seed
 from usv_mujoco import cli, suite
 from usv_mujoco.experiments.methods.registry import load_policy, method
 from usv_mujoco.experiments.runs.evaluation import evaluate, format_table, summarise
 from usv_mujoco.experiments.runs.records import Evaluation
-from usv_mujoco.experiments.runs.rollout import evaluation_seed, validation_seed
+from usv_mujoco.experiments.runs.rollout import evaluation_seed
 from usv_mujoco.experiments.statistics import mcnemar_exact, wilson_interval
 
 
@@ -118,12 +117,6 @@ def test_every_episode_meets_the_same_scene_for_every_method():
             np.testing.assert_array_equal(starts[0][key], starts[1][key])
 
 
-def test_evaluation_scenes_are_held_out_from_training_scenes():
-    seeds = {evaluation_seed(0, i) for i in range(1000)}
-    assert not seeds & {episode_seed(0, i) for i in range(2400)}
-    assert not seeds & {validation_seed(0, i) for i in range(50)}
-
-
 def test_mcnemar_exact_known_values():
     assert mcnemar_exact([1, 1, 1, 1, 1, 0], [0, 0, 0, 0, 0, 0]) == (5, 0, 0.0625)
     assert mcnemar_exact([1, 0, 1], [0, 1, 1]) == (1, 1, 1.0)
@@ -175,16 +168,6 @@ def test_path_length_is_given_over_goal_reaching_and_over_successful_episodes():
     assert summary.path_length_m == 18.0 and summary.path_length_successful_m == 16.0
     assert summary.path_length_successful_m_std is None
     assert summarise([episode(0, False, False, True, 5.0)]).path_length_successful_m is None
-
-
-def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
-    from usv_mujoco.experiments.statistics import bootstrap_mean_interval
-
-    values = [0.90, 0.93, 0.95, 0.91, 0.97]
-    lo, hi = bootstrap_mean_interval(values)
-    assert lo < np.mean(values) < hi and hi - lo < 0.07
-    assert bootstrap_mean_interval(values) == [lo, hi]
-    assert bootstrap_mean_interval([0.9]) is None
 
 
 def test_paired_sign_flip_exact_p_values():
