@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+LOSSES = ("huber", "squared")
+"""Values of `DQNConfig.loss`."""
+
 
 @dataclass(frozen=True)
 class DQNConfig:
@@ -52,6 +55,13 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     """Global gradient-norm clip."""
     huber_delta: float = 1.0
-    """Huber loss threshold between the quadratic and linear regimes."""
+    """Huber loss threshold between the quadratic and linear regimes (with ``loss="huber"``)."""
+    loss: str = "huber"
+    """The TD loss: ``"huber"`` (quadratic within ``huber_delta``, linear beyond), or
+    ``"squared"``, the squared TD error of the DQN paper's L_i(theta_i) (`LOSSES`)."""
     seed: int = 0
     """Seeds weight initialisation, exploration and replay sampling."""
+
+    def __post_init__(self) -> None:
+        if self.loss not in LOSSES:
+            raise ValueError(f"unknown loss {self.loss!r}; valid losses: {list(LOSSES)}")

@@ -38,6 +38,10 @@ from agents.config import DQNConfig
 from agents.networks import FORWARD_ROWS, StackedQNetworks, build_q_network
 from agents.replay import PrioritizedReplayBuffer, UniformReplayBuffer
 
+_LATER_FIELDS = {"loss": "huber"}
+"""Config fields added after checkpoints were first written, with the value every earlier
+checkpoint trained with (a checkpoint without one resumes as that)."""
+
 
 def double_dqn_targets(
     q_online_next: torch.Tensor,
@@ -169,7 +173,8 @@ class DQNGroup:
 
     def update(self, due: np.ndarray) -> np.ndarray:
         """One gradient step of every member where ``due`` (K,) holds, each on a replay batch
-        of its own; their weighted Huber losses (K,), NaN where it does not."""
+        of its own; their weighted losses (K,) (Huber or squared, `DQNConfig.loss`), NaN where it
+        does not."""
         c, due = self.config, np.asarray(due, dtype=bool)
         batches = [buffer.sample(c.batch_size, self.beta(i)) if due[i] else None
                    for i, buffer in enumerate(self.buffers)]
@@ -181,7 +186,8 @@ class DQNGroup:
             targets = double_dqn_targets(q_select_next, q_target_next, rewards, discounts,
                                          c.gamma)
         q_taken = self.online.forward(obs).gather(2, actions.unsqueeze(2)).squeeze(2)
-        elementwise = F.huber_loss(q_taken, targets, reduction="none", delta=c.huber_delta)
+        elementwise = (F.huber_loss(q_taken, targets, reduction="none", delta=c.huber_delta)
+                       if c.loss == "huber" else F.mse_loss(q_taken, targets, reduction="none"))
         losses = (weights * elementwise).mean(dim=1)
         for p in self.online.params:
             p.grad = None
@@ -250,7 +256,8 @@ class DQNGroup:
             if state[key] != mine:
                 raise ValueError(f"{key} mismatch: saved {state[key]}, this agent {mine}")
         config = asdict(self.configs[member])
-        differing = {k: (v, state["config"].get(k)) for k, v in config.items()}
+        saved = {**_LATER_FIELDS, **state["config"]}  # a field added later reads as before it
+        differing = {k: (v, saved.get(k)) for k, v in config.items()}
         differing = {k: pair for k, pair in differing.items() if pair[0] != pair[1]}
         if differing:
             details = ", ".join(f"{k}: saved {s!r}, here {m!r}" for k, (m, s) in differing.items())
@@ -417,7 +424,7 @@ class DQNAgent:
         return None if np.isnan(loss) else float(loss)
 
     def update(self) -> float:
-        """One gradient step on a replay batch; returns the weighted Huber loss."""
+        """One gradient step on a replay batch; returns the weighted loss."""
         due = np.zeros(len(self.group), dtype=bool)
         due[self.member] = True
         return float(self.group.update(due)[self.member])

@@ -96,9 +96,10 @@ def test_schedules_are_linear_in_env_steps():
     assert agent.epsilon == pytest.approx(0.05) and agent.beta == 1.0
 
 
-@pytest.mark.parametrize("double", [True, False])
-def test_update_loss_and_priorities_use_raw_td_error(double):
-    config = dataclasses.replace(SMALL, double=double, learning_starts=10_000, huber_delta=0.5)
+@pytest.mark.parametrize("double, loss", [(True, "huber"), (False, "huber"), (True, "squared")])
+def test_update_loss_and_priorities_use_raw_td_error(double, loss):
+    config = dataclasses.replace(SMALL, double=double, learning_starts=10_000, huber_delta=0.5,
+                                 loss=loss)
     agent = DQNAgent(3, 4, config)
     _feed(agent, 40)  # no updates yet (learning_starts)
     sampled, written = [], []
@@ -116,7 +117,7 @@ def test_update_loss_and_priorities_use_raw_td_error(double):
     agent.buffer.update_priorities = recording_update
     with torch.no_grad():  # what the update must compute, from the pre-update networks
         online_before = [p.clone() for p in agent.online.parameters()]
-    loss = agent.update()
+    agent_loss = agent.update()
     batch = sampled[0]
     reference = DQNAgent(3, 4, config)
     with torch.no_grad():
@@ -135,10 +136,11 @@ def test_update_loss_and_priorities_use_raw_td_error(double):
             .squeeze(1)
         )
         td = (y - q).numpy()
-        huber = np.where(np.abs(td) < 0.5, 0.5 * td**2, 0.5 * (np.abs(td) - 0.25))
+        elementwise = (np.where(np.abs(td) < 0.5, 0.5 * td**2, 0.5 * (np.abs(td) - 0.25))
+                       if loss == "huber" else td**2)
     np.testing.assert_array_equal(written[0][0], batch.indices)
     np.testing.assert_allclose(written[0][1], td, rtol=1e-5, atol=1e-6)
-    assert loss == pytest.approx(float(np.mean(batch.weights * huber)), rel=1e-5)
+    assert agent_loss == pytest.approx(float(np.mean(batch.weights * elementwise)), rel=1e-5)
     assert not all(
         torch.equal(a, b) for a, b in zip(agent.online.parameters(), online_before, strict=True)
     )
@@ -190,6 +192,11 @@ def test_state_dict_round_trip_continues_identically():
         assert torch.equal(p, q)
 
 
+def test_an_unknown_loss_is_refused_naming_the_valid_ones():
+    with pytest.raises(ValueError, match=r"unknown loss 'l1'; valid losses: \['huber', 'sq"):
+        dataclasses.replace(SMALL, loss="l1")
+
+
 def test_state_dict_without_buffer_and_mismatch():
     agent = DQNAgent(3, 2, SMALL)
     _feed(agent, 20)
@@ -202,6 +209,10 @@ def test_state_dict_without_buffer_and_mismatch():
         DQNAgent(4, 2, SMALL).load_state_dict(state)
     with pytest.raises(ValueError, match=r"config mismatch \(gamma: saved 0.99, here 0.9\)"):
         DQNAgent(3, 2, dataclasses.replace(SMALL, gamma=0.9)).load_state_dict(state)
+    del state["config"]["loss"]  # written before the loss was a field: it trained with Huber
+    DQNAgent(3, 2, SMALL).load_state_dict(state)
+    with pytest.raises(ValueError, match="loss: saved 'huber', here 'squared'"):
+        DQNAgent(3, 2, dataclasses.replace(SMALL, loss="squared")).load_state_dict(state)
     state["config"]["hidden_sizes"] = (8, 8)  # a config that lies about the weights' shapes
     with pytest.raises(RuntimeError, match="size mismatch"):
         DQNAgent(3, 2, dataclasses.replace(SMALL, hidden_sizes=(8, 8))).load_state_dict(state)

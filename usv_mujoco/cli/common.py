@@ -153,17 +153,46 @@ def add_profile_options(parser: argparse.ArgumentParser, what: str) -> None:
                         help=f"a lever of the ensemble moved from its default, repeatable, as "
                              f"the policies were trained with (reproduce --levers); values: "
                              f"{levers}")
+    add_switch_option(parser)
     parser.add_argument("--any-profile", action="store_true",
                         help="load policies trained under another profile or other levers "
                              "(a deliberate cross-profile study); they act with this command's "
                              "levers, and a line on stderr says where those differ")
 
 
+def add_switch_option(parser: argparse.ArgumentParser) -> None:
+    """``--switch NAME=VALUE``: a switch set against the profile's value."""
+    from usv_mujoco.experiments.methods.registry import SWITCH_VALUES
+
+    values = "; ".join(f"{name}: {', '.join(map(str, v))}" for name, v in SWITCH_VALUES.items())
+    parser.add_argument("--switch", action="append", default=[], metavar="NAME=VALUE",
+                        help=f"a switch set against the profile's value, repeatable (e.g. "
+                             f"baseline_schedules=main, loss=squared: settings the paper "
+                             f"prints that no shipped policy follows); values: {values}")
+
+
+def with_switches(profile, texts: list[str]):
+    """``profile`` with each ``--switch NAME=VALUE`` of ``texts`` set (`registry.Profile`)."""
+    from usv_mujoco.experiments.methods.registry import SWITCH_VALUES
+
+    for text in texts:
+        name, sep, value = text.partition("=")
+        if not sep or name not in SWITCH_VALUES:
+            raise ValueError(f"--switch takes NAME=VALUE with NAME one of "
+                             f"{list(SWITCH_VALUES)}, got {text!r}")
+        by_text = {str(v).lower(): v for v in SWITCH_VALUES[name]}
+        if value.strip().lower() not in by_text:
+            raise ValueError(f"--switch {name} takes {list(SWITCH_VALUES[name])}, got {value!r}")
+        profile = profile.with_switch(name, by_text[value.strip().lower()])
+    return profile
+
+
 def chosen_profile(args: argparse.Namespace):
-    """The profile ``--profile`` names with each ``--lever`` moved (`registry.Profile`)."""
+    """The profile ``--profile`` names with each ``--switch`` set and each ``--lever`` moved
+    (`registry.Profile`)."""
     from usv_mujoco.experiments.methods.registry import LEVER_VALUES, PROFILES
 
-    chosen = PROFILES[args.profile]
+    chosen = with_switches(PROFILES[args.profile], args.switch)
     for text in args.lever:
         name, sep, value = text.partition("=")
         if not sep or name not in LEVER_VALUES:
@@ -222,7 +251,7 @@ def note_other_levers(command: str, methods, sources: list[tuple[int | None, str
 
     wanted = dataclasses.asdict(profile.levers)
     for _, policies in sources:
-        root = Path(policies) if policies else loaders.default_policies_dir()
+        root = Path(policies) if policies else loaders.default_policies_dir(profile.name)
         for method in methods:
             if registry.METHODS[method].training is None:
                 continue

@@ -9,7 +9,15 @@ import shlex
 import sys
 from pathlib import Path
 
-from usv_mujoco.cli.common import EPISODES, SEED, check_args, example, seed_list
+from usv_mujoco.cli.common import (
+    EPISODES,
+    SEED,
+    add_switch_option,
+    check_args,
+    example,
+    seed_list,
+    with_switches,
+)
 from usv_mujoco.experiments.methods.registry import PROFILES, TRAINABLE
 
 DESCRIPTION = """\
@@ -44,8 +52,8 @@ def add_parser(commands) -> None:
                             "without one starts from scratch, and says so)")
     train.add_argument("--policies", default=None, metavar="DIR",
                        help="directory of trained sub-agents for the ensemble, one folder per "
-                            "method (default: the shipped policies); with --seeds, seed s "
-                            "reads DIR/seed-<s>/ where every seed has one")
+                            "method (default: the profile's shipped policies); with --seeds, "
+                            "seed s reads DIR/seed-<s>/ where every seed has one")
     train.add_argument("--checkpoint-every", type=int, default=25, metavar="N",
                        help="checkpoint every N episodes (0: only at the end and when "
                             "interrupted)")
@@ -54,6 +62,7 @@ def add_parser(commands) -> None:
                             "run keeps the count it started with")
     train.add_argument("--profile", choices=list(PROFILES), default="default",
                        help="the readings of the paper to train under")
+    add_switch_option(train)
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(run=run, interrupted=interrupted)
 
@@ -135,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
     manifests = train_method(args.method, runs, TrainingSetup(
         episodes=args.episodes, resume=args.resume, progress=not args.quiet,
         checkpoint_every=args.checkpoint_every, validation_episodes=args.validation_episodes,
-        command=shlex.join(["usv-mujoco", *args.argv]), profile=PROFILES[args.profile],
+        command=shlex.join(["usv-mujoco", *args.argv]),
+        profile=with_switches(PROFILES[args.profile], args.switch),
     ))
     for seed_run, manifest in zip(runs, manifests, strict=True):
         print(f"{args.method} (seed {seed_run.seed}): {manifest['episodes']} episodes, final "

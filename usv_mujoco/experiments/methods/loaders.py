@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from usv_mujoco.experiments.methods.switches import LATER_SWITCHES, complete
 from usv_mujoco.io import read_json
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.observations import observation_spec
@@ -74,9 +75,21 @@ Loader = Callable[[MethodEntry, "LoadContext"], Any]
 """A method's loader: its entry and a `LoadContext` -> a policy (``reset()``, ``act(obs)``)."""
 
 
-def default_policies_dir() -> Path:
-    """The shipped policies, under ``assets/policies``."""
-    return assets_dir() / "policies"
+SHIPPED_DIRS = {"default": "", "paper": "paper"}
+"""Where each named profile's shipped policies lie, under ``assets/policies``: the default
+profile's there, the paper profile's in its ``paper/`` folder (each its best-validated seed of an
+8-seed run: `experiments.runs.seeds.select_by_validation`)."""
+
+
+def default_policies_dir(profile: str = "default") -> Path:
+    """The shipped policies of profile ``profile`` (a name; a variant ``<profile> with
+    <switch>=<value>`` reads its named profile's), under ``assets/policies`` (`SHIPPED_DIRS`)."""
+    base = profile.split(" with ", 1)[0]
+    if base not in SHIPPED_DIRS:
+        raise ValueError(f"no policies are shipped for profile {profile!r}; shipped: "
+                         f"{list(SHIPPED_DIRS)}")
+    root = assets_dir() / "policies"
+    return root / SHIPPED_DIRS[base] if SHIPPED_DIRS[base] else root
 
 
 def run_policy(directory: Path) -> Path | None:
@@ -225,8 +238,10 @@ def _check_profile(directory: Path, manifest: Manifest, name: str,
                                          f"the profile's name, switches and any levers moved, "
                                          f"got {trained!r}")
     _check_levers(directory, levers, context.unrecorded_profile.levers)
-    # A lever the record does not list is at its default (levers are recorded once moved).
+    # A lever the record does not list is at its default (levers are recorded once moved),
+    # and so is a switch added after the record was written.
     levers = {**dataclasses.asdict(context.unrecorded_profile.levers), **levers}
+    switches = complete(switches)
     settings = {**switches, **levers}
     wanted = context.profile.settings()
     differ = [s for s in context.profile.bearing_on(name) if settings.get(s) != wanted[s]]
@@ -257,13 +272,18 @@ def _check_levers(directory: Path, levers: dict[str, Any], defaults: Any) -> Non
 
 def _own_flags(switches: dict[str, Any], levers: dict[str, Any], context: LoadContext) -> str:
     """The options that evaluate a policy under the switches and levers it was trained with."""
-    named = [p.name for p in context.profiles if p.switches() == switches]
+    def readings(values: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in values.items() if k not in LATER_SWITCHES}
+
+    named = [p for p in context.profiles if readings(p.switches()) == readings(switches)]
     defaults = dataclasses.asdict(context.unrecorded_profile.levers)
     moved = [f"--lever {lever}={value}" for lever, value in levers.items()
              if value != defaults[lever]]
     if named:
-        return (f"its own profile ({' '.join([f'--profile {named[0]}', *moved])}), or allow "
-                f"other profiles (--any-profile)")
+        moved = [*(f"--switch {k}={v}" for k, v in switches.items()
+                   if k in LATER_SWITCHES and v != named[0].switches()[k]), *moved]
+        return (f"its own profile ({' '.join([f'--profile {named[0].name}', *moved])}), or "
+                f"allow other profiles (--any-profile)")
     return (f"another profile ({' '.join(['--any-profile', *moved])}): no named profile has "
             f"its switches")
 
@@ -278,15 +298,15 @@ def sub_agents(method: MethodEntry,
                context: LoadContext) -> tuple[list[Any], list[ObservationView]]:
     """The Q-functions of the methods ``method`` uses, with their views: from its own
     `SUB_AGENTS_DIR` if it has one, else the policies directory's; a training run without
-    one reads those of the shipped policies, as ``train`` does by default (the digests its
+    one reads those its profile ships, as ``train`` does by default (the digests its
     manifest pins refuse any others)."""
     folder = method_dir(context.policies_dir, method.name)
     own = folder / SUB_AGENTS_DIR
     if own.is_dir():
         context = dataclasses.replace(context, policies_dir=own)
     elif folder != context.policies_dir / method.name:  # a training run's policy
-        return sub_agents(method, dataclasses.replace(context,
-                                                      policies_dir=default_policies_dir()))
+        shipped = default_policies_dir(context.profile.name)
+        return sub_agents(method, dataclasses.replace(context, policies_dir=shipped))
     loaded = [load_q(context.methods[name], context) for name in method.uses]
     return [q for q, _ in loaded], [view for _, view in loaded]
 

@@ -39,6 +39,7 @@ from usv_mujoco.experiments.methods.switches import (
     Levers,
     ProfileRecord,
     Setting,
+    recorded,
 )
 from usv_mujoco.suite.scenes import READINGS, Readings, named, scene_spec
 from usv_mujoco.vessel.params import VesselParams
@@ -182,11 +183,20 @@ _METHODS = (
     Method("random", "uniformly random course, a floor for every other method",
            loaders.random_course, None),
 )
-"""The single-objective baselines get the paper's 3x budget and a slower epsilon decay to
-explore it; the dueling baseline is a dueling network with uniform replay (no PER) and, like
-every DQN here, the double-DQN target (``double=True``; the paper says "dueling DQN"). The
-importance-sampling exponent reaches 1 at about the environment steps a method's budget takes
-(measured: some 50 steps per obstacle-scene episode, 90 per main-scene episode)."""
+"""The single-objective baselines get the paper's 3x budget and, scaled to it, a slower epsilon
+decay and beta anneal (the paper keeps the main scene's: the ``baseline_schedules`` switch); the
+dueling baseline is a dueling network with uniform replay (no PER) and, like every DQN here,
+the double-DQN target (``double=True``; the paper says "dueling DQN"). The importance-sampling
+exponent anneals over ``beta_anneal_steps`` environment steps, and a policy is the snapshot that
+validated best, often before it ends: the readings table (`readings.readings_table`) gives beta
+at each shipped policy's snapshot (the default ensemble's, 38,826 steps into a 75k anneal:
+0.71)."""
+
+BASELINES = ("per_ddqn", "dueling_dqn")
+"""The single-objective baselines, whose exploration and PER schedules the
+``baseline_schedules`` switch sets."""
+MAIN_AGENT = "ensemble"
+"""The method whose schedules are the main scene's (``baseline_schedules="main"``)."""
 
 METHODS: dict[str, Method] = {m.name: m for m in _METHODS}
 """Every method, by name, in training order (a method's `uses` come before it)."""
@@ -232,11 +242,18 @@ class Profile:
     state of eq. (5) only."""
     levers: Levers = DEFAULT_LEVERS
     """The ensemble's levers (both named profiles: the defaults)."""
+    baseline_schedules: str = "own"
+    """The single-objective baselines' epsilon decay and beta anneal: ``own`` (scaled to their
+    3x budget, the registry's), or ``main``: the main agent's, as Section 5.2 prints."""
+    loss: str = "huber"
+    """Every learner's TD loss (`agents.config.DQNConfig.loss`): ``huber``, or ``squared`` as
+    Section 2.2 prints."""
 
     def switches(self) -> dict[str, Setting]:
-        """Every switch by name, with its value (what manifests record)."""
+        """Every switch by name, with its value."""
         return {**dataclasses.asdict(self.scenes), "dueling_double": self.dueling_double,
-                "sees_proposals": self.sees_proposals}
+                "sees_proposals": self.sees_proposals,
+                "baseline_schedules": self.baseline_schedules, "loss": self.loss}
 
     def settings(self) -> dict[str, Setting]:
         """Every switch and lever by name, with its value."""
@@ -244,7 +261,7 @@ class Profile:
 
     def summary(self) -> ProfileRecord:
         """The profile as results record it: its name, switches, and the levers it moved."""
-        return ProfileRecord(self.name, self.switches(), self.levers.moved())
+        return ProfileRecord(self.name, recorded(self.switches()), self.levers.moved())
 
     def record(self) -> dict[str, object]:
         """The profile as a manifest records it (`ProfileRecord.to_json`)."""
@@ -273,8 +290,14 @@ class Profile:
             entry = dataclasses.replace(entry, sees_proposals=self.sees_proposals,
                                         min_control_steps=self.levers.min_control_steps)
         training = entry.training
-        if training is not None and training.config.dueling:
-            config = dataclasses.replace(training.config, double=self.dueling_double)
+        if training is not None:
+            config = dataclasses.replace(training.config, loss=self.loss)
+            if config.dueling:
+                config = dataclasses.replace(config, double=self.dueling_double)
+            if entry.name in BASELINES and self.baseline_schedules == "main":
+                main = METHODS[MAIN_AGENT].training.config
+                config = dataclasses.replace(config, epsilon_decay_steps=main.epsilon_decay_steps,
+                                             beta_anneal_steps=main.beta_anneal_steps)
             training = dataclasses.replace(training, config=config)
         if training is not None and entry.name in SUB_AGENTS and self.levers.sub_agent_episodes:
             training = dataclasses.replace(training, episodes=self.levers.sub_agent_episodes)
@@ -349,7 +372,8 @@ def load_policy(
 ) -> Any:
     """The policy of method ``name`` (``reset()``, ``act(observation)``), built by its loader.
 
-    ``policies_dir`` holds the saved policies (default: the shipped ones); ``vessel`` (default:
+    ``policies_dir`` holds the saved policies (default: the ones shipped for the profile
+    ``under``, `loaders.SHIPPED_DIRS`); ``vessel`` (default:
     the paper preset) is the vessel the policy drives, and sizes the A* + ORCA planner's hull;
     ``policy_vessel`` (default: ``vessel``) the one its networks must have been trained on: a
     robustness study drives a policy trained on one vessel on another, and says so. ``under``
@@ -370,7 +394,8 @@ def load_context(policies_dir: str | os.PathLike[str] | None, seed: int, vessel:
     """What a loader may use to build a policy evaluated under profile ``under`` (the
     registry's entries under it; a manifest without a profile read as the default's)."""
     return loaders.LoadContext(
-        policies_dir=Path(policies_dir) if policies_dir else loaders.default_policies_dir(),
+        policies_dir=(Path(policies_dir) if policies_dir
+                      else loaders.default_policies_dir(under.name)),
         seed=seed,
         vessel=vessel,
         methods={n: under.apply(m) for n, m in METHODS.items()},

@@ -1,8 +1,10 @@
 """The switches and levers a profile sets: the values each takes, and why each profile sets it so.
 
 A switch is one reading of the paper's text (the scenes' `Readings`, the dueling baseline's
-target, what the ensemble's main agent observes); a lever (`Levers`) is a setting of the
-ensemble the paper prints none for. `registry.Profile` holds one value of each.
+target, what the ensemble's main agent observes), or a setting the paper prints that neither
+named profile follows (the baselines' schedules, the squared loss: `LATER_SWITCHES`); a lever
+(`Levers`) is a setting of the ensemble the paper prints none for. `registry.Profile` holds one
+value of each.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 
+from agents.config import LOSSES
 from usv_mujoco.suite.scenes import (
     AVOIDANCE_STARTS,
     MAIN_REWARDS,
@@ -57,8 +60,14 @@ SWITCH_VALUES: dict[str, tuple[Setting, ...]] = {
     "observations": OBSERVATION_READINGS,
     "dueling_double": (True, False),
     "sees_proposals": (True, False),
+    "baseline_schedules": ("own", "main"),
+    "loss": LOSSES,
 }
 """Every switch and the values it takes."""
+LATER_SWITCHES: dict[str, Setting] = {"baseline_schedules": "own", "loss": "huber"}
+"""Switches added after policies were first shipped, with the value every earlier policy was
+trained with: a record lists one only where it is moved from that value, and a record without
+one reads as that value (`recorded`, `complete`)."""
 SETTING_VALUES = {**SWITCH_VALUES, **LEVER_VALUES}
 """Every switch and lever, with the values it takes."""
 SWITCH_READINGS: dict[str, tuple[str, str]] = {
@@ -84,9 +93,30 @@ SWITCH_READINGS: dict[str, tuple[str, str]] = {
         "the main agent also observes each sub-agent's greedy action (our addition): it can "
         "tell when they agree",
         "printed: the main agent observes the state of eq. (5) only"),
+    "baseline_schedules": (
+        "the single-objective baselines explore over 20k steps and anneal PER's beta over 200k, "
+        "scaled to their 3x budget",
+        "not followed (`own`, as `default`): Section 5.2 prints \"other hyperparameters are "
+        "consistent with the method's parameter setting in the main scene\"; `main` gives "
+        "them the main agent's 10k / 75k, but its policies are not shipped (readings table)"),
+    "loss": (
+        "the Huber loss (delta 1) on the TD error, with the gradient clipped to norm 10",
+        "not followed (`huber`, as `default`): Section 2.2 prints the squared TD error; "
+        "`squared` trains with it, but its policies are not shipped (readings table)"),
 }
 """Per switch: what the default profile does and why, and what the paper profile does (printed
 text, or the reading where the text is not explicit)."""
+
+
+def recorded(switches: Mapping[str, Setting]) -> dict[str, Setting]:
+    """``switches`` as a record lists them: a `LATER_SWITCHES` one only where it is moved."""
+    return {name: value for name, value in switches.items()
+            if name not in LATER_SWITCHES or value != LATER_SWITCHES[name]}
+
+
+def complete(switches: Mapping[str, Setting]) -> dict[str, Setting]:
+    """A record's ``switches`` with each `LATER_SWITCHES` one it does not list at that value."""
+    return {**LATER_SWITCHES, **switches}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,7 +126,7 @@ class ProfileRecord:
     name: str
     """The profile's name."""
     switches: dict[str, Setting]
-    """Every switch, with its value."""
+    """Every switch, with its value (a `LATER_SWITCHES` one only where moved: `complete`)."""
     levers: dict[str, Setting] = dataclasses.field(default_factory=dict)
     """The levers moved from their defaults (a lever not listed is at its default)."""
 

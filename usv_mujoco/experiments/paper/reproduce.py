@@ -315,14 +315,14 @@ def _check_out_profile(config: ReproduceConfig) -> None:
 def _run(config: ReproduceConfig) -> Path:
     out = Path(config.out)
     pieces = Pieces(out / "pieces.json")
-    policies = _train_all(config, pieces) if config.train else default_policies_dir()
+    policies = _train_all(config, pieces) if config.train else default_policies_dir(config.profile)
     fingerprint = policy_fingerprint(policies)
     _learning_curves(config, policies)
     reports = _evaluate_all(config, pieces, policies, fingerprint)
     figures = _figures(config, pieces, policies, fingerprint)
     replay_paths = _replays(config, pieces, policies, fingerprint)
     episodes = read_record(out / "episodes_path_planning.json", episodes_from_json)
-    trained = out / SEEDS_FILE if config.train else policies / SEEDS_FILE
+    trained = out / SEEDS_FILE if config.train else shipped_record(config.profile)
     report_path = out / "report.md"
     atomic_write_text(report_path, report_markdown(config, ReportPieces(
         reports, episodes, pieces.walls, figures, replay_paths, policies, out,
@@ -335,18 +335,27 @@ def _run(config: ReproduceConfig) -> Path:
 COMPARED_SEEDS_FILE = "seeds_paper.json"
 """Shipped beside the policies: the paper profile's training record (`SEEDS_FILE` of its
 ``reproduce --train --profile paper`` run), so the main job's report leads with both profiles."""
+SHIPPED_RECORDS = {"default": SEEDS_FILE, "paper": COMPARED_SEEDS_FILE}
+"""The training record of each named profile's shipped policies, in the default profile's
+shipped directory (`loaders.SHIPPED_DIRS`); the report leads with them in this order."""
+
+
+def shipped_record(profile: str) -> Path:
+    """The training record of the policies shipped for ``profile`` (a name; a variant reads its
+    named profile's)."""
+    return default_policies_dir() / SHIPPED_RECORDS[profile.split(" with ", 1)[0]]
 
 
 def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[SeedsRecord, str]]:
     """The across-seed records the report leads with, each with its success-against-path
-    figure drawn into ``out``: this run's (or, without training, the shipped policies'
-    training record and the shipped paper-profile record), then the compared run's."""
+    figure drawn into ``out``: this run's (or, without training, the training records of both
+    profiles' shipped policies, `SHIPPED_RECORDS`), then the compared run's."""
     from usv_mujoco.experiments.paper.plots import success_path_figure
 
     if config.train:
         records = [read_record(Path(config.out) / SEEDS_FILE, SeedsRecord.from_json)]
     else:
-        found = [policies / SEEDS_FILE, policies / COMPARED_SEEDS_FILE]
+        found = [shipped_record(name) for name in SHIPPED_RECORDS]
         records = [read_record(p, SeedsRecord.from_json) for p in found
                    if p.is_file() and "per_seed" in read_json(p)]
     if config.compare is not None:
