@@ -32,11 +32,12 @@ def id_table() -> str:
 
 
 def _blocks() -> dict[str, Callable[[], str]]:
-    from usv_mujoco.experiments.methods import registry
+    from usv_mujoco.experiments.methods import readings, registry
     from usv_mujoco.suite import tables
 
     return {
         "profiles": registry.profile_table,
+        "readings": readings.readings_table,
         "ids": id_table,
         "tasks": tables.task_table,
         "actions": tables.action_table,

@@ -12,7 +12,7 @@ import pytest
 from agents.ensemble import ControlHold, EnsembleAgent, StackedEnsemble
 from agents.networks import StackedQNetworks, build_q_network
 from agents.policy import SlotPolicy
-from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods import registry, switches
 from usv_mujoco.experiments.paper import ablations
 from usv_mujoco.experiments.paper.records import Move
 from usv_mujoco.experiments.runs.rollout import make_batch, run_episodes
@@ -129,7 +129,8 @@ def test_a_held_ensemble_plays_the_same_episodes_batched_and_alone(steps):
 def test_levers_are_recorded_once_moved_and_bear_on_what_they_change():
     held = DEFAULT.with_switch("min_control_steps", 3)
     assert held.name == "default with min_control_steps=3"
-    assert DEFAULT.record() == {"name": "default", "switches": DEFAULT.switches()}
+    assert DEFAULT.record() == {"name": "default",
+                                "switches": switches.recorded(DEFAULT.switches())}
     assert held.record()["levers"] == {"min_control_steps": 3}
     assert registry.method("ensemble", held).min_control_steps == 3
     assert registry.method("per_ddqn", held) == registry.METHODS["per_ddqn"]

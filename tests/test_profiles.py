@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods import loaders, registry
 from usv_mujoco.experiments.runs.records import Evaluation, Scenes
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
@@ -115,14 +115,41 @@ def test_method_switches_change_their_methods_only():
     assert registry.method("per_ddqn", "paper").training.config.double is True
     assert registry.method("ensemble", "paper").sees_proposals is False
     assert registry.method("ensemble").sees_proposals is True
-    assert PAPER.bearing_on("dueling_dqn") == ("main_reward", "observations", "dueling_double")
-    assert PAPER.bearing_on("per_ddqn") == ("main_reward", "observations")
-    assert PAPER.bearing_on("obstacle_avoidance") == ("avoidance_start", "observations",
+    assert PAPER.bearing_on("dueling_dqn") == ("main_reward", "observations", "dueling_double",
+                                               "baseline_schedules", "loss")
+    assert PAPER.bearing_on("per_ddqn") == ("main_reward", "observations", "baseline_schedules",
+                                            "loss")
+    assert PAPER.bearing_on("obstacle_avoidance") == ("avoidance_start", "observations", "loss",
                                                       "sub_agent_episodes")
-    assert PAPER.bearing_on("goal_approaching") == ("observations", "sub_agent_episodes")
+    assert PAPER.bearing_on("goal_approaching") == ("observations", "loss", "sub_agent_episodes")
     assert PAPER.bearing_on("ensemble") == ("main_reward", "observations", "sees_proposals",
-                                            "min_control_steps")
+                                            "loss", "min_control_steps")
     assert PAPER.bearing_on("linear_voting") == ()
+
+
+def test_the_printed_settings_no_profile_follows_are_switches_recorded_once_moved():
+    main = registry.method("ensemble").training.config
+    for name in registry.BASELINES:
+        own = registry.method(name, PAPER).training.config
+        moved = registry.method(name, PAPER.with_switch("baseline_schedules", "main"))
+        config = moved.training.config
+        assert (own.epsilon_decay_steps, own.beta_anneal_steps) == (20_000, 200_000)
+        assert (config.epsilon_decay_steps, config.beta_anneal_steps) == (
+            main.epsilon_decay_steps, main.beta_anneal_steps)
+        assert config == dataclasses.replace(own, epsilon_decay_steps=10_000,
+                                             beta_anneal_steps=75_000)
+    assert registry.method("ensemble", PAPER.with_switch("baseline_schedules", "main")) == (
+        registry.method("ensemble", PAPER))
+    squared = PAPER.with_switch("loss", "squared")
+    assert {registry.method(m, squared).training.config.loss for m in registry.TRAINABLE} == {
+        "squared"}
+    assert {registry.method(m, PAPER).training.config.loss for m in registry.TRAINABLE} == {
+        "huber"}
+    # Both named profiles record exactly what they recorded before these switches existed.
+    for profile in registry.PROFILES.values():
+        assert set(profile.record()["switches"]) == {
+            "main_reward", "avoidance_start", "observations", "dueling_double", "sees_proposals"}
+    assert squared.record()["switches"]["loss"] == "squared"
 
 
 def test_a_variant_changes_one_switch_and_says_so():
@@ -159,7 +186,7 @@ def test_policies_are_refused_under_a_profile_they_were_not_trained_under():
     # the switch does not bear on the sub-agents: the voting rules load them as they are
     assert registry.load_policy("linear_voting", under=other) is not None
     with pytest.raises(PolicyLoadError, match="trained under profile 'default'"):
-        registry.load_policy("ensemble", under="paper")
+        registry.load_policy("ensemble", loaders.default_policies_dir(), under="paper")
 
 
 def test_the_gymnasium_ids_take_a_profile():
