@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.readings import readings_table
 from usv_mujoco.experiments.paper.records import SeedsRecord
 from usv_mujoco.experiments.paper.seeds_report import across_seeds_section, profile_lead
 from usv_mujoco.experiments.runs.records import EpisodeResult, Evaluation, Metrics
@@ -158,6 +159,7 @@ def report_markdown(config, made: ReportPieces) -> str:
         *_results(config, made.reports, made.episodes),
         *(across_seeds_section(made.seeds_record, config.train) if made.seeds_record else []),
         *_trajectories(made.figures),
+        *_readings(),
         *_provenance(config, made.walls, made.replay_paths, made.policies, made.out),
     ]
     return "\n".join(lines)
@@ -166,7 +168,17 @@ def report_markdown(config, made: ReportPieces) -> str:
 def _title(config) -> list[str]:
     return ["# Reproduction report: multi-objective RL path planning for a USV, with physics",
             "", f"Command: `{config.command or 'usv-mujoco reproduce'}`  ",
-            f"Profile: `{config.profile}` (the README's table of profiles)", ""]
+            f"Profile: `{config.profile}` (every reading of either profile: the readings table "
+            f"below)", ""]
+
+
+def _readings() -> list[str]:
+    return ["## The readings of the paper", "",
+            "Every setting the paper prints, needs a reading for, or leaves out, and what each "
+            "profile does (generated from the code: `readings.readings_table`). `paper` follows "
+            "the paper's printed conditions where it is explicit, except the two printed "
+            "settings the table marks as switches that no shipped policy was trained with.",
+            "", readings_table(), ""]
 
 
 def _results(config, reports, episodes) -> list[str]:
