@@ -1,6 +1,7 @@
 """The profiles: each switch changes what it says, and policies keep to their own profile."""
 
 import dataclasses
+import json
 import math
 import re
 from pathlib import Path
@@ -297,3 +298,26 @@ def _seeds_record(profile, scenes, success, path):
         per_seed={s: {"ensemble": _metrics(success_rate=success, path_length_successful_m=path)}
                   for s in ("0", "1")},
         ensemble_against={}, selection={}, training={})
+
+
+def test_each_named_profile_ships_its_own_policies_the_records_selection():
+    root = loaders.default_policies_dir()
+    assert loaders.default_policies_dir("paper") == root / "paper"
+    assert loaders.default_policies_dir("paper with loss=squared") == root / "paper"
+    with pytest.raises(ValueError, match=r"no policies are shipped for profile 'papr'; "
+                                         r"shipped: \['default', 'paper'\]"):
+        loaders.default_policies_dir("papr")
+    for name, record in (("default", "seeds.json"), ("paper", "seeds_paper.json")):
+        shipped = json.loads((loaders.default_policies_dir(name) / "selection.json").read_text())
+        assert shipped == json.loads((root / record).read_text())["selection"]
+        for method in registry.TRAINABLE:
+            manifest = loaders.default_policies_dir(name) / method / "manifest.json"
+            data = json.loads(manifest.read_text())
+            assert data["profile"]["name"] == name
+            assert data["seed"] == shipped[method]["seed"]
+    # a shipped paper ensemble carries the sub-agents of its own seed, pinned by digest
+    ensemble = loaders.default_policies_dir("paper") / "ensemble"
+    pins = json.loads((ensemble / "manifest.json").read_text())["sub_agent_sha256"]
+    for name, digest in pins.items():
+        sub = json.loads((ensemble / loaders.SUB_AGENTS_DIR / name / "manifest.json").read_text())
+        assert sub["weights_sha256"] == digest and sub["seed"] == shipped["ensemble"]["seed"]

@@ -91,8 +91,9 @@ def test_the_shipped_seed_records_load_and_write_back_what_they_hold(name):
                                                    "chosen_levers_against": {}, **data}
 
 
-def test_the_shipped_selection_and_each_manifests_selection_load():
-    policies = default_policies_dir()
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_the_shipped_selection_and_each_manifests_selection_load(profile):
+    policies = default_policies_dir(profile)
     selection = json.loads((policies / "selection.json").read_text())
     for method, data in selection.items():
         record = runs.Selection.from_json(data)

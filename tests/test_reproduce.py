@@ -47,10 +47,11 @@ def test_reproduce_writes_a_complete_report_and_reuses_pieces(tmp_path):
     assert rows and all(reused == "yes" for _, reused in rows)
 
 
-def test_shipped_policies_load_and_match_the_suite():
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_shipped_policies_load_and_match_the_suite(profile):
     from usv_mujoco.experiments.methods.registry import METHODS, load_policy
 
-    manifests = sorted(default_policies_dir().glob("*/manifest.json"))
+    manifests = sorted(default_policies_dir(profile).glob("*/manifest.json"))
     assert {m.parent.name for m in manifests} >= {
         "obstacle_avoidance", "goal_approaching", "ensemble", "per_ddqn", "dueling_dqn"
     }
@@ -62,8 +63,9 @@ def test_shipped_policies_load_and_match_the_suite():
         for key in ("training_command", "seed", "episodes", "wall_time_s", "package_version",
                     "final_training_success", "validation_success"):
             assert key in data, (manifest, key)
-    for method in METHODS:
-        assert load_policy(method) is not None  # checks keys and sizes against the suite
+        assert data["profile"]["name"] == profile
+    for method in METHODS:  # the profile's own, found without a directory; keys and sizes
+        assert load_policy(method, under=profile) is not None  # checked against the suite
 
 
 @pytest.mark.slow
