@@ -49,7 +49,8 @@ def add_parser(commands) -> None:
                           help="also write the report to this JSON file (a group: one file "
                                "per seed, FILE's name with .seed-<s>)")
     evaluate.add_argument("--policies", default=None, metavar="DIR",
-                          help=f"the saved policies (default: the shipped ones): {LAYOUTS}")
+                          help=f"the saved policies (default: the profile's shipped ones): "
+                               f"{LAYOUTS}")
     evaluate.add_argument("--workers", type=int, default=default_workers(),
                           help="worker processes (default: all cores)")
     evaluate.add_argument("--replays", type=int, default=0, metavar="K",

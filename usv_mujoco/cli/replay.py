@@ -49,7 +49,7 @@ def add_parser(commands) -> None:
                         help="HTML file to write (a group: one per seed, FILE's name with "
                              ".seed-<s>)")
     replay.add_argument("--policies", default=None, metavar="DIR",
-                        help=f"the saved policies (default: the shipped ones): {LAYOUTS}")
+                        help=f"the saved policies (default: the profile's shipped ones): {LAYOUTS}")
     add_profile_options(replay, "the scene follows")
     replay.add_argument("--save-npz", default=None, metavar="FILE",
                         help="also save the recording here (.npz)")
