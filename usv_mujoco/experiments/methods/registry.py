@@ -188,9 +188,8 @@ decay and beta anneal (the paper keeps the main scene's: the ``baseline_schedule
 dueling baseline is a dueling network with uniform replay (no PER) and, like every DQN here,
 the double-DQN target (``double=True``; the paper says "dueling DQN"). The importance-sampling
 exponent anneals over ``beta_anneal_steps`` environment steps, and a policy is the snapshot that
-validated best, often before it ends: the readings table (`readings.readings_table`) gives beta
-at each shipped policy's snapshot (the default ensemble's, 38,826 steps into a 75k anneal:
-0.71)."""
+validated best, often before it ends, so beta need not reach 1 within a budget: the readings
+table (`readings.readings_table`) gives it at each shipped policy's snapshot."""
 
 BASELINES = ("per_ddqn", "dueling_dqn")
 """The single-objective baselines, whose exploration and PER schedules the
