@@ -73,7 +73,7 @@ class PolicySource:
     """Where evaluated policies come from, and what they must agree with."""
 
     policies_dir: str | Path | None = None
-    """The saved policies (None: the shipped ones)."""
+    """The saved policies (None: the ones shipped for the profile ``under``)."""
     policy_vessel: VesselParams | None = None
     """The vessel their networks must have been trained on (None: the task's own; a
     robustness study passes its base vessel)."""
