@@ -256,3 +256,17 @@ def _metrics(**values):
 def _evaluation(methods):
     """An evaluation of the default profile with these metrics by method."""
     return Evaluation("path_planning", 0, 100, registry.PROFILES["default"].summary(), methods)
+
+
+@pytest.mark.slow
+def test_reproduce_under_the_paper_profile_evaluates_its_shipped_policies(tmp_path):
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "--profile", "paper", "--out", str(out), "--episodes", "3",
+                     "--variant-episodes", "2", "--workers", "1", "--replays", "0",
+                     "--quiet"]) == 0
+    report = (out / "report.md").read_text()
+    leads = re.findall(r"^## Profile `(\w+)`: the ensemble against each baseline", report, re.M)
+    assert leads == ["default", "paper"]  # both profiles' shipped records
+    assert "## The readings of the paper" in report and "| Observation sizes |" in report
+    used = json.loads((out / "evaluation_path_planning.json").read_text())
+    assert used["profile"]["name"] == "paper"
