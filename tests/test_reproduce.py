@@ -270,3 +270,6 @@ def test_reproduce_under_the_paper_profile_evaluates_its_shipped_policies(tmp_pa
     assert "## The readings of the paper" in report and "| Observation sizes |" in report
     used = json.loads((out / "evaluation_path_planning.json").read_text())
     assert used["profile"]["name"] == "paper"
+    # its policies were retrained after the recorded run: the report says which, and that the
+    # record's across-seed figures are not theirs
+    assert "ensemble seed 7 (0.59; the run's 0.91)" in report

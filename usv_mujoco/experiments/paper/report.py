@@ -234,6 +234,25 @@ def _trajectories(figures) -> list[str]:
     ]
 
 
+def _retrained(policies: Path) -> list[str]:
+    """A paragraph naming each policy whose own validation success differs from the one its
+    selection record gives its seed: it was retrained after the run that selected it, so that
+    run's across-seed and switching figures are not its own."""
+    differ = []
+    for manifest_path in sorted(policies.glob("*/manifest.json")):
+        m = read_json(manifest_path)
+        recorded = m.get("selection", {}).get("validation_success", {}).get(str(m.get("seed")))
+        if "validation_success" in m and recorded is not None and \
+                recorded != m["validation_success"]:
+            differ.append(f"{m['method']} seed {m['seed']} ({m['validation_success']}; the "
+                          f"run's {recorded})")
+    if not differ:
+        return []
+    return [f"Retrained after the run that selected them, so the across-seed figures and the "
+            f"switching record above are that run's, not theirs (greedy validation success): "
+            f"{', '.join(differ)}.", ""]
+
+
 def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
     """Learning curves, replays, the policies' manifests, wall times and versions."""
     lines = []
@@ -255,7 +274,8 @@ def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
             f"{m.get('validation_success')} | {m.get('wall_time_s')} | "
             f"`{m.get('training_command')}` |"
         )
-    lines += ["", "## Run", "", "| piece | wall time s | reused |", "|---|---|---|"]
+    lines += ["", *_retrained(policies)]
+    lines += ["## Run", "", "| piece | wall time s | reused |", "|---|---|---|"]
     lines += [f"| {name} | {wall:.1f} | {'yes' if reused else 'no'} |"
               for name, (wall, reused) in walls.items()]
     lines += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in _versions().items()), ""]
