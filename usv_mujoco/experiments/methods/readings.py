@@ -162,6 +162,10 @@ def _constant(text: Callable[[], str]) -> Callable[[registry.Profile], str]:
     return lambda profile: text()
 
 
+_NOT_SHIPPED = ("the shipped policies and their 8-seed records were trained without it, and "
+                "following it means retraining 8 seeds of every method it bears on")
+"""Why `paper` does not follow the two printed settings that are switches."""
+
 ROWS: tuple[Row, ...] = (
     Row("Hyper-parameters (lr, batch, discount, FC)",
         "Table 2: obstacle scene 0.0005, 256, 0.99, [64, 64, 32]; goal 0.001, 256, 0.99, "
@@ -172,11 +176,12 @@ ROWS: tuple[Row, ...] = (
         _budgets),
     Row("The baselines' exploration and PER schedules",
         "\"other hyperparameters are consistent with the method's parameter setting in the "
-        "main scene\" (5.2)", PRINTED + "; not followed by either profile (switch "
-        "`baseline_schedules=main`)", _schedules),
+        "main scene\" (5.2)", PRINTED + "; not followed by either profile: " + _NOT_SHIPPED
+        + " (turn on: `--switch baseline_schedules=main`)", _schedules),
     Row("TD loss",
         "\"L_i(theta_i) = E[(y_i - Q(s, a; theta_i))^2]\" (2.2)",
-        PRINTED + "; not followed by either profile (switch `loss=squared`)", _loss),
+        PRINTED + "; not followed by either profile: " + _NOT_SHIPPED
+        + " (turn on: `--switch loss=squared`)", _loss),
     Row("Gradient clip (global norm)", "not printed", NOT_PRINTED, _same_for_all("max_grad_norm")),
     Row("Environment steps per gradient update", "not printed", NOT_PRINTED,
         _same_for_all("train_frequency")),

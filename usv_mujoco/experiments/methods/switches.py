@@ -96,13 +96,14 @@ SWITCH_READINGS: dict[str, tuple[str, str]] = {
     "baseline_schedules": (
         "the single-objective baselines explore over 20k steps and anneal PER's beta over 200k, "
         "scaled to their 3x budget",
-        "not followed (`own`, as `default`): Section 5.2 prints \"other hyperparameters are "
-        "consistent with the method's parameter setting in the main scene\"; `main` gives "
-        "them the main agent's 10k / 75k, but its policies are not shipped (readings table)"),
+        "printed, not followed: Section 5.2 gives the baselines \"other hyperparameters ... "
+        "consistent with the method's parameter setting in the main scene\", which `main` "
+        "does (the main agent's 10k / 75k); no shipped policy was trained so (the readings "
+        "table says why)"),
     "loss": (
         "the Huber loss (delta 1) on the TD error, with the gradient clipped to norm 10",
-        "not followed (`huber`, as `default`): Section 2.2 prints the squared TD error; "
-        "`squared` trains with it, but its policies are not shipped (readings table)"),
+        "printed, not followed: Section 2.2 writes the squared TD error, which `squared` "
+        "minimises; no shipped policy was trained so (the readings table says why)"),
 }
 """Per switch: what the default profile does and why, and what the paper profile does (printed
 text, or the reading where the text is not explicit)."""
