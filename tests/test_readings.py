@@ -37,7 +37,7 @@ def test_every_row_gives_how_the_paper_gives_it_and_both_profiles():
         assert row.status.split(";")[0].split(":")[0].split(" (")[0] in (
             readings.PRINTED, readings.READING, readings.NOT_PRINTED)
     for switch in SWITCH_VALUES:
-        assert f"`{switch}" in table, switch
+        assert f"`{switch}" in table or f"--switch {switch}=" in table, switch
 
 
 def test_the_profiles_columns_are_read_from_the_code(monkeypatch):
