@@ -47,10 +47,11 @@ def test_reproduce_writes_a_complete_report_and_reuses_pieces(tmp_path):
     assert rows and all(reused == "yes" for _, reused in rows)
 
 
-def test_shipped_policies_load_and_match_the_suite():
+@pytest.mark.parametrize("profile", ["default", "paper"])
+def test_shipped_policies_load_and_match_the_suite(profile):
     from usv_mujoco.experiments.methods.registry import METHODS, load_policy
 
-    manifests = sorted(default_policies_dir().glob("*/manifest.json"))
+    manifests = sorted(default_policies_dir(profile).glob("*/manifest.json"))
     assert {m.parent.name for m in manifests} >= {
         "obstacle_avoidance", "goal_approaching", "ensemble", "per_ddqn", "dueling_dqn"
     }
@@ -62,8 +63,9 @@ def test_shipped_policies_load_and_match_the_suite():
         for key in ("training_command", "seed", "episodes", "wall_time_s", "package_version",
                     "final_training_success", "validation_success"):
             assert key in data, (manifest, key)
-    for method in METHODS:
-        assert load_policy(method) is not None  # checks keys and sizes against the suite
+        assert data["profile"]["name"] == profile
+    for method in METHODS:  # the profile's own, found without a directory; keys and sizes
+        assert load_policy(method, under=profile) is not None  # checked against the suite
 
 
 @pytest.mark.slow
@@ -258,3 +260,20 @@ def _metrics(**values):
 def _evaluation(methods):
     """An evaluation of the default profile with these metrics by method."""
     return Evaluation("path_planning", 0, 100, registry.PROFILES["default"].summary(), methods)
+
+
+@pytest.mark.slow
+def test_reproduce_under_the_paper_profile_evaluates_its_shipped_policies(tmp_path):
+    out = tmp_path / "report"
+    assert cli.main(["reproduce", "--profile", "paper", "--out", str(out), "--episodes", "3",
+                     "--variant-episodes", "2", "--workers", "1", "--replays", "0",
+                     "--quiet"]) == 0
+    report = (out / "report.md").read_text()
+    leads = re.findall(r"^## Profile `(\w+)`: the ensemble against each baseline", report, re.M)
+    assert leads == ["default", "paper"]  # both profiles' shipped records
+    assert "## The readings of the paper" in report and "| Observation sizes |" in report
+    used = json.loads((out / "evaluation_path_planning.json").read_text())
+    assert used["profile"]["name"] == "paper"
+    # its policies were retrained after the recorded run: the report says which, and that the
+    # record's across-seed figures are not theirs
+    assert "ensemble seed 7 (0.59; the run's 0.91)" in report

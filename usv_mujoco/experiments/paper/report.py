@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from usv_mujoco.experiments.methods import registry
+from usv_mujoco.experiments.methods.readings import readings_table
 from usv_mujoco.experiments.paper.records import SeedsRecord
 from usv_mujoco.experiments.paper.seeds_report import across_seeds_section, profile_lead
 from usv_mujoco.experiments.runs.records import EpisodeResult, Evaluation, Metrics
@@ -158,6 +159,7 @@ def report_markdown(config, made: ReportPieces) -> str:
         *_results(config, made.reports, made.episodes),
         *(across_seeds_section(made.seeds_record, config.train) if made.seeds_record else []),
         *_trajectories(made.figures),
+        *_readings(),
         *_provenance(config, made.walls, made.replay_paths, made.policies, made.out),
     ]
     return "\n".join(lines)
@@ -166,7 +168,17 @@ def report_markdown(config, made: ReportPieces) -> str:
 def _title(config) -> list[str]:
     return ["# Reproduction report: multi-objective RL path planning for a USV, with physics",
             "", f"Command: `{config.command or 'usv-mujoco reproduce'}`  ",
-            f"Profile: `{config.profile}` (the README's table of profiles)", ""]
+            f"Profile: `{config.profile}` (every reading of either profile: the readings table "
+            f"below)", ""]
+
+
+def _readings() -> list[str]:
+    return ["## The readings of the paper", "",
+            "Every setting the paper prints, needs a reading for, or leaves out, and what each "
+            "profile does (generated from the code: `readings.readings_table`). `paper` follows "
+            "the paper's printed conditions where it is explicit, except the two printed "
+            "settings the table marks as switches that no shipped policy was trained with.",
+            "", readings_table(), ""]
 
 
 def _results(config, reports, episodes) -> list[str]:
@@ -225,6 +237,25 @@ def _trajectories(figures) -> list[str]:
     ]
 
 
+def _retrained(policies: Path) -> list[str]:
+    """A paragraph naming each policy whose own validation success differs from the one its
+    selection record gives its seed: it was retrained after the run that selected it, so that
+    run's across-seed and switching figures are not its own."""
+    differ = []
+    for manifest_path in sorted(policies.glob("*/manifest.json")):
+        m = read_json(manifest_path)
+        recorded = m.get("selection", {}).get("validation_success", {}).get(str(m.get("seed")))
+        if "validation_success" in m and recorded is not None and \
+                recorded != m["validation_success"]:
+            differ.append(f"{m['method']} seed {m['seed']} ({m['validation_success']}; the "
+                          f"run's {recorded})")
+    if not differ:
+        return []
+    return [f"Retrained after the run that selected them, so the across-seed figures and the "
+            f"switching record above are that run's, not theirs (greedy validation success): "
+            f"{', '.join(differ)}.", ""]
+
+
 def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
     """Learning curves, replays, the policies' manifests, wall times and versions."""
     lines = []
@@ -246,7 +277,8 @@ def _provenance(config, walls, replay_paths, policies, out) -> list[str]:
             f"{m.get('validation_success')} | {m.get('wall_time_s')} | "
             f"`{m.get('training_command')}` |"
         )
-    lines += ["", "## Run", "", "| piece | wall time s | reused |", "|---|---|---|"]
+    lines += ["", *_retrained(policies)]
+    lines += ["## Run", "", "| piece | wall time s | reused |", "|---|---|---|"]
     lines += [f"| {name} | {wall:.1f} | {'yes' if reused else 'no'} |"
               for name, (wall, reused) in walls.items()]
     lines += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in _versions().items()), ""]
