@@ -11,7 +11,7 @@ import pytest
 
 from usv_mujoco import suite
 from usv_mujoco.experiments.methods import loaders, registry
-from usv_mujoco.experiments.runs.records import Evaluation, Scenes
+from usv_mujoco.experiments.runs.records import Scenes
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
 from usv_mujoco.suite.views import scene_view
