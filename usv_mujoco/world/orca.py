@@ -13,7 +13,9 @@ and returns NaN) push apart along x, the lower index towards +x.
 RVO2's ``doStep``; a crowd's result does not depend on the others. Checked against RVO2's own
 vectors (``tests/data/rvo2_reference_vectors.json``).
 
-A line is a row (point x, point y, direction x, direction y); vectors are (x, y) pairs.
+A line is a row (point x, point y, direction x, direction y); vectors are (x, y) pairs. The
+per-agent functions are inlined into their callers (``inline="always"``): compiled apart, the
+array views they pass each cost reference counting, which took half of a crowd's step.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ RVO2_EPSILON = 0.00001
 """Parallel-line threshold of RVO2 (``RVO_EPSILON``)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def det(ax: float, ay: float, bx: float, by: float) -> float:
     """The 2-D cross product a x b (RVO2's ``det``)."""
     return ax * by - ay * bx
@@ -61,7 +63,7 @@ def workspace(n: int) -> Workspace:
     return Workspace(np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 4)), np.empty(2))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int, found,
                dist) -> np.ndarray:
     """Indices of ``agent``'s neighbours, nearest first (ties: lower index first), written into
@@ -85,7 +87,7 @@ def neighbours(positions, agent: int, neighbor_dist: float, max_neighbors: int, 
     return found[:min(count, max_neighbors)]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orca_lines(positions, velocities, radii, agent: int, others,
                horizons: tuple[float, float], responsibility: float, buffer) -> np.ndarray:
     """The ORCA half-plane of ``agent`` against each of ``others``, (len(others), 4), written
@@ -142,7 +144,7 @@ def orca_lines(positions, velocities, radii, agent: int, others,
     return lines
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def linear_program1(lines, line_no: int, radius: float, opt_x: float, opt_y: float,
                     direction_opt: bool, result) -> bool:
     """Optimise on line ``line_no`` within the disc and lines [0, line_no); False: infeasible."""
@@ -181,7 +183,7 @@ def linear_program1(lines, line_no: int, radius: float, opt_x: float, opt_y: flo
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def linear_program2(lines, radius: float, opt_x: float, opt_y: float, direction_opt: bool,
                     result) -> int:
     """The velocity in the disc closest to ``opt`` (or furthest along it, ``direction_opt``)
@@ -203,7 +205,7 @@ def linear_program2(lines, radius: float, opt_x: float, opt_y: float, direction_
     return len(lines)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def linear_program3(lines, begin_line: int, radius: float, result) -> None:
     """The velocity that least violates the lines from ``begin_line`` on, in ``result``."""
     distance = 0.0
@@ -237,7 +239,7 @@ def linear_program3(lines, begin_line: int, radius: float, result) -> None:
             distance = det(dx, dy, px - result[0], py - result[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_velocity(crowd: Agents, agent: int, settings: StepSettings,
                  scratch: Workspace) -> tuple[float, float]:
     """RVO2's new velocity of ``agent`` in a ``crowd`` under ``settings``; ``scratch``: the

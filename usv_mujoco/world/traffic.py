@@ -8,7 +8,8 @@ position (its preferred velocity is zero) but still gives way.
 
 `ObstacleTraffic` holds the traffic of a batch of environments (E crowds of n obstacles); the
 compiled `move_crowd` steps one crowd (the scenes call it inside their compiled step), so a
-crowd's motion does not depend on the others in the batch.
+crowd's motion does not depend on the others in the batch; it and `pursuit_velocity` are
+inlined into their callers, as ORCA's functions are (`usv_mujoco.world.orca`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def traffic_record(config: TrafficConfig) -> np.ndarray:
     return record
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pursuit_velocity(traffic, position, end, path, length: int, progress,
                      k: int) -> tuple[float, float]:
     """Velocity obstacle ``k`` would take alone: pure pursuit along its ``path`` (P, 2) of
@@ -121,7 +122,7 @@ def crowd_scratch(traffic, n: int) -> CrowdScratch:
                         np.full(n, traffic.cruise_speed), workspace(n))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_crowd(traffic, crowds, e: int, time_step: float, scratch: CrowdScratch) -> None:
     """One step of ``time_step`` seconds of crowd ``e`` of ``crowds`` (`CrowdArrays`): each
     obstacle's preferred velocity, ORCA among them, then positions += velocities * time_step
