@@ -362,6 +362,32 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
         bonus_on_passing=rewards.bonus_on_passing)
 
 
+_START_CENTRES_M = np.asarray(constants.OBSTACLE_START_CENTRES_M)
+_END_CENTRES_M = np.asarray(constants.OBSTACLE_END_CENTRES_M)
+_NO_GOAL_M = (0.0, 100.0)
+"""The goal centre of a scene without a goal (out of the arena)."""
+
+
+def episode_uniforms(spec: SceneSpec, max_random_current: float) -> tuple[np.ndarray, ...]:
+    """(low, high - low) of each uniform an episode of ``spec`` draws, in the single
+    environment's order: the start x, y (where the scene draws it), the goal's x (where it has
+    one), the obstacles' start then end offsets (where it has them), the current's speed and
+    direction (where it is random). ``uniform(low, high)`` is ``low + (high - low) *
+    random_sample()``, the same bits, so that an episode's uniforms come from one call."""
+    ranges = [spec.start_x_m]
+    if not isinstance(spec.start_y_m, float):
+        ranges.append(spec.start_y_m)
+    if spec.has_goal:
+        ranges.append(constants.GOAL_CENTRE_X_M)
+    if spec.has_obstacles:
+        half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
+        ranges += [(-half, half)] * (4 * N_OBSTACLES)
+    if max_random_current > 0:
+        ranges += [(0.0, max_random_current), (-math.pi, math.pi)]
+    low, high = (np.array([float(bound[side]) for bound in ranges]) for side in (0, 1))
+    return low, high - low
+
+
 class Part(NamedTuple):
     """A sub-batch: the physics of environments ``first`` .. ``stop - 1`` of a scene."""
 
@@ -411,6 +437,7 @@ class SceneCore:
         """Each kernel's `Specialized` call for each part of the physics."""
         self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
         """`arrays` of each part, with the paths array they were made with."""
+        self._uniforms = episode_uniforms(spec, max_random_current)
         announce_compilation(control_step)
 
     def __getstate__(self) -> dict:
@@ -459,8 +486,7 @@ class SceneCore:
         """Start new episodes in ``envs``, each drawn from its own random state; ``physics``:
         the `parts` of the E environments' physics."""
         envs = np.asarray(envs, dtype=np.int64)
-        draws = [self._draw(random) for random in randoms]
-        x, y, goals, starts, ends, waters = (np.array(col) for col in zip(*draws, strict=True))
+        x, y, goals, starts, ends, waters = self._draw(randoms)
         if self.spec.has_obstacles:
             self.traffic.reset(envs, starts, ends)
         seen = self.sensor.measure_first(starts, randoms)
@@ -490,29 +516,36 @@ class SceneCore:
             self._kernels[key] = Specialized(kernel)
         return self._kernels[key]
 
-    def _draw(self, random: np.random.RandomState):
-        """One episode's scene, drawn in the single environment's order."""
-        spec = self.spec
-        x = random.uniform(*spec.start_x_m)
-        start_y = spec.start_y_m
-        y = start_y if isinstance(start_y, float) else random.uniform(*start_y)
-        goal = ((random.uniform(*constants.GOAL_CENTRE_X_M), constants.GOAL_CENTRE_Y_M)
-                if spec.has_goal else (0.0, 100.0))
+    def _draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
+        """The k new episodes' scenes (x, y, goals, starts, ends, waters), each drawn from its
+        own random state in the single environment's order (`episode_uniforms`): one
+        ``random_sample`` call per episode, scaled for all k together."""
+        spec, k = self.spec, len(randoms)
+        low, span = self._uniforms
+        uniforms = low + span * np.array([random.random_sample(len(low)) for random in randoms])
+        x, column = uniforms[:, 0].copy(), 1
+        if isinstance(spec.start_y_m, float):
+            y = np.full(k, spec.start_y_m)
+        else:
+            y, column = uniforms[:, column].copy(), column + 1
+        goals = np.empty((k, 2))
+        if spec.has_goal:
+            goals[:, 0], goals[:, 1] = uniforms[:, column], constants.GOAL_CENTRE_Y_M
+            column += 1
+        else:
+            goals[:] = _NO_GOAL_M
         if spec.has_obstacles:
-            half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
-            starts = (np.asarray(constants.OBSTACLE_START_CENTRES_M)
-                      + random.uniform(-half, half, (N_OBSTACLES, 2)))
-            ends = (np.asarray(constants.OBSTACLE_END_CENTRES_M)
-                    + random.uniform(-half, half, (N_OBSTACLES, 2)))
+            offsets = uniforms[:, column:column + 4 * N_OBSTACLES].reshape(k, 2, N_OBSTACLES, 2)
+            starts, ends = _START_CENTRES_M + offsets[:, 0], _END_CENTRES_M + offsets[:, 1]
+            column += 4 * N_OBSTACLES
         else:
-            starts = ends = np.asarray(constants.OBSTACLE_PARKING_M)
+            starts = ends = np.tile(constants.OBSTACLE_PARKING_M, (k, 1, 1))
         if self.max_random_current > 0:
-            speed = random.uniform(0.0, self.max_random_current)
-            angle = random.uniform(-math.pi, math.pi)
-            current = (speed * math.cos(angle), speed * math.sin(angle))
+            waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
+                               for speed, angle in uniforms[:, column:].tolist()])
         else:
-            current = self.fixed_current or (0.0, 0.0)
-        return x, y, goal, starts, ends, current
+            waters = np.tile(self.fixed_current or (0.0, 0.0), (k, 1))
+        return x, y, goals, starts, ends, waters
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
