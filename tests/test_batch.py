@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 import dm_env
@@ -10,6 +11,7 @@ import pytest
 from dm_control.rl import control
 
 from usv_mujoco import VesselParams, suite
+from usv_mujoco.suite import constants
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 TOLERANCE = 1e-9
@@ -293,3 +295,38 @@ def test_the_seed_rule_takes_every_integer_type_up_to_seed_max():
     assert is_seed(2**70, high=None) and not is_seed(2**70)
     assert [is_seed(s, high=None) for s in BAD_SEEDS] == [
         False, True, True, False, True, False, False, False, False, False, False]
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task_kwargs", [{}, {"max_random_current": 0.3}])
+def test_restarts_draw_each_scene_as_its_uniform_calls_in_the_documented_order(task,
+                                                                               task_kwargs):
+    """`SceneCore._draw` scales one random_sample per episode: the same bits, and the random
+    state left where, one `uniform` call per number, a single environment's draws leave it."""
+    core = suite.load_batch("usv", task, 1, seeds=0, task_kwargs=task_kwargs).core
+    spec, half = core.spec, 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
+    drawn = core._draw([np.random.RandomState(s) for s in range(5)])
+    for s in range(5):
+        random = np.random.RandomState(s)
+        x = random.uniform(*spec.start_x_m)
+        y = (spec.start_y_m if isinstance(spec.start_y_m, float)
+             else random.uniform(*spec.start_y_m))
+        goal = ((random.uniform(*constants.GOAL_CENTRE_X_M), constants.GOAL_CENTRE_Y_M)
+                if spec.has_goal else (0.0, 100.0))
+        if spec.has_obstacles:
+            starts = (np.asarray(constants.OBSTACLE_START_CENTRES_M)
+                      + random.uniform(-half, half, (3, 2)))
+            ends = (np.asarray(constants.OBSTACLE_END_CENTRES_M)
+                    + random.uniform(-half, half, (3, 2)))
+        else:
+            starts = ends = np.asarray(constants.OBSTACLE_PARKING_M)
+        water = core.fixed_current or (0.0, 0.0)
+        if core.max_random_current > 0:
+            speed = random.uniform(0.0, core.max_random_current)
+            angle = random.uniform(-math.pi, math.pi)
+            water = (speed * math.cos(angle), speed * math.sin(angle))
+        for got, want in zip(drawn, (x, y, goal, starts, ends, water), strict=True):
+            assert got[s].tobytes() == np.asarray(want, float).tobytes()
+        after = np.random.RandomState(s)
+        core._draw([after])
+        assert after.random_sample() == random.random_sample()
