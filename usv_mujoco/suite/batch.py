@@ -170,13 +170,17 @@ class BatchEnvironment:
 
         An action array that does not fit raises ValueError and changes nothing.
         """
-        ids = self._every if env_ids is None else self._check_ids(env_ids)
+        every = env_ids is None
+        ids = self._every if every else self._check_ids(env_ids)
         courses = check_courses(actions, self.action_mode, len(ids))
-        restart = self._reset_next[ids]
-        if env_ids is None and not restart.any():
-            active, wanted = self._everyone, courses
-        else:
+        restart = self._reset_next.copy() if every else self._reset_next[ids]
+        restarting = restart.any()
+        if restarting:
             self._reset(ids[restart])
+        if every:  # the kernels read no course of an environment that does not step
+            active = ~restart if restarting else self._everyone
+            wanted = courses
+        else:
             active = np.zeros(self.num_envs, dtype=bool)
             active[ids[~restart]] = True
             wanted = self.core.courses.copy()
@@ -185,13 +189,14 @@ class BatchEnvironment:
             self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
                            self._threads())
         state = self.core.state
-        terminal = state["terminal"][ids]  # False, and 0 steps, where an episode just began
-        limit = state["steps"][ids] >= self._step_limit
+        terminal, steps, reward = ((state[name].copy() if every else state[name][ids])
+                                   for name in ("terminal", "steps", "reward"))
+        limit = steps >= self._step_limit  # False, and 0 steps, where an episode just began
         last = terminal | limit
         self._reset_next[ids] = last
         step_type = np.where(restart, _FIRST, np.where(last, _LAST, _MID))
         discount = np.where(terminal & ~limit, 0.0, 1.0)
-        return dm_env.TimeStep(step_type, state["reward"][ids], discount, self._observation(ids))
+        return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
 
     def action_spec(self):
         """A single environment's action spec."""
