@@ -7,9 +7,12 @@ environments, split into T sub-batches stepped concurrently), the single ``suite
 environment, and dm_control's ``point_mass/easy``, all measured in the same run, alternating,
 median of the repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step``
 of the same N-vessel model on one thread, 5 substeps per environment step, as environment
-steps per second. Targets: single environment >= 1.5x point_mass; with 1 thread, N = 256 at
->= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x and N = 256 >= 1.8x the same batch
-on 1 thread (2 free cores needed).
+steps per second. Each batch row also says how many cores the run got (the process's CPU seconds
+per wall second): a shared machine may grant a process fewer cores than it has threads
+(``benchmarks/threads.py`` measures why), and then "x 1 thread" cannot show the overlap. The
+load average before and after the run is printed. Targets: single environment >= 1.5x
+point_mass; with 1 thread, N = 256 at >= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x
+and N = 256 >= 1.8x the same batch on 1 thread (2 free cores needed).
 Run: ``python benchmarks/batched_step.py [--threads 1 2] [--readme]`` (``--readme`` writes the
 table into the README's speed section and the manual's batches guide).
 """
@@ -17,6 +20,7 @@ table into the README's speed section and the manual's batches guide).
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import mujoco
@@ -47,16 +51,18 @@ def single_rate(env, seconds: float, seed: int = 0) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def batch_rate(batch, seconds: float, seed: int = 0) -> float:
-    """Random-action environment steps per wall second of a batch (N per ``step`` call)."""
+def batch_rate(batch, seconds: float, seed: int = 0) -> tuple[float, float]:
+    """Random-action environment steps per wall second of a batch (N per ``step`` call), and
+    the cores it used (the process's CPU seconds per wall second)."""
     rng = np.random.default_rng(seed)
     count = batch.action_spec().num_values
     batch.reset()
-    calls, start = 0, time.perf_counter()
+    calls, start, cpu = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - start < seconds:
         batch.step(rng.integers(count, size=batch.num_envs))
         calls += 1
-    return calls * batch.num_envs / (time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    return calls * batch.num_envs / wall, (time.process_time() - cpu) / wall
 
 
 def physics_limit(batch, seconds: float) -> float:
@@ -76,13 +82,14 @@ def physics_limit(batch, seconds: float) -> float:
 
 
 def table(median: dict[tuple[str, int, int], float], threads: list[int]) -> list[str]:
-    """The README's table of the medians: rates by (kind, N, T)."""
+    """The README's table of the medians: rates by (kind, N, T), and the cores each batch
+    used by ("cores", N, T)."""
     base, pm = median[("single", 1, 1)], median[("point_mass", 1, 1)]
     lines = ["| environment | threads | env steps / s | x single env | x point_mass | physics "
-             "limit (bare mj_step, 1 thread) | share of limit | x 1 thread |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|",
-             f"| dm_control `point_mass/easy` | 1 | {pm:,.0f} | {pm / base:.2f} | 1.00 | | | |",
-             f"| usv single env | 1 | {base:,.0f} | 1.00 | {base / pm:.2f} | | | |"]
+             "limit (bare mj_step, 1 thread) | share of limit | x 1 thread | cores used |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+             f"| dm_control `point_mass/easy` | 1 | {pm:,.0f} | {pm / base:.2f} | 1.00 | | | | |",
+             f"| usv single env | 1 | {base:,.0f} | 1.00 | {base / pm:.2f} | | | | |"]
     for n in SIZES:
         limit, alone = median[("limit", n, 1)], median[("batch", n, 1)]
         for t in threads:
@@ -90,7 +97,7 @@ def table(median: dict[tuple[str, int, int], float], threads: list[int]) -> list
                 rate = median[("batch", n, t)]
                 lines.append(f"| usv batch N = {n} | {t} | {rate:,.0f} | {rate / base:.2f} | "
                              f"{rate / pm:.2f} | {limit:,.0f} | {rate / limit:.0%} | "
-                             f"{rate / alone:.2f} |")
+                             f"{rate / alone:.2f} | {median[('cores', n, t)]:.2f} |")
     return lines
 
 
@@ -103,6 +110,7 @@ def main() -> None:
     parser.add_argument("--readme", action="store_true", help="write the table into README")
     args = parser.parse_args()
     threads = sorted({1, *args.threads})
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     single = suite.load("usv", "path_planning", task_kwargs={"random": 0})
     point_mass = dm_suite.load("point_mass", "easy", task_kwargs={"random": 0})
     batches = {(n, t): suite.load_batch("usv", "path_planning", n, seeds=0, threads=t)
@@ -113,12 +121,15 @@ def main() -> None:
         rates[("single", 1, 1)].append(single_rate(single, args.seconds))
         rates[("point_mass", 1, 1)].append(single_rate(point_mass, args.seconds))
         for (n, t), batch in batches.items():
-            rates.setdefault(("batch", n, t), []).append(batch_rate(batch, args.seconds))
+            rate, cores = batch_rate(batch, args.seconds)
+            rates.setdefault(("batch", n, t), []).append(rate)
+            rates.setdefault(("cores", n, t), []).append(cores)
     for n in SIZES:  # after the episodes: the same model, stepped bare
         rates[("limit", n, 1)] = [physics_limit(batches[(n, 1)], args.seconds)]
     median = {key: float(np.median(values)) for key, values in rates.items()}
     lines = table(median, threads)
     print("\n".join(lines))
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     base, pm = median[("single", 1, 1)], median[("point_mass", 1, 1)]
     share = median[("batch", 256, 1)] / median[("limit", 256, 1)]
     print(f"targets: single >= 1.5x point_mass ({base / pm:.2f}x); 1 thread N=256 >= 75% of the "

@@ -48,6 +48,17 @@ def test_every_task_gives_the_same_bits_on_one_two_and_three_threads(task):
     _assert_same(runs[1], runs[3])
 
 
+def test_restarts_whose_paths_outgrow_the_traffic_wait_for_the_kernels_and_keep_the_bits():
+    """A sub-batch whose new obstacle paths need a larger paths array leaves them, and its
+    step, to the calling thread once every kernel is done (here: every time)."""
+    one = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=1,
+                           task_kwargs={"time_limit": 6.0})
+    three = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=3,
+                             task_kwargs={"time_limit": 6.0})
+    three.core.traffic.fits = lambda routes: False
+    _assert_same(_play(one), _play(three))
+
+
 def test_a_split_batch_matches_the_batches_of_its_parts():
     whole = suite.load_batch("usv", "path_planning", 5, seeds=SEEDS, threads=2)
     head = suite.load_batch("usv", "path_planning", 3, seeds=SEEDS[:3], threads=1)

@@ -175,8 +175,6 @@ class BatchEnvironment:
         courses = check_courses(actions, self.action_mode, len(ids))
         restart = self._reset_next.copy() if every else self._reset_next[ids]
         restarting = restart.any()
-        if restarting:
-            self._reset(ids[restart])
         if every:  # the kernels read no course of an environment that does not step
             active = ~restart if restarting else self._everyone
             wanted = courses
@@ -185,9 +183,9 @@ class BatchEnvironment:
             active[ids[~restart]] = True
             wanted = self.core.courses.copy()
             wanted[ids] = courses
-        if active is self._everyone or active.any():
+        if restarting or active is self._everyone or active.any():
             self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
-                           self._threads())
+                           self._threads(), ids[restart])
         state = self.core.state
         terminal, steps, reward = ((state[name].copy() if every else state[name][ids])
                                    for name in ("terminal", "steps", "reward"))
@@ -235,7 +233,7 @@ class BatchEnvironment:
 
     def _reset(self, envs: np.ndarray) -> None:
         if len(envs):
-            self.core.reset(envs, [self.random[i] for i in envs], self._parts)
+            self.core.reset(envs, self.random, self._parts)
             self._reset_next[envs] = False
 
     def _observation(self, ids: np.ndarray) -> collections.OrderedDict:

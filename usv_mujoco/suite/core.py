@@ -6,7 +6,11 @@ call of the compiled `control_step` per control step and sub-batch (`Part`: cons
 environments in a MuJoCo model of their own; the calls run concurrently on threads, without
 Python's lock), which for every active environment runs the autopilot, the obstacle traffic,
 the physics substeps (`usv_mujoco.suite.physics`), sensing, the episode's flags and the
-reward. Environment i's numbers do not depend on the others, nor on the split. Each
+reward. Each part also starts its own new episodes, on its own thread, just before its step
+(the scene draws and A* look-ups in Python, then the compiled `begin_episodes`), so that one
+part's Python runs while the others' kernels do; a part whose new paths would need a larger
+paths array leaves them to the calling thread until no kernel runs. Environment i's numbers do
+not depend on the others, nor on the split. Each
 environment's state is one record of `ENV` in `SceneCore.state`; the kernels take named
 records (`SceneRecords`, `SceneArrays`, `EpisodeDraws`) through `Specialized` calls, which
 skip numba's typing of them on every call.
@@ -405,10 +409,23 @@ def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
     return tuple(bounds)
 
 
-def _within(draws: EpisodeDraws, first: int, stop: int) -> EpisodeDraws:
-    """The ``draws`` of environments ``first`` .. ``stop - 1``, numbered from ``first``."""
-    mine = (draws.envs >= first) & (draws.envs < stop)
-    return EpisodeDraws(draws.envs[mine] - first, *(column[mine] for column in draws[1:]))
+def _within(envs: np.ndarray, part: Part) -> np.ndarray:
+    """The ``envs`` that are ``part``'s."""
+    return envs[(envs >= part.first) & (envs < part.stop)]
+
+
+_NO_ENVS = np.zeros(0, np.int64)
+
+
+class _Drawn(NamedTuple):
+    """New episodes of one part, drawn (`SceneCore._draw_episodes`), not yet begun."""
+
+    draws: EpisodeDraws
+    """Their scenes (``envs`` numbered in the whole batch)."""
+    ends: np.ndarray
+    """The obstacles' destinations (k, n, 2) (m)."""
+    routes: tuple[np.ndarray, np.ndarray] | None
+    """The obstacles' A* routes (`ObstacleTraffic.routes`); None in a scene without them."""
 
 
 class SceneCore:
@@ -483,20 +500,33 @@ class SceneCore:
     # -- episodes ------------------------------------------------------------------------------
     def reset(self, envs: Sequence[int], randoms: Sequence[np.random.RandomState],
               physics: Sequence[Part]) -> None:
-        """Start new episodes in ``envs``, each drawn from its own random state; ``physics``:
-        the `parts` of the E environments' physics."""
+        """Start new episodes in ``envs``, each drawn from its own random state
+        (``randoms[i]``, one per environment); ``physics``: the `parts` of the E environments'
+        physics."""
         envs = np.asarray(envs, dtype=np.int64)
-        x, y, goals, starts, ends, waters = self._draw(randoms)
-        if self.spec.has_obstacles:
-            self.traffic.reset(envs, starts, ends)
-        seen = self.sensor.measure_first(starts, randoms)
-        self.state[envs] = _FRESH
-        draws = EpisodeDraws(envs, x, y, goals, starts, waters, seen)
-        for k, (part, first, stop) in enumerate(physics):
-            mine = draws if len(physics) == 1 else _within(draws, first, stop)
-            if len(mine.envs):
-                self._kernel(begin_episodes, k)(self._records, part.kernel_arguments(),
-                                                self.arrays(first, stop), mine)
+        for k, part in enumerate(physics):
+            mine = _within(envs, part)
+            if len(mine):
+                self._begin(k, part, self._draw_episodes(mine, randoms))
+
+    def _draw_episodes(self, envs: np.ndarray, randoms: Sequence) -> _Drawn:
+        """New episodes' scenes for ``envs`` (all of one part), their obstacles' routes and
+        first sensed positions: the Python half of starting them."""
+        x, y, goals, starts, ends, waters = self._draw([randoms[i] for i in envs])
+        routes = self.traffic.routes(starts, ends) if self.spec.has_obstacles else None
+        seen = self.sensor.measure_first(starts, [randoms[i] for i in envs])
+        return _Drawn(EpisodeDraws(envs, x, y, goals, starts, waters, seen), ends, routes)
+
+    def _begin(self, k: int, part: Part, drawn: _Drawn) -> None:
+        """Start the episodes ``drawn`` in part ``k``: the obstacles' paths, then the compiled
+        `begin_episodes`."""
+        draws = drawn.draws
+        if drawn.routes is not None:
+            self.traffic.start(draws.envs, draws.starts, drawn.ends, drawn.routes)
+        self.state[draws.envs] = _FRESH
+        self._kernel(begin_episodes, k)(self._records, part.physics.kernel_arguments(),
+                                        self.arrays(part.first, part.stop),
+                                        draws._replace(envs=draws.envs - part.first))
 
     def arrays(self, start: int, stop: int) -> SceneArrays:
         """The kernels' views of environments ``start`` .. ``stop - 1`` (kept between calls:
@@ -549,26 +579,51 @@ class SceneCore:
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
-             randoms: Sequence, active: np.ndarray, pool: Executor | None = None) -> None:
-        """One control step of the ``active`` (E,) environments towards ``courses`` (E,) (rad):
-        autopilot, traffic, ``nstep`` physics substeps, sensing and scoring. ``physics``: the
-        `parts` of the environments' physics, stepped concurrently in ``pool`` (the first on
-        this thread) when given. Raises
+             randoms: Sequence, active: np.ndarray, pool: Executor | None = None,
+             begin: np.ndarray = _NO_ENVS) -> None:
+        """Start new episodes in ``begin`` (environments not ``active``), then one control step
+        of the ``active`` (E,) environments towards ``courses`` (E,) (rad): autopilot,
+        traffic, ``nstep`` physics substeps, sensing and scoring (none when no environment is
+        active). ``physics``: the `parts` of the environments' physics. With a ``pool``, each
+        part does all of this on a thread of its own (the first on this one): one part's
+        Python (scene draws, A* look-ups, noise) runs while the others' kernels do. Raises
         `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
         """
-        self.sensor.draw_noise(randoms, active)
-        calls = [(self._kernel(control_step, k), self._records, part.kernel_arguments(),
-                  self.arrays(first, stop), int(nstep), courses[first:stop], active[first:stop])
-                 for k, (part, first, stop) in enumerate(physics)]
-        if pool is None or len(calls) == 1:
-            statuses = [kernel(*arguments) for kernel, *arguments in calls]
+        stepping = bool(active.any())
+
+        def advance(k: int, part: Part, alone: bool) -> int | _Drawn:
+            mine = _within(begin, part) if len(begin) else begin
+            drawn = self._draw_episodes(mine, randoms) if len(mine) else None
+            if drawn is not None and not (alone or drawn.routes is None
+                                          or self.traffic.fits(drawn.routes)):
+                return drawn  # its paths outgrow the traffic's array: laid once no kernel runs
+            return self._step_part(k, part, drawn, courses, nstep, randoms, active, stepping)
+
+        if pool is None or len(physics) == 1:
+            statuses = [advance(k, part, True) for k, part in enumerate(physics)]
         else:
-            running = [pool.submit(*call) for call in calls[1:]]
-            kernel, *arguments = calls[0]
-            statuses = [kernel(*arguments), *(future.result() for future in running)]
+            running = [pool.submit(advance, k, part, False)
+                       for k, part in enumerate(physics) if k > 0]
+            statuses = [advance(0, physics[0], False), *(future.result() for future in running)]
+            statuses = [self._step_part(k, part, status, courses, nstep, randoms, active,
+                                        stepping) if isinstance(status, _Drawn) else status
+                        for k, (part, status) in enumerate(zip(physics, statuses, strict=True))]
         for (_, first, _), status in zip(physics, statuses, strict=True):
             if status != STABLE:
                 raise_unstable(status if status == UNSTABLE else first + status)
+
+    def _step_part(self, k: int, part: Part, drawn: _Drawn | None, courses: np.ndarray,
+                   nstep: int, randoms: Sequence, active: np.ndarray, stepping: bool) -> int:
+        """Part ``k``'s share of `step`: its new episodes ``drawn``, its noise, its kernel."""
+        _, first, stop = part
+        if drawn is not None:
+            self._begin(k, part, drawn)
+        if not stepping:
+            return STABLE
+        self.sensor.draw_noise(randoms, active, range(first, stop))
+        return self._kernel(control_step, k)(
+            self._records, part.physics.kernel_arguments(), self.arrays(first, stop),
+            int(nstep), courses[first:stop], active[first:stop])
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""

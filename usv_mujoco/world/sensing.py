@@ -135,14 +135,15 @@ class ObstacleSensor:
         self.noise = np.zeros((envs, obstacles, 2))
         """The noise (E, n, 2) of the latest measurement (m)."""
 
-    def draw_noise(self, randoms: Sequence, active: np.ndarray | None = None) -> np.ndarray:
-        """Draw the next measurement's noise into `noise` for the ``active`` rows (default all),
-        one random state each; returns it."""
+    def draw_noise(self, randoms: Sequence, active: np.ndarray | None = None,
+                   rows: range | None = None) -> np.ndarray:
+        """Draw the next measurement's noise into `noise` for the ``active`` rows (default all)
+        among ``rows`` (default every one), from ``randoms[i]`` for row i; returns it."""
         if self.noise_std_m > 0.0:
-            for i, random in enumerate(randoms):
+            for i in range(len(randoms)) if rows is None else rows:
                 if active is None or active[i]:
-                    self.noise[i] = random.normal(0.0, self.noise_std_m,
-                                                  size=self.noise[i].shape)
+                    self.noise[i] = randoms[i].normal(0.0, self.noise_std_m,
+                                                      size=self.noise[i].shape)
         return self.noise
 
     def measure_first(self, true_positions: np.ndarray, randoms: Sequence) -> np.ndarray:

@@ -215,10 +215,26 @@ class ObstacleTraffic:
     def reset(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray) -> None:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
+        self.start(envs, starts, ends, self.routes(starts, ends))
+
+    def routes(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The A* waypoints between ``starts`` and ``ends`` (k, n, 2), as `astar_routes` gives
+        them: all concatenated, and how many each path has (k * n,)."""
         cfg = self.config
+        return astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2), cfg.arena_half_size_m,
+                            cfg.grid_resolution_m)
+
+    def fits(self, routes: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether `paths` holds ``routes`` (`routes`) as it is: `start` then replaces no
+        array, so that kernels running on other environments' rows meanwhile are safe."""
+        return int(routes[1].max()) + 2 <= self.paths.shape[2]
+
+    def start(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray,
+              routes: tuple[np.ndarray, np.ndarray]) -> None:
+        """`reset` with the ``routes`` (`routes`) of ``starts`` to ``ends`` already found;
+        `paths` grows (a new array) when one is longer than it holds."""
         envs = np.asarray(envs, dtype=np.int64)
-        inner, counts = astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2),
-                                     cfg.arena_half_size_m, cfg.grid_resolution_m)
+        inner, counts = routes
         longest = int(counts.max()) + 2
         slots = self.paths.shape[2]
         if longest > slots:

@@ -1,0 +1,178 @@
+"""Why a batch's threads overlap or not: the lock, the cores the machine grants, the critical path.
+
+Three measurements in one run, each a same-run ratio:
+
+1. **Python's lock.** A pure-Python counting loop on the main thread, alone and while a second
+   thread steps a sub-batch's compiled kernel back to back. Were the kernel (``mj_step``
+   included) holding the lock, the loop would all but stop; released, the two share what the
+   machine gives the process.
+2. **Cores granted.** A compiled arithmetic loop without the lock (``nogil``) on 1 and on T
+   threads: the process's CPU seconds per wall second. A free machine gives T; a shared one
+   gives what its scheduler allots the process (Linux's autogroup shares the cores between
+   sessions, not threads: one busy session beside ours caps a 2-core machine's process at one
+   core, however many threads it runs).
+3. **Critical path.** The batch stepped on T threads, each sub-batch's own work (its restarts'
+   scene draws and A* look-ups, its sensor noise, its kernels) timed on the CPU clock of the
+   thread that does it (`time.thread_time`, which a loaded machine does not inflate the way it
+   does wall time): the calling thread's serial work per step (the Python around the calls,
+   observations), each sub-batch's, and the speed-up T threads would give with a core each,
+   CPU per step on 1 thread / (serial + slowest sub-batch) -- what a machine with T free cores
+   should see, extrapolated from CPU time (it ignores the sub-batches' Python waiting for
+   each other's lock), not measured.
+
+Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import threading
+import time
+from collections import defaultdict
+
+import numpy as np
+from numba import njit
+
+from usv_mujoco import suite
+from usv_mujoco.suite import core
+
+
+@njit(nogil=True, cache=True)
+def _arithmetic(n: int) -> float:
+    total = 0.0
+    for i in range(n):
+        total += (i % 7) * 0.5
+    return total
+
+
+def _count_for(seconds: float) -> int:
+    count, stop = 0, time.perf_counter() + seconds
+    while time.perf_counter() < stop:
+        count += 1
+    return count
+
+
+def lock_check(num_envs: int, seconds: float) -> float:
+    """The counting loop's rate while a thread steps a kernel, over its rate alone."""
+    batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=1)
+    batch.reset()
+    batch.step(np.zeros(num_envs, np.int64))
+    kernel = batch.core._kernels[(core.control_step, 0)]
+    arguments = (batch.core._records, batch.physics[0].kernel_arguments(),
+                 batch.core.arrays(0, num_envs), batch.n_sub_steps, batch.core.courses.copy(),
+                 np.ones(num_envs, bool))
+    alone = _count_for(seconds)
+    running = threading.Event()
+    running.set()
+
+    def spin() -> None:
+        while running.is_set():
+            kernel(*arguments)
+
+    worker = threading.Thread(target=spin)
+    worker.start()
+    beside = _count_for(seconds)
+    running.clear()
+    worker.join()
+    return beside / alone
+
+
+def cores_granted(threads: int, seconds: float) -> float:
+    """CPU seconds per wall second of ``threads`` threads each running `_arithmetic`."""
+    _arithmetic(10)
+    stop = time.perf_counter() + seconds
+
+    def work() -> None:
+        while time.perf_counter() < stop:
+            _arithmetic(200_000)
+
+    workers = [threading.Thread(target=work) for _ in range(threads - 1)]
+    wall, cpu = time.perf_counter(), time.process_time()
+    for worker in workers:
+        worker.start()
+    work()
+    for worker in workers:
+        worker.join()
+    return (time.process_time() - cpu) / (time.perf_counter() - wall)
+
+
+class _Timed:
+    """A call that adds its thread's CPU time to ``spent[thread]``."""
+
+    def __init__(self, function, spent: dict[int, float]) -> None:
+        self.function, self.spent = function, spent
+
+    def __call__(self, *args):
+        start = time.thread_time()
+        try:
+            return self.function(*args)
+        finally:
+            self.spent[threading.get_ident()] += time.thread_time() - start
+
+
+def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
+    """Microseconds of CPU per step on ``threads`` threads: the calling thread's work outside
+    the sub-batches' own (``serial``: the Python around the calls, observations), each
+    sub-batch's own work (``part k``: its restarts' draws, noise and kernels, on its thread),
+    the process's CPU and the wall time."""
+    batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=threads)
+    rng = np.random.default_rng(0)
+    batch.reset()
+    for _ in range(50):  # compiled, the A* cache warm
+        batch.step(rng.integers(5, size=num_envs))
+    spent: dict[int, float] = defaultdict(float)
+    scene = batch.core
+    scene._draw_episodes = _Timed(scene._draw_episodes, spent)
+    scene._step_part = _Timed(scene._step_part, spent)
+    actions = rng.integers(5, size=(steps, num_envs))
+    main = threading.get_ident()
+    wall, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
+    for action in actions:
+        batch.step(action)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    own = time.thread_time() - own
+    others = sorted((seconds for thread, seconds in spent.items() if thread != main),
+                    reverse=True)
+    per_step = 1e6 / steps
+    figures = {"serial": (own - spent[main]) * per_step, "part 0": spent[main] * per_step,
+               "cpu": cpu * per_step, "wall": wall * per_step}
+    for k, seconds in enumerate(others, start=1):
+        figures[f"part {k}"] = seconds * per_step
+    batch.close()
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--envs", type=int, nargs="+", default=[64, 256])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--steps", type=int, default=600)
+    args = parser.parse_args()
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"1. Python's lock: a Python loop beside a running kernel (N = {args.envs[-1]}) keeps "
+          f"{lock_check(args.envs[-1], args.seconds):.0%} of its rate alone (0% if the kernel "
+          f"held the lock; 50% when the two share one core)")
+    one, many = (cores_granted(t, args.seconds) for t in (1, args.threads))
+    print(f"2. cores granted: 1 thread {one:.2f}, {args.threads} threads {many:.2f} CPU s per "
+          f"wall s (a free machine: 1.00 and {args.threads:.2f})")
+    print("3. critical path, CPU us per step (thread clocks):")
+    print("| N | threads | serial (calling thread) | each sub-batch's own work | CPU / step | "
+          "wall / step | cores used | x 1 thread, a core per thread (extrapolated) | "
+          "x 1 thread, wall (measured) |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n in args.envs:
+        base = critical_path(n, 1, args.steps)
+        for t in (1, args.threads):
+            f = base if t == 1 else critical_path(n, t, args.steps)
+            parts = [f[key] for key in f if key.startswith("part ")]
+            path = f["serial"] + max(parts)
+            print(f"| {n} | {t} | {f['serial']:.0f} | {', '.join(f'{v:.0f}' for v in parts)} | "
+                  f"{f['cpu']:.0f} | {f['wall']:.0f} | {f['cpu'] / f['wall']:.2f} | "
+                  f"{base['cpu'] / path:.2f} | {base['wall'] / f['wall']:.2f} |")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
