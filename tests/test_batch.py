@@ -301,11 +301,11 @@ def test_the_seed_rule_takes_every_integer_type_up_to_seed_max():
 @pytest.mark.parametrize("task_kwargs", [{}, {"max_random_current": 0.3}])
 def test_restarts_draw_each_scene_as_its_uniform_calls_in_the_documented_order(task,
                                                                                task_kwargs):
-    """`SceneCore._draw` scales one random_sample per episode: the same bits, and the random
+    """`SceneDraws.draw` scales one random_sample per episode: the same bits, and the random
     state left where, one `uniform` call per number, a single environment's draws leave it."""
     core = suite.load_batch("usv", task, 1, seeds=0, task_kwargs=task_kwargs).core
     spec, half = core.spec, 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
-    drawn = core._draw([np.random.RandomState(s) for s in range(5)])
+    drawn = core.scenes.draw([np.random.RandomState(s) for s in range(5)])
     for s in range(5):
         random = np.random.RandomState(s)
         x = random.uniform(*spec.start_x_m)
@@ -320,13 +320,13 @@ def test_restarts_draw_each_scene_as_its_uniform_calls_in_the_documented_order(t
                     + random.uniform(-half, half, (3, 2)))
         else:
             starts = ends = np.asarray(constants.OBSTACLE_PARKING_M)
-        water = core.fixed_current or (0.0, 0.0)
-        if core.max_random_current > 0:
-            speed = random.uniform(0.0, core.max_random_current)
+        water = core.scenes.fixed_current or (0.0, 0.0)
+        if core.scenes.max_random_current > 0:
+            speed = random.uniform(0.0, core.scenes.max_random_current)
             angle = random.uniform(-math.pi, math.pi)
             water = (speed * math.cos(angle), speed * math.sin(angle))
         for got, want in zip(drawn, (x, y, goal, starts, ends, water), strict=True):
             assert got[s].tobytes() == np.asarray(want, float).tobytes()
         after = np.random.RandomState(s)
-        core._draw([after])
+        core.scenes.draw([after])
         assert after.random_sample() == random.random_sample()

@@ -384,7 +384,7 @@ def test_a_new_task_is_one_entry_of_the_task_table():
         "assert ('usv', 'calm_crossing') in suite.BEYOND_PAPER\n"
         "env = suite.load('usv', 'calm_crossing', task_kwargs={'random': 0})\n"
         "env.reset()\n"
-        "assert env.task.core.max_random_current == 0.1\n"
+        "assert env.task.core.scenes.max_random_current == 0.1\n"
         "import gymnasium, usv_mujoco.gym\n"
         "assert usv_mujoco.gym.ENV_IDS['USV/CalmCrossing-v0'] == 'calm_crossing'\n"
         "gymnasium.make('USV/CalmCrossing-v0').reset(seed=0)\n"

@@ -185,7 +185,7 @@ class BatchEnvironment:
             wanted[ids] = courses
         if restarting or active is self._everyone or active.any():
             self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
-                           self._threads(), ids[restart])
+                           self._threads(), ids[restart] if restarting else None)
         state = self.core.state
         terminal, steps, reward = ((state[name].copy() if every else state[name][ids])
                                    for name in ("terminal", "steps", "reward"))

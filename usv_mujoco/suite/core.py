@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.suite import constants
+from usv_mujoco.suite.draws import N_OBSTACLES, SceneDraws
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import (
@@ -74,7 +75,6 @@ COLLISION, SUCCESS, NEAR_MISS, PROGRESS = range(len(TERMS))
 """The reward cases' codes: their indices in `TERMS` (an `ENV` record's ``case``)."""
 NO_CASE = -1
 """An `ENV` record's ``case`` before its episode's first step."""
-N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
 _START_HEADING_RAD = constants.USV_START_HEADING_RAD
 _OBSTACLE_RADIUS_M = constants.OBSTACLE_RADIUS_M
 FLAGS = ("collided", "left_arena", "goal_reached", "obstacles_passed", "path_length_m",
@@ -366,32 +366,6 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
         bonus_on_passing=rewards.bonus_on_passing)
 
 
-_START_CENTRES_M = np.asarray(constants.OBSTACLE_START_CENTRES_M)
-_END_CENTRES_M = np.asarray(constants.OBSTACLE_END_CENTRES_M)
-_NO_GOAL_M = (0.0, 100.0)
-"""The goal centre of a scene without a goal (out of the arena)."""
-
-
-def episode_uniforms(spec: SceneSpec, max_random_current: float) -> tuple[np.ndarray, ...]:
-    """(low, high - low) of each uniform an episode of ``spec`` draws, in the single
-    environment's order: the start x, y (where the scene draws it), the goal's x (where it has
-    one), the obstacles' start then end offsets (where it has them), the current's speed and
-    direction (where it is random). ``uniform(low, high)`` is ``low + (high - low) *
-    random_sample()``, the same bits, so that an episode's uniforms come from one call."""
-    ranges = [spec.start_x_m]
-    if not isinstance(spec.start_y_m, float):
-        ranges.append(spec.start_y_m)
-    if spec.has_goal:
-        ranges.append(constants.GOAL_CENTRE_X_M)
-    if spec.has_obstacles:
-        half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
-        ranges += [(-half, half)] * (4 * N_OBSTACLES)
-    if max_random_current > 0:
-        ranges += [(0.0, max_random_current), (-math.pi, math.pi)]
-    low, high = (np.array([float(bound[side]) for bound in ranges]) for side in (0, 1))
-    return low, high - low
-
-
 class Part(NamedTuple):
     """A sub-batch: the physics of environments ``first`` .. ``stop - 1`` of a scene."""
 
@@ -414,8 +388,6 @@ def _within(envs: np.ndarray, part: Part) -> np.ndarray:
     return envs[(envs >= part.first) & (envs < part.stop)]
 
 
-_NO_ENVS = np.zeros(0, np.int64)
-
 
 class _Drawn(NamedTuple):
     """New episodes of one part, drawn (`SceneCore._draw_episodes`), not yet begun."""
@@ -435,8 +407,6 @@ class SceneCore:
                  fixed_current: tuple[float, float] | None, max_random_current: float,
                  sensor_noise_std: float, tracker: str, terminate_on_collision: bool) -> None:
         self.spec, self.vessel, self.envs = spec, vessel, envs
-        self.fixed_current = fixed_current
-        self.max_random_current = max_random_current
         self.terminate_on_collision = terminate_on_collision
         self.sensor = ObstacleSensor(sensor_noise_std, tracker, constants.CONTROL_TIMESTEP_S, envs,
                                      N_OBSTACLES)
@@ -454,7 +424,8 @@ class SceneCore:
         """Each kernel's `Specialized` call for each part of the physics."""
         self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
         """`arrays` of each part, with the paths array they were made with."""
-        self._uniforms = episode_uniforms(spec, max_random_current)
+        self.scenes = SceneDraws(spec, max_random_current, fixed_current)
+        """Draws new episodes' scenes."""
         announce_compilation(control_step)
 
     def __getstate__(self) -> dict:
@@ -512,7 +483,7 @@ class SceneCore:
     def _draw_episodes(self, envs: np.ndarray, randoms: Sequence) -> _Drawn:
         """New episodes' scenes for ``envs`` (all of one part), their obstacles' routes and
         first sensed positions: the Python half of starting them."""
-        x, y, goals, starts, ends, waters = self._draw([randoms[i] for i in envs])
+        x, y, goals, starts, ends, waters = self.scenes.draw([randoms[i] for i in envs])
         routes = self.traffic.routes(starts, ends) if self.spec.has_obstacles else None
         seen = self.sensor.measure_first(starts, [randoms[i] for i in envs])
         return _Drawn(EpisodeDraws(envs, x, y, goals, starts, waters, seen), ends, routes)
@@ -546,54 +517,24 @@ class SceneCore:
             self._kernels[key] = Specialized(kernel)
         return self._kernels[key]
 
-    def _draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
-        """The k new episodes' scenes (x, y, goals, starts, ends, waters), each drawn from its
-        own random state in the single environment's order (`episode_uniforms`): one
-        ``random_sample`` call per episode, scaled for all k together."""
-        spec, k = self.spec, len(randoms)
-        low, span = self._uniforms
-        uniforms = low + span * np.array([random.random_sample(len(low)) for random in randoms])
-        x, column = uniforms[:, 0].copy(), 1
-        if isinstance(spec.start_y_m, float):
-            y = np.full(k, spec.start_y_m)
-        else:
-            y, column = uniforms[:, column].copy(), column + 1
-        goals = np.empty((k, 2))
-        if spec.has_goal:
-            goals[:, 0], goals[:, 1] = uniforms[:, column], constants.GOAL_CENTRE_Y_M
-            column += 1
-        else:
-            goals[:] = _NO_GOAL_M
-        if spec.has_obstacles:
-            offsets = uniforms[:, column:column + 4 * N_OBSTACLES].reshape(k, 2, N_OBSTACLES, 2)
-            starts, ends = _START_CENTRES_M + offsets[:, 0], _END_CENTRES_M + offsets[:, 1]
-            column += 4 * N_OBSTACLES
-        else:
-            starts = ends = np.tile(constants.OBSTACLE_PARKING_M, (k, 1, 1))
-        if self.max_random_current > 0:
-            waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
-                               for speed, angle in uniforms[:, column:].tolist()])
-        else:
-            waters = np.tile(self.fixed_current or (0.0, 0.0), (k, 1))
-        return x, y, goals, starts, ends, waters
-
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
              randoms: Sequence, active: np.ndarray, pool: Executor | None = None,
-             begin: np.ndarray = _NO_ENVS) -> None:
-        """Start new episodes in ``begin`` (environments not ``active``), then one control step
-        of the ``active`` (E,) environments towards ``courses`` (E,) (rad): autopilot,
-        traffic, ``nstep`` physics substeps, sensing and scoring (none when no environment is
-        active). ``physics``: the `parts` of the environments' physics. With a ``pool``, each
-        part does all of this on a thread of its own (the first on this one): one part's
-        Python (scene draws, A* look-ups, noise) runs while the others' kernels do. Raises
+             begin: np.ndarray | None = None) -> None:
+        """Start new episodes in ``begin`` (environments not ``active``; None: none), then one
+        control step of the ``active`` (E,) environments towards ``courses`` (E,) (rad):
+        autopilot, traffic, ``nstep`` physics substeps, sensing and scoring (none when
+        episodes begin and no environment is active). ``physics``: the `parts` of the
+        environments' physics. With a ``pool``, each part does all of this on a thread of its
+        own (the first on this one): one part's Python (scene draws, A* look-ups, noise) runs
+        while the others' kernels do. Raises
         `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
         """
-        stepping = bool(active.any())
+        stepping = begin is None or bool(active.any())
 
         def advance(k: int, part: Part, alone: bool) -> int | _Drawn:
-            mine = _within(begin, part) if len(begin) else begin
-            drawn = self._draw_episodes(mine, randoms) if len(mine) else None
+            mine = None if begin is None else _within(begin, part)
+            drawn = None if mine is None or not len(mine) else self._draw_episodes(mine, randoms)
             if drawn is not None and not (alone or drawn.routes is None
                                           or self.traffic.fits(drawn.routes)):
                 return drawn  # its paths outgrow the traffic's array: laid once no kernel runs

@@ -1,0 +1,85 @@
+"""`SceneDraws`: new episodes' scenes, each from its environment's ``numpy.random.RandomState``.
+
+An episode draws its numbers in the single environment's order (`episode_uniforms`), all of
+them uniforms: ``uniform(low, high)`` is ``low + (high - low) * random_sample()``, the same
+bits, so an episode's uniforms come from one ``random_sample`` call and k episodes' are scaled
+together, whatever k (restarts are drawn for all the environments that restart at once).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from usv_mujoco.suite import constants
+from usv_mujoco.suite.scenes import SceneSpec
+
+N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
+_START_CENTRES_M = np.asarray(constants.OBSTACLE_START_CENTRES_M)
+_END_CENTRES_M = np.asarray(constants.OBSTACLE_END_CENTRES_M)
+NO_GOAL_M = (0.0, 100.0)
+"""The goal centre of a scene without a goal (out of the arena)."""
+
+
+def episode_uniforms(spec: SceneSpec, max_random_current: float) -> tuple[np.ndarray, ...]:
+    """(low, high - low) of each uniform an episode of ``spec`` draws, in the single
+    environment's order: the start x, y (where the scene draws it), the goal's x (where it has
+    one), the obstacles' start then end offsets (where it has them), the current's speed and
+    direction (where it is random)."""
+    ranges = [spec.start_x_m]
+    if not isinstance(spec.start_y_m, float):
+        ranges.append(spec.start_y_m)
+    if spec.has_goal:
+        ranges.append(constants.GOAL_CENTRE_X_M)
+    if spec.has_obstacles:
+        half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
+        ranges += [(-half, half)] * (4 * N_OBSTACLES)
+    if max_random_current > 0:
+        ranges += [(0.0, max_random_current), (-math.pi, math.pi)]
+    low, high = (np.array([float(bound[side]) for bound in ranges]) for side in (0, 1))
+    return low, high - low
+
+
+class SceneDraws:
+    """Draws the scenes of ``spec``'s new episodes: the current fixed at ``fixed_current``
+    (m/s, None: still water) or random up to ``max_random_current`` (m/s) when that is > 0."""
+
+    def __init__(self, spec: SceneSpec, max_random_current: float,
+                 fixed_current: tuple[float, float] | None) -> None:
+        self.spec = spec
+        self.max_random_current = max_random_current
+        self.fixed_current = fixed_current
+        self._uniforms = episode_uniforms(spec, max_random_current)
+
+    def draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
+        """The k new episodes' scenes, one from each of ``randoms``: the vessels' starts x, y
+        (k,), the goal centres (k, 2), the obstacles' starts and ends (k, n, 2), the currents
+        (k, 2) (m, m/s)."""
+        spec, k = self.spec, len(randoms)
+        low, span = self._uniforms
+        uniforms = low + span * np.array([random.random_sample(len(low)) for random in randoms])
+        x, column = uniforms[:, 0].copy(), 1
+        if isinstance(spec.start_y_m, float):
+            y = np.full(k, spec.start_y_m)
+        else:
+            y, column = uniforms[:, column].copy(), column + 1
+        goals = np.empty((k, 2))
+        if spec.has_goal:
+            goals[:, 0], goals[:, 1] = uniforms[:, column], constants.GOAL_CENTRE_Y_M
+            column += 1
+        else:
+            goals[:] = NO_GOAL_M
+        if spec.has_obstacles:
+            offsets = uniforms[:, column:column + 4 * N_OBSTACLES].reshape(k, 2, N_OBSTACLES, 2)
+            starts, ends = _START_CENTRES_M + offsets[:, 0], _END_CENTRES_M + offsets[:, 1]
+            column += 4 * N_OBSTACLES
+        else:
+            starts = ends = np.tile(constants.OBSTACLE_PARKING_M, (k, 1, 1))
+        if self.max_random_current > 0:
+            waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
+                               for speed, angle in uniforms[:, column:].tolist()])
+        else:
+            waters = np.tile(self.fixed_current or (0.0, 0.0), (k, 1))
+        return x, y, goals, starts, ends, waters
