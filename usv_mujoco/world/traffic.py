@@ -8,7 +8,8 @@ position (its preferred velocity is zero) but still gives way.
 
 `ObstacleTraffic` holds the traffic of a batch of environments (E crowds of n obstacles); the
 compiled `move_crowd` steps one crowd (the scenes call it inside their compiled step), so a
-crowd's motion does not depend on the others in the batch.
+crowd's motion does not depend on the others in the batch; it and `pursuit_velocity` are
+inlined into their callers, as ORCA's functions are (`usv_mujoco.world.orca`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def traffic_record(config: TrafficConfig) -> np.ndarray:
     return record
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pursuit_velocity(traffic, position, end, path, length: int, progress,
                      k: int) -> tuple[float, float]:
     """Velocity obstacle ``k`` would take alone: pure pursuit along its ``path`` (P, 2) of
@@ -121,7 +122,7 @@ def crowd_scratch(traffic, n: int) -> CrowdScratch:
                         np.full(n, traffic.cruise_speed), workspace(n))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_crowd(traffic, crowds, e: int, time_step: float, scratch: CrowdScratch) -> None:
     """One step of ``time_step`` seconds of crowd ``e`` of ``crowds`` (`CrowdArrays`): each
     obstacle's preferred velocity, ORCA among them, then positions += velocities * time_step
@@ -214,10 +215,26 @@ class ObstacleTraffic:
     def reset(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray) -> None:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
+        self.start(envs, starts, ends, self.routes(starts, ends))
+
+    def routes(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The A* waypoints between ``starts`` and ``ends`` (k, n, 2), as `astar_routes` gives
+        them: all concatenated, and how many each path has (k * n,)."""
         cfg = self.config
+        return astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2), cfg.arena_half_size_m,
+                            cfg.grid_resolution_m)
+
+    def fits(self, routes: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether `paths` holds ``routes`` (`routes`) as it is: `start` then replaces no
+        array, so that kernels running on other environments' rows meanwhile are safe."""
+        return int(routes[1].max()) + 2 <= self.paths.shape[2]
+
+    def start(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray,
+              routes: tuple[np.ndarray, np.ndarray]) -> None:
+        """`reset` with the ``routes`` (`routes`) of ``starts`` to ``ends`` already found;
+        `paths` grows (a new array) when one is longer than it holds."""
         envs = np.asarray(envs, dtype=np.int64)
-        inner, counts = astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2),
-                                     cfg.arena_half_size_m, cfg.grid_resolution_m)
+        inner, counts = routes
         longest = int(counts.max()) + 2
         slots = self.paths.shape[2]
         if longest > slots:
