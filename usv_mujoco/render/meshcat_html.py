@@ -10,6 +10,12 @@ the arena water and its border, the goal rectangle (green), the obstacles (red) 
 their full paths (drawn faint), the vessel (orange hull outline from the model) and the trail
 of its path so far, coloured by the ensemble's sub-agent choice (CA, TA) when the recording
 has choices. An overlay names the task, method, seed and outcome and shows the episode time.
+An episode with wind shows an arrow of its mean wind (where the air goes, `WIND_ARROW_M_PER_M_S`
+long per m/s) in the arena's south-east corner; one with waves replaces the flat water by a
+`SURFACE_POINTS` x `SURFACE_POINTS` surface whose vertices follow the episode's own `WaveField`
+at every frame, shaded from troughs (dark) to crests (light) since the camera looks from above.
+meshcat's keyframes move whole objects only, so a small inline script moves the vertices from a
+table of elevations (one row per frame, 16-bit) at the time meshcat's animation player shows.
 
 All of it happens in this process, with no server, port or socket (meshcat's server would
 listen for browsers on every interface while it runs). meshcat's client packs each command
@@ -22,11 +28,13 @@ internals (`_SceneWindow` names them); ``tests/test_render.py`` fails if they ch
 
 from __future__ import annotations
 
+import base64
 import html
 import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import meshcat
 import meshcat.geometry as g
@@ -63,6 +71,12 @@ CHOICE_COLOURS = (0x00E5FF, 0xFF3DD6)
 """Trail colour per sub-agent choice: CA cyan, TA magenta."""
 COLLISION = 0xFFFFFF
 """Ring marking where a collision began."""
+WIND = 0xB39DDB
+"""The wind arrow."""
+CREST = 0x8CC8E8
+"""The sea surface at its highest elevation in the replay."""
+TROUGH = 0x0F3550
+"""The sea surface at its lowest (minus the highest) elevation."""
 
 GRID_SPACING_M = 5.0
 BORDER_WIDTH_M = 0.08
@@ -78,6 +92,19 @@ CAMERA_FOV_DEG = 30.0
 """Narrow field of view from far above: nearly orthographic."""
 VIEW_HALF_SIZE_M = constants.ARENA_HALF_SIZE_M + 2.0
 """Half the height of the view at the water (m): the arena and a 2 m margin for the captions."""
+WIND_ARROW_M_PER_M_S = 0.5
+"""Length of the wind arrow per m/s of mean wind speed (m per m/s)."""
+WIND_ARROW_CENTRE_M = (constants.ARENA_HALF_SIZE_M - 3.0, 3.0 - constants.ARENA_HALF_SIZE_M)
+"""Where the wind arrow's middle lies (east, north), m: the arena's south-east corner."""
+WIND_ARROW_WIDTH_M = 0.25
+WIND_ARROW_HEAD_M = 0.8
+"""Length and width of the arrow's head (m), at most the arrow's length."""
+WIND_ARROW_Z_M = 0.015
+"""Height of the arrow: above the goal and the obstacles' paths, under the trail."""
+SURFACE_POINTS = 24
+"""Vertices along each side of the sea surface (over the arena, edge to edge)."""
+SURFACE_TOP_M = -0.03
+"""Where the surface's highest crest lies: under everything else the replay draws."""
 
 
 def write_html(
@@ -101,7 +128,8 @@ def render_html(recording: Recording, fps: float | None = None) -> str:
     vis = meshcat.Visualizer(window=_SceneWindow())
     _draw_scene(vis, recording)
     vis.set_animation(_animation(vis, recording, fps), play=True, repetitions=1)
-    return _add_overlay(vis.static_html(), recording, fps)
+    script = "" if recording.waves is None else _surface_script(sea_surface(recording), fps)
+    return _add_overlay(vis.static_html(), recording, fps, script)
 
 
 class _Replies:
@@ -169,7 +197,11 @@ def _place(x: float, y: float, z: float = 0.0, yaw: float = 0.0) -> np.ndarray:
 
 def _draw_scene(vis: meshcat.Visualizer, recording: Recording) -> None:
     _set_view(vis)
-    _draw_arena(vis)
+    _draw_arena(vis, flat_water=recording.waves is None)
+    if recording.waves is not None:
+        _draw_sea(vis, sea_surface(recording))
+    if recording.wind_velocity is not None:
+        _draw_wind(vis, recording.wind_velocity)
     if recording.goal_centre is not None:
         _draw_goal(vis, recording)
     _draw_obstacles(vis, recording)
@@ -195,10 +227,11 @@ def _set_view(vis: meshcat.Visualizer) -> None:
     vis["/Background"].set_property("bottom_color", sea)
 
 
-def _draw_arena(vis: meshcat.Visualizer) -> None:
+def _draw_arena(vis: meshcat.Visualizer, flat_water: bool) -> None:
     half = constants.ARENA_HALF_SIZE_M
-    vis["arena/water"].set_object(g.Box([2 * half, 2 * half, 0.02]), _basic(WATER))
-    vis["arena/water"].set_transform(_place(0.0, 0.0, -0.03))
+    if flat_water:
+        vis["arena/water"].set_object(g.Box([2 * half, 2 * half, 0.02]), _basic(WATER))
+        vis["arena/water"].set_transform(_place(0.0, 0.0, -0.03))
     ticks = np.arange(-half + GRID_SPACING_M, half, GRID_SPACING_M)
     ends = [((t, -half), (t, half)) for t in ticks] + [((-half, t), (half, t)) for t in ticks]
     points = np.array([[x, y, -0.01] for end in ends for x, y in end], dtype=np.float32)
@@ -211,6 +244,74 @@ def _draw_arena(vis: meshcat.Visualizer) -> None:
         edge = vis[f"arena/border/{i}"]
         edge.set_object(g.Box([length + BORDER_WIDTH_M, BORDER_WIDTH_M, 0.01]), _basic(BORDER))
         edge.set_transform(_place(x, y, 0.0, yaw))
+
+
+def _arrow(length: float) -> g.TriangularMeshGeometry:
+    """A flat arrow along +x, ``length`` (m) long, centred on the origin."""
+    head = min(WIND_ARROW_HEAD_M, length)
+    tail, neck, tip, w = -length / 2, length / 2 - head, length / 2, WIND_ARROW_WIDTH_M / 2
+    vertices = np.array([[tail, -w, 0], [neck, -w, 0], [neck, w, 0], [tail, w, 0],
+                         [neck, -head / 2, 0], [tip, 0, 0], [neck, head / 2, 0]])
+    return g.TriangularMeshGeometry(vertices, np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]]))
+
+
+def _draw_wind(vis: meshcat.Visualizer, wind_velocity: np.ndarray) -> None:
+    """The mean wind: an arrow pointing where the air goes, `WIND_ARROW_M_PER_M_S` per m/s."""
+    east, north = (float(v) for v in wind_velocity)
+    speed = math.hypot(east, north)
+    if speed == 0.0:
+        return
+    vis["wind"].set_object(_arrow(WIND_ARROW_M_PER_M_S * speed), _basic(WIND))
+    vis["wind"].set_transform(_place(*WIND_ARROW_CENTRE_M, WIND_ARROW_Z_M, math.atan2(north, east)))
+
+
+class SeaSurface(NamedTuple):
+    """The sea surface of a replay: a grid over the arena and its elevations at every frame."""
+
+    xy: np.ndarray
+    """Vertices (V, 2), m: `SURFACE_POINTS` squared, x fastest."""
+    faces: np.ndarray
+    """Triangles (F, 3) indexing `xy`."""
+    elevation: np.ndarray
+    """Wave elevation eta (n frames, V) at the vertices at the recording's times, m."""
+
+    @property
+    def peak(self) -> float:
+        """Largest |eta| over the replay (m); 1 in a sea without waves, to scale by."""
+        peak = float(np.abs(self.elevation).max(initial=0.0))
+        return peak if peak > 0 else 1.0
+
+    def heights(self, frame: int) -> np.ndarray:
+        """Drawn heights (V,) of ``frame``: eta under `SURFACE_TOP_M` by the peak (m)."""
+        return SURFACE_TOP_M - self.peak + self.elevation[frame]
+
+    def colours(self, frame: int) -> np.ndarray:
+        """Vertex colours (V, 3) of ``frame``: `TROUGH` at -peak to `CREST` at +peak."""
+        share = 0.5 * (1.0 + self.elevation[frame] / self.peak)[:, None]
+        return (1.0 - share) * _rgb(TROUGH) + share * _rgb(CREST)
+
+
+def _rgb(colour: int) -> np.ndarray:
+    return np.array([((colour >> shift) & 0xFF) / 255.0 for shift in (16, 8, 0)])
+
+
+def sea_surface(recording: Recording) -> SeaSurface:
+    """The replay's sea: ``recording.waves``' elevation on the grid at the recording's times."""
+    half = constants.ARENA_HALF_SIZE_M
+    ticks = np.linspace(-half, half, SURFACE_POINTS)
+    x, y = (a.ravel() for a in np.meshgrid(ticks, ticks))
+    corner = (SURFACE_POINTS * np.arange(SURFACE_POINTS - 1)[:, None]
+              + np.arange(SURFACE_POINTS - 1)).ravel()[:, None]
+    row = SURFACE_POINTS
+    faces = np.concatenate([corner + [0, 1, row + 1], corner + [0, row + 1, row]])
+    elevation = recording.waves.elevation(x[None], y[None], recording.t[:, None])
+    return SeaSurface(np.stack([x, y], axis=1), faces, elevation)
+
+
+def _draw_sea(vis: meshcat.Visualizer, surface: SeaSurface) -> None:
+    vertices = np.c_[surface.xy, surface.heights(0)]
+    mesh = g.TriangularMeshGeometry(vertices, surface.faces, color=surface.colours(0))
+    vis["sea/surface"].set_object(mesh, g.MeshBasicMaterial(vertexColors=True))
 
 
 def _draw_goal(vis: meshcat.Visualizer, recording: Recording) -> None:
@@ -372,6 +473,12 @@ def _outcome(recording: Recording) -> tuple[str, str]:
 def _legend(recording: Recording) -> list[tuple[int, str]]:
     """(colour, name) of what the replay shows."""
     entries = [(HULL, "USV")]
+    if recording.wind_velocity is not None and np.any(recording.wind_velocity != 0):
+        speed = float(np.hypot(*recording.wind_velocity))
+        entries.append((WIND, f"mean wind {speed:.1f} m/s (arrow: {WIND_ARROW_M_PER_M_S:g} m "
+                              "per m/s)"))
+    if recording.waves is not None:
+        entries += [(CREST, "wave crest"), (TROUGH, "wave trough")]
     if recording.obstacles_xy.shape[1]:
         entries += [(OBSTACLE, "obstacle"), (OBSTACLE_PATH, "obstacle path")]
     if recording.goal_centre is not None:
@@ -386,8 +493,60 @@ def _legend(recording: Recording) -> list[tuple[int, str]]:
     ]
 
 
-def _add_overlay(page: str, recording: Recording, fps: float) -> str:
-    """Insert a title bar (task, method, seed, outcome, clock) and a legend bar."""
+SURFACE_LEVELS = 32767
+"""The table of elevations holds each as a 16-bit multiple of peak / `SURFACE_LEVELS`."""
+
+
+def surface_table(surface: SeaSurface) -> np.ndarray:
+    """The elevations as the page holds them: int16 (n, V), eta = value * peak / levels."""
+    return np.round(surface.elevation / surface.peak * SURFACE_LEVELS).astype("<i2")
+
+
+def _surface_script(surface: SeaSurface, fps: float) -> str:
+    """The script that moves the surface's vertices and colours to the frame the animation
+    shows, interpolating between frames as meshcat's keyframes do (linearly)."""
+    table = base64.b64encode(surface_table(surface).tobytes()).decode("ascii")
+    trough, crest = _rgb(TROUGH).tolist(), _rgb(CREST).tolist()
+    return f"""
+<script id="usv-replay-sea" data-levels="{SURFACE_LEVELS}" data-peak="{surface.peak!r}"
+  data-frames="{len(surface.elevation)}" data-vertices="{len(surface.xy)}">
+(function () {{
+  var bytes = atob("{table}"), raw = new Uint8Array(bytes.length);
+  for (var b = 0; b < bytes.length; b++) raw[b] = bytes.charCodeAt(b);
+  var eta = new Int16Array(raw.buffer), frames = {len(surface.elevation)};
+  var count = {len(surface.xy)}, unit = {surface.peak / SURFACE_LEVELS!r};
+  var datum = {SURFACE_TOP_M - surface.peak!r}, fps = {fps!r}, shown = -1;
+  var trough = {trough}, crest = {crest};
+  function update() {{
+    var mesh = viewer.scene_tree.find(["meshcat", "sea", "surface", "<object>"]).object;
+    if (mesh.geometry !== undefined) {{
+      var f = Math.min(Math.max(viewer.animator.time * fps, 0), frames - 1);
+      if (f !== shown) {{
+        var i = Math.floor(f), j = Math.min(i + 1, frames - 1), s = f - i;
+        var pos = mesh.geometry.attributes.position, col = mesh.geometry.attributes.color;
+        for (var v = 0; v < count; v++) {{
+          var z = ((1 - s) * eta[i * count + v] + s * eta[j * count + v]) * unit;
+          pos.array[3 * v + 2] = datum + z;
+          var share = 0.5 * (1 + z / (unit * {SURFACE_LEVELS}));
+          for (var c = 0; c < 3; c++)
+            col.array[3 * v + c] = (1 - share) * trough[c] + share * crest[c];
+        }}
+        pos.needsUpdate = true;
+        col.needsUpdate = true;
+        shown = f;
+        viewer.set_dirty();
+      }}
+    }}
+    requestAnimationFrame(update);
+  }}
+  requestAnimationFrame(update);
+}})();
+</script>
+"""
+
+
+def _add_overlay(page: str, recording: Recording, fps: float, script: str = "") -> str:
+    """Insert a title bar (task, method, seed, outcome, clock), a legend bar and ``script``."""
     headline, details = _outcome(recording)
     colour = "#7ee787" if headline == "SUCCESS" else "#ff7b72"
     swatches = "".join(
@@ -420,7 +579,7 @@ def _add_overlay(page: str, recording: Recording, fps: float) -> str:
   requestAnimationFrame(tick);
 }})();
 </script>
-"""
+{script}"""
     head, body_end, tail = page.rpartition("</body>")
     if not body_end:
         raise RuntimeError("meshcat's static HTML has no </body>; cannot add the overlay")

@@ -3,7 +3,9 @@
 A `Recording` holds the vessel's pose, the obstacles' positions and the time at the reset and
 after every control step, the static scene (goal rectangle, hull outline, radii, read from the
 compiled MuJoCo model rather than repeated here), the sub-agent choices when the caller gives
-them (the ensemble's), and the episode's success flags. `EpisodeRecorder` collects the frames
+them (the ensemble's), the episode's success flags, and its weather when it had any (the mean
+wind and the component waves of the realization the environment drew, read through
+`usv_mujoco.suite.task.USVTask.weather`). `EpisodeRecorder` collects the frames
 from a suite environment's physics as the caller steps it: rendering only reads the physics,
 never writes it, and never runs a policy. Recordings save to and load from ``.npz`` so replays
 can be re-rendered later.
@@ -25,11 +27,14 @@ import numpy as np
 from usv_mujoco.io import atomic_write, is_number, json_field
 from usv_mujoco.suite.physics import GOAL_BODY, OBSTACLE_BODIES
 from usv_mujoco.vessel.model import COLLISION_GEOM, HULL_MESH
+from usv_mujoco.vessel.waves import WaveField
 
 FORMAT = "usv-mujoco-recording"
 """Tag stored in every recording file, so other ``.npz`` files are refused."""
 VERSION = 1
 """Version of the file layout."""
+_WAVE_FIELDS = ("omega", "amplitude", "direction", "phase")
+"""The `WaveField` arrays, the rows of a recording file's ``wave_components`` (4, N)."""
 
 _ARRAYS = ("t", "usv_xy", "usv_yaw", "obstacles_xy", "goal_size", "hull_outline")
 _META_KEYS = ("task", "method", "seed", "control_timestep_s", "goal_centre", "hull_radius",
@@ -72,6 +77,10 @@ class Recording:
     """Names of the sub-agents the choices index, e.g. ``("CA", "TA")``."""
     flags: dict[str, Any] = dataclasses.field(default_factory=dict)
     """The episode's success flags and path statistics (`EpisodeFlags` fields and ``success``)."""
+    wind_velocity: np.ndarray | None = None
+    """Mean wind over ground (east, north) (2,), m/s, or None in calm air."""
+    waves: WaveField | None = None
+    """The episode's sea, its clock at 0 at the reset (the frames' `t`), or None in calm water."""
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:
@@ -85,6 +94,10 @@ class Recording:
             put("choices", np.asarray(self.choices, dtype=np.int64))
         put("choice_names", tuple(str(name) for name in self.choice_names))
         put("flags", dict(self.flags))
+        if self.wind_velocity is not None:
+            put("wind_velocity", np.asarray(self.wind_velocity, dtype=np.float64))
+        if self.waves is not None and not isinstance(self.waves, WaveField):
+            raise ValueError(f"waves must be a WaveField or None, got {self.waves!r}")
         self._validate()
 
     def _validate(self) -> None:
@@ -103,6 +116,10 @@ class Recording:
             raise ValueError(f"hull_outline needs >= 3 points, got {len(self.hull_outline)}")
         if self.goal_centre is not None:
             _check_shape("goal_centre", self.goal_centre, (2,))
+        if self.wind_velocity is not None:
+            _check_shape("wind_velocity", self.wind_velocity, (2,))
+            if not np.isfinite(self.wind_velocity).all():
+                raise ValueError(f"wind_velocity must be finite (m/s), got {self.wind_velocity}")
         if not self.control_timestep_s > 0:
             raise ValueError(f"control_timestep_s must be > 0, got {self.control_timestep_s}")
         if self.choices is not None:
@@ -125,6 +142,10 @@ class Recording:
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         if self.choices is not None:
             arrays["choices"] = self.choices
+        if self.wind_velocity is not None:
+            arrays["wind_velocity"] = self.wind_velocity
+        if self.waves is not None:
+            arrays["wave_components"] = np.stack([getattr(self.waves, f) for f in _WAVE_FIELDS])
         meta = {
             "format": FORMAT,
             "version": VERSION,
@@ -177,6 +198,12 @@ class Recording:
         for key, (accepted, meaning) in _META_FIELDS.items():
             json_field(f"{path}: recording meta", meta, key, accepted, meaning)
         goal = meta["goal_centre"]
+        waves = contents.get("wave_components")
+        if waves is not None:
+            if waves.ndim != 2 or waves.shape[0] != len(_WAVE_FIELDS):
+                raise ValueError(f"{path}: wave_components must have shape (4, N), got "
+                                 f"{waves.shape}")
+            waves = WaveField(*waves)
         return cls(
             task=meta["task"],
             method=meta["method"],
@@ -188,6 +215,8 @@ class Recording:
             choices=contents.get("choices"),
             choice_names=tuple(meta["choice_names"]),
             flags=meta["flags"],
+            wind_velocity=contents.get("wind_velocity"),
+            waves=waves,
             **{name: contents[name] for name in _ARRAYS},
         )
 
@@ -278,8 +307,11 @@ class EpisodeRecorder:
     def __init__(self, env: Any) -> None:
         self._has_obstacles = bool(env.task.has_obstacles)
         self._frames: list[tuple[float, np.ndarray, float, np.ndarray]] = []
+        self._weather = None
 
     def __call__(self, env: Any, timestep: Any = None) -> None:
+        if not self._frames:  # the reset: the episode's weather, which its steps blow with
+            self._weather = env.task.weather
         physics = env.physics
         obstacles = physics.obstacle_positions() if self._has_obstacles else np.zeros((0, 2))
         self._frames.append(
@@ -304,7 +336,7 @@ class EpisodeRecorder:
                 f"{len(choices)} choices for {len(frames) - 1} steps; expected one per step"
             )
         t, usv_xy, usv_yaw, obstacles_xy = (np.array(c) for c in zip(*frames, strict=True))
-        physics = env.physics
+        physics, weather = env.physics, self._weather
         return Recording(
             task=task or env.task.scene,
             method=method,
@@ -318,5 +350,7 @@ class EpisodeRecorder:
             choices=None if choices is None else np.asarray(choices),
             choice_names=tuple(choice_names) if choices is not None else (),
             flags=flags,
+            wind_velocity=None if weather.wind is None else weather.wind.mean_velocity,
+            waves=weather.waves,
             **scene_geometry(physics.model.ptr),
         )

@@ -43,8 +43,8 @@ from usv_mujoco.vessel.coupling import to_body
 from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_record
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
-from usv_mujoco.vessel.waves import SeaState
-from usv_mujoco.vessel.wind import WindField
+from usv_mujoco.vessel.waves import SeaState, WaveField
+from usv_mujoco.vessel.wind import WindField, WindRealization
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import (
     CrowdArrays,
@@ -400,6 +400,19 @@ class Surroundings(NamedTuple):
     """The sea state each episode draws waves of, or None."""
 
 
+class EpisodeWeather(NamedTuple):
+    """The wind and the sea one episode drew (`SceneCore.episode_weather`)."""
+
+    wind: WindRealization | None = None
+    """The episode's wind (mean and gusts), or None in calm air."""
+    waves: WaveField | None = None
+    """The episode's sea (its component waves, clock 0 at the reset), or None in calm water."""
+
+
+CALM = EpisodeWeather()
+"""No wind and no waves."""
+
+
 class SceneCore:
     """Draws, steps and scores one scene in E environments."""
 
@@ -418,6 +431,8 @@ class SceneCore:
         self.state["case"] = NO_CASE
         self.observations = np.zeros(envs, OBSERVATION)
         """Each environment's latest observation, every entry (`OBSERVATION`)."""
+        self._weathers = [CALM] * envs
+        """Each environment's `EpisodeWeather`, as its last reset drew it."""
         self._records = SceneRecords(scene_record(spec, vessel, terminate_on_collision),
                                      pilot_record(vessel), self.traffic.record,
                                      self.sensor.record)
@@ -462,6 +477,12 @@ class SceneCore:
         """Goal centres (E, 2) (m)."""
         return self.state["goal"]
 
+    def episode_weather(self, env: int) -> EpisodeWeather:
+        """The wind and sea realization environment ``env``'s present episode drew at its
+        reset (from its random state, after the scene): what its physics blows and waves
+        with, for readers such as replays, which must not draw it again."""
+        return self._weathers[env]
+
     @property
     def own_history(self) -> np.ndarray:
         """Own (x, y) at t-2, t-1, t (E, 3, 2)."""
@@ -475,6 +496,9 @@ class SceneCore:
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
         weathers = [draw[-1] for draw in draws]
+        for env, (drawn, _) in zip(envs.tolist(), weathers, strict=True):
+            self._weathers[env] = drawn
+        weathers = [rows for _, rows in weathers]
         x, y, goals, starts, ends, waters = (np.array(col) for col in
                                              zip(*(draw[:-1] for draw in draws), strict=True))
         if self.spec.has_obstacles:
@@ -534,16 +558,17 @@ class SceneCore:
         return x, y, goal, starts, ends, current, self._draw_weather(random)
 
     def _draw_weather(self, random: np.random.RandomState):
-        """One episode's wind and sea (`ArenaPhysics.set_weather`'s rows), drawn from
-        ``random`` after the scene (None in calm weather, which draws nothing)."""
+        """One episode's wind and sea, drawn from ``random`` after the scene: the
+        `EpisodeWeather` and `ArenaPhysics.set_weather`'s rows (None in calm weather, which
+        draws nothing)."""
         if self.wind is None and self.sea is None:
-            return None
-        wind, gusts = (0.0, 0.0), None
-        if self.wind is not None:
-            realization = self.wind.realize(random)
-            wind, gusts = realization.mean_velocity, realization.gust_rows()
-        waves = None if self.sea is None else self.sea.realize(random).rows(self.vessel.draft)
-        return wind, gusts, waves
+            return CALM, None
+        wind = None if self.wind is None else self.wind.realize(random)
+        waves = None if self.sea is None else self.sea.realize(random)
+        rows = ((0.0, 0.0) if wind is None else wind.mean_velocity,
+                None if wind is None else wind.gust_rows(),
+                None if waves is None else waves.rows(self.vessel.draft))
+        return EpisodeWeather(wind, waves), rows
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,

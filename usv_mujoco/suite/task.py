@@ -22,7 +22,7 @@ import numpy as np
 from dm_env import specs
 
 from usv_mujoco.suite import constants
-from usv_mujoco.suite.core import SceneCore, Surroundings
+from usv_mujoco.suite.core import EpisodeWeather, SceneCore, Surroundings
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.scenes import Readings, readings, scene_spec
@@ -222,6 +222,12 @@ class USVTask:
     def reward_terms(self) -> dict[str, float]:
         """The last step's reward by the case that applied."""
         return self.core.reward_terms(0)
+
+    @property
+    def weather(self) -> EpisodeWeather:
+        """The wind and sea realization of the present episode, as its reset drew it (calm:
+        both None); `SceneCore.episode_weather`."""
+        return self.core.episode_weather(0)
 
     @property
     def traffic(self):
