@@ -25,6 +25,7 @@ from usv_mujoco.experiments.methods.registry import load_policy
 from usv_mujoco.experiments.runs.replays import record_episode, replay_to_html
 from usv_mujoco.render import EpisodeRecorder, Recording, html_from_npz, meshcat_html, write_html
 from usv_mujoco.suite import constants
+from usv_mujoco.vessel.waves import SeaState
 
 
 def _env(task: str = "path_planning"):
@@ -496,3 +497,115 @@ def test_replay_to_html_and_html_from_npz(tmp_path):
 def test_replay_to_html_checks_the_target_first(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing"):
         replay_to_html("random", "path_planning", 0, tmp_path / "missing" / "r.html")
+
+
+# -- wind and waves ----------------------------------------------------------------------------
+def _weather(rec: Recording, wind=(3.0, 4.0), sea=True) -> Recording:
+    """``rec`` in a 5 m/s wind blowing to 53 deg and a JONSWAP sea of 16 components."""
+    waves = SeaState(7, (0.375, 2.5, 3.3), direction=0.7, components=16).realize(
+        np.random.RandomState(5)) if sea else None
+    return Recording(**{**_fields(rec), "wind_velocity": wind, "waves": waves})
+
+
+def _set_object(page: str, path: str) -> dict:
+    (command,) = [c for c in commands(page) if c["type"] == "set_object" and c["path"] == path]
+    return command["object"]
+
+
+def _floats(attribute: dict) -> np.ndarray:
+    return np.frombuffer(attribute["array"].data, dtype=np.float32).reshape(-1, 3)
+
+
+def test_the_recorded_weather_is_the_one_the_environment_drew():
+    env = suite.load("usv", "path_planning_storm", task_kwargs={"random": 4})
+    recorder = EpisodeRecorder(env)
+    env.reset()
+    recorder(env)
+    for _ in range(3):
+        env.step(2)
+        recorder(env)
+    weather, held = env.task.weather, env.physics.weather
+    rec = recorder.recording(env, seed=4, flags=env.task.flags.as_dict())
+    assert rec.waves is weather.waves
+    np.testing.assert_array_equal(rec.wind_velocity, weather.wind.mean_velocity)
+    np.testing.assert_array_equal(held.winds[0], weather.wind.mean_velocity)
+    np.testing.assert_array_equal(held.gusts[0], weather.wind.gust_rows())
+    np.testing.assert_array_equal(held.waves[0], weather.waves.rows(env.task.core.vessel.draft))
+    calm = _env()
+    calm.reset()
+    assert calm.task.weather == (None, None)
+
+
+def test_waves_replay_moves_the_surface_with_the_wave_field():
+    rec = _weather(synthetic(steps=40), wind=None)
+    page = meshcat_html.render_html(rec)
+    assert "/meshcat/arena/water" not in {c.get("path") for c in commands(page)}
+    attributes = _set_object(page, "/meshcat/sea/surface")["geometries"][0]["data"]["attributes"]
+    vertices = _floats(attributes["position"])
+    n = meshcat_html.SURFACE_POINTS
+    assert vertices.shape == (n * n, 3)
+    half = constants.ARENA_HALF_SIZE_M
+    np.testing.assert_allclose(vertices[[0, -1], :2], [[-half, -half], [half, half]])
+    script = re.search(r'<script id="usv-replay-sea"[^>]*data-peak="([^"]+)"[^>]*>'
+                       r'.*?atob\("([^"]*)"\)', page, re.S)
+    peak, levels = float(script.group(1)), meshcat_html.SURFACE_LEVELS
+    table = np.frombuffer(base64.b64decode(script.group(2)), "<i2").reshape(len(rec.t), n * n)
+    eta = table * (peak / levels)
+    frames, points = [0, 7, 23, 40], [0, 5, 300, n * n - 1]
+    expected = rec.waves.elevation(vertices[points, 0][None], vertices[points, 1][None],
+                                   rec.t[frames][:, None])
+    np.testing.assert_allclose(eta[np.ix_(frames, points)], expected, rtol=0,
+                               atol=0.5 * peak / levels + 1e-9)
+    assert np.abs(expected).max() > 0.05  # a sea that moves the surface by centimetres
+    assert peak == pytest.approx(np.abs(rec.waves.elevation(
+        vertices[:, 0][None], vertices[:, 1][None], rec.t[:, None])).max(), rel=1e-6)
+    # The first frame is drawn as the mesh: eta under the surface's top by the peak.
+    np.testing.assert_allclose(vertices[:, 2], meshcat_html.SURFACE_TOP_M - peak + eta[0],
+                               atol=1e-4)
+    assert "wave crest" in page and remote_loads(page) == []
+
+
+def test_wind_replay_has_an_arrow_downwind_scaled_by_the_mean_speed():
+    rec = _weather(synthetic(steps=10), sea=False)
+    page = meshcat_html.render_html(rec)
+    vertices = _floats(_set_object(page, "/meshcat/wind")["geometries"][0]["data"]["attributes"]
+                       ["position"])
+    length = vertices[:, 0].max() - vertices[:, 0].min()
+    assert length == pytest.approx(5.0 * meshcat_html.WIND_ARROW_M_PER_M_S)
+    assert vertices[np.argmax(vertices[:, 0]), 1] == 0.0  # the tip on the arrow's axis, +x
+    (placed,) = [c for c in commands(page)
+                 if c["type"] == "set_transform" and c["path"] == "/meshcat/wind"]
+    matrix = np.array(placed["matrix"]).reshape(4, 4).T  # column-major
+    np.testing.assert_allclose(matrix[:2, 0], [0.6, 0.8], atol=1e-6)  # +x along the wind
+    np.testing.assert_allclose(matrix[:2, 3], meshcat_html.WIND_ARROW_CENTRE_M)
+    assert "mean wind 5.0 m/s" in page and "usv-replay-sea" not in page
+    assert "/meshcat/arena/water" in {c.get("path") for c in commands(page)}
+
+
+def _structure(page: str) -> list[tuple]:
+    return [(c["type"], c.get("path"), c.get("property")) for c in commands(page)]
+
+
+def test_calm_replays_draw_neither_wind_nor_sea():
+    calm = synthetic(steps=20)
+    stormy = _weather(calm)
+    calm_page, stormy_page = (meshcat_html.render_html(rec) for rec in (calm, stormy))
+    assert not any(path and path.startswith(("/meshcat/sea", "/meshcat/wind"))
+                   for _, path, _ in _structure(calm_page))
+    assert "usv-replay-sea" not in calm_page and "wind" not in meshcat_html._legend(calm)[-1][1]
+    # With the weather taken away, the stormy episode's page is the calm one's.
+    extra = {("set_object", "/meshcat/sea/surface", None), ("set_object", "/meshcat/wind", None),
+             ("set_transform", "/meshcat/wind", None)}
+    kept = [s for s in _structure(stormy_page) if s not in extra]
+    assert [s for s in _structure(calm_page) if s[1] != "/meshcat/arena/water"] == kept
+    assert calm_page.count("<script") == stormy_page.count("<script") - 1
+
+
+def test_npz_round_trip_keeps_the_weather(tmp_path):
+    rec = _weather(synthetic(steps=10))
+    back = Recording.load_npz(rec.save_npz(tmp_path / "storm.npz"))
+    np.testing.assert_array_equal(back.wind_velocity, rec.wind_velocity)
+    for name in ("omega", "amplitude", "direction", "phase"):
+        np.testing.assert_array_equal(getattr(back.waves, name), getattr(rec.waves, name))
+    calm = Recording.load_npz(synthetic(steps=10).save_npz(tmp_path / "calm.npz"))
+    assert calm.wind_velocity is None and calm.waves is None
