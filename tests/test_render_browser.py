@@ -83,3 +83,27 @@ def test_replay_plays_in_headless_chromium(tmp_path):
         row = near(pixels[WINDOW_PX // 2], meshcat_html.BORDER)
         for edge in (west, east):
             assert row[edge - 3:edge + 4].any(), f"arena edge not at x={edge} px"
+
+
+@pytest.mark.slow
+def test_storm_replay_shows_the_wind_and_moving_waves(tmp_path):
+    if not CHROMIUM.is_file():
+        pytest.fail(f"{CHROMIUM} not found: install Chromium (CI does) to run the browser test")
+    env = suite.load("usv", "path_planning_storm",
+                     task_kwargs={"random": 0, "terminate_on_collision": False})
+    recording = record_episode(env, load_policy("random", seed=1), seed=3, method="random")
+    page = write_html(recording, tmp_path / "storm.html")
+    early, late = (
+        screenshot(page, tmp_path / f"{ms}.png", ms, tmp_path / f"profile{ms}")
+        for ms in (1000, 5000)
+    )
+    west, east = arena_edge_px()
+    # The north-west quarter holds no arrow and, in the first seconds, no vessel: what changes
+    # there is the sea.
+    quarter = (slice(west + 8, WINDOW_PX // 2), slice(west + 8, WINDOW_PX // 2))
+    changed = (np.abs(early[quarter] - late[quarter]) > 10).any(axis=-1).mean()
+    assert changed > 0.3, f"only {changed:.0%} of the sea changed between 1 s and 5 s"
+    for pixels in (early, late):
+        arena = pixels[(slice(west + 8, east - 8),) * 2]
+        assert near(arena, meshcat_html.WIND).sum() >= 300, "no wind arrow in view"
+        assert near(arena, meshcat_html.HULL).sum() >= 50, "no hull in view"
