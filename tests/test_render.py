@@ -592,7 +592,9 @@ def test_calm_replays_draw_neither_wind_nor_sea():
     calm_page, stormy_page = (meshcat_html.render_html(rec) for rec in (calm, stormy))
     assert not any(path and path.startswith(("/meshcat/sea", "/meshcat/wind"))
                    for _, path, _ in _structure(calm_page))
-    assert "usv-replay-sea" not in calm_page and "wind" not in meshcat_html._legend(calm)[-1][1]
+    assert "usv-replay-sea" not in calm_page
+    assert {meshcat_html.WIND, meshcat_html.CREST}.isdisjoint(
+        colour for colour, _ in meshcat_html._legend(calm))
     # With the weather taken away, the stormy episode's page is the calm one's.
     extra = {("set_object", "/meshcat/sea/surface", None), ("set_object", "/meshcat/wind", None),
              ("set_transform", "/meshcat/wind", None)}

@@ -497,7 +497,7 @@ SURFACE_LEVELS = 32767
 """The table of elevations holds each as a 16-bit multiple of peak / `SURFACE_LEVELS`."""
 
 
-def surface_table(surface: SeaSurface) -> np.ndarray:
+def _surface_table(surface: SeaSurface) -> np.ndarray:
     """The elevations as the page holds them: int16 (n, V), eta = value * peak / levels."""
     return np.round(surface.elevation / surface.peak * SURFACE_LEVELS).astype("<i2")
 
@@ -505,11 +505,10 @@ def surface_table(surface: SeaSurface) -> np.ndarray:
 def _surface_script(surface: SeaSurface, fps: float) -> str:
     """The script that moves the surface's vertices and colours to the frame the animation
     shows, interpolating between frames as meshcat's keyframes do (linearly)."""
-    table = base64.b64encode(surface_table(surface).tobytes()).decode("ascii")
+    table = base64.b64encode(_surface_table(surface).tobytes()).decode("ascii")
     trough, crest = _rgb(TROUGH).tolist(), _rgb(CREST).tolist()
     return f"""
-<script id="usv-replay-sea" data-levels="{SURFACE_LEVELS}" data-peak="{surface.peak!r}"
-  data-frames="{len(surface.elevation)}" data-vertices="{len(surface.xy)}">
+<script id="usv-replay-sea" data-levels="{SURFACE_LEVELS}" data-peak="{surface.peak!r}">
 (function () {{
   var bytes = atob("{table}"), raw = new Uint8Array(bytes.length);
   for (var b = 0; b < bytes.length; b++) raw[b] = bytes.charCodeAt(b);

@@ -495,10 +495,10 @@ class SceneCore:
         the `parts` of the E environments' physics."""
         envs = np.asarray(envs, dtype=np.int64)
         draws = [self._draw(random) for random in randoms]
-        weathers = [draw[-1] for draw in draws]
-        for env, (drawn, _) in zip(envs.tolist(), weathers, strict=True):
-            self._weathers[env] = drawn
-        weathers = [rows for _, rows in weathers]
+        drawn = [draw[-1] for draw in draws]  # (EpisodeWeather, the physics' rows)
+        for env, (weather, _) in zip(envs.tolist(), drawn, strict=True):
+            self._weathers[env] = weather
+        weathers = [rows for _, rows in drawn]
         x, y, goals, starts, ends, waters = (np.array(col) for col in
                                              zip(*(draw[:-1] for draw in draws), strict=True))
         if self.spec.has_obstacles:
