@@ -43,10 +43,10 @@ from concurrent.futures import ThreadPoolExecutor
 import dm_env
 import numpy as np
 
-from usv_mujoco.suite.core import SceneCore, parts
+from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
-from usv_mujoco.suite.physics import ArenaPhysics
+from usv_mujoco.suite.physics import ArenaPhysics, parts
 from usv_mujoco.suite.task import action_spec, check_courses
 
 _FIRST, _MID, _LAST = (int(t) for t in (dm_env.StepType.FIRST, dm_env.StepType.MID,

@@ -31,16 +31,24 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.suite import constants
-from usv_mujoco.suite.draws import N_OBSTACLES, SceneDraws
+from usv_mujoco.suite.draws import (
+    CALM,
+    N_OBSTACLES,
+    EpisodeWeather,
+    SceneDraws,
+    Surroundings,
+    draw_weather,
+)
 from usv_mujoco.suite.observations import OBSERVATION, observe
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import (
     STABLE,
     UNSTABLE,
-    ArenaPhysics,
+    Part,
     place_vessel,
     raise_unstable,
     substeps,
+    within,
 )
 from usv_mujoco.suite.scenes import Objective, SceneSpec
 from usv_mujoco.vessel.autopilot import command, pilot_record
@@ -48,8 +56,6 @@ from usv_mujoco.vessel.coupling import to_body
 from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_record
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
-from usv_mujoco.vessel.waves import SeaState
-from usv_mujoco.vessel.wind import WindField
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import (
     CrowdArrays,
@@ -368,29 +374,6 @@ def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: 
         bonus_on_passing=rewards.bonus_on_passing)
 
 
-class Part(NamedTuple):
-    """A sub-batch: the physics of environments ``first`` .. ``stop - 1`` of a scene."""
-
-    physics: ArenaPhysics
-    first: int
-    stop: int
-
-
-def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
-    """The `Part` of each of ``physics``, which hold consecutive environments in order."""
-    bounds, first = [], 0
-    for part in physics:
-        bounds.append(Part(part, first, first + part.envs))
-        first += part.envs
-    return tuple(bounds)
-
-
-def _within(envs: np.ndarray, part: Part) -> np.ndarray:
-    """The ``envs`` that are ``part``'s."""
-    return envs[(envs >= part.first) & (envs < part.stop)]
-
-
-
 class _Drawn(NamedTuple):
     """New episodes of one part, drawn (`SceneCore._draw_episodes`), not yet begun."""
 
@@ -401,20 +384,7 @@ class _Drawn(NamedTuple):
     routes: tuple[np.ndarray, np.ndarray] | None
     """The obstacles' A* routes (`ObstacleTraffic.routes`); None in a scene without them."""
     weathers: list | None
-    """Each episode's wind and sea (`SceneCore._draw_weather`); None in calm weather."""
-
-
-class Surroundings(NamedTuple):
-    """The water and the air each episode draws its own of."""
-
-    fixed_current: tuple[float, float] | None
-    """A fixed uniform current (east, north) in m/s, or None."""
-    max_random_current: float
-    """Or a current drawn per episode up to this speed (m/s); 0: none."""
-    wind: WindField | None = None
-    """The wind each episode draws gusts of, or None."""
-    sea: SeaState | None = None
-    """The sea state each episode draws waves of, or None."""
+    """Each episode's wind and sea (`draw_weather`); None in calm weather."""
 
 
 class SceneCore:
@@ -435,6 +405,8 @@ class SceneCore:
         self.state["case"] = NO_CASE
         self.observations = np.zeros(envs, OBSERVATION)
         """Each environment's latest observation, every entry (`OBSERVATION`)."""
+        self._weathers = [CALM] * envs
+        """Each environment's `EpisodeWeather`, as its last reset drew it."""
         self._records = SceneRecords(scene_record(spec, vessel, terminate_on_collision),
                                      pilot_record(vessel), self.traffic.record,
                                      self.sensor.record)
@@ -482,6 +454,12 @@ class SceneCore:
         """Goal centres (E, 2) (m)."""
         return self.state["goal"]
 
+    def episode_weather(self, env: int) -> EpisodeWeather:
+        """The wind and sea realization environment ``env``'s present episode drew at its
+        reset (from its random state, after the scene): what its physics blows and waves
+        with, for readers such as replays, which must not draw it again."""
+        return self._weathers[env]
+
     @property
     def own_history(self) -> np.ndarray:
         """Own (x, y) at t-2, t-1, t (E, 3, 2)."""
@@ -495,7 +473,7 @@ class SceneCore:
         physics."""
         envs = np.asarray(envs, dtype=np.int64)
         for k, part in enumerate(physics):
-            mine = _within(envs, part)
+            mine = within(envs, part)
             if len(mine):
                 self._begin(k, part, self._draw_episodes(mine, randoms))
 
@@ -503,8 +481,13 @@ class SceneCore:
         """New episodes' scenes for ``envs`` (all of one part), their obstacles' routes and
         first sensed positions: the Python half of starting them."""
         x, y, goals, starts, ends, waters = self.scenes.draw([randoms[i] for i in envs])
-        weathers = (None if self.wind is None and self.sea is None
-                    else [self._draw_weather(randoms[i]) for i in envs])
+        weathers = None
+        if self.wind is not None or self.sea is not None:
+            drawn = [draw_weather(self.wind, self.sea, self.vessel.draft, randoms[i])
+                     for i in envs]
+            for env, (weather, _) in zip(envs.tolist(), drawn, strict=True):
+                self._weathers[env] = weather
+            weathers = [rows for _, rows in drawn]
         routes = self.traffic.routes(starts, ends) if self.spec.has_obstacles else None
         seen = self.sensor.measure_first(starts, [randoms[i] for i in envs])
         return _Drawn(EpisodeDraws(envs, x, y, goals, starts, waters, seen), ends, routes,
@@ -541,16 +524,6 @@ class SceneCore:
             self._kernels[key] = Specialized(kernel)
         return self._kernels[key]
 
-    def _draw_weather(self, random: np.random.RandomState):
-        """One episode's wind and sea (`ArenaPhysics.set_weather`'s rows), drawn from
-        ``random`` after the scene."""
-        wind, gusts = (0.0, 0.0), None
-        if self.wind is not None:
-            realization = self.wind.realize(random)
-            wind, gusts = realization.mean_velocity, realization.gust_rows()
-        waves = None if self.sea is None else self.sea.realize(random).rows(self.vessel.draft)
-        return wind, gusts, waves
-
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
              randoms: Sequence, active: np.ndarray, pool: Executor | None = None,
@@ -567,7 +540,7 @@ class SceneCore:
         stepping = begin is None or bool(active.any())
 
         def advance(k: int, part: Part, alone: bool) -> int | _Drawn:
-            mine = None if begin is None else _within(begin, part)
+            mine = None if begin is None else within(begin, part)
             drawn = None if mine is None or not len(mine) else self._draw_episodes(mine, randoms)
             if drawn is not None and not (alone or drawn.routes is None
                                           or self.traffic.fits(drawn.routes)):

@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.vessel.waves import SeaState, WaveField
+from usv_mujoco.vessel.wind import WindField, WindRealization
 
 N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
 _START_CENTRES_M = np.asarray(constants.OBSTACLE_START_CENTRES_M)
@@ -83,3 +86,41 @@ class SceneDraws:
         else:
             waters = np.tile(self.fixed_current or (0.0, 0.0), (k, 1))
         return x, y, goals, starts, ends, waters
+
+
+class Surroundings(NamedTuple):
+    """The water and the air each episode draws its own of."""
+
+    fixed_current: tuple[float, float] | None
+    """A fixed uniform current (east, north) in m/s, or None."""
+    max_random_current: float
+    """Or a current drawn per episode up to this speed (m/s); 0: none."""
+    wind: WindField | None = None
+    """The wind each episode draws gusts of, or None."""
+    sea: SeaState | None = None
+    """The sea state each episode draws waves of, or None."""
+
+
+class EpisodeWeather(NamedTuple):
+    """The wind and the sea one episode drew (`SceneCore.episode_weather`)."""
+
+    wind: WindRealization | None = None
+    """The episode's wind (mean and gusts), or None in calm air."""
+    waves: WaveField | None = None
+    """The episode's sea (its component waves, clock 0 at the reset), or None in calm water."""
+
+
+CALM = EpisodeWeather()
+"""No wind and no waves."""
+
+
+def draw_weather(wind: WindField | None, sea: SeaState | None, draft_m: float,
+                 random: np.random.RandomState) -> tuple[EpisodeWeather, tuple]:
+    """One episode's wind and sea, drawn from ``random`` after its scene (a hull of draft
+    ``draft_m``): the `EpisodeWeather` and `ArenaPhysics.set_weather`'s rows."""
+    drawn_wind = None if wind is None else wind.realize(random)
+    waves = None if sea is None else sea.realize(random)
+    rows = ((0.0, 0.0) if drawn_wind is None else drawn_wind.mean_velocity,
+            None if drawn_wind is None else drawn_wind.gust_rows(),
+            None if waves is None else waves.rows(draft_m))
+    return EpisodeWeather(drawn_wind, waves), rows

@@ -17,6 +17,7 @@ the last contacts travel beside it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
 import mujoco as mj
@@ -348,3 +349,25 @@ class Physics(mujoco.Physics):
 
 
 __all__ = ["GOAL_BODY", "OBSTACLE_BODIES", "ArenaPhysics", "Physics", "make_physics"]
+
+
+class Part(NamedTuple):
+    """A sub-batch: the physics of environments ``first`` .. ``stop - 1`` of a scene."""
+
+    physics: ArenaPhysics
+    first: int
+    stop: int
+
+
+def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
+    """The `Part` of each of ``physics``, which hold consecutive environments in order."""
+    bounds, first = [], 0
+    for part in physics:
+        bounds.append(Part(part, first, first + part.envs))
+        first += part.envs
+    return tuple(bounds)
+
+
+def within(envs: np.ndarray, part: Part) -> np.ndarray:
+    """The ``envs`` that are ``part``'s."""
+    return envs[(envs >= part.first) & (envs < part.stop)]
