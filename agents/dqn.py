@@ -93,20 +93,18 @@ class DQNGroup:
                                  strict=True):
                 nets.append(net)
         self.online, self.target = StackedQNetworks(online), StackedQNetworks(target)
+        for p in self.online.params:
+            p.requires_grad_(True)
+        flat = self.online.flatten()  # the stacked weights: views of its columns
         for k, (net, copy) in enumerate(zip(online, target, strict=True)):
             self.online.bind(net, k)
             self.target.bind(copy.requires_grad_(False), k)
         self.networks, self.target_networks = online, target
-        for p in self.online.params:
-            p.requires_grad_(True)
         self._sizes = [p[0].numel() for p in self.online.params]
-        self._flat = torch.zeros(len(configs), sum(self._sizes))
-        self._flat_params = [nn.Parameter(row) for row in self._flat]  # views of the flat weights
-        self._flat_parts = [part.view_as(p) for p, part in  # each stacked tensor's part of it
-                            zip(self.online.params, self._flat.split(self._sizes, dim=1),
-                                strict=True)]
+        self._flat_params = [nn.Parameter(row) for row in flat]  # member k's weights, in place
+        # The same arithmetic (and bits) either way; one tensor steps faster in a loop.
         self.optimizer = torch.optim.Adam(self._flat_params, lr=self.config.learning_rate,
-                                          foreach=True)  # one call steps every member
+                                          foreach=len(configs) > 1)
         self.members = [DQNAgent.member_of(self, k) for k in range(len(configs))]
 
     def __len__(self) -> int:
@@ -206,21 +204,17 @@ class DQNGroup:
         (`torch.nn.utils.clip_grad_norm_`'s rule, every member's norm in one reduction), then
         one Adam step of the members in ``due``.
 
-        Adam sees member k's online parameters as one flat vector, ``_flat_params[k]`` (the stacked
-        tensors flattened into ``_flat`` and written back after the step), so a step is a few
-        operations on K tensors whatever the layers; the members not due get no gradient, so
-        Adam leaves their weights, moments and step counts exactly as they were.
+        Adam sees member k's online parameters as one flat vector, ``_flat_params[k]``, row k
+        of the tensor the stacked weights are views of (`StackedQNetworks.flatten`), so a step
+        is a few operations on K tensors whatever the layers, in place; the members not due get
+        no gradient, so Adam leaves their weights, moments and step counts exactly as they were.
         """
-        params = self.online.params
-        grads = torch.cat([p.grad.flatten(1) for p in params], dim=1)
+        grads = torch.cat([p.grad.flatten(1) for p in self.online.params], dim=1)
         scale = (self.config.max_grad_norm / (grads.norm(dim=1) + 1e-6)).clamp(max=1.0)
         grads.mul_(scale[:, None])
-        torch.cat([p.flatten(1) for p in params], dim=1, out=self._flat)
         for row, grad, is_due in zip(self._flat_params, grads, due, strict=True):
             row.grad = grad if is_due else None
         self.optimizer.step()
-        for p, part in zip(params, self._flat_parts, strict=True):
-            p.copy_(part)
 
     # -- checkpointing ---------------------------------------------------------------------
     def state_dict(self, member: int, include_buffer: bool = True) -> dict[str, Any]:

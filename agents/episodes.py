@@ -4,7 +4,8 @@ A batch is dm_env-like, one environment per slot: ``num_envs`` slots, ``reset(en
 ``step(actions, env_ids)`` returning a `dm_env.TimeStep` whose step types, rewards and
 discounts are arrays over ``env_ids`` and whose observation is an array, or a mapping of arrays,
 with a leading axis over them (`usv_mujoco.suite.load_batch` makes one; one environment is a
-batch of one). Only the slots playing an episode are stepped; the others stay as they are.
+batch of one). Its arrays are new at each call (the engine keeps the latest without copying
+them). Only the slots playing an episode are stepped; the others stay as they are.
 
 Three parts say what is played, who acts and what is kept, so the loop itself is written once:
 
@@ -89,8 +90,9 @@ def play(batch: Any, policy: EpisodePolicy, plan: EpisodePlan,
                 hook.ended(int(slot), run.episodes[slot], int(run.steps[slot]))
         for hook in hooks:
             hook.after_step(ended)
-        run.live[ended] = False
-        run.start(ended, plan, reseed)
+        if len(ended):
+            run.live[ended] = False
+            run.start(ended, plan, reseed)
 
 
 class _Run:
@@ -103,6 +105,7 @@ class _Run:
         self.episodes: list[Episode | None] = [None] * n
         self.steps = np.zeros(n, dtype=np.int64)
         self.store: Any = None  # each slot's latest observation (entries with a leading N axis)
+        self.borrowed = False  # the store is the batch's last observation itself, not a copy
 
     def start(self, slots: np.ndarray, plan: EpisodePlan,
               reseed: Callable[[int, Episode], None] | None) -> None:
@@ -138,9 +141,19 @@ class _Run:
         return live[np.asarray(timestep.step_type) == _LAST]
 
     def _keep(self, ids: np.ndarray, observation: Any) -> None:
+        """Keep the observation of slots ``ids`` (ascending, as every caller passes them): when
+        they are every slot, the observation itself (its arrays are new, see the module's
+        docstring), else their rows of the store (copied first if it was borrowed)."""
+        n = self.batch.num_envs
+        if len(ids) == n:
+            self.store, self.borrowed = observation, True
+            return
         if self.store is None:
             self.store = _map(observation, lambda v: np.zeros(
-                (self.batch.num_envs, *np.shape(v)[1:]), dtype=np.asarray(v).dtype))
+                (n, *np.shape(v)[1:]), dtype=np.asarray(v).dtype))
+        elif self.borrowed:
+            self.store = _map(self.store, np.array)
+        self.borrowed = False
         if isinstance(observation, Mapping):
             for key, value in observation.items():
                 self.store[key][ids] = value

@@ -144,6 +144,16 @@ class StackedQNetworks:
         return {name: p[member].detach().clone() for name, p in zip(self.names, self.params,
                                                                     strict=True)}
 
+    def flatten(self) -> torch.Tensor:
+        """Move the stacked weights into one (K, P) tensor, network k's parameters in row k in
+        ``params`` order, and make each ``params[j]`` a view of its columns; returns the
+        tensor. An optimiser of its rows then steps the stacked weights in place."""
+        flat = torch.cat([p.detach().flatten(1) for p in self.params], dim=1)
+        parts = flat.split([p[0].numel() for p in self.params], dim=1)
+        self.params = [part.view_as(p).requires_grad_(p.requires_grad)
+                       for p, part in zip(self.params, parts, strict=True)]
+        return flat
+
     def bind(self, network: nn.Module, member: int) -> None:
         """Make ``network``'s parameters (it has the template's architecture) views of network
         ``member``'s stacked rows, keeping their ``requires_grad``: the module then reads and

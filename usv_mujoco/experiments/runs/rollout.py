@@ -154,9 +154,9 @@ class _Outcomes(Hooks):
             self.collided_at[slot] = None
 
     def stepped(self, slots: np.ndarray, actions: np.ndarray, timestep) -> None:
-        self.steps[slots] += 1
         if self.choosing is None:
             return
+        self.steps[slots] += 1
         for slot in slots[self.batch.core.flags["collided"][slots]].tolist():
             if self.collided_at[slot] is None:
                 self.collided_at[slot] = int(self.steps[slot]) - 1
