@@ -310,9 +310,9 @@ def _buffer(config: DQNConfig, obs_dim: int,
 def _stack(batches: list, batch_size: int, obs_dim: int) -> tuple[torch.Tensor, ...]:
     """The members' replay batches as (K, B, ...) tensors; zeros for members not sampled."""
     def column(name: str, shape: tuple[int, ...], dtype) -> torch.Tensor:
-        blank = np.zeros(shape, dtype=dtype)
-        return torch.from_numpy(np.stack([blank if b is None else getattr(b, name)
-                                          for b in batches]))
+        rows = [np.zeros(shape, dtype=dtype) if b is None else getattr(b, name)
+                for b in batches]
+        return torch.from_numpy(rows[0][None] if len(rows) == 1 else np.stack(rows))
 
     obs_shape = (batch_size, obs_dim)
     return (column("obs", obs_shape, np.float32), column("next_obs", obs_shape, np.float32),

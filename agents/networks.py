@@ -101,7 +101,7 @@ class StackedQNetworks:
         self._program = _stacked_program(template, "", index)
 
     def __len__(self) -> int:
-        return len(self.params[0])
+        return self.params[0].shape[0]
 
     def forward(self, obs: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
         """Q values (N, B, A) of ``obs`` (N, B, D): block n through network ``members[n]``

@@ -395,6 +395,7 @@ class _Trainer(Hooks):
         self.inputs: np.ndarray | None = None  # each member's latest learner input
         self.options: np.ndarray | None = None  # the environment action of each learner action
         self.taken = np.zeros(0, dtype=np.int64)  # the learner actions of the last step
+        self.acted_on: np.ndarray | None = None  # the learner inputs they were chosen on
         self.returns = np.zeros(k)
 
     # -- the plan ----------------------------------------------------------------------------
@@ -413,8 +414,8 @@ class _Trainer(Hooks):
         self.actor.start_slots(slots)
 
     def act_slots(self, observations: Any, slots: np.ndarray) -> np.ndarray:
-        self.taken = self.actor.held(self.learners.act(self.inputs[slots], slots, explore=True),
-                                     slots)
+        self.acted_on = self.inputs[slots]
+        self.taken = self.actor.held(self.learners.act(self.acted_on, slots, explore=True), slots)
         return self.taken if self.options is None else self.options[slots, self.taken]
 
     # -- the hooks ---------------------------------------------------------------------------
@@ -427,7 +428,7 @@ class _Trainer(Hooks):
                 timestep: dm_env.TimeStep) -> None:
         next_inputs, options = self.actor.inputs(timestep.observation, slots)
         rewards = np.asarray(timestep.reward, dtype=np.float64)
-        self.learners.observe(slots, self.inputs[slots], self.taken, rewards, next_inputs,
+        self.learners.observe(slots, self.acted_on, self.taken, rewards, next_inputs,
                               np.asarray(timestep.discount, dtype=np.float64))
         self._keep(slots, next_inputs, options)
         self.returns[slots] += rewards
