@@ -62,6 +62,32 @@ def test_a_member_computes_the_same_bits_whoever_shares_its_group(dueling):
     assert _equal_states(*runs)
 
 
+def test_adam_in_a_loop_steps_the_bits_foreach_steps():
+    """A group of one steps Adam in a loop (cheaper for one tensor), a larger group with
+    foreach: the same arithmetic, so a group of one forced to foreach ends in the same bits."""
+    loop, forced = (DQNGroup(OBS, ACTIONS, _configs((3,))) for _ in range(2))
+    assert loop.optimizer.defaults["foreach"] is False
+    assert DQNGroup(OBS, ACTIONS, _configs((3, 11))).optimizer.defaults["foreach"] is True
+    forced.optimizer.param_groups[0]["foreach"] = True
+    for group in (loop, forced):
+        _feed(group, 400, (3,))
+    mine, theirs = loop.state_dict(0), forced.state_dict(0)
+    assert mine["counters"]["updates"] > 100
+    assert _equal_states(mine, theirs) and _equal_adam(mine, theirs)
+
+
+def test_the_stacked_weights_are_views_of_the_rows_adam_steps():
+    group = DQNGroup(OBS, ACTIONS, _configs((3, 11)))
+    rows = group._flat_params
+    assert all(p.untyped_storage().data_ptr() == rows[0].untyped_storage().data_ptr()
+               for p in group.online.params)
+    before = [p.clone() for p in group.online.params]
+    with torch.no_grad():
+        rows[1].add_(1.0)
+    assert all(torch.equal(p[0], b[0]) and torch.equal(p[1], b[1] + 1.0)
+               for p, b in zip(group.online.params, before, strict=True))
+
+
 def test_members_out_of_step_are_masked_out_of_an_update_not_left_out():
     """A member resumed at another point is due at other steps; seed 3 is not affected."""
     ahead = DQNGroup(OBS, ACTIONS, _configs((7,)))
