@@ -101,7 +101,7 @@ class StackedQNetworks:
         self._program = _stacked_program(template, "", index)
 
     def __len__(self) -> int:
-        return len(self.params[0])
+        return self.params[0].shape[0]
 
     def forward(self, obs: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
         """Q values (N, B, A) of ``obs`` (N, B, D): block n through network ``members[n]``
@@ -143,6 +143,16 @@ class StackedQNetworks:
         """Network ``member``'s ``state_dict`` (copies)."""
         return {name: p[member].detach().clone() for name, p in zip(self.names, self.params,
                                                                     strict=True)}
+
+    def flatten(self) -> torch.Tensor:
+        """Move the stacked weights into one (K, P) tensor, network k's parameters in row k in
+        ``params`` order, and make each ``params[j]`` a view of its columns; returns the
+        tensor. An optimiser of its rows then steps the stacked weights in place."""
+        flat = torch.cat([p.detach().flatten(1) for p in self.params], dim=1)
+        parts = flat.split([p[0].numel() for p in self.params], dim=1)
+        self.params = [part.view_as(p).requires_grad_(p.requires_grad)
+                       for p, part in zip(self.params, parts, strict=True)]
+        return flat
 
     def bind(self, network: nn.Module, member: int) -> None:
         """Make ``network``'s parameters (it has the template's architecture) views of network
