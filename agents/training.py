@@ -40,7 +40,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import dm_env
 import numpy as np
@@ -54,6 +54,7 @@ from agents.checkpoint import (
 from agents.curves import write_learning_curve
 from agents.episodes import Episode, Hooks, play
 from agents.files import atomic_write_text
+from agents.seeds import episode_seed
 
 CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
@@ -81,48 +82,6 @@ class TrainingInterrupted(KeyboardInterrupt):
         super().__init__(f"checkpoint {checkpoint} saved after {episodes} episodes")
         self.checkpoint = checkpoint
         self.episodes = episodes
-
-
-class SeedKey(NamedTuple):
-    """A `numpy.random.SeedSequence`'s inputs: the key one stream of scene seeds draws from."""
-
-    entropy: tuple[int, ...]
-    spawn_key: tuple[int, ...] = ()
-
-    def seed(self) -> int:
-        """The 32-bit seed this key draws (the sequence's first state word)."""
-        sequence = np.random.SeedSequence(list(self.entropy), spawn_key=self.spawn_key)
-        return int(sequence.generate_state(1)[0])
-
-
-PLAIN_KEY_EPISODES = 24_301
-"""Training episodes ``0 .. 24300`` keep the plain key ``[seed, episode]`` (every budget so far
-trains at most 2400, so their scenes are the ones always trained on); later episodes take the
-tagged key (`episode_key`). numpy pads entropy shorter than its pool (4 words) with zeros, so
-``[seed, e]`` is the key ``[seed, e, 0]``: another stream keyed ``[seed, tag, k]`` meets it
-only where ``e`` equals its tag. The streams built on this one (validation, evaluation:
-``usv_mujoco.experiments.runs.rollout``) take tags of at least this bound (0x5EED = 24301 is
-the smaller)."""
-TRAINING_STREAM = 0x7241
-"""The tag in the spawn key of a training episode at or past `PLAIN_KEY_EPISODES`."""
-
-
-def episode_key(seed: int, episode: int) -> SeedKey:
-    """The key of training episode ``episode`` of a run seeded ``seed``: ``[seed, episode]``
-    below `PLAIN_KEY_EPISODES`, else entropy ``[seed]`` with the spawn key
-    ``(TRAINING_STREAM, episode)``. numpy pads a key with a spawn key to its pool (4 words)
-    before appending the spawn key, so a tagged key has at least 6 words and is no plain key
-    of up to 4: no budget's training scene shares a key with a validation or evaluation
-    scene."""
-    if episode < PLAIN_KEY_EPISODES:
-        return SeedKey((seed, episode))
-    return SeedKey((seed,), (TRAINING_STREAM, episode))
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """Seed for episode ``episode`` of a run seeded ``seed`` (independent of all other
-    episodes; `episode_key`)."""
-    return episode_key(seed, episode).seed()
 
 
 @dataclass(frozen=True)

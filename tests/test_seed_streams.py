@@ -1,11 +1,11 @@
-"""The scene seed streams (`agents.training.episode_key`, `rollout.validation_key`,
+"""The scene seed streams (`agents.seeds.episode_key`, `rollout.validation_key`,
 `rollout.evaluation_key`): disjoint keys for every budget up to 10^6 episodes, the historical
 scenes of the budgets trained so far unchanged."""
 
 import numpy as np
 import pytest
 
-from agents.training import PLAIN_KEY_EPISODES, SeedKey, episode_key, episode_seed
+from agents.seeds import PLAIN_KEY_EPISODES, SeedKey, episode_key, episode_seed
 from usv_mujoco.experiments.runs.rollout import (
     EVALUATION_STREAM,
     VALIDATION_STREAM,

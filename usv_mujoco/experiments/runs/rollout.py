@@ -7,11 +7,11 @@ batch of one it is, `USVEnvironment.batch`), through the one episode engine,
 What a caller keeps of the episodes is a hook on the engine (`agents.episodes.Hooks`).
 
 Three seed streams keep the scenes apart: training episode k of a run seeded S meets the scene
-`agents.training.episode_seed` (S, k) draws, validation episode k `validation_seed` (S, k), and
+`agents.seeds.episode_seed` (S, k) draws, validation episode k `validation_seed` (S, k), and
 evaluation episode k `evaluation_seed` (S, k). Each draws from its own keys
 (`numpy.random.SeedSequence` inputs): ``[S, tag, k]`` with the stream's tag
 (`VALIDATION_STREAM`, `EVALUATION_STREAM`), and for training ``[S, k]`` below
-`agents.training.PLAIN_KEY_EPISODES` (smaller than either tag, so after numpy's zero padding
+`agents.seeds.PLAIN_KEY_EPISODES` (smaller than either tag, so after numpy's zero padding
 the second words differ) or a key with a spawn key past it (longer than any of these).
 No two streams share a key, for any seed and any number of episodes, so validation and
 evaluation scenes are held out from training and from each other. (A scene seed is 32 bits:
@@ -28,7 +28,7 @@ import numpy as np
 
 from agents.episodes import Episode, Hooks, play
 from agents.policy import episode_policy
-from agents.training import SeedKey
+from agents.seeds import SeedKey
 from usv_mujoco import suite
 from usv_mujoco.suite.batch import available_cores
 from usv_mujoco.suite.batch import check_seed as check_seed  # the one seed rule, re-exported
