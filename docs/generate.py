@@ -46,6 +46,7 @@ def _blocks() -> dict[str, Callable[[], str]]:
         "readings-effect-table": lambda: results.readings_effect_table(shipped()),
         "levers-table": lambda: results.levers_table(shipped()),
         "results-findings": lambda: results.findings(shipped()),
+        "replicate-table": lambda: results.replicate_table(shipped()),
         "profiles": registry.profile_table,
         "readings": readings.readings_table,
         "ids": id_table,

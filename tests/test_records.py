@@ -79,7 +79,7 @@ def test_every_record_round_trips_through_its_json_file_text(record, from_json):
     assert dumps(from_json(json.loads(text)).to_json()) == text
 
 
-@pytest.mark.parametrize("name", ["seeds.json", "seeds_paper.json"])
+@pytest.mark.parametrize("name", ["seeds.json", "seeds_paper.json", "seeds_replicate.json"])
 def test_the_shipped_seed_records_load_and_write_back_what_they_hold(name):
     """A shipped record reads and writes back as it is, and its tests and intervals are what
     the package makes of its own data: the per-seed success (and, where kept, the per-scene

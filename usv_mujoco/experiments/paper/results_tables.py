@@ -25,6 +25,11 @@ from usv_mujoco.experiments.statistics import leave_one_seed_out
 
 RECORD_FILES = {"default": "seeds.json", "paper": "seeds_paper.json"}
 """Each profile's training record, shipped beside the policies."""
+REPLICATE_FILE = "seeds_replicate.json"
+"""A second 8-seed run of the `default` profile (``usv-mujoco reproduce --out R --train
+--training-seeds 8 --no-ablations``, on the project's machine): it keeps each seed's per-scene
+outcomes, so its comparisons carry the scene-paired tests that the shipped records, made before
+outcomes were kept, cannot."""
 PLANNER_FILES = {"default": "evaluation_astar_orca.json",
                  "paper": "evaluation_astar_orca_paper.json"}
 """The A* + ORCA planner's evaluation on the records' evaluation scenes, by profile."""
@@ -42,6 +47,8 @@ class Shipped:
     """Each profile's training record, by profile."""
     planner: dict[str, Evaluation]
     """The A* + ORCA planner's evaluation, by profile."""
+    replicate: SeedsRecord
+    """The `default` profile's second run (`REPLICATE_FILE`)."""
 
 
 def shipped(policies: Path | None = None) -> Shipped:
@@ -58,7 +65,11 @@ def shipped(policies: Path | None = None) -> Shipped:
             raise ValueError(f"{PLANNER_FILES[profile]}: {scenes} under profile "
                              f"{evaluation.profile.name!r}, not the {profile} record's "
                              f"{records[profile].evaluation}")
-    return Shipped(records, planner)
+    replicate = read_record(policies / REPLICATE_FILE, SeedsRecord.from_json)
+    if replicate.evaluation != records["default"].evaluation:
+        raise ValueError(f"{REPLICATE_FILE}: {replicate.evaluation}, not the default record's "
+                         f"{records['default'].evaluation}")
+    return Shipped(records, planner, replicate)
 
 
 def _mean_path(record: SeedsRecord, method: str) -> float:
@@ -199,4 +210,39 @@ def findings(made: Shipped) -> str:
     below = [m for m, t in default.ensemble_against.items()
              if t.seed_paired_p < 0.05 and t.mean_difference < 0]
     lines.append("- " + _target(default, below)[1])
+    return "\n".join(lines)
+
+
+
+def _p(p: float) -> str:
+    """A p-value as the tables print it (one below double precision's smallest as such)."""
+    return f"{p:.2g}" if p > 0 else "< 1e-300"
+
+
+def replicate_table(made: Shipped) -> str:
+    """The `default` profile's two runs side by side: each method's mean success over the seeds
+    with its 95% t interval, and for the replicate the ensemble against each method seed-paired
+    (with the range without one seed), scene-paired (these policies: each scene's mean
+    difference over the seeds one draw) and two-way over seeds and scenes (the training
+    method)."""
+    shipped_run, again = made.records["default"], made.replicate
+    lines = ["| method | shipped run: success % [95%] | second run: success % [95%] | second run: "
+             "ensemble vs it, seed-paired | these policies, scene-paired p | the training "
+             "method, two-way over seeds and scenes: points [95%], p |",
+             "|---|---|---|---|---|---|"]
+    for method in (REFERENCE, "per_ddqn", "dueling_dqn", "linear_voting", "rank_voting"):
+        cells = []
+        for record in (shipped_run, again):
+            row = record.across_seeds[method]
+            cells.append(f"{100 * row.mean:.1f} [{100 * row.ci95[0]:.1f}, {100 * row.ci95[1]:.1f}]")
+        test = again.ensemble_against.get(method)
+        if test is None or test.scene_paired is None:
+            cells += ["", "", ""]
+        else:
+            cells.append(_comparison(again, method).split(";")[0])
+            crossed = test.scene_paired.crossed
+            cells += [_p(test.scene_paired.clustered.p),
+                      f"{100 * crossed.mean_difference:+.1f} [{100 * crossed.ci95[0]:+.1f}, "
+                      f"{100 * crossed.ci95[1]:+.1f}], p = {crossed.p:.2g}"]
+        lines.append(f"| {LABELS[method]} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
