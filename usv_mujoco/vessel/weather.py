@@ -129,16 +129,6 @@ def wind_load(w, east: float, north: float, c: float, s: float, u: float, v: flo
     return x, side * y, side * n
 
 
-@njit(cache=True)
-def gust_speed(gusts, row: int, t: float) -> float:
-    """Sum of the gust harmonics ``gusts[row]`` (`GUST` records) at time ``t`` (s), m/s."""
-    total = 0.0
-    for j in range(gusts.shape[1]):
-        g = gusts[row, j]
-        total += g.amplitude * math.cos(g.omega * t + g.phase)
-    return total
-
-
 _SERIES_RANGE = 3.0
 """Below this |argument| (rad) `_sinc_and_j1` and `_cos_and_sin` sum their Taylor series (to
 within 1e-14, four times cheaper than the library's sine and cosine), above it they call
@@ -202,6 +192,55 @@ def _cos_and_sin(q: float) -> tuple[float, float]:
     return math.cos(q), math.sin(q)
 
 
+_PI_HIGH = float.fromhex("0x1.921fb544p+1")
+"""pi's leading 32 bits: n pi_high is exact for |n| < 2^21, so theta - n pi_high is too."""
+_PI_LOW = 1.2154201013012384e-10
+"""The rest of pi to double precision: pi_high + pi_low = pi within 1e-26 (math.pi itself is
+1.2e-16 off, which n times over would cost 1e-14 at |theta| ~ 1000)."""
+_REDUCED_RANGE = 2.0**20 * math.pi
+"""Below this |theta| (rad) `_cos_reduced` and `_cos_and_sin_reduced` reduce the argument
+themselves (n pi_high exact), above it they call the library."""
+
+
+@njit(cache=True)
+def _reduced(theta: float) -> tuple[float, float]:
+    """r = theta - n pi in [-pi/2, pi/2] by Cody and Waite's (1980) two-part pi (exact but for
+    the last rounding), n the nearest integer to theta / pi, and (-1)^n."""
+    n = math.floor(theta * (1.0 / math.pi) + 0.5)
+    return (theta - n * _PI_HIGH) - n * _PI_LOW, 1.0 - 4.0 * (0.5 * n - math.floor(0.5 * n))
+
+
+@njit(cache=True)
+def _cos_reduced(theta: float) -> float:
+    """cos(theta) of any theta: `_COS` of the reduced argument (within 5e-16 of the library's
+    cosine and a third of its cost) below `_REDUCED_RANGE`."""
+    if abs(theta) >= _REDUCED_RANGE:
+        return math.cos(theta)
+    r, sign = _reduced(theta)
+    return sign * _cos_series(r * r)
+
+
+@njit(cache=True)
+def _cos_and_sin_reduced(theta: float) -> tuple[float, float]:
+    """cos(theta) and sin(theta) of any theta: `_COS` and `_SINC` of the reduced argument
+    (within 5e-16 of the library's) below `_REDUCED_RANGE`."""
+    if abs(theta) >= _REDUCED_RANGE:
+        return math.cos(theta), math.sin(theta)
+    r, sign = _reduced(theta)
+    r2 = r * r
+    return sign * _cos_series(r2), sign * r * _sinc_series(r2)
+
+
+@njit(cache=True)
+def gust_speed(gusts, row: int, t: float) -> float:
+    """Sum of the gust harmonics ``gusts[row]`` (`GUST` records) at time ``t`` (s), m/s."""
+    total = 0.0
+    for j in range(gusts.shape[1]):
+        g = gusts[row, j]
+        total += g.amplitude * _cos_reduced(g.omega * t + g.phase)
+    return total
+
+
 @njit(cache=True)
 def _damping_change(linear: float, quadratic: float, velocity: float, water: float) -> float:
     """-(d + q |s - w|)(s - w) + (d + q |s|) s: the damping's change when the water moves at
@@ -234,7 +273,7 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
     for j in range(waves.shape[1]):
         w = waves[row, j]
         theta = w.omega * t - w.k * (x * w.cos + y * w.sin) + w.phase
-        ct, st = math.cos(theta), math.sin(theta)
+        ct, st = _cos_and_sin_reduced(theta)
         cb = w.cos * c + w.sin * s
         sb = w.sin * c - w.cos * s
         sinc, j1 = _sinc_and_j1(w.k * cb * half)
@@ -420,20 +459,17 @@ class WeatherArrays:
         windage or waves on one without pontoons."""
         gusts = np.zeros(0, GUST) if gusts is None else np.asarray(gusts, GUST)
         waves = np.zeros(0, WAVE) if waves is None else np.asarray(waves, WAVE)
-        windy = wind[0] != 0.0 or wind[1] != 0.0 or np.any(gusts["amplitude"] != 0.0)
-        if windy and self.params.windage is None:
+        if self.params.windage is None and (wind[0] != 0.0 or wind[1] != 0.0
+                                            or np.any(gusts["amplitude"] != 0.0)):
             raise ValueError("wind needs a vessel with windage: VesselParams.windage is None")
-        if np.any(waves["drift"] != 0.0) or np.any(waves["velocity"] != 0.0):
-            if self.params.pontoons is None:
-                raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is "
-                                 "None")
+        if self.params.pontoons is None and (np.any(waves["drift"] != 0.0)
+                                             or np.any(waves["velocity"] != 0.0)):
+            raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is None")
         self.gusts = _widened(self.gusts, len(gusts))
         self.waves = _widened(self.waves, len(waves))
         self.winds[vessel] = wind
-        self.gusts[vessel] = np.zeros((), GUST)
-        self.gusts[vessel, :len(gusts)] = gusts
-        self.waves[vessel] = np.zeros((), WAVE)
-        self.waves[vessel, :len(waves)] = waves
+        _fill(self.gusts[vessel], gusts)
+        _fill(self.waves[vessel], waves)
         self.steps[vessel] = 0
 
     def record(self) -> Weather:
@@ -448,6 +484,13 @@ class WeatherArrays:
         twin.__dict__.update({name: value.copy() if isinstance(value, np.ndarray) else value
                               for name, value in self.__dict__.items()})
         return twin
+
+
+def _fill(row: np.ndarray, records: np.ndarray) -> None:
+    """``row`` (n,) set to ``records`` (at most n), then silent (zero) records."""
+    row[:len(records)] = records
+    if len(records) < len(row):
+        row[len(records):] = np.zeros((), row.dtype)
 
 
 def _widened(rows: np.ndarray, width: int) -> np.ndarray:
