@@ -542,7 +542,7 @@ class SceneCore:
         if self.wind is not None:
             realization = self.wind.realize(random)
             wind, gusts = realization.mean_velocity, realization.gust_rows()
-        waves = None if self.sea is None else self.sea.realize(random).rows(self.vessel.draft)
+        waves = None if self.sea is None else self.sea.rows(random, self.vessel.draft)
         return wind, gusts, waves
 
     # -- stepping ------------------------------------------------------------------------------

@@ -80,7 +80,7 @@ class WaveField:
     @property
     def wavenumber(self) -> np.ndarray:
         """k_i = omega_i^2 / g (rad/m), deep water's dispersion relation."""
-        return self.omega**2 / GRAVITY_M_S2
+        return _wavenumber(self.omega)
 
     def theta(self, x, y, t) -> np.ndarray:
         """Phases theta_i at points (x, y) (m) and times t (s), broadcast; shape (..., N)."""
@@ -95,22 +95,12 @@ class WaveField:
 
     def depth_factor(self, draft: float) -> np.ndarray:
         """Mean of exp(k z) over -draft <= z <= 0: (1 - exp(-k T)) / (k T), 1 at T = 0."""
-        if draft == 0.0:
-            return np.ones_like(self.omega)
-        kt = self.wavenumber * draft
-        return -np.expm1(-kt) / kt
+        return _depth_factor(self.wavenumber, draft)
 
     def rows(self, draft: float) -> np.ndarray:
         """The components as `usv_mujoco.vessel.weather.WAVE` rows for a hull of ``draft``
         (m), for the kernels."""
-        rows = np.zeros(len(self.omega), WAVE)
-        depth = self.depth_factor(draft)
-        rows["omega"], rows["k"], rows["phase"] = self.omega, self.wavenumber, self.phase
-        rows["velocity"] = self.omega * self.amplitude * depth
-        rows["acceleration"] = self.omega**2 * self.amplitude * depth
-        rows["drift"] = self.amplitude * reflection_coefficient(self.wavenumber * draft)
-        rows["cos"], rows["sin"] = np.cos(self.direction), np.sin(self.direction)
-        return rows
+        return _wave_rows(self.omega, self.amplitude, self.direction, self.phase, draft)
 
     def velocity(self, x, y, t, draft: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Horizontal orbital velocity (east, north) in m/s at (x, y, t), averaged over the
@@ -197,12 +187,23 @@ class SeaState:
         short-crested sea; phases are uniform in [0, 2 pi). Draws, in order: N frequency
         offsets, N directions, N phases.
         """
+        return WaveField(*self._draw(rng))
+
+    def rows(self, rng: np.random.Generator | np.random.RandomState,
+             draft: float) -> np.ndarray:
+        """`realize`'s realization as `WaveField.rows` for a hull of ``draft`` (m), the same
+        draws and numbers, without the `WaveField` (what every episode draws: its checks
+        would cost more than the rows, and a sea state's realizations pass them)."""
+        return _wave_rows(*self._draw(rng), draft)
+
+    def _draw(self, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`realize`'s frequencies, amplitudes, directions and phases."""
         low, dw, amplitudes = self._intervals
         n = self.components
         omega = low + (np.arange(n) + rng.random(n)) * dw
         spread = _spreading_angles(rng.random(n), self.spreading)
         phase = 2.0 * math.pi * rng.random(n)
-        return WaveField(omega, amplitudes, self.direction + spread, phase)
+        return omega, amplitudes, self.direction + spread, phase
 
     @functools.cached_property
     def _intervals(self) -> tuple[float, float, np.ndarray]:
@@ -217,6 +218,33 @@ class SeaState:
         amplitudes = np.sqrt(2.0 * trapezoids.reshape(self.components, 16).sum(axis=1))
         amplitudes.flags.writeable = False
         return low, dw, amplitudes
+
+
+def _wavenumber(omega: np.ndarray) -> np.ndarray:
+    """`WaveField.wavenumber` of frequencies ``omega`` (rad/s)."""
+    return omega**2 / GRAVITY_M_S2
+
+
+def _depth_factor(k: np.ndarray, draft: float) -> np.ndarray:
+    """`WaveField.depth_factor` of wavenumbers ``k`` (rad/m)."""
+    if draft == 0.0:
+        return np.ones_like(k)
+    kt = k * draft
+    return -np.expm1(-kt) / kt
+
+
+def _wave_rows(omega: np.ndarray, amplitude: np.ndarray, direction: np.ndarray,
+               phase: np.ndarray, draft: float) -> np.ndarray:
+    """`WaveField.rows` of components (omega, amplitude, direction, phase), arrays (N,)."""
+    rows = np.empty(len(omega), WAVE)
+    k = _wavenumber(omega)
+    depth = _depth_factor(k, draft)
+    rows["omega"], rows["k"], rows["phase"] = omega, k, phase
+    rows["velocity"] = omega * amplitude * depth
+    rows["acceleration"] = omega**2 * amplitude * depth
+    rows["drift"] = amplitude * reflection_coefficient(k * draft)
+    rows["cos"], rows["sin"] = np.cos(direction), np.sin(direction)
+    return rows
 
 
 def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:

@@ -19,6 +19,7 @@ and a wind's direction is where its velocity points (where the air goes), as for
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -152,6 +153,11 @@ def norsok_wind_spectrum(f, mean_speed: float, height: float = 10.0) -> np.ndarr
         raise ValueError(f"wind spectrum frequencies must be >= 0 Hz, got {f!r}")
     u0 = check_non_negative("mean wind speed", mean_speed)
     z = check_positive("height", height)
+    return _norsok(freq, u0, z)
+
+
+def _norsok(freq: np.ndarray, u0: float, z: float) -> np.ndarray:
+    """`norsok_wind_spectrum` of checked arguments (what a realization calls every episode)."""
     if u0 == 0.0:
         return np.zeros_like(freq)
     n = 0.468
@@ -235,9 +241,17 @@ class WindField:
         `norsok_wind_spectrum` with df_i the bin's width, and a uniform phase. Draws, in
         order: the frequencies' offsets, then the phases."""
         n = self.gust_components
-        edges = np.geomspace(*self.gust_band, n + 1)
-        widths = np.diff(edges)
-        freqs = edges[:-1] + rng.random(n) * widths
+        lows, widths = self._bins
+        freqs = lows + rng.random(n) * widths
         phases = 2.0 * math.pi * rng.random(n)
-        amps = np.sqrt(2.0 * norsok_wind_spectrum(freqs, self.mean_speed) * widths)
+        amps = np.sqrt(2.0 * _norsok(freqs, float(self.mean_speed), 10.0) * widths)
         return WindRealization(self.mean_velocity, freqs, amps, phases)
+
+    @functools.cached_property
+    def _bins(self) -> tuple[np.ndarray, np.ndarray]:
+        """The gust bins' low ends and widths (Hz), equal in log f: what every realization
+        shares, computed once."""
+        edges = np.geomspace(*self.gust_band, self.gust_components + 1)
+        lows, widths = edges[:-1], np.diff(edges)
+        lows.flags.writeable = widths.flags.writeable = False
+        return lows, widths
