@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from usv_mujoco import suite
 from usv_mujoco.vessel.coupling import VesselDynamics
@@ -16,7 +17,7 @@ from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import simulate
 from usv_mujoco.vessel.waves import SeaState, WaveField, wave_loads
-from usv_mujoco.vessel.weather import weather_loads
+from usv_mujoco.vessel.weather import _cos_and_sin_reduced, weather_loads
 from usv_mujoco.vessel.wind import WindField, blendermann94
 
 PAPER = VesselParams.preset("paper")
@@ -154,6 +155,35 @@ def test_each_environment_of_a_batch_draws_its_own_weather_from_its_seed():
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(batch.core.state["own_history"][i],
                                       env.task.core.state["own_history"][0])
+
+
+@njit
+def _cos_and_sin_many(theta):
+    cos, sin = np.empty_like(theta), np.empty_like(theta)
+    for j in range(theta.size):
+        cos[j], sin[j] = _cos_and_sin_reduced(theta[j])
+    return cos, sin
+
+
+def test_the_kernels_cosine_and_sine_are_the_librarys_to_round_off_at_any_phase():
+    """The wave phases' and gusts' reduced cosine and sine (Cody-Waite and a series) agree
+    with the library's within 5e-16 at phases up to 10^6 rad (hours of a wave's clock, far
+    out) and beyond the reduction's range, where they are the library's."""
+    theta = np.random.default_rng(0).uniform(-1.0, 1.0, 200_000) * np.repeat(
+        [2.0, 30.0, 1e3, 1e6, 1e7], 40_000)
+    cos, sin = _cos_and_sin_many(theta)
+    assert np.abs(cos - np.cos(theta)).max() < 5e-16
+    assert np.abs(sin - np.sin(theta)).max() < 5e-16
+
+
+def test_a_sea_states_rows_are_its_realizations_rows():
+    """`SeaState.rows` (what episodes draw) is the same draws and bits as `realize`'s
+    `WaveField.rows`."""
+    sea = SeaState(7, (0.15, 3.5, 3.3), direction=1.0, components=12)
+    for seed in range(5):
+        expected = sea.realize(np.random.RandomState(seed)).rows(PAPER.draft)
+        assert sea.rows(np.random.RandomState(seed), PAPER.draft).tobytes() == \
+            expected.tobytes()
 
 
 @pytest.mark.parametrize(("call", "fragment"), [
