@@ -117,8 +117,8 @@ def test_a_steady_beam_wind_on_a_held_hull_gives_blendermanns_sway_force_and_yaw
     expected = blendermann94(math.pi / 2, speed, w.frontal_area, w.lateral_area,
                              w.centroid_height, w.centroid_forward, w.length_overall,
                              w.coefficients).tau_w
-    X, Y, N = weather_loads(dynamics.weather.record(), 0, 0.01, (0.3, -2.0, psi),
-                            (0.0, 0.0, 0.0), (0.0, 0.0))
+    X, Y, N = weather_loads(dynamics.weather.record(), 0, 0.01, (0.3, -2.0),
+                            (math.cos(psi), math.sin(psi)), (0.0, 0.0, 0.0), (0.0, 0.0))
     assert (Y, N) == pytest.approx((-expected[1], -expected[2]), rel=1e-12)
     assert abs(X) < 1e-12 * abs(Y)
     q = 0.5 * 1.224 * speed**2

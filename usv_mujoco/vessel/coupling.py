@@ -203,7 +203,7 @@ def _with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_
     x = joints.x + 0.5 * dt * (c * u_mid - s * v_mid)
     y = joints.y + 0.5 * dt * (s * u_mid + c * v_mid)
     u_c, v_c = to_body(c, s, surroundings.current[0], surroundings.current[1])
-    fx, fy, fn = weather_loads(surroundings.weather, surroundings.vessel, dt, (x, y, psi),
+    fx, fy, fn = weather_loads(surroundings.weather, surroundings.vessel, dt, (x, y), (c, s),
                                nu_mid, (u_c, v_c))
     return tau[0] + fx, tau[1] + fy, tau[2] + fn
 

@@ -251,12 +251,13 @@ def _damping_change(linear: float, quadratic: float, velocity: float, water: flo
 
 
 @njit(cache=True)
-def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
-              nu_r: tuple[float, float, float]):
-    """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``pose`` (x, y, psi) moving
-    at ``nu_r`` (u_r, v_r, r) through the (current's) water at time ``t`` (s), summed over
-    the component waves ``waves[row]`` (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first
-    order and drift (N, N, N m), in the body frame.
+def wave_load(h, waves, row: int, t: float, position: tuple[float, float],
+              heading: tuple[float, float], nu_r: tuple[float, float, float]):
+    """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``position`` (x, y) (m) with
+    heading psi (``heading``: cos psi, sin psi) moving at ``nu_r`` (u_r, v_r, r) through the
+    (current's) water at time ``t`` (s), summed over the component waves ``waves[row]``
+    (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first order and drift (N, N, N m), in the
+    body frame.
 
     Per component, with theta0 its phase at the origin, (cb, sb) its direction of travel in
     the body frame and p = k cb L / 2, q = k sb y_p, the means over the two pontoon lines
@@ -264,8 +265,7 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
     = -(L / 2) j1(p) cos(q) cos(theta0), <y sin theta> = -y_p sinc(p) sin(q) cos(theta0) and
     their like, which give the inertia loads and the water's rigid-body motion (u_w, v_w, r_w)
     that the damping acts on (`usv_mujoco.vessel.waves`)."""
-    (x, y, psi), (u_r, v_r, r) = pose, nu_r
-    c, s = math.cos(psi), math.sin(psi)
+    (x, y), (c, s), (u_r, v_r, r) = position, heading, nu_r
     half, y_p = h.half_length, h.pontoon_offset
     u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
     a_x = a_y = xa_y = ya_x = 0.0  # acceleration means <a_x>, <a_y>, <x a_y>, <y a_x>
@@ -340,7 +340,8 @@ def wave_load_many(h, waves, columns, out) -> None:
     ``columns`` (7, n) into ``out`` (6, n)."""
     for j in range(columns.shape[1]):
         c = columns[:, j]
-        values = wave_load(h, waves, 0, c[0], (c[1], c[2], c[3]), (c[4], c[5], c[6]))
+        values = wave_load(h, waves, 0, c[0], (c[1], c[2]), (math.cos(c[3]), math.sin(c[3])),
+                           (c[4], c[5], c[6]))
         for k in range(6):
             out[k, j] = values[k]
 
@@ -377,12 +378,14 @@ class Weather(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
-                  nu: tuple[float, float, float], current: tuple[float, float]):
+def weather_loads(weather, i: int, dt: float, position: tuple[float, float],
+                  heading: tuple[float, float], nu: tuple[float, float, float],
+                  current: tuple[float, float]):
     """Wind and wave loads (X, Y, N) on vessel ``i`` of ``weather`` in the middle of its next
-    substep of ``dt`` seconds: at ``pose`` (x, y, psi) moving at ``nu`` (u, v, r) over ground
-    in the ``current`` (u_c, v_c) (body frame, m/s)."""
-    x, y, psi = pose
+    substep of ``dt`` seconds: at ``position`` (x, y) (m) with heading psi (``heading``: cos
+    psi, sin psi, which the step has at hand) moving at ``nu`` (u, v, r) over ground in the
+    ``current`` (u_c, v_c) (body frame, m/s)."""
+    c, s = heading
     u, v, r = nu
     t = (weather.steps[i] + 0.5) * dt
     fx = fy = fn = 0.0
@@ -393,11 +396,10 @@ def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
             scale = (mean + gust_speed(weather.gusts, i, t)) / mean
             east, north = scale * east, scale * north
     if east != 0.0 or north != 0.0:
-        fx, fy, fn = wind_load(weather.windage[0], east, north, math.cos(psi), math.sin(psi),
-                               u, v)
+        fx, fy, fn = wind_load(weather.windage[0], east, north, c, s, u, v)
     if weather.waves.shape[1] > 0:
-        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, pose,
-                                           (u - current[0], v - current[1], r))
+        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, position,
+                                           heading, (u - current[0], v - current[1], r))
         fx += x1 + x2
         fy += y1 + y2
         fn += n1 + n2
