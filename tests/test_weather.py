@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from usv_mujoco import suite
 from usv_mujoco.vessel.coupling import VesselDynamics
@@ -16,7 +17,7 @@ from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import simulate
 from usv_mujoco.vessel.waves import SeaState, WaveField, wave_loads
-from usv_mujoco.vessel.weather import weather_loads
+from usv_mujoco.vessel.weather import _cos_and_sin_reduced, weather_loads
 from usv_mujoco.vessel.wind import WindField, blendermann94
 
 PAPER = VesselParams.preset("paper")
@@ -116,8 +117,8 @@ def test_a_steady_beam_wind_on_a_held_hull_gives_blendermanns_sway_force_and_yaw
     expected = blendermann94(math.pi / 2, speed, w.frontal_area, w.lateral_area,
                              w.centroid_height, w.centroid_forward, w.length_overall,
                              w.coefficients).tau_w
-    X, Y, N = weather_loads(dynamics.weather.record(), 0, 0.01, (0.3, -2.0, psi),
-                            (0.0, 0.0, 0.0), (0.0, 0.0))
+    X, Y, N = weather_loads(dynamics.weather.record(), 0, 0.01, (0.3, -2.0),
+                            (math.cos(psi), math.sin(psi)), (0.0, 0.0, 0.0), (0.0, 0.0))
     assert (Y, N) == pytest.approx((-expected[1], -expected[2]), rel=1e-12)
     assert abs(X) < 1e-12 * abs(Y)
     q = 0.5 * 1.224 * speed**2
@@ -154,6 +155,25 @@ def test_each_environment_of_a_batch_draws_its_own_weather_from_its_seed():
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(batch.core.state["own_history"][i],
                                       env.task.core.state["own_history"][0])
+
+
+@njit
+def _cos_and_sin_many(theta):
+    cos, sin = np.empty_like(theta), np.empty_like(theta)
+    for j in range(theta.size):
+        cos[j], sin[j] = _cos_and_sin_reduced(theta[j])
+    return cos, sin
+
+
+def test_the_kernels_cosine_and_sine_are_the_librarys_to_round_off_at_any_phase():
+    """The wave phases' and gusts' reduced cosine and sine (Cody-Waite and a series) agree
+    with the library's within 5e-16 at phases up to 10^6 rad (hours of a wave's clock, far
+    out) and beyond the reduction's range, where they are the library's."""
+    theta = np.random.default_rng(0).uniform(-1.0, 1.0, 200_000) * np.repeat(
+        [2.0, 30.0, 1e3, 1e6, 1e7], 40_000)
+    cos, sin = _cos_and_sin_many(theta)
+    assert np.abs(cos - np.cos(theta)).max() < 5e-16
+    assert np.abs(sin - np.sin(theta)).max() < 5e-16
 
 
 @pytest.mark.parametrize(("call", "fragment"), [

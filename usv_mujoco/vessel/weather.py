@@ -129,16 +129,6 @@ def wind_load(w, east: float, north: float, c: float, s: float, u: float, v: flo
     return x, side * y, side * n
 
 
-@njit(cache=True)
-def gust_speed(gusts, row: int, t: float) -> float:
-    """Sum of the gust harmonics ``gusts[row]`` (`GUST` records) at time ``t`` (s), m/s."""
-    total = 0.0
-    for j in range(gusts.shape[1]):
-        g = gusts[row, j]
-        total += g.amplitude * math.cos(g.omega * t + g.phase)
-    return total
-
-
 _SERIES_RANGE = 3.0
 """Below this |argument| (rad) `_sinc_and_j1` and `_cos_and_sin` sum their Taylor series (to
 within 1e-14, four times cheaper than the library's sine and cosine), above it they call
@@ -202,6 +192,55 @@ def _cos_and_sin(q: float) -> tuple[float, float]:
     return math.cos(q), math.sin(q)
 
 
+_PI_HIGH = float.fromhex("0x1.921fb544p+1")
+"""pi's leading 32 bits: n pi_high is exact for |n| < 2^21, so theta - n pi_high is too."""
+_PI_LOW = 1.2154201013012384e-10
+"""The rest of pi to double precision: pi_high + pi_low = pi within 1e-26 (math.pi itself is
+1.2e-16 off, which n times over would cost 1e-14 at |theta| ~ 1000)."""
+_REDUCED_RANGE = 2.0**20 * math.pi
+"""Below this |theta| (rad) `_cos_reduced` and `_cos_and_sin_reduced` reduce the argument
+themselves (n pi_high exact), above it they call the library."""
+
+
+@njit(cache=True)
+def _reduced(theta: float) -> tuple[float, float]:
+    """r = theta - n pi in [-pi/2, pi/2] by Cody and Waite's (1980) two-part pi (exact but for
+    the last rounding), n the nearest integer to theta / pi, and (-1)^n."""
+    n = math.floor(theta * (1.0 / math.pi) + 0.5)
+    return (theta - n * _PI_HIGH) - n * _PI_LOW, 1.0 - 4.0 * (0.5 * n - math.floor(0.5 * n))
+
+
+@njit(cache=True)
+def _cos_reduced(theta: float) -> float:
+    """cos(theta) of any theta: `_COS` of the reduced argument (within 5e-16 of the library's
+    cosine and a third of its cost) below `_REDUCED_RANGE`."""
+    if abs(theta) >= _REDUCED_RANGE:
+        return math.cos(theta)
+    r, sign = _reduced(theta)
+    return sign * _cos_series(r * r)
+
+
+@njit(cache=True)
+def _cos_and_sin_reduced(theta: float) -> tuple[float, float]:
+    """cos(theta) and sin(theta) of any theta: `_COS` and `_SINC` of the reduced argument
+    (within 5e-16 of the library's) below `_REDUCED_RANGE`."""
+    if abs(theta) >= _REDUCED_RANGE:
+        return math.cos(theta), math.sin(theta)
+    r, sign = _reduced(theta)
+    r2 = r * r
+    return sign * _cos_series(r2), sign * r * _sinc_series(r2)
+
+
+@njit(cache=True)
+def gust_speed(gusts, row: int, t: float) -> float:
+    """Sum of the gust harmonics ``gusts[row]`` (`GUST` records) at time ``t`` (s), m/s."""
+    total = 0.0
+    for j in range(gusts.shape[1]):
+        g = gusts[row, j]
+        total += g.amplitude * _cos_reduced(g.omega * t + g.phase)
+    return total
+
+
 @njit(cache=True)
 def _damping_change(linear: float, quadratic: float, velocity: float, water: float) -> float:
     """-(d + q |s - w|)(s - w) + (d + q |s|) s: the damping's change when the water moves at
@@ -212,12 +251,13 @@ def _damping_change(linear: float, quadratic: float, velocity: float, water: flo
 
 
 @njit(cache=True)
-def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
-              nu_r: tuple[float, float, float]):
-    """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``pose`` (x, y, psi) moving
-    at ``nu_r`` (u_r, v_r, r) through the (current's) water at time ``t`` (s), summed over
-    the component waves ``waves[row]`` (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first
-    order and drift (N, N, N m), in the body frame.
+def wave_load(h, waves, row: int, t: float, position: tuple[float, float],
+              heading: tuple[float, float], nu_r: tuple[float, float, float]):
+    """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``position`` (x, y) (m) with
+    heading psi (``heading``: cos psi, sin psi) moving at ``nu_r`` (u_r, v_r, r) through the
+    (current's) water at time ``t`` (s), summed over the component waves ``waves[row]``
+    (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first order and drift (N, N, N m), in the
+    body frame.
 
     Per component, with theta0 its phase at the origin, (cb, sb) its direction of travel in
     the body frame and p = k cb L / 2, q = k sb y_p, the means over the two pontoon lines
@@ -225,8 +265,7 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
     = -(L / 2) j1(p) cos(q) cos(theta0), <y sin theta> = -y_p sinc(p) sin(q) cos(theta0) and
     their like, which give the inertia loads and the water's rigid-body motion (u_w, v_w, r_w)
     that the damping acts on (`usv_mujoco.vessel.waves`)."""
-    (x, y, psi), (u_r, v_r, r) = pose, nu_r
-    c, s = math.cos(psi), math.sin(psi)
+    (x, y), (c, s), (u_r, v_r, r) = position, heading, nu_r
     half, y_p = h.half_length, h.pontoon_offset
     u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
     a_x = a_y = xa_y = ya_x = 0.0  # acceleration means <a_x>, <a_y>, <x a_y>, <y a_x>
@@ -234,7 +273,7 @@ def wave_load(h, waves, row: int, t: float, pose: tuple[float, float, float],
     for j in range(waves.shape[1]):
         w = waves[row, j]
         theta = w.omega * t - w.k * (x * w.cos + y * w.sin) + w.phase
-        ct, st = math.cos(theta), math.sin(theta)
+        ct, st = _cos_and_sin_reduced(theta)
         cb = w.cos * c + w.sin * s
         sb = w.sin * c - w.cos * s
         sinc, j1 = _sinc_and_j1(w.k * cb * half)
@@ -301,7 +340,8 @@ def wave_load_many(h, waves, columns, out) -> None:
     ``columns`` (7, n) into ``out`` (6, n)."""
     for j in range(columns.shape[1]):
         c = columns[:, j]
-        values = wave_load(h, waves, 0, c[0], (c[1], c[2], c[3]), (c[4], c[5], c[6]))
+        values = wave_load(h, waves, 0, c[0], (c[1], c[2]), (math.cos(c[3]), math.sin(c[3])),
+                           (c[4], c[5], c[6]))
         for k in range(6):
             out[k, j] = values[k]
 
@@ -338,12 +378,14 @@ class Weather(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
-                  nu: tuple[float, float, float], current: tuple[float, float]):
+def weather_loads(weather, i: int, dt: float, position: tuple[float, float],
+                  heading: tuple[float, float], nu: tuple[float, float, float],
+                  current: tuple[float, float]):
     """Wind and wave loads (X, Y, N) on vessel ``i`` of ``weather`` in the middle of its next
-    substep of ``dt`` seconds: at ``pose`` (x, y, psi) moving at ``nu`` (u, v, r) over ground
-    in the ``current`` (u_c, v_c) (body frame, m/s)."""
-    x, y, psi = pose
+    substep of ``dt`` seconds: at ``position`` (x, y) (m) with heading psi (``heading``: cos
+    psi, sin psi, which the step has at hand) moving at ``nu`` (u, v, r) over ground in the
+    ``current`` (u_c, v_c) (body frame, m/s)."""
+    c, s = heading
     u, v, r = nu
     t = (weather.steps[i] + 0.5) * dt
     fx = fy = fn = 0.0
@@ -354,11 +396,10 @@ def weather_loads(weather, i: int, dt: float, pose: tuple[float, float, float],
             scale = (mean + gust_speed(weather.gusts, i, t)) / mean
             east, north = scale * east, scale * north
     if east != 0.0 or north != 0.0:
-        fx, fy, fn = wind_load(weather.windage[0], east, north, math.cos(psi), math.sin(psi),
-                               u, v)
+        fx, fy, fn = wind_load(weather.windage[0], east, north, c, s, u, v)
     if weather.waves.shape[1] > 0:
-        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, pose,
-                                           (u - current[0], v - current[1], r))
+        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, position,
+                                           heading, (u - current[0], v - current[1], r))
         fx += x1 + x2
         fy += y1 + y2
         fn += n1 + n2
@@ -420,20 +461,17 @@ class WeatherArrays:
         windage or waves on one without pontoons."""
         gusts = np.zeros(0, GUST) if gusts is None else np.asarray(gusts, GUST)
         waves = np.zeros(0, WAVE) if waves is None else np.asarray(waves, WAVE)
-        windy = wind[0] != 0.0 or wind[1] != 0.0 or np.any(gusts["amplitude"] != 0.0)
-        if windy and self.params.windage is None:
+        if self.params.windage is None and (wind[0] != 0.0 or wind[1] != 0.0
+                                            or np.any(gusts["amplitude"] != 0.0)):
             raise ValueError("wind needs a vessel with windage: VesselParams.windage is None")
-        if np.any(waves["drift"] != 0.0) or np.any(waves["velocity"] != 0.0):
-            if self.params.pontoons is None:
-                raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is "
-                                 "None")
+        if self.params.pontoons is None and (np.any(waves["drift"] != 0.0)
+                                             or np.any(waves["velocity"] != 0.0)):
+            raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is None")
         self.gusts = _widened(self.gusts, len(gusts))
         self.waves = _widened(self.waves, len(waves))
         self.winds[vessel] = wind
-        self.gusts[vessel] = np.zeros((), GUST)
-        self.gusts[vessel, :len(gusts)] = gusts
-        self.waves[vessel] = np.zeros((), WAVE)
-        self.waves[vessel, :len(waves)] = waves
+        _fill(self.gusts[vessel], gusts)
+        _fill(self.waves[vessel], waves)
         self.steps[vessel] = 0
 
     def record(self) -> Weather:
@@ -448,6 +486,13 @@ class WeatherArrays:
         twin.__dict__.update({name: value.copy() if isinstance(value, np.ndarray) else value
                               for name, value in self.__dict__.items()})
         return twin
+
+
+def _fill(row: np.ndarray, records: np.ndarray) -> None:
+    """``row`` (n,) set to ``records`` (at most n), then silent (zero) records."""
+    row[:len(records)] = records
+    if len(records) < len(row):
+        row[len(records):] = np.zeros((), row.dtype)
 
 
 def _widened(rows: np.ndarray, width: int) -> np.ndarray:
