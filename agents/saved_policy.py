@@ -127,7 +127,12 @@ def save_policy(
     directory: str | os.PathLike[str], agent: DQNAgent, manifest: Mapping[str, Any]
 ) -> None:
     """Write the agent's online network and a manifest (caller's fields + the agent's own)."""
-    write_policy(directory, agent.online.state_dict(), policy_manifest(agent, manifest))
+    weights = agent.online.state_dict()
+    for name, tensor in weights.items():
+        # The network's parameters are views of its group's stacked rows: a copy of each
+        # saves just its own numbers, not the storage it is a view of.
+        weights[name] = tensor.clone()
+    write_policy(directory, weights, policy_manifest(agent, manifest))
 
 
 def sha256(data: bytes) -> str:
