@@ -57,18 +57,21 @@ def arena_edge_px() -> tuple[int, int]:
     return round(WINDOW_PX / 2 - offset), round(WINDOW_PX / 2 + offset)
 
 
-@pytest.mark.slow
-def test_replay_plays_in_headless_chromium(tmp_path):
+def replay_frames(tmp_path, task: str) -> tuple[np.ndarray, np.ndarray]:
+    """Screenshots at 1 s and 5 s of the replay of a random policy's episode of ``task``."""
     if not CHROMIUM.is_file():
         pytest.fail(f"{CHROMIUM} not found: install Chromium (CI does) to run the browser test")
-    env = suite.load("usv", "path_planning",
-                     task_kwargs={"random": 0, "terminate_on_collision": False})
+    env = suite.load("usv", task, task_kwargs={"random": 0, "terminate_on_collision": False})
     recording = record_episode(env, load_policy("random", seed=1), seed=3, method="random")
-    page = write_html(recording, tmp_path / "replay.html")
-    early, late = (
-        screenshot(page, tmp_path / f"{ms}.png", ms, tmp_path / f"profile{ms}")
-        for ms in (1000, 5000)
-    )
+    page = write_html(recording, tmp_path / f"{task}.html")
+    early, late = (screenshot(page, tmp_path / f"{ms}.png", ms, tmp_path / f"profile{ms}")
+                   for ms in (1000, 5000))
+    return early, late
+
+
+@pytest.mark.slow
+def test_replay_plays_in_headless_chromium(tmp_path):
+    early, late = replay_frames(tmp_path, "path_planning")
     changed = (np.abs(early - late) > 30).any(axis=-1).sum()
     assert changed > 500, f"only {changed} pixels changed between 1 s and 5 s: no animation?"
 
@@ -87,16 +90,7 @@ def test_replay_plays_in_headless_chromium(tmp_path):
 
 @pytest.mark.slow
 def test_storm_replay_shows_the_wind_and_moving_waves(tmp_path):
-    if not CHROMIUM.is_file():
-        pytest.fail(f"{CHROMIUM} not found: install Chromium (CI does) to run the browser test")
-    env = suite.load("usv", "path_planning_storm",
-                     task_kwargs={"random": 0, "terminate_on_collision": False})
-    recording = record_episode(env, load_policy("random", seed=1), seed=3, method="random")
-    page = write_html(recording, tmp_path / "storm.html")
-    early, late = (
-        screenshot(page, tmp_path / f"{ms}.png", ms, tmp_path / f"profile{ms}")
-        for ms in (1000, 5000)
-    )
+    early, late = replay_frames(tmp_path, "path_planning_storm")
     west, east = arena_edge_px()
     # The north-west quarter holds no arrow and, in the first seconds, no vessel: what changes
     # there is the sea.
