@@ -35,7 +35,7 @@ def id_table() -> str:
 def _blocks() -> dict[str, Callable[[], str]]:
     import functools
 
-    from usv_mujoco.experiments.methods import readings, registry
+    from usv_mujoco.experiments.methods import readings
     from usv_mujoco.experiments.paper import results_tables as results
     from usv_mujoco.suite import tables
 
@@ -47,7 +47,7 @@ def _blocks() -> dict[str, Callable[[], str]]:
         "levers-table": lambda: results.levers_table(shipped()),
         "results-findings": lambda: results.findings(shipped()),
         "replicate-table": lambda: results.replicate_table(shipped()),
-        "profiles": registry.profile_table,
+        "profiles": readings.profile_table,
         "readings": readings.readings_table,
         "ids": id_table,
         "tasks": tables.task_table,

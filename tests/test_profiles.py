@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco import suite
-from usv_mujoco.experiments.methods import loaders, registry
+from usv_mujoco.experiments.methods import loaders, readings, registry
 from usv_mujoco.experiments.runs.records import Scenes
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import READINGS, SCENES, Readings, scene_spec
@@ -203,7 +203,7 @@ def test_the_gymnasium_ids_take_a_profile():
 
 def test_the_manuals_table_of_profiles_is_the_registrys():
     text = PROFILES_PAGE.read_text()
-    assert registry.profile_table() in text
+    assert readings.profile_table() in text
     for switch in registry.SWITCH_VALUES:
         assert re.search(rf"^\| `{switch}` \|", text, re.M)
 

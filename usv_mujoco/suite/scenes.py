@@ -8,7 +8,7 @@ Where the paper's text needs a reading, the reading is a switch of `Readings`, a
 `scene_spec(name, readings)` is the scene under it: `READINGS["default"]` are the package's
 choices (what `SCENES` holds), `READINGS["paper"]` the text as printed where it is explicit.
 Each switch's values are documented on its field; the reasons for both profiles' choices are
-in `usv_mujoco.experiments.methods.registry.SWITCH_READINGS` (the manual's table of profiles,
+in `usv_mujoco.experiments.methods.switches.SWITCH_READINGS` (the manual's table of profiles,
 `docs/concepts/profiles.md`).
 """
 

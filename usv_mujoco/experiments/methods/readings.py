@@ -231,3 +231,12 @@ def readings_table() -> str:
         cells = [row.setting, row.paper, row.status, *(row.value(p) for p in profiles)]
         lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
     return "\n".join(lines)
+
+
+def profile_table() -> str:
+    """The manual's table of the switches: each one's value and reason in either profile."""
+    default, paper = registry.PROFILES["default"].switches(), registry.PROFILES["paper"].switches()
+    lines = ["| switch | `default` | `paper` |", "|---|---|---|"]
+    for switch, (why, printed) in SWITCH_READINGS.items():
+        lines.append(f"| `{switch}` | `{default[switch]}`: {why} | `{paper[switch]}`: {printed} |")
+    return "\n".join(lines)

@@ -34,7 +34,6 @@ from usv_mujoco.experiments.methods.switches import (
     LEVER_VALUES,
     SCENE_SWITCHES,
     SETTING_VALUES,
-    SWITCH_READINGS,
     SWITCH_VALUES,
     Levers,
     ProfileRecord,
@@ -328,15 +327,6 @@ PROFILES: dict[str, Profile] = {
 def profile(value: str | Profile | None) -> Profile:
     """``value`` as a `Profile`: a profile's name, a `Profile`, or None (the default)."""
     return named(value, PROFILES, Profile)
-
-
-def profile_table() -> str:
-    """The manual's table of the switches: each one's value and reason in either profile."""
-    default, paper = PROFILES["default"].switches(), PROFILES["paper"].switches()
-    lines = ["| switch | `default` | `paper` |", "|---|---|---|"]
-    for switch, (why, printed) in SWITCH_READINGS.items():
-        lines.append(f"| `{switch}` | `{default[switch]}`: {why} | `{paper[switch]}`: {printed} |")
-    return "\n".join(lines)
 
 
 def check_methods(names: Sequence[str], valid: Iterable[str] | None = None) -> tuple[str, ...]:

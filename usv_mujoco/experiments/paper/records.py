@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from pathlib import Path
 
+from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.methods.switches import ProfileRecord, Setting
 from usv_mujoco.experiments.runs.records import (
     Comparison,
@@ -213,3 +215,19 @@ class SeedsRecord:
             switching=None if switching is None else Switching.from_json(switching),
             outcomes={s: dict(methods) for s, methods in data.get("outcomes", {}).items()},
         )
+
+
+SEEDS_FILE = "seeds.json"
+"""Written by a training run (and shipped with the policies): per-seed figures and selection."""
+COMPARED_SEEDS_FILE = "seeds_paper.json"
+"""Shipped beside the policies: the paper profile's training record (`SEEDS_FILE` of its
+``reproduce --train --profile paper`` run), so the main job's report leads with both profiles."""
+SHIPPED_RECORDS = {"default": SEEDS_FILE, "paper": COMPARED_SEEDS_FILE}
+"""The training record of each named profile's shipped policies, in the default profile's
+shipped directory (`loaders.SHIPPED_DIRS`); the report leads with them in this order."""
+
+
+def shipped_record(profile: str) -> Path:
+    """The training record of the policies shipped for ``profile`` (a name; a variant reads its
+    named profile's)."""
+    return default_policies_dir() / SHIPPED_RECORDS[profile.split(" with ", 1)[0]]

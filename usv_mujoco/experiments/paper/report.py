@@ -146,7 +146,7 @@ class ReportPieces:
     out: Path
     """The run's directory."""
     seeds_record: SeedsRecord | None = None
-    """The training run's per-seed record (`reproduce.SEEDS_FILE`), if there is one."""
+    """The training run's per-seed record (`records.SEEDS_FILE`), if there is one."""
     leads: Sequence[tuple[SeedsRecord, str]] = ()
     """The (record, figure) of each profile the report leads with."""
 

@@ -20,7 +20,13 @@ from usv_mujoco import suite
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.loaders import default_policies_dir
 from usv_mujoco.experiments.paper import ablations
-from usv_mujoco.experiments.paper.records import REFERENCE, SeedsRecord
+from usv_mujoco.experiments.paper.records import (
+    REFERENCE,
+    SEEDS_FILE,
+    SHIPPED_RECORDS,
+    SeedsRecord,
+    shipped_record,
+)
 from usv_mujoco.experiments.paper.report import ReportPieces, report_markdown
 from usv_mujoco.experiments.runs import evaluation, seeds
 from usv_mujoco.experiments.runs.backends import check_workers
@@ -42,8 +48,6 @@ from usv_mujoco.io import (
 )
 from usv_mujoco.suite.batch import SEED_MAX, is_seed
 
-SEEDS_FILE = "seeds.json"
-"""Written by a training run (and shipped with the policies): per-seed figures and selection."""
 TRAINED_PAPER_METHODS = tuple(m for m in registry.PAPER_METHODS
                               if registry.trained_policies([m]))
 """The paper's methods that depend on training (all but the A* + ORCA planner)."""
@@ -338,20 +342,6 @@ def _run(config: ReproduceConfig) -> Path:
     return report_path
 
 
-COMPARED_SEEDS_FILE = "seeds_paper.json"
-"""Shipped beside the policies: the paper profile's training record (`SEEDS_FILE` of its
-``reproduce --train --profile paper`` run), so the main job's report leads with both profiles."""
-SHIPPED_RECORDS = {"default": SEEDS_FILE, "paper": COMPARED_SEEDS_FILE}
-"""The training record of each named profile's shipped policies, in the default profile's
-shipped directory (`loaders.SHIPPED_DIRS`); the report leads with them in this order."""
-
-
-def shipped_record(profile: str) -> Path:
-    """The training record of the policies shipped for ``profile`` (a name; a variant reads its
-    named profile's)."""
-    return default_policies_dir() / SHIPPED_RECORDS[profile.split(" with ", 1)[0]]
-
-
 def _leads(config: ReproduceConfig, policies: Path) -> list[tuple[SeedsRecord, str]]:
     """The across-seed records the report leads with, each with its success-against-path
     figure drawn into ``out``: this run's (or, without training, the training records of both
@@ -402,8 +392,7 @@ def compared_record(config: ReproduceConfig) -> SeedsRecord:
 
 def _training_seeds(config: ReproduceConfig) -> tuple[int, ...]:
     """The training seeds of a ``train`` run (ValueError if they pass the largest seed)."""
-    return seeds.training_seeds(config.seed,
-                                config.training_seeds or seeds.DEFAULT_TRAINING_SEEDS)
+    return seeds.training_seeds(config.seed, config.training_seeds or seeds.DEFAULT_TRAINING_SEEDS)
 
 
 def command_line(argv: list[str]) -> str:

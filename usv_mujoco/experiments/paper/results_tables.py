@@ -17,14 +17,17 @@ from pathlib import Path
 
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.methods.loaders import default_policies_dir
-from usv_mujoco.experiments.paper.records import REFERENCE, AblationRow, SeedsRecord
+from usv_mujoco.experiments.paper.records import (
+    REFERENCE,
+    SHIPPED_RECORDS,
+    AblationRow,
+    SeedsRecord,
+)
 from usv_mujoco.experiments.paper.seeds_report import _target, spread_line
 from usv_mujoco.experiments.runs.evaluation import straight_line_m
 from usv_mujoco.experiments.runs.records import Evaluation, Metrics, Scenes, read_record
 from usv_mujoco.experiments.statistics import leave_one_seed_out
 
-RECORD_FILES = {"default": "seeds.json", "paper": "seeds_paper.json"}
-"""Each profile's training record, shipped beside the policies."""
 REPLICATE_FILE = "seeds_replicate.json"
 """A second 8-seed run of the `default` profile (``usv-mujoco reproduce --out R --train
 --training-seeds 8 --no-ablations``, on the project's machine): it keeps each seed's per-scene
@@ -56,7 +59,7 @@ def shipped(policies: Path | None = None) -> Shipped:
     planner's evaluation is not on its profile's evaluation scenes."""
     policies = default_policies_dir() if policies is None else Path(policies)
     records = {p: read_record(policies / f, SeedsRecord.from_json)
-               for p, f in RECORD_FILES.items()}
+               for p, f in SHIPPED_RECORDS.items()}
     planner = {p: read_record(policies / f, Evaluation.from_json)
                for p, f in PLANNER_FILES.items()}
     for profile, evaluation in planner.items():
