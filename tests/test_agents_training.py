@@ -180,6 +180,16 @@ def test_resumed_run_equals_uninterrupted(tmp_path):
     assert states[0]["extra"] == states[1]["extra"] == {"seen": 8}
 
 
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler during the test, whatever the runner was started with: a
+    shell's background job starts with SIGINT ignored, and training then rightly ignores it."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.usefixtures("python_sigint")
 def test_a_signal_stops_at_the_episode_end_and_resumes_exactly(tmp_path):
     """SIGINT mid-episode: the episode is finished, then checkpointed, so nothing of it is
     played twice."""
@@ -200,6 +210,7 @@ def test_a_signal_stops_at_the_episode_end_and_resumes_exactly(tmp_path):
         _metrics_without_wall_time(tmp_path / "full" / "metrics.csv")
 
 
+@pytest.mark.usefixtures("python_sigint")
 def test_a_second_signal_stops_at_once_and_saves_nothing_new(tmp_path):
     with pytest.raises(KeyboardInterrupt) as info:
         _train(tmp_path, 12, envs=Corridors(signal_at=(70, 72)), every=3)
