@@ -34,6 +34,7 @@ from usv_mujoco.vessel.exposure import (
     OTTER_LENGTH_M,
     Pontoons,
     Windage,
+    check_finite,
     otter_pontoons,
     otter_windage,
 )
@@ -281,15 +282,8 @@ def _split_path(path: str) -> tuple[str, str | None]:
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"VesselParams.{name} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"VesselParams.{name} must be a number, got {value!r}") from err
-    if not math.isfinite(x):
-        raise ValueError(f"VesselParams.{name} must be finite, got {value!r}")
-    return x
+    """`check_finite` of field ``name``."""
+    return check_finite(f"VesselParams.{name}", value)
 
 
 def _triple(name: str, value: Any) -> tuple[float, float, float]:
