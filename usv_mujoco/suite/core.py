@@ -203,9 +203,9 @@ def _after_physics(sc, tracker, env, vessel_state, contact: bool, positions, sen
                    observation) -> None:
     """One environment's flags, observation and reward after the physics step, from its
     vessel's (x, y, psi, u, v, r), its contact, its obstacles' true positions and ``sensed``:
-    its (tracks, sensor noise)."""
+    its (tracks, sensor noise, an (n, 2) array the sensed positions are written into)."""
     x, y, psi, u, v, r = vessel_state
-    tracks, noise = sensed
+    tracks, noise, observed = sensed
     history = env.own_history
     env.path_length_m += math.hypot(x - history[2, 0], y - history[2, 1])
     env.steps += 1
@@ -217,7 +217,6 @@ def _after_physics(sc, tracker, env, vessel_state, contact: bool, positions, sen
     env.body_velocity[0], env.body_velocity[1], env.body_velocity[2] = u, v, r
     nearest, highest = math.inf, -math.inf
     if sc.has_obstacles:
-        observed = np.empty((len(positions), 2))
         sense(tracker, tracks, positions, noise, observed)
         seen = env.obstacle_history
         for k in range(len(positions)):
@@ -278,12 +277,16 @@ class EpisodeDraws(NamedTuple):
     """The obstacles' first sensed positions (k, n, 2) (m)."""
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int, courses,
                  active) -> int:
     """One control step of the ``active`` environments of ``arrays``: each one's course (rad)
     to the autopilot and its obstacles' traffic, ``nstep`` physics substeps of ``physics``
-    (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status."""
+    (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status.
+
+    numpy's error model: the traffic and ORCA, inlined here, divide only by what they have
+    checked to be nonzero, and without a zero check before every division their step takes
+    half the time (a division by zero would give inf or NaN, as in RVO2's C++, not raise)."""
     sc, pilot, traffic = records.scene[0], records.pilot[0], records.traffic[0]
     env, crowds = arrays.env, arrays.crowds
     thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots
@@ -306,11 +309,13 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
     if status != STABLE:
         return status
     tracker = records.tracker[0]
+    observed = np.empty(crowds.positions.shape[1:])
     for i in range(len(env)):
         if active[i]:
             _after_physics(sc, tracker, env[i], _vessel_state(vessels[i], qpos, qvel),
                            physics.contacts[i], crowds.positions[i],
-                           (arrays.tracks[i], arrays.noise[i]), arrays.observations[i])
+                           (arrays.tracks[i], arrays.noise[i], observed),
+                           arrays.observations[i])
     return status
 
 

@@ -153,7 +153,7 @@ class CouplingHistory(NamedTuple):
     """Its yaw rate (rad/s)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
                   thruster_states: ThrusterStates, history: CouplingHistory,
                   surroundings: Surroundings):
@@ -165,7 +165,8 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     the midpoint (when it blows at all; else nothing is added, so a calm run is the same bits
     as one without weather). The midpoint velocity is extrapolated from the previous
     substep's, nu* = nu + (nu - nu_before) / 2 (second order, free); right after the state
-    was set it is nu itself.
+    was set it is nu itself. Inlined into `apply_forces`: called apart, every vessel's call
+    counted references to the weather's arrays, a third of the forcing's time.
     """
     psi, xd, yd, r = joints.psi, joints.xd, joints.yd, joints.r
     c, s = math.cos(psi), math.sin(psi)
