@@ -284,9 +284,8 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
     to the autopilot and its obstacles' traffic, ``nstep`` physics substeps of ``physics``
     (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status.
 
-    numpy's error model: the traffic and ORCA, inlined here, divide only by what they have
-    checked to be nonzero, and without a zero check before every division their step takes
-    half the time (a division by zero would give inf or NaN, as in RVO2's C++, not raise)."""
+    Compiled under numpy's error model, as ORCA's functions inlined here ask
+    (`usv_mujoco.world.orca`)."""
     sc, pilot, traffic = records.scene[0], records.pilot[0], records.traffic[0]
     env, crowds = arrays.env, arrays.crowds
     thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots

@@ -15,7 +15,11 @@ vectors (``tests/data/rvo2_reference_vectors.json``).
 
 A line is a row (point x, point y, direction x, direction y); vectors are (x, y) pairs. The
 per-agent functions are inlined into their callers (``inline="always"``): compiled apart, the
-array views they pass each cost reference counting, which took half of a crowd's step.
+array views they pass each cost reference counting, which took half of a crowd's step. Their
+callers compile them under numpy's error model: every division here is by a length, a
+determinant or a horizon checked (or configured) to be nonzero, and numba's default zero test
+before each division took 40% of a crowd's step (an unchecked zero would give inf or NaN, as in
+RVO2's C++, instead of raising).
 """
 
 from __future__ import annotations
@@ -258,7 +262,7 @@ def new_velocity(crowd: Agents, agent: int, settings: StepSettings,
     return result[0], result[1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_crowds(crowds: Agents, settings: StepSettings, agents, new_velocities) -> None:
     """`new_velocity` of ``agents`` in each of the B ``crowds`` (arrays with a leading B
     axis), under ``settings`` whose horizons and responsibilities are (B, n)."""

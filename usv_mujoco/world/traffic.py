@@ -158,8 +158,9 @@ class CrowdArrays(NamedTuple):
     progress: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _move_crowds(traffic, crowds, time_step, active) -> None:
+    """`move_crowd` of the ``active`` crowds (numpy's error model: see `orca`)."""
     scratch = crowd_scratch(traffic, crowds.positions.shape[1])
     for e in range(len(crowds.positions)):
         if active[e]:
