@@ -174,7 +174,7 @@ class BatchEnvironment:
         ids = self._every if every else self._check_ids(env_ids)
         courses = check_courses(actions, self.action_mode, len(ids))
         restart = self._reset_next.copy() if every else self._reset_next[ids]
-        restarting = restart.any()
+        restarting = np.count_nonzero(restart) > 0  # a fifth of any()'s cost on few
         if every:  # the kernels read no course of an environment that does not step
             active = ~restart if restarting else self._everyone
             wanted = courses
@@ -183,7 +183,7 @@ class BatchEnvironment:
             active[ids[~restart]] = True
             wanted = self.core.courses.copy()
             wanted[ids] = courses
-        if restarting or active is self._everyone or active.any():
+        if restarting or active is self._everyone or np.count_nonzero(active):
             self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
                            self._threads(), ids[restart] if restarting else None)
         state = self.core.state

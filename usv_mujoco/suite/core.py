@@ -541,7 +541,7 @@ class SceneCore:
         while the others' kernels do. Raises
         `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
         """
-        stepping = begin is None or bool(active.any())
+        stepping = begin is None or np.count_nonzero(active) > 0
 
         def advance(k: int, part: Part, alone: bool) -> int | _Drawn:
             mine = None if begin is None else within(begin, part)

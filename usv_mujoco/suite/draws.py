@@ -79,12 +79,12 @@ class SceneDraws:
             starts, ends = _START_CENTRES_M + offsets[:, 0], _END_CENTRES_M + offsets[:, 1]
             column += 4 * N_OBSTACLES
         else:
-            starts = ends = np.tile(constants.OBSTACLE_PARKING_M, (k, 1, 1))
+            starts = ends = np.full((k, N_OBSTACLES, 2), constants.OBSTACLE_PARKING_M)
         if self.max_random_current > 0:
             waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
                                for speed, angle in uniforms[:, column:].tolist()])
         else:
-            waters = np.tile(self.fixed_current or (0.0, 0.0), (k, 1))
+            waters = np.full((k, 2), self.fixed_current or (0.0, 0.0))
         return x, y, goals, starts, ends, waters
 
 
