@@ -14,7 +14,7 @@ from usv_mujoco.experiments.runs.pieces import Piece
 from usv_mujoco.experiments.statistics import PairedDifference, SeedSummary, seed_summary
 from usv_mujoco.experiments.sweeps import records as sweeps
 from usv_mujoco.io import dumps
-from usv_mujoco.vessel.maneuvering import ManeuveringFigures
+from usv_mujoco.vessel.maneuvering import ManeuveringFigures, StraightRun
 
 EPISODES = [runs.EpisodeResult(0, True, True, False, 16.5, 20.0, 1.2, 100),
             runs.EpisodeResult(1, False, True, True, 17.5, 22.0, -0.1, 110),
@@ -44,7 +44,8 @@ def _records():
         chosen_levers_against={"v": {"per_ddqn": runs.Comparison("v", "per_ddqn", -0.2, 1.0)}},
         switching=paper.Switching(3, {"CA": 1, "TA": 0}, 1, {"CA": 0.25, "TA": 0.75}),
         outcomes={"0": {"ensemble": "101"}})
-    figures = ManeuveringFigures(1.5, 4.0, 3.0, None)
+    figures = sweeps.Maneuvering(ManeuveringFigures(1.5, 4.0, 3.0, None),
+                                 StraightRun(-2.5, 1.75, 0.125))
     return [
         (EPISODES[0], runs.EpisodeResult.from_json),
         (METRICS, runs.Metrics.from_json),

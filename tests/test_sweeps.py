@@ -112,6 +112,8 @@ def test_bad_axes_are_value_errors_listing_the_valid_paths(text, message):
         ({"axes": ("mass=1x", "mass=2x")}, "given more than once"),
         ({"axes": ()}, "at least one axis"),
         ({"axes": ("current=0.1",), "study": "maneuvering"}, "no current axis"),
+        ({"axes": ("wind_speed=2", "wave_height=0.1"), "study": "maneuvering"},
+         r"no wave axis \(\['wave_height'\]\).*\['wind_speed', 'wind_direction'\]"),
         ({"axes": ("mass=1x",), "methods": ("ensemble", "magic")}, "unknown method 'magic'"),
         ({"axes": ("mass=1x",), "study": "drift"}, "unknown study 'drift'"),
         ({"axes": ("mass=1x",), "preset": "titanic"}, "unknown vessel preset"),
@@ -208,7 +210,9 @@ def test_maneuvering_sweep_writes_one_row_per_point(tmp_path, capsys):
         reader = csv.DictReader(f)
         rows = list(reader)
     assert reader.fieldnames == ["mass", "yaw_inertia", "top_speed_m_s", "turning_diameter_m",
-                                 "stopping_distance_m", "zigzag_overshoot_deg", "wall_time_s"]
+                                 "stopping_distance_m", "zigzag_overshoot_deg",
+                                 "drift_angle_deg", "speed_loss", "wall_time_s"]
+    assert [float(r["speed_loss"]) for r in rows] == [0.0, 0.0]  # no wind axis: calm air
     assert [float(r["mass"]) for r in rows] == [5.0, 20.0]
     assert float(rows[0]["yaw_inertia"]) == PAPER.yaw_inertia
     data = json.loads((tmp_path / "results.json").read_text())
@@ -375,3 +379,77 @@ def test_weather_axes_give_the_points_a_wind_or_a_sea_and_leave_the_vessel():
                           ("wind_speed=-1", "must be finite and >= 0")):
         with pytest.raises(ValueError, match=message):
             Axis.parse(text, base)
+
+
+def test_a_maneuvering_sweep_in_wind_gives_each_point_its_straight_run(tmp_path, capsys):
+    from usv_mujoco.experiments.sweeps.plots import maneuvering_panels
+    from usv_mujoco.vessel.maneuvering import straight_run
+    from usv_mujoco.vessel.wind import WindField
+
+    argv = ("--study", "maneuvering", "--axis", "wind_speed=0,3,6", "--axis",
+            "wind_direction=0,270", "--seed", "2", "--out", str(tmp_path), "--workers", "1")
+    assert cli.sweep.run(_sweep_args(*argv)) == 0
+    assert "drift angle deg  speed loss %" in capsys.readouterr().out
+    rows = _rows(tmp_path / "results.csv")
+    calm = maneuvering_figures(PAPER)
+    for row in rows:
+        assert float(row["top_speed_m_s"]) == calm.top_speed_m_s  # calm-water trials
+        run = straight_run(PAPER, WindField(float(row["wind_speed"]),
+                                            math.radians(float(row["wind_direction"])),
+                                            gust_components=16), seed=2)
+        assert (float(row["drift_angle_deg"]), float(row["speed_loss"])) == (
+            run.drift_angle_deg, run.speed_loss)
+    beam = {float(r["wind_speed"]): r for r in rows if r["wind_direction"] == "0.0"}
+    assert float(beam[0.0]["speed_loss"]) == 0.0
+    # a beam wind from port: the autopilot crabs into it (drift < 0), and loses speed, the
+    # more the stronger the wind; a head wind (blowing south) slows it without a drift
+    assert 0 > float(beam[3.0]["drift_angle_deg"]) > float(beam[6.0]["drift_angle_deg"])
+    assert 0 < float(beam[3.0]["speed_loss"]) < float(beam[6.0]["speed_loss"])
+    head = next(r for r in rows if r["wind_direction"] == "270.0" and r["wind_speed"] == "6.0")
+    assert float(head["speed_loss"]) > 0.05 and abs(float(head["drift_angle_deg"])) < 0.5
+    other_seed = SweepSpec(("wind_speed=6",), study="maneuvering", seed=3)
+    assert other_seed.point_spec(other_seed.points()[0])["straight_run"]["seed"] == 3
+    wind_only = SweepSpec(("wind_speed=1,2",), study="maneuvering")
+    assert [c for c, _ in maneuvering_panels(wind_only)] == ["drift_angle_deg", "speed_loss"]
+    both = SweepSpec(("wind_speed=1,2", "mass=1x"), study="maneuvering")
+    assert len(maneuvering_panels(both)) == 6
+
+
+def _strip(spec, *paths):
+    """``spec`` without the fields at dotted ``paths``, as an earlier sweep stored it."""
+    for path in paths:
+        *parents, leaf = path.split(".")
+        node = spec
+        for key in parents:
+            node = node[key]
+        del node[leaf]
+    return spec
+
+
+@pytest.mark.parametrize("with_pieces", [True, False])
+def test_a_point_stored_before_the_weather_fields_is_refused_naming_them(tmp_path, with_pieces):
+    spec = SweepSpec(("mass=1x",), study="maneuvering")
+    run_sweep(spec, tmp_path, workers=1)
+    # as a sweep stored it before the vessel had windage and pontoons and before the straight
+    # run: its spec and result lack them
+    path = tmp_path / "points" / "mass=10.0.json"
+    record = json.loads(path.read_text())
+    _strip(record["spec"], "vessel.windage", "vessel.pontoons", "straight_run")
+    record["result"] = record["result"]["figures"]
+    path.write_text(json.dumps(record))
+    pieces = json.loads((tmp_path / "pieces.json").read_text())
+    if with_pieces:
+        _strip(pieces["point/mass=10.0"]["settings"], "vessel.windage", "vessel.pontoons",
+               "straight_run")
+        (tmp_path / "pieces.json").write_text(json.dumps(pieces))
+    else:
+        (tmp_path / "pieces.json").unlink()
+    with pytest.raises(ValueError) as info:
+        run_sweep(spec, tmp_path, workers=1)
+    message = str(info.value)
+    assert message.startswith(f"{path} belongs to a different sweep (straight_run: stored "
+                              f"nothing, asked {{'course_deg': 90.0, ")
+    assert "; vessel.pontoons: stored nothing, asked {'offset': 0.1975, 'beam': 0.125}; " \
+           "vessel.windage: stored nothing, asked {'frontal_area': " in message
+    assert "predates these fields" in message and "mass" not in message.split("(", 1)[1]
+    assert json.loads(path.read_text()) == record  # nothing was mixed in or overwritten

@@ -24,10 +24,11 @@ from usv_mujoco.experiments.sweeps.spec import STUDIES
 from usv_mujoco.vessel.params import VesselParams
 
 DESCRIPTION = """\
-Vary the vessel's coefficients (mass, inertia, added mass, drag, ...) and the current, and at
-every point either evaluate methods (robustness: policies trained on the base vessel, or
-retrained at the point) or measure maneuvering figures (physics only: turning circle,
-zig-zag, stopping).
+Vary the vessel's coefficients (mass, inertia, added mass, drag, ...), the current, the wind
+and the sea, and at every point either evaluate methods (robustness: policies trained on the
+base vessel, or retrained at the point) or measure maneuvering figures (physics only: turning
+circle, zig-zag, stopping on calm water; a straight run's drift angle and speed loss in the
+point's wind).
 
 Each point is stored in DIR/points/ as it completes: a rerun of the same command computes only
 the points not stored yet. The results go to DIR/results.csv, results.json and a plot. Policies
@@ -50,14 +51,14 @@ def add_parser(commands) -> None:
     parser.add_argument("--axis", action="append", required=True, metavar="PATH=V1,V2,...",
                         help="swept parameter, repeatable: absolute values or multipliers of "
                              "the base (mass=0.5x,1x,2x, added_mass.sway=0,41, current=0,0.2 "
-                             "m/s flowing east)")
+                             "m/s flowing east, wind_speed=0,5 m/s, wave_height=0,0.15 m)")
     parser.add_argument("--methods", type=comma_list, default=None, metavar="M1,M2,...",
                         help="comma-separated methods (robustness; default: ensemble)")
     parser.add_argument("--episodes", type=int, default=200,
                         help=f"episodes per method and point, 1 to {EPISODES[1]}")
     parser.add_argument("--seed", type=int, default=0,
                         help=f"evaluation seed, 0 to {SEED[1]}: every point meets the same "
-                             f"scenes")
+                             f"scenes (maneuvering: the straight run's gusts)")
     parser.add_argument("--task", default="path_planning", help="suite task (robustness)")
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="sweep directory (points/, results.*)")

@@ -21,6 +21,7 @@ from usv_mujoco.vessel.measures import kasa_diameter
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import Trajectory, simulate
+from usv_mujoco.vessel.wind import WindField
 
 RUDDER_THRUST_FRACTION = 0.0
 """The thrust-differential "rudder" hard over: one thruster at full forward thrust, the other
@@ -146,8 +147,6 @@ def _zigzag_overshoot(
     return math.degrees(float(deviation[peak])) - ZIGZAG_SWITCH_DEG
 
 
-
-
 @dataclasses.dataclass(frozen=True)
 class StraightRun:
     """A course-keeping straight run at full speed: what a wind does to it."""
@@ -164,11 +163,14 @@ class StraightRun:
 
 STRAIGHT_RUN_S = 60.0
 """Duration of `straight_run` (s): the second half is past the start-up."""
+STRAIGHT_RUN_COURSE = math.pi / 2
+"""Default course of `straight_run` (rad, world, counter-clockwise from east): north, the
+scenes' route, so a wind blowing east (direction 0) is abeam from port."""
 
 
-def straight_run(params: VesselParams, wind=None, course: float = math.pi / 2,
-                 seed: int = 0) -> StraightRun:
-    """A straight run on ``course`` (rad, world; default north, the scenes' route) commanded at
+def straight_run(params: VesselParams, wind: WindField | None = None,
+                 course: float = STRAIGHT_RUN_COURSE, seed: int = 0) -> StraightRun:
+    """A straight run on ``course`` (rad, world; `STRAIGHT_RUN_COURSE`) commanded at
     the vessel's top speed through the suite's autopilot (`usv_mujoco.vessel.autopilot`, which
     keeps the course over ground by crabbing), for `STRAIGHT_RUN_S` seconds at the scenes'
     0.2 s control step, in ``wind`` (a `usv_mujoco.vessel.wind.WindField`, its gusts from
@@ -178,7 +180,8 @@ def straight_run(params: VesselParams, wind=None, course: float = math.pi / 2,
     return StraightRun(run[0], run[1], 1.0 - run[1] / calm[1])
 
 
-def _course_keeping(params: VesselParams, wind, course: float, seed: int):
+def _course_keeping(params: VesselParams, wind: WindField | None, course: float,
+                    seed: int) -> tuple[float, float]:
     """(drift angle deg, speed m/s) over the second half of one `straight_run`."""
     dt, n_sub = 0.2, 5
     model = build_model(params, physics_timestep=dt / n_sub)

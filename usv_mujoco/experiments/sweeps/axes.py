@@ -40,6 +40,10 @@ CURRENT_DIRECTION = (1.0, 0.0)
 """Unit vector (east, north) of the current: flowing east, across the south-to-north route."""
 WIND_SPEED, WIND_DIRECTION = "wind_speed", "wind_direction"
 WAVE_HEIGHT, WAVE_PERIOD, WAVE_DIRECTION = "wave_height", "wave_period", "wave_direction"
+WIND_AXES = (WIND_SPEED, WIND_DIRECTION)
+"""The axes that give a point a wind."""
+WAVE_AXES = (WAVE_HEIGHT, WAVE_PERIOD, WAVE_DIRECTION)
+"""The axes that give a point a sea."""
 WEATHER_AXES = {WIND_SPEED: 0.0, WIND_DIRECTION: 0.0, WAVE_HEIGHT: 0.0,
                 WAVE_PERIOD: 2.0 * math.pi / constants.SEA_STATE_3[1], WAVE_DIRECTION: 0.0}
 """The weather axis paths and their base values (m/s, deg, m, s, deg)."""
@@ -157,17 +161,16 @@ class Point:
             return None
         return (speeds[0] * CURRENT_DIRECTION[0], speeds[0] * CURRENT_DIRECTION[1])
 
-
     def weather(self) -> dict[str, WindField | SeaState]:
         """The task's ``wind`` and ``waves`` at this point: a wind where a wind axis is swept,
         a sea where a wave axis is (the others at their base values)."""
         values = {**WEATHER_AXES, **{p: v for p, v in self.values if p in WEATHER_AXES}}
         swept = {p for p, _ in self.values}
         out: dict[str, WindField | SeaState] = {}
-        if swept & {WIND_SPEED, WIND_DIRECTION}:
+        if swept & set(WIND_AXES):
             out["wind"] = WindField(values[WIND_SPEED], math.radians(values[WIND_DIRECTION]),
                                     gust_components=constants.WEATHER_COMPONENTS)
-        if swept & {WAVE_HEIGHT, WAVE_PERIOD, WAVE_DIRECTION}:
+        if swept & set(WAVE_AXES):
             out["waves"] = SeaState(
                 7, (values[WAVE_HEIGHT], 2.0 * math.pi / values[WAVE_PERIOD], 3.3),
                 direction=math.radians(values[WAVE_DIRECTION]), spreading=1,

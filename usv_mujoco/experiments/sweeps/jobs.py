@@ -1,4 +1,5 @@
-"""One sweep point as a job: its maneuvering figures, or (retraining first) its evaluation.
+"""One sweep point as a job: its maneuvering figures and straight run, or (retraining first)
+its evaluation.
 
 Every point is a deterministic function of its `PointJob`, so results do not depend on the
 backend that runs it or on how many run at once.
@@ -22,9 +23,14 @@ from usv_mujoco.experiments.runs.evaluation import PolicySource, evaluate
 from usv_mujoco.experiments.runs.training import SeedRun, TrainingSetup, train_into
 from usv_mujoco.experiments.statistics import mean_interval
 from usv_mujoco.experiments.sweeps.axes import Point
-from usv_mujoco.experiments.sweeps.records import MethodAtPoint, Outcome, Robustness
+from usv_mujoco.experiments.sweeps.records import (
+    Maneuvering,
+    MethodAtPoint,
+    Outcome,
+    Robustness,
+)
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
-from usv_mujoco.vessel.maneuvering import maneuvering_figures
+from usv_mujoco.vessel.maneuvering import maneuvering_figures, straight_run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,13 +53,20 @@ def run_point(job: PointJob) -> Outcome:
     start = time.perf_counter()
     try:
         if job.spec.study == "maneuvering":
-            result = maneuvering_figures(job.point.vessel(job.spec.base))
+            result = _maneuvering(job.spec, job.point)
         else:
             result = _robustness(job)
     except Exception as exc:  # a failing point is reported with its error; the others go on
         return Outcome("failed", time.perf_counter() - start,
                        error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     return Outcome("ok", time.perf_counter() - start, result)
+
+
+def _maneuvering(spec: SweepSpec, point: Point) -> Maneuvering:
+    """The point's vessel's calm-water trials, and its straight run in the point's wind."""
+    vessel = point.vessel(spec.base)
+    return Maneuvering(maneuvering_figures(vessel),
+                       straight_run(vessel, point.weather().get("wind"), seed=spec.seed))
 
 
 def _task_kwargs(spec: SweepSpec, point: Point) -> Mapping[str, Any]:

@@ -9,9 +9,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from usv_mujoco.experiments.statistics import Z95, wilson_interval
-from usv_mujoco.experiments.sweeps.axes import CURRENT, Axis
+from usv_mujoco.experiments.sweeps.axes import CURRENT, WIND_AXES, Axis
 from usv_mujoco.experiments.sweeps.spec import SweepSpec
-from usv_mujoco.experiments.sweeps.tables import Row
+from usv_mujoco.experiments.sweeps.tables import STRAIGHT_RUN_METRICS, Row
 
 _REL_TOL = 1e-9
 
@@ -98,18 +98,30 @@ def _curve(kept: Sequence[Row], path: str, metric: str,
     return xs, values
 
 
+def maneuvering_panels(spec: SweepSpec) -> list[tuple[str, str]]:
+    """(column, label) of the maneuvering plot's panels: the calm-water trials where a vessel
+    path is swept (they do not change with the wind), the straight run's drift angle and speed
+    loss where a wind axis is (in calm air it neither drifts nor loses speed)."""
+    paths = {a.path for a in spec.resolved_axes}
+    panels = []
+    if paths - set(WIND_AXES):
+        panels += [("top_speed_m_s", "top speed (m/s)"),
+                   ("turning_diameter_m", "turning diameter (m)"),
+                   ("stopping_distance_m", "stopping distance (m)"),
+                   ("zigzag_overshoot_deg", "10/10 zig-zag overshoot (deg)")]
+    if paths & set(WIND_AXES):
+        panels += [("drift_angle_deg", "straight run: drift angle (deg, + to port)"),
+                   ("speed_loss", "straight run: speed loss (-)")]
+    return panels
+
+
 def plot_png(spec: SweepSpec, rows: Sequence[Row]) -> bytes:
     """PNG of every figure vs every axis: success rate and path length per method (Wilson /
-    normal 95% bands) for robustness, the four figures for maneuvering."""
+    normal 95% bands) for robustness, `maneuvering_panels` for maneuvering."""
     from matplotlib.figure import Figure
 
-    if spec.study == "maneuvering":
-        panels = [("top_speed_m_s", "top speed (m/s)"),
-                  ("turning_diameter_m", "turning diameter (m)"),
-                  ("stopping_distance_m", "stopping distance (m)"),
-                  ("zigzag_overshoot_deg", "10/10 zig-zag overshoot (deg)")]
-    else:
-        panels = [("success_rate", "success rate"), ("path_length_m", "path length (m)")]
+    panels = (maneuvering_panels(spec) if spec.study == "maneuvering" else
+              [("success_rate", "success rate"), ("path_length_m", "path length (m)")])
     axes = spec.resolved_axes
     fig = Figure(figsize=(4.2 * len(panels), 3.2 * len(axes)), layout="constrained")
     grid = fig.subplots(len(axes), len(panels), squeeze=False)
@@ -140,6 +152,8 @@ def plot_png(spec: SweepSpec, rows: Sequence[Row]) -> bytes:
     if spec.study == "robustness":
         title += f" ({spec.episodes} episodes per point, seed {spec.seed}"
         title += ", retrained per point)" if spec.retrain else ", policies of the base vessel)"
+    elif any(metric in STRAIGHT_RUN_METRICS for metric, _ in panels):
+        title += f" (straight run north at top speed, gusts of seed {spec.seed})"
     fig.suptitle(title)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)

@@ -1,10 +1,11 @@
 """The records of a sweep, and their JSON (``points/<point>.json``, ``results.json``).
 
 - `SweepPoint`: one point, its values, the spec it was computed under, and its `Outcome`;
-- `Outcome`: a point's status with its result (`Robustness`, or the vessel's
-  `ManeuveringFigures`) or its error;
+- `Outcome`: a point's status with its result (`Robustness` or `Maneuvering`) or its error;
 - `Robustness` and `MethodAtPoint`: each method's evaluation at a point, with intervals of
-  its means and its wall time.
+  its means and its wall time;
+- `Maneuvering`: the vessel's calm-water `ManeuveringFigures` and its `StraightRun` in the
+  point's wind.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from collections.abc import Mapping
 from usv_mujoco.experiments.runs.pieces import Settings
 from usv_mujoco.experiments.runs.records import RATE_METRICS, Metrics
 from usv_mujoco.experiments.statistics import Interval, interval_from_json, interval_json
-from usv_mujoco.vessel.maneuvering import ManeuveringFigures
+from usv_mujoco.vessel.maneuvering import ManeuveringFigures, StraightRun
 
 MEAN_METRICS = ("path_length_m", "time_to_goal_s", "min_clearance_m")
 """Evaluation metrics that are means over episodes; they get a normal 95% interval."""
@@ -80,7 +81,28 @@ class Robustness:
                    data.get("retrain_wall_time_s"), data.get("policies_dir"))
 
 
-Result = Robustness | ManeuveringFigures
+@dataclasses.dataclass(frozen=True)
+class Maneuvering:
+    """A maneuvering point's result: the vessel's calm-water trials, and its course-keeping
+    straight run in the point's wind (in calm air where the sweep has no wind axis)."""
+
+    figures: ManeuveringFigures
+    straight_run: StraightRun
+
+    def to_json(self) -> dict[str, object]:
+        """The result as JSON data: the two records' fields, each under its name."""
+        return {"figures": dataclasses.asdict(self.figures),
+                "straight_run": dataclasses.asdict(self.straight_run)}
+
+    @classmethod
+    def from_json(cls, data: Mapping) -> Maneuvering:
+        """The result `to_json` wrote."""
+        return cls(*(kind(**{f.name: data[name][f.name] for f in dataclasses.fields(kind)})
+                     for name, kind in (("figures", ManeuveringFigures),
+                                        ("straight_run", StraightRun))))
+
+
+Result = Robustness | Maneuvering
 """What a point computes, by study."""
 
 
@@ -108,8 +130,7 @@ class Outcome:
         """The outcome as JSON data: only the fields its status has."""
         data: dict[str, object] = {"status": self.status, "wall_time_s": self.wall_time_s}
         if self.result is not None:
-            data["result"] = (self.result.to_json() if isinstance(self.result, Robustness)
-                              else dataclasses.asdict(self.result))
+            data["result"] = self.result.to_json()
         data.update({k: v for k, v in (("error", self.error), ("traceback", self.traceback))
                      if v is not None})
         return data
@@ -119,9 +140,7 @@ class Outcome:
         """The outcome `to_json` wrote, of a point of ``study``."""
         result = data.get("result")
         if result is not None:
-            result = (Robustness.from_json(result) if study == "robustness" else
-                      ManeuveringFigures(**{f.name: result[f.name]
-                                            for f in dataclasses.fields(ManeuveringFigures)}))
+            result = (Robustness if study == "robustness" else Maneuvering).from_json(result)
         return cls(data["status"], data["wall_time_s"], result, data.get("error"),
                    data.get("traceback"))
 

@@ -175,14 +175,39 @@ def _resume(pieces: Pieces, path: Path, point: Point, expected: Settings) -> Swe
 
 
 def _check_same_sweep(path: Path, stored: Settings, expected: Settings) -> None:
-    """ValueError naming what differs if a point was stored under another sweep's spec."""
+    """ValueError naming every field that differs (as a dotted path, e.g. ``vessel.windage``)
+    if a point was stored under another sweep's spec; a field the stored spec lacks is one a
+    later version of the sweep records (the vessel's windage, the straight run), so the point
+    was computed without it."""
     if stored != expected:
-        keys = sorted(k for k in set(stored) | set(expected) if stored.get(k) != expected.get(k))
-        differences = "; ".join(
-            f"{k}: stored {stored.get(k)!r}, asked {expected.get(k)!r}" for k in keys
-        )
-        raise ValueError(f"{path} belongs to a different sweep ({differences}); use another "
-                         "output directory or remove the file")
+        differences, missing = _differences(stored, expected)
+        note = ("; the stored point predates these fields, so it was computed without them"
+                if missing else "")
+        raise ValueError(f"{path} belongs to a different sweep ({'; '.join(differences)}"
+                         f"{note}); use another output directory or remove the file")
+
+
+def _differences(stored: Settings, expected: Settings,
+                 prefix: str = "") -> tuple[list[str], bool]:
+    """Each leaf where two specs differ, ``PATH: stored S, asked A``; and whether the stored
+    spec lacks a field the asked one has."""
+    lines, missing = [], False
+    for key in sorted(set(stored) | set(expected)):
+        name = f"{prefix}{key}"
+        if key not in stored or key not in expected:
+            missing |= key not in stored
+            lines.append(f"{name}: stored {_shown(stored, key)}, asked {_shown(expected, key)}")
+        elif isinstance(stored[key], dict) and isinstance(expected[key], dict):
+            more, lacks = _differences(stored[key], expected[key], f"{name}.")
+            lines += more
+            missing |= lacks
+        elif stored[key] != expected[key]:
+            lines.append(f"{name}: stored {stored[key]!r}, asked {expected[key]!r}")
+    return lines, missing
+
+
+def _shown(spec: Settings, key: str) -> str:
+    return repr(spec[key]) if key in spec else "nothing"
 
 
 def _stored_point(path: Path, expected: Settings) -> SweepPoint | None:

@@ -8,16 +8,20 @@ Studies:
   the low-level control knows the new physics and only the learned policy does not). With
   ``retrain`` the trained policies the methods need are first retrained at the point, into
   ``DIR/points/<point>/`` (on a multi-node Ray cluster DIR must be on a shared file system).
-- ``maneuvering``: physics only, with `simulate`: top speed, turning circle, crash stop and a
-  10/10 zig-zag per point (`usv_mujoco.vessel.maneuvering`). It takes no current axis: in a
-  uniform current the motion through the water is the same, and trials are measured through
-  the water (IMO corrects them for current).
+- ``maneuvering``: physics only: top speed, turning circle, crash stop and a 10/10 zig-zag
+  per point on calm water (`maneuvering_figures`), and a course-keeping straight run north at
+  top speed in the point's wind, its drift angle and speed loss (`straight_run`, its gusts
+  drawn from the sweep's seed; in calm air where no wind axis is swept). It takes no current
+  axis: in a uniform current the motion through the water is the same, and trials are
+  measured through the water (IMO corrects them for current); and no wave axis: its trials
+  are on calm water.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
 from usv_mujoco.experiments.methods import registry
 from usv_mujoco.experiments.runs.evaluation import check_task
@@ -25,13 +29,16 @@ from usv_mujoco.experiments.runs.pieces import Settings
 from usv_mujoco.experiments.runs.rollout import check_seed
 from usv_mujoco.experiments.sweeps.axes import (
     CURRENT,
+    WAVE_AXES,
     WEATHER_AXES,
+    WIND_AXES,
     Axis,
     Point,
     axis_error,
     expand,
 )
 from usv_mujoco.suite.task_table import task_entry
+from usv_mujoco.vessel.maneuvering import STRAIGHT_RUN_COURSE, STRAIGHT_RUN_S
 from usv_mujoco.vessel.params import VesselParams
 
 STUDIES = ("robustness", "maneuvering")
@@ -53,7 +60,8 @@ class SweepSpec:
     episodes: int = 200
     """Seeded episodes per method and point (robustness)."""
     seed: int = 0
-    """Evaluation seed: every point meets the same scenes (and retrains with this seed)."""
+    """Evaluation seed: every point meets the same scenes (and retrains with this seed); in
+    the maneuvering study, the seed of the straight run's gusts."""
     task: str = "path_planning"
     """Suite task evaluated (robustness)."""
     one_at_a_time: bool = False
@@ -88,9 +96,11 @@ class SweepSpec:
                     "the maneuvering study takes no current axis: in a uniform current the "
                     "motion through the water is the same, and trials are measured through it"
                 )
-            if set(paths) & set(WEATHER_AXES):
-                raise ValueError("the maneuvering study takes no weather axis (its trials are "
-                                 "in calm water); valid there: vessel paths")
+            waves = sorted(set(paths) & set(WAVE_AXES))
+            if waves:
+                raise ValueError(f"the maneuvering study takes no wave axis ({waves}): its "
+                                 f"trials are on calm water; valid weather axes there: "
+                                 f"{list(WIND_AXES)}")
             if self.retrain:
                 raise ValueError("retrain applies to the robustness study only")
             return
@@ -135,7 +145,10 @@ class SweepSpec:
         weather = point.weather()
         if weather:
             spec["weather"] = {name: dataclasses.asdict(value) for name, value in weather.items()}
-        if self.study == "robustness":
+        if self.study == "maneuvering":
+            spec["straight_run"] = {"course_deg": math.degrees(STRAIGHT_RUN_COURSE),
+                                    "duration_s": STRAIGHT_RUN_S, "seed": self.seed}
+        else:
             spec.update(
                 methods=list(self.methods), episodes=self.episodes, seed=self.seed,
                 task=self.task, retrain=self.retrain, retrain_episodes=self.retrain_episodes,

@@ -15,7 +15,10 @@ Row = dict[str, float | int | str | None]
 MANEUVERING_METRICS = (
     "top_speed_m_s", "turning_diameter_m", "stopping_distance_m", "zigzag_overshoot_deg"
 )
-"""Columns of the maneuvering study, in CSV order."""
+"""The maneuvering study's calm-water trials (`ManeuveringFigures`), in CSV order."""
+STRAIGHT_RUN_METRICS = ("drift_angle_deg", "speed_loss")
+"""The maneuvering study's straight run in the point's wind (`StraightRun`), in CSV order
+after the trials."""
 
 
 def result_rows(spec: SweepSpec, records: Iterable[SweepPoint]) -> list[Row]:
@@ -30,7 +33,9 @@ def result_rows(spec: SweepSpec, records: Iterable[SweepPoint]) -> list[Row]:
         values = dict(record.values)
         result = record.outcome.result
         if not isinstance(result, Robustness):
-            rows.append({**values, **{m: getattr(result, m) for m in MANEUVERING_METRICS},
+            rows.append({**values,
+                         **{m: getattr(result.figures, m) for m in MANEUVERING_METRICS},
+                         **{m: getattr(result.straight_run, m) for m in STRAIGHT_RUN_METRICS},
                          "wall_time_s": record.outcome.wall_time_s})
             continue
         for method in spec.methods:
@@ -53,7 +58,7 @@ def csv_text(spec: SweepSpec, records: Sequence[SweepPoint]) -> str:
     rows = result_rows(spec, records)
     paths = [a.path for a in spec.resolved_axes]
     if spec.study == "maneuvering":
-        columns = [*paths, *MANEUVERING_METRICS, "wall_time_s"]
+        columns = [*paths, *MANEUVERING_METRICS, *STRAIGHT_RUN_METRICS, "wall_time_s"]
     else:
         columns = [*paths, "method", "episodes"]
         for name in RATE_METRICS + MEAN_METRICS:
@@ -79,9 +84,11 @@ def format_table(spec: SweepSpec, records: Sequence[SweepPoint]) -> str:
     head = "".join(f"{p:>{width}s} " for p in paths)
     rows = result_rows(spec, records)
     if spec.study == "maneuvering":
-        lines = [head + "top speed m/s  turning diam m  stop dist m  zig-zag overshoot deg"]
+        lines = [head + "top speed m/s  turning diam m  stop dist m  zig-zag overshoot deg  "
+                        "drift angle deg  speed loss %"]
         for row in rows:
             cells = [_cell(row[m], 14) for m in MANEUVERING_METRICS]
+            cells += [_cell(row["drift_angle_deg"], 22), _cell(100 * row["speed_loss"], 16)]
             lines.append("".join(f"{row[p]:>{width}.4g} " for p in paths) + " ".join(cells))
         return "\n".join(lines)
     lines = [head + f"{'method':14s} {'success % [95% CI]':>20s} {'goal %':>7s} "
