@@ -17,7 +17,7 @@ from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import simulate
 from usv_mujoco.vessel.waves import SeaState, WaveField, wave_loads
-from usv_mujoco.vessel.weather import _cos_and_sin_reduced, weather_loads
+from usv_mujoco.vessel.weather import _cos_and_sin_polynomial, weather_loads
 from usv_mujoco.vessel.wind import WindField, blendermann94
 
 PAPER = VesselParams.preset("paper")
@@ -161,19 +161,24 @@ def test_each_environment_of_a_batch_draws_its_own_weather_from_its_seed():
 def _cos_and_sin_many(theta):
     cos, sin = np.empty_like(theta), np.empty_like(theta)
     for j in range(theta.size):
-        cos[j], sin[j] = _cos_and_sin_reduced(theta[j])
+        cos[j], sin[j] = _cos_and_sin_polynomial(theta[j])
     return cos, sin
 
 
 def test_the_kernels_cosine_and_sine_are_the_librarys_to_round_off_at_any_phase():
-    """The wave phases' and gusts' reduced cosine and sine (Cody-Waite and a series) agree
-    with the library's within 5e-16 at phases up to 10^6 rad (hours of a wave's clock, far
-    out) and beyond the reduction's range, where they are the library's."""
-    theta = np.random.default_rng(0).uniform(-1.0, 1.0, 200_000) * np.repeat(
-        [2.0, 30.0, 1e3, 1e6, 1e7], 40_000)
+    """The wave phases' reduced cosine and sine (Cody-Waite and a series) agree with the
+    library's within 5e-16 at phases up to 10^6 rad (hours of a wave's clock, far out), and
+    beyond the exact reduction's range stay within the rounding the phase itself carries
+    (half an ulp of theta, 1.1e-16 |theta|)."""
+    theta = np.random.default_rng(0).uniform(-1.0, 1.0, 160_000) * np.repeat(
+        [2.0, 30.0, 1e3, 1e6], 40_000)
     cos, sin = _cos_and_sin_many(theta)
     assert np.abs(cos - np.cos(theta)).max() < 5e-16
     assert np.abs(sin - np.sin(theta)).max() < 5e-16
+    far = np.random.default_rng(1).uniform(-1.0, 1.0, 20_000) * np.repeat([1e9, 1e12], 10_000)
+    cos, sin = _cos_and_sin_many(far)
+    error = np.maximum(np.abs(cos - np.cos(far)), np.abs(sin - np.sin(far)))
+    assert np.all(error < 2.0**-53 * np.abs(far))
 
 
 @pytest.mark.parametrize(("call", "fragment"), [

@@ -31,6 +31,7 @@ from usv_mujoco.vessel.weather import (
     reflection_coefficient,
     wave_hull_record,
     wave_load_many,
+    wave_terms,
 )
 
 ENERGY_BAND = (0.001, 0.997)
@@ -339,11 +340,12 @@ def _loads(field: WaveField, params: VesselParams, pose, nu_r, t) -> np.ndarray:
     if params.pontoons is None:
         raise ValueError("wave loads need a vessel with pontoons: VesselParams.pontoons is "
                          "None")
-    waves = field.rows(params.draft)[None]
+    hull = wave_hull_record(params)
+    terms = wave_terms(field.rows(params.draft), hull)
     x, y, psi = pose
     u_r, v_r, r = nu_r
 
     def kernel(h, columns, out):
-        wave_load_many(h, waves, columns, out)
+        wave_load_many(h, terms, columns, out)
 
-    return broadcast_call(kernel, 6, wave_hull_record(params), t, x, y, psi, u_r, v_r, r)
+    return broadcast_call(kernel, 6, hull, t, x, y, psi, u_r, v_r, r)

@@ -129,10 +129,9 @@ def wind_load(w, east: float, north: float, c: float, s: float, u: float, v: flo
     return x, side * y, side * n
 
 
-_SERIES_RANGE = 3.0
-"""Below this |argument| (rad) `_sinc_and_j1` and `_cos_and_sin` sum their Taylor series (to
-within 1e-14, four times cheaper than the library's sine and cosine), above it they call
-them."""
+_J1_SERIES_RANGE = 1.0
+"""Below this |p| `_sinc_and_j1` sums j1's series (to within 1e-16), where (sin p - p cos p) /
+p^2 would lose digits by cancellation."""
 _SINC = tuple((-1) ** n / math.factorial(2 * n + 1) for n in range(13))
 _J1 = tuple((-1) ** n * 2 * (n + 1) / math.factorial(2 * n + 3) for n in range(12))
 _COS = tuple((-1) ** n / math.factorial(2 * n) for n in range(13))
@@ -172,24 +171,16 @@ def _cos_series(x2: float) -> float:
         x4 * (_COS[10] + _COS[11] * x2)) + x8 * _COS[12]))
 
 
-@njit(cache=True)
-def _sinc_and_j1(p: float) -> tuple[float, float]:
-    """sin(p) / p and j1(p) = (sin p - p cos p) / p^2: the means over a hull of cos and of
-    x sin of a wave along it."""
-    if abs(p) < _SERIES_RANGE:
-        p2 = p * p
-        return _sinc_series(p2), p * _j1_series(p2)
-    sp, cp = math.sin(p), math.cos(p)
-    return sp / p, (sp - p * cp) / (p * p)
-
-
-@njit(cache=True)
-def _cos_and_sin(q: float) -> tuple[float, float]:
-    """cos(q) and sin(q)."""
-    if abs(q) < _SERIES_RANGE:
-        q2 = q * q
-        return _cos_series(q2), q * _sinc_series(q2)
-    return math.cos(q), math.sin(q)
+@njit(cache=True, error_model="numpy")
+def _sinc_and_j1(p: float, cos_p: float, sin_p: float) -> tuple[float, float]:
+    """sin(p) / p and j1(p) = (sin p - p cos p) / p^2 from p's cosine and sine: the means over
+    a hull of cos and of x sin of a wave along it. Each is a choice between two values both
+    computed (sinc(0) = 1; j1 by `_J1` below `_J1_SERIES_RANGE`), not a branch, so that a loop
+    of them runs in the processor's vector units."""
+    p2 = p * p
+    sinc = sin_p / p if p != 0.0 else 1.0
+    j1 = p * _j1_series(p2) if p2 < _J1_SERIES_RANGE**2 else (sin_p - p * cos_p) / p2
+    return sinc, j1
 
 
 _PI_HIGH = float.fromhex("0x1.921fb544p+1")
@@ -198,8 +189,10 @@ _PI_LOW = 1.2154201013012384e-10
 """The rest of pi to double precision: pi_high + pi_low = pi within 1e-26 (math.pi itself is
 1.2e-16 off, which n times over would cost 1e-14 at |theta| ~ 1000)."""
 _REDUCED_RANGE = 2.0**20 * math.pi
-"""Below this |theta| (rad) `_cos_reduced` and `_cos_and_sin_reduced` reduce the argument
-themselves (n pi_high exact), above it they call the library."""
+"""Below this |theta| (rad) the reduction is exact (n pi_high exact): `_cos_reduced` reduces
+the argument itself there and calls the library above; `_cos_and_sin_polynomial` reduces it
+everywhere (beyond, its error stays below the rounding theta itself carries, 0.3 of an ulp of
+theta at 1e9-1e15 rad, measured)."""
 
 
 @njit(cache=True)
@@ -221,11 +214,10 @@ def _cos_reduced(theta: float) -> float:
 
 
 @njit(cache=True)
-def _cos_and_sin_reduced(theta: float) -> tuple[float, float]:
-    """cos(theta) and sin(theta) of any theta: `_COS` and `_SINC` of the reduced argument
-    (within 5e-16 of the library's) below `_REDUCED_RANGE`."""
-    if abs(theta) >= _REDUCED_RANGE:
-        return math.cos(theta), math.sin(theta)
+def _cos_and_sin_polynomial(theta: float) -> tuple[float, float]:
+    """cos(theta) and sin(theta): `_COS` and `_SINC` of the reduced argument, within 5e-16 of
+    the library's below `_REDUCED_RANGE` (and measured so to 1e7 rad); no branch, so that a
+    loop of them runs in the processor's vector units."""
     r, sign = _reduced(theta)
     r2 = r * r
     return sign * _cos_series(r2), sign * r * _sinc_series(r2)
@@ -250,13 +242,96 @@ def _damping_change(linear: float, quadratic: float, velocity: float, water: flo
             + (linear + quadratic * abs(velocity)) * velocity)
 
 
+WAVE_TERMS = ("omega", "phase", "k_east", "k_north", "cos", "sin", "k_half_length",
+              "k_pontoon_offset", "velocity", "acceleration", "drift")
+"""What the wave kernel reads of each component, a row each of one (len(WAVE_TERMS), N) array
+per vessel (arrays of numbers, not of records, so that the processor's vector units take
+several components at once): a `WAVE` record's omega, phase, cos, sin, velocity, acceleration
+and drift, its wave number along east and north, k cos beta and k sin beta (rad/m), and k L / 2
+and k y_p (rad) of the hull."""
+(_OMEGA, _PHASE, _K_EAST, _K_NORTH, _TRAVEL_COS, _TRAVEL_SIN, _K_HALF, _K_OFFSET, _VELOCITY,
+ _ACCELERATION, _DRIFT) = range(len(WAVE_TERMS))
+
+
 @njit(cache=True)
-def wave_load(h, waves, row: int, t: float, position: tuple[float, float],
+def fill_wave_terms(terms, waves, h) -> None:
+    """``terms`` (len(`WAVE_TERMS`), N) of the component waves ``waves`` (N,) (`WAVE`
+    records) on the twin hull ``h`` (a `WAVE_HULL` record)."""
+    for j in range(waves.shape[0]):
+        w = waves[j]
+        terms[_OMEGA, j], terms[_PHASE, j] = w.omega, w.phase
+        terms[_K_EAST, j], terms[_K_NORTH, j] = w.k * w.cos, w.k * w.sin
+        terms[_TRAVEL_COS, j], terms[_TRAVEL_SIN, j] = w.cos, w.sin
+        terms[_K_HALF, j], terms[_K_OFFSET, j] = w.k * h.half_length, w.k * h.pontoon_offset
+        terms[_VELOCITY, j], terms[_ACCELERATION, j] = w.velocity, w.acceleration
+        terms[_DRIFT, j] = w.drift
+
+
+def wave_terms(waves: np.ndarray, hull: np.ndarray) -> np.ndarray:
+    """The (1, len(`WAVE_TERMS`), N) terms of the component waves ``waves`` (N,) `WAVE` on the
+    hull of the (1,) `WAVE_HULL` record ``hull``: what `wave_load` takes as ``terms``."""
+    terms = np.empty((1, len(WAVE_TERMS), len(waves)))
+    fill_wave_terms(terms[0], np.ascontiguousarray(waves, WAVE), hull[0])
+    return terms
+
+
+@njit(cache=True, fastmath={"reassoc"}, error_model="numpy")
+def _wave_sums(h, terms, row: int, t: float, position: tuple[float, float],
+               heading: tuple[float, float]):
+    """`wave_load`'s sums over the components ``terms[row]`` at ``position`` and ``heading``
+    at time ``t``: the water's velocity means <u>, <v>, <x v>, its acceleration means <a_x>,
+    <a_y>, <x a_y>, <y a_x>, and Newman's Re, Im of sum A_i, sum g_x A_i and sum g_y A_i.
+
+    The loop runs in the processor's vector units, several components at a time: it has no
+    branch (`_cos_and_sin_polynomial`, `_sinc_and_j1`) and may add in any order
+    (``reassoc``), so that the sums collect in the vector lanes; the result is the sequential
+    sum's to round-off (1e-14 of the loads, measured), the same bits for the same numbers on a
+    given machine."""
+    (x, y), (c, s) = position, heading
+    half, y_p, bow = h.half_length, h.pontoon_offset, h.bow_width
+    u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
+    a_x = a_y = xa_y = ya_x = 0.0  # acceleration means <a_x>, <a_y>, <x a_y>, <y a_x>
+    total_re = total_im = gx_re = gx_im = gy_re = gy_im = 0.0
+    for j in range(terms.shape[2]):
+        theta = (terms[row, _OMEGA, j] * t + terms[row, _PHASE, j]
+                 - (terms[row, _K_EAST, j] * x + terms[row, _K_NORTH, j] * y))
+        cb = terms[row, _TRAVEL_COS, j] * c + terms[row, _TRAVEL_SIN, j] * s
+        sb = terms[row, _TRAVEL_SIN, j] * c - terms[row, _TRAVEL_COS, j] * s
+        p = terms[row, _K_HALF, j] * cb
+        ct, st = _cos_and_sin_polynomial(theta)
+        cp, sp = _cos_and_sin_polynomial(p)
+        cq, sq = _cos_and_sin_polynomial(terms[row, _K_OFFSET, j] * sb)
+        sinc, j1 = _sinc_and_j1(p, cp, sp)
+        velocity, acceleration = terms[row, _VELOCITY, j], terms[row, _ACCELERATION, j]
+        mean_cos, mean_sin = sinc * cq * ct, sinc * cq * st
+        x_cos, x_sin = half * j1 * cq * st, -half * j1 * cq * ct
+        y_sin = -y_p * sinc * sq * ct
+        u_w += velocity * cb * mean_cos
+        v_w += velocity * sb * mean_cos
+        xv_w += velocity * sb * x_cos
+        a_x -= acceleration * cb * mean_sin
+        a_y -= acceleration * sb * mean_sin
+        xa_y -= acceleration * sb * x_sin
+        ya_x -= acceleration * cb * y_sin
+        re, im = terms[row, _DRIFT, j] * ct, terms[row, _DRIFT, j] * st
+        gx, gy = bow * cb * abs(cb), 2.0 * half * sb * abs(sb)
+        total_re += re
+        total_im += im
+        gx_re += gx * re
+        gx_im += gx * im
+        gy_re += gy * re
+        gy_im += gy * im
+    return (u_w, v_w, xv_w, a_x, a_y, xa_y, ya_x, total_re, total_im, gx_re, gx_im, gy_re,
+            gy_im)
+
+
+@njit(cache=True)
+def wave_load(h, terms, row: int, t: float, position: tuple[float, float],
               heading: tuple[float, float], nu_r: tuple[float, float, float]):
     """Wave loads on a twin hull ``h`` (a `WAVE_HULL` record) at ``position`` (x, y) (m) with
     heading psi (``heading``: cos psi, sin psi) moving at ``nu_r`` (u_r, v_r, r) through the
-    (current's) water at time ``t`` (s), summed over the component waves ``waves[row]``
-    (`WAVE` records): (X1, Y1, N1, X2, Y2, N2), first order and drift (N, N, N m), in the
+    (current's) water at time ``t`` (s), summed over the component waves ``terms[row]``
+    (`WAVE_TERMS` rows): (X1, Y1, N1, X2, Y2, N2), first order and drift (N, N, N m), in the
     body frame.
 
     Per component, with theta0 its phase at the origin, (cb, sb) its direction of travel in
@@ -264,35 +339,14 @@ def wave_load(h, waves, row: int, t: float, position: tuple[float, float],
     (y = +-y_p, -L/2 <= x <= L/2) are <cos theta> = sinc(p) cos(q) cos(theta0), <x sin theta>
     = -(L / 2) j1(p) cos(q) cos(theta0), <y sin theta> = -y_p sinc(p) sin(q) cos(theta0) and
     their like, which give the inertia loads and the water's rigid-body motion (u_w, v_w, r_w)
-    that the damping acts on (`usv_mujoco.vessel.waves`)."""
-    (x, y), (c, s), (u_r, v_r, r) = position, heading, nu_r
-    half, y_p = h.half_length, h.pontoon_offset
-    u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
-    a_x = a_y = xa_y = ya_x = 0.0  # acceleration means <a_x>, <a_y>, <x a_y>, <y a_x>
-    total_re = total_im = gx_re = gx_im = gy_re = gy_im = 0.0
-    for j in range(waves.shape[1]):
-        w = waves[row, j]
-        theta = w.omega * t - w.k * (x * w.cos + y * w.sin) + w.phase
-        ct, st = _cos_and_sin_reduced(theta)
-        cb = w.cos * c + w.sin * s
-        sb = w.sin * c - w.cos * s
-        sinc, j1 = _sinc_and_j1(w.k * cb * half)
-        cq, sq = _cos_and_sin(w.k * sb * y_p)
-        mean_cos, mean_sin = sinc * cq * ct, sinc * cq * st
-        x_cos, x_sin = half * j1 * cq * st, -half * j1 * cq * ct
-        y_sin = -y_p * sinc * sq * ct
-        u_w += w.velocity * cb * mean_cos
-        v_w += w.velocity * sb * mean_cos
-        xv_w += w.velocity * sb * x_cos
-        a_x -= w.acceleration * cb * mean_sin
-        a_y -= w.acceleration * sb * mean_sin
-        xa_y -= w.acceleration * sb * x_sin
-        ya_x -= w.acceleration * cb * y_sin
-        re, im = w.drift * ct, w.drift * st
-        gx, gy = h.bow_width * cb * abs(cb), 2.0 * half * sb * abs(sb)
-        total_re, total_im = total_re + re, total_im + im
-        gx_re, gx_im = gx_re + gx * re, gx_im + gx * im
-        gy_re, gy_im = gy_re + gy * re, gy_im + gy * im
+    that the damping acts on (`usv_mujoco.vessel.waves`). The three angles' cosines and sines
+    are `_cos_and_sin_polynomial`'s, which need no branch, so the components run several at a
+    time in the vector units; should an angle lie beyond `_REDUCED_RANGE` (a clock of days, a
+    place hundreds of kilometres out), the sums are taken again with the library's there."""
+    u_r, v_r, r = nu_r
+    (u_w, v_w, xv_w, a_x, a_y, xa_y, ya_x, total_re, total_im, gx_re, gx_im, gy_re,
+     gy_im) = _wave_sums(h, terms, row, t, position, heading)
+    half = h.half_length
     r_w = xv_w / (half * half / 3.0)  # <x v> / <x^2>, <x^2> = L^2 / 12
     x1 = h.inertia_surge * a_x + _damping_change(h.d_u, h.q_u, u_r, u_w)
     y1 = h.inertia_sway * a_y + _damping_change(h.d_v, h.q_v, v_r, v_w)
@@ -335,12 +389,12 @@ def wind_load_many(w, columns, out) -> None:
 
 
 @njit(cache=True)
-def wave_load_many(h, waves, columns, out) -> None:
-    """`wave_load` of the waves ``waves`` (1, N) at each of the (t, x, y, psi, u_r, v_r, r)
-    ``columns`` (7, n) into ``out`` (6, n)."""
+def wave_load_many(h, terms, columns, out) -> None:
+    """`wave_load` of the waves ``terms`` (1, len(`WAVE_TERMS`), N) at each of the (t, x, y,
+    psi, u_r, v_r, r) ``columns`` (7, n) into ``out`` (6, n)."""
     for j in range(columns.shape[1]):
         c = columns[:, j]
-        values = wave_load(h, waves, 0, c[0], (c[1], c[2]), (math.cos(c[3]), math.sin(c[3])),
+        values = wave_load(h, terms, 0, c[0], (c[1], c[2]), (math.cos(c[3]), math.sin(c[3])),
                            (c[4], c[5], c[6]))
         for k in range(6):
             out[k, j] = values[k]
@@ -369,8 +423,8 @@ class Weather(NamedTuple):
     """Each vessel's mean wind over ground (east, north) (E, 2), m/s."""
     gusts: np.ndarray
     """Each one's gust harmonics (E, G) `GUST`, along its mean wind."""
-    waves: np.ndarray
-    """Each one's component waves (E, N) `WAVE`."""
+    wave_terms: np.ndarray
+    """Each one's component waves (E, len(`WAVE_TERMS`), N)."""
     steps: np.ndarray
     """Substeps each vessel has run since its realization started (E,): its clock."""
     blowing: bool
@@ -397,8 +451,8 @@ def weather_loads(weather, i: int, dt: float, position: tuple[float, float],
             east, north = scale * east, scale * north
     if east != 0.0 or north != 0.0:
         fx, fy, fn = wind_load(weather.windage[0], east, north, c, s, u, v)
-    if weather.waves.shape[1] > 0:
-        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.waves, i, t, position,
+    if weather.wave_terms.shape[2] > 0:
+        x1, y1, n1, x2, y2, n2 = wave_load(weather.hull[0], weather.wave_terms, i, t, position,
                                            heading, (u - current[0], v - current[1], r))
         fx += x1 + x2
         fy += y1 + y2
@@ -452,6 +506,7 @@ class WeatherArrays:
         self.winds = np.zeros((envs, 2))
         self.gusts = np.zeros((envs, 0), GUST)
         self.waves = np.zeros((envs, 0), WAVE)
+        self.wave_terms = np.zeros((envs, len(WAVE_TERMS), 0))
         self.steps = np.zeros(envs, np.int64)
 
     def set(self, vessel: int, wind: tuple[float, float] = (0.0, 0.0),
@@ -469,16 +524,18 @@ class WeatherArrays:
             raise ValueError("waves need a vessel with pontoons: VesselParams.pontoons is None")
         self.gusts = _widened(self.gusts, len(gusts))
         self.waves = _widened(self.waves, len(waves))
+        self.wave_terms = _widened(self.wave_terms, len(waves))
         self.winds[vessel] = wind
         _fill(self.gusts[vessel], gusts)
         _fill(self.waves[vessel], waves)
+        fill_wave_terms(self.wave_terms[vessel], self.waves[vessel], self.hull[0])
         self.steps[vessel] = 0
 
     def record(self) -> Weather:
         """The `Weather` the kernels take: views of these arrays (made anew after `set`)."""
         blowing = bool(np.any(self.winds != 0.0) or self.gusts.shape[1] or self.waves.shape[1])
-        return Weather(self.windage, self.hull, self.winds, self.gusts, self.waves, self.steps,
-                       blowing)
+        return Weather(self.windage, self.hull, self.winds, self.gusts, self.wave_terms,
+                       self.steps, blowing)
 
     def copy(self) -> WeatherArrays:
         """A twin with copies of the arrays."""
@@ -496,9 +553,9 @@ def _fill(row: np.ndarray, records: np.ndarray) -> None:
 
 
 def _widened(rows: np.ndarray, width: int) -> np.ndarray:
-    """``rows`` (E, n), padded with zero rows to at least ``width`` columns."""
-    if rows.shape[1] >= width:
+    """``rows`` (E, ..., n), padded with zeros to at least ``width`` along the last axis."""
+    if rows.shape[-1] >= width:
         return rows
-    wider = np.zeros((rows.shape[0], width), rows.dtype)
-    wider[:, :rows.shape[1]] = rows
+    wider = np.zeros((*rows.shape[:-1], width), rows.dtype)
+    wider[..., :rows.shape[-1]] = rows
     return wider
