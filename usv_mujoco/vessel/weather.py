@@ -325,6 +325,22 @@ def _wave_sums(h, terms, row: int, t: float, position: tuple[float, float],
             gy_im)
 
 
+@njit(cache=True, fastmath={"reassoc"})
+def _crossflow_change(h, v_r: float, r: float, v_w: float, r_w: float) -> tuple[float, float]:
+    """The change of the cross-flow strips' sums (sum of -s|s|, of -x s|s|) of hull ``h`` at
+    v_r + x r (m/s) when the water under them moves at v_w + x r_w: 0 for v_w = r_w = 0
+    (every strip's change is). Summed in any order (``reassoc``), in the vector units."""
+    cf_y = cf_n = 0.0
+    for i in range(h.strips + 1):
+        xi = h.strip_first + i * h.strip_step
+        calm = v_r + xi * r
+        wave = calm - (v_w + xi * r_w)
+        change = wave * abs(wave) - calm * abs(calm)
+        cf_y -= change
+        cf_n -= xi * change
+    return cf_y, cf_n
+
+
 @njit(cache=True)
 def wave_load(h, terms, row: int, t: float, position: tuple[float, float],
               heading: tuple[float, float], nu_r: tuple[float, float, float]):
@@ -339,10 +355,9 @@ def wave_load(h, terms, row: int, t: float, position: tuple[float, float],
     (y = +-y_p, -L/2 <= x <= L/2) are <cos theta> = sinc(p) cos(q) cos(theta0), <x sin theta>
     = -(L / 2) j1(p) cos(q) cos(theta0), <y sin theta> = -y_p sinc(p) sin(q) cos(theta0) and
     their like, which give the inertia loads and the water's rigid-body motion (u_w, v_w, r_w)
-    that the damping acts on (`usv_mujoco.vessel.waves`). The three angles' cosines and sines
-    are `_cos_and_sin_polynomial`'s, which need no branch, so the components run several at a
-    time in the vector units; should an angle lie beyond `_REDUCED_RANGE` (a clock of days, a
-    place hundreds of kilometres out), the sums are taken again with the library's there."""
+    that the damping acts on (`usv_mujoco.vessel.waves`). The sums over the components and
+    over the cross-flow strips run in the processor's vector units (`_wave_sums`,
+    `_crossflow_change`)."""
     u_r, v_r, r = nu_r
     (u_w, v_w, xv_w, a_x, a_y, xa_y, ya_x, total_re, total_im, gx_re, gx_im, gy_re,
      gy_im) = _wave_sums(h, terms, row, t, position, heading)
@@ -352,14 +367,7 @@ def wave_load(h, terms, row: int, t: float, position: tuple[float, float],
     y1 = h.inertia_sway * a_y + _damping_change(h.d_v, h.q_v, v_r, v_w)
     n1 = (h.inertia_sway * xa_y - h.inertia_surge * ya_x
           + _damping_change(h.d_r, h.q_r, r, r_w))
-    cf_y = cf_n = 0.0  # the cross-flow strips at v_r + x r, through water moving at v_w + x r_w
-    for i in range(h.strips + 1):
-        xi = h.strip_first + i * h.strip_step
-        calm = v_r + xi * r
-        wave = calm - (v_w + xi * r_w)
-        change = wave * abs(wave) - calm * abs(calm)
-        cf_y -= change
-        cf_n -= xi * change
+    cf_y, cf_n = _crossflow_change(h, v_r, r, v_w, r_w)
     y1 += h.crossflow_gain * cf_y
     n1 += h.crossflow_gain * cf_n
     x2 = h.drift_scale * (gx_re * total_re + gx_im * total_im)
