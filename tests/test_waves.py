@@ -30,7 +30,14 @@ from usv_mujoco.vessel.waves import (
     drift_loads,
     wave_loads,
 )
-from usv_mujoco.vessel.weather import bessel_i1e, bessel_k1e, reflection_coefficient
+from usv_mujoco.vessel.weather import (
+    _wave_sums,
+    bessel_i1e,
+    bessel_k1e,
+    reflection_coefficient,
+    wave_hull_record,
+    wave_terms,
+)
 
 REFERENCE = Path(__file__).resolve().parent / "data" / "mss_reference.json"
 RTOL = 1e-9
@@ -270,6 +277,42 @@ def test_irregular_drift_averages_to_the_sum_of_the_components_mean_drift():
                                atol=0.02 * np.abs(mean[:2]).max())
     main = np.argmax(np.abs(mean[:2]))
     assert drift[main].std() > 0.1 * abs(mean[main])  # and it varies slowly about it
+
+
+def test_the_wave_kernels_sums_are_the_sequential_sums_to_round_off():
+    """The kernel sums the components in the vector units, in the compiler's order, with its
+    own reduced cosines and sines: against the same sums in numpy by the library's cosines,
+    sines and spherical Bessel function, within 1e-14 of the sum of the terms' magnitudes
+    (8e-16 measured) over an episode's minute, at places and headings all round. (Rounding
+    the phase another way, k (x cos(beta) + y sin(beta)), moves the sums by up to |theta|
+    1e-16, 1e-13 at an episode's end.)"""
+    special = pytest.importorskip("scipy.special")
+    field = SeaState(7, (0.15, 2.96, 3.3), spreading=1, components=16).realize(
+        np.random.default_rng(3))
+    rows = field.rows(HULL.draft)
+    hull = wave_hull_record(HULL)
+    terms = wave_terms(rows, hull)
+    half, y_p, bow = 0.5 * HULL.hull_length, HULL.pontoons.offset, 2.0 * HULL.pontoons.beam
+    draws = np.random.default_rng(5).uniform(-1.0, 1.0, (200, 4)) * (60.0, 20.0, 20.0, 4.0)
+    for t, x, y, psi in draws:
+        t = abs(t)
+        c, s = math.cos(psi), math.sin(psi)
+        got = np.array(_wave_sums(hull[0], terms, 0, t, (x, y), (c, s)))
+        k = rows["k"]  # the phase rounded as the kernel rounds it: k cos(beta) x + ...
+        theta = rows["omega"] * t + rows["phase"] - (k * rows["cos"] * x + k * rows["sin"] * y)
+        ct, st = np.cos(theta), np.sin(theta)
+        cb, sb = rows["cos"] * c + rows["sin"] * s, rows["sin"] * c - rows["cos"] * s
+        p, q = k * half * cb, k * y_p * sb
+        sinc, j1 = np.sinc(p / math.pi), np.sign(p) * special.spherical_jn(1, np.abs(p))
+        cq, sq = np.cos(q), np.sin(q)
+        vel, acc, drift = rows["velocity"], rows["acceleration"], rows["drift"]
+        gx, gy = bow * cb * np.abs(cb), 2.0 * half * sb * np.abs(sb)
+        shares = np.array([
+            vel * cb * sinc * cq * ct, vel * sb * sinc * cq * ct, vel * sb * half * j1 * cq * st,
+            -acc * cb * sinc * cq * st, -acc * sb * sinc * cq * st, acc * sb * half * j1 * cq * ct,
+            acc * cb * y_p * sinc * sq * ct, drift * ct, drift * st, gx * drift * ct,
+            gx * drift * st, gy * drift * ct, gy * drift * st])
+        assert np.all(np.abs(got - shares.sum(axis=1)) <= 1e-14 * np.abs(shares).sum(axis=1))
 
 
 def test_bessel_functions_and_ursells_reflection():

@@ -7,7 +7,14 @@ of `usv_mujoco.vessel.wind` and `usv_mujoco.vessel.waves`, which call these kern
   (Fossen's frames); `wind_load`: from the relative wind in this package's frames.
 - `wave_load`: the first-order (long-wave inertia and the damping of the water's motion) and
   second-order (Newman's mean and slowly varying drift) wave loads on a twin hull, summed over
-  the components of a realization (the model and its derivation: `usv_mujoco.vessel.waves`).
+  the components of a realization (the model and its derivation: `usv_mujoco.vessel.waves`),
+  every substep, exactly as written there: no term is held over from an earlier substep or
+  advanced incrementally. The components' numbers are arrays (`WAVE_TERMS`), not records, and
+  the sums over them (`_wave_sums`: three cosines and sines per component, of the phase, of
+  k cos(beta) L / 2 and of k sin(beta) y_p, by an exact reduction and series without a branch)
+  and over the cross-flow strips run in the processor's vector units, the additions in the
+  compiler's order: within 1e-14 of the sequential sums (8e-16 of the terms' magnitudes
+  measured, `tests/test_waves.py`), so the loads are the same to round-off.
 - `Weather`: what a model's vessels carry of the wind and the sea, one realization each (the
   records `WINDAGE`, `WAVE_HULL`, `GUST`, `WAVE`), and their clocks; `weather_loads` sums the
   loads on one vessel.
