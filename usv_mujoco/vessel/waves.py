@@ -24,19 +24,23 @@ from typing import NamedTuple
 import numpy as np
 
 from usv_mujoco.vessel.params import VesselParams
-from usv_mujoco.vessel.wave_spectra import GRAVITY_M_S2, spreading_function, wave_spectrum
+from usv_mujoco.vessel.wave_spectra import spreading_function, wave_spectrum
 from usv_mujoco.vessel.weather import (
     WAVE,
     broadcast_call,
-    reflection_coefficient,
+    depth_factor,
+    fill_wave_rows,
     wave_hull_record,
     wave_load_many,
     wave_terms,
+    wavenumber,
 )
 
 ENERGY_BAND = (0.001, 0.997)
 """Default frequency band of a realization: from where 0.1 % of the spectrum's energy lies below
 to where 0.3 % lies above (so Hs loses under 0.2 %)."""
+_FIELDS = ("omega", "amplitude", "direction", "phase")
+"""`WaveField`'s arrays."""
 _SEARCH_GRID = np.geomspace(1e-2, 1e2, 4000)
 """Frequencies (rad/s) on which `SeaState.band` looks for the energy band."""
 
@@ -60,16 +64,27 @@ class WaveField:
     """Phases phi_i (rad)."""
 
     def __post_init__(self) -> None:
-        arrays = [np.array(getattr(self, f), dtype=float).ravel()
-                  for f in ("omega", "amplitude", "direction", "phase")]
+        arrays = [np.array(getattr(self, f), dtype=float).ravel() for f in _FIELDS]
         if len({a.size for a in arrays}) != 1 or not np.isfinite(np.concatenate(arrays)).all():
             raise ValueError("WaveField: omega, amplitude, direction and phase must be finite "
                              "arrays of one length")
         if (arrays[0] <= 0).any() or (arrays[1] < 0).any():
             raise ValueError("WaveField: omega must be > 0 rad/s and amplitude >= 0 m")
-        for name, a in zip(("omega", "amplitude", "direction", "phase"), arrays, strict=True):
+        for name, a in zip(_FIELDS, arrays, strict=True):
             a.flags.writeable = False
             object.__setattr__(self, name, a)
+
+    @classmethod
+    def _drawn(cls, omega: np.ndarray, amplitude: np.ndarray, direction: np.ndarray,
+               phase: np.ndarray) -> WaveField:
+        """A field of arrays valid by construction (`SeaState.realize`'s: new, finite, of one
+        length, omega > 0, amplitude >= 0), made read-only but not checked and copied again
+        (every episode start draws one; the checks would cost as much as the draw)."""
+        field = object.__new__(cls)
+        for name, a in zip(_FIELDS, (omega, amplitude, direction, phase), strict=True):
+            a.flags.writeable = False
+            object.__setattr__(field, name, a)
+        return field
 
     @classmethod
     def regular(cls, amplitude: float, omega: float, direction: float = 0.0,
@@ -81,7 +96,7 @@ class WaveField:
     @property
     def wavenumber(self) -> np.ndarray:
         """k_i = omega_i^2 / g (rad/m), deep water's dispersion relation."""
-        return _wavenumber(self.omega)
+        return wavenumber(self.omega)
 
     def theta(self, x, y, t) -> np.ndarray:
         """Phases theta_i at points (x, y) (m) and times t (s), broadcast; shape (..., N)."""
@@ -96,12 +111,15 @@ class WaveField:
 
     def depth_factor(self, draft: float) -> np.ndarray:
         """Mean of exp(k z) over -draft <= z <= 0: (1 - exp(-k T)) / (k T), 1 at T = 0."""
-        return _depth_factor(self.wavenumber, draft)
+        return depth_factor(self.wavenumber, draft)
 
     def rows(self, draft: float) -> np.ndarray:
         """The components as `usv_mujoco.vessel.weather.WAVE` rows for a hull of ``draft``
         (m), for the kernels."""
-        return _wave_rows(self.omega, self.amplitude, self.direction, self.phase, draft)
+        rows = np.empty(len(self.omega), WAVE)
+        fill_wave_rows(rows, self.omega, self.amplitude, self.direction, self.phase,
+                       float(draft))
+        return rows
 
     def velocity(self, x, y, t, draft: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Horizontal orbital velocity (east, north) in m/s at (x, y, t), averaged over the
@@ -188,15 +206,17 @@ class SeaState:
         short-crested sea; phases are uniform in [0, 2 pi). Draws, in order: N frequency
         offsets, N directions, N phases.
         """
-        return WaveField(*self._draw(rng))
+        return WaveField._drawn(*self._draw(rng))
 
     def _draw(self, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """`realize`'s frequencies, amplitudes, directions and phases."""
+        """`realize`'s frequencies, amplitudes, directions and phases (one call for the 3 N
+        uniform draws: the same numbers as three calls of N)."""
         low, dw, amplitudes = self._intervals
         n = self.components
-        omega = low + (np.arange(n) + rng.random(n)) * dw
-        spread = _spreading_angles(rng.random(n), self.spreading)
-        phase = 2.0 * math.pi * rng.random(n)
+        u = rng.random(3 * n)
+        omega = low + (np.arange(n) + u[:n]) * dw
+        spread = _spreading_angles(u[n:2 * n], self.spreading)
+        phase = 2.0 * math.pi * u[2 * n:]
         return omega, amplitudes, self.direction + spread, phase
 
     @functools.cached_property
@@ -212,33 +232,6 @@ class SeaState:
         amplitudes = np.sqrt(2.0 * trapezoids.reshape(self.components, 16).sum(axis=1))
         amplitudes.flags.writeable = False
         return low, dw, amplitudes
-
-
-def _wavenumber(omega: np.ndarray) -> np.ndarray:
-    """`WaveField.wavenumber` of frequencies ``omega`` (rad/s)."""
-    return omega**2 / GRAVITY_M_S2
-
-
-def _depth_factor(k: np.ndarray, draft: float) -> np.ndarray:
-    """`WaveField.depth_factor` of wavenumbers ``k`` (rad/m)."""
-    if draft == 0.0:
-        return np.ones_like(k)
-    kt = k * draft
-    return -np.expm1(-kt) / kt
-
-
-def _wave_rows(omega: np.ndarray, amplitude: np.ndarray, direction: np.ndarray,
-               phase: np.ndarray, draft: float) -> np.ndarray:
-    """`WaveField.rows` of components (omega, amplitude, direction, phase), arrays (N,)."""
-    rows = np.empty(len(omega), WAVE)
-    k = _wavenumber(omega)
-    depth = _depth_factor(k, draft)
-    rows["omega"], rows["k"], rows["phase"] = omega, k, phase
-    rows["velocity"] = omega * amplitude * depth
-    rows["acceleration"] = omega**2 * amplitude * depth
-    rows["drift"] = amplitude * reflection_coefficient(k * draft)
-    rows["cos"], rows["sin"] = np.cos(direction), np.sin(direction)
-    return rows
 
 
 def _spreading_angles(u: np.ndarray, s: int) -> np.ndarray:

@@ -31,6 +31,7 @@ from numba import njit, vectorize
 from usv_mujoco.vessel.exposure import AIR_DENSITY_KG_M3, Windage
 from usv_mujoco.vessel.native import kernel_record
 from usv_mujoco.vessel.params import GRAVITY_M_S2, VesselParams
+from usv_mujoco.vessel.wave_spectra import GRAVITY_M_S2 as MSS_GRAVITY_M_S2
 
 WINDAGE = np.dtype([
     ("frontal_area", "f8"), ("lateral_area", "f8"), ("centroid_height", "f8"),
@@ -99,6 +100,39 @@ def reflection_coefficient(kd):
     kd = min(kd, 50.0)  # R = 1 to double precision beyond
     ratio = bessel_k1e(kd) * math.exp(-2.0 * kd) / (math.pi * bessel_i1e(kd))
     return 1.0 / math.sqrt(1.0 + ratio * ratio)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def wavenumber(omega):
+    """Deep water's wave number k = omega^2 / g (rad/m) of a frequency omega (rad/s), with
+    MSS's g; a ufunc."""
+    return omega * omega / MSS_GRAVITY_M_S2
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def depth_factor(k, draft):
+    """Mean of exp(k z) over -draft <= z <= 0 (k rad/m, draft m): (1 - exp(-k T)) / (k T), 1
+    at T = 0; a ufunc."""
+    if draft == 0.0:
+        return 1.0
+    kt = k * draft
+    return -math.expm1(-kt) / kt
+
+
+@njit(cache=True)
+def fill_wave_rows(rows, omega, amplitude, direction, phase, draft: float) -> None:
+    """``rows`` (N,) `WAVE` of the components (omega, amplitude, direction, phase) (N,) each
+    (rad/s, m, rad, rad) for a hull of ``draft`` (m)."""
+    for j in range(rows.shape[0]):
+        w, a = omega[j], amplitude[j]
+        k = wavenumber(w)
+        depth = depth_factor(k, draft)
+        row = rows[j]
+        row.omega, row.k, row.phase = w, k, phase[j]
+        row.velocity = w * a * depth
+        row.acceleration = w * w * a * depth
+        row.drift = a * reflection_coefficient(k * draft)
+        row.cos, row.sin = math.cos(direction[j]), math.sin(direction[j])
 
 
 @njit(cache=True)
