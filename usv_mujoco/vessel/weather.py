@@ -16,8 +16,8 @@ of `usv_mujoco.vessel.wind` and `usv_mujoco.vessel.waves`, which call these kern
   compiler's order: within 1e-14 of the sequential sums (8e-16 of the terms' magnitudes
   measured, `tests/test_waves.py`), so the loads are the same to round-off.
 - `Weather`: what a model's vessels carry of the wind and the sea, one realization each (the
-  records `WINDAGE`, `WAVE_HULL`, `GUST`, `WAVE`), and their clocks; `weather_loads` sums the
-  loads on one vessel.
+  records `WINDAGE`, `WAVE_HULL`, `GUST` and the components' `WAVE_TERMS`, made of `WAVE`
+  records), and their clocks; `weather_loads` sums the loads on one vessel.
 """
 
 from __future__ import annotations
@@ -324,10 +324,11 @@ def _wave_sums(h, terms, row: int, t: float, position: tuple[float, float],
     <a_y>, <x a_y>, <y a_x>, and Newman's Re, Im of sum A_i, sum g_x A_i and sum g_y A_i.
 
     The loop runs in the processor's vector units, several components at a time: it has no
-    branch (`_cos_and_sin_polynomial`, `_sinc_and_j1`) and may add in any order
-    (``reassoc``), so that the sums collect in the vector lanes; the result is the sequential
-    sum's to round-off (1e-14 of the loads, measured), the same bits for the same numbers on a
-    given machine."""
+    branch (`_cos_and_sin_polynomial`, `_sinc_and_j1`), and ``reassoc`` lets the compiler
+    reorder its arithmetic, which it does to collect the sums in the vector lanes. The result
+    is the sequential sums' to round-off (within 1e-14 of the terms' magnitudes, 8e-16
+    measured, `tests/test_waves.py`; the reduction of the phases stays exact, to 3e6 rad
+    measured), the same bits for the same numbers on a given machine."""
     (x, y), (c, s) = position, heading
     half, y_p, bow = h.half_length, h.pontoon_offset, h.bow_width
     u_w = v_w = xv_w = 0.0  # velocity means <u>, <v>, <x v>
