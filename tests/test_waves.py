@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from usv_mujoco.vessel.params import VesselParams
+from usv_mujoco.vessel.special import bessel_i1e, bessel_k1e
 from usv_mujoco.vessel.wave_spectra import (
     SPECTRUM_TYPES,
     spreading_function,
@@ -32,8 +33,6 @@ from usv_mujoco.vessel.waves import (
 )
 from usv_mujoco.vessel.weather import (
     _wave_sums,
-    bessel_i1e,
-    bessel_k1e,
     reflection_coefficient,
     wave_hull_record,
     wave_terms,

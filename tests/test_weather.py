@@ -16,8 +16,9 @@ from usv_mujoco.vessel.coupling import VesselDynamics
 from usv_mujoco.vessel.model import build_model
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.simulate import simulate
+from usv_mujoco.vessel.special import cos_and_sin
 from usv_mujoco.vessel.waves import SeaState, WaveField, wave_loads
-from usv_mujoco.vessel.weather import _cos_and_sin_polynomial, weather_loads
+from usv_mujoco.vessel.weather import weather_loads
 from usv_mujoco.vessel.wind import WindField, blendermann94
 
 PAPER = VesselParams.preset("paper")
@@ -161,7 +162,7 @@ def test_each_environment_of_a_batch_draws_its_own_weather_from_its_seed():
 def _cos_and_sin_many(theta):
     cos, sin = np.empty_like(theta), np.empty_like(theta)
     for j in range(theta.size):
-        cos[j], sin[j] = _cos_and_sin_polynomial(theta[j])
+        cos[j], sin[j] = cos_and_sin(theta[j])
     return cos, sin
 
 

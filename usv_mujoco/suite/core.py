@@ -282,10 +282,8 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
                  active) -> int:
     """One control step of the ``active`` environments of ``arrays``: each one's course (rad)
     to the autopilot and its obstacles' traffic, ``nstep`` physics substeps of ``physics``
-    (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status.
-
-    Compiled under numpy's error model, as ORCA's functions inlined here ask
-    (`usv_mujoco.world.orca`)."""
+    (`KernelPhysics`), then sensing, flags and rewards. Returns `substeps`' status. Compiled
+    under numpy's error model, as ORCA's functions inlined here ask (`usv_mujoco.world.orca`)."""
     sc, pilot, traffic = records.scene[0], records.pilot[0], records.traffic[0]
     env, crowds = arrays.env, arrays.crowds
     thrusters, vessels = physics.forcing.thrusters[0], physics.forcing.slots
