@@ -1,4 +1,4 @@
-"""The ``usv-mujoco`` command: train, evaluate, reproduce, replay, sweep.
+"""The ``usv-mujoco`` command: train, evaluate, reproduce, replay, sweep, baselines.
 
 One module per subcommand; each adds its parser (a description, an example, help on every
 option, the defaults shown) and runs it, importing the experiments it needs only when it runs
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from agents.checkpoint import CheckpointError
 from agents.files import os_error_in
-from usv_mujoco.cli import evaluate, replay, reproduce, sweep, train
+from usv_mujoco.cli import baselines, evaluate, replay, reproduce, sweep, train
 from usv_mujoco.cli.common import (
     Parser,
     example,
@@ -27,7 +27,7 @@ from usv_mujoco.cli.common import (
 )
 from usv_mujoco.io import DirectoryInUseError
 
-SUBCOMMANDS = (train, evaluate, reproduce, replay, sweep)
+SUBCOMMANDS = (train, evaluate, reproduce, replay, sweep, baselines)
 DESCRIPTION = """\
 A MuJoCo simulator and RL suite for unmanned surface vessel path planning: train the paper's
 methods, evaluate them on the same seeded scenes, reproduce the paper's tables and figures,

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -100,11 +100,36 @@ def _evaluate_chunk(method: str, task: str, seed: int, episodes: Sequence[int],
     torch.set_num_threads(1)
     chosen = registry.profile(source.under)
     entry = registry.method(method, chosen)
-    batch = make_batch(task, num_envs, entry.action_mode, threads,
-                       **{**task_kwargs, "terminate_on_collision": False,
-                          "profile": chosen.scenes})
     policy = source.load(method, seed, task_kwargs.get("vessel"))
-    played = run_episodes(batch, policy, [evaluation_seed(seed, i) for i in episodes])
+    return play_evaluation(lambda batch: policy, task, seed, episodes,
+                           {**task_kwargs, "profile": chosen.scenes},
+                           EvaluationBatch(num_envs, entry.action_mode, threads))
+
+
+@dataclasses.dataclass(frozen=True)
+class EvaluationBatch:
+    """The batch an evaluation's episodes play in."""
+
+    num_envs: int = NUM_ENVS
+    """Its environments (the same bits for any number of workers at a fixed size)."""
+    action_mode: str = "discrete"
+    """The actions the policy gives."""
+    threads: int = 1
+    """The batch's stepping threads (the same bits for any count)."""
+
+
+def play_evaluation(make_policy: Callable[[Any], Any], task: str, seed: int,
+                    episodes: Sequence[int], task_kwargs: Mapping[str, Any],
+                    batch: EvaluationBatch = EvaluationBatch()) -> list[EpisodeResult]:
+    """Evaluation episodes ``episodes`` of ``task`` seeded ``seed`` (the held-out scenes
+    `evaluation_seed` draws, collisions counted without ending an episode), played by
+    ``make_policy(batch)``'s policy; the one place every evaluated policy plays (the
+    methods', the baselines')."""
+    played_in = make_batch(task, batch.num_envs, batch.action_mode, batch.threads,
+                           **{**task_kwargs, "terminate_on_collision": False})
+    played = run_episodes(played_in, make_policy(played_in),
+                          [evaluation_seed(seed, i) for i in episodes])
+    played_in.close()
     results = []
     for i, episode in zip(episodes, played, strict=True):
         flags = episode.flags
