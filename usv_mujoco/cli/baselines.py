@@ -23,6 +23,18 @@ every cell (learner x task x seed) and evaluates it on the paper's 1000 evaluati
 ends: rerun the same command to continue. 'cell' retrains one shipped cell and checks that it
 equals its record to the bit. 'tables' writes the tables and learning curves of the records.
 Needs the sb3 extra: pip install usv-mujoco[sb3]."""
+RUN = """\
+The search (each learner's learning rate times 0.3, 1 and 3 on the main scene's validation
+scenes, the same budget for each), then every cell: train, validate at evenly spaced steps (the
+learning curve), evaluate the final and the best-validated policy. Each finished piece is a
+record in --out; a rerun reuses it."""
+CELL = """\
+Retrain one shipped cell (learner, task, seed) with its record's settings and check that the
+parameters, the learning curve and the evaluation equal the record to the bit; exit status 1
+naming what differs."""
+TABLES = """\
+One table per training task (success % over seeds with its 95% t interval, path, steps, wall
+time) in DIR/tables.md and the learning curves (mean and min to max over seeds) as PNGs."""
 
 
 def add_parser(commands) -> None:
@@ -30,10 +42,15 @@ def add_parser(commands) -> None:
         "baselines", help="SB3 and CleanRL learners on every task, over seeds",
         description=DESCRIPTION, epilog=example(
             f"usv-mujoco baselines run --out {RECORDS}",
-            f"usv-mujoco baselines cell --task path_planning --algorithm ppo --seed 0",
+            "usv-mujoco baselines cell --task path_planning --algorithm ppo --seed 0",
             f"usv-mujoco baselines tables --records {RECORDS} --out report/baselines"))
-    actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
-    run_parser = actions.add_parser("run", help="the search and every cell (resumable)")
+    actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION",
+                                    help="run, cell or tables")
+    run_parser = actions.add_parser(
+        "run", help="the search and every cell (resumable)", description=RUN,
+        epilog=example(f"usv-mujoco baselines run --out {RECORDS}",
+                       "usv-mujoco baselines run --out /tmp/b --steps 2000 --seeds 0 "
+                       "--episodes 20 --no-search"))
     run_parser.add_argument("--out", default=RECORDS, metavar="DIR",
                             help="where the records go (reused on rerun)")
     run_parser.add_argument("--steps", type=int, default=None,
@@ -57,7 +74,10 @@ def add_parser(commands) -> None:
                             help="pieces at once (each trains on one core)")
     run_parser.set_defaults(run=run, interrupted=interrupted)
 
-    cell = actions.add_parser("cell", help="retrain one shipped cell, check it to the bit")
+    cell = actions.add_parser(
+        "cell", help="retrain one shipped cell, check it to the bit", description=CELL,
+        epilog=example("usv-mujoco baselines cell --task path_planning --algorithm ppo "
+                       "--seed 0"))
     cell.add_argument("--task", choices=TASKS, required=True, help="the training task")
     cell.add_argument("--algorithm", choices=ALGORITHMS, required=True, help="the learner")
     cell.add_argument("--seed", type=int, required=True, help="the training seed")
@@ -66,7 +86,9 @@ def add_parser(commands) -> None:
                       help="also write the reproduced record here")
     cell.set_defaults(run=run_cell, interrupted=lambda args, exc: "nothing is kept")
 
-    tables = actions.add_parser("tables", help="the tables and figures of the records")
+    tables = actions.add_parser(
+        "tables", help="the tables and figures of the records", description=TABLES,
+        epilog=example(f"usv-mujoco baselines tables --records {RECORDS} --out report/b"))
     tables.add_argument("--records", default=RECORDS, metavar="DIR", help="the records")
     tables.add_argument("--out", required=True, metavar="DIR",
                         help="where tables.md and the learning curves go")

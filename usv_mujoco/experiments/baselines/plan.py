@@ -51,7 +51,7 @@ class Plan:
     """One run of the baselines job."""
 
     budgets: Mapping[str, int] = dataclasses.field(default_factory=lambda: {
-        "obstacle_avoidance": 100_000, "goal_approaching": 100_000, "path_planning": 150_000})
+        "obstacle_avoidance": 50_000, "goal_approaching": 50_000, "path_planning": 100_000})
     """Environment steps of each training task's runs (the search's: the search task's)."""
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """The final runs' training seeds."""
