@@ -4,9 +4,11 @@ repo_name: usv-mujoco
 docs_dir: docs
 site_dir: site
 strict: true
-# The scripts beside the pages build the reference and the generated tables; they are not pages.
+# The scripts beside the pages build the reference and the generated tables; they are not pages
+# (nor is the baselines' tables.md beside their figures: the results page holds its tables).
 exclude_docs: |
   *.py
+  paper/baselines/tables.md
 
 theme:
   name: material

@@ -32,15 +32,42 @@ def id_table() -> str:
     return "\n".join(lines)
 
 
+def baselines_reference(made) -> dict:
+    """The paper's trained methods beside the baselines on the main scene: the default
+    profile's record over its training seeds (`usv_mujoco.experiments.baselines.tables`)."""
+    from usv_mujoco.experiments.baselines.tables import Reference
+    from usv_mujoco.experiments.paper import results_tables as results
+
+    record = made.records["default"]
+    rows = []
+    for method in ("ensemble", "per_ddqn", "dueling_dqn", "linear_voting", "rank_voting"):
+        paths = [record.per_seed[str(s)][method].path_length_successful_m
+                 for s in record.training_seeds]
+        known = [p for p in paths if p is not None]
+        episodes = sorted({t.episodes for key, t in record.training.items()
+                           if key.endswith(f"/{method}")})
+        rows.append(Reference(f"{results.LABELS[method]} (paper's method)",
+                              record.across_seeds[method],
+                              sum(known) / len(known) if known else None,
+                              "/".join(f"{e} episodes" for e in episodes)))
+    return {"path_planning": rows}
+
+
 def _blocks() -> dict[str, Callable[[], str]]:
     import functools
 
+    from usv_mujoco.experiments.baselines import job as baselines
+    from usv_mujoco.experiments.baselines import tables as baseline_tables
     from usv_mujoco.experiments.methods import readings
     from usv_mujoco.experiments.paper import results_tables as results
     from usv_mujoco.suite import tables
 
     shipped = functools.cache(results.shipped)
+    records = functools.cache(lambda: baselines.read_records(ROOT / "assets" / "baselines"))
     return {
+        "baselines-tables": lambda: baseline_tables.tables(records(),
+                                                           baselines_reference(shipped())),
+        "baselines-headline": lambda: baseline_tables.headline(records()),
         "results-table": lambda: results.seeds_table(shipped()),
         "shipped-table": lambda: results.shipped_table(shipped()),
         "readings-effect-table": lambda: results.readings_effect_table(shipped()),

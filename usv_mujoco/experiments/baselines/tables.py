@@ -49,8 +49,9 @@ def _metric(records: Sequence[Mapping[str, Any]], variant: str, name: str) -> Se
 
 
 def rows(records: Sequence[Mapping[str, Any]], task: str) -> list[list[str]]:
-    """The table rows of ``task``'s learners: learner, evaluated on, seeds, success %, path
-    m, environment steps, training wall time (s), each over the seeds."""
+    """The table rows of ``task``'s learners: learner, evaluated on, seeds, success % of the
+    final and of the best-validated policy (on the task itself), path m, environment steps,
+    training wall time (s), each over the seeds."""
     out = []
     for algorithm in ALGORITHMS:
         cells = [r for r in records if r["task"] == task and r["algorithm"] == algorithm]
@@ -60,8 +61,11 @@ def rows(records: Sequence[Mapping[str, Any]], task: str) -> list[list[str]]:
         train = seed_summary({str(r["seed"]): r["wall_s"]["train"] for r in cells})
         for variant in VARIANTS[task]:
             path = _metric(cells, variant, "path_length_successful_m")
+            best = ("-" if variant not in cells[0]["best_validated"]["metrics"] else _cell(
+                seed_summary({str(r["seed"]): r["best_validated"]["metrics"][variant]
+                              ["success_rate"] for r in cells})))
             out.append([LABELS[algorithm], f"`{variant}`", str(len(cells)),
-                        _cell(_metric(cells, variant, "success_rate")),
+                        _cell(_metric(cells, variant, "success_rate")), best,
                         "-" if path.mean is None else f"{path.mean:.2f}",
                         "/".join(f"{s:,}" for s in steps), f"{train.mean:.0f}"])
     return out
@@ -71,13 +75,13 @@ def table(records: Sequence[Mapping[str, Any]], task: str,
           reference: Sequence[Reference] = ()) -> str:
     """``task``'s table (markdown), ``reference`` rows (the paper's methods) after the
     learners', on the main scene."""
-    lines = ["| learner | evaluated on | seeds | success % [95%] | path m, successful "
-             "| env steps | train s |", "|---|---|---|---|---|---|---|"]
+    lines = ["| learner | evaluated on | seeds | success % [95%] | best-validated success % "
+             "| path m, successful | env steps | train s |", "|---|---|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows(records, task)]
     for ref in reference:
         path = "-" if ref.path_m is None else f"{ref.path_m:.2f}"
         lines.append(f"| {ref.label} | `{VARIANTS[task][0]}` | {len(ref.success.by_seed)} | "
-                     f"{_cell(ref.success)} | {path} | {ref.steps} | |")
+                     f"{_cell(ref.success)} | | {path} | {ref.steps} | |")
     return "\n".join(lines)
 
 
@@ -88,6 +92,25 @@ def tables(records: Sequence[Mapping[str, Any]],
     parts = [f"### `{task}`\n\n{table(records, task, reference.get(task, ()))}\n"
              for task in TASKS]
     return "\n".join(parts)
+
+
+def headline(records: Sequence[Mapping[str, Any]]) -> str:
+    """The README's table: each learner's mean success % over seeds on every evaluated task
+    (its seeds in brackets where fewer than the most any learner has)."""
+    tasks = [(task, variant) for task in TASKS for variant in VARIANTS[task]]
+    lines = ["| learner | " + " | ".join(f"`{v}`" for _, v in tasks) + " |",
+             "|---|" + "---|" * len(tasks)]
+    most = max((sum(r["task"] == t and r["algorithm"] == a for r in records)
+                for t in TASKS for a in ALGORITHMS), default=0)
+    for algorithm in ALGORITHMS:
+        cells = []
+        for task, variant in tasks:
+            mine = [r for r in records if r["task"] == task and r["algorithm"] == algorithm]
+            summary = _metric(mine, variant, "success_rate") if mine else None
+            text = "-" if summary is None else f"{100 * summary.mean:.1f}"
+            cells.append(text if not mine or len(mine) == most else f"{text} ({len(mine)})")
+        lines.append(f"| {LABELS[algorithm]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def write(folder: str | Path, out: str | Path,
