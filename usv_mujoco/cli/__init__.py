@@ -31,7 +31,7 @@ SUBCOMMANDS = (train, evaluate, reproduce, replay, sweep, baselines)
 DESCRIPTION = """\
 A MuJoCo simulator and RL suite for unmanned surface vessel path planning: train the paper's
 methods, evaluate them on the same seeded scenes, reproduce the paper's tables and figures,
-write HTML replays, and sweep the vessel's parameters.
+write HTML replays, sweep the vessel's parameters, and score SB3's and CleanRL's learners.
 
 Bad input is one line on stderr and exit status 2, checked before any work is done.
 'usv-mujoco COMMAND --help' describes each command."""
