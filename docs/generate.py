@@ -32,24 +32,37 @@ def id_table() -> str:
     return "\n".join(lines)
 
 
+def _training_steps(method: str) -> int:
+    """Environment steps the shipped policy of ``method`` trained for (its metrics.csv)."""
+    import csv
+
+    from usv_mujoco.experiments.methods.loaders import default_policies_dir
+
+    with open(default_policies_dir() / method / "metrics.csv", newline="") as rows:
+        return sum(int(row["steps"]) for row in csv.DictReader(rows))
+
+
 def baselines_reference(made) -> dict:
     """The paper's trained methods beside the baselines on the main scene: the default
-    profile's record over its training seeds (`usv_mujoco.experiments.baselines.tables`)."""
+    profile's record over its training seeds, and the environment steps its shipped seed
+    trained for (`usv_mujoco.experiments.baselines.tables`)."""
     from usv_mujoco.experiments.baselines.tables import Reference
     from usv_mujoco.experiments.paper import results_tables as results
 
     record = made.records["default"]
+    subs = sum(map(_training_steps, ("obstacle_avoidance", "goal_approaching")))
+    steps = {"ensemble": f"{_training_steps('ensemble'):,} + sub-agents' {subs:,}",
+             "per_ddqn": f"{_training_steps('per_ddqn'):,}",
+             "dueling_dqn": f"{_training_steps('dueling_dqn'):,}",
+             "linear_voting": f"sub-agents' {subs:,}", "rank_voting": f"sub-agents' {subs:,}"}
     rows = []
-    for method in ("ensemble", "per_ddqn", "dueling_dqn", "linear_voting", "rank_voting"):
+    for method, trained in steps.items():
         paths = [record.per_seed[str(s)][method].path_length_successful_m
                  for s in record.training_seeds]
         known = [p for p in paths if p is not None]
-        episodes = sorted({t.episodes for key, t in record.training.items()
-                           if key.endswith(f"/{method}")})
         rows.append(Reference(f"{results.LABELS[method]} (paper's method)",
                               record.across_seeds[method],
-                              sum(known) / len(known) if known else None,
-                              "/".join(f"{e} episodes" for e in episodes)))
+                              sum(known) / len(known) if known else None, trained))
     return {"path_planning": rows}
 
 
