@@ -51,18 +51,20 @@ def test_every_learner_searches_the_same_three_learning_rates_around_its_base():
 
 
 def _curve(*values):
-    return {"curve": [{"env_steps": i, "validation_success": v} for i, v in enumerate(values)]}
+    return {"validation_episodes": 100,
+            "curve": [{"env_steps": i, "validation_success": v} for i, v in enumerate(values)]}
 
 
 def test_the_search_chooses_by_the_last_three_checks_and_ties_go_to_the_base():
     records = {}
     for algorithm in plan.ALGORITHMS:
-        records[job.search_name(algorithm, "lr x0.3")] = _curve(0.9, 0.2, 0.2, 0.2)
-        records[job.search_name(algorithm, "lr x1")] = _curve(0.0, 0.3, 0.3, 0.3)
-        records[job.search_name(algorithm, "lr x3")] = _curve(0.0, 0.5, 0.2, 0.2)
+        records[job.search_name(algorithm, "lr x0.3")] = _curve(0.9, 0.09, 0.09, 0.09)
+        records[job.search_name(algorithm, "lr x1")] = _curve(0.0, 0.08, 0.15, 0.04)
+        records[job.search_name(algorithm, "lr x3")] = _curve(0.5, 0.1, 0.1, 0.05)
     records[job.search_name("a2c", "lr x3")] = _curve(0.0, 0.6, 0.6, 0.6)
     chosen = job.choose(records)
-    assert chosen["ppo"]["candidate"] == "lr x1"  # 0.3 beats 0.3 = 0.3 (a tie) and 0.2
+    assert chosen["ppo"]["candidate"] == "lr x1"  # 27 successes tie with 27: the base wins
+    assert chosen["ppo"]["scores"] == {"lr x0.3": 27, "lr x1": 27, "lr x3": 25}
     assert chosen["a2c"]["candidate"] == "lr x3"
     assert chosen["a2c"]["hyperparameters"]["learning_rate"] == pytest.approx(2.1e-3)
 

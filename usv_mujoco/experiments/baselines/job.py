@@ -105,10 +105,12 @@ def _cell(plan: plans.Plan, algorithm: str, task: str, seed: int,
             "checkpoints": plan.checkpoints, "validation_episodes": plan.validation_episodes}
 
 
-def search_score(record: Mapping[str, Any]) -> float:
-    """A search candidate's score: the mean of its last `SEARCH_TAIL` validation checks."""
-    tail = [point["validation_success"] for point in record["curve"][-SEARCH_TAIL:]]
-    return sum(tail) / len(tail)
+def search_score(record: Mapping[str, Any]) -> int:
+    """A search candidate's score: its successful episodes in its last `SEARCH_TAIL`
+    validation checks (a count, so that equal shares tie exactly)."""
+    episodes = record["validation_episodes"]
+    return sum(round(point["validation_success"] * episodes)
+               for point in record["curve"][-SEARCH_TAIL:])
 
 
 def choose(records: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
