@@ -32,14 +32,16 @@ class Reference:
     """Its training budget, as text."""
 
 
-def _cell(summary: SeedSummary, scale: float = 100.0, digits: int = 1) -> str:
-    """``mean [low, high]`` of a summary (``-`` where no seed has a value)."""
+def _cell(summary: SeedSummary) -> str:
+    """``mean [low, high]`` of a rate's summary in % (``-`` where no seed has a value), the t
+    interval clipped to the rates' range [0, 100] (few seeds that disagree widely reach past
+    it)."""
     if summary.mean is None:
         return "-"
-    text = f"{scale * summary.mean:.{digits}f}"
+    text = f"{100 * summary.mean:.1f}"
     if summary.ci95 is not None:
-        lo, hi = summary.ci95
-        text += f" [{scale * lo:.{digits}f}, {scale * hi:.{digits}f}]"
+        lo, hi = (min(max(100 * bound, 0.0), 100.0) for bound in summary.ci95)
+        text += f" [{lo:.1f}, {hi:.1f}]"
     return text
 
 
