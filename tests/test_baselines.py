@@ -102,7 +102,8 @@ def test_the_tables_are_regenerated_from_the_shipped_records():
     generate = _generate()
     page = (ROOT / "docs" / "paper" / "results.md").read_text()
     blocks = generate._blocks()
-    assert generate.found(page)["baselines-tables"] == blocks["baselines-tables"]() + "\n"
+    assert generate.found(page)["baselines-tables"] == blocks["baselines-tables"]().rstrip(
+        "\n") + "\n"
     readme = (ROOT / "README.md").read_text()
     assert generate.found(readme)["baselines-headline"] == blocks["baselines-headline"]() + "\n"
 
