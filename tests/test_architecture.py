@@ -72,3 +72,14 @@ def test_cli_help_imports_no_torch():
             "with contextlib.suppress(SystemExit), contextlib.redirect_stdout(io.StringIO()):\n"
             "    cli.main(['--help'])")
     assert not _imports_torch(code)
+
+
+def test_every_package_installs():
+    """A non-editable ``pip install .`` installs the packages pyproject.toml lists, not the
+    folders found: a package left out of the list imports from the checkout and nowhere else."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    found = {".".join(init.parent.relative_to(ROOT).parts)
+             for top in ("usv_mujoco", "agents") for init in (ROOT / top).rglob("__init__.py")}
+    assert found - listed == set(), f"packages missing from pyproject.toml: {found - listed}"

@@ -9,7 +9,7 @@ import shlex
 from pathlib import Path
 
 from usv_mujoco.cli.common import EPISODES, WORKERS, check_args, example, seed_list
-from usv_mujoco.experiments.baselines.plan import ALGORITHMS, TASKS, Plan
+from usv_mujoco.experiments.baselines.plan import ALGORITHMS, TASKS, Plan, shipped_records
 from usv_mujoco.experiments.runs.backends import BACKENDS
 
 RECORDS = "assets/baselines"
@@ -43,7 +43,7 @@ def add_parser(commands) -> None:
         description=DESCRIPTION, epilog=example(
             f"usv-mujoco baselines run --out {RECORDS}",
             "usv-mujoco baselines cell --task path_planning --algorithm ppo --seed 0",
-            f"usv-mujoco baselines tables --records {RECORDS} --out report/baselines"))
+            "usv-mujoco baselines tables --out report/baselines"))
     actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION",
                                     help="run, cell or tables")
     run_parser = actions.add_parser(
@@ -81,15 +81,17 @@ def add_parser(commands) -> None:
     cell.add_argument("--task", choices=TASKS, required=True, help="the training task")
     cell.add_argument("--algorithm", choices=ALGORITHMS, required=True, help="the learner")
     cell.add_argument("--seed", type=int, required=True, help="the training seed")
-    cell.add_argument("--records", default=RECORDS, metavar="DIR", help="the shipped records")
+    cell.add_argument("--records", default=None, metavar="DIR",
+                      help="the records (default: the shipped ones, the package's assets)")
     cell.add_argument("--json", default=None, metavar="FILE",
                       help="also write the reproduced record here")
     cell.set_defaults(run=run_cell, interrupted=lambda args, exc: "nothing is kept")
 
     tables = actions.add_parser(
         "tables", help="the tables and figures of the records", description=TABLES,
-        epilog=example(f"usv-mujoco baselines tables --records {RECORDS} --out report/b"))
-    tables.add_argument("--records", default=RECORDS, metavar="DIR", help="the records")
+        epilog=example("usv-mujoco baselines tables --out report/b"))
+    tables.add_argument("--records", default=None, metavar="DIR",
+                        help="the records (default: the shipped ones, the package's assets)")
     tables.add_argument("--out", required=True, metavar="DIR",
                         help="where tables.md and the learning curves go")
     tables.set_defaults(run=run_tables, interrupted=lambda args, exc: "nothing is kept")
@@ -118,9 +120,10 @@ def run_cell(args: argparse.Namespace) -> int:
     from usv_mujoco.experiments.baselines import job
     from usv_mujoco.io import dumps, read_json, write_json
 
-    path = Path(args.records) / f"{job.cell_name(args.task, args.algorithm, args.seed)}.json"
+    records = shipped_records() if args.records is None else Path(args.records)
+    path = records / f"{job.cell_name(args.task, args.algorithm, args.seed)}.json"
     if not path.exists():
-        raise FileNotFoundError(f"no shipped record {path} (seeds: see {args.records})")
+        raise FileNotFoundError(f"no shipped record {path} (seeds: see {records})")
     record = read_json(path)
     again = json.loads(dumps(job.run_piece(job.job_of(record))))
     if args.json:
@@ -139,7 +142,8 @@ def run_cell(args: argparse.Namespace) -> int:
 def run_tables(args: argparse.Namespace) -> int:
     from usv_mujoco.experiments.baselines import plots, tables
 
-    written = [tables.write(args.records, args.out), *plots.write(args.records, args.out)]
+    records = shipped_records() if args.records is None else Path(args.records)
+    written = [tables.write(records, args.out), *plots.write(records, args.out)]
     for path in written:
         print(path)
     return 0

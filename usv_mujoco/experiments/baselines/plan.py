@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from pathlib import Path
+
+from usv_mujoco.vessel.model import assets_dir
 
 ALGORITHMS = ("ppo", "a2c", "dqn", "cleanrl_dqn")
 """SB3's PPO, A2C and DQN, and CleanRL's DQN (`agents.cleanrl_dqn`)."""
@@ -112,3 +115,9 @@ def candidates(algorithm: str) -> dict[str, dict[str, object]]:
     base = BASE_HYPERPARAMETERS[check_algorithm(algorithm)]
     return {f"lr x{factor:g}": {**base, "learning_rate": float(
         f"{float(base['learning_rate']) * factor:.3g}")} for factor in SEARCH_FACTORS}
+
+
+def shipped_records() -> Path:
+    """The shipped records' folder (``assets/baselines`` of the source tree, or the installed
+    package's copy)."""
+    return assets_dir() / "baselines"
