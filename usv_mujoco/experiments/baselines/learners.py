@@ -23,6 +23,7 @@ try:
     import stable_baselines3
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
 except ImportError as _err:
     raise ImportError(
         "usv_mujoco.experiments.baselines.learners needs Stable-Baselines3 and Gymnasium; "
@@ -144,6 +145,7 @@ def _train_sb3(cell: Cell, curve: _Curve) -> tuple[int, torch.nn.Module]:
                              env_kwargs={"threads": 1})
     model = SB3_CLASSES[cell.algorithm]("MlpPolicy", env, seed=cell.seed, device="cpu",
                                         **dict(cell.hyperparameters))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's own makes a /tmp folder
     env.seed(episode_seed(cell.seed, 0))  # after SB3's own env.seed(seed): the training stream
 
     class Checks(BaseCallback):
