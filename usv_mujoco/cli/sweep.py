@@ -1,4 +1,5 @@
-"""``usv-mujoco sweep``: inertia/drag/current sensitivity, robustness or maneuvering studies."""
+"""``usv-mujoco sweep``: robustness or maneuvering studies over the vessel, the current, the wind
+and the sea."""
 
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ DIR/seed-<s>/. Sweeps evaluate under the default profile."""
 
 def add_parser(commands) -> None:
     parser = commands.add_parser(
-        "sweep", help="inertia/drag/current sensitivity: robustness or maneuvering studies",
+        "sweep", help="robustness or maneuvering over vessel, current, wind and sea",
         description=DESCRIPTION,
         epilog=example("usv-mujoco sweep --axis mass=0.5x,1x,2x --axis current=0,0.2 "
                        "--methods ensemble,astar_orca --out sweeps/mass",
