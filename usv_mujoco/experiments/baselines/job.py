@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,8 +27,8 @@ from usv_mujoco.io import locked_directory, read_json, write_json
 PIECES_FILE = "pieces.json"
 SEARCH_DIR = "search"
 SEARCH_TAIL = 3
-"""The search ranks candidates by the mean of their last three validation checks (300 episodes
-at the default 100 a check: steadier than the last check alone)."""
+"""The search ranks candidates by their successful episodes in their last three validation
+checks (300 episodes at the default 100 a check: steadier than the last check alone)."""
 
 
 def cell_name(task: str, algorithm: str, seed: int) -> str:
@@ -129,14 +129,12 @@ def choose(records: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]
     return chosen
 
 
-def final_jobs(plan: plans.Plan, chosen: Mapping[str, Mapping[str, Any]],
-               only: Callable[[str, str, int], bool] = lambda *_: True) -> list[Job]:
+def final_jobs(plan: plans.Plan, chosen: Mapping[str, Mapping[str, Any]]) -> list[Job]:
     """The final cells, seed by seed (a stopped run has whole seeds of every learner)."""
     return [Job(cell_name(task, algorithm, seed),
                 _cell(plan, algorithm, task, seed, chosen[algorithm]["hyperparameters"]),
                 plans.VARIANTS[task], plan.evaluation_episodes, plan.evaluation_seed)
-            for seed in plan.seeds for task in plans.TASKS for algorithm in plans.ALGORITHMS
-            if only(task, algorithm, seed)]
+            for seed in plan.seeds for task in plans.TASKS for algorithm in plans.ALGORITHMS]
 
 
 def run_jobs(pieces: Pieces, folder: Path, jobs: Sequence[Job], backend: str, workers: int,

@@ -127,9 +127,11 @@ def play_evaluation(make_policy: Callable[[Any], Any], task: str, seed: int,
     methods', the baselines')."""
     played_in = make_batch(task, batch.num_envs, batch.action_mode, batch.threads,
                            **{**task_kwargs, "terminate_on_collision": False})
-    played = run_episodes(played_in, make_policy(played_in),
-                          [evaluation_seed(seed, i) for i in episodes])
-    played_in.close()
+    try:
+        played = run_episodes(played_in, make_policy(played_in),
+                              [evaluation_seed(seed, i) for i in episodes])
+    finally:
+        played_in.close()
     results = []
     for i, episode in zip(episodes, played, strict=True):
         flags = episode.flags
