@@ -11,14 +11,13 @@ Three measurements in one run, each a same-run ratio:
    gives what its scheduler allots the process (Linux's autogroup shares the cores between
    sessions, not threads: one busy session beside ours caps a 2-core machine's process at one
    core, however many threads it runs).
-3. **Critical path.** The batch stepped on T threads, each sub-batch's own work (its restarts'
-   scene draws and A* look-ups, its sensor noise, its kernels) timed on the CPU clock of the
-   thread that does it (`time.thread_time`, which a loaded machine does not inflate the way it
-   does wall time): the calling thread's serial work per step (the Python around the calls,
-   observations), each sub-batch's, and the speed-up T threads would give with a core each,
+3. **Critical path.** The batch stepped on T threads, each thread's work timed on its own CPU
+   clock (which a loaded machine does not inflate the way it does wall time): the calling
+   thread's serial work per step (the Python around the calls, every sub-batch's scene draws,
+   A* look-ups and noise, the observations), its own sub-batch's, each other sub-batch's
+   kernel on its thread, and the speed-up T threads would give with a core each,
    CPU per step on 1 thread / (serial + slowest sub-batch) -- what a machine with T free cores
-   should see, extrapolated from CPU time (it ignores the sub-batches' Python waiting for
-   each other's lock), not measured.
+   should see, extrapolated from CPU time (it ignores the hand-over's wake-ups), not measured.
 
 Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
 """
@@ -29,7 +28,6 @@ import argparse
 import os
 import threading
 import time
-from collections import defaultdict
 
 import numpy as np
 from numba import njit
@@ -98,9 +96,9 @@ def cores_granted(threads: int, seconds: float) -> float:
 
 
 class _Timed:
-    """A call that adds its thread's CPU time to ``spent[thread]``."""
+    """A call that adds its CPU time (the calling thread's clock) to ``spent``."""
 
-    def __init__(self, function, spent: dict[int, float]) -> None:
+    def __init__(self, function, spent: list[float]) -> None:
         self.function, self.spent = function, spent
 
     def __call__(self, *args):
@@ -108,36 +106,41 @@ class _Timed:
         try:
             return self.function(*args)
         finally:
-            self.spent[threading.get_ident()] += time.thread_time() - start
+            self.spent[0] += time.thread_time() - start
+
+
+def _thread_clock(thread: threading.Thread) -> float:
+    """``thread``'s CPU seconds so far."""
+    return time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
 
 
 def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     """Microseconds of CPU per step on ``threads`` threads: the calling thread's work outside
-    the sub-batches' own (``serial``: the Python around the calls, observations), each
-    sub-batch's own work (``part k``: its restarts' draws, noise and kernels, on its thread),
-    the process's CPU and the wall time."""
+    its own sub-batch's (``serial``: the Python around the calls, every sub-batch's scene draws
+    and noise, the observations), its sub-batch's (``part 0``: restarts, noise, kernel), each
+    other sub-batch's kernel on its thread (``part k``), the process's CPU and the wall time."""
     batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=threads)
     rng = np.random.default_rng(0)
     batch.reset()
-    for _ in range(50):  # compiled, the A* cache warm
+    for _ in range(50):  # compiled, the A* cache warm, the crew's threads started
         batch.step(rng.integers(5, size=num_envs))
-    spent: dict[int, float] = defaultdict(float)
+    crew = [] if batch._crew is None else [batch._crew._workers[k].thread
+                                           for k in range(1, threads)]
+    spent = [0.0]
     scene = batch.core
-    scene._draw_episodes = _Timed(scene._draw_episodes, spent)
     scene._step_part = _Timed(scene._step_part, spent)
     actions = rng.integers(5, size=(steps, num_envs))
-    main = threading.get_ident()
+    clocks = [_thread_clock(thread) for thread in crew]
     wall, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
     for action in actions:
         batch.step(action)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     own = time.thread_time() - own
-    others = sorted((seconds for thread, seconds in spent.items() if thread != main),
-                    reverse=True)
+    clocks = [_thread_clock(thread) - start for thread, start in zip(crew, clocks, strict=True)]
     per_step = 1e6 / steps
-    figures = {"serial": (own - spent[main]) * per_step, "part 0": spent[main] * per_step,
+    figures = {"serial": (own - spent[0]) * per_step, "part 0": spent[0] * per_step,
                "cpu": cpu * per_step, "wall": wall * per_step}
-    for k, seconds in enumerate(others, start=1):
+    for k, seconds in enumerate(clocks, start=1):
         figures[f"part {k}"] = seconds * per_step
     batch.close()
     return figures

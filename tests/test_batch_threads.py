@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import copy
+import gc
+import os
 import pickle
 import re
+import threading
 
 import numpy as np
 import pytest
 
 from usv_mujoco import suite
+from usv_mujoco.suite import handoff
 from usv_mujoco.suite.batch import available_cores, split
 
 TASKS = [task for _, task in suite.ALL_TASKS]
@@ -107,3 +111,82 @@ def test_a_threaded_batch_copies_into_a_twin_that_goes_on_alike(twin):
         np.testing.assert_array_equal(a.reward, b.reward)
         for key, value in a.observation.items():
             np.testing.assert_array_equal(value, b.observation[key])
+
+
+def _crew_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name.startswith("usv-batch-")]
+
+
+def test_a_batch_without_posix_threads_steps_its_sub_batches_in_turn(monkeypatch):
+    expected = _play(suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS,
+                                      threads=1, task_kwargs={"time_limit": 6.0}))
+    monkeypatch.setattr(handoff, "AVAILABLE", False)
+    batch = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=3,
+                             task_kwargs={"time_limit": 6.0})
+    _assert_same(expected, _play(batch))
+    assert batch._crew is None
+
+
+def test_the_crew_threads_end_with_close_and_with_the_batch():
+    before = len(_crew_threads())
+    batch = suite.load_batch("usv", "path_planning", 6, seeds=0, threads=3)
+    batch.reset()
+    batch.step(np.zeros(6, np.int64))
+    assert len(_crew_threads()) == before + 2
+    batch.close()
+    assert len(_crew_threads()) == before
+    batch.step(np.zeros(6, np.int64))  # anew after close
+    assert len(_crew_threads()) == before + 2
+    del batch
+    gc.collect()
+    assert len(_crew_threads()) == before
+
+
+def test_an_error_between_hand_over_and_collection_leaves_no_step_in_flight(monkeypatch):
+    batch = suite.load_batch("usv", "path_planning_noisy", 4, seeds=5, threads=2)
+    batch.reset()
+    batch.step(np.zeros(4, np.int64))
+    draw = batch.core.sensor.draw_noise
+
+    def fail_on_the_calling_threads_part(randoms, active=None, rows=None):
+        if rows is not None and rows.start == 0:
+            raise RuntimeError("noise failed")
+        return draw(randoms, active, rows)
+
+    monkeypatch.setattr(batch.core.sensor, "draw_noise", fail_on_the_calling_threads_part)
+    with pytest.raises(RuntimeError, match="noise failed"):
+        batch.step(np.zeros(4, np.int64))
+    monkeypatch.setattr(batch.core.sensor, "draw_noise", draw)
+    worker = batch._crew._workers[1]
+    assert worker.done.count[0] == 0 and worker.go.count[0] == 0
+    for _ in range(5):
+        batch.step(np.ones(4, np.int64))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_forked_process_steps_a_threaded_batch_on_threads_of_its_own():
+    batch = suite.load_batch("usv", "path_planning", 4, seeds=9, threads=2)
+    batch.reset()
+    batch.step(np.zeros(4, np.int64))
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: its parent's crew threads are gone
+        try:
+            rewards = [batch.step(np.full(4, a % 5)).reward for a in range(20)]
+            os.write(write, np.concatenate(rewards).tobytes())
+        finally:
+            os._exit(0)
+    os.close(write)
+    with os.fdopen(read, "rb") as pipe:
+        child = np.frombuffer(pipe.read(), dtype=float)
+    os.waitpid(pid, 0)
+    parent = np.concatenate([batch.step(np.full(4, a % 5)).reward for a in range(20)])
+    np.testing.assert_array_equal(child, parent)
+
+
+def test_kernel_arguments_are_the_same_when_their_arrays_are_and_their_numbers_equal():
+    a, b = np.zeros(2), np.zeros(2)
+    assert handoff.same_arguments((a, 1.0, (b, True)), (a, 1.0, (b, True)))
+    assert not handoff.same_arguments((a, 1.0), (a.copy(), 1.0))  # another array: new memory
+    assert not handoff.same_arguments((a, 1.0), (a, 2.0))
+    assert not handoff.same_arguments((a, (b, False)), (a, (b, True)))

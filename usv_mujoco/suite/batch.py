@@ -24,9 +24,10 @@ starts chooses that episode's scene.
 the others stay exactly as they are, and the returned arrays are those of ``env_ids``.
 
 Threads: the N environments are split into T consecutive sub-batches, each its own MuJoCo
-model and data (``physics[k]``), stepped concurrently by the compiled kernels, which run
-without Python's lock (MuJoCo's ``mj_step`` included). An environment's numbers do not depend
-on the split, so every T gives the same bits.
+model and data (``physics[k]``), stepped concurrently: sub-batch 0 on the calling thread, the
+others on threads that wait and step in compiled code, without Python's lock (MuJoCo's
+``mj_step`` included; `usv_mujoco.suite.handoff`). An environment's numbers do not depend on
+the split, so every T gives the same bits.
 
 A batch pickles and deep-copies into a twin that goes on exactly as the original would.
 """
@@ -38,11 +39,11 @@ import math
 import numbers
 import os
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import dm_env
 import numpy as np
 
+from usv_mujoco.suite import handoff
 from usv_mujoco.suite.core import SceneCore
 from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
@@ -141,7 +142,7 @@ class BatchEnvironment:
         self.random = tuple(random)
         """Each environment's random state: the scenes it draws, its sensor noise."""
         self.action_mode = action_mode
-        self._pool: ThreadPoolExecutor | None = None
+        self._crew: handoff.Crew | None = None
         physics_timestep = float(self.physics[0].model.ptr.opt.timestep)
         self.n_sub_steps = int(round(control_timestep_s / physics_timestep))
         if abs(self.n_sub_steps * physics_timestep - control_timestep_s) > 1e-9:
@@ -207,12 +208,12 @@ class BatchEnvironment:
     def close(self) -> None:
         """Stop the threads (a later step starts them anew); the models live in this
         process."""
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        if self._crew is not None:
+            self._crew.close()
+            self._crew = None
 
     def __getstate__(self) -> dict:
-        return {**self.__dict__, "_pool": None}
+        return {**self.__dict__, "_crew": None}
 
 
     # -- per-environment records ---------------------------------------------------------------
@@ -225,11 +226,12 @@ class BatchEnvironment:
         return self.core.reward_terms(env)
 
     # -- internals -----------------------------------------------------------------------------
-    def _threads(self) -> ThreadPoolExecutor | None:
-        """The threads that step sub-batches 1 .. T - 1 (the caller's steps the first)."""
-        if self._pool is None and self.threads > 1:
-            self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="usv-batch")
-        return self._pool
+    def _threads(self) -> handoff.Crew | None:
+        """The threads that step sub-batches 1 .. T - 1 (the caller's steps the first); None
+        where there are none (T = 1, or no POSIX threads: the caller steps every sub-batch)."""
+        if self._crew is None and self.threads > 1 and handoff.AVAILABLE:
+            self._crew = handoff.Crew()
+        return self._crew
 
     def _reset(self, envs: np.ndarray) -> None:
         if len(envs):

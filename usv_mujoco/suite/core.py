@@ -3,15 +3,11 @@
 One implementation for the single environment (E = 1) and a batch: the scene draws (Python,
 from each environment's ``numpy.random.RandomState`` in a single environment's order), and one
 call of the compiled `control_step` per control step and sub-batch (`Part`: consecutive
-environments in a MuJoCo model of their own; the calls run concurrently on threads, without
-Python's lock), which for every active environment runs the autopilot, the obstacle traffic,
-the physics substeps (`usv_mujoco.suite.physics`), sensing, the episode's flags and the
-reward. Each part also starts its own new episodes, on its own thread, just before its step
-(the scene draws and A* look-ups in Python, then the compiled `begin_episodes`), so that one
-part's Python runs while the others' kernels do; a part whose new paths would need a larger
-paths array leaves them to the calling thread until no kernel runs. Environment i's numbers do
-not depend on the others, nor on the split. Each
-environment's state is one record of `ENV` in `SceneCore.state`; the kernels take named
+environments in a MuJoCo model of their own, stepped on threads of their own by a
+`usv_mujoco.suite.handoff.Crew`), which for every active environment runs the autopilot, the
+obstacle traffic, the physics substeps (`usv_mujoco.suite.physics`), sensing, the episode's
+flags and the reward. Environment i's numbers do not depend on the others, nor on the split.
+Each environment's state is one record of `ENV` in `SceneCore.state`; the kernels take named
 records (`SceneRecords`, `SceneArrays`, `EpisodeDraws`) through `Specialized` calls, which
 skip numba's typing of them on every call.
 
@@ -24,8 +20,7 @@ from __future__ import annotations
 import collections
 import math
 from collections.abc import Sequence
-from concurrent.futures import Executor
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -50,10 +45,10 @@ from usv_mujoco.suite.physics import (
     substeps,
     within,
 )
-from usv_mujoco.suite.scenes import Objective, SceneSpec
+from usv_mujoco.suite.scenes import SceneSpec, scene_record
 from usv_mujoco.vessel.autopilot import command, pilot_record
 from usv_mujoco.vessel.coupling import to_body
-from usv_mujoco.vessel.native import Specialized, announce_compilation, kernel_record
+from usv_mujoco.vessel.native import Specialized, announce_compilation
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
@@ -64,6 +59,9 @@ from usv_mujoco.world.traffic import (
     crowd_scratch,
     move_crowd,
 )
+
+if TYPE_CHECKING:
+    from usv_mujoco.suite.handoff import Crew
 
 TRAFFIC = TrafficConfig(
     radius_m=constants.OBSTACLE_RADIUS_M,
@@ -109,21 +107,6 @@ from."""
 
 _FRESH = np.zeros((), ENV)
 """An all-zero `ENV` record, what a new episode's record starts from."""
-
-SCENE = np.dtype([
-    ("has_obstacles", "b1"), ("has_goal", "b1"), ("pass_obstacles", "b1"),
-    ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
-    ("step_cost", "f8"), ("contact_distance", "f8"), ("hull_radius", "f8"),
-    ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("control_timestep", "f8"),
-    ("cruise_speed", "f8"), ("terminate_on_collision", "b1"), ("bonus_on_passing", "b1"),
-])
-"""A scene for the kernels: its `SceneSpec` (whether it has obstacles and a goal, whether its
-objective is passing the obstacles, its rewards), the centre distance of a contact (hull plus
-obstacle radius), the hull radius (the vessel's centre within it of the goal reaches it), the
-near-miss margin, the arena's half size (m), the control step (s), the cruise speed (m/s),
-whether a collision ends the episode, and whether the success reward is paid on passing the
-obstacles instead (`scenes.Rewards.bonus_on_passing`)."""
-
 
 _GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in constants.GOAL_SIZE_M)
 
@@ -359,23 +342,6 @@ def begin_episodes(records: SceneRecords, physics, arrays: SceneArrays,
         _observe_env(record, observations[i])
 
 
-def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: bool
-                 ) -> np.ndarray:
-    """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
-    rewards = spec.rewards
-    return kernel_record(
-        SCENE, has_obstacles=spec.has_obstacles, has_goal=spec.has_goal,
-        pass_obstacles=spec.objective is Objective.PASS_OBSTACLES,
-        collision=rewards.collision, success=rewards.success, near_miss=rewards.near_miss,
-        progress_gain=rewards.progress_gain, step_cost=rewards.step_cost,
-        contact_distance=vessel.hull_radius + constants.OBSTACLE_RADIUS_M,
-        hull_radius=vessel.hull_radius, near_miss_margin=constants.NEAR_MISS_MARGIN_M,
-        arena_half_size=constants.ARENA_HALF_SIZE_M,
-        control_timestep=constants.CONTROL_TIMESTEP_S, cruise_speed=constants.CRUISE_SPEED_M_S,
-        terminate_on_collision=terminate_on_collision,
-        bonus_on_passing=rewards.bonus_on_passing)
-
-
 class _Drawn(NamedTuple):
     """New episodes of one part, drawn (`SceneCore._draw_episodes`), not yet begun."""
 
@@ -528,49 +494,64 @@ class SceneCore:
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, courses: np.ndarray, physics: Sequence[Part], nstep: int,
-             randoms: Sequence, active: np.ndarray, pool: Executor | None = None,
+             randoms: Sequence, active: np.ndarray, crew: Crew | None = None,
              begin: np.ndarray | None = None) -> None:
         """Start new episodes in ``begin`` (environments not ``active``; None: none), then one
         control step of the ``active`` (E,) environments towards ``courses`` (E,) (rad):
         autopilot, traffic, ``nstep`` physics substeps, sensing and scoring (none when
         episodes begin and no environment is active). ``physics``: the `parts` of the
-        environments' physics. With a ``pool``, each part does all of this on a thread of its
-        own (the first on this one): one part's Python (scene draws, A* look-ups, noise) runs
-        while the others' kernels do. Raises
+        environments' physics. With a ``crew``, parts 1 .. T - 1 step on its threads, handed
+        over last part first, so that each steps while this thread draws the next part's new
+        episodes and noise; part 0 steps here. Raises
         `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
         """
         stepping = begin is None or np.count_nonzero(active) > 0
-
-        def advance(k: int, part: Part, alone: bool) -> int | _Drawn:
-            mine = None if begin is None else within(begin, part)
-            drawn = None if mine is None or not len(mine) else self._draw_episodes(mine, randoms)
-            if drawn is not None and not (alone or drawn.routes is None
-                                          or self.traffic.fits(drawn.routes)):
-                return drawn  # its paths outgrow the traffic's array: laid once no kernel runs
-            return self._step_part(k, part, drawn, courses, nstep, randoms, active, stepping)
-
-        if pool is None or len(physics) == 1:
-            statuses = [advance(k, part, True) for k, part in enumerate(physics)]
-        else:
-            running = [pool.submit(advance, k, part, False)
-                       for k, part in enumerate(physics) if k > 0]
-            statuses = [advance(0, physics[0], False), *(future.result() for future in running)]
-            statuses = [self._step_part(k, part, status, courses, nstep, randoms, active,
-                                        stepping) if isinstance(status, _Drawn) else status
-                        for k, (part, status) in enumerate(zip(physics, statuses, strict=True))]
+        statuses, handed = [STABLE] * len(physics), []
+        try:
+            for k in reversed(range(len(physics))):
+                part = physics[k]
+                mine = None if begin is None else within(begin, part)
+                drawn = None if mine is None or not len(mine) else self._draw_episodes(
+                    mine, randoms)
+                if handed and drawn is not None and drawn.routes is not None and (
+                        not self.traffic.fits(drawn.routes)):  # the paths array will grow:
+                    for j in handed:  # no kernel may run on the arrays it replaces
+                        statuses[j] = crew.finish(j)
+                    handed = []
+                if crew is None or k == 0 or not stepping:
+                    statuses[k] = self._step_part(k, part, drawn, courses, nstep, randoms,
+                                                  active, stepping)
+                    continue
+                self._prepare_part(k, part, drawn, randoms, active)
+                crew.start(k, (self._records, part.physics.kernel_arguments(),
+                               self.arrays(part.first, part.stop)),
+                           nstep, courses[part.first:part.stop], active[part.first:part.stop])
+                handed.append(k)
+        finally:
+            for j in handed:
+                statuses[j] = crew.finish(j)
         for (_, first, _), status in zip(physics, statuses, strict=True):
             if status != STABLE:
                 raise_unstable(status if status == UNSTABLE else first + status)
 
-    def _step_part(self, k: int, part: Part, drawn: _Drawn | None, courses: np.ndarray,
-                   nstep: int, randoms: Sequence, active: np.ndarray, stepping: bool) -> int:
-        """Part ``k``'s share of `step`: its new episodes ``drawn``, its noise, its kernel."""
-        _, first, stop = part
+    def _prepare_part(self, k: int, part: Part, drawn: _Drawn | None, randoms: Sequence,
+                      active: np.ndarray) -> None:
+        """Part ``k``'s Python before its control step: its new episodes ``drawn`` begun, its
+        sensor noise drawn."""
         if drawn is not None:
             self._begin(k, part, drawn)
+        self.sensor.draw_noise(randoms, active, range(part.first, part.stop))
+
+    def _step_part(self, k: int, part: Part, drawn: _Drawn | None, courses: np.ndarray,
+                   nstep: int, randoms: Sequence, active: np.ndarray, stepping: bool) -> int:
+        """Part ``k``'s share of `step` on this thread: its new episodes ``drawn``, its noise,
+        its kernel."""
         if not stepping:
+            if drawn is not None:
+                self._begin(k, part, drawn)
             return STABLE
-        self.sensor.draw_noise(randoms, active, range(first, stop))
+        self._prepare_part(k, part, drawn, randoms, active)
+        _, first, stop = part
         return self._kernel(control_step, k)(
             self._records, part.physics.kernel_arguments(), self.arrays(first, stop),
             int(nstep), courses[first:stop], active[first:stop])

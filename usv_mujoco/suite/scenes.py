@@ -9,7 +9,7 @@ Where the paper's text needs a reading, the reading is a switch of `Readings`, a
 choices (what `SCENES` holds), `READINGS["paper"]` the text as printed where it is explicit.
 Each switch's values are documented on its field; the reasons for both profiles' choices are
 in `usv_mujoco.experiments.methods.switches.SWITCH_READINGS` (the manual's table of profiles,
-`docs/concepts/profiles.md`).
+`docs/concepts/profiles.md`). `scene_record` is a scene as the compiled kernels read it.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from usv_mujoco.suite import constants
+from usv_mujoco.vessel.native import kernel_record
+from usv_mujoco.vessel.params import VesselParams
 
 
 class Objective(enum.Enum):
@@ -208,3 +210,35 @@ def scene_spec(name: str, profile: str | Readings | None = None) -> SceneSpec:
     if name not in SCENES:
         raise ValueError(f"unknown scene {name!r}; valid scenes: {list(SCENES)}")
     return SCENES[name] if chosen == READINGS["default"] else _scenes(chosen)[name]
+
+
+SCENE = np.dtype([
+    ("has_obstacles", "b1"), ("has_goal", "b1"), ("pass_obstacles", "b1"),
+    ("collision", "f8"), ("success", "f8"), ("near_miss", "f8"), ("progress_gain", "f8"),
+    ("step_cost", "f8"), ("contact_distance", "f8"), ("hull_radius", "f8"),
+    ("near_miss_margin", "f8"), ("arena_half_size", "f8"), ("control_timestep", "f8"),
+    ("cruise_speed", "f8"), ("terminate_on_collision", "b1"), ("bonus_on_passing", "b1"),
+])
+"""A scene for the kernels: its `SceneSpec` (whether it has obstacles and a goal, whether its
+objective is passing the obstacles, its rewards), the centre distance of a contact (hull plus
+obstacle radius), the hull radius (the vessel's centre within it of the goal reaches it), the
+near-miss margin, the arena's half size (m), the control step (s), the cruise speed (m/s),
+whether a collision ends the episode, and whether the success reward is paid on passing the
+obstacles instead (`scenes.Rewards.bonus_on_passing`)."""
+
+
+def scene_record(spec: SceneSpec, vessel: VesselParams, terminate_on_collision: bool
+                 ) -> np.ndarray:
+    """The `SCENE` record (shape (1,)) of ``spec`` for ``vessel``."""
+    rewards = spec.rewards
+    return kernel_record(
+        SCENE, has_obstacles=spec.has_obstacles, has_goal=spec.has_goal,
+        pass_obstacles=spec.objective is Objective.PASS_OBSTACLES,
+        collision=rewards.collision, success=rewards.success, near_miss=rewards.near_miss,
+        progress_gain=rewards.progress_gain, step_cost=rewards.step_cost,
+        contact_distance=vessel.hull_radius + constants.OBSTACLE_RADIUS_M,
+        hull_radius=vessel.hull_radius, near_miss_margin=constants.NEAR_MISS_MARGIN_M,
+        arena_half_size=constants.ARENA_HALF_SIZE_M,
+        control_timestep=constants.CONTROL_TIMESTEP_S, cruise_speed=constants.CRUISE_SPEED_M_S,
+        terminate_on_collision=terminate_on_collision,
+        bonus_on_passing=rewards.bonus_on_passing)

@@ -67,11 +67,16 @@ def refresh_cache(package: Path = _PACKAGE) -> None:
         pass
 
 
-refresh_cache()
-_MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
-llvm.add_symbol("mj_step", _MJ_STEP)
+def c_function(name: str, address: int, signature) -> types.ExternalFunction:
+    """The C function at ``address`` as numba's external function ``name`` of ``signature``:
+    registered with LLVM under its name, so that cached kernels bind it anew in each process."""
+    llvm.add_symbol(name, address)
+    return types.ExternalFunction(name, signature)
 
-mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp))
+
+refresh_cache()
+mj_step = c_function("mj_step", ctypes.cast(_library().mj_step, ctypes.c_void_p).value,
+                     types.void(types.uintp, types.uintp))
 """``mj_step(model_address, data_address)``: one MuJoCo step, callable from ``@njit`` code."""
 
 
