@@ -15,9 +15,10 @@ Three measurements in one run, each a same-run ratio:
    clock (which a loaded machine does not inflate the way it does wall time): the calling
    thread's serial work per step (the Python around the calls, every sub-batch's scene draws,
    A* look-ups and noise, the observations), its own sub-batch's, each other sub-batch's
-   kernel on its thread, and the speed-up T threads would give with a core each,
-   CPU per step on 1 thread / (serial + slowest sub-batch) -- what a machine with T free cores
-   should see, extrapolated from CPU time (it ignores the hand-over's wake-ups), not measured.
+   thread (its kernel, and its polls for the next step, `usv_mujoco.suite.handoff.POLLS`).
+   The calling thread's own work is a step's least wall time: CPU per step on 1 thread /
+   (serial + part 0) is the most T threads can give while the calling thread does that Python,
+   however many cores there are (an upper bound, beside the speed-up measured).
 
 Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
 """
@@ -118,7 +119,8 @@ def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     """Microseconds of CPU per step on ``threads`` threads: the calling thread's work outside
     its own sub-batch's (``serial``: the Python around the calls, every sub-batch's scene draws
     and noise, the observations), its sub-batch's (``part 0``: restarts, noise, kernel), each
-    other sub-batch's kernel on its thread (``part k``), the process's CPU and the wall time."""
+    other sub-batch's thread, its kernel and its polls (``part k``), the process's CPU and the
+    wall time."""
     batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=threads)
     rng = np.random.default_rng(0)
     batch.reset()
@@ -161,19 +163,20 @@ def main() -> None:
     print(f"2. cores granted: 1 thread {one:.2f}, {args.threads} threads {many:.2f} CPU s per "
           f"wall s (a free machine: 1.00 and {args.threads:.2f})")
     print("3. critical path, CPU us per step (thread clocks):")
-    print("| N | threads | serial (calling thread) | each sub-batch's own work | CPU / step | "
-          "wall / step | cores used | x 1 thread, a core per thread (extrapolated) | "
-          "x 1 thread, wall (measured) |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| N | threads | serial (calling thread) | part 0 (calling thread) | other threads "
+          "(kernel and polls) | CPU / step | wall / step | cores used | x 1 thread at most "
+          "(calling thread's work) | x 1 thread, wall (measured) |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in args.envs:
         base = critical_path(n, 1, args.steps)
         for t in (1, args.threads):
             f = base if t == 1 else critical_path(n, t, args.steps)
-            parts = [f[key] for key in f if key.startswith("part ")]
-            path = f["serial"] + max(parts)
-            print(f"| {n} | {t} | {f['serial']:.0f} | {', '.join(f'{v:.0f}' for v in parts)} | "
-                  f"{f['cpu']:.0f} | {f['wall']:.0f} | {f['cpu'] / f['wall']:.2f} | "
-                  f"{base['cpu'] / path:.2f} | {base['wall'] / f['wall']:.2f} |")
+            others = [f[key] for key in f if key.startswith("part ") and key != "part 0"]
+            bound = base["cpu"] / (f["serial"] + f["part 0"])
+            print(f"| {n} | {t} | {f['serial']:.0f} | {f['part 0']:.0f} | "
+                  f"{', '.join(f'{v:.0f}' for v in others) or '-'} | {f['cpu']:.0f} | "
+                  f"{f['wall']:.0f} | {f['cpu'] / f['wall']:.2f} | {bound:.2f} | "
+                  f"{base['wall'] / f['wall']:.2f} |")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

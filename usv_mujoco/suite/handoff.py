@@ -3,10 +3,11 @@
 Sub-batch k > 0 of a batch on T threads has a thread of its own that runs `serve`: a compiled
 loop that never takes Python's lock. It waits on a semaphore, runs `control_step` on the orders
 the calling thread left it (courses, active environments, substeps), posts its status on a
-second semaphore and waits again. Handing a step over and collecting it costs a few microseconds
-of C (POSIX's ``pthread`` mutex and condition variable, bound for numba like MuJoCo's
-``mj_step``), where a Python thread pool costs tens: its futures, and each thread taking
-Python's lock to run its share of the step's Python. The calling thread does all the Python
+second semaphore and waits again, looking for the next post for about 0.2 ms before it sleeps
+(`POLLS`). Handing a step over and collecting it costs about a microsecond of C (POSIX's
+``pthread`` mutex and condition variable, bound for numba like MuJoCo's ``mj_step``), where a
+Python thread pool costs tens: its futures, each thread taking Python's lock to run its share
+of the step's Python, and waking threads that sleep. The calling thread does all the Python
 (scene draws, sensor noise) and steps sub-batch 0 itself.
 
 A thread serves one set of kernel arguments (its sub-batch's records, physics and arrays, which
@@ -34,6 +35,7 @@ _PTHREAD = {
     "pthread_mutex_init": types.intc(types.uintp, types.uintp),
     "pthread_cond_init": types.intc(types.uintp, types.uintp),
     "pthread_mutex_lock": types.intc(types.uintp),
+    "pthread_mutex_trylock": types.intc(types.uintp),
     "pthread_mutex_unlock": types.intc(types.uintp),
     "pthread_cond_signal": types.intc(types.uintp),
     "pthread_cond_wait": types.intc(types.uintp, types.uintp),
@@ -57,8 +59,13 @@ if AVAILABLE:
                            signature) for name, signature in _PTHREAD.items()}
     mutex_init, cond_init = _C["pthread_mutex_init"], _C["pthread_cond_init"]
     mutex_lock, mutex_unlock = _C["pthread_mutex_lock"], _C["pthread_mutex_unlock"]
+    mutex_trylock = _C["pthread_mutex_trylock"]
     cond_signal, cond_wait = _C["pthread_cond_signal"], _C["pthread_cond_wait"]
 
+POLLS = 20_000
+"""How many times a waiter looks for a post before it sleeps: about 0.2 ms (some 10 ns a look
+on this project's machine). Waking a sleeping thread costs some 20 us on a virtual machine's
+idle core, twice a step; a step handed over or collected within the polls costs none of it."""
 _SYNC_BYTES = 128
 """Bytes kept for a ``pthread_mutex_t`` and for a ``pthread_cond_t`` (40 and 48 on Linux, 64
 and 48 on macOS)."""
@@ -91,7 +98,14 @@ def post(semaphore: Semaphore) -> None:
 
 @njit(cache=True, nogil=True)
 def wait(semaphore: Semaphore) -> None:
-    """Wait for a post, and take it."""
+    """Wait for a post, and take it: look for one `POLLS` times, then sleep until one comes."""
+    for _ in range(POLLS):
+        if mutex_trylock(semaphore.mutex) == 0:
+            if semaphore.count[0] > 0:
+                semaphore.count[0] -= 1
+                mutex_unlock(semaphore.mutex)
+                return
+            mutex_unlock(semaphore.mutex)
     mutex_lock(semaphore.mutex)
     while semaphore.count[0] == 0:  # the C call may change the count: read anew each time
         cond_wait(semaphore.cond, semaphore.mutex)
