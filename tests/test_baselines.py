@@ -31,6 +31,8 @@ def test_the_plan_refuses_what_it_cannot_run():
         plan.Plan(budgets={"path_planning": 1000})
     with pytest.raises(ValueError, match=r"integer >= num_envs x checkpoints \(160\)"):
         plan.Plan(budgets=dict.fromkeys(plan.TASKS, 100))
+    with pytest.raises(ValueError, match=r"\{'search_steps': 100\}"):
+        plan.Plan(search_steps=100)
     with pytest.raises(ValueError, match=r"exclude the search's seed 100"):
         plan.Plan(seeds=(0, plan.SEARCH_SEED))
     with pytest.raises(ValueError, match=r"unknown algorithm 'sac'; valid: \['ppo'"):
@@ -47,7 +49,8 @@ def test_every_learner_searches_the_same_three_learning_rates_around_its_base():
     assert {name for j in job.search_jobs(plan.Plan()) for name in [j.name]} == {
         job.search_name(a, c) for a in plan.ALGORITHMS for c in plan.candidates(a)}
     assert all(j.variants == () and j.cell["task"] == plan.SEARCH_TASK
-               and j.cell["seed"] == plan.SEARCH_SEED for j in job.search_jobs(plan.Plan()))
+               and j.cell["seed"] == plan.SEARCH_SEED and j.cell["steps"] == 100_000
+               for j in job.search_jobs(plan.Plan()))
 
 
 def _curve(*values):
@@ -83,6 +86,8 @@ def test_the_shipped_records_hold_every_cell_over_five_seeds():
     for r in records:
         cells[(r["task"], r["algorithm"])].add(r["seed"])
         assert set(r["evaluation"]["metrics"]) == set(plan.VARIANTS[r["task"]])
+        assert set(r["best_validated"]["metrics"]) == set(plan.VARIANTS[r["task"]])
+        assert r["steps"] == plan.Plan().budgets[r["task"]]
         assert r["evaluation"]["episodes"] == 1000 and r["evaluation"]["seed"] == 0
         assert r["versions"]["stable_baselines3"] and r["wall_s"]["train"] > 0
         assert r["curve"][-1]["env_steps"] == r["env_steps"]

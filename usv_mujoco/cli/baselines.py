@@ -54,8 +54,9 @@ def add_parser(commands) -> None:
     run_parser.add_argument("--out", default=RECORDS, metavar="DIR",
                             help="where the records go (reused on rerun)")
     run_parser.add_argument("--steps", type=int, default=None,
-                            help="environment steps of every run (default: the plan's, "
-                                 f"{dict(Plan().budgets)})")
+                            help="environment steps of every run, the search's too (default: "
+                                 f"the plan's, {dict(Plan().budgets)}; the search's "
+                                 f"{Plan().search_steps})")
     run_parser.add_argument("--seeds", type=seed_list, default=None,
                             help=f"training seeds (default {','.join(map(str, Plan().seeds))})")
     run_parser.add_argument("--checkpoints", type=int, default=Plan.checkpoints,
@@ -106,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--ray-address needs --backend ray")
     base = Plan()
     plan = Plan(budgets=base.budgets if args.steps is None else dict.fromkeys(TASKS, args.steps),
+                search_steps=base.search_steps if args.steps is None else args.steps,
                 seeds=tuple(args.seeds or base.seeds), checkpoints=args.checkpoints,
                 validation_episodes=args.validation_episodes,
                 evaluation_episodes=args.episodes, search=not args.no_search)

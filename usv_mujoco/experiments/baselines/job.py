@@ -64,7 +64,7 @@ def run_piece(job: Job) -> dict[str, Any]:
     start = time.perf_counter()
     metrics = scoring.evaluate_variants(trained.act, job.variants, job.evaluation_seed,
                                         job.evaluation_episodes)
-    best = scoring.evaluate_variants(trained.best_act, job.variants[:1], job.evaluation_seed,
+    best = scoring.evaluate_variants(trained.best_act, job.variants, job.evaluation_seed,
                                      job.evaluation_episodes)
     evaluation_s = time.perf_counter() - start
     return {
@@ -92,15 +92,16 @@ def _settings(job: Job) -> dict[str, Any]:
 def search_jobs(plan: plans.Plan) -> list[Job]:
     """The search: every learner's candidates on the search task, validated only."""
     return [Job(search_name(algorithm, name), _cell(plan, algorithm, plans.SEARCH_TASK,
-                                                    plans.SEARCH_SEED, hyper),
+                                                    plans.SEARCH_SEED, hyper, plan.search_steps),
                 (), 0, plan.evaluation_seed, candidate=name)
             for algorithm in plans.ALGORITHMS
             for name, hyper in plans.candidates(algorithm).items()]
 
 
 def _cell(plan: plans.Plan, algorithm: str, task: str, seed: int,
-          hyper: Mapping[str, object]) -> dict[str, Any]:
-    return {"algorithm": algorithm, "task": task, "seed": seed, "steps": plan.budgets[task],
+          hyper: Mapping[str, object], steps: int | None = None) -> dict[str, Any]:
+    return {"algorithm": algorithm, "task": task, "seed": seed,
+            "steps": plan.budgets[task] if steps is None else steps,
             "hyperparameters": dict(hyper), "num_envs": plan.num_envs,
             "checkpoints": plan.checkpoints, "validation_episodes": plan.validation_episodes}
 

@@ -36,7 +36,7 @@ BASE_HYPERPARAMETERS: Mapping[str, Mapping[str, object]] = {
     # steps make 49 updates instead of 3.
     "ppo": {"learning_rate": 3e-4, "n_steps": 128},
     "a2c": {"learning_rate": 7e-4},
-    # buffer_size 10^5 (SB3: 10^6): the budget's size; 10^6 rows would only hold memory.
+    # buffer_size 10^5 (SB3: 10^6): CleanRL's size, a third of the largest budget.
     "dqn": {"learning_rate": 1e-4, "buffer_size": 100_000},
     "cleanrl_dqn": {"learning_rate": 5e-4},
 }
@@ -54,8 +54,13 @@ class Plan:
     """One run of the baselines job."""
 
     budgets: Mapping[str, int] = dataclasses.field(default_factory=lambda: {
-        "obstacle_avoidance": 50_000, "goal_approaching": 50_000, "path_planning": 100_000})
-    """Environment steps of each training task's runs (the search's: the search task's)."""
+        "obstacle_avoidance": 150_000, "goal_approaching": 50_000, "path_planning": 300_000})
+    """Environment steps of each training task's final runs: where the learning curves of
+    shorter runs (50k, 50k, 100k) flattened (goal approaching) or had not yet (the others; the
+    main scene's CleanRL DQN flattens from about 250k, a 300k diagnostic run)."""
+    search_steps: int = 100_000
+    """Environment steps of each search run (on `SEARCH_TASK`): a third of its final budget,
+    the same for every learner, so that the search costs a fraction of the table."""
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """The final runs' training seeds."""
     num_envs: int = 16
@@ -79,6 +84,10 @@ class Plan:
         bad = {task: steps for task, steps in self.budgets.items()
                if isinstance(steps, bool) or not isinstance(steps, int)
                or steps < self.num_envs * self.checkpoints}
+        steps = self.search_steps
+        if (isinstance(steps, bool) or not isinstance(steps, int)
+                or steps < self.num_envs * self.checkpoints):
+            bad["search_steps"] = steps
         if bad:
             raise ValueError(f"each budget must be an integer >= num_envs x checkpoints "
                              f"({self.num_envs * self.checkpoints}), got {bad}")

@@ -52,8 +52,8 @@ def _metric(records: Sequence[Mapping[str, Any]], variant: str, name: str) -> Se
 
 def rows(records: Sequence[Mapping[str, Any]], task: str) -> list[list[str]]:
     """The table rows of ``task``'s learners: learner, evaluated on, seeds, success % of the
-    final and of the best-validated policy (on the task itself), path m, environment steps,
-    training wall time (s), each over the seeds."""
+    final and of the best-validated policy, path m, environment steps, training wall time (s),
+    each over the seeds."""
     out = []
     for algorithm in ALGORITHMS:
         cells = [r for r in records if r["task"] == task and r["algorithm"] == algorithm]
@@ -63,9 +63,8 @@ def rows(records: Sequence[Mapping[str, Any]], task: str) -> list[list[str]]:
         train = seed_summary({str(r["seed"]): r["wall_s"]["train"] for r in cells})
         for variant in VARIANTS[task]:
             path = _metric(cells, variant, "path_length_successful_m")
-            best = ("-" if variant not in cells[0]["best_validated"]["metrics"] else _cell(
-                seed_summary({str(r["seed"]): r["best_validated"]["metrics"][variant]
-                              ["success_rate"] for r in cells})))
+            best = _cell(seed_summary({str(r["seed"]): r["best_validated"]["metrics"][variant]
+                                       ["success_rate"] for r in cells}))
             out.append([LABELS[algorithm], f"`{variant}`", str(len(cells)),
                         _cell(_metric(cells, variant, "success_rate")), best,
                         "-" if path.mean is None else f"{path.mean:.2f}",
