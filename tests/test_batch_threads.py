@@ -53,8 +53,8 @@ def test_every_task_gives_the_same_bits_on_one_two_and_three_threads(task):
 
 
 def test_restarts_whose_paths_outgrow_the_traffic_wait_for_the_kernels_and_keep_the_bits():
-    """A sub-batch whose new obstacle paths need a larger paths array leaves them, and its
-    step, to the calling thread once every kernel is done (here: every time)."""
+    """New obstacle paths that need a larger paths array are laid once every sub-batch handed
+    over has finished its step (here: every time)."""
     one = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=1,
                            task_kwargs={"time_limit": 6.0})
     three = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=3,
