@@ -51,6 +51,13 @@ print(json.dumps({"wall_s": time.perf_counter() - start}))
 """
 
 
+def job_code(source: Path) -> str:
+    """The job's code for the package in ``source``: `NEW` where its training takes a
+    ``TrainingSetup``, `OLD` for a checkout from before."""
+    training = source / "usv_mujoco" / "experiments" / "runs" / "training.py"
+    return NEW if "class TrainingSetup" in training.read_text() else OLD
+
+
 def job(code: str, source: Path, method: str, episodes: int, seeds: list[int]) -> float:
     """Wall seconds of one training job run by ``code`` with the package in ``source``."""
     from usv_mujoco.experiments.methods.registry import METHODS
@@ -89,7 +96,7 @@ def main() -> None:
         print(f"{method:<12} {f'K = {k} together':<26} {together:>8.1f} {rate_k:>16.2f} "
               f"{rate_k / rate_one:>7.2f}")
         if args.reference is not None:
-            old = job(OLD, args.reference, method, args.episodes, [0])
+            old = job(job_code(args.reference), args.reference, method, args.episodes, [0])
             rate_old = args.episodes / old
             print(f"{method:<12} {'reference K = 1':<26} {old:>8.1f} {rate_old:>16.2f} "
                   f"{rate_old / rate_one:>7.2f}")
