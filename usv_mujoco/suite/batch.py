@@ -42,6 +42,7 @@ from collections.abc import Sequence
 
 import dm_env
 import numpy as np
+from numba import njit
 
 from usv_mujoco.suite import handoff
 from usv_mujoco.suite.core import SceneCore
@@ -49,6 +50,7 @@ from usv_mujoco.suite.observations import observation_spec
 from usv_mujoco.suite.outcomes import EpisodeFlags
 from usv_mujoco.suite.physics import ArenaPhysics, parts
 from usv_mujoco.suite.task import action_spec, check_courses
+from usv_mujoco.vessel.native import Specialized
 
 _FIRST, _MID, _LAST = (int(t) for t in (dm_env.StepType.FIRST, dm_env.StepType.MID,
                                         dm_env.StepType.LAST))
@@ -126,6 +128,24 @@ def split(num_envs: int, threads: int) -> list[int]:
     return [size + (k < larger) for k in range(threads)]
 
 
+@njit(cache=True, nogil=True)
+def step_outcomes(state, ids, restart, step_limit: float, reset_next, step_type, reward,
+                  discount) -> None:
+    """The step's dm_env outcomes of environments ``ids`` from their `core.ENV` records
+    ``state``: ``step_type`` FIRST where it ``restart``-ed, LAST where its episode ended (a
+    terminal step, or ``step_limit`` steps: 0 where an episode just began), else MID; its
+    ``reward``; ``discount`` 0 at a terminal step within the limit, else 1. Marks in
+    ``reset_next`` whether each restarts on the next step."""
+    for j in range(len(ids)):
+        record = state[ids[j]]
+        limit = record.steps >= step_limit
+        last = record.terminal or limit
+        reset_next[ids[j]] = last
+        step_type[j] = _FIRST if restart[j] else (_LAST if last else _MID)
+        reward[j] = record.reward
+        discount[j] = 0.0 if record.terminal and not limit else 1.0
+
+
 class BatchEnvironment:
     """N environments of one task in T MuJoCo models, stepped with one call on T threads."""
 
@@ -153,6 +173,7 @@ class BatchEnvironment:
         self._reset_next = np.ones(self.num_envs, dtype=bool)
         self._every = np.arange(self.num_envs)
         self._everyone = np.ones(self.num_envs, dtype=bool)
+        self._outcomes = Specialized(step_outcomes)
         self._action_spec = action_spec(action_mode)
         self._observation_spec = observation_spec(core.spec.observations)
 
@@ -187,14 +208,10 @@ class BatchEnvironment:
         if restarting or active is self._everyone or np.count_nonzero(active):
             self.core.step(wanted, self._parts, self.n_sub_steps, self.random, active,
                            self._threads(), ids[restart] if restarting else None)
-        state = self.core.state
-        terminal, steps, reward = ((state[name].copy() if every else state[name][ids])
-                                   for name in ("terminal", "steps", "reward"))
-        limit = steps >= self._step_limit  # False, and 0 steps, where an episode just began
-        last = terminal | limit
-        self._reset_next[ids] = last
-        step_type = np.where(restart, _FIRST, np.where(last, _LAST, _MID))
-        discount = np.where(terminal & ~limit, 0.0, 1.0)
+        n = len(ids)
+        step_type, reward, discount = np.empty(n, np.int64), np.empty(n), np.empty(n)
+        self._outcomes(self.core.state, ids, restart, float(self._step_limit),
+                       self._reset_next, step_type, reward, discount)
         return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
 
     def action_spec(self):
