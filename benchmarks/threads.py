@@ -1,6 +1,6 @@
 """Why a batch's threads overlap or not: the lock, the cores the machine grants, the critical path.
 
-Three measurements in one run, each a same-run ratio:
+Four measurements in one run, each a same-run ratio:
 
 1. **Python's lock.** A pure-Python counting loop on the main thread, alone and while a second
    thread steps a sub-batch's compiled kernel back to back. Were the kernel (``mj_step``
@@ -20,6 +20,12 @@ Three measurements in one run, each a same-run ratio:
    (serial + part 0) is the most T threads can give while the calling thread does that Python,
    however many cores there are (an upper bound, beside the speed-up measured).
 
+4. **Hand-over.** One round trip, calling thread to a second thread and back, with nothing to
+   do there: a ``ThreadPoolExecutor``'s ``submit(...).result()``, and the batch's compiled
+   hand-over (`usv_mujoco.suite.handoff`: post, the other thread's wait, its post back) while
+   the other thread is still polling, and after a pause of 1 ms, when it has gone to sleep and
+   must be woken.
+
 Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
 """
 
@@ -29,12 +35,14 @@ import argparse
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
 
 from usv_mujoco import suite
-from usv_mujoco.suite import core
+from usv_mujoco.suite import core, handoff
+from usv_mujoco.vessel.native import Specialized
 
 
 @njit(nogil=True, cache=True)
@@ -148,6 +156,43 @@ def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     return figures
 
 
+@njit(nogil=True)
+def _echo(go: handoff.Semaphore, done: handoff.Semaphore, stop: np.ndarray) -> None:
+    while True:
+        handoff.wait(go)
+        if stop[0]:
+            return
+        handoff.post(done)
+
+
+def hand_over(pause_s: float, count: int) -> dict[str, float]:
+    """Microseconds per round trip of a thread pool and of the compiled hand-over, each hand-over
+    after ``pause_s`` of the calling thread sleeping (0: back to back)."""
+    pool = ThreadPoolExecutor(1)
+    go, done, stop = handoff.new_semaphore(), handoff.new_semaphore(), np.zeros(1, bool)
+    post, wait = Specialized(handoff.post), Specialized(handoff.wait)  # as the batch calls them
+    echo = threading.Thread(target=_echo, args=(go, done, stop))
+    echo.start()
+    kinds = {"thread pool": lambda: pool.submit(int).result(),
+             "compiled": lambda: (post(go), wait(done))}
+    spent = {}
+    for name, trip in kinds.items():
+        trip()  # compiled, the threads started
+        total = 0.0
+        for _ in range(count):
+            if pause_s:
+                time.sleep(pause_s)
+            start = time.perf_counter()
+            trip()
+            total += time.perf_counter() - start
+        spent[name] = 1e6 * total / count
+    stop[0] = True
+    post(go)
+    echo.join()
+    pool.shutdown()
+    return spent
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--envs", type=int, nargs="+", default=[64, 256])
@@ -177,6 +222,11 @@ def main() -> None:
                   f"{', '.join(f'{v:.0f}' for v in others) or '-'} | {f['cpu']:.0f} | "
                   f"{f['wall']:.0f} | {f['cpu'] / f['wall']:.2f} | {bound:.2f} | "
                   f"{base['wall'] / f['wall']:.2f} |")
+    print("4. hand-over, us per round trip to a second thread and back:")
+    for pause, label in ((0.0, "back to back (the other thread polling)"),
+                         (1e-3, "after 1 ms (the other thread asleep)")):
+        trips = hand_over(pause, 2000 if pause else 20000)
+        print(f"   {label}: " + ", ".join(f"{name} {us:.1f}" for name, us in trips.items()))
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -190,3 +190,25 @@ def test_kernel_arguments_are_the_same_when_their_arrays_are_and_their_numbers_e
     assert not handoff.same_arguments((a, 1.0), (a.copy(), 1.0))  # another array: new memory
     assert not handoff.same_arguments((a, 1.0), (a, 2.0))
     assert not handoff.same_arguments((a, (b, False)), (a, (b, True)))
+
+
+@pytest.mark.skipif(not handoff.AVAILABLE, reason="needs POSIX threads")
+def test_a_semaphore_counts_its_posts_and_wakes_a_sleeping_waiter():
+    semaphore = handoff.new_semaphore()
+    handoff.post(semaphore)
+    handoff.post(semaphore)
+    handoff.wait(semaphore)
+    handoff.wait(semaphore)  # two posts: two waits return at once
+    assert semaphore.count[0] == 0
+    woken = threading.Event()
+
+    def waiter():
+        handoff.wait(semaphore)  # polls, then sleeps until the post
+        woken.set()
+
+    thread = threading.Thread(target=waiter)
+    thread.start()
+    assert not woken.wait(0.05)
+    handoff.post(semaphore)
+    thread.join(5)
+    assert woken.is_set() and semaphore.count[0] == 0

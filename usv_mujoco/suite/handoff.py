@@ -80,6 +80,8 @@ class Semaphore(NamedTuple):
     """The ``pthread_cond_t``'s address."""
     count: np.ndarray
     """The posts not yet waited for (1,)."""
+    memory: np.ndarray
+    """The bytes the mutex and the condition variable live in (held with the addresses)."""
 
 
 @njit(cache=True, nogil=True)
@@ -144,10 +146,11 @@ def serve(records, physics, arrays, orders: Orders, go: Semaphore, done: Semapho
 _post, _wait = Specialized(post), Specialized(wait)
 
 
-def _semaphore(memory: np.ndarray) -> Semaphore:
-    """A semaphore in ``memory`` (2 x `_SYNC_BYTES`, kept alive by the caller), count 0."""
+def new_semaphore() -> Semaphore:
+    """A semaphore whose count is 0."""
+    memory = np.zeros(2 * _SYNC_BYTES, np.uint8)
     address = memory.ctypes.data
-    semaphore = Semaphore(address, address + _SYNC_BYTES, np.zeros(1, np.int64))
+    semaphore = Semaphore(address, address + _SYNC_BYTES, np.zeros(1, np.int64), memory)
     if _initialize(semaphore) != 0:
         raise OSError("pthread_mutex_init or pthread_cond_init failed")
     return semaphore
@@ -172,9 +175,7 @@ class _Worker:
         self.arguments = arguments
         self.orders = Orders(np.zeros(size), np.zeros(size, bool), np.zeros(1, np.int64),
                              np.zeros(1, bool), np.zeros(1, np.int64))
-        self._memory = np.zeros(4 * _SYNC_BYTES, np.uint8)
-        self.go = _semaphore(self._memory[:2 * _SYNC_BYTES])
-        self.done = _semaphore(self._memory[2 * _SYNC_BYTES:])
+        self.go, self.done = new_semaphore(), new_semaphore()
         self.thread = threading.Thread(target=serve, name=name, daemon=True,
                                        args=(*arguments, self.orders, self.go, self.done))
         self.thread.start()
