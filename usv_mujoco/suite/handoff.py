@@ -64,8 +64,8 @@ if AVAILABLE:
 
 POLLS = 20_000
 """How many times a waiter looks for a post before it sleeps: about 0.2 ms (some 10 ns a look
-on this project's machine). Waking a sleeping thread costs some 20 us on a virtual machine's
-idle core, twice a step; a step handed over or collected within the polls costs none of it."""
+on this project's machine). A round trip to a sleeping thread costs tens of microseconds on a
+virtual machine's idle core, one within the polls about one (`benchmarks/threads.py`, part 4)."""
 _SYNC_BYTES = 128
 """Bytes kept for a ``pthread_mutex_t`` and for a ``pthread_cond_t`` (40 and 48 on Linux, 64
 and 48 on macOS)."""
