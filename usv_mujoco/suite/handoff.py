@@ -3,12 +3,12 @@
 Sub-batch k > 0 of a batch on T threads has a thread of its own that runs `serve`: a compiled
 loop that never takes Python's lock. It waits on a semaphore, runs `control_step` on the orders
 the calling thread left it (courses, active environments, substeps), posts its status on a
-second semaphore and waits again, looking for the next post for about 0.2 ms before it sleeps
-(`POLLS`). Handing a step over and collecting it costs about a microsecond of C (POSIX's
-``pthread`` mutex and condition variable, bound for numba like MuJoCo's ``mj_step``), where a
-Python thread pool costs tens: its futures, each thread taking Python's lock to run its share
-of the step's Python, and waking threads that sleep. The calling thread does all the Python
-(scene draws, sensor noise) and steps sub-batch 0 itself.
+second semaphore and waits again, looking for the next post for a fraction of a millisecond
+before it sleeps (`POLLS`). Handing a step over and collecting it costs about a microsecond
+of C (POSIX's ``pthread`` mutex and condition variable, bound for numba like MuJoCo's
+``mj_step``), where a Python thread pool costs tens: its futures, each thread taking Python's
+lock to run its share of the step's Python, and waking threads that sleep. The calling thread
+does all the Python (scene draws, sensor noise) and steps sub-batch 0 itself.
 
 A thread serves one set of kernel arguments (its sub-batch's records, physics and arrays, which
 stay the same objects from step to step); when they change (the traffic's paths outgrew their
@@ -63,8 +63,9 @@ if AVAILABLE:
     cond_signal, cond_wait = _C["pthread_cond_signal"], _C["pthread_cond_wait"]
 
 POLLS = 20_000
-"""How many times a waiter looks for a post before it sleeps: about 0.2 ms (some 10 ns a look
-on this project's machine). A round trip to a sleeping thread costs tens of microseconds on a
+"""How many times a waiter looks for a post before it sleeps: a fraction of a millisecond, longer
+than a step's hand-over, shorter than the 1 ms pause after which `benchmarks/threads.py` finds
+the other thread asleep. A round trip to a sleeping thread costs tens of microseconds on a
 virtual machine's idle core, one within the polls about one (`benchmarks/threads.py`, part 4)."""
 _SYNC_BYTES = 128
 """Bytes kept for a ``pthread_mutex_t`` and for a ``pthread_cond_t`` (40 and 48 on Linux, 64
