@@ -39,7 +39,8 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from usv_mujoco.vessel.hydrodynamics import HydroCoefficients, midpoint_step
 from usv_mujoco.vessel.model import HISTORY_SIZE, VesselIndices
@@ -134,8 +135,11 @@ class Surroundings(NamedTuple):
 
     current: tuple[float, float]
     """The world-frame current (east, north), m/s."""
-    weather: Weather
-    """The wind and the sea over the model's vessels."""
+    weather: Weather | None
+    """The wind and the sea over the model's vessels; None where neither blows (`apply_forces`
+    hands calm water None, so that its compiled step takes no reference to the weather's
+    arrays: numba counts every reference with an atomic operation, and those of the six
+    arrays for each vessel and substep were a sixth of a calm batch's step)."""
     vessel: int
     """Which of them this one is."""
 
@@ -166,7 +170,7 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     as one without weather). The midpoint velocity is extrapolated from the previous
     substep's, nu* = nu + (nu - nu_before) / 2 (second order, free); right after the state
     was set it is nu itself. Inlined into `apply_forces`: called apart, every vessel's call
-    counted references to the weather's arrays, a third of the forcing's time.
+    counts references to the arrays it is handed.
     """
     psi, xd, yd, r = joints.psi, joints.xd, joints.yd, joints.r
     c, s = math.cos(psi), math.sin(psi)
@@ -178,8 +182,7 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     surge, moment = midpoint_forces(thrusters, thruster_states, decay)
     tau = (surge, 0.0, moment)
     current = surroundings.current
-    if surroundings.weather.blowing:
-        tau = _with_weather(surroundings, dt, joints, (u_mid, v_mid, r_mid), tau)
+    tau = with_weather(surroundings, dt, joints, (u_mid, v_mid, r_mid), tau)
     u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, tau, current, dt, (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
     psi1 = psi + dt * r1
@@ -194,10 +197,21 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     return force_x, force_y, moment_z, u, v, r
 
 
-@njit(cache=True, inline="always")
-def _with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_mid, tau):
+def with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_mid, tau):
     """``tau`` plus the wind and wave loads at the substep's midpoint: the pose moved on by
-    half a step at the midpoint velocity, the current in the body frame there."""
+    half a step at the midpoint velocity, the current in the body frame there; ``tau`` itself
+    where ``surroundings.weather`` is None or does not blow (nothing added, not even 0). For
+    compiled code, which chooses by the weather's type (None: no code at all)."""
+    raise TypeError("with_weather is called from compiled code only")
+
+
+def _calm(surroundings, dt, joints, nu_mid, tau):
+    return tau
+
+
+def _weathered(surroundings, dt, joints, nu_mid, tau):
+    if not surroundings.weather.blowing:
+        return tau
     u_mid, v_mid, r_mid = nu_mid
     psi = joints.psi + 0.5 * dt * r_mid
     c, s = math.cos(psi), math.sin(psi)
@@ -207,6 +221,11 @@ def _with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_
     fx, fy, fn = weather_loads(surroundings.weather, surroundings.vessel, dt, (x, y), (c, s),
                                nu_mid, (u_c, v_c))
     return tau[0] + fx, tau[1] + fy, tau[2] + fn
+
+
+@overload(with_weather, inline="always")
+def _with_weather(surroundings, dt, joints, nu_mid, tau):
+    return _calm if isinstance(surroundings[1], types.NoneType) else _weathered
 
 
 @njit(cache=True)
@@ -230,14 +249,18 @@ def apply_forces(forcing, data, active) -> int:
                 qfrc[slot.dof[k]] = 0.0
             continue
         h = slot.history
-        fx, fy, fr, u, v, r = substep_force(
-            hull, thrusters, dt, decay,
-            JointState(qpos[slot.qpos[0]], qpos[slot.qpos[1]], qpos[slot.qpos[2]],
-                       qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]]),
-            ThrusterStates(act[slot.actuator[0]], act[slot.actuator[1]], ctrl[slot.actuator[0]],
-                           ctrl[slot.actuator[1]]),
-            CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3]),
-            Surroundings((forcing.currents[i, 0], forcing.currents[i, 1]), weather, i))
+        joints = JointState(qpos[slot.qpos[0]], qpos[slot.qpos[1]], qpos[slot.qpos[2]],
+                            qvel[slot.dof[0]], qvel[slot.dof[1]], qvel[slot.dof[2]])
+        states = ThrusterStates(act[slot.actuator[0]], act[slot.actuator[1]],
+                                ctrl[slot.actuator[0]], ctrl[slot.actuator[1]])
+        history = CouplingHistory(userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3])
+        current = (forcing.currents[i, 0], forcing.currents[i, 1])
+        if weather.blowing:
+            fx, fy, fr, u, v, r = substep_force(hull, thrusters, dt, decay, joints, states,
+                                                history, Surroundings(current, weather, i))
+        else:
+            fx, fy, fr, u, v, r = substep_force(hull, thrusters, dt, decay, joints, states,
+                                                history, Surroundings(current, None, i))
         weather.steps[i] += 1
         qfrc[slot.dof[0]], qfrc[slot.dof[1]], qfrc[slot.dof[2]] = fx, fy, fr
         userdata[h], userdata[h + 1], userdata[h + 2], userdata[h + 3] = 1.0, u, v, r
