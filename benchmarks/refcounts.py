@@ -3,9 +3,9 @@
 numba counts the references to every array its compiled code hands around (a view such as
 ``a[i]``, a tuple built of arrays, an array-valued name whose life ends inside a branch, the
 arguments of a function compiled apart) with an atomic increment and decrement of the array's
-counter. In a kernel's per-environment loop those pairs cost as much as the arithmetic they
-guard: at N = 256 on one thread ``perf`` put a fifth of the batch's step in these two
-functions. This benchmark counts them: it runs a batch under the GNU debugger (``gdb``, which
+counter. In a kernel's per-environment loop those pairs cost about as much as the arithmetic
+they guard (``perf record`` of a large batch shows the two functions among its hottest). This
+benchmark counts them: it runs a batch under the GNU debugger (``gdb``, which
 must be installed), counts every call of the two functions during ``--steps`` steps after a
 warm-up, attributes each call to the compiled function that made it, and prints the counts per
 environment step. A count, not a time: it does not depend on the machine's load, so two trees

@@ -136,10 +136,10 @@ class Surroundings(NamedTuple):
     current: tuple[float, float]
     """The world-frame current (east, north), m/s."""
     weather: Weather | None
-    """The wind and the sea over the model's vessels; None where neither blows (`apply_forces`
-    hands calm water None, so that its compiled step takes no reference to the weather's
-    arrays: numba counts every reference with an atomic operation, and those of the six
-    arrays for each vessel and substep were a sixth of a calm batch's step)."""
+    """The wind and the sea over the model's vessels; None where neither blows: `apply_forces`
+    hands calm water None, so that its compiled step takes no reference to the weather's six
+    arrays, which numba counts with atomic operations (60 of the 146 counted per environment
+    step before, `benchmarks/refcounts.py`)."""
     vessel: int
     """Which of them this one is."""
 
