@@ -182,7 +182,7 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     surge, moment = midpoint_forces(thrusters, thruster_states, decay)
     tau = (surge, 0.0, moment)
     current = surroundings.current
-    tau = with_weather(surroundings, dt, joints, (u_mid, v_mid, r_mid), tau)
+    tau = _with_weather(surroundings, dt, joints, (u_mid, v_mid, r_mid), tau)
     u1, v1, r1 = midpoint_step(hull, (u, v, r), psi, tau, current, dt, (u_mid, v_mid, r_mid))
     # The joint velocities after the step, and M_q (qvel' - qvel) / dt + qfrc_bias.
     psi1 = psi + dt * r1
@@ -197,12 +197,12 @@ def substep_force(hull, thrusters, dt: float, decay: float, joints: JointState,
     return force_x, force_y, moment_z, u, v, r
 
 
-def with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_mid, tau):
+def _with_weather(surroundings: Surroundings, dt: float, joints: JointState, nu_mid, tau):
     """``tau`` plus the wind and wave loads at the substep's midpoint: the pose moved on by
     half a step at the midpoint velocity, the current in the body frame there; ``tau`` itself
     where ``surroundings.weather`` is None or does not blow (nothing added, not even 0). For
     compiled code, which chooses by the weather's type (None: no code at all)."""
-    raise TypeError("with_weather is called from compiled code only")
+    raise TypeError("_with_weather is called from compiled code only")
 
 
 def _calm(surroundings, dt, joints, nu_mid, tau):
@@ -223,8 +223,8 @@ def _weathered(surroundings, dt, joints, nu_mid, tau):
     return tau[0] + fx, tau[1] + fy, tau[2] + fn
 
 
-@overload(with_weather, inline="always")
-def _with_weather(surroundings, dt, joints, nu_mid, tau):
+@overload(_with_weather, inline="always")
+def _with_weather_by_type(surroundings, dt, joints, nu_mid, tau):
     return _calm if isinstance(surroundings[1], types.NoneType) else _weathered
 
 
