@@ -283,7 +283,7 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
         ctrl[vessel.actuator[0]] = state_command(thrusters, port)
         ctrl[vessel.actuator[1]] = state_command(thrusters, stbd)
         if sc.has_obstacles:
-            move_crowd(traffic, crowds, i, sc.control_timestep, scratch)
+            move_crowd(traffic, crowds, i, sc.control_timestep, scratch[0])
             physics.obstacle_velocities[i] = crowds.velocities[i]
     status = substeps(physics, nstep, active)
     if status != STABLE:

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from usv_mujoco.world.orca import Agents, StepSettings, Workspace, new_velocity, workspace
+from usv_mujoco.world.orca import Agents, StepSettings, Workspace, new_velocity
 from usv_mujoco.world.routes import astar_routes
 
 
@@ -73,25 +73,25 @@ def traffic_record(config: TrafficConfig) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def pursuit_velocity(traffic, position, end, path, length: int, progress,
-                     k: int) -> tuple[float, float]:
-    """Velocity obstacle ``k`` would take alone: pure pursuit along its ``path`` (P, 2) of
-    ``length`` waypoints, slowing to arrive at its ``end``; ``progress[k]`` (the last waypoint
+def pursuit_velocity(traffic, crowds, e: int, k: int) -> tuple[float, float]:
+    """Velocity obstacle ``k`` of crowd ``e`` of ``crowds`` (`CrowdArrays`) would take alone:
+    pure pursuit along its path, slowing to arrive at its end; its progress (the last waypoint
     reached) advances past the waypoints within the look-ahead."""
-    x, y = position[0], position[1]
-    distance_to_end = math.hypot(end[0] - x, end[1] - y)
+    x, y = crowds.positions[e, k, 0], crowds.positions[e, k, 1]
+    distance_to_end = math.hypot(crowds.ends[e, k, 0] - x, crowds.ends[e, k, 1] - y)
     if distance_to_end < _AT_END_M:
         return 0.0, 0.0  # arrived: hold position
     reach = traffic.lookahead * traffic.lookahead
-    slot = progress[k] + 1
+    length = crowds.lengths[e, k]
+    slot = crowds.progress[e, k] + 1
     while slot < length:
-        dx, dy = path[slot, 0] - x, path[slot, 1] - y
+        dx, dy = crowds.paths[e, k, slot, 0] - x, crowds.paths[e, k, slot, 1] - y
         if dx * dx + dy * dy >= reach:
             break
         slot += 1
-    progress[k] = slot - 1
-    target = min(progress[k] + 1, length - 1)
-    to_x, to_y = path[target, 0] - x, path[target, 1] - y
+    crowds.progress[e, k] = slot - 1
+    target = min(slot, length - 1)
+    to_x, to_y = crowds.paths[e, k, target, 0] - x, crowds.paths[e, k, target, 1] - y
     distance = math.hypot(to_x, to_y)
     if not distance > 1e-9:
         return 0.0, 0.0
@@ -99,51 +99,55 @@ def pursuit_velocity(traffic, position, end, path, length: int, progress,
     return to_x * scale, to_y * scale
 
 
-class CrowdScratch(NamedTuple):
-    """Working arrays of `move_crowd` for crowds of n obstacles (`crowd_scratch`), made once
-    per batch step rather than once per crowd."""
+MAX_CROWD = 8
+"""The most obstacles a crowd holds (`CROWD_SCRATCH`'s rows)."""
 
-    preferred: np.ndarray
-    """Preferred velocities (n, 2) (m/s)."""
-    chosen: np.ndarray
-    """ORCA's velocities (n, 2) (m/s)."""
-    radii: np.ndarray
-    """ORCA radii (n,) (m)."""
-    speeds: np.ndarray
-    """Largest speeds (n,) (m/s)."""
-    orca: Workspace
-    """ORCA's own `Workspace`."""
+CROWD_SCRATCH = np.dtype([
+    ("positions", "f8", (MAX_CROWD, 2)), ("velocities", "f8", (MAX_CROWD, 2)),
+    ("radii", "f8", (MAX_CROWD,)), ("speeds", "f8", (MAX_CROWD,)),
+    ("preferred", "f8", (MAX_CROWD, 2)), ("chosen", "f8", (MAX_CROWD, 2)),
+    ("found", "i8", (MAX_CROWD,)), ("dist", "f8", (MAX_CROWD,)), ("lines", "f8", (MAX_CROWD, 4)),
+    ("result", "f8", (2,))])
+"""`move_crowd`'s working record: a copy of one crowd's positions and velocities (m, m/s), its
+ORCA radii and largest speeds (m, m/s), pursuit's preferred velocities and ORCA's chosen ones
+(m/s), and ORCA's `Workspace` (neighbours, their squared distances, lines, the new velocity).
+A record, not arrays: numba counts every reference to an array with an atomic operation, but
+not those to a record's nested arrays, so the crowd's step counts none."""
 
 
 @njit(cache=True)
-def crowd_scratch(traffic, n: int) -> CrowdScratch:
-    """A `CrowdScratch` for crowds of ``n`` under ``traffic`` (a `TRAFFIC` record)."""
-    return CrowdScratch(np.empty((n, 2)), np.empty((n, 2)), np.full(n, traffic.radius),
-                        np.full(n, traffic.cruise_speed), workspace(n))
+def crowd_scratch(traffic, n: int) -> np.ndarray:
+    """A (1,) `CROWD_SCRATCH` for crowds of ``n`` <= `MAX_CROWD` under ``traffic`` (a
+    `TRAFFIC` record), made once per batch step rather than once per crowd."""
+    scratch = np.empty(1, CROWD_SCRATCH)
+    for k in range(n):
+        scratch[0].radii[k], scratch[0].speeds[k] = traffic.radius, traffic.cruise_speed
+    return scratch
 
 
 @njit(cache=True, inline="always")
-def move_crowd(traffic, crowds, e: int, time_step: float, scratch: CrowdScratch) -> None:
+def move_crowd(traffic, crowds, e: int, time_step: float, scratch) -> None:
     """One step of ``time_step`` seconds of crowd ``e`` of ``crowds`` (`CrowdArrays`): each
     obstacle's preferred velocity, ORCA among them, then positions += velocities * time_step
-    (as ORCA assumes)."""
-    positions, velocities = crowds.positions[e], crowds.velocities[e]
-    ends, paths, lengths, progress = (crowds.ends[e], crowds.paths[e], crowds.lengths[e],
-                                      crowds.progress[e])
-    preferred, chosen = scratch.preferred, scratch.chosen
-    n = len(positions)
+    (as ORCA assumes). ``scratch``: a `CROWD_SCRATCH` record, which ORCA works in."""
+    n = crowds.positions.shape[1]
     for k in range(n):
-        preferred[k, 0], preferred[k, 1] = pursuit_velocity(
-            traffic, positions[k], ends[k], paths[k], lengths[k], progress, k)
-    crowd = Agents(positions, velocities, scratch.radii, scratch.speeds, preferred)
+        for axis in range(2):
+            scratch.positions[k, axis] = crowds.positions[e, k, axis]
+            scratch.velocities[k, axis] = crowds.velocities[e, k, axis]
+        scratch.preferred[k, 0], scratch.preferred[k, 1] = pursuit_velocity(traffic, crowds, e,
+                                                                            k)
+    crowd = Agents(scratch.positions[:n], scratch.velocities[:n], scratch.radii[:n],
+                   scratch.speeds[:n], scratch.preferred[:n])
+    orca = Workspace(scratch.found[:n], scratch.dist[:n], scratch.lines[:n], scratch.result)
     settings = StepSettings(time_step, traffic.time_horizon, traffic.neighbor_dist, n - 1,
                             RECIPROCAL)
     for k in range(n):
-        chosen[k, 0], chosen[k, 1] = new_velocity(crowd, k, settings, scratch.orca)
+        scratch.chosen[k, 0], scratch.chosen[k, 1] = new_velocity(crowd, k, settings, orca)
     for k in range(n):
-        velocities[k, 0], velocities[k, 1] = chosen[k, 0], chosen[k, 1]
-        positions[k, 0] += chosen[k, 0] * time_step
-        positions[k, 1] += chosen[k, 1] * time_step
+        for axis in range(2):
+            crowds.velocities[e, k, axis] = scratch.chosen[k, axis]
+            crowds.positions[e, k, axis] += scratch.chosen[k, axis] * time_step
 
 
 class CrowdArrays(NamedTuple):
@@ -164,7 +168,7 @@ def _move_crowds(traffic, crowds, time_step, active) -> None:
     scratch = crowd_scratch(traffic, crowds.positions.shape[1])
     for e in range(len(crowds.positions)):
         if active[e]:
-            move_crowd(traffic, crowds, e, time_step, scratch)
+            move_crowd(traffic, crowds, e, time_step, scratch[0])
 
 
 @njit(cache=True)
@@ -192,6 +196,9 @@ class ObstacleTraffic:
     """Positions, velocities and planned paths of E crowds of n obstacles (world frame, m)."""
 
     def __init__(self, config: TrafficConfig, envs: int, obstacles: int) -> None:
+        if not 1 <= obstacles <= MAX_CROWD:
+            raise ValueError(f"obstacles must be an integer in [1, {MAX_CROWD}] (MAX_CROWD), got "
+                             f"{obstacles!r}")
         self.config = config
         self.record = traffic_record(config)
         """The `TRAFFIC` record of ``config``."""
