@@ -1,9 +1,10 @@
 """Obstacle traffic: A* paths and ORCA-mediated motion."""
 
 import numpy as np
+import pytest
 
 from usv_mujoco.world.routes import astar_path
-from usv_mujoco.world.traffic import ObstacleTraffic, TrafficConfig
+from usv_mujoco.world.traffic import MAX_CROWD, ObstacleTraffic, TrafficConfig
 
 CONFIG = TrafficConfig(
     radius_m=0.5, cruise_speed_m_s=1.0, arena_half_size_m=10.0, grid_resolution_m=1.0,
@@ -66,3 +67,10 @@ def test_crowds_of_a_batch_move_independently_and_reset_alone():
         alone.step(0.2)
         np.testing.assert_array_equal(batch.positions[2], alone.positions[0])
         np.testing.assert_array_equal(batch.velocities[2], alone.velocities[0])
+
+
+def test_a_crowd_larger_than_the_scratch_record_is_refused() -> None:
+    """`move_crowd` works in a `CROWD_SCRATCH` record of `MAX_CROWD` rows: more is an error."""
+    with pytest.raises(ValueError, match=rf"obstacles must be an integer in \[1, {MAX_CROWD}\]"):
+        ObstacleTraffic(CONFIG, 2, MAX_CROWD + 1)
+    assert ObstacleTraffic(CONFIG, 2, MAX_CROWD).count == MAX_CROWD
