@@ -12,6 +12,7 @@ from dm_control.rl import control
 
 from usv_mujoco import VesselParams, suite
 from usv_mujoco.suite import constants
+from usv_mujoco.suite.task import COURSES, check_courses
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 TOLERANCE = 1e-9
@@ -141,6 +142,36 @@ def test_bad_actions_are_refused_and_change_nothing(actions, message):
         np.testing.assert_array_equal(got.reward, expected.reward)
         for key in got.observation:
             np.testing.assert_array_equal(got.observation[key], expected.observation[key])
+
+
+@pytest.mark.parametrize("count", [1, 3, 16, 17, 40])
+def test_actions_out_of_range_are_named_for_few_and_many(count):
+    actions = np.arange(count) % 5
+    np.testing.assert_array_equal(check_courses(actions, "discrete", count), COURSES[actions])
+    for bad in (5, -1):
+        actions[count // 2] = bad
+        message = rf"actions \[{bad}\] out of range; valid actions: 0..4"
+        with pytest.raises(ValueError, match=message):
+            check_courses(actions, "discrete", count)
+
+
+def test_advance_is_step_without_the_observation():
+    stepped = suite.load_batch("usv", "path_planning", 3, seeds=[4, 5, 6])
+    advanced = suite.load_batch("usv", "path_planning", 3, seeds=[4, 5, 6])
+    stepped.reset()
+    advanced.reset()
+    rng, seen = np.random.default_rng(3), set()
+    for _ in range(300):
+        actions = rng.integers(0, 5, 3)
+        step = stepped.step(actions)
+        seen |= set(step.step_type.tolist())
+        step_type, reward, discount = advanced.advance(actions)
+        np.testing.assert_array_equal(step_type, step.step_type)
+        np.testing.assert_array_equal(reward, step.reward)
+        np.testing.assert_array_equal(discount, step.discount)
+        for key, value in advanced.core.observation().items():
+            np.testing.assert_array_equal(value, step.observation[key])
+    assert seen == {int(t) for t in dm_env.StepType}  # episodes ended and began anew
 
 
 def test_bad_course_actions_are_refused():

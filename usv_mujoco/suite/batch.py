@@ -192,8 +192,19 @@ class BatchEnvironment:
 
         An action array that does not fit raises ValueError and changes nothing.
         """
-        every = env_ids is None
-        ids = self._every if every else self._check_ids(env_ids)
+        ids = self._every if env_ids is None else self._check_ids(env_ids)
+        step_type, reward, discount = self._advance(actions, ids)
+        return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
+
+    def advance(self, actions, env_ids=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`step` without the observation, which `core` holds: the step types, rewards and
+        discounts of environments ``env_ids`` (what the single environment reads, whose
+        observation has no batch axis)."""
+        return self._advance(actions, self._every if env_ids is None
+                             else self._check_ids(env_ids))
+
+    def _advance(self, actions, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        every = ids is self._every
         courses = check_courses(actions, self.action_mode, len(ids))
         restart = self._reset_next.copy() if every else self._reset_next[ids]
         restarting = np.count_nonzero(restart) > 0  # a fifth of .any()'s cost on few envs
@@ -212,7 +223,7 @@ class BatchEnvironment:
         step_type, reward, discount = np.empty(n, np.int64), np.empty(n), np.empty(n)
         self._outcomes(self.core.state, ids, restart, float(self._step_limit),
                        self._reset_next, step_type, reward, discount)
-        return dm_env.TimeStep(step_type, reward, discount, self._observation(ids))
+        return step_type, reward, discount
 
     def action_spec(self):
         """A single environment's action spec."""

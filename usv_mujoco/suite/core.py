@@ -382,6 +382,8 @@ class SceneCore:
         """Each kernel's `Specialized` call for each part of the physics."""
         self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
         """`arrays` of each part, with the paths array they were made with."""
+        self._entries: dict[int | None, list[tuple[str, np.ndarray]]] = {}
+        """Each observation entry's view of `observations` (key None) or of one row of it."""
         self.scenes = SceneDraws(spec, surroundings.max_random_current,
                                  surroundings.fixed_current)
         """Draws new episodes' scenes."""
@@ -389,7 +391,7 @@ class SceneCore:
 
     def __getstate__(self) -> dict:
         # The kept views would copy into arrays of their own, apart from the copied state.
-        return {**self.__dict__, "_views": {}, "_kernels": {}}
+        return {**self.__dict__, "_views": {}, "_kernels": {}, "_entries": {}}
 
     # -- what other layers read (views into `state`) --------------------------------------------
     @property
@@ -566,8 +568,24 @@ class SceneCore:
     def observation(self, envs: np.ndarray | None = None) -> collections.OrderedDict:
         """The scene's observation entries of environments ``envs`` (default all), each with a
         leading axis, clipped to its spec."""
-        rows = self.observations if envs is None else self.observations[envs]
+        if envs is None:
+            return collections.OrderedDict([(key, view.copy()) for key, view in self._views_of()])
+        rows = self.observations[envs]
         return collections.OrderedDict((key, rows[key].copy()) for key in self.spec.observations)
+
+    def observation_of(self, env: int) -> collections.OrderedDict:
+        """Environment ``env``'s observation entries, without the batch axis (a single
+        environment's)."""
+        return collections.OrderedDict([(key, view.copy()) for key, view in self._views_of(env)])
+
+    def _views_of(self, env: int | None = None) -> list[tuple[str, np.ndarray]]:
+        """The observation entries' views of `observations` (``env`` None) or of its row
+        ``env``, kept: taking a field of a record array costs more than copying it."""
+        if env not in self._entries:
+            rows = self.observations if env is None else self.observations[env:env + 1]
+            self._entries[env] = [(key, rows[key] if env is None else rows[key][0, ...])
+                                  for key in self.spec.observations]
+        return self._entries[env]
 
     def episode_flags(self, env: int) -> EpisodeFlags:
         """Environment ``env``'s `EpisodeFlags`."""

@@ -111,23 +111,24 @@ class USVEnvironment(control.Environment):
     def reset(self) -> dm_env.TimeStep:
         self._reset_next_step = False
         with self._physics.reset_context():  # MuJoCo's data anew, then mj_forward
-            timestep = self._batch.reset()
+            self._batch.reset()
         if self._task.visualize_reward:
             self._physics.set_hull_rgba(None)
-        return dm_env.restart(self._observation(timestep))
+        return dm_env.restart(self._observation())
 
     def step(self, action) -> dm_env.TimeStep:
         if self._reset_next_step:
             return self.reset()
         actions = np.asarray(action)
-        timestep = self._batch.step(actions.reshape(1) if actions.shape == () else actions)
+        step_type, reward, discount = self._batch.advance(
+            actions.reshape(1) if actions.shape == () else actions)
         mujoco.mj_kinematics(self._physics.model.ptr, self._physics.data.ptr)  # poses to render
         if self._task.visualize_reward:
             self._physics.set_hull_rgba(self._task.hull_colour())
-        last = bool(timestep.step_type[0] == _LAST)
+        last = bool(step_type[0] == _LAST)
         self._reset_next_step = last
-        return dm_env.TimeStep(_STEP_TYPES[last], float(timestep.reward[0]),
-                               float(timestep.discount[0]), self._observation(timestep))
+        return dm_env.TimeStep(_STEP_TYPES[last], float(reward[0]), float(discount[0]),
+                               self._observation())
 
     @property
     def batch(self) -> BatchEnvironment:
@@ -149,7 +150,6 @@ class USVEnvironment(control.Environment):
         return collections.OrderedDict(
             {key: specs.BoundedArray(low.shape, np.float64, low, high, name=key)})
 
-    def _observation(self, timestep: dm_env.TimeStep) -> collections.OrderedDict:
-        observation = collections.OrderedDict(
-            (key, value[0]) for key, value in timestep.observation.items())
+    def _observation(self) -> collections.OrderedDict:
+        observation = self._batch.core.observation_of(0)
         return control.flatten_observation(observation) if self._flat_observation else observation

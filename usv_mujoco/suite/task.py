@@ -146,6 +146,8 @@ def action_spec(action_mode: str) -> specs.BoundedArray:
 
 COURSES = np.asarray(constants.ACTION_COURSES_RAD)
 """Course (rad) of each discrete action."""
+_FEW = 16
+"""Up to this many actions, `check_courses` bounds them in Python rather than numpy."""
 
 
 def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
@@ -165,7 +167,12 @@ def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
     if values.dtype.kind not in "iu":
         raise ValueError(f"actions must be integers in [0, {n}) (course indices), got "
                          f"dtype {values.dtype}: {values.tolist()}")
-    if values.min() < 0 or values.max() >= n:
+    if count <= _FEW:  # plain Python: a fifth of the cost of numpy's two reductions here
+        listed = values.tolist()
+        low, high = min(listed), max(listed)
+    else:
+        low, high = values.min(), values.max()
+    if low < 0 or high >= n:
         bad = values[(values < 0) | (values >= n)]
         raise ValueError(f"actions {bad.tolist()} out of range; valid actions: 0..{n - 1}")
     return COURSES[values]
@@ -237,8 +244,7 @@ class USVTask:
     # -- dm_control's reading hooks (the physics argument is its environment's) ---------------
     def get_observation(self, physics) -> collections.OrderedDict:
         """The observation after the last step (or reset)."""
-        return collections.OrderedDict(
-            (key, value[0]) for key, value in self.core.observation().items())
+        return self.core.observation_of(0)
 
     def get_reward(self, physics) -> float:
         """The last step's reward."""
