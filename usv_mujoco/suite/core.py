@@ -8,8 +8,9 @@ environments in a MuJoCo model of their own, stepped on threads of their own by 
 obstacle traffic, the physics substeps (`usv_mujoco.suite.physics`), sensing, the episode's
 flags and the reward. Environment i's numbers do not depend on the others, nor on the split.
 Each environment's state is one record of `ENV` in `SceneCore.state`; the kernels take named
-records (`SceneRecords`, `SceneArrays`, `EpisodeDraws`) through `Specialized` calls, which
-skip numba's typing of them on every call.
+records (`SceneRecords`, `SceneArrays`, `EpisodeDraws`: `usv_mujoco.suite.arguments`) through
+`Specialized` calls, which skip numba's typing of them on every call; a part's step from
+Python hands them over held in one object (`step_held`), which skips unboxing their arrays.
 
 Masks: ``active`` (E,) marks the environments that step; the others (just reset, or left out
 of the step) stay exactly as they are: no noise drawn, autopilot and tracks kept.
@@ -26,6 +27,13 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.suite import constants
+from usv_mujoco.suite.arguments import (
+    EpisodeDraws,
+    HeldArguments,
+    SceneArrays,
+    SceneRecords,
+    hold,
+)
 from usv_mujoco.suite.draws import (
     CALM,
     N_OBSTACLES,
@@ -213,53 +221,6 @@ def _after_physics(sc, tracker, env, vessel_state, contact: bool, positions, sen
     _observe_env(env, observation)
 
 
-class SceneRecords(NamedTuple):
-    """The scene's constant records for the kernels, each a (1,) array."""
-
-    scene: np.ndarray
-    """The `SCENE` record."""
-    pilot: np.ndarray
-    """The autopilot's `PILOT` record."""
-    traffic: np.ndarray
-    """The obstacle traffic's `TRAFFIC` record."""
-    tracker: np.ndarray
-    """The sensor's `TRACKER` record."""
-
-
-class SceneArrays(NamedTuple):
-    """The arrays of E environments the kernels read and write (slices of `SceneCore`'s)."""
-
-    env: np.ndarray
-    """Each environment's `ENV` record (E,)."""
-    observations: np.ndarray
-    """Each environment's `OBSERVATION` (E,)."""
-    tracks: np.ndarray
-    """The obstacles' tracks (E, n, 2) (`usv_mujoco.world.sensing.TRACK`)."""
-    noise: np.ndarray
-    """This step's sensor noise (E, n, 2) (m)."""
-    crowds: CrowdArrays
-    """The obstacle traffic (E crowds)."""
-
-
-class EpisodeDraws(NamedTuple):
-    """New episodes' scenes, drawn for k environments (`SceneCore.reset`)."""
-
-    envs: np.ndarray
-    """The environments (k,) (indices into the `SceneArrays` the kernel takes)."""
-    x: np.ndarray
-    """The vessels' start x (k,) (m)."""
-    y: np.ndarray
-    """Their start y (k,) (m)."""
-    goals: np.ndarray
-    """The goal centres (k, 2) (m)."""
-    starts: np.ndarray
-    """The obstacles' starts (k, n, 2) (m)."""
-    waters: np.ndarray
-    """The currents (k, 2) (east, north) (m/s)."""
-    seen: np.ndarray
-    """The obstacles' first sensed positions (k, n, 2) (m)."""
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int, courses,
                  active) -> int:
@@ -297,6 +258,12 @@ def control_step(records: SceneRecords, physics, arrays: SceneArrays, nstep: int
                            (arrays.tracks[i], arrays.noise[i], observed),
                            arrays.observations[i])
     return status
+
+
+@njit(cache=True, nogil=True)
+def step_held(held: HeldArguments, nstep: int, courses, active) -> int:
+    """`control_step` of a sub-batch's held arguments (`hold`), for calls from Python."""
+    return control_step(held.records, held.physics, held.arrays, nstep, courses, active)
 
 
 @njit(cache=True, nogil=True)
@@ -382,6 +349,8 @@ class SceneCore:
         """Each kernel's `Specialized` call for each part of the physics."""
         self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
         """`arrays` of each part, with the paths array they were made with."""
+        self._held: dict[int, tuple[object, SceneArrays, HeldArguments]] = {}
+        """Each part's `hold` of its kernel arguments, with the physics and arrays held."""
         self._entries: dict[int | None, list[tuple[str, np.ndarray]]] = {}
         """Each observation entry's view of `observations` (key None) or of one row of it."""
         self.scenes = SceneDraws(spec, surroundings.max_random_current,
@@ -391,7 +360,8 @@ class SceneCore:
 
     def __getstate__(self) -> dict:
         # The kept views would copy into arrays of their own, apart from the copied state.
-        return {**self.__dict__, "_views": {}, "_kernels": {}, "_entries": {}}
+        return {**self.__dict__, "_views": {}, "_kernels": {}, "_entries": {},
+                "_held": {}}
 
     # -- what other layers read (views into `state`) --------------------------------------------
     @property
@@ -554,9 +524,17 @@ class SceneCore:
             return STABLE
         self._prepare_part(k, part, drawn, randoms, active)
         _, first, stop = part
-        return self._kernel(control_step, k)(
-            self._records, part.physics.kernel_arguments(), self.arrays(first, stop),
-            int(nstep), courses[first:stop], active[first:stop])
+        return self._kernel(step_held, k)(self._held_arguments(k, part), int(nstep),
+                                          courses[first:stop], active[first:stop])
+
+    def _held_arguments(self, k: int, part: Part) -> HeldArguments:
+        """Part ``k``'s kernel arguments, held (`hold`) until its physics or arrays change."""
+        physics, arrays = part.physics.kernel_arguments(), self.arrays(part.first, part.stop)
+        kept = self._held.get(k)
+        if kept is None or kept[0] is not physics or kept[1] is not arrays:
+            kept = (physics, arrays, hold(self._records, physics, arrays))
+            self._held[k] = kept
+        return kept[2]
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""
