@@ -7,13 +7,58 @@ import numpy as np
 import pytest
 from numba import njit
 
-from usv_mujoco.vessel.native import Specialized, address, kernel_record, mj_step, refresh_cache
+from usv_mujoco.vessel.native import (
+    Specialized,
+    address,
+    kernel_record,
+    mj_step,
+    mujoco_timers,
+    mujoco_timing,
+    refresh_cache,
+)
 
 
 @njit
 def _steps(model_address, data_address, n):
     for _ in range(n):
         mj_step(model_address, data_address)
+
+
+def _stepped_time(model, data) -> float:
+    """MuJoCo's timer of ``mj_step`` after 20 more steps (s)."""
+    for _ in range(20):
+        mujoco.mj_step(model, data)
+    return data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
+
+
+def test_mujocos_stage_timers_are_off_and_switch_on_and_off_again():
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='slide'/>"
+                                           "<geom size='0.1' mass='1'/></body></worldbody>"
+                                           "</mujoco>")
+    data = mujoco.MjData(model)
+    assert not mujoco_timing()
+    assert _stepped_time(model, data) == 0.0
+    try:
+        mujoco_timers(True)
+        assert mujoco_timing() and _stepped_time(model, data) > 0.0
+    finally:
+        mujoco_timers(False)
+    timed = _stepped_time(model, data)
+    assert not mujoco_timing() and _stepped_time(model, data) == timed
+    clock = [0.0]
+
+    def users_clock() -> float:
+        clock[0] += 1.0
+        return clock[0]
+
+    mujoco.set_mjcb_time(users_clock)
+    try:
+        mujoco_timers(False)  # leaves the user's clock in place
+        assert mujoco.get_mjcb_time() is users_clock and _stepped_time(model, data) > timed
+    finally:
+        mujoco.set_mjcb_time(None)
+        mujoco_timers(False)
+    assert not mujoco_timing()
 
 
 def test_the_kernels_mj_step_is_mujocos():

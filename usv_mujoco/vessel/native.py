@@ -7,6 +7,11 @@ LLVM under its own name, and declares it to numba as an external C function, so 
 name when a kernel is compiled or loaded from numba's cache, so cached kernels stay valid in a
 new process (a ctypes pointer would be frozen into the cache as a number).
 
+MuJoCo's stage timers (``MjData.timer``) are off in a process that imports this module
+(`mujoco_timers`): the Python bindings time every stage of every ``mj_step`` with the system
+clock, some 30 clock reads a step, half of a single arena's ``mj_step`` on this project's
+machine; MuJoCo's C library ships with them off.
+
 numba's cache checks only the source file of the kernel it holds, not the kernels it calls
 from other modules; `refresh_cache` (run on import) drops the package's cached kernels when any
 of its kernel modules changed since they were cached, so an edited callee is never run stale.
@@ -74,8 +79,31 @@ def c_function(name: str, address: int, signature) -> types.ExternalFunction:
     return types.ExternalFunction(name, signature)
 
 
+_LIBRARY = _library()
+_TIME_CALLBACK = ctypes.c_void_p.in_dll(_LIBRARY, "mjcb_time")
+"""MuJoCo's ``mjcb_time``: the clock its stage timers read (NULL: no timing)."""
+
+
+def mujoco_timers(enabled: bool) -> None:
+    """Switch MuJoCo's stage timers (``MjData.timer``) on (the Python bindings' default clock)
+    or off (``mjcb_time`` NULL, as MuJoCo's C library ships), for the whole process; off leaves
+    a timer callback set from Python in place (``mujoco.set_mjcb_time``, dm_control's
+    ``Physics.enable_profiling``). Off on import of this module. Physics results are the same
+    bits either way."""
+    if enabled:
+        mujoco.set_mjcb_time(None)  # the bindings' default clock
+    elif mujoco.get_mjcb_time() is None:  # no Python callback: the default clock or none
+        _TIME_CALLBACK.value = None
+
+
+def mujoco_timing() -> bool:
+    """Whether MuJoCo's stage timers run (`mujoco_timers`)."""
+    return _TIME_CALLBACK.value is not None
+
+
 refresh_cache()
-mj_step = c_function("mj_step", ctypes.cast(_library().mj_step, ctypes.c_void_p).value,
+mujoco_timers(False)
+mj_step = c_function("mj_step", ctypes.cast(_LIBRARY.mj_step, ctypes.c_void_p).value,
                      types.void(types.uintp, types.uintp))
 """``mj_step(model_address, data_address)``: one MuJoCo step, callable from ``@njit`` code."""
 
