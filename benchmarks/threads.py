@@ -13,8 +13,8 @@ Four measurements in one run, each a same-run ratio:
    core, however many threads it runs).
 3. **Critical path.** The batch stepped on T threads, each thread's work timed on its own CPU
    clock (which a loaded machine does not inflate the way it does wall time): the calling
-   thread's serial work per step (the Python around the calls, every sub-batch's scene draws,
-   A* look-ups and noise, the observations), its own sub-batch's, each other sub-batch's
+   thread's serial work per step (the Python around the calls, every sub-batch's scene draws
+   and noise, the observations), its own sub-batch's, each other sub-batch's
    thread (its kernel, and its polls for the next step, `usv_mujoco.suite.handoff.POLLS`).
    The calling thread's own work is a step's least wall time: CPU per step on 1 thread /
    (serial + part 0) is the most T threads can give while the calling thread does that Python,
@@ -65,10 +65,9 @@ def lock_check(num_envs: int, seconds: float) -> float:
     batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=1)
     batch.reset()
     batch.step(np.zeros(num_envs, np.int64))
-    kernel = batch.core._kernels[(core.control_step, 0)]
-    arguments = (batch.core._records, batch.physics[0].kernel_arguments(),
-                 batch.core.arrays(0, num_envs), batch.n_sub_steps, batch.core.courses.copy(),
-                 np.ones(num_envs, bool))
+    kernel = batch.core._kernels[(core.step_held, 0)]
+    arguments = (batch.core._held_arguments(0, batch._parts[0]), batch.n_sub_steps,
+                 batch.core.courses.copy(), np.ones(num_envs, bool))
     alone = _count_for(seconds)
     running = threading.Event()
     running.set()

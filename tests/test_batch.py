@@ -361,16 +361,3 @@ def test_restarts_draw_each_scene_as_its_uniform_calls_in_the_documented_order(t
         after = np.random.RandomState(s)
         core.scenes.draw([after])
         assert after.random_sample() == random.random_sample()
-
-
-def test_a_parts_held_arguments_are_made_anew_when_its_arrays_are_replaced():
-    batch = suite.load_batch("usv", "path_planning", 2, seeds=[1, 2], threads=1)
-    batch.reset()
-    batch.step(np.array([0, 0]))
-    core, part = batch.core, batch._parts[0]
-    held = core._held_arguments(0, part)
-    assert core._held_arguments(0, part) is held
-    paths = core.traffic.paths  # a longer path came: the traffic replaces its paths array
-    core.traffic.paths = np.concatenate([paths, paths[:, :, -1:]], axis=2)
-    assert core._held_arguments(0, part) is not held
-    core.traffic.paths = paths

@@ -15,6 +15,7 @@ import pytest
 from usv_mujoco import suite
 from usv_mujoco.suite import handoff
 from usv_mujoco.suite.batch import available_cores, split
+from usv_mujoco.vessel.weather import GUST
 
 TASKS = [task for _, task in suite.ALL_TASKS]
 SEEDS = [7, 19, 3, 44, 12]
@@ -184,12 +185,17 @@ def test_a_forked_process_steps_a_threaded_batch_on_threads_of_its_own():
     np.testing.assert_array_equal(child, parent)
 
 
-def test_kernel_arguments_are_the_same_when_their_arrays_are_and_their_numbers_equal():
-    a, b = np.zeros(2), np.zeros(2)
-    assert handoff.same_arguments((a, 1.0, (b, True)), (a, 1.0, (b, True)))
-    assert not handoff.same_arguments((a, 1.0), (a.copy(), 1.0))  # another array: new memory
-    assert not handoff.same_arguments((a, 1.0), (a, 2.0))
-    assert not handoff.same_arguments((a, (b, False)), (a, (b, True)))
+def test_held_arguments_last_until_a_new_weather_widens_its_rows():
+    batch = suite.load_batch("usv", "path_planning_wind", 2, seeds=[1, 2], threads=1)
+    batch.reset()
+    batch.step(np.zeros(2, np.int64))
+    core, (part,) = batch.core, batch._parts
+    held = core._held_arguments(0, part)
+    gusts = part.physics.weather.gusts.shape[1]
+    part.physics.set_weather([1], [((1.0, 0.5), np.zeros(gusts, GUST), None)])
+    assert core._held_arguments(0, part) is held  # the same arrays, written in place
+    part.physics.set_weather([1], [((1.0, 0.5), np.zeros(gusts + 1, GUST), None)])
+    assert core._held_arguments(0, part) is not held
 
 
 @pytest.mark.skipif(not handoff.AVAILABLE, reason="needs POSIX threads")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from usv_mujoco.world.routes import astar_path
+from usv_mujoco.world.routes import RouteTable, _astar_cells, astar_path, nearest_cell
 from usv_mujoco.world.traffic import MAX_CROWD, ObstacleTraffic, TrafficConfig
 
 CONFIG = TrafficConfig(
@@ -22,6 +22,28 @@ def test_astar_path_runs_from_start_to_end_in_grid_steps():
     assert np.all(steps <= np.sqrt(2) + 1e-9)
     length = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
     assert length < 1.1 * np.linalg.norm(end - start), "near-shortest on an empty grid"
+
+
+def test_a_route_table_searches_each_pair_of_cells_once_and_keeps_networkx_routes():
+    table = RouteTable(10.0, 1.0)
+    rng = np.random.default_rng(5)
+    starts, goals = rng.uniform(-11.0, 11.0, (2, 40, 2))  # some beyond the grid: clipped
+    pairs = table.pairs(starts, goals)
+    assert pairs.shape == (40,)
+    first = table.arrays().first.copy()
+    np.testing.assert_array_equal(table.pairs(starts[::-1], goals[::-1]), pairs[::-1])
+    np.testing.assert_array_equal(table.arrays().first, first)  # nothing searched again
+    for (a, b), pair in zip(zip(starts, goals, strict=True), pairs.tolist(), strict=True):
+        cells = [tuple(min(max(round((v + 10.0) / 1.0), 0), 20) for v in point)
+                 for point in (a, b)]
+        expected = np.array(_astar_cells(*cells, 10.0, 1.0)[1:-1], float).reshape(-1, 2) - 10.0
+        np.testing.assert_array_equal(table.inner(pair), expected)
+        assert len(expected) + 2 <= table.longest
+
+
+def test_nearest_cells_round_ties_to_even_as_python_does():
+    for x in (-10.5, -0.5, 0.5, 1.5, 2.5, 9.5, 10.4, 11.0, -12.0):
+        assert nearest_cell(x, 10.0, 1.0, 21) == min(max(round(x + 10.0), 0), 20)
 
 
 def crowd(starts, ends, envs=1):

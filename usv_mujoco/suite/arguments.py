@@ -61,6 +61,11 @@ class EpisodeDraws(NamedTuple):
     """The goal centres (k, 2) (m)."""
     starts: np.ndarray
     """The obstacles' starts (k, n, 2) (m)."""
+    ends: np.ndarray
+    """Their destinations (k, n, 2) (m)."""
+    routes: np.ndarray
+    """Their A* routes, as cell pairs (k, n) of the traffic's `RouteTable` (zeros in a scene
+    without obstacles)."""
     waters: np.ndarray
     """The currents (k, 2) (east, north) (m/s)."""
     seen: np.ndarray

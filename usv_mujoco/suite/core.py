@@ -59,6 +59,7 @@ from usv_mujoco.vessel.coupling import to_body
 from usv_mujoco.vessel.native import Specialized, announce_compilation
 from usv_mujoco.vessel.params import VesselParams
 from usv_mujoco.vessel.thrusters import state_command
+from usv_mujoco.world.routes import RouteArrays
 from usv_mujoco.world.sensing import ObstacleSensor, sense, start_tracks
 from usv_mujoco.world.traffic import (
     CrowdArrays,
@@ -66,6 +67,7 @@ from usv_mujoco.world.traffic import (
     TrafficConfig,
     crowd_scratch,
     move_crowd,
+    start_crowds,
 )
 
 if TYPE_CHECKING:
@@ -309,15 +311,21 @@ def begin_episodes(records: SceneRecords, physics, arrays: SceneArrays,
         _observe_env(record, observations[i])
 
 
+@njit(cache=True, nogil=True)
+def begin_held(held: HeldArguments, draws: EpisodeDraws, routes: RouteArrays) -> None:
+    """`begin_episodes` of a sub-batch's held arguments (`hold`), the obstacles' paths laid
+    first (`start_crowds`, their routes from ``routes``), for calls from Python."""
+    if held.records.scene[0].has_obstacles:
+        start_crowds(held.arrays.crowds, draws.envs, draws.starts, draws.ends, draws.routes,
+                     routes)
+    begin_episodes(held.records, held.physics, held.arrays, draws)
+
+
 class _Drawn(NamedTuple):
     """New episodes of one part, drawn (`SceneCore._draw_episodes`), not yet begun."""
 
     draws: EpisodeDraws
     """Their scenes (``envs`` numbered in the whole batch)."""
-    ends: np.ndarray
-    """The obstacles' destinations (k, n, 2) (m)."""
-    routes: tuple[np.ndarray, np.ndarray] | None
-    """The obstacles' A* routes (`ObstacleTraffic.routes`); None in a scene without them."""
     weathers: list | None
     """Each episode's wind and sea (`draw_weather`); None in calm weather."""
 
@@ -347,10 +355,10 @@ class SceneCore:
                                      self.sensor.record)
         self._kernels: dict[tuple[object, int], Specialized] = {}
         """Each kernel's `Specialized` call for each part of the physics."""
-        self._views: dict[tuple[int, int], tuple[np.ndarray, SceneArrays]] = {}
-        """`arrays` of each part, with the paths array they were made with."""
-        self._held: dict[int, tuple[object, SceneArrays, HeldArguments]] = {}
-        """Each part's `hold` of its kernel arguments, with the physics and arrays held."""
+        self._views: dict[tuple[int, int], SceneArrays] = {}
+        """`arrays` of each part."""
+        self._held: dict[int, tuple[object, HeldArguments]] = {}
+        """Each part's `hold` of its kernel arguments, with the physics' arguments held."""
         self._entries: dict[int | None, list[tuple[str, np.ndarray]]] = {}
         """Each observation entry's view of `observations` (key None) or of one row of it."""
         self.scenes = SceneDraws(spec, surroundings.max_random_current,
@@ -428,34 +436,33 @@ class SceneCore:
             for env, (weather, _) in zip(envs.tolist(), drawn, strict=True):
                 self._weathers[env] = weather
             weathers = [rows for _, rows in drawn]
-        routes = self.traffic.routes(starts, ends) if self.spec.has_obstacles else None
+        routes = (self.traffic.plan(starts, ends) if self.spec.has_obstacles
+                  else np.zeros(starts.shape[:2], np.int64))
         seen = self.sensor.measure_first(starts, [randoms[i] for i in envs])
-        return _Drawn(EpisodeDraws(envs, x, y, goals, starts, waters, seen), ends, routes,
+        return _Drawn(EpisodeDraws(envs, x, y, goals, starts, ends, routes, waters, seen),
                       weathers)
 
     def _begin(self, k: int, part: Part, drawn: _Drawn) -> None:
-        """Start the episodes ``drawn`` in part ``k``: the obstacles' paths, then the compiled
-        `begin_episodes`."""
+        """Start the episodes ``drawn`` in part ``k``: their weather, then the compiled
+        `begin_held`."""
         draws = drawn.draws
-        if drawn.routes is not None:
-            self.traffic.start(draws.envs, draws.starts, drawn.ends, drawn.routes)
         self.state[draws.envs] = _FRESH
         if drawn.weathers is not None:
             part.physics.set_weather(draws.envs - part.first, drawn.weathers)
-        self._kernel(begin_episodes, k)(self._records, part.physics.kernel_arguments(),
-                                        self.arrays(part.first, part.stop),
-                                        draws._replace(envs=draws.envs - part.first))
+        self._kernel(begin_held, k)(self._held_arguments(k, part),
+                                    draws._replace(envs=draws.envs - part.first),
+                                    self.traffic.routes.arrays())
 
     def arrays(self, start: int, stop: int) -> SceneArrays:
         """The kernels' views of environments ``start`` .. ``stop - 1`` (kept between calls:
-        slicing records costs microseconds; made anew when the traffic's paths grew)."""
-        paths, views = self._views.get((start, stop), (None, None))
-        if paths is not self.traffic.paths:
+        slicing records costs microseconds)."""
+        views = self._views.get((start, stop))
+        if views is None:
             part = slice(start, stop)
             views = SceneArrays(self.state[part], self.observations[part],
                                 self.sensor.tracks[part], self.sensor.noise[part],
                                 CrowdArrays(*(array[part] for array in self.traffic.arrays())))
-            self._views[(start, stop)] = (self.traffic.paths, views)
+            self._views[(start, stop)] = views
         return views
 
     def _kernel(self, kernel, part: int) -> Specialized:
@@ -485,19 +492,13 @@ class SceneCore:
                 mine = None if begin is None else within(begin, part)
                 drawn = None if mine is None or not len(mine) else self._draw_episodes(
                     mine, randoms)
-                if handed and drawn is not None and drawn.routes is not None and (
-                        not self.traffic.fits(drawn.routes)):  # the paths array will grow:
-                    for j in handed:  # no kernel may run on the arrays it replaces
-                        statuses[j] = crew.finish(j)
-                    handed = []
                 if crew is None or k == 0 or not stepping:
                     statuses[k] = self._step_part(k, part, drawn, courses, nstep, randoms,
                                                   active, stepping)
                     continue
                 self._prepare_part(k, part, drawn, randoms, active)
-                crew.start(k, (self._records, part.physics.kernel_arguments(),
-                               self.arrays(part.first, part.stop)),
-                           nstep, courses[part.first:part.stop], active[part.first:part.stop])
+                crew.start(k, self._held_arguments(k, part), nstep,
+                           courses[part.first:part.stop], active[part.first:part.stop])
                 handed.append(k)
         finally:
             for j in handed:
@@ -528,13 +529,14 @@ class SceneCore:
                                           courses[first:stop], active[first:stop])
 
     def _held_arguments(self, k: int, part: Part) -> HeldArguments:
-        """Part ``k``'s kernel arguments, held (`hold`) until its physics or arrays change."""
-        physics, arrays = part.physics.kernel_arguments(), self.arrays(part.first, part.stop)
+        """Part ``k``'s kernel arguments, held (`hold`) until its physics' arguments change
+        (MuJoCo's data replaced, a new episode's weather widened its rows)."""
+        physics = part.physics.kernel_arguments()
         kept = self._held.get(k)
-        if kept is None or kept[0] is not physics or kept[1] is not arrays:
-            kept = (physics, arrays, hold(self._records, physics, arrays))
+        if kept is None or kept[0] is not physics:
+            kept = (physics, hold(self._records, physics, self.arrays(part.first, part.stop)))
             self._held[k] = kept
-        return kept[2]
+        return kept[1]
 
     def obstacle_positions(self) -> np.ndarray:
         """True obstacle positions (E, 3, 2) (m)."""

@@ -10,11 +10,11 @@ of C (POSIX's ``pthread`` mutex and condition variable, bound for numba like MuJ
 lock to run its share of the step's Python, and waking threads that sleep. The calling thread
 does all the Python (scene draws, sensor noise) and steps sub-batch 0 itself.
 
-A thread serves one set of kernel arguments (its sub-batch's records, physics and arrays, which
-stay the same objects from step to step); when they change (the traffic's paths outgrew their
-array, a new episode's weather widened its rows) the thread is replaced. Where the C library
-has no ``pthread`` functions (Windows), `AVAILABLE` is False and a batch steps its sub-batches
-one after another on the calling thread.
+A thread serves one sub-batch's kernel arguments, held in one object (its records, physics
+and arrays: `usv_mujoco.suite.arguments.hold`), which stays the same from step to step; when
+it is made anew (a new episode's weather widened its rows) the thread is replaced. Where the C
+library has no ``pthread`` functions (Windows), `AVAILABLE` is False and a batch steps its
+sub-batches one after another on the calling thread.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, types
 
+from usv_mujoco.suite.arguments import HeldArguments
 from usv_mujoco.suite.core import control_step
 from usv_mujoco.vessel.native import Specialized, c_function
 
@@ -132,9 +133,10 @@ class Orders(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def serve(records, physics, arrays, orders: Orders, go: Semaphore, done: Semaphore) -> None:
-    """A sub-batch thread's life: wait on ``go``, step ``orders`` (`control_step` of
-    ``records``, ``physics``, ``arrays``), post ``done``; until ``orders.stop``."""
+def serve(held: HeldArguments, orders: Orders, go: Semaphore, done: Semaphore) -> None:
+    """A sub-batch thread's life: wait on ``go``, step ``orders`` (`control_step` of what
+    ``held`` holds, taken out once), post ``done``; until ``orders.stop``."""
+    records, physics, arrays = held.records, held.physics, held.arrays
     while True:
         wait(go)
         if orders.stop[0]:
@@ -157,28 +159,16 @@ def new_semaphore() -> Semaphore:
     return semaphore
 
 
-def same_arguments(a, b) -> bool:
-    """Whether kernel arguments ``a`` and ``b`` are the same: the same arrays (objects) and
-    equal numbers, field by field through named tuples."""
-    if a is b:
-        return True
-    if isinstance(a, tuple) and type(a) is type(b) and len(a) == len(b):
-        return all(same_arguments(x, y) for x, y in zip(a, b, strict=True))
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return False
-    return type(a) is type(b) and a == b
-
-
 class _Worker:
-    """One sub-batch's thread, serving one set of kernel arguments."""
+    """One sub-batch's thread, serving one sub-batch's held kernel arguments."""
 
-    def __init__(self, arguments: tuple, size: int, name: str) -> None:
-        self.arguments = arguments
+    def __init__(self, held: HeldArguments, size: int, name: str) -> None:
+        self.held = held
         self.orders = Orders(np.zeros(size), np.zeros(size, bool), np.zeros(1, np.int64),
                              np.zeros(1, bool), np.zeros(1, np.int64))
         self.go, self.done = new_semaphore(), new_semaphore()
         self.thread = threading.Thread(target=serve, name=name, daemon=True,
-                                       args=(*arguments, self.orders, self.go, self.done))
+                                       args=(held, self.orders, self.go, self.done))
         self.thread.start()
 
     def stop(self) -> None:
@@ -197,18 +187,18 @@ class Crew:
         self._pid = os.getpid()
         weakref.finalize(self, _stop_all, self._workers)
 
-    def start(self, part: int, arguments: tuple, substeps: int, courses: np.ndarray,
+    def start(self, part: int, held: HeldArguments, substeps: int, courses: np.ndarray,
               active: np.ndarray) -> None:
-        """Hand sub-batch ``part`` its control step: `control_step` of ``arguments``
-        (records, physics, arrays) towards ``courses`` (n,) (rad) for the ``active`` (n,)."""
+        """Hand sub-batch ``part`` its control step: `step_held` of ``held`` towards
+        ``courses`` (n,) (rad) for the ``active`` (n,)."""
         if os.getpid() != self._pid:
             self._workers.clear()
             self._pid = os.getpid()
         worker = self._workers.get(part)
-        if worker is None or not same_arguments(worker.arguments, arguments):
+        if worker is None or worker.held is not held:
             if worker is not None:
                 worker.stop()
-            worker = _Worker(arguments, len(courses), f"usv-batch-{part}")
+            worker = _Worker(held, len(courses), f"usv-batch-{part}")
             self._workers[part] = worker
         worker.orders.courses[:] = courses
         worker.orders.active[:] = active

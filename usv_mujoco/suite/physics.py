@@ -286,9 +286,11 @@ class Physics(mujoco.Physics):
         """`ArenaPhysics.set_weather`."""
         for env, weather in zip(envs, weathers, strict=True):
             self.weather.set(int(env), *weather)
-        arguments = self.kernel_arguments()
-        self._arguments = arguments._replace(
-            forcing=arguments.forcing._replace(weather=self.weather.record()))
+        arguments, weather = self.kernel_arguments(), self.weather.record()
+        if any(new is not old for new, old in zip(weather, arguments.forcing.weather,
+                                                      strict=True)):
+            self._arguments = arguments._replace(  # the kernels' held arguments are made anew
+                forcing=arguments.forcing._replace(weather=weather))
 
     def set_hull_rgba(self, rgba) -> None:
         """Colour the hull's material with ``rgba`` (4 numbers in [0, 1]), or back to its own

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from usv_mujoco.world.orca import Agents, StepSettings, Workspace, new_velocity
-from usv_mujoco.world.routes import astar_routes
+from usv_mujoco.world.routes import RouteArrays, RouteTable, route_table
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,24 +172,23 @@ def _move_crowds(traffic, crowds, time_step, active) -> None:
 
 
 @njit(cache=True)
-def _start_crowds(crowds, envs, starts, ends, inner, counts) -> None:
-    """Lay each new obstacle's path (its start, its ``counts`` grid waypoints from ``inner``,
-    its end, padded with the end) and put it at rest at its start, in ``crowds``
-    (`CrowdArrays`)."""
-    row = used = 0
+def start_crowds(crowds, envs, starts, ends, pairs, routes: RouteArrays) -> None:
+    """Lay each new obstacle's path in ``crowds`` (`CrowdArrays`): its start, the route of its
+    cell pair in ``pairs`` (k, n) from ``routes``, its end, padded with the end; and put it at
+    rest at its start."""
     for j in range(len(envs)):
         e = envs[j]
         for k in range(starts.shape[1]):
-            path, count = crowds.paths[e, k], counts[row]
+            path, pair = crowds.paths[e, k], pairs[j, k]
+            first, count = routes.first[pair], routes.count[pair]
             path[0] = starts[j, k]
-            path[1:count + 1] = inner[used:used + count]
+            path[1:count + 1] = routes.points[first:first + count]
             path[count + 1:] = ends[j, k]
             crowds.lengths[e, k] = count + 2
             crowds.progress[e, k] = 0
             crowds.positions[e, k] = starts[j, k]
             crowds.velocities[e, k] = 0.0
             crowds.ends[e, k] = ends[j, k]
-            row, used = row + 1, used + count
 
 
 class ObstacleTraffic:
@@ -208,12 +207,19 @@ class ObstacleTraffic:
         """Velocities (E, n, 2) the obstacles move at during the present step (m/s)."""
         self.ends = np.zeros((envs, obstacles, 2))
         """Destinations (E, n, 2) (m)."""
-        self.paths = np.zeros((envs, obstacles, 2, 2))
-        """Waypoints (E, n, P, 2) of each obstacle's A* path, padded with its last point."""
+        self.paths = np.zeros((envs, obstacles, self.routes.longest, 2))
+        """Waypoints (E, n, P, 2) of each obstacle's A* path, padded with its last point (P:
+        the longest route's)."""
         self.lengths = np.ones((envs, obstacles), dtype=np.int64)
         """Waypoints (E, n) in each path."""
         self.progress = np.zeros((envs, obstacles), dtype=np.int64)
         """The last waypoint (E, n) each obstacle reached."""
+
+    @property
+    def routes(self) -> RouteTable:
+        """The A* routes over the arena's grid: the process's `RouteTable` of it (not a copy's
+        own: a pickled traffic searches again in a new process what it needs)."""
+        return route_table(self.config.arena_half_size_m, self.config.grid_resolution_m)
 
     @property
     def count(self) -> int:
@@ -223,34 +229,18 @@ class ObstacleTraffic:
     def reset(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray) -> None:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
-        self.start(envs, starts, ends, self.routes(starts, ends))
+        self.start(envs, starts, ends, self.plan(starts, ends))
 
-    def routes(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The A* waypoints between ``starts`` and ``ends`` (k, n, 2), as `astar_routes` gives
-        them: all concatenated, and how many each path has (k * n,)."""
-        cfg = self.config
-        return astar_routes(starts.reshape(-1, 2), ends.reshape(-1, 2), cfg.arena_half_size_m,
-                            cfg.grid_resolution_m)
-
-    def fits(self, routes: tuple[np.ndarray, np.ndarray]) -> bool:
-        """Whether `paths` holds ``routes`` (`routes`) as it is: `start` then replaces no
-        array, so that kernels running on other environments' rows meanwhile are safe."""
-        return int(routes[1].max()) + 2 <= self.paths.shape[2]
+    def plan(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """The route of each of ``starts`` (k, n, 2) to its end in ``ends``: its cell pair (k,
+        n) in `routes` (`RouteTable.pairs`, which searches the routes not yet known)."""
+        return self.routes.pairs(starts, ends)
 
     def start(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray,
-              routes: tuple[np.ndarray, np.ndarray]) -> None:
-        """`reset` with the ``routes`` (`routes`) of ``starts`` to ``ends`` already found;
-        `paths` grows (a new array) when one is longer than it holds."""
-        envs = np.asarray(envs, dtype=np.int64)
-        inner, counts = routes
-        longest = int(counts.max()) + 2
-        slots = self.paths.shape[2]
-        if longest > slots:
-            grown = np.empty((*self.paths.shape[:2], longest, 2))
-            grown[:, :, :slots] = self.paths
-            grown[:, :, slots:] = self.paths[:, :, -1:]
-            self.paths = grown
-        _start_crowds(self.arrays(), envs, starts, ends, inner, counts)
+              pairs: np.ndarray) -> None:
+        """`reset` with the routes already planned (``pairs``: `plan`'s)."""
+        start_crowds(self.arrays(), np.asarray(envs, dtype=np.int64), starts, ends, pairs,
+                     self.routes.arrays())
 
     def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
         """Move the crowds ``active`` (E,) (default all) by one step of ``time_step`` seconds;
@@ -260,7 +250,6 @@ class ObstacleTraffic:
         return self.velocities
 
     def arrays(self) -> CrowdArrays:
-        """The crowds' arrays for the kernels (``paths`` is replaced when a longer path
-        comes: take them anew after a `reset`)."""
+        """The crowds' arrays for the kernels."""
         return CrowdArrays(self.positions, self.velocities, self.ends, self.paths,
                            self.lengths, self.progress)
