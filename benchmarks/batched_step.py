@@ -5,12 +5,14 @@ and restarts included: ``usv/path_planning`` as ``suite.load_batch`` at N = 1, 1
 one thread and at N = 64, 256 on each of ``--threads`` (one ``step`` call advances N
 environments, split into T sub-batches stepped concurrently), the single ``suite.load``
 environment, and dm_control's ``point_mass/easy``, all measured in the same run, alternating,
-median of the repeats. Beside each batch size, the physics-only limit: bare ``mujoco.mj_step``
-of the same N-vessel model on one thread, 5 substeps per environment step, as environment
-steps per second. Each batch row also says how many cores the run got (the process's CPU seconds
-per wall second): a shared machine may grant a process fewer cores than it has threads
-(``benchmarks/threads.py`` measures why), and then "x 1 thread" cannot show the overlap. The
-load average before and after the run is printed. Targets: single environment >= 1.5x
+median of the repeats. Beside each batch size, the physics-only limit, measured right after
+the batch in every repeat: bare ``mujoco.mj_step`` of the same N-vessel model on one thread, 5
+substeps per environment step, as environment steps per second (MuJoCo's stage timers off, as
+in every process that runs the kernels: `usv_mujoco.vessel.native.mujoco_timers`). Each
+batch row also says how many cores the run got (the process's CPU seconds per wall second): a
+shared machine may grant a process fewer cores than it has threads (``benchmarks/threads.py``
+measures why), and then "x 1 thread" cannot show the overlap. The load average before and
+after the run is printed. Targets: single environment >= 1.5x
 point_mass; with 1 thread, N = 256 at >= 75% of its physics limit; with 2 threads, N = 64 >= 1.6x
 and N = 256 >= 1.8x the same batch on 1 thread (2 free cores needed). And N = 64 on one
 thread in wind and in waves (``path_planning_wind``, ``path_planning_waves``: 16 gusts or
@@ -73,13 +75,14 @@ def batch_rate(batch, seconds: float, seed: int = 0) -> tuple[float, float]:
 
 def physics_limit(batch, seconds: float) -> float:
     """Environment steps per wall second of bare ``mj_step`` on the batch's own model, from
-    freshly placed scenes at rest with the thrusters off: without the hydrodynamic damping the
-    env step applies, vessels left moving under thrust would speed up without bound (MuJoCo
-    then warns and resets), and the figure would depend on where the last benchmark left them."""
+    freshly placed scenes at rest with the thrusters off and no applied force: without the
+    hydrodynamic damping the env step applies, vessels left moving under thrust, or under the
+    last step's hydrodynamic force, would speed up without bound (MuJoCo then warns and resets),
+    and the figure would depend on where the last benchmark left them."""
     batch.reset()
     (physics,) = batch.physics  # one thread: the whole batch in one model
     model, data = physics.model.ptr, physics.data.ptr
-    data.qvel[:], data.ctrl[:], data.act[:] = 0.0, 0.0, 0.0
+    data.qvel[:], data.ctrl[:], data.act[:], data.qfrc_applied[:] = 0.0, 0.0, 0.0, 0.0
     calls, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         mujoco.mj_step(model, data, batch.n_sub_steps)
@@ -115,8 +118,8 @@ def table(median: dict[tuple[str, int, int], float], threads: list[int]) -> list
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seconds", type=float, default=3.0, help="wall seconds per run")
-    parser.add_argument("--repeats", type=int, default=3, help="alternating runs of each")
+    parser.add_argument("--seconds", type=float, default=1.0, help="wall seconds per run")
+    parser.add_argument("--repeats", type=int, default=9, help="alternating runs of each")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2],
                         help="thread counts of the N = 64 and 256 batches (1 always runs)")
     parser.add_argument("--readme", action="store_true", help="write the table into README")
@@ -138,12 +141,12 @@ def main() -> None:
             rate, cores = batch_rate(batch, args.seconds)
             rates.setdefault(("batch", n, t), []).append(rate)
             rates.setdefault(("cores", n, t), []).append(cores)
+            if t == 1:  # the same model stepped bare, right after (the next rate resets it)
+                rates.setdefault(("limit", n, 1), []).append(physics_limit(batch, args.seconds))
         for kind, batch in weather.items():
             rate, cores = batch_rate(batch, args.seconds)
             rates.setdefault((kind, WEATHER_SIZE, 1), []).append(rate)
             rates.setdefault((kind + " cores", WEATHER_SIZE, 1), []).append(cores)
-    for n in SIZES:  # after the episodes: the same model, stepped bare
-        rates[("limit", n, 1)] = [physics_limit(batches[(n, 1)], args.seconds)]
     median = {key: float(np.median(values)) for key, values in rates.items()}
     lines = table(median, threads)
     print("\n".join(lines))
