@@ -119,7 +119,7 @@ _announced = False
 def announce_compilation(kernel) -> None:
     """Say on stderr, once per process, that the kernels are about to be compiled, when numba's
     cache holds no compiled copy of ``kernel`` (an ``@njit(cache=True)`` function): the first
-    run on a machine compiles for 15 to 30 s, later runs load the cache. Only to a terminal:
+    run on a machine compiles for 15 to 45 s, later runs load the cache. Only to a terminal:
     what scripts and tests read on stderr stays as it is."""
     global _announced
     if _announced or kernel.signatures or not sys.stderr.isatty():
@@ -128,7 +128,7 @@ def announce_compilation(kernel) -> None:
     index = getattr(getattr(getattr(kernel, "_cache", None), "_cache_file", None),
                     "_index_path", None)
     if index is not None and not Path(index).exists():
-        print(f"usv-mujoco: compiling the simulator's kernels for this machine (once, 15 to 30 "
+        print(f"usv-mujoco: compiling the simulator's kernels for this machine (once, 15 to 45 "
               f"s; numba caches them in {Path(index).parent})", file=sys.stderr)
 
 
