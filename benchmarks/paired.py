@@ -1,10 +1,11 @@
 """Paired speed of environments against each other, in slices alternated across processes.
 
 Each ``SPEC`` is ``[DIR:]KIND[:N[:T]]``: an environment stepped under uniformly random actions,
-episode restarts included, in a process of its own that imports the package from ``DIR``
-(default: this checkout), so that two checkouts compare in one run. KIND: ``single`` (the
-single ``usv/path_planning`` environment), ``point_mass`` (dm_control's ``point_mass/easy``),
-or a task name (a batch of N environments on T threads, ``suite.load_batch``). The processes
+episode restarts included (`batched_step.py`'s timers), in a process of its own that imports
+the package from ``DIR`` (default: this checkout), so that two checkouts compare in one run.
+KIND: ``single`` (the single ``usv/path_planning`` environment), ``point_mass`` (dm_control's
+``point_mass/easy``, in a process that imports the package too, as in `batched_step.py`), or a
+task name (a batch of N environments on T threads, ``suite.load_batch``). The processes
 start, warm up, then take turns: each steps for ``--slice`` seconds while the others wait,
 ``--rounds`` times, the order reversed every round. A shared machine's speed drifts over
 seconds; slices a fraction of a second apart see the same machine, so the ratio of paired
@@ -22,7 +23,6 @@ import argparse
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,41 +31,18 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def make_stepper(kind: str, num_envs: int, threads: int):
-    """A function that steps ``kind`` for about ``seconds`` and returns its rate."""
-    rng = np.random.default_rng(0)
-    if kind in ("single", "point_mass"):
-        if kind == "single":
-            from usv_mujoco import suite
-            env = suite.load("usv", "path_planning", task_kwargs={"random": 0})
-        else:
-            from dm_control import suite
-            env = suite.load("point_mass", "easy", task_kwargs={"random": 0})
-        spec = env.action_spec()
-        discrete = np.issubdtype(spec.dtype, np.integer)
-        env.reset()
-
-        def step(seconds: float) -> float:
-            steps, start = 0, time.perf_counter()
-            while time.perf_counter() - start < seconds:
-                action = (rng.integers(spec.num_values) if discrete
-                          else rng.uniform(spec.minimum, spec.maximum))
-                if env.step(action).last():
-                    env.reset()
-                steps += 1
-            return steps / (time.perf_counter() - start)
-        return step
-    from usv_mujoco import suite
+    """A function that steps ``kind`` for about the seconds it is given and returns its rate
+    (`batched_step.py`'s timers: a reset, then random actions)."""
+    from batched_step import batch_rate, single_rate, suite
+    if kind == "single":
+        env = suite.load("usv", "path_planning", task_kwargs={"random": 0})
+        return lambda seconds: single_rate(env, seconds)
+    if kind == "point_mass":
+        from dm_control import suite as dm_suite
+        env = dm_suite.load("point_mass", "easy", task_kwargs={"random": 0})
+        return lambda seconds: single_rate(env, seconds)
     batch = suite.load_batch("usv", kind, num_envs, seeds=0, threads=threads)
-    count = batch.action_spec().num_values
-    batch.reset()
-
-    def step(seconds: float) -> float:
-        calls, start = 0, time.perf_counter()
-        while time.perf_counter() - start < seconds:
-            batch.step(rng.integers(count, size=num_envs))
-            calls += 1
-        return calls * num_envs / (time.perf_counter() - start)
-    return step
+    return lambda seconds: batch_rate(batch, seconds)[0]
 
 
 def serve(kind: str, num_envs: int, threads: int) -> None:
