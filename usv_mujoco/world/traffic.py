@@ -229,18 +229,13 @@ class ObstacleTraffic:
     def reset(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray) -> None:
         """Start new crowds in environments ``envs``: obstacles at rest at ``starts`` (k, n, 2),
         each with an A* path to its end in ``ends`` (k, n, 2)."""
-        self.start(envs, starts, ends, self.plan(starts, ends))
+        start_crowds(self.arrays(), np.asarray(envs, dtype=np.int64), starts, ends,
+                     self.plan(starts, ends), self.routes.arrays())
 
     def plan(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """The route of each of ``starts`` (k, n, 2) to its end in ``ends``: its cell pair (k,
         n) in `routes` (`RouteTable.pairs`, which searches the routes not yet known)."""
         return self.routes.pairs(starts, ends)
-
-    def start(self, envs: Sequence[int], starts: np.ndarray, ends: np.ndarray,
-              pairs: np.ndarray) -> None:
-        """`reset` with the routes already planned (``pairs``: `plan`'s)."""
-        start_crowds(self.arrays(), np.asarray(envs, dtype=np.int64), starts, ends, pairs,
-                     self.routes.arrays())
 
     def step(self, time_step: float, active: np.ndarray | None = None) -> np.ndarray:
         """Move the crowds ``active`` (E,) (default all) by one step of ``time_step`` seconds;
