@@ -1,7 +1,9 @@
 """Cost of the hydrodynamic step: `simulate` against a bare `mujoco.mj_step` loop.
 
 Prints simulated seconds per wall second for both on the same compiled model, and their ratio
-(target: the full step costs at most 1.5x the bare one). Run: ``python benchmarks/physics.py``.
+(target: the full step costs at most 1.5x the bare one), and the bare loop again with MuJoCo's
+stage timers on (the Python bindings' default clock, which the package turns off:
+`usv_mujoco.vessel.native.mujoco_timers`). Run: ``python benchmarks/physics.py``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import mujoco
 from usv_mujoco import VesselParams, simulate
 from usv_mujoco.vessel.coupling import VesselDynamics
 from usv_mujoco.vessel.model import build_model
+from usv_mujoco.vessel.native import mujoco_timers
 
 
 def bare_rate(params: VesselParams, sim_seconds: float) -> float:
@@ -67,6 +70,13 @@ def main() -> None:
     print(f"bare mujoco.mj_step loop : {bare:10.0f} simulated s / wall s")
     print(f"simulate (hydrodynamics) : {full:10.0f} simulated s / wall s")
     print(f"cost ratio full / bare   : {bare / full:10.2f}x   (target <= 1.5x)")
+    mujoco_timers(True)
+    try:
+        timed = max(bare_rate(params, args.seconds) for _ in range(args.repeats))
+    finally:
+        mujoco_timers(False)
+    print(f"bare loop, timers on     : {timed:10.0f} simulated s / wall s ({bare / timed:.2f}x "
+          f"as slow as with them off)")
     print("profile, microseconds per 0.01 s substep:")
     for name, us in profile(params).items():
         print(f"  {name:52s} {us:6.2f}")
