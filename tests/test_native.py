@@ -13,7 +13,6 @@ from usv_mujoco.vessel.native import (
     kernel_record,
     mj_step,
     mujoco_timers,
-    mujoco_timing,
     refresh_cache,
 )
 
@@ -36,15 +35,14 @@ def test_mujocos_stage_timers_are_off_and_switch_on_and_off_again():
                                            "<geom size='0.1' mass='1'/></body></worldbody>"
                                            "</mujoco>")
     data = mujoco.MjData(model)
-    assert not mujoco_timing()
     assert _stepped_time(model, data) == 0.0
     try:
         mujoco_timers(True)
-        assert mujoco_timing() and _stepped_time(model, data) > 0.0
+        assert _stepped_time(model, data) > 0.0
     finally:
         mujoco_timers(False)
     timed = _stepped_time(model, data)
-    assert not mujoco_timing() and _stepped_time(model, data) == timed
+    assert _stepped_time(model, data) == timed
     clock = [0.0]
 
     def users_clock() -> float:
@@ -58,7 +56,8 @@ def test_mujocos_stage_timers_are_off_and_switch_on_and_off_again():
     finally:
         mujoco.set_mjcb_time(None)
         mujoco_timers(False)
-    assert not mujoco_timing()
+    before = _stepped_time(model, data)
+    assert _stepped_time(model, data) == before
 
 
 def test_the_kernels_mj_step_is_mujocos():

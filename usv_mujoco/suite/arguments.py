@@ -1,11 +1,11 @@
 """What the scene's kernels take: named records and arrays, and a sub-batch's held as one object.
 
 `SceneRecords`, `SceneArrays` and `EpisodeDraws` are NamedTuples, which numba types field by
-field. A kernel called from Python unboxes every array it is handed, some 50 ns each, on every
-call: `usv_mujoco.suite.core.control_step`'s records, physics and arrays are 38 arrays, though
-they are the same objects from step to step. `hold` puts the three in one numba structref
-(`HeldArguments`), made again only when one of them is replaced; a kernel that takes it unboxes
-one pointer.
+field. A kernel called from Python unboxes every array it is handed, on every call:
+`usv_mujoco.suite.core.control_step`'s records, physics and arrays are 38 arrays, though they
+are the same objects from step to step. `hold` puts the three in one numba structref
+(`HeldArguments`), made again only when the physics' arguments are replaced
+(`SceneCore._held_arguments`); a kernel that takes it unboxes one pointer.
 """
 
 from __future__ import annotations

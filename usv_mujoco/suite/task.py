@@ -167,7 +167,7 @@ def check_courses(actions, action_mode: str, count: int) -> np.ndarray:
     if values.dtype.kind not in "iu":
         raise ValueError(f"actions must be integers in [0, {n}) (course indices), got "
                          f"dtype {values.dtype}: {values.tolist()}")
-    if count <= _FEW:  # plain Python: a fifth of the cost of numpy's two reductions here
+    if count <= _FEW:  # plain Python: cheaper than numpy's two reductions on a few values
         listed = values.tolist()
         low, high = min(listed), max(listed)
     else:

@@ -9,8 +9,8 @@ new process (a ctypes pointer would be frozen into the cache as a number).
 
 MuJoCo's stage timers (``MjData.timer``) are off in a process that imports this module
 (`mujoco_timers`): the Python bindings time every stage of every ``mj_step`` with the system
-clock, some 30 clock reads a step, half of a single arena's ``mj_step`` on this project's
-machine; MuJoCo's C library ships with them off.
+clock, some 30 clock reads a step (`benchmarks/physics.py` times a bare loop both ways);
+MuJoCo's C library ships with them off.
 
 numba's cache checks only the source file of the kernel it holds, not the kernels it calls
 from other modules; `refresh_cache` (run on import) drops the package's cached kernels when any
@@ -94,11 +94,6 @@ def mujoco_timers(enabled: bool) -> None:
         mujoco.set_mjcb_time(None)  # the bindings' default clock
     elif mujoco.get_mjcb_time() is None:  # no Python callback: the default clock or none
         _TIME_CALLBACK.value = None
-
-
-def mujoco_timing() -> bool:
-    """Whether MuJoCo's stage timers run (`mujoco_timers`)."""
-    return _TIME_CALLBACK.value is not None
 
 
 refresh_cache()
