@@ -48,10 +48,10 @@ from usv_mujoco.suite.physics import (
     STABLE,
     UNSTABLE,
     Part,
+    by_part,
     place_vessel,
     raise_unstable,
     substeps,
-    within,
 )
 from usv_mujoco.suite.scenes import SceneSpec, scene_record
 from usv_mujoco.vessel.autopilot import command, pilot_record
@@ -114,9 +114,6 @@ obstacle (x, y) at t-2, t-1, t, the goal centre (m), the episode's `EpisodeFlags
 last step's reward by case (`TERMS`) and the case that applied (-1: none yet), the reward,
 whether the step ended the episode, and what the next step's progress and contact are measured
 from."""
-
-_FRESH = np.zeros((), ENV)
-"""An all-zero `ENV` record, what a new episode's record starts from."""
 
 _GOAL_HALF_X_M, _GOAL_HALF_Y_M = (0.5 * side for side in constants.GOAL_SIZE_M)
 
@@ -359,6 +356,8 @@ class SceneCore:
         """`arrays` of each part."""
         self._held: dict[int, tuple[object, HeldArguments]] = {}
         """Each part's `hold` of its kernel arguments, with the physics' arguments held."""
+        self._bytes: np.ndarray | None = None
+        """`_state_bytes`."""
         self._entries: dict[int | None, list[tuple[str, np.ndarray]]] = {}
         """Each observation entry's view of `observations` (key None) or of one row of it."""
         self.scenes = SceneDraws(spec, surroundings.max_random_current,
@@ -369,7 +368,7 @@ class SceneCore:
     def __getstate__(self) -> dict:
         # The kept views would copy into arrays of their own, apart from the copied state.
         return {**self.__dict__, "_views": {}, "_kernels": {}, "_entries": {},
-                "_held": {}}
+                "_held": {}, "_bytes": None}
 
     # -- what other layers read (views into `state`) --------------------------------------------
     @property
@@ -419,14 +418,13 @@ class SceneCore:
         """Start new episodes in ``envs``, each drawn from its own random state
         (``randoms[i]``, one per environment); ``physics``: the `parts` of the E environments'
         physics."""
-        envs = np.asarray(envs, dtype=np.int64)
+        mine = by_part(np.asarray(envs, dtype=np.int64), physics)
         for k, part in enumerate(physics):
-            mine = within(envs, part)
-            if len(mine):
-                self._begin(k, part, self._draw_episodes(mine, randoms))
+            if len(mine[k]):
+                self._begin(k, part, self._draw_episodes(mine[k], part, randoms))
 
-    def _draw_episodes(self, envs: np.ndarray, randoms: Sequence) -> _Drawn:
-        """New episodes' scenes for ``envs`` (all of one part), their obstacles' routes and
+    def _draw_episodes(self, envs: np.ndarray, part: Part, randoms: Sequence) -> _Drawn:
+        """New episodes' scenes for ``envs`` (all of ``part``), their obstacles' routes and
         first sensed positions: the Python half of starting them."""
         x, y, goals, starts, ends, waters = self.scenes.draw([randoms[i] for i in envs])
         weathers = None
@@ -439,19 +437,25 @@ class SceneCore:
         routes = (self.traffic.plan(starts, ends) if self.spec.has_obstacles
                   else np.zeros(starts.shape[:2], np.int64))
         seen = self.sensor.measure_first(starts, [randoms[i] for i in envs])
-        return _Drawn(EpisodeDraws(envs, x, y, goals, starts, ends, routes, waters, seen),
-                      weathers)
+        return _Drawn(EpisodeDraws(envs - part.first, x, y, goals, starts, ends, routes, waters,
+                                   seen), weathers)
 
     def _begin(self, k: int, part: Part, drawn: _Drawn) -> None:
-        """Start the episodes ``drawn`` in part ``k``: their weather, then the compiled
-        `begin_held`."""
+        """Start the episodes ``drawn`` in part ``k``: their records zeroed, their weather,
+        then the compiled `begin_held`."""
         draws = drawn.draws
-        self.state[draws.envs] = _FRESH
+        self._state_bytes()[draws.envs + part.first] = 0
         if drawn.weathers is not None:
-            part.physics.set_weather(draws.envs - part.first, drawn.weathers)
-        self._kernel(begin_held, k)(self._held_arguments(k, part),
-                                    draws._replace(envs=draws.envs - part.first),
+            part.physics.set_weather(draws.envs, drawn.weathers)
+        self._kernel(begin_held, k)(self._held_arguments(k, part), draws,
                                     self.traffic.routes.arrays())
+
+    def _state_bytes(self) -> np.ndarray:
+        """`state` as bytes (E, record size), kept: zeroing records through it costs a fifth of
+        assigning a zero record to them."""
+        if self._bytes is None:
+            self._bytes = self.state.view(np.uint8).reshape(self.envs, ENV.itemsize)
+        return self._bytes
 
     def arrays(self, start: int, stop: int) -> SceneArrays:
         """The kernels' views of environments ``start`` .. ``stop - 1`` (kept between calls:
@@ -486,12 +490,12 @@ class SceneCore:
         """
         stepping = begin is None or np.count_nonzero(active) > 0
         statuses, handed = [STABLE] * len(physics), []
+        mine = None if begin is None else by_part(begin, physics)
         try:
             for k in reversed(range(len(physics))):
                 part = physics[k]
-                mine = None if begin is None else within(begin, part)
-                drawn = None if mine is None or not len(mine) else self._draw_episodes(
-                    mine, randoms)
+                drawn = None if mine is None or not len(mine[k]) else self._draw_episodes(
+                    mine[k], part, randoms)
                 if crew is None or k == 0 or not stepping:
                     statuses[k] = self._step_part(k, part, drawn, courses, nstep, randoms,
                                                   active, stepping)

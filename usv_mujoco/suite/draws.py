@@ -13,15 +13,19 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from usv_mujoco.suite import constants
 from usv_mujoco.suite.scenes import SceneSpec
+from usv_mujoco.vessel.native import Specialized
 from usv_mujoco.vessel.waves import SeaState, WaveField
 from usv_mujoco.vessel.wind import WindField, WindRealization
 
 N_OBSTACLES = len(constants.OBSTACLE_START_CENTRES_M)
 _START_CENTRES_M = np.asarray(constants.OBSTACLE_START_CENTRES_M)
 _END_CENTRES_M = np.asarray(constants.OBSTACLE_END_CENTRES_M)
+_PARKING_M = np.asarray(constants.OBSTACLE_PARKING_M, dtype=float)
+_GOAL_Y_M = float(constants.GOAL_CENTRE_Y_M)
 NO_GOAL_M = (0.0, 100.0)
 """The goal centre of a scene without a goal (out of the arena)."""
 
@@ -55,37 +59,77 @@ class SceneDraws:
         self.max_random_current = max_random_current
         self.fixed_current = fixed_current
         self._uniforms = episode_uniforms(spec, max_random_current)
+        self._layout = scene_layout(spec)
+        self._scenes = Specialized(scene_arrays)
 
     def draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
         """The k new episodes' scenes, one from each of ``randoms``: the vessels' starts x, y
         (k,), the goal centres (k, 2), the obstacles' starts and ends (k, n, 2), the currents
         (k, 2) (m, m/s)."""
-        spec, k = self.spec, len(randoms)
         low, span = self._uniforms
-        uniforms = low + span * np.array([random.random_sample(len(low)) for random in randoms])
-        x, column = uniforms[:, 0].copy(), 1
-        if isinstance(spec.start_y_m, float):
-            y = np.full(k, spec.start_y_m)
-        else:
-            y, column = uniforms[:, column].copy(), column + 1
-        goals = np.empty((k, 2))
-        if spec.has_goal:
-            goals[:, 0], goals[:, 1] = uniforms[:, column], constants.GOAL_CENTRE_Y_M
-            column += 1
-        else:
-            goals[:] = NO_GOAL_M
-        if spec.has_obstacles:
-            offsets = uniforms[:, column:column + 4 * N_OBSTACLES].reshape(k, 2, N_OBSTACLES, 2)
-            starts, ends = _START_CENTRES_M + offsets[:, 0], _END_CENTRES_M + offsets[:, 1]
-            column += 4 * N_OBSTACLES
-        else:
-            starts = ends = np.full((k, N_OBSTACLES, 2), constants.OBSTACLE_PARKING_M)
+        samples = np.array([random.random_sample(len(low)) for random in randoms])
+        uniforms, x, y, goals, starts, ends = self._scenes(samples, low, span, self._layout)
         if self.max_random_current > 0:
             waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
-                               for speed, angle in uniforms[:, column:].tolist()])
+                               for speed, angle in uniforms[:, -2:].tolist()])
         else:
-            waters = np.full((k, 2), self.fixed_current or (0.0, 0.0))
+            waters = np.full((len(randoms), 2), self.fixed_current or (0.0, 0.0))
         return x, y, goals, starts, ends, waters
+
+
+class SceneLayout(NamedTuple):
+    """Where `scene_arrays` finds a scene's numbers among an episode's uniforms: a column
+    index, or -1 where the scene fixes the number (to the value given)."""
+
+    y_column: int
+    """The start y's column (-1: ``start_y_m``)."""
+    start_y_m: float
+    """The fixed start y (m)."""
+    goal_column: int
+    """The goal x's column (-1: no goal, `NO_GOAL_M`)."""
+    obstacle_column: int
+    """The first of the obstacles' 4 n offsets, starts then ends (-1: parked)."""
+
+
+def scene_layout(spec: SceneSpec) -> SceneLayout:
+    """``spec``'s `SceneLayout`, in `episode_uniforms`' order."""
+    column = 1
+    y_column = -1 if isinstance(spec.start_y_m, float) else column
+    column += y_column >= 0
+    goal_column = column if spec.has_goal else -1
+    column += spec.has_goal
+    return SceneLayout(y_column, float(spec.start_y_m) if y_column < 0 else 0.0, goal_column,
+                       column if spec.has_obstacles else -1)
+
+
+@njit(cache=True)
+def scene_arrays(samples, low, span, layout: SceneLayout):
+    """The k episodes' uniforms (``low + span * samples``, (k, m)) and the scenes they make:
+    start x, y (k,), goal centres (k, 2), obstacle starts and ends (k, n, 2) (m). Compiled:
+    the same arithmetic as numpy's, without a dozen small array calls per restart."""
+    k, n = samples.shape[0], _START_CENTRES_M.shape[0]
+    uniforms = np.empty(samples.shape)
+    for j in range(k):
+        for c in range(samples.shape[1]):
+            uniforms[j, c] = low[c] + span[c] * samples[j, c]
+    x, y, goals = np.empty(k), np.empty(k), np.empty((k, 2))
+    starts, ends = np.empty((k, n, 2)), np.empty((k, n, 2))
+    for j in range(k):
+        x[j] = uniforms[j, 0]
+        y[j] = layout.start_y_m if layout.y_column < 0 else uniforms[j, layout.y_column]
+        if layout.goal_column < 0:
+            goals[j, 0], goals[j, 1] = NO_GOAL_M
+        else:
+            goals[j, 0], goals[j, 1] = uniforms[j, layout.goal_column], _GOAL_Y_M
+        for o in range(n):
+            for axis in range(2):
+                if layout.obstacle_column < 0:
+                    starts[j, o, axis] = ends[j, o, axis] = _PARKING_M[o, axis]
+                else:
+                    offset = layout.obstacle_column + 2 * o + axis
+                    starts[j, o, axis] = _START_CENTRES_M[o, axis] + uniforms[j, offset]
+                    ends[j, o, axis] = _END_CENTRES_M[o, axis] + uniforms[j, offset + 2 * n]
+    return uniforms, x, y, goals, starts, ends
 
 
 class Surroundings(NamedTuple):

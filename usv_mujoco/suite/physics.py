@@ -17,6 +17,7 @@ the last contacts travel beside it.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
@@ -370,6 +371,12 @@ def parts(physics: Sequence[ArenaPhysics]) -> tuple[Part, ...]:
     return tuple(bounds)
 
 
-def within(envs: np.ndarray, part: Part) -> np.ndarray:
-    """The ``envs`` that are ``part``'s."""
-    return envs[(envs >= part.first) & (envs < part.stop)]
+def by_part(envs: np.ndarray, physics: Sequence[Part]) -> list[np.ndarray]:
+    """The ``envs`` of each of ``physics``' parts, in their order (a pass in Python: a step
+    restarts a few, where numpy's masks of each part cost microseconds each)."""
+    if len(physics) == 1:
+        return [envs]
+    stops, mine = [part.stop for part in physics], [[] for _ in physics]
+    for env in envs.tolist():
+        mine[bisect.bisect_right(stops, env)].append(env)
+    return [np.array(ids, dtype=np.int64) for ids in mine]
