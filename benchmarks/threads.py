@@ -10,7 +10,10 @@ Four measurements in one run, each a same-run ratio:
    threads: the process's CPU seconds per wall second. A free machine gives T; a shared one
    gives what its scheduler allots the process (Linux's autogroup shares the cores between
    sessions, not threads: one busy session beside ours caps a 2-core machine's process at one
-   core, however many threads it runs).
+   core, however many threads it runs). And the loop's iterations per CPU second on T threads
+   over on one: below 1 where the host runs a core slower while the others are busy (a lone
+   core's higher clock, shared caches), which bounds T threads' gain below T before any
+   serial work.
 3. **Critical path.** The batch stepped on T threads, each thread's work timed on its own CPU
    clock (which a loaded machine does not inflate the way it does wall time): the calling
    thread's serial work per step (the Python around the calls, every sub-batch's scene draws
@@ -84,23 +87,27 @@ def lock_check(num_envs: int, seconds: float) -> float:
     return beside / alone
 
 
-def cores_granted(threads: int, seconds: float) -> float:
-    """CPU seconds per wall second of ``threads`` threads each running `_arithmetic`."""
+def cores_granted(threads: int, seconds: float) -> tuple[float, float]:
+    """``threads`` threads each running `_arithmetic`: CPU seconds per wall second, and the
+    loop's iterations per CPU second (per thread)."""
     _arithmetic(10)
-    stop = time.perf_counter() + seconds
+    stop, chunk = time.perf_counter() + seconds, 200_000
+    calls = [0] * threads
 
-    def work() -> None:
+    def work(k: int) -> None:
         while time.perf_counter() < stop:
-            _arithmetic(200_000)
+            _arithmetic(chunk)
+            calls[k] += 1
 
-    workers = [threading.Thread(target=work) for _ in range(threads - 1)]
+    workers = [threading.Thread(target=work, args=(k,)) for k in range(1, threads)]
     wall, cpu = time.perf_counter(), time.process_time()
     for worker in workers:
         worker.start()
-    work()
+    work(0)
     for worker in workers:
         worker.join()
-    return (time.process_time() - cpu) / (time.perf_counter() - wall)
+    cpu = time.process_time() - cpu
+    return cpu / (time.perf_counter() - wall), sum(calls) * chunk / cpu
 
 
 class _Timed:
@@ -203,9 +210,11 @@ def main() -> None:
     print(f"1. Python's lock: a Python loop beside a running kernel (N = {args.envs[-1]}) keeps "
           f"{lock_check(args.envs[-1], args.seconds):.0%} of its rate alone (0% if the kernel "
           f"held the lock; 50% when the two share one core)")
-    one, many = (cores_granted(t, args.seconds) for t in (1, args.threads))
+    (one, alone), (many, beside) = (cores_granted(t, args.seconds) for t in (1, args.threads))
     print(f"2. cores granted: 1 thread {one:.2f}, {args.threads} threads {many:.2f} CPU s per "
-          f"wall s (a free machine: 1.00 and {args.threads:.2f})")
+          f"wall s (a free machine: 1.00 and {args.threads:.2f}); each core's speed with "
+          f"{args.threads} busy: {beside / alone:.2f} of one busy alone (a host that clocks "
+          f"a lone core higher gives T threads at most {args.threads} x that)")
     print("3. critical path, CPU us per step (thread clocks):")
     print("| N | threads | serial (calling thread) | part 0 (calling thread) | other threads "
           "(kernel and polls) | CPU / step | wall / step | cores used | x 1 thread at most "
