@@ -16,9 +16,10 @@ Four measurements in one run, each a same-run ratio:
    serial work.
 3. **Critical path.** The batch stepped on T threads, each thread's work timed on its own CPU
    clock (which a loaded machine does not inflate the way it does wall time): the calling
-   thread's serial work per step (the Python around the calls, every sub-batch's scene draws
-   and noise, the observations), its own sub-batch's, each other sub-batch's
-   thread (its kernel, and its polls for the next step, `usv_mujoco.suite.handoff.POLLS`).
+   thread's serial work per step (the Python around the calls, every sub-batch's restarts and
+   the other sub-batches' noise, the observations, its polls for the other threads to finish),
+   its own sub-batch's (its noise and kernel), each other sub-batch's thread (its kernel, and
+   its polls for the next step, `usv_mujoco.suite.handoff.POLLS`).
    The calling thread's own work is a step's least wall time: CPU per step on 1 thread /
    (serial + part 0) is the most T threads can give while the calling thread does that Python,
    however many cores there are (an upper bound, beside the speed-up measured).

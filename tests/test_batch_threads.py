@@ -53,15 +53,39 @@ def test_every_task_gives_the_same_bits_on_one_two_and_three_threads(task):
     _assert_same(runs[1], runs[3])
 
 
-def test_restarts_whose_paths_outgrow_the_traffic_wait_for_the_kernels_and_keep_the_bits():
-    """New obstacle paths that need a larger paths array are laid once every sub-batch handed
-    over has finished its step (here: every time)."""
+def test_a_handed_parts_new_episodes_begin_once_its_step_is_done_and_keep_the_bits():
+    """A sub-batch on a crew thread draws its restarts while it steps and begins them after
+    (on one thread they begin before the step): the same bits."""
     one = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=1,
                            task_kwargs={"time_limit": 6.0})
-    three = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=3,
-                             task_kwargs={"time_limit": 6.0})
-    three.core.traffic.fits = lambda routes: False
-    _assert_same(_play(one), _play(three))
+    two = suite.load_batch("usv", "path_planning", len(SEEDS), seeds=SEEDS, threads=2,
+                           task_kwargs={"time_limit": 6.0})
+    scene, crew = two.core, two._threads()
+    step, begin, start, finish = scene.step, scene._begin, crew.start, crew.finish
+    handed, begun_after = [None], []  # part 1's hand-over in this step: None, "out", "back"
+
+    def logged_step(*args):
+        handed[0] = None
+        return step(*args)
+
+    def logged_start(part, *args):
+        handed[0] = "out"
+        return start(part, *args)
+
+    def logged_finish(part):
+        handed[0] = "back"
+        return finish(part)
+
+    def logged_begin(k, part, drawn):
+        assert k == 0 or handed[0] != "out"  # never while part 1 steps
+        if k == 1:
+            begun_after.append(handed[0] == "back")
+        return begin(k, part, drawn)
+
+    scene.step, scene._begin = logged_step, logged_begin
+    crew.start, crew.finish = logged_start, logged_finish
+    _assert_same(_play(one), _play(two))
+    assert any(begun_after)  # part 1's restarts were begun after its step, in the same call
 
 
 def test_a_split_batch_matches_the_batches_of_its_parts():

@@ -484,50 +484,43 @@ class SceneCore:
         autopilot, traffic, ``nstep`` physics substeps, sensing and scoring (none when
         episodes begin and no environment is active). ``physics``: the `parts` of the
         environments' physics. With a ``crew``, parts 1 .. T - 1 step on its threads, handed
-        over last part first, so that each steps while this thread draws the next part's new
-        episodes and noise; part 0 steps here. Raises
-        `dm_control.rl.control.PhysicsError` naming an environment whose state became invalid.
+        over last part first, part 0 here; a handed part's new episodes are drawn while it
+        steps and begun once it is done: they do not step (`substeps` leaves an environment
+        that does not step as it was), so beginning them after the step gives the same bits
+        as before it. Raises `dm_control.rl.control.PhysicsError` naming an environment whose
+        state became invalid.
         """
         stepping = begin is None or np.count_nonzero(active) > 0
-        statuses, handed = [STABLE] * len(physics), []
+        statuses, handed, drawn = [STABLE] * len(physics), [], {}
         mine = None if begin is None else by_part(begin, physics)
         try:
             for k in reversed(range(len(physics))):
                 part = physics[k]
-                drawn = None if mine is None or not len(mine[k]) else self._draw_episodes(
-                    mine[k], part, randoms)
                 if crew is None or k == 0 or not stepping:
-                    statuses[k] = self._step_part(k, part, drawn, courses, nstep, randoms,
-                                                  active, stepping)
+                    if mine is not None and len(mine[k]):
+                        self._begin(k, part, self._draw_episodes(mine[k], part, randoms))
+                    if stepping:
+                        statuses[k] = self._step_part(k, part, courses, nstep, randoms, active)
                     continue
-                self._prepare_part(k, part, drawn, randoms, active)
+                self.sensor.draw_noise(randoms, active, range(part.first, part.stop))
                 crew.start(k, self._held_arguments(k, part), nstep,
                            courses[part.first:part.stop], active[part.first:part.stop])
                 handed.append(k)
+                if mine is not None and len(mine[k]):
+                    drawn[k] = self._draw_episodes(mine[k], part, randoms)
         finally:
             for j in handed:
                 statuses[j] = crew.finish(j)
+        for k, episodes in drawn.items():
+            self._begin(k, physics[k], episodes)
         for (_, first, _), status in zip(physics, statuses, strict=True):
             if status != STABLE:
                 raise_unstable(status if status == UNSTABLE else first + status)
 
-    def _prepare_part(self, k: int, part: Part, drawn: _Drawn | None, randoms: Sequence,
-                      active: np.ndarray) -> None:
-        """Part ``k``'s Python before its control step: its new episodes ``drawn`` begun, its
-        sensor noise drawn."""
-        if drawn is not None:
-            self._begin(k, part, drawn)
+    def _step_part(self, k: int, part: Part, courses: np.ndarray, nstep: int,
+                   randoms: Sequence, active: np.ndarray) -> int:
+        """Part ``k``'s control step on this thread: its sensor noise, its kernel."""
         self.sensor.draw_noise(randoms, active, range(part.first, part.stop))
-
-    def _step_part(self, k: int, part: Part, drawn: _Drawn | None, courses: np.ndarray,
-                   nstep: int, randoms: Sequence, active: np.ndarray, stepping: bool) -> int:
-        """Part ``k``'s share of `step` on this thread: its new episodes ``drawn``, its noise,
-        its kernel."""
-        if not stepping:
-            if drawn is not None:
-                self._begin(k, part, drawn)
-            return STABLE
-        self._prepare_part(k, part, drawn, randoms, active)
         _, first, stop = part
         return self._kernel(step_held, k)(self._held_arguments(k, part), int(nstep),
                                           courses[first:stop], active[first:stop])
