@@ -132,8 +132,9 @@ def _thread_clock(thread: threading.Thread) -> float:
 
 def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     """Microseconds of CPU per step on ``threads`` threads: the calling thread's work outside
-    its own sub-batch's (``serial``: the Python around the calls, every sub-batch's scene draws
-    and noise, the observations), its sub-batch's (``part 0``: restarts, noise, kernel), each
+    its own sub-batch's (``serial``: the Python around the calls, every sub-batch's restarts,
+    the others' noise, the observations, the wait for the others), its sub-batch's (``part 0``:
+    noise, kernel), each
     other sub-batch's thread, its kernel and its polls (``part k``), the process's CPU and the
     wall time."""
     batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=threads)
