@@ -29,6 +29,9 @@ Four measurements in one run, each a same-run ratio:
    hand-over (`usv_mujoco.suite.handoff`: post, the other thread's wait, its post back) while
    the other thread is still polling, and after a pause of 1 ms, when it has gone to sleep and
    must be woken.
+5. **Restarts.** How many environments of a one-thread batch start a new episode per step
+   under random actions, and the calling thread's CPU per restart (`SceneCore.reset` of one
+   environment at a time: its scene drawn in Python, laid out and begun in compiled calls).
 
 Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
 """
@@ -201,6 +204,23 @@ def hand_over(pause_s: float, count: int) -> dict[str, float]:
     return spent
 
 
+def restarts(num_envs: int, steps: int, count: int) -> tuple[float, float]:
+    """Restarts per step of a one-thread batch of ``num_envs`` over ``steps`` random-action
+    steps, and the calling thread's CPU microseconds per restart over ``count`` restarts."""
+    batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=1)
+    rng = np.random.default_rng(0)
+    batch.reset()
+    begun = sum(int(np.count_nonzero(batch.step(rng.integers(5, size=num_envs)).first()))
+                for _ in range(steps))
+    envs = [np.array([i % num_envs]) for i in range(count)]
+    for ids in envs[:100]:  # compiled, the A* cache warm
+        batch.core.reset(ids, batch.random, batch._parts)
+    start = time.thread_time()
+    for ids in envs:
+        batch.core.reset(ids, batch.random, batch._parts)
+    return begun / steps, 1e6 * (time.thread_time() - start) / count
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--envs", type=int, nargs="+", default=[64, 256])
@@ -237,6 +257,9 @@ def main() -> None:
                          (1e-3, "after 1 ms (the other thread asleep)")):
         trips = hand_over(pause, 2000 if pause else 20000)
         print(f"   {label}: " + ", ".join(f"{name} {us:.1f}" for name, us in trips.items()))
+    print("5. restarts (1 thread): " + "; ".join(
+        "N = {}: {:.2f} a step, {:.1f} us each".format(n, *restarts(n, args.steps, 5000))
+        for n in args.envs))
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 

@@ -420,8 +420,12 @@ class SceneCore:
         physics."""
         mine = by_part(np.asarray(envs, dtype=np.int64), physics)
         for k, part in enumerate(physics):
-            if len(mine[k]):
-                self._begin(k, part, self._draw_episodes(mine[k], part, randoms))
+            self._restart(k, part, mine[k], randoms)
+
+    def _restart(self, k: int, part: Part, envs: np.ndarray, randoms: Sequence) -> None:
+        """New episodes in ``envs`` (none: nothing) of part ``k``, drawn and begun."""
+        if len(envs):
+            self._begin(k, part, self._draw_episodes(envs, part, randoms))
 
     def _draw_episodes(self, envs: np.ndarray, part: Part, randoms: Sequence) -> _Drawn:
         """New episodes' scenes for ``envs`` (all of ``part``), their obstacles' routes and
@@ -497,8 +501,8 @@ class SceneCore:
             for k in reversed(range(len(physics))):
                 part = physics[k]
                 if crew is None or k == 0 or not stepping:
-                    if mine is not None and len(mine[k]):
-                        self._begin(k, part, self._draw_episodes(mine[k], part, randoms))
+                    if mine is not None:
+                        self._restart(k, part, mine[k], randoms)
                     if stepping:
                         statuses[k] = self._step_part(k, part, courses, nstep, randoms, active)
                     continue

@@ -30,53 +30,6 @@ NO_GOAL_M = (0.0, 100.0)
 """The goal centre of a scene without a goal (out of the arena)."""
 
 
-def episode_uniforms(spec: SceneSpec, max_random_current: float) -> tuple[np.ndarray, ...]:
-    """(low, high - low) of each uniform an episode of ``spec`` draws, in the single
-    environment's order: the start x, y (where the scene draws it), the goal's x (where it has
-    one), the obstacles' start then end offsets (where it has them), the current's speed and
-    direction (where it is random)."""
-    ranges = [spec.start_x_m]
-    if not isinstance(spec.start_y_m, float):
-        ranges.append(spec.start_y_m)
-    if spec.has_goal:
-        ranges.append(constants.GOAL_CENTRE_X_M)
-    if spec.has_obstacles:
-        half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
-        ranges += [(-half, half)] * (4 * N_OBSTACLES)
-    if max_random_current > 0:
-        ranges += [(0.0, max_random_current), (-math.pi, math.pi)]
-    low, high = (np.array([float(bound[side]) for bound in ranges]) for side in (0, 1))
-    return low, high - low
-
-
-class SceneDraws:
-    """Draws the scenes of ``spec``'s new episodes: the current fixed at ``fixed_current``
-    (m/s, None: still water) or random up to ``max_random_current`` (m/s) when that is > 0."""
-
-    def __init__(self, spec: SceneSpec, max_random_current: float,
-                 fixed_current: tuple[float, float] | None) -> None:
-        self.spec = spec
-        self.max_random_current = max_random_current
-        self.fixed_current = fixed_current
-        self._uniforms = episode_uniforms(spec, max_random_current)
-        self._layout = scene_layout(spec)
-        self._scenes = Specialized(scene_arrays)
-
-    def draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
-        """The k new episodes' scenes, one from each of ``randoms``: the vessels' starts x, y
-        (k,), the goal centres (k, 2), the obstacles' starts and ends (k, n, 2), the currents
-        (k, 2) (m, m/s)."""
-        low, span = self._uniforms
-        samples = np.array([random.random_sample(len(low)) for random in randoms])
-        uniforms, x, y, goals, starts, ends = self._scenes(samples, low, span, self._layout)
-        if self.max_random_current > 0:
-            waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
-                               for speed, angle in uniforms[:, -2:].tolist()])
-        else:
-            waters = np.full((len(randoms), 2), self.fixed_current or (0.0, 0.0))
-        return x, y, goals, starts, ends, waters
-
-
 class SceneLayout(NamedTuple):
     """Where `scene_arrays` finds a scene's numbers among an episode's uniforms: a column
     index, or -1 where the scene fixes the number (to the value given)."""
@@ -89,17 +42,63 @@ class SceneLayout(NamedTuple):
     """The goal x's column (-1: no goal, `NO_GOAL_M`)."""
     obstacle_column: int
     """The first of the obstacles' 4 n offsets, starts then ends (-1: parked)."""
+    current_column: int
+    """The current's speed, then its direction (-1: not random)."""
 
 
-def scene_layout(spec: SceneSpec) -> SceneLayout:
-    """``spec``'s `SceneLayout`, in `episode_uniforms`' order."""
-    column = 1
-    y_column = -1 if isinstance(spec.start_y_m, float) else column
-    column += y_column >= 0
-    goal_column = column if spec.has_goal else -1
-    column += spec.has_goal
-    return SceneLayout(y_column, float(spec.start_y_m) if y_column < 0 else 0.0, goal_column,
-                       column if spec.has_obstacles else -1)
+def episode_uniforms(spec: SceneSpec, max_random_current: float
+                     ) -> tuple[np.ndarray, np.ndarray, SceneLayout]:
+    """(low, high - low) of each uniform an episode of ``spec`` draws, in the single
+    environment's order: the start x, y (where the scene draws it), the goal's x (where it has
+    one), the obstacles' start then end offsets (where it has them), the current's speed and
+    direction (where it is random); and where the scene's numbers sit among them."""
+    ranges = [spec.start_x_m]
+
+    def column(drawn: bool, *added) -> int:
+        """The column the ``added`` ranges start at, appended where ``drawn``; else -1."""
+        if not drawn:
+            return -1
+        ranges.extend(added)
+        return len(ranges) - len(added)
+
+    fixed_y = isinstance(spec.start_y_m, float)
+    half = 0.5 * constants.OBSTACLE_SQUARE_SIDE_M
+    layout = SceneLayout(column(not fixed_y, spec.start_y_m),
+                         float(spec.start_y_m) if fixed_y else 0.0,
+                         column(spec.has_goal, constants.GOAL_CENTRE_X_M),
+                         column(spec.has_obstacles, *[(-half, half)] * (4 * N_OBSTACLES)),
+                         column(max_random_current > 0, (0.0, max_random_current),
+                                (-math.pi, math.pi)))
+    low, high = (np.array([float(bound[side]) for bound in ranges]) for side in (0, 1))
+    return low, high - low, layout
+
+
+class SceneDraws:
+    """Draws the scenes of ``spec``'s new episodes: the current fixed at ``fixed_current``
+    (m/s, None: still water) or random up to ``max_random_current`` (m/s) when that is > 0."""
+
+    def __init__(self, spec: SceneSpec, max_random_current: float,
+                 fixed_current: tuple[float, float] | None) -> None:
+        self.spec = spec
+        self.max_random_current = max_random_current
+        self.fixed_current = fixed_current
+        self._low, self._span, self._layout = episode_uniforms(spec, max_random_current)
+        self._scenes = Specialized(scene_arrays)
+
+    def draw(self, randoms: Sequence[np.random.RandomState]) -> tuple[np.ndarray, ...]:
+        """The k new episodes' scenes, one from each of ``randoms``: the vessels' starts x, y
+        (k,), the goal centres (k, 2), the obstacles' starts and ends (k, n, 2), the currents
+        (k, 2) (m, m/s)."""
+        samples = np.array([random.random_sample(len(self._low)) for random in randoms])
+        uniforms, x, y, goals, starts, ends = self._scenes(samples, self._low, self._span,
+                                                           self._layout)
+        current = self._layout.current_column
+        if current >= 0:
+            waters = np.array([(speed * math.cos(angle), speed * math.sin(angle))
+                               for speed, angle in uniforms[:, current:current + 2].tolist()])
+        else:
+            waters = np.full((len(randoms), 2), self.fixed_current or (0.0, 0.0))
+        return x, y, goals, starts, ends, waters
 
 
 @njit(cache=True)
