@@ -12,6 +12,7 @@ package that imports its torch learners); nothing else in `usv_mujoco.envs` impo
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 from collections.abc import Iterable
 from typing import Any
@@ -177,25 +178,21 @@ class BatchVecEnv(VecEnv):
                      else self._elapsed >= self.max_episode_steps)
         dones = timestep.step_type == _LAST  # terminated | truncated, as the batch's time limit
         observations = self._flat.batch(timestep.observation)
-        infos = self._infos()
-        for info, limit in zip(infos, (truncated & ~terminated).tolist(), strict=True):
-            info["TimeLimit.truncated"] = limit
+        infos = self._infos(truncated=truncated & ~terminated)
         if dones.any():
             self._restart(np.flatnonzero(dones), observations, infos)
         return observations, timestep.reward.astype(np.float32), dones, infos
 
     def _restart(self, ids: np.ndarray, observations: np.ndarray,
                  infos: list[dict[str, Any]]) -> None:
-        """Start new episodes in ``ids`` (the batch restarts an environment that ended on its
-        next step, ignoring the action), writing their first observations in place."""
+        """Start new episodes in ``ids``, writing their first observations in place (the
+        batch's own `reset` of them: its next step would restart them the same way)."""
         for i in ids:
             infos[i]["terminal_observation"] = observations[i].copy()
-        ignored = np.zeros(len(ids), dtype=np.float64 if self._course else np.int64)
-        observations[ids] = self._flat.batch(self._batch.step(ignored, env_ids=ids).observation)
+        observations[ids] = self._flat.batch(self._batch.reset(env_ids=ids).observation)
         self._elapsed[ids] = 0
-        restarted = self._infos()
-        for i in ids:
-            self.reset_infos[i] = restarted[i]
+        for i, info in zip(ids.tolist(), self._infos(ids), strict=True):
+            self.reset_infos[i] = info
         if self._twin is not None and self.render_env in ids:
             self._twin.reset()
 
@@ -278,11 +275,18 @@ class BatchVecEnv(VecEnv):
             raise ValueError(f"indices {bad} out of range; valid: 0..{self.num_envs - 1}")
         return ids
 
-    def _infos(self) -> list[dict[str, Any]]:
-        """Each environment's info as `USVGymEnv` gives it (plain Python values)."""
-        columns = {key: values.tolist() for key, values in info_arrays(self._batch.core).items()}
-        return [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(),
-                                                                      strict=True)]
+    def _infos(self, ids: np.ndarray | None = None, *,
+               truncated: np.ndarray | None = None) -> list[dict[str, Any]]:
+        """The info of each environment in ``ids`` (None: every one) as `USVGymEnv` gives it
+        (plain Python values), with ``TimeLimit.truncated`` from ``truncated`` (N,) when given.
+        Built a column at a time: a dict per environment is most of the cost."""
+        arrays = info_arrays(self._batch.core)
+        if truncated is not None:
+            arrays["TimeLimit.truncated"] = truncated
+        columns = [values.tolist() if ids is None else values[ids].tolist()
+                   for values in arrays.values()]
+        rows = zip(*columns, strict=True)
+        return list(map(dict, map(zip, itertools.repeat(tuple(arrays)), rows)))
 
 
 def resolve_spec(env_id: str, env_kwargs: dict[str, Any]) -> gymnasium.envs.registration.EnvSpec:
