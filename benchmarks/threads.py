@@ -32,6 +32,11 @@ Four measurements in one run, each a same-run ratio:
 5. **Restarts.** How many environments of a one-thread batch start a new episode per step
    under random actions, and the calling thread's CPU per restart (`SceneCore.reset` of one
    environment at a time: its scene drawn in Python, laid out and begun in compiled calls).
+6. **Many cores, extrapolated (not measured).** What T = 4, 16, 64 threads could give at each
+   N, from part 3's rows: the calling thread keeps the one-thread row's serial work S and
+   hands T - 1 sub-batches over one after another (H each: what handing one over cost it on
+   ``--threads``), the kernels' K splits T ways: (S + K) / (S + K / T + (T - 1) H), every core
+   as fast as one alone (part 2 says how far this host is from that).
 
 Run: ``python benchmarks/threads.py [--envs 64 256] [--threads 2]``.
 """
@@ -137,9 +142,9 @@ def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     """Microseconds of CPU per step on ``threads`` threads: the calling thread's work outside
     its own sub-batch's (``serial``: the Python around the calls, every sub-batch's restarts,
     the others' noise, the observations, the wait for the others), its sub-batch's (``part 0``:
-    noise, kernel), each
-    other sub-batch's thread, its kernel and its polls (``part k``), the process's CPU and the
-    wall time."""
+    noise, kernel), each other sub-batch's thread, its kernel and its polls (``part k``), the
+    process's CPU and the wall time, and the calling thread's CPU per sub-batch it hands over
+    (``hand-over``: `usv_mujoco.suite.handoff.Crew.start`, its Python and its post)."""
     batch = suite.load_batch("usv", "path_planning", num_envs, seeds=0, threads=threads)
     rng = np.random.default_rng(0)
     batch.reset()
@@ -147,9 +152,11 @@ def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
         batch.step(rng.integers(5, size=num_envs))
     crew = [] if batch._crew is None else [batch._crew._workers[k].thread
                                            for k in range(1, threads)]
-    spent = [0.0]
+    spent, handing = [0.0], [0.0]
     scene = batch.core
     scene._step_part = _Timed(scene._step_part, spent)
+    if batch._crew is not None:
+        batch._crew.start = _Timed(batch._crew.start, handing)
     actions = rng.integers(5, size=(steps, num_envs))
     clocks = [_thread_clock(thread) for thread in crew]
     wall, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
@@ -160,7 +167,8 @@ def critical_path(num_envs: int, threads: int, steps: int) -> dict[str, float]:
     clocks = [_thread_clock(thread) - start for thread, start in zip(crew, clocks, strict=True)]
     per_step = 1e6 / steps
     figures = {"serial": (own - spent[0]) * per_step, "part 0": spent[0] * per_step,
-               "cpu": cpu * per_step, "wall": wall * per_step}
+               "cpu": cpu * per_step, "wall": wall * per_step,
+               "hand-over": handing[0] * per_step / max(threads - 1, 1)}
     for k, seconds in enumerate(clocks, start=1):
         figures[f"part {k}"] = seconds * per_step
     batch.close()
@@ -242,10 +250,12 @@ def main() -> None:
           "(kernel and polls) | CPU / step | wall / step | cores used | x 1 thread at most "
           "(calling thread's work) | x 1 thread, wall (measured) |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    bases, handing = {}, {}
     for n in args.envs:
-        base = critical_path(n, 1, args.steps)
+        base = bases[n] = critical_path(n, 1, args.steps)
         for t in (1, args.threads):
             f = base if t == 1 else critical_path(n, t, args.steps)
+            handing[n] = f["hand-over"]
             others = [f[key] for key in f if key.startswith("part ") and key != "part 0"]
             bound = base["cpu"] / (f["serial"] + f["part 0"])
             print(f"| {n} | {t} | {f['serial']:.0f} | {f['part 0']:.0f} | "
@@ -260,6 +270,13 @@ def main() -> None:
     print("5. restarts (1 thread): " + "; ".join(
         "N = {}: {:.2f} a step, {:.1f} us each".format(n, *restarts(n, args.steps, 5000))
         for n in args.envs))
+    print("6. many cores, extrapolated from part 3 (not measured): x 1 thread at most")
+    for n, base in bases.items():
+        serial, kernels, each = base["serial"], base["part 0"], handing[n]
+        bounds = {t: (serial + kernels) / (serial + kernels / t + (t - 1) * each)
+                  for t in (4, 16, 64) if t <= n}
+        print(f"   N = {n} (S {serial:.0f} us, K {kernels:.0f} us, H {each:.1f} us): "
+              + ", ".join(f"T = {t} {bound:.1f}" for t, bound in bounds.items()))
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
