@@ -1,6 +1,6 @@
 """Why a batch's threads overlap or not: the lock, the cores the machine grants, the critical path.
 
-Four measurements in one run, each a same-run ratio:
+Six parts in one run (measurements from the same run, and an extrapolation from them):
 
 1. **Python's lock.** A pure-Python counting loop on the main thread, alone and while a second
    thread steps a sub-batch's compiled kernel back to back. Were the kernel (``mj_step``

@@ -207,7 +207,7 @@ class BatchEnvironment:
         every = ids is self._every
         courses = check_courses(actions, self.action_mode, len(ids))
         restart = self._reset_next.copy() if every else self._reset_next[ids]
-        restarting = np.count_nonzero(restart) > 0  # a fifth of .any()'s cost on few envs
+        restarting = np.count_nonzero(restart) > 0  # cheaper than .any() on a few envs
         if every:  # the kernels read no course of an environment that does not step
             active = ~restart if restarting else self._everyone
             wanted = courses

@@ -455,7 +455,7 @@ class SceneCore:
                                     self.traffic.routes.arrays())
 
     def _state_bytes(self) -> np.ndarray:
-        """`state` as bytes (E, record size), kept: zeroing records through it costs a fifth of
+        """`state` as bytes (E, record size), kept: zeroing records through it is cheaper than
         assigning a zero record to them."""
         if self._bytes is None:
             self._bytes = self.state.view(np.uint8).reshape(self.envs, ENV.itemsize)
